@@ -1,0 +1,206 @@
+//! `granulargas._core`: thin PyO3 wrappers around granulargas-core. Numpy in, numpy out;
+//! every core error becomes a Python `ValueError` (invalid input) or `RuntimeError`.
+
+use granulargas_core::restitution::{self, End, Method, Model, Table};
+use granulargas_core::Error;
+use numpy::{IntoPyArray, PyArrayDyn, PyReadonlyArrayDyn};
+use pyo3::exceptions::{PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+fn to_py(e: Error) -> PyErr {
+    match e {
+        Error::InvalidParameter { .. } => PyValueError::new_err(e.to_string()),
+        Error::NoConvergence(_) => PyRuntimeError::new_err(e.to_string()),
+    }
+}
+
+fn parse_end(end: &str) -> PyResult<End> {
+    match end {
+        "force" => Ok(End::Force),
+        "overlap" => Ok(End::Overlap),
+        _ => Err(PyValueError::new_err(format!(
+            "end = {end:?} is not allowed; allowed: 'force', 'overlap'"
+        ))),
+    }
+}
+
+fn parse_method(method: &str) -> PyResult<Method> {
+    match method {
+        "series" => Ok(Method::Series),
+        "pade" => Ok(Method::Pade),
+        "exact" => Ok(Method::Exact),
+        _ => Err(PyValueError::new_err(format!(
+            "method = {method:?} is not allowed; allowed: 'series', 'pade', 'exact'"
+        ))),
+    }
+}
+
+/// Apply a fallible scalar function elementwise, keeping the shape.
+fn map_array<'py>(
+    py: Python<'py>,
+    x: PyReadonlyArrayDyn<'py, f64>,
+    f: impl Fn(f64) -> granulargas_core::Result<f64>,
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let x = x.as_array();
+    let mut out = x.to_owned();
+    for v in out.iter_mut() {
+        *v = f(*v).map_err(to_py)?;
+    }
+    Ok(out.into_pyarray(py))
+}
+
+/// C1 of the paper, from its closed form.
+#[pyfunction]
+fn c1() -> f64 {
+    restitution::c1()
+}
+
+/// C2 = (3/5) C1².
+#[pyfunction]
+fn c2() -> f64 {
+    restitution::c2()
+}
+
+/// ε(β) elementwise. method: 'series' | 'pade' | 'exact' (integrator) | 'table' (fast
+/// interpolant of the exact ε, integrator beyond its range).
+#[pyfunction]
+#[pyo3(signature = (beta, method = "exact", end = "force"))]
+fn epsilon<'py>(
+    py: Python<'py>,
+    beta: PyReadonlyArrayDyn<'py, f64>,
+    method: &str,
+    end: &str,
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let end = parse_end(end)?;
+    match method {
+        "exact" => map_array(py, beta, |b| {
+            restitution::integrate(b, end).map(|c| c.epsilon)
+        }),
+        "table" => map_array(py, beta, |b| restitution::exact_fast(b, end)),
+        other => {
+            let m = parse_method(other)?;
+            map_array(py, beta, |b| restitution::epsilon(b, m, end))
+        }
+    }
+}
+
+/// One integrated collision: dict with epsilon, duration, max_compression, steps.
+#[pyfunction]
+#[pyo3(signature = (beta, end = "force"))]
+fn collision<'py>(py: Python<'py>, beta: f64, end: &str) -> PyResult<Bound<'py, PyDict>> {
+    let c = restitution::integrate(beta, parse_end(end)?).map_err(to_py)?;
+    let d = PyDict::new(py);
+    d.set_item("epsilon", c.epsilon)?;
+    d.set_item("duration", c.duration)?;
+    d.set_item("max_compression", c.max_compression)?;
+    d.set_item("steps", c.steps)?;
+    Ok(d)
+}
+
+/// Error bound and β range of the shared fast table of `end`.
+#[pyfunction]
+#[pyo3(signature = (end = "force"))]
+fn table_info<'py>(py: Python<'py>, end: &str) -> PyResult<Bound<'py, PyDict>> {
+    let t = Table::shared(parse_end(end)?);
+    let d = PyDict::new(py);
+    d.set_item("error_bound", t.error_bound())?;
+    d.set_item("beta_max", t.beta_max())?;
+    d.set_item("panels", restitution::table::PANELS)?;
+    d.set_item("degree", restitution::table::DEGREE)?;
+    Ok(d)
+}
+
+/// ε(v_imp) of a restitution model, elementwise. kind: 'constant' (param = ε) or
+/// 'viscoelastic' (param = δ).
+#[pyfunction]
+#[pyo3(signature = (kind, param, v_imp, method = "exact", end = "force"))]
+fn model_epsilon<'py>(
+    py: Python<'py>,
+    kind: &str,
+    param: f64,
+    v_imp: PyReadonlyArrayDyn<'py, f64>,
+    method: &str,
+    end: &str,
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    let model = match kind {
+        "constant" => Model::constant(param),
+        "viscoelastic" => Model::viscoelastic(param, parse_method(method)?, parse_end(end)?),
+        _ => {
+            return Err(PyValueError::new_err(format!(
+                "kind = {kind:?} is not allowed; allowed: 'constant', 'viscoelastic'"
+            )))
+        }
+    }
+    .map_err(to_py)?;
+    map_array(py, v_imp, |v| model.epsilon(v))
+}
+
+/// Benchmark: evaluate ε at `n` β values spread over [0, beta_max] with the fast table
+/// (`what = 'table'`) or the integrator (`what = 'integrator'`), or a viscoelastic model
+/// (δ = 0.1, exact) at `n` impact velocities spread over [0, 10] (`what = 'model'`). Returns (evaluations,
+/// seconds, checksum); the checksum keeps the work from being optimised away.
+#[pyfunction]
+#[pyo3(signature = (what, n, end = "force", beta_max = 1.0))]
+fn bench_restitution(
+    what: &str,
+    n: usize,
+    end: &str,
+    beta_max: f64,
+) -> PyResult<(usize, f64, f64)> {
+    let end = parse_end(end)?;
+    if !(beta_max.is_finite() && beta_max > 0.0 && beta_max <= restitution::table::BETA_MAX) {
+        return Err(PyValueError::new_err(format!(
+            "beta_max = {beta_max} is out of range; allowed: (0, {}]",
+            restitution::table::BETA_MAX
+        )));
+    }
+    let table = Table::shared(end);
+    let step = beta_max / n.max(1) as f64;
+    let start = std::time::Instant::now();
+    let mut sum = 0.0;
+    match what {
+        "table" => {
+            for i in 0..n {
+                sum += table.eval(std::hint::black_box(i as f64 * step));
+            }
+        }
+        "model" => {
+            // What an engine pays per collision: v_imp^{1/5}, validation and the table.
+            let model = Model::viscoelastic(0.1, Method::Exact, end).map_err(to_py)?;
+            let v_step = 10.0 / n.max(1) as f64;
+            for i in 0..n {
+                sum += model
+                    .epsilon(std::hint::black_box(i as f64 * v_step))
+                    .map_err(to_py)?;
+            }
+        }
+        "integrator" => {
+            for i in 0..n {
+                sum += restitution::integrate(i as f64 * step, end)
+                    .map_err(to_py)?
+                    .epsilon;
+            }
+        }
+        _ => {
+            return Err(PyValueError::new_err(format!(
+                "what = {what:?} is not allowed; allowed: 'table', 'model', 'integrator'"
+            )))
+        }
+    }
+    Ok((n, start.elapsed().as_secs_f64(), sum))
+}
+
+/// The compiled core of granulargas.
+#[pymodule]
+fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_function(wrap_pyfunction!(c1, m)?)?;
+    m.add_function(wrap_pyfunction!(c2, m)?)?;
+    m.add_function(wrap_pyfunction!(epsilon, m)?)?;
+    m.add_function(wrap_pyfunction!(collision, m)?)?;
+    m.add_function(wrap_pyfunction!(table_info, m)?)?;
+    m.add_function(wrap_pyfunction!(model_epsilon, m)?)?;
+    m.add_function(wrap_pyfunction!(bench_restitution, m)?)?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,26 @@
+"""granulargas: granular gases of viscoelastic particles.
+
+Built from Brilliantov & Pöschel, "Granular Gases with Impact-velocity Dependent Restitution
+Coefficient", Lecture Notes in Physics 564 (2000). Modules: :mod:`~granulargas.restitution`
+(ε(β) and restitution models), :mod:`~granulargas.contact` (materials and contacts in SI),
+:mod:`~granulargas.io` (provenance), :mod:`~granulargas.report` (the reproduction),
+:mod:`~granulargas.cli` (the ``granulargas`` command).
+"""
+
+from . import contact, io, restitution
+from .contact import Contact, Material
+from .io import version as _version
+from .restitution import Constant, Viscoelastic
+
+__version__ = _version()
+
+__all__ = [
+    "Constant",
+    "Contact",
+    "Material",
+    "Viscoelastic",
+    "__version__",
+    "contact",
+    "io",
+    "restitution",
+]

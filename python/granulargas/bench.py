@@ -1,0 +1,45 @@
+"""Benchmarks (throughput, measured; never asserted in tests)."""
+
+from __future__ import annotations
+
+import os
+import platform
+
+from . import _checks, _core, io
+
+
+def machine() -> dict:
+    """A short description of the machine a figure was measured on."""
+    return {
+        "machine": platform.machine(),
+        "processor": platform.processor() or platform.machine(),
+        "cpus": os.cpu_count(),
+        "python": platform.python_version(),
+        "platform": platform.platform(),
+    }
+
+
+def restitution(n: int = 10_000_000, n_integrator: int = 20_000, end: str = "force") -> dict:
+    """Evaluations per second of the fast ε table (one core, β spread over [0, 1]) and of the
+    exact integrator, and of a viscoelastic model (δ = 0.1; v_imp^{1/5}, checks and table: the
+    cost per collision in an engine). Keys: ``evaluations_per_second`` (table),
+    ``model_evaluations_per_second``,
+    ``integrator_evaluations_per_second``, counts, machine and provenance."""
+    n = int(_checks.scalar("n", n, low=1))
+    n_integrator = int(_checks.scalar("n_integrator", n_integrator, low=1))
+    _checks.choice("end", end, _checks.ALLOWED_ENDS)
+    _core.table_info(end)  # build the table outside the timed loop
+    n_tab, t_tab, _ = _core.bench_restitution("table", n, end, 1.0)
+    n_mod, t_mod, _ = _core.bench_restitution("model", n, end, 1.0)
+    n_int, t_int, _ = _core.bench_restitution("integrator", n_integrator, end, 1.0)
+    return {
+        "benchmark": "restitution",
+        "end": end,
+        "evaluations": n_tab,
+        "evaluations_per_second": n_tab / t_tab,
+        "model_evaluations_per_second": n_mod / t_mod,
+        "integrator_evaluations": n_int,
+        "integrator_evaluations_per_second": n_int / t_int,
+        **machine(),
+        **io.provenance(),
+    }

@@ -1,0 +1,170 @@
+"""The ``granulargas`` command. Subcommands: ``restitution``, ``bench``, ``reproduce``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+import numpy as np
+
+from . import bench, contact, io, restitution
+
+
+def _floats(text: str) -> list[float]:
+    try:
+        return [float(x) for x in text.split(",") if x.strip()]
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from exc
+
+
+def _restitution_rows(args) -> tuple[list[dict], dict]:
+    material_given = args.young is not None
+    if material_given:
+        missing = [
+            n for n in ("poisson", "eta1", "eta2", "density", "radius") if getattr(args, n) is None
+        ]
+        if missing:
+            raise ValueError("with --young also give " + ", ".join("--" + m for m in missing))
+        mat = contact.Material(args.young, args.poisson, args.eta1, args.eta2, args.density)
+        con = contact.Contact(mat, args.radius, args.radius2)
+        v = np.asarray(args.v if args.v else [0.01, 0.1, 1.0, 10.0])
+        beta = np.atleast_1d(con.beta(v))
+        meta = {
+            "A": con.A,
+            "kappa": con.kappa,
+            "R_eff": con.R_eff,
+            "m_eff": con.m_eff,
+            "rho": con.rho,
+        }
+    else:
+        if args.v:
+            raise ValueError("--v needs the material (--young, --poisson, ...); or give --beta")
+        beta = np.asarray(args.beta if args.beta else [1e-3, 0.01, 0.1, 0.3, 1.0, 3.0, 10.0])
+        v = None
+        meta = {}
+    beta = np.atleast_1d(restitution._checks.array("beta", beta))
+    cols = {
+        "series": restitution.epsilon(beta, "series"),
+        "pade": restitution.epsilon(beta, "pade"),
+        "exact_force": restitution.epsilon(beta, "exact", "force"),
+        "exact_overlap": restitution.epsilon(beta, "exact", "overlap"),
+    }
+    rows = []
+    for i, b in enumerate(beta):
+        row = {"v_imp": float(v[i])} if v is not None else {}
+        row["beta"] = float(b)
+        row.update({k: float(c[i]) for k, c in cols.items()})
+        rows.append(row)
+    return rows, meta
+
+
+def cmd_restitution(args) -> int:
+    rows, meta = _restitution_rows(args)
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from . import plotting
+
+        fig, ax = plt.subplots(figsize=(5.5, 4))
+        b = np.array([r["beta"] for r in rows])
+        lo, hi = max(min(b.min(), 1e-4), 1e-8), max(b.max(), 1.0)
+        plotting.plot_restitution(beta=np.logspace(np.log10(lo), np.log10(hi), 300), ax=ax)
+        ax.plot(b, [r["exact_force"] for r in rows], "ko", ms=4)
+        fig.savefig(args.plot, dpi=150, bbox_inches="tight")
+        plt.close(fig)
+    if args.json:
+        print(json.dumps({"rows": rows, **meta, **io.provenance()}, indent=2))
+    else:
+        for k, val in meta.items():
+            print(f"{k} = {val:.6g}")
+        keys = list(rows[0])
+        print("  ".join(f"{k:>14}" for k in keys))
+        for r in rows:
+            print("  ".join(f"{r[k]:>14.10g}" for k in keys))
+    return 0
+
+
+def cmd_bench(args) -> int:
+    if args.what == "restitution":
+        result = bench.restitution(n=args.n)
+        if args.json:
+            print(json.dumps(result, indent=2))
+        else:
+            print(f"fast table : {result['evaluations_per_second']:.3e} evaluations/s (1 core)")
+            print(f"model      : {result['model_evaluations_per_second']:.3e} evaluations/s")
+            print(f"integrator : {result['integrator_evaluations_per_second']:.3e} evaluations/s")
+    return 0
+
+
+def cmd_reproduce(args) -> int:
+    from . import report
+
+    path = report.reproduce(args.out)
+    print(f"wrote {path}")
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(
+        prog="granulargas",
+        description="Granular gases of viscoelastic particles (Brilliantov & Pöschel 2000).",
+    )
+    p.add_argument("--version", action="version", version=f"granulargas {io.version()}")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    r = sub.add_parser(
+        "restitution",
+        help="table of ε(v) or ε(β), all methods side by side",
+        description="Coefficient of normal restitution by series, Padé and exact integration. "
+        "Give --beta values, or the material (--young ... --radius) and --v velocities.",
+    )
+    r.add_argument("--beta", type=_floats, help="comma-separated β = A κ^{2/5} v^{1/5} values")
+    r.add_argument("--v", type=_floats, help="comma-separated impact velocities [m/s]")
+    r.add_argument("--young", type=float, help="Young's modulus Y [Pa]")
+    r.add_argument("--poisson", type=float, help="Poisson ratio ν in (-1, 0.5), not 0")
+    r.add_argument("--eta1", type=float, help="viscous constant η1 [Pa s]")
+    r.add_argument("--eta2", type=float, help="viscous constant η2 [Pa s]")
+    r.add_argument("--density", type=float, help="density [kg/m^3]")
+    r.add_argument("--radius", type=float, help="radius of sphere 1 [m]")
+    r.add_argument("--radius2", type=float, help="radius of sphere 2 [m] (default: --radius)")
+    r.add_argument("--json", action="store_true", help="print JSON")
+    r.add_argument("--plot", metavar="FILE", help="write a figure (png, pdf, svg)")
+    r.set_defaults(func=cmd_restitution)
+
+    b = sub.add_parser("bench", help="benchmarks", description="Throughput benchmarks.")
+    b.add_argument("what", choices=["restitution"], help="what to benchmark")
+    b.add_argument("--json", action="store_true", help="print JSON")
+    b.add_argument(
+        "--n",
+        type=lambda s: int(float(s)),
+        default=10_000_000,
+        help="number of fast evaluations (default 1e7)",
+    )
+    b.set_defaults(func=cmd_bench)
+
+    rep = sub.add_parser(
+        "reproduce",
+        help="regenerate the paper's figures and tables",
+        description="Write figures, tables and report.md into --out.",
+    )
+    rep.add_argument("--out", default="reproduction", help="output folder (default reproduction)")
+    rep.set_defaults(func=cmd_reproduce)
+    return p
+
+
+def main(argv=None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except ValueError as exc:
+        print(f"granulargas: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,259 @@
+"""Materials and the contact of two viscoelastic spheres, in SI units (paper, section 2).
+
+Data flow: :class:`Material` → :class:`Contact` (R_eff, m_eff, ρ, A, κ) → β(v_imp) →
+:func:`granulargas.restitution.epsilon`.
+
+The module also makes the paper's dimensional argument executable (:class:`PowerLawContact`):
+for F_el = k ξ^α and F_diss = c ξ'|ξ'|^{β−1} ξ^γ the restitution coefficient depends on the
+impact velocity only through v^{2(γ−α)/(1+α)+β}, and is constant when
+2(γ−α) + β(1+α) = 0.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from . import _checks, restitution
+
+
+@dataclass(frozen=True)
+class Material:
+    """A viscoelastic material, SI units.
+
+    Parameters
+    ----------
+    young : float
+        Young's modulus Y [Pa], > 0.
+    poisson : float
+        Poisson ratio ν, in (−1, 0.5) and ≠ 0 (the paper's A diverges as ν → 0).
+    eta1, eta2 : float
+        Viscous constants η1, η2 [Pa s], >= 0 (they relate the dissipative stress to the
+        deformation rate linearly).
+    density : float
+        Mass density [kg/m³], > 0.
+    """
+
+    young: float
+    poisson: float
+    eta1: float
+    eta2: float
+    density: float
+
+    def __post_init__(self):
+        _checks.scalar("young", self.young, low=0.0, low_open=True)
+        _checks.scalar("poisson", self.poisson, low=-1.0, high=0.5, low_open=True, high_open=True)
+        if self.poisson == 0.0:
+            raise ValueError(
+                "poisson = 0.0 is out of range; allowed: (-1, 0) or (0, 0.5) "
+                "(the dissipative constant A diverges at 0)"
+            )
+        _checks.scalar("eta1", self.eta1, low=0.0)
+        _checks.scalar("eta2", self.eta2, low=0.0)
+        _checks.scalar("density", self.density, low=0.0, low_open=True)
+
+    @property
+    def A(self) -> float:
+        """Dissipative constant A [s] (paper, eq. ``A``):
+        A = (1/3) (3η2 − η1)² / (3η2 + 2η1) · (1 − ν²)(1 − 2ν) / (Y ν²); 0 if η1 = η2 = 0."""
+        e1, e2, nu = self.eta1, self.eta2, self.poisson
+        if 3 * e2 + 2 * e1 == 0.0:
+            return 0.0
+        viscous = (3 * e2 - e1) ** 2 / (3 * (3 * e2 + 2 * e1))
+        return viscous * (1 - nu**2) * (1 - 2 * nu) / (self.young * nu**2)
+
+
+@dataclass(frozen=True)
+class Contact:
+    """The contact of two spheres of one material, radii ``radius1`` and ``radius2`` [m]
+    (``radius2`` defaults to ``radius1``); masses follow from the density."""
+
+    material: Material
+    radius1: float
+    radius2: float | None = None
+
+    def __post_init__(self):
+        if not isinstance(self.material, Material):
+            raise ValueError("material must be a granulargas.contact.Material")
+        _checks.scalar("radius1", self.radius1, low=0.0, low_open=True)
+        if self.radius2 is None:
+            object.__setattr__(self, "radius2", float(self.radius1))
+        _checks.scalar("radius2", self.radius2, low=0.0, low_open=True)
+
+    @property
+    def mass1(self) -> float:
+        """Mass of sphere 1 [kg]."""
+        return 4.0 / 3.0 * math.pi * self.radius1**3 * self.material.density
+
+    @property
+    def mass2(self) -> float:
+        """Mass of sphere 2 [kg]."""
+        return 4.0 / 3.0 * math.pi * self.radius2**3 * self.material.density
+
+    @property
+    def R_eff(self) -> float:
+        """Effective radius R1 R2 / (R1 + R2) [m]."""
+        return self.radius1 * self.radius2 / (self.radius1 + self.radius2)
+
+    @property
+    def m_eff(self) -> float:
+        """Effective mass m1 m2 / (m1 + m2) [kg]."""
+        return self.mass1 * self.mass2 / (self.mass1 + self.mass2)
+
+    @property
+    def rho(self) -> float:
+        """Hertz constant ρ = 2Y √R_eff / (3(1 − ν²)) [N m^{-3/2}] (eq. ``Hertzlaw``)."""
+        m = self.material
+        return 2.0 * m.young * math.sqrt(self.R_eff) / (3.0 * (1.0 - m.poisson**2))
+
+    @property
+    def A(self) -> float:
+        """Dissipative constant A [s] of the material."""
+        return self.material.A
+
+    @property
+    def kappa(self) -> float:
+        """κ = (3/2)^{3/2} Y √R_eff / (m_eff (1 − ν²)) [m^{-1/2} s^{-2}]."""
+        m = self.material
+        return 1.5**1.5 * m.young * math.sqrt(self.R_eff) / (self.m_eff * (1.0 - m.poisson**2))
+
+    def beta(self, v_imp):
+        """β = A κ^{2/5} v_imp^{1/5} (dimensionless) at impact velocities ``v_imp`` [m/s]."""
+        v = _checks.array("v_imp", v_imp)
+        return _checks.shaped_like(self.A * self.kappa**0.4 * v**0.2, v_imp)
+
+    def epsilon(self, v_imp, method: str = "exact", end: str = "force"):
+        """Coefficient of normal restitution at impact velocities ``v_imp`` [m/s] (any shape)."""
+        return restitution.epsilon(self.beta(v_imp), method=method, end=end)
+
+    def length_scale(self, v_imp: float) -> float:
+        """X = (m_eff v_imp² / ρ)^{2/5} [m], the unit of compression of the scaled collision."""
+        v = _checks.scalar("v_imp", v_imp, low=0.0, low_open=True)
+        return (self.m_eff * v * v / self.rho) ** 0.4
+
+    def duration(self, v_imp: float, end: str = "force") -> float:
+        """Collision duration [s] at impact velocity ``v_imp`` [m/s] (> 0)."""
+        x = self.length_scale(v_imp)
+        return restitution.collision(float(self.beta(v_imp)), end)["duration"] * x / v_imp
+
+    def max_compression(self, v_imp: float, end: str = "force") -> float:
+        """Maximal compression ξ_max [m] at impact velocity ``v_imp`` [m/s] (> 0)."""
+        x = self.length_scale(v_imp)
+        return restitution.collision(float(self.beta(v_imp)), end)["max_compression"] * x
+
+    def fit_A(self, v_imp, eps, method: str = "exact", end: str = "force"):
+        """Fit A [s] to measured ε at ``v_imp`` [m/s] with this contact's κ
+        (:func:`granulargas.restitution.fit_dissipation`)."""
+        return restitution.fit_dissipation(v_imp, eps, self.kappa, method=method, end=end)
+
+    def hertz_law(self) -> PowerLawContact:
+        """This contact as a :class:`PowerLawContact` (α = 3/2, β = 1, γ = 1/2,
+        k = ρ, c = (3/2) ρ A, mass m_eff)."""
+        return PowerLawContact(
+            alpha=1.5, beta=1.0, gamma=0.5, k=self.rho, c=1.5 * self.rho * self.A, mass=self.m_eff
+        )
+
+
+def scaling_exponent(alpha: float, beta: float, gamma: float) -> float:
+    """Exponent e of the dimensional argument: ε depends on v_imp only through v_imp^e,
+    e = 2(γ − α)/(1 + α) + β."""
+    return 2.0 * (gamma - alpha) / (1.0 + alpha) + beta
+
+
+@dataclass(frozen=True)
+class PowerLawContact:
+    """A general contact law m ξ'' = −k ξ^α − c ξ'|ξ'|^{β−1} ξ^γ, ξ(0) = 0, ξ'(0) = v.
+
+    ``alpha`` > 0, ``beta`` > 0, ``gamma`` >= 0; ``k`` > 0, ``c`` >= 0, ``mass`` > 0 in any
+    consistent units. ξ'|ξ'|^{β−1} keeps the dissipative force opposed to the motion in both
+    phases of the collision.
+    """
+
+    alpha: float
+    beta: float
+    gamma: float
+    k: float = 1.0
+    c: float = 0.1
+    mass: float = 1.0
+
+    def __post_init__(self):
+        _checks.scalar("alpha", self.alpha, low=0.0, low_open=True)
+        _checks.scalar("beta", self.beta, low=0.0, low_open=True)
+        _checks.scalar("gamma", self.gamma, low=0.0)
+        _checks.scalar("k", self.k, low=0.0, low_open=True)
+        _checks.scalar("c", self.c, low=0.0)
+        _checks.scalar("mass", self.mass, low=0.0, low_open=True)
+
+    @property
+    def exponent(self) -> float:
+        """2(γ − α)/(1 + α) + β."""
+        return scaling_exponent(self.alpha, self.beta, self.gamma)
+
+    def dimensionless_group(self, v_imp: float) -> float:
+        """Π = (c/k) (m/k)^{(γ−α)/(1+α)} v^{2(γ−α)/(1+α)+β}: the only combination of the
+        parameters and the impact velocity on which ε can depend."""
+        v = _checks.scalar("v_imp", v_imp, low=0.0, low_open=True)
+        p = (self.gamma - self.alpha) / (1.0 + self.alpha)
+        return self.c / self.k * (self.mass / self.k) ** p * v**self.exponent
+
+    def time_scale(self, v_imp: float) -> float:
+        """T = (m v^{1−α}/k)^{1/(1+α)}, the time unit in which the elastic collision is O(1)."""
+        return (self.mass * v_imp ** (1.0 - self.alpha) / self.k) ** (1.0 / (1.0 + self.alpha))
+
+    def epsilon(self, v_imp: float, end: str = "overlap", rtol: float = 1e-11) -> float:
+        """ε by direct numerical integration (scipy DOP853) of the equation of motion in the
+        given units, without any rescaling; ``end`` as in :mod:`granulargas.restitution`.
+        Accuracy about 1e-9 (the x^γ, x^α singularities at ξ = 0 limit it)."""
+        _checks.choice("end", end, _checks.ALLOWED_ENDS)
+        v = _checks.scalar("v_imp", v_imp, low=0.0, low_open=True)
+        a, b, g, k, c, m = self.alpha, self.beta, self.gamma, self.k, self.c, self.mass
+        t_unit = self.time_scale(v)
+        x_unit = v * t_unit
+
+        def force(xi, u):
+            xi = max(xi, 0.0)
+            return k * xi**a + c * math.copysign(abs(u) ** b, u) * xi**g
+
+        def rhs(_t, y):
+            return [y[1], -force(y[0], y[1]) / m]
+
+        def overlap(_t, y):
+            return y[0]
+
+        def total_force(_t, y):
+            return force(y[0], y[1]) if y[1] < 0 else 1.0
+
+        overlap.terminal, overlap.direction = True, -1
+        total_force.terminal, total_force.direction = True, -1
+        t0 = 1e-9 * t_unit  # start just after contact: ξ = v t0 to O(t0^{1+min(α,γ)})
+        sol = solve_ivp(
+            rhs,
+            (t0, 200.0 * t_unit),
+            [v * t0, v],
+            method="DOP853",
+            rtol=rtol,
+            atol=[rtol * x_unit * 1e-3, rtol * v * 1e-3],
+            events=[overlap if end == "overlap" else total_force],
+        )
+        if not sol.t_events[0].size:
+            raise RuntimeError(
+                "the collision did not end within 200 time units (overdamped: the spheres stick)"
+            )
+        return float(-sol.y_events[0][0][1] / v)
+
+
+def epsilon_reference_table(contact: Contact, v_imp) -> dict[str, np.ndarray]:
+    """ε at ``v_imp`` [m/s] by all methods (and both end conditions of the exact one)."""
+    v = _checks.array("v_imp", v_imp, ndim=1)
+    beta = np.asarray(contact.beta(v))
+    return {
+        "v_imp": v,
+        "beta": beta,
+        "series": np.asarray(restitution.epsilon(beta, "series")),
+        "pade": np.asarray(restitution.epsilon(beta, "pade")),
+        "exact_force": np.asarray(restitution.epsilon(beta, "exact", "force")),
+        "exact_overlap": np.asarray(restitution.epsilon(beta, "exact", "overlap")),
+    }

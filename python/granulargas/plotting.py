@@ -1,0 +1,103 @@
+"""Figures. Each function draws on ``ax`` (a new figure when None) and returns the Axes."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import contact as _contact
+from . import restitution
+
+#: Line styles shared by the figures: method → (label, matplotlib style kwargs).
+STYLES = {
+    "exact_force": ("exact, end = force", {"color": "k", "lw": 2.0}),
+    "exact_overlap": ("exact, end = overlap", {"color": "C0", "lw": 1.5, "ls": "--"}),
+    "pade": ("Padé (Müller & Pöschel 2011)", {"color": "C1", "lw": 1.2, "ls": "-."}),
+    "series": ("series 1 − C₁β + C₂β² (paper)", {"color": "C3", "lw": 1.2, "ls": ":"}),
+}
+
+
+def _axes(ax):
+    if ax is None:
+        import matplotlib.pyplot as plt
+
+        _, ax = plt.subplots(figsize=(5.5, 4.0))
+    return ax
+
+
+def plot_restitution(beta=None, ax=None):
+    """ε(β) by every method, β on a log axis. ``beta``: 1-D array (default 1e-4 … 16)."""
+    ax = _axes(ax)
+    b = np.logspace(-4, np.log10(16.0), 300) if beta is None else np.asarray(beta)
+    curves = {
+        "exact_force": restitution.epsilon(b, "exact", "force"),
+        "exact_overlap": restitution.epsilon(b, "exact", "overlap"),
+        "pade": restitution.epsilon(b, "pade"),
+        "series": restitution.epsilon(b, "series"),
+    }
+    for key, y in curves.items():
+        label, style = STYLES[key]
+        mask = (y > 0) & (y <= 1.05) if key == "series" else slice(None)
+        ax.plot(b[mask], y[mask], label=label, **style)
+    ax.set_xscale("log")
+    ax.set_xlabel(r"$\beta = A\,\kappa^{2/5} v_{\rm imp}^{1/5}$")
+    ax.set_ylabel(r"$\epsilon$")
+    ax.set_ylim(0.0, 1.02)
+    ax.legend(frameon=False, fontsize=8)
+    return ax
+
+
+def plot_restitution_error(beta=None, ax=None):
+    """|ε_method − ε_exact,force| against β (log-log), with the leading orders derived in
+    :mod:`granulargas.restitution`: (4/15) β^{5/2} and |h3| β³."""
+    ax = _axes(ax)
+    b = np.logspace(-4, np.log10(16.0), 300) if beta is None else np.asarray(beta)
+    ref = restitution.epsilon(b, "exact", "force")
+    for key in ("exact_overlap", "pade", "series"):
+        y = (
+            restitution.epsilon(b, "exact", "overlap")
+            if key == "exact_overlap"
+            else restitution.epsilon(b, key)
+        )
+        label, style = STYLES[key]
+        ax.plot(b, np.abs(y - ref), label=label, **style)
+    ax.plot(b, 4.0 / 15.0 * b**2.5, color="0.6", lw=0.8, label=r"$(4/15)\,\beta^{5/2}$")
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_ylim(1e-17, 10.0)
+    ax.set_xlabel(r"$\beta$")
+    ax.set_ylabel(r"$|\epsilon - \epsilon_{\rm exact,\,force}|$")
+    ax.legend(frameon=False, fontsize=8)
+    return ax
+
+
+def plot_scaling(laws=None, ax=None):
+    """The dimensional argument: ε of power-law contacts against the group Π for velocities
+    over four decades and two parameter sets each; the points of one law fall on one curve."""
+    ax = _axes(ax)
+    if laws is None:
+        laws = [(1.5, 1.0, 0.5), (1.0, 1.0, 0.0), (1.5, 1.0, 0.25), (2.0, 1.5, 0.5)]
+    v = np.logspace(-2, 2, 9)
+    for i, (a, b, g) in enumerate(laws):
+        e = _contact.scaling_exponent(a, b, g)
+        for j, (k, c, m) in enumerate([(1.0, 0.2, 1.0), (3.0, 0.05, 0.5)]):
+            law = _contact.PowerLawContact(a, b, g, k=k, c=c, mass=m)
+            pi = np.array([law.dimensionless_group(x) for x in v])
+            eps = np.array([law.epsilon(x) for x in v])
+            ax.plot(
+                pi,
+                eps,
+                marker="os"[j],
+                ls="",
+                color=f"C{i}",
+                mfc="none" if j else None,
+                label=rf"$\alpha={a},\ \beta={b},\ \gamma={g}$: exponent {e:.3g}"
+                if j == 0
+                else None,
+            )
+    ax.set_xscale("log")
+    ax.set_xlabel(
+        r"$\Pi = (c/k)(m/k)^{(\gamma-\alpha)/(1+\alpha)}\,v^{2(\gamma-\alpha)/(1+\alpha)+\beta}$"
+    )
+    ax.set_ylabel(r"$\epsilon$")
+    ax.legend(frameon=False, fontsize=7)
+    return ax

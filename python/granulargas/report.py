@@ -1,0 +1,232 @@
+"""The reproduction: every figure and table of the paper that the package can compute, written
+into one folder with a Markdown report (``make reproduce`` runs :func:`reproduce`).
+
+At this stage: section 2 of the paper, the restitution coefficient of viscoelastic spheres.
+"""
+
+from __future__ import annotations
+
+import csv
+import datetime as _dt
+import json
+from pathlib import Path
+
+import numpy as np
+
+from . import contact, io, plotting, restitution
+
+#: The paper's printed next-order coefficients (quoted to compare with, never used).
+PAPER_C3, PAPER_C4 = -0.483582, 0.285279
+
+TABLE_BETA = (1e-4, 1e-3, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0)
+
+
+def _save(fig, out: Path, stem: str) -> list[str]:
+    names = []
+    for ext in ("png", "pdf"):
+        path = out / f"{stem}.{ext}"
+        fig.savefig(path, dpi=150, bbox_inches="tight")
+        names.append(path.name)
+    return names
+
+
+def restitution_table(beta=TABLE_BETA) -> list[dict]:
+    """Rows of ε(β) by every method and both ends."""
+    b = np.asarray(beta, dtype=float)
+    cols = {
+        "series": restitution.epsilon(b, "series"),
+        "pade": restitution.epsilon(b, "pade"),
+        "exact_force": restitution.epsilon(b, "exact", "force"),
+        "exact_overlap": restitution.epsilon(b, "exact", "overlap"),
+        "table_force": restitution.epsilon(b, "table", "force"),
+    }
+    return [
+        {"beta": float(x), **{k: float(v[i]) for k, v in cols.items()}} for i, x in enumerate(b)
+    ]
+
+
+def coefficient_rows() -> list[dict]:
+    """The expansion coefficients from the exact solution next to the paper and the Padé."""
+    h = restitution.series_coefficients("overlap", 4)
+    g = restitution.series_coefficients("force", 4)
+    p = restitution.pade_series_coefficients(8)
+    c1, c2 = restitution.c1(), restitution.c2()
+    return [
+        {
+            "term": "β (−C1)",
+            "closed_form": -c1,
+            "overlap": h[1],
+            "force": g[2],
+            "pade": p[2],
+            "paper": -c1,
+        },
+        {
+            "term": "β² (C2)",
+            "closed_form": c2,
+            "overlap": h[2],
+            "force": g[4],
+            "pade": p[4],
+            "paper": c2,
+        },
+        {
+            "term": "β^{5/2}",
+            "closed_form": 4 / 15,
+            "overlap": 0.0,
+            "force": g[5],
+            "pade": p[5],
+            "paper": None,
+        },
+        {
+            "term": "β³ (C3)",
+            "closed_form": None,
+            "overlap": h[3],
+            "force": g[6],
+            "pade": p[6],
+            "paper": PAPER_C3,
+        },
+        {
+            "term": "β^{7/2}",
+            "closed_form": -0.4 * c1,
+            "overlap": 0.0,
+            "force": g[7],
+            "pade": p[7],
+            "paper": None,
+        },
+        {
+            "term": "β⁴ (C4)",
+            "closed_form": None,
+            "overlap": h[4],
+            "force": g[8],
+            "pade": p[8],
+            "paper": PAPER_C4,
+        },
+    ]
+
+
+def _fmt(x) -> str:
+    return "—" if x is None else f"{x:.6f}"
+
+
+def reproduce(out="reproduction") -> Path:
+    """Write the figures, tables and ``report.md`` into ``out``; returns the report's path."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    files: list[str] = []
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4))
+    plotting.plot_restitution(ax=axes[0])
+    plotting.plot_restitution_error(ax=axes[1])
+    fig.suptitle("Coefficient of normal restitution of viscoelastic spheres")
+    files += _save(fig, out, "restitution")
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    plotting.plot_scaling(ax=ax)
+    ax.set_title("Dimensional argument: ε depends on v only through Π")
+    files += _save(fig, out, "scaling")
+    plt.close(fig)
+
+    rows = restitution_table()
+    with open(out / "restitution_table.csv", "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
+    files.append("restitution_table.csv")
+
+    coef = coefficient_rows()
+    info = {end: restitution.table_info(end) for end in ("force", "overlap")}
+    b = np.logspace(-4, np.log10(16.0), 4001)
+    pade_err = float(np.max(np.abs(restitution.epsilon(b, "pade") - restitution.epsilon(b))))
+    meta = {
+        "generated": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
+        **io.provenance(),
+        "c1": restitution.c1(),
+        "c2": restitution.c2(),
+        "pade_max_abs_error_beta_le_16": pade_err,
+        "table_error_bound": {k: v["error_bound"] for k, v in info.items()},
+    }
+    (out / "restitution.json").write_text(
+        json.dumps({"meta": meta, "table": rows, "coefficients": coef}, indent=2)
+    )
+    files.append("restitution.json")
+
+    lines = [
+        "# granulargas reproduction report",
+        "",
+        f"Generated {meta['generated']} by granulargas {meta['granulargas_version']} "
+        f"(git {meta['git_revision']}).",
+        "",
+        "## Section 2: the restitution coefficient of viscoelastic spheres",
+        "",
+        "ε depends on the material and the impact velocity only through "
+        "β = A κ^{2/5} v_imp^{1/5}. Exact values integrate the collision "
+        "(Taylor-series method, machine precision; validated against mpmath).",
+        "",
+        "![restitution](restitution.png)",
+        "",
+        f"C1 = {restitution.c1():.10f} (closed form), C2 = (3/5) C1² = {restitution.c2():.10f}.",
+        f"Largest |Padé − exact(force)| for β ≤ 16: {pade_err:.2e}. "
+        f"Fast table error bound: {info['force']['error_bound']:.1e} (force), "
+        f"{info['overlap']['error_bound']:.1e} (overlap).",
+        "",
+        "### ε(β)",
+        "",
+        "| β | series | Padé | exact (force) | exact (overlap) | table (force) |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        lines.append(
+            f"| {r['beta']:g} | {r['series']:.8f} | {r['pade']:.8f} | {r['exact_force']:.10f} "
+            f"| {r['exact_overlap']:.10f} | {r['table_force']:.10f} |"
+        )
+    lines += [
+        "",
+        "### Expansion coefficients from the exact solution",
+        "",
+        "ε = 1 − C1 β + C2 β² + … ; the overlap end is analytic in β, the force end has "
+        "half-integer powers from β^{5/2} on. (See docs/errata.md for the paper's C3, C4.)",
+        "",
+        "| term | closed form | exact, overlap | exact, force | Padé | paper |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in coef:
+        lines.append(
+            f"| {r['term']} | {_fmt(r['closed_form'])} | {_fmt(r['overlap'])} | "
+            f"{_fmt(r['force'])} | {_fmt(r['pade'])} | {_fmt(r['paper'])} |"
+        )
+    lines += [
+        "",
+        "### The dimensional argument",
+        "",
+        "For F_el ∝ ξ^α, F_diss ∝ ξ'^β ξ^γ the restitution coefficient of a direct "
+        "integration depends on v only through v^{2(γ−α)/(1+α)+β}; constant for "
+        "2(γ−α) + β(1+α) = 0 (spring-dashpot; Hertz with γ = 1/4), v^{1/5} for viscoelastic "
+        "Hertz spheres.",
+        "",
+        "![scaling](scaling.png)",
+        "",
+        "### Example material",
+        "",
+    ]
+    mat = contact.Material(young=1e7, poisson=0.3, eta1=1e3, eta2=1e3, density=1e3)
+    con = contact.Contact(mat, 0.01)
+    lines += [
+        f"Y = 1e7 Pa, ν = 0.3, η1 = η2 = 1e3 Pa s, density 1e3 kg/m³, R = 1 cm: "
+        f"A = {con.A:.4e} s, κ = {con.kappa:.4e} m^-1/2 s^-2.",
+        "",
+        "| v_imp [m/s] | β | ε (exact, force) | duration [s] |",
+        "|---|---|---|---|",
+    ]
+    for v in (0.01, 0.1, 1.0, 10.0):
+        lines.append(
+            f"| {v:g} | {con.beta(v):.5f} | {con.epsilon(v):.8f} | {con.duration(v):.4e} |"
+        )
+    lines += ["", "Files: " + ", ".join(files), ""]
+    report = out / "report.md"
+    report.write_text("\n".join(lines))
+    return report
