@@ -1,0 +1,94 @@
+"""The granulargas command: every subcommand answers --help, tables agree with the API."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+from granulargas import cli
+from granulargas import restitution as R
+
+
+def run(*args):
+    return subprocess.run(
+        [sys.executable, "-m", "granulargas", *args], capture_output=True, text=True, check=False
+    )
+
+
+@pytest.mark.parametrize("args", [[], ["restitution"], ["bench"], ["reproduce"]])
+def test_help_everywhere(args):
+    out = run(*args, "--help")
+    assert out.returncode == 0 and "usage:" in out.stdout
+
+
+def test_restitution_beta_json(capsys):
+    assert cli.main(["restitution", "--beta", "0.01,0.5", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    rows = data["rows"]
+    assert [r["beta"] for r in rows] == [0.01, 0.5]
+    for r in rows:
+        assert r["exact_force"] == R.epsilon(r["beta"], "exact", "force")
+        assert r["exact_overlap"] == R.epsilon(r["beta"], "exact", "overlap")
+        assert r["pade"] == R.epsilon(r["beta"], "pade")
+        assert r["series"] == R.epsilon(r["beta"], "series")
+    assert "git_revision" in data
+
+
+def test_restitution_material_table_and_plot(tmp_path, capsys):
+    fig = tmp_path / "eps.png"
+    argv = [
+        "restitution",
+        "--young",
+        "1e7",
+        "--poisson",
+        "0.3",
+        "--eta1",
+        "1e3",
+        "--eta2",
+        "1e3",
+        "--density",
+        "1e3",
+        "--radius",
+        "0.01",
+        "--v",
+        "0.1,1,10",
+        "--plot",
+        str(fig),
+    ]
+    assert cli.main(argv) == 0
+    text = capsys.readouterr().out
+    assert "exact_force" in text and "kappa" in text and len(text.splitlines()) >= 9
+    assert fig.stat().st_size > 1000
+
+
+def test_restitution_bad_input_is_a_clear_error():
+    out = run("restitution", "--beta", "-1")
+    assert out.returncode == 2 and "beta" in out.stderr and "Traceback" not in out.stderr
+    out = run("restitution", "--young", "1e7")
+    assert out.returncode == 2 and "--poisson" in out.stderr
+
+
+def test_bench_json():
+    out = run("bench", "restitution", "--json", "--n", "100000")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    assert data["evaluations_per_second"] > 0 and data["integrator_evaluations_per_second"] > 0
+
+
+def test_reproduce_writes_report(tmp_path):
+    out = run("reproduce", "--out", str(tmp_path))
+    assert out.returncode == 0, out.stderr
+    for name in (
+        "restitution.png",
+        "restitution.pdf",
+        "scaling.png",
+        "restitution_table.csv",
+        "restitution.json",
+        "report.md",
+    ):
+        assert (tmp_path / name).stat().st_size > 100, name
+    report = (tmp_path / "report.md").read_text()
+    assert "| β³ (C3) |" in report and "-0.483582" in report
+    data = json.loads((tmp_path / "restitution.json").read_text())
+    row = data["table"][4]
+    assert row["exact_force"] == R.epsilon(row["beta"], "exact", "force")
