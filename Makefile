@@ -1,0 +1,53 @@
+# Set-up and the two entry points: `make reproduce` (the main job) and `make test`.
+# Both create .venv, install the pinned dependencies and build the Rust extension when the
+# Rust sources, Cargo files or pyproject.toml changed; both are idempotent.
+
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+DEPS   := $(VENV)/.deps-installed
+BUILT  := $(VENV)/.extension-built
+RUST_SOURCES := $(shell find crates -name '*.rs' -o -name Cargo.toml) Cargo.toml Cargo.lock
+
+.PHONY: all reproduce test lint rust-test py-test validation bench clean
+
+all: $(BUILT)
+
+$(BIN)/python:
+	$(PYTHON) -m venv $(VENV)
+
+$(DEPS): $(BIN)/python requirements-dev.txt
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -r requirements-dev.txt
+	touch $@
+
+$(BUILT): $(DEPS) $(RUST_SOURCES) pyproject.toml
+	VIRTUAL_ENV=$(abspath $(VENV)) $(BIN)/maturin develop --release --quiet
+	touch $@
+
+reproduce: $(BUILT)
+	$(BIN)/granulargas reproduce --out reproduction
+
+lint: $(DEPS)
+	cargo fmt --all --check
+	cargo clippy --workspace --all-targets --release -- -D warnings
+	$(BIN)/ruff check python tests
+	$(BIN)/ruff format --check python tests
+
+rust-test:
+	cargo test --release -p granulargas-core
+
+py-test: $(BUILT)
+	$(BIN)/python -m pytest
+
+test: lint rust-test py-test
+
+# The validation tier at full size (long).
+validation: $(BUILT)
+	GG_FULL=1 $(BIN)/python -m pytest -m validation
+
+bench: $(BUILT)
+	$(BIN)/granulargas bench restitution --json
+
+clean:
+	rm -rf $(VENV) target reproduction python/granulargas/_core*.so
