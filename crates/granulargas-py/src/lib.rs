@@ -85,7 +85,8 @@ fn epsilon<'py>(
     }
 }
 
-/// One integrated collision: dict with epsilon, duration, max_compression, steps.
+/// One integrated collision: dict with epsilon, duration, max_compression,
+/// final_compression, dissipated_energy, steps (dimensionless units of the core).
 #[pyfunction]
 #[pyo3(signature = (beta, end = "force"))]
 fn collision<'py>(py: Python<'py>, beta: f64, end: &str) -> PyResult<Bound<'py, PyDict>> {
@@ -94,8 +95,33 @@ fn collision<'py>(py: Python<'py>, beta: f64, end: &str) -> PyResult<Bound<'py, 
     d.set_item("epsilon", c.epsilon)?;
     d.set_item("duration", c.duration)?;
     d.set_item("max_compression", c.max_compression)?;
+    d.set_item("final_compression", c.final_compression)?;
+    d.set_item("dissipated_energy", c.dissipated_energy)?;
     d.set_item("steps", c.steps)?;
     Ok(d)
+}
+
+/// ε_overlap(β) continued analytically to −1/2 <= β < 0 (for the Taylor coefficients).
+#[pyfunction]
+fn epsilon_continued<'py>(
+    py: Python<'py>,
+    beta: PyReadonlyArrayDyn<'py, f64>,
+) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
+    map_array(py, beta, |b| {
+        restitution::integrate_continued(b).map(|c| c.epsilon)
+    })
+}
+
+/// Largest β accepted by every method.
+#[pyfunction]
+fn beta_limit() -> f64 {
+    restitution::BETA_LIMIT
+}
+
+/// Largest β of the decreasing branch of the series, 5/(6 C1).
+#[pyfunction]
+fn series_beta_max() -> f64 {
+    restitution::series_beta_max()
 }
 
 /// Error bound and β range of the shared fast table of `end`.
@@ -199,6 +225,9 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(epsilon, m)?)?;
     m.add_function(wrap_pyfunction!(collision, m)?)?;
     m.add_function(wrap_pyfunction!(table_info, m)?)?;
+    m.add_function(wrap_pyfunction!(epsilon_continued, m)?)?;
+    m.add_function(wrap_pyfunction!(beta_limit, m)?)?;
+    m.add_function(wrap_pyfunction!(series_beta_max, m)?)?;
     m.add_function(wrap_pyfunction!(model_epsilon, m)?)?;
     m.add_function(wrap_pyfunction!(bench_restitution, m)?)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

@@ -43,7 +43,8 @@
 //!
 //! Since the right-hand side and the overlap condition are analytic in β, ε_overlap(β) is an
 //! analytic function of β. The force condition is met at y ≈ (β ε)^{1/2}, and integrating the
-//! attractive tail gives ε_force − ε_overlap = (4/15) β^{5/2} + O(β³).
+//! attractive tail gives ε_force − ε_overlap = (4/15) β^{5/2} ε^{3/2} (1 + O(β^{5/2}))
+//! = (4/15) β^{5/2} − (2/5) C1 β^{7/2} + O(β⁴).
 
 use crate::error::{Error, Result};
 
@@ -51,8 +52,9 @@ use crate::error::{Error, Result};
 pub const ORDER: usize = 24;
 /// Target for the last Taylor term of a step (state variables are O(1)).
 const TAIL_TOL: f64 = 1e-18;
-/// Largest step in λ.
-const H_MAX: f64 = 0.25;
+/// Largest step in λ (the Taylor tail rule alone decides in practice; near the end of a
+/// strongly damped overlap collision p is tiny and λ runs long, so the cap must be loose).
+const H_MAX: f64 = 1e3;
 /// Safety bound on the number of steps (a collision takes a few dozen).
 const MAX_STEPS: usize = 100_000;
 
@@ -74,36 +76,48 @@ pub struct Collision {
     pub duration: f64,
     /// Maximal compression x_max, in units of X = (m_eff v_imp² / ρ)^{2/5}.
     pub max_compression: f64,
+    /// Compression x at the end (0 for [`End::Overlap`], β ε for [`End::Force`]), units of X.
+    pub final_compression: f64,
+    /// Energy dissipated by the viscous force, ∫ β x^{1/2} x'² dτ, in units of m_eff v_imp².
+    /// Energy balance: 1/2 = ε²/2 + (2/5) x_end^{5/2} + dissipated_energy.
+    pub dissipated_energy: f64,
     /// Number of Taylor steps taken.
     pub steps: usize,
 }
 
-/// Taylor coefficients of (y, p, τ − τ0) at a point, in λ.
+/// Taylor coefficients of (y, p, τ − τ0, E_diss − E0) at a point, in λ.
 struct Series {
     y: [f64; ORDER + 1],
     p: [f64; ORDER + 1],
     tau: [f64; ORDER + 1],
+    diss: [f64; ORDER + 1],
 }
 
 /// Taylor coefficients of the polynomial system at (y0, p0) by the recurrences
-/// z = y², y_{k+1} = p_k/(k+1), p_{k+1} = −2[(z z)_k + β (z p)_k]/(k+1), τ_{k+1} = 2 y_k/(k+1).
+/// z = y², y_{k+1} = p_k/(k+1), p_{k+1} = −2[(z z)_k + β (z p)_k]/(k+1), τ_{k+1} = 2 y_k/(k+1),
+/// and the dissipated energy (units of m_eff v_imp²), dE/dτ = β x^{1/2} x'², i.e.
+/// E_{k+1} = 2β (z p p)_k/(k+1).
 fn taylor(y0: f64, p0: f64, beta: f64) -> Series {
     let mut s = Series {
         y: [0.0; ORDER + 1],
         p: [0.0; ORDER + 1],
         tau: [0.0; ORDER + 1],
+        diss: [0.0; ORDER + 1],
     };
     let mut z = [0.0; ORDER + 1];
+    let mut zp = [0.0; ORDER + 1];
     s.y[0] = y0;
     s.p[0] = p0;
     for k in 0..ORDER {
         z[k] = (0..=k).map(|j| s.y[j] * s.y[k - j]).sum();
         let zz: f64 = (0..=k).map(|j| z[j] * z[k - j]).sum();
-        let zp: f64 = (0..=k).map(|j| z[j] * s.p[k - j]).sum();
+        zp[k] = (0..=k).map(|j| z[j] * s.p[k - j]).sum();
+        let zpp: f64 = (0..=k).map(|j| zp[j] * s.p[k - j]).sum();
         let kk = (k + 1) as f64;
         s.y[k + 1] = s.p[k] / kk;
-        s.p[k + 1] = -2.0 * (zz + beta * zp) / kk;
+        s.p[k + 1] = -2.0 * (zz + beta * zp[k]) / kk;
         s.tau[k + 1] = 2.0 * s.y[k] / kk;
+        s.diss[k + 1] = 2.0 * beta * zpp / kk;
     }
     s
 }
@@ -119,10 +133,12 @@ fn horner(c: &[f64; ORDER + 1], h: f64) -> (f64, f64) {
     (v, d)
 }
 
-/// Step size from the size of the last two Taylor terms (Jorba & Zou's rule).
+/// Step size from the size of the last Taylor terms (Jorba & Zou's rule). Six orders are
+/// looked at, not two: at the start of a collision with small β the series is sparse (only
+/// every fifth coefficient is nonzero for β = 0).
 fn step_size(s: &Series) -> f64 {
     let mut h = H_MAX;
-    for order in [ORDER - 1, ORDER] {
+    for order in ORDER - 5..=ORDER {
         let c = s.y[order].abs().max(s.p[order].abs());
         if c > 0.0 {
             h = h.min((TAIL_TOL / c).powf(1.0 / order as f64));
@@ -158,18 +174,48 @@ fn root(g: impl Fn(f64) -> (f64, f64), h: f64) -> f64 {
     x
 }
 
-/// Integrate one collision with dimensionless dissipation `beta` (see the module docs).
-///
-/// `beta` must be finite and `>= 0`; `beta = 0` is the elastic Hertz collision (ε = 1).
-pub fn integrate(beta: f64, end: End) -> Result<Collision> {
-    if !(beta.is_finite() && beta >= 0.0) {
-        return Err(Error::InvalidParameter {
+/// Largest β accepted. ε falls as β^{-5/3} (force) and β^{-5} (overlap) for large β, to
+/// 6e-4 and 5e-10 at β = 100; beyond, the overlap end creeps to ξ = 0 so slowly that the
+/// integration would take millions of steps, and no collision of interest is there.
+pub const BETA_LIMIT: f64 = 100.0;
+
+/// Check 0 <= β <= [`BETA_LIMIT`].
+pub fn check_beta(beta: f64) -> Result<f64> {
+    if beta.is_finite() && (0.0..=BETA_LIMIT).contains(&beta) {
+        Ok(beta)
+    } else {
+        Err(Error::InvalidParameter {
             name: "beta",
             value: beta,
-            allowed: "finite and >= 0",
-        });
+            allowed: "[0, 100]",
+        })
     }
-    let (mut y, mut p, mut tau) = (0.0_f64, 1.0_f64, 0.0_f64);
+}
+
+/// Integrate one collision with dimensionless dissipation `beta` (see the module docs).
+///
+/// `beta` must lie in [0, [`BETA_LIMIT`]]; `beta = 0` is the elastic Hertz collision (ε = 1).
+pub fn integrate(beta: f64, end: End) -> Result<Collision> {
+    run(check_beta(beta)?, end)
+}
+
+/// The overlap-end collision continued analytically to negative β (a viscous force that feeds
+/// energy in), for −1/2 <= β <= [`BETA_LIMIT`]. ε_overlap(β) is analytic at β = 0, so a fit
+/// symmetric about 0 gives its Taylor coefficients well conditioned.
+pub fn integrate_continued(beta: f64) -> Result<Collision> {
+    if beta.is_finite() && (-0.5..=BETA_LIMIT).contains(&beta) {
+        run(beta, End::Overlap)
+    } else {
+        Err(Error::InvalidParameter {
+            name: "beta",
+            value: beta,
+            allowed: "[-0.5, 100]",
+        })
+    }
+}
+
+fn run(beta: f64, end: End) -> Result<Collision> {
+    let (mut y, mut p, mut tau, mut diss) = (0.0_f64, 1.0_f64, 0.0_f64, 0.0_f64);
     let mut max_compression = f64::NAN;
     for step in 1..=MAX_STEPS {
         let s = taylor(y, p, beta);
@@ -187,7 +233,7 @@ pub fn integrate(beta: f64, end: End) -> Result<Collision> {
         if restitution && y > 0.0 && y_h <= 0.0 {
             end_at = Some(root(|l| horner(&s.y, l), h));
         }
-        if end == End::Force && beta > 0.0 {
+        if end == End::Force && beta != 0.0 {
             let g = |l: f64| {
                 let (yv, yd) = horner(&s.y, l);
                 let (pv, pd) = horner(&s.p, l);
@@ -201,12 +247,19 @@ pub fn integrate(beta: f64, end: End) -> Result<Collision> {
             }
         }
         if let Some(lam) = end_at {
-            let epsilon = -horner(&s.p, lam).0;
-            let duration = tau + horner(&s.tau, lam).0;
+            let y_end = horner(&s.y, lam).0.max(0.0);
+            let mut epsilon = -horner(&s.p, lam).0;
+            if beta >= 0.0 {
+                // Energy balance makes ε ≤ 1 exact for β ≥ 0; the cap removes rounding only
+                // (elastic: |ε − 1| ≈ 1e-15).
+                epsilon = epsilon.min(1.0);
+            }
             return Ok(Collision {
                 epsilon,
-                duration,
+                duration: tau + horner(&s.tau, lam).0,
                 max_compression,
+                final_compression: y_end * y_end,
+                dissipated_energy: diss + horner(&s.diss, lam).0,
                 steps: step,
             });
         }
@@ -218,6 +271,7 @@ pub fn integrate(beta: f64, end: End) -> Result<Collision> {
         y = y_h;
         p = p_h;
         tau += horner(&s.tau, h).0;
+        diss += horner(&s.diss, h).0;
     }
     Err(Error::NoConvergence(format!(
         "beta = {beta}: collision not finished after {MAX_STEPS} steps"
@@ -250,13 +304,45 @@ mod tests {
 
     #[test]
     fn energy_balance_of_dissipative_collision() {
-        // ε² = 1 − 2 ∫ β x^{1/2} x'² dτ; here checked through the end conditions' ordering:
-        // the force end leaves before the attractive tail, so it keeps more energy.
-        for beta in [1e-3, 0.1, 1.0, 5.0] {
+        // 1/2 = ε²/2 + (2/5) x_end^{5/2} + ∫ β x^{1/2} x'² dτ, the last integrated alongside.
+        for beta in [1e-3, 0.1, 1.0, 5.0, 50.0] {
+            for end in [End::Force, End::Overlap] {
+                let c = integrate(beta, end).unwrap();
+                let balance = 0.5 * c.epsilon * c.epsilon
+                    + 0.4 * c.final_compression.powf(2.5)
+                    + c.dissipated_energy;
+                assert!((balance - 0.5).abs() < 1e-13, "{beta} {end:?}: {balance}");
+                if end == End::Force {
+                    // the force vanishes at x = β ε
+                    assert!((c.final_compression - beta * c.epsilon).abs() < 1e-13 * beta);
+                }
+            }
             let f = integrate(beta, End::Force).unwrap().epsilon;
             let o = integrate(beta, End::Overlap).unwrap().epsilon;
             assert!(o < f && f < 1.0 && o > 0.0, "beta {beta}: {o} {f}");
         }
+    }
+
+    #[test]
+    fn large_beta_asymptotics_and_limit() {
+        // ε_overlap ∝ β^{-5} and ε_force ∝ β^{-5/3} for large β.
+        let o = |b: f64| integrate(b, End::Overlap).unwrap().epsilon;
+        let f = |b: f64| integrate(b, End::Force).unwrap().epsilon;
+        assert!((o(50.0) / o(100.0) / 32.0 - 1.0).abs() < 1e-3);
+        assert!((f(50.0) / f(100.0) / 2f64.powf(5.0 / 3.0) - 1.0).abs() < 0.05);
+        assert!(integrate(100.5, End::Force).is_err());
+    }
+
+    #[test]
+    fn continuation_to_negative_beta() {
+        let c = integrate_continued(-0.1).unwrap();
+        assert!(c.epsilon > 1.0);
+        let h = 1e-4;
+        let slope = (integrate_continued(h).unwrap().epsilon
+            - integrate_continued(-h).unwrap().epsilon)
+            / (2.0 * h);
+        assert!((slope + super::super::c1()).abs() < 1e-7, "{slope}");
+        assert!(integrate_continued(-0.6).is_err());
     }
 
     #[test]
@@ -272,7 +358,7 @@ mod tests {
 
     #[test]
     fn invalid_beta_is_an_error() {
-        for b in [-1.0, f64::NAN, f64::INFINITY] {
+        for b in [-1.0, f64::NAN, f64::INFINITY, 1e6] {
             assert!(integrate(b, End::Force).is_err());
         }
     }

@@ -14,7 +14,7 @@
 pub mod collision;
 pub mod table;
 
-pub use collision::{integrate, Collision, End};
+pub use collision::{check_beta, integrate, integrate_continued, Collision, End, BETA_LIMIT};
 pub use table::Table;
 
 use crate::error::{Error, Result};
@@ -65,9 +65,10 @@ pub enum Method {
     Exact,
 }
 
-/// Validated β.
-fn check_beta(beta: f64) -> Result<f64> {
-    crate::error::check_nonnegative("beta", beta)
+/// Largest β at which the second-order series still decreases, 5/(6 C1); beyond it the series
+/// is no restitution coefficient (it rises above 1 from β = 5/(3 C1)).
+pub fn series_beta_max() -> f64 {
+    5.0 / (6.0 * c1())
 }
 
 /// Exact ε(β) through the shared table of `end` (integrator beyond the table's range).
@@ -81,7 +82,8 @@ pub fn exact_fast(beta: f64, end: End) -> Result<f64> {
     }
 }
 
-/// ε(β) by `method`; `end` matters for [`Method::Exact`] only.
+/// ε(β) by `method`, for β in [0, [`BETA_LIMIT`]]; `end` matters for [`Method::Exact`] only.
+/// The series is returned as it is, also where it is no restitution coefficient.
 pub fn epsilon(beta: f64, method: Method, end: End) -> Result<f64> {
     let beta = check_beta(beta)?;
     match method {
@@ -135,13 +137,25 @@ impl Model {
         Ok(Model::Viscoelastic { delta, method, end })
     }
 
-    /// ε at impact velocity `v_imp` (reduced units, `>= 0`).
+    /// ε at impact velocity `v_imp` (reduced units, `>= 0`). A viscoelastic model refuses
+    /// impacts with β = δ v^{1/5} > [`BETA_LIMIT`], and, with [`Method::Series`], beyond
+    /// [`series_beta_max`], where the series would not dissipate energy correctly.
     #[inline]
     pub fn epsilon(&self, v_imp: f64) -> Result<f64> {
         let v = crate::error::check_nonnegative("v_imp", v_imp)?;
         match *self {
             Model::Constant { epsilon } => Ok(epsilon),
-            Model::Viscoelastic { delta, method, end } => epsilon(delta * v.powf(0.2), method, end),
+            Model::Viscoelastic { delta, method, end } => {
+                let beta = delta * v.powf(0.2);
+                if method == Method::Series && beta > series_beta_max() {
+                    return Err(Error::InvalidParameter {
+                        name: "beta",
+                        value: beta,
+                        allowed: "[0, 5/(6 C1) ≈ 0.7226] for the series",
+                    });
+                }
+                epsilon(beta, method, end)
+            }
         }
     }
 }
@@ -166,6 +180,10 @@ mod tests {
         let direct = integrate(0.1 * 2f64.powf(0.2), End::Force).unwrap().epsilon;
         assert!((m.epsilon(2.0).unwrap() - direct).abs() < 1e-12);
         assert!(m.epsilon(-1.0).is_err());
+        assert!(m.epsilon(1e20).is_err()); // β > 100
+        let series = Model::viscoelastic(0.5, Method::Series, End::Force).unwrap();
+        assert!(series.epsilon(1.0).is_ok());
+        assert!(series.epsilon(10.0).is_err()); // β = 0.79 > 5/(6 C1)
         assert_eq!(Model::constant(0.8).unwrap().epsilon(3.0).unwrap(), 0.8);
     }
 }

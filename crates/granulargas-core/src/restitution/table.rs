@@ -17,12 +17,13 @@
 //! ```
 //!
 //! (|T_k| ≤ 1; the aliasing of the unresolved coefficients a_k, k ≥ M, into the computed ones
-//! is at most their sum). The coefficients of the analytic ε decay geometrically; the unresolved
-//! tail is bounded by twice the last computed coefficient magnitude times a geometric factor
-//! measured from the computed decay, and e_int ≤ 1e-14 is the integrator's error (checked
-//! against mpmath in the test suite). [`Table::error_bound`] is the maximum of this bound over
-//! the panels plus the floating-point error of the Clenshaw sum; the tests check it against
-//! the integrator at random points and require it to be below 1e-9.
+//! is at most their sum). This is an *a-posteriori* bound, not a proof: the coefficients of the
+//! analytic ε decay geometrically, and the unresolved tail is estimated as a geometric series
+//! from the last computed coefficient with the decay ratio measured over the second half of the
+//! computed ones (at most 1/2), times a safety factor 10; e_int = 1e-13 is the integrator's
+//! relative accuracy as checked against mpmath in the test suite. [`Table::error_bound`] is the
+//! maximum of this over the panels plus the floating-point error of the Clenshaw sum; the
+//! tests check it against the integrator at random points and require it below 1e-9.
 //!
 //! Written by hand: the interpolant is twenty lines, and the hot loop of the engines must
 //! inline it.
@@ -103,14 +104,14 @@ impl Table {
             } else {
                 0.5
             };
-            let tail = 2.0 * b.max(1e-17) * ratio / (1.0 - ratio);
+            let tail = 10.0 * 2.0 * b.max(1e-17) * ratio / (1.0 - ratio);
             bound = bound.max(dropped + tail);
             let mut kept = [0.0; DEGREE + 1];
             kept.copy_from_slice(&c[..=DEGREE]);
             coef.push(kept);
         }
         // Integrator error and the rounding of a (DEGREE+1)-term Clenshaw sum of O(1) terms.
-        let error_bound = bound + 1e-14 + 4.0 * (DEGREE as f64 + 1.0) * f64::EPSILON;
+        let error_bound = bound + 1e-13 + 4.0 * (DEGREE as f64 + 1.0) * f64::EPSILON;
         Ok(Table {
             end,
             s_max,
