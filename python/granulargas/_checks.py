@@ -4,24 +4,50 @@
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 
 ALLOWED_ENDS = ("force", "overlap")
 
 
-def array(name: str, value, *, min_value: float | None = 0.0, ndim: int | None = None):
-    """``value`` as a float64 array; NaN, inf and values below ``min_value`` are refused."""
+def _interval(low, high, low_open=False, high_open=False) -> str:
+    return f"{'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
+
+
+def array(
+    name: str,
+    value,
+    *,
+    min_value: float | None = 0.0,
+    max_value: float | None = None,
+    ndim: int | None = None,
+):
+    """``value`` as a float64 array of real numbers (int or float, any shape unless ``ndim``);
+    NaN, inf, booleans, strings and values outside [min_value, max_value] are refused."""
+    allowed = _interval(
+        -math.inf if min_value is None else min_value,
+        math.inf if max_value is None else max_value,
+    )
+    if isinstance(value, (str, bytes, bool, np.bool_)):
+        raise ValueError(f"{name} must be real numbers in {allowed}, got {value!r}")
     try:
-        arr = np.asarray(value, dtype=np.float64)
+        raw = np.asarray(value)
     except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a real number or an array of them") from exc
+        raise ValueError(f"{name} must be real numbers in {allowed}") from exc
+    if raw.dtype.kind not in "fiu":
+        raise ValueError(f"{name} must be real numbers in {allowed}, got dtype {raw.dtype}")
+    arr = raw.astype(np.float64)
     if ndim is not None and arr.ndim != ndim:
         raise ValueError(f"{name} must be a {ndim}-D array, got shape {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite (got NaN or inf)")
-    if min_value is not None and arr.size and float(arr.min()) < min_value:
-        raise ValueError(f"{name} must be >= {min_value} (got {float(arr.min())})")
+    bad = ~np.isfinite(arr)
+    if min_value is not None:
+        bad |= arr < min_value
+    if max_value is not None:
+        bad |= arr > max_value
+    if np.any(bad):
+        first = float(arr[bad].flat[0])
+        raise ValueError(f"{name} = {first!r} is out of range; allowed: finite values in {allowed}")
     return arr
 
 
@@ -34,23 +60,44 @@ def scalar(
     low_open: bool = False,
     high_open: bool = False,
 ) -> float:
-    """``value`` as a finite float in the interval given; else ``ValueError`` naming it."""
-    try:
-        x = float(value)
-    except (TypeError, ValueError) as exc:
-        raise ValueError(f"{name} must be a real number, got {value!r}") from exc
+    """``value`` as a finite float in the interval given; else ``ValueError`` naming it.
+    Booleans and strings are refused (they are not numbers here)."""
+    allowed = _interval(low, high, low_open, high_open)
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a real number in {allowed}, got {value!r}")
+    x = float(value)
     lo_ok = x > low if low_open else x >= low
     hi_ok = x < high if high_open else x <= high
     if not (math.isfinite(x) and lo_ok and hi_ok):
-        lb = "(" if low_open else "["
-        rb = ")" if high_open else "]"
-        raise ValueError(f"{name} = {x!r} is out of range; allowed: {lb}{low}, {high}{rb}")
+        raise ValueError(f"{name} = {x!r} is out of range; allowed: {allowed}")
     return x
+
+
+def integer(name: str, value, *, low: int = 0, high: int | None = None) -> int:
+    """``value`` as an int in [low, high]; floats with a fractional part are refused."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
+        raise ValueError(f"{name} must be an integer in [{low}, {high}], got {value!r}")
+    n = int(value)
+    if n < low or (high is not None and n > high):
+        raise ValueError(f"{name} = {n} is out of range; allowed: [{low}, {high}]")
+    return n
+
+
+def finite(name: str, value: float, depends_on: str, *, positive: bool = True) -> float:
+    """A derived quantity must be a finite float, > 0 (or >= 0 with ``positive=False``);
+    else the inputs it depends on are out of the range double precision represents."""
+    ok = math.isfinite(value) and (value > 0.0 if positive else value >= 0.0)
+    if not ok:
+        kind = "positive" if positive else "non-negative"
+        raise ValueError(
+            f"{name} = {value!r} is not a finite {kind} number: {depends_on} out of range"
+        )
+    return value
 
 
 def choice(name: str, value, allowed: tuple[str, ...]) -> str:
     """``value`` if it is one of ``allowed``."""
-    if value not in allowed:
+    if not isinstance(value, str) or value not in allowed:
         raise ValueError(f"{name} = {value!r} is not allowed; allowed: {', '.join(allowed)}")
     return value
 

@@ -8,19 +8,41 @@ import sys
 
 import numpy as np
 
-from . import bench, contact, io, restitution
+from . import _checks, bench, contact, io, restitution
 
 
 def _floats(text: str) -> list[float]:
     try:
-        return [float(x) for x in text.split(",") if x.strip()]
+        values = [float(x) for x in text.split(",") if x.strip()]
     except ValueError as exc:
         raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from exc
+    if not values:
+        raise argparse.ArgumentTypeError(f"expected at least one number, got {text!r}")
+    return values
+
+
+def _count(text: str) -> int:
+    try:
+        n = float(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from exc
+    if not (1 <= n <= 1e10 and n == int(n)):
+        raise argparse.ArgumentTypeError(f"expected an integer in [1, 1e10], got {text!r}")
+    return int(n)
+
+
+MATERIAL_FLAGS = ("young", "poisson", "eta1", "eta2", "density", "radius", "radius2")
 
 
 def _restitution_rows(args) -> tuple[list[dict], dict]:
-    material_given = args.young is not None
-    if material_given:
+    given = [n for n in MATERIAL_FLAGS if getattr(args, n) is not None]
+    if given and args.young is None:
+        raise ValueError(
+            "material flags (" + ", ".join("--" + n for n in given) + ") need --young as well"
+        )
+    if given and args.beta:
+        raise ValueError("give either --beta or the material with --v, not both")
+    if given:
         missing = [
             n for n in ("poisson", "eta1", "eta2", "density", "radius") if getattr(args, n) is None
         ]
@@ -43,7 +65,7 @@ def _restitution_rows(args) -> tuple[list[dict], dict]:
         beta = np.asarray(args.beta if args.beta else [1e-3, 0.01, 0.1, 0.3, 1.0, 3.0, 10.0])
         v = None
         meta = {}
-    beta = np.atleast_1d(restitution._checks.array("beta", beta))
+    beta = np.atleast_1d(_checks.array("beta", beta))
     cols = {
         "series": restitution.epsilon(beta, "series"),
         "pade": restitution.epsilon(beta, "pade"),
@@ -140,7 +162,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="print JSON")
     b.add_argument(
         "--n",
-        type=lambda s: int(float(s)),
+        type=_count,
         default=10_000_000,
         help="number of fast evaluations (default 1e7)",
     )
@@ -161,7 +183,7 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     try:
         return args.func(args)
-    except ValueError as exc:
+    except (ValueError, RuntimeError, OSError) as exc:
         print(f"granulargas: error: {exc}", file=sys.stderr)
         return 2
 

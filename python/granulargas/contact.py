@@ -14,7 +14,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
 from scipy.integrate import solve_ivp
 
 from . import _checks, restitution
@@ -44,26 +43,39 @@ class Material:
     density: float
 
     def __post_init__(self):
-        _checks.scalar("young", self.young, low=0.0, low_open=True)
-        _checks.scalar("poisson", self.poisson, low=-1.0, high=0.5, low_open=True, high_open=True)
-        if self.poisson == 0.0:
+        checked = {
+            "young": _checks.scalar("young", self.young, low=0.0, low_open=True),
+            "poisson": _checks.scalar(
+                "poisson", self.poisson, low=-1.0, high=0.5, low_open=True, high_open=True
+            ),
+            "eta1": _checks.scalar("eta1", self.eta1, low=0.0),
+            "eta2": _checks.scalar("eta2", self.eta2, low=0.0),
+            "density": _checks.scalar("density", self.density, low=0.0, low_open=True),
+        }
+        if checked["poisson"] == 0.0:
             raise ValueError(
                 "poisson = 0.0 is out of range; allowed: (-1, 0) or (0, 0.5) "
                 "(the dissipative constant A diverges at 0)"
             )
-        _checks.scalar("eta1", self.eta1, low=0.0)
-        _checks.scalar("eta2", self.eta2, low=0.0)
-        _checks.scalar("density", self.density, low=0.0, low_open=True)
+        for key, value in checked.items():
+            object.__setattr__(self, key, value)
+        _checks.finite("A", self._dissipative_constant(), "young, poisson or eta", positive=False)
+
+    def _dissipative_constant(self) -> float:
+        e1, e2, nu = self.eta1, self.eta2, self.poisson
+        if 3 * e2 + 2 * e1 == 0.0:
+            return 0.0
+        try:
+            viscous = (3 * e2 - e1) ** 2 / (3 * (3 * e2 + 2 * e1))
+            return viscous * (1 - nu**2) * (1 - 2 * nu) / (self.young * nu**2)
+        except (OverflowError, ZeroDivisionError):
+            return math.inf
 
     @property
     def A(self) -> float:
         """Dissipative constant A [s] (paper, eq. ``A``):
         A = (1/3) (3η2 − η1)² / (3η2 + 2η1) · (1 − ν²)(1 − 2ν) / (Y ν²); 0 if η1 = η2 = 0."""
-        e1, e2, nu = self.eta1, self.eta2, self.poisson
-        if 3 * e2 + 2 * e1 == 0.0:
-            return 0.0
-        viscous = (3 * e2 - e1) ** 2 / (3 * (3 * e2 + 2 * e1))
-        return viscous * (1 - nu**2) * (1 - 2 * nu) / (self.young * nu**2)
+        return self._dissipative_constant()
 
 
 @dataclass(frozen=True)
@@ -78,10 +90,18 @@ class Contact:
     def __post_init__(self):
         if not isinstance(self.material, Material):
             raise ValueError("material must be a granulargas.contact.Material")
-        _checks.scalar("radius1", self.radius1, low=0.0, low_open=True)
-        if self.radius2 is None:
-            object.__setattr__(self, "radius2", float(self.radius1))
-        _checks.scalar("radius2", self.radius2, low=0.0, low_open=True)
+        r1 = _checks.scalar("radius1", self.radius1, low=0.0, low_open=True)
+        r2 = r1 if self.radius2 is None else self.radius2
+        r2 = _checks.scalar("radius2", r2, low=0.0, low_open=True)
+        object.__setattr__(self, "radius1", r1)
+        object.__setattr__(self, "radius2", r2)
+        # Derived quantities must be representable (radii of 1e-200 m are not).
+        try:
+            values = {"m_eff": self.m_eff, "rho": self.rho, "kappa": self.kappa}
+        except (OverflowError, ZeroDivisionError):
+            values = {"m_eff": math.inf}
+        for key, value in values.items():
+            _checks.finite(key, value, "radius1, radius2 or the material")
 
     @property
     def mass1(self) -> float:
@@ -121,7 +141,8 @@ class Contact:
         return 1.5**1.5 * m.young * math.sqrt(self.R_eff) / (self.m_eff * (1.0 - m.poisson**2))
 
     def beta(self, v_imp):
-        """β = A κ^{2/5} v_imp^{1/5} (dimensionless) at impact velocities ``v_imp`` [m/s]."""
+        """β = A κ^{2/5} v_imp^{1/5} (dimensionless) at impact velocities ``v_imp`` [m/s]
+        (>= 0, any shape)."""
         v = _checks.array("v_imp", v_imp)
         return _checks.shaped_like(self.A * self.kappa**0.4 * v**0.2, v_imp)
 
@@ -180,12 +201,16 @@ class PowerLawContact:
     mass: float = 1.0
 
     def __post_init__(self):
-        _checks.scalar("alpha", self.alpha, low=0.0, low_open=True)
-        _checks.scalar("beta", self.beta, low=0.0, low_open=True)
-        _checks.scalar("gamma", self.gamma, low=0.0)
-        _checks.scalar("k", self.k, low=0.0, low_open=True)
-        _checks.scalar("c", self.c, low=0.0)
-        _checks.scalar("mass", self.mass, low=0.0, low_open=True)
+        for key, low, low_open in [
+            ("alpha", 0.0, True),
+            ("beta", 0.0, True),
+            ("gamma", 0.0, False),
+            ("k", 0.0, True),
+            ("c", 0.0, False),
+            ("mass", 0.0, True),
+        ]:
+            value = _checks.scalar(key, getattr(self, key), low=low, low_open=low_open)
+            object.__setattr__(self, key, value)
 
     @property
     def exponent(self) -> float:
@@ -200,18 +225,40 @@ class PowerLawContact:
         return self.c / self.k * (self.mass / self.k) ** p * v**self.exponent
 
     def time_scale(self, v_imp: float) -> float:
-        """T = (m v^{1−α}/k)^{1/(1+α)}, the time unit in which the elastic collision is O(1)."""
-        return (self.mass * v_imp ** (1.0 - self.alpha) / self.k) ** (1.0 / (1.0 + self.alpha))
+        """T = (m v^{1−α}/k)^{1/(1+α)}, the time unit in which the elastic collision is O(1);
+        ``v_imp`` > 0."""
+        v = _checks.scalar("v_imp", v_imp, low=0.0, low_open=True)
+        try:
+            t = (self.mass * v ** (1.0 - self.alpha) / self.k) ** (1.0 / (1.0 + self.alpha))
+        except (OverflowError, ZeroDivisionError):
+            t = math.inf
+        return _checks.finite("time_scale", t, "v_imp, mass or k")
 
-    def epsilon(self, v_imp: float, end: str = "overlap", rtol: float = 1e-11) -> float:
-        """ε by direct numerical integration (scipy DOP853) of the equation of motion in the
-        given units, without any rescaling; ``end`` as in :mod:`granulargas.restitution`.
-        Accuracy about 1e-9 (the x^γ, x^α singularities at ξ = 0 limit it)."""
+    def collide(self, v_imp: float, end: str = "overlap", rtol: float = 1e-11) -> dict:
+        """One collision by direct numerical integration (scipy DOP853) of the equation of
+        motion in the given units, without any rescaling; ``end`` as in
+        :mod:`granulargas.restitution`.
+        Returns ``epsilon``, ``duration`` (time units of the law) and ``max_compression``
+        (ξ where ξ' = 0).
+        Accuracy about 1e-9 (the x^γ, x^α singularities at ξ = 0 limit it).
+
+        ``v_imp`` > 0, with the time and length units T and vT of the collision within
+        [1e-100, 1e100] (the integration works in the given units); ``rtol`` in [1e-13, 1e-3].
+        Raises ``RuntimeError`` if the collision does not end within 200 T, or ends with
+        ε below the accuracy 100 rtol (overdamped contacts creep back to ξ = 0).
+        """
         _checks.choice("end", end, _checks.ALLOWED_ENDS)
         v = _checks.scalar("v_imp", v_imp, low=0.0, low_open=True)
+        rtol = _checks.scalar("rtol", rtol, low=1e-13, high=1e-3)
         a, b, g, k, c, m = self.alpha, self.beta, self.gamma, self.k, self.c, self.mass
         t_unit = self.time_scale(v)
         x_unit = v * t_unit
+        for name, unit in (("time unit", t_unit), ("length unit", x_unit)):
+            if not 1e-100 <= unit <= 1e100:
+                raise ValueError(
+                    f"v_imp = {v!r} gives a collision {name} of {unit:.3g}; allowed: "
+                    "[1e-100, 1e100] (rescale the units)"
+                )
 
         def force(xi, u):
             xi = max(xi, 0.0)
@@ -226,6 +273,10 @@ class PowerLawContact:
         def total_force(_t, y):
             return force(y[0], y[1]) if y[1] < 0 else 1.0
 
+        def turning(_t, y):
+            return y[1]
+
+        turning.terminal, turning.direction = False, -1
         overlap.terminal, overlap.direction = True, -1
         total_force.terminal, total_force.direction = True, -1
         t0 = 1e-9 * t_unit  # start just after contact: ξ = v t0 to O(t0^{1+min(α,γ)})
@@ -236,24 +287,25 @@ class PowerLawContact:
             method="DOP853",
             rtol=rtol,
             atol=[rtol * x_unit * 1e-3, rtol * v * 1e-3],
-            events=[overlap if end == "overlap" else total_force],
+            events=[overlap if end == "overlap" else total_force, turning],
         )
         if not sol.t_events[0].size:
             raise RuntimeError(
-                "the collision did not end within 200 time units (overdamped: the spheres stick)"
+                "the collision did not end within 200 time units (overdamped contact?)"
             )
-        return float(-sol.y_events[0][0][1] / v)
+        eps = float(-sol.y_events[0][0][1] / v)
+        if eps < 100 * rtol:
+            # ξ crept back to 0 with a velocity at the solver's noise: no separation
+            raise RuntimeError(
+                f"the spheres do not separate (epsilon = {eps:.2g} is below the accuracy "
+                f"{100 * rtol:.0e}; overdamped contact?)"
+            )
+        return {
+            "epsilon": eps,
+            "duration": float(sol.t_events[0][0]),
+            "max_compression": float(sol.y_events[1][0][0]),
+        }
 
-
-def epsilon_reference_table(contact: Contact, v_imp) -> dict[str, np.ndarray]:
-    """ε at ``v_imp`` [m/s] by all methods (and both end conditions of the exact one)."""
-    v = _checks.array("v_imp", v_imp, ndim=1)
-    beta = np.asarray(contact.beta(v))
-    return {
-        "v_imp": v,
-        "beta": beta,
-        "series": np.asarray(restitution.epsilon(beta, "series")),
-        "pade": np.asarray(restitution.epsilon(beta, "pade")),
-        "exact_force": np.asarray(restitution.epsilon(beta, "exact", "force")),
-        "exact_overlap": np.asarray(restitution.epsilon(beta, "exact", "overlap")),
-    }
+    def epsilon(self, v_imp: float, end: str = "overlap", rtol: float = 1e-11) -> float:
+        """ε of one collision by direct integration (:meth:`collide`)."""
+        return self.collide(v_imp, end=end, rtol=rtol)["epsilon"]

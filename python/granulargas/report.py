@@ -49,7 +49,7 @@ def coefficient_rows() -> list[dict]:
     """The expansion coefficients from the exact solution next to the paper and the Padé."""
     h = restitution.series_coefficients("overlap", 4)
     g = restitution.series_coefficients("force", 4)
-    p = restitution.pade_series_coefficients(8)
+    p = restitution.pade_series_coefficients(9)
     c1, c2 = restitution.c1(), restitution.c2()
     return [
         {
@@ -188,8 +188,11 @@ def reproduce(out="reproduction") -> Path:
         "",
         "### Expansion coefficients from the exact solution",
         "",
-        "ε = 1 − C1 β + C2 β² + … ; the overlap end is analytic in β, the force end has "
-        "half-integer powers from β^{5/2} on. (See docs/errata.md for the paper's C3, C4.)",
+        "ε = 1 − C1 β + C2 β² + … ; the overlap end is analytic in β (coefficients from a "
+        "Chebyshev fit of the exact ε on β ∈ [−0.2, 0.2]); the force end has half-integer "
+        "powers from β^{5/2} on, given by the attractive-tail integral "
+        "(4/15) β^{5/2} ε^{3/2} and checked against the exact ε to O(β⁵). "
+        "See docs/errata.md for the paper's C3, C4.",
         "",
         "| term | closed form | exact, overlap | exact, force | Padé | paper |",
         "|---|---|---|---|---|---|",

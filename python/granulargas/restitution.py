@@ -18,7 +18,7 @@ becomes x'' = −x^{3/2} − β x' x^{1/2}, x(0) = 0, x'(0) = 1 in the units
 * ``method="pade"``: the Padé approximant of Müller & Pöschel, PRE 84, 021302 (2011), in √β;
 * ``method="exact"``: integration of the collision (Taylor-series method, machine precision);
 * ``method="table"``: the fast interpolant of the exact ε that the engines use
-  (error bound from :func:`table_info`, below 1e-13).
+  (a-posteriori error bound from :func:`table_info`, about 1e-13).
 
 and two end conditions: ``end="force"`` (the spheres separate when the total force vanishes,
 as clamped DEM codes compute it) and ``end="overlap"`` (when ξ returns to 0). The two differ
@@ -44,6 +44,14 @@ from . import _checks, _core
 
 METHODS = ("series", "pade", "exact", "table")
 MODEL_METHODS = ("series", "pade", "exact")
+
+#: Largest β accepted by every method. ε falls as β^{-5/3} (force) and β^{-5} (overlap) for
+#: large β, to 6e-4 and 5e-10 at β = 100; no collision of interest lies beyond.
+BETA_LIMIT = _core.beta_limit()
+
+#: End of the decreasing branch of the second-order series, β = 5/(6 C1); models refuse the
+#: series beyond it.
+SERIES_BETA_MAX = _core.series_beta_max()
 
 #: Padé coefficients of Müller & Pöschel (2011), numerator and denominator in s = √β
 #: (as published; the paper under reproduction does not contain them). Also in the Rust core.
@@ -72,7 +80,8 @@ def epsilon(beta, method: str = "exact", end: str = "force"):
     Parameters
     ----------
     beta : float or array_like of float, any shape
-        Dimensionless dissipation β = A κ^{2/5} v_imp^{1/5}, finite and ``>= 0``.
+        Dimensionless dissipation β = A κ^{2/5} v_imp^{1/5}, in [0, :data:`BETA_LIMIT`] = [0, 100].
+        The series is returned as it is (not a restitution coefficient beyond β ≈ 0.72).
     method : {"series", "pade", "exact", "table"}
     end : {"force", "overlap"}
         End condition of the collision; used by "exact" and "table" only.
@@ -83,7 +92,7 @@ def epsilon(beta, method: str = "exact", end: str = "force"):
     """
     _checks.choice("method", method, METHODS)
     _checks.choice("end", end, _checks.ALLOWED_ENDS)
-    b = _checks.array("beta", beta)
+    b = _checks.array("beta", beta, max_value=BETA_LIMIT)
     out = _core.epsilon(np.asarray(b, dtype=np.float64, order="C"), method, end)
     return _checks.shaped_like(out, beta)
 
@@ -92,10 +101,12 @@ def collision(beta: float, end: str = "force") -> dict:
     """One exactly integrated collision in dimensionless units.
 
     Returns a dict with ``epsilon``, ``duration`` (in units of X/v_imp),
-    ``max_compression`` (in units of X = (m_eff v_imp²/ρ)^{2/5}) and ``steps``.
+    ``max_compression`` and ``final_compression`` (in units of X = (m_eff v_imp²/ρ)^{2/5}),
+    ``dissipated_energy`` (units of m_eff v_imp²; 1/2 = ε²/2 + (2/5) x_end^{5/2} + it) and
+    ``steps``.
     """
     _checks.choice("end", end, _checks.ALLOWED_ENDS)
-    b = _checks.scalar("beta", beta, low=0.0)
+    b = _checks.scalar("beta", beta, low=0.0, high=BETA_LIMIT)
     return _core.collision(b, end)
 
 
@@ -109,6 +120,7 @@ def table_info(end: str = "force") -> dict:
 def pade_series_coefficients(order: int = 8) -> np.ndarray:
     """Taylor coefficients in s = √β of the Padé approximant (exact rational arithmetic in
     floats: P/Q expanded by the recurrence h_k = p_k − Σ_{j≥1} q_j h_{k−j})."""
+    order = _checks.integer("order", order, low=0, high=64)
     p = np.zeros(order + 1)
     p[: len(PADE_NUMERATOR)] = PADE_NUMERATOR[: order + 1]
     q = np.zeros(order + 1)
@@ -136,45 +148,43 @@ def series_coefficients(end: str = "overlap", order: int = 4) -> np.ndarray:
     """Coefficients of the small-β expansion of the exact ε, obtained from the integrator.
 
     ``end="overlap"``: ε is analytic in β (the parametrised equations of motion and the end
-    condition are analytic in β); returns ``h[0..order]`` with ε = Σ_k h[k] β^k, from the
-    Chebyshev interpolant of degree 20 of the exact ε on [0, 1/4].
+    condition are analytic in β); returns ``h[0..order]`` with ε = Σ_k h[k] β^k. Computed from
+    the Chebyshev interpolant of degree 20 of the exact ε on β ∈ [−0.2, 0.2], the collision
+    being continued analytically to β < 0 (a viscous force that feeds energy in), which keeps
+    the conversion to the monomial basis well conditioned.
 
-    ``end="force"``: half-integer powers appear; returns ``g[0..2 order]`` with
-    ε = Σ_k g[k] s^k, s = √β. The even coefficients are those of the overlap end; the
-    difference ε_force − ε_overlap = β^{5/2} q(β), q(0) = 4/15 (the attractive tail of the
-    overlap collision, integrated analytically in ``docs/errata.md``), with q analytic in β
-    (the force end lies at y² = β ε), is fitted by a Chebyshev interpolant of degree 6 of q on
-    β ∈ [0.0025, 0.36]; it contributes the odd coefficients.
+    ``end="force"``: half-integer powers appear; returns ``g[0..n]`` with ε = Σ_k g[k] s^k,
+    s = √β, n = min(2 order + 1, 9). The force vanishes at x = β ε (y² = β ε), before the
+    overlap does, and the attractive tail the overlap end integrates beyond that point gives
+    ε_force − ε_overlap = (4/15) β^{5/2} ε^{3/2} (1 + O(β^{5/2})) (``docs/errata.md``, E3;
+    checked numerically in the tests). Hence, through s^9, g[2k] = h[k] and
+    g[5] = 4/15, g[7] = (2/5) h1 = −(2/5) C1, g[9] = (4/15)((3/2) h2 + (3/8) h1²)
+    (the expansion of (4/15) ε^{3/2}); s^10 would need the O(β^{5/2}) correction.
     """
     _checks.choice("end", end, _checks.ALLOWED_ENDS)
-    order = int(_checks.scalar("order", order, low=0, high=8))
-    h = _cheb_fit(lambda b: epsilon(b, "exact", "overlap"), 0.0, 0.25, 20)[: order + 1]
+    order = _checks.integer("order", order, low=0, high=8)
+    h = _cheb_fit(lambda b: _core.epsilon_continued(np.asarray(b, dtype=np.float64)), -0.2, 0.2, 20)
     if end == "overlap":
-        return h
-    g = np.zeros(2 * order + 1)
-    g[::2] = h
-
-    def q(b):
-        return (epsilon(b, "exact", "force") - epsilon(b, "exact", "overlap")) / b**2.5
-
-    tail = _cheb_fit(q, 0.0025, 0.36, 6)
-    for j, qj in enumerate(tail):
-        if 5 + 2 * j <= 2 * order:
-            g[5 + 2 * j] = qj
-    return g
+        return h[: order + 1]
+    g = np.zeros(10)
+    g[0:10:2] = h[:5]
+    g[5] = 4.0 / 15.0
+    g[7] = 4.0 / 15.0 * 1.5 * h[1]
+    g[9] = 4.0 / 15.0 * (1.5 * h[2] + 0.375 * h[1] ** 2)
+    return g[: min(2 * order + 1, 9) + 1]
 
 
 def beta_from_epsilon(eps, method: str = "exact", end: str = "force"):
     """Inverse of ε(β): the β at which the restitution coefficient equals ``eps``.
 
-    ``eps`` in (ε(β_max), 1]; for ``method="series"`` in [1 − C1²/(4 C2), 1], the decreasing
+    ``eps`` in [ε(100), 1]; for ``method="series"`` in [1 − C1²/(4 C2), 1], the decreasing
     branch of the series. Scalar or array (same shape back).
     """
     _checks.choice("method", method, METHODS)
-    e = _checks.array("epsilon", eps)
-    if e.size and (e.max() > 1.0 or e.min() <= 0.0):
-        raise ValueError("epsilon must lie in (0, 1]")
-    hi = 5.0 / (6.0 * c1()) if method == "series" else 16.0
+    e = _checks.array("epsilon", eps, max_value=1.0)
+    if e.size and e.min() <= 0.0:
+        raise ValueError(f"epsilon = {float(e.min())!r} is out of range; allowed: (0, 1]")
+    hi = SERIES_BETA_MAX if method == "series" else BETA_LIMIT
     e_hi = float(epsilon(hi, method=method, end=end))
     if e.size and e.min() < e_hi:
         raise ValueError(
@@ -262,7 +272,8 @@ class Constant:
     epsilon: float
 
     def __post_init__(self):
-        _checks.scalar("epsilon", self.epsilon, low=0.0, high=1.0, low_open=True)
+        eps = _checks.scalar("epsilon", self.epsilon, low=0.0, high=1.0, low_open=True)
+        object.__setattr__(self, "epsilon", eps)
 
     def __call__(self, v_imp):
         """ε at impact velocities ``v_imp`` (reduced units, >= 0; any shape)."""
@@ -281,6 +292,10 @@ class Constant:
 class Viscoelastic:
     """Viscoelastic spheres in reduced units: ε(v_imp) = ε(β = δ v_imp^{1/5}).
 
+    Calling the model refuses impacts with β > 100 (:data:`BETA_LIMIT`), and with the series
+    beyond β = 5/(6 C1) ≈ 0.72 (:data:`SERIES_BETA_MAX`), where the series is no restitution
+    coefficient.
+
     Parameters
     ----------
     delta : float
@@ -296,7 +311,7 @@ class Viscoelastic:
     end: str = "force"
 
     def __post_init__(self):
-        _checks.scalar("delta", self.delta, low=0.0)
+        object.__setattr__(self, "delta", _checks.scalar("delta", self.delta, low=0.0))
         _checks.choice("method", self.method, MODEL_METHODS)
         _checks.choice("end", self.end, _checks.ALLOWED_ENDS)
 
@@ -304,13 +319,19 @@ class Viscoelastic:
     def from_contact(cls, contact, T0: float, method: str = "exact", end: str = "force"):
         """The model of a monodisperse gas of ``contact``'s spheres at initial temperature
         ``T0`` [J]: δ = A κ^{2/5} (T0/m)^{1/10} with m the particle mass [kg]."""
+        from .contact import Contact
+
+        if not isinstance(contact, Contact):
+            raise ValueError("contact must be a granulargas.contact.Contact")
         T0 = _checks.scalar("T0", T0, low=0.0, low_open=True)
         if contact.radius1 != contact.radius2:
             raise ValueError(
                 "radius1 and radius2 must be equal: a viscoelastic gas model is monodisperse"
             )
         delta = contact.A * contact.kappa**0.4 * (T0 / contact.mass1) ** 0.1
-        return cls(float(delta), method=method, end=end)
+        return cls(
+            _checks.finite("delta", float(delta), "T0 or the contact", positive=False), method, end
+        )
 
     def beta(self, v_imp):
         """β = δ v_imp^{1/5} (v_imp in reduced units, >= 0)."""
