@@ -49,8 +49,10 @@ def epsilon_force_tau(beta: float) -> mp.mpf:
         return -mp.re(sol(t_end)[1])
 
 
-def epsilon_lambda(beta: float, end: str) -> mp.mpf:
-    """ε from the λ-parametrised system, mpmath's ODE solver; ``end`` 'force' or 'overlap'."""
+def epsilon_lambda(beta: float, end: str, lam_max: float = 48.0) -> mp.mpf:
+    """ε from the λ-parametrised system, mpmath's ODE solver; ``end`` 'force' or 'overlap'.
+    ``lam_max`` bounds the search for the end (strongly damped overlap collisions end late:
+    λ_end ≈ 700 at β = 10)."""
     with mp.workdps(DPS):
         b = mp.mpf(beta)
         sol = mp.odefun(lambda _l, y: [y[1], -2 * y[0] ** 2 * (y[0] ** 2 + b * y[1])], 0, [0, 1])
@@ -58,5 +60,5 @@ def epsilon_lambda(beta: float, end: str) -> mp.mpf:
             lam = _first_root(sol, lambda y: y[0] ** 2 + b * y[1], 12.0)
         else:
             # y = 0 at λ = 0 too: look for the return after the turning point (p < 0).
-            lam = _first_root(sol, lambda y: y[0] if y[1] < 0 else 1, 48.0, n=192)
+            lam = _first_root(sol, lambda y: y[0] if y[1] < 0 else 1, lam_max, n=192)
         return -sol(lam)[1]

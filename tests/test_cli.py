@@ -92,3 +92,21 @@ def test_reproduce_writes_report(tmp_path):
     data = json.loads((tmp_path / "restitution.json").read_text())
     row = data["table"][4]
     assert row["exact_force"] == R.epsilon(row["beta"], "exact", "force")
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["restitution", "--beta", ","], "at least one number"),
+        (["restitution", "--beta", "abc"], "comma-separated"),
+        (["restitution", "--beta", "1e6"], "beta"),
+        (["restitution", "--poisson", "0.3"], "--young"),
+        (["restitution", "--beta", "0.1", "--plot", "/nonexistent/dir/x.png"], "error"),
+        (["bench", "restitution", "--n", "1e30"], "integer"),
+        (["reproduce", "--out", "/proc/granulargas"], "error"),
+    ],
+)
+def test_cli_errors_are_messages_not_tracebacks(args, message):
+    out = run(*args)
+    assert out.returncode == 2, out
+    assert message in out.stderr and "Traceback" not in out.stderr

@@ -134,3 +134,12 @@ def test_fit_recovers_A_from_noisy_data():
     # one ε at a reference velocity is inverted exactly
     one = con.fit_A([0.5], [con.epsilon(0.5)])
     assert one.A == pytest.approx(con.A, rel=1e-11) and math.isnan(one.stderr)
+
+
+@pytest.mark.parametrize("end", ["force", "overlap"])
+@pytest.mark.parametrize("v", [0.01, 1.0, 20.0])
+def test_duration_against_direct_si_integration(end, v):
+    con = gg.Contact(gg.Material(**RUBBER_LIKE), 0.01)
+    direct = con.hertz_law().collide(v, end=end)
+    assert con.duration(v, end=end) == pytest.approx(direct["duration"], rel=1e-8)
+    assert con.max_compression(v, end=end) == pytest.approx(direct["max_compression"], rel=1e-8)

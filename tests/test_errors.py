@@ -103,3 +103,90 @@ def test_core_refuses_without_panicking():
             case()
     # n = 0 is not an error and must not divide by zero inside the core
     assert _core.bench_restitution("table", 0, "force", 1.0)[0] == 0
+
+
+@pytest.mark.parametrize("bad", ["1e7", True, None, [1.0], b"1"])
+def test_numbers_must_be_numbers(bad):
+    with pytest.raises(ValueError, match="young"):
+        gg.Material(**{**GOOD, "young": bad})
+    with pytest.raises(ValueError, match="radius1"):
+        gg.Contact(gg.Material(**GOOD), bad)
+    with pytest.raises(ValueError, match="delta"):
+        gg.Viscoelastic(bad)
+
+
+@pytest.mark.parametrize("bad", ["0.1", True, np.array([True]), np.array(["a"]), [0.1, "x"]])
+def test_arrays_must_be_real(bad):
+    with pytest.raises(ValueError, match="beta"):
+        R.epsilon(bad)
+
+
+def test_checked_values_are_stored_as_floats():
+    m = gg.Material(young=10**7, poisson=0.3, eta1=1, eta2=np.float32(1.0), density=1000)
+    assert all(type(getattr(m, k)) is float for k in ("young", "eta1", "eta2", "density"))
+    c = gg.Contact(m, 1)
+    assert type(c.radius1) is float and type(c.radius2) is float
+    assert type(gg.Viscoelastic(np.float64(0.1)).delta) is float
+
+
+def test_beta_range_is_enforced_for_every_method():
+    for method in R.METHODS:
+        for end in ("force", "overlap"):
+            assert 0.0 < R.epsilon(100.0, method if method != "series" else "pade", end) < 1.0
+            with pytest.raises(ValueError, match=r"beta.*\[0.*100"):
+                R.epsilon(100.5, method, end)
+    with pytest.raises(ValueError, match="beta"):
+        R.collision(1e6)
+    with pytest.raises(ValueError, match="beta"):
+        gg.Viscoelastic(100.0, end="overlap")(1e3)
+    con = gg.Contact(gg.Material(**GOOD), 0.01)
+    with pytest.raises(ValueError, match="beta"):
+        con.epsilon(1e300)
+
+
+def test_series_model_refuses_beyond_its_decreasing_branch():
+    m = gg.Viscoelastic(0.5, method="series")
+    assert m(1.0) < 1.0
+    with pytest.raises(ValueError, match=r"beta.*series"):
+        m(10.0)  # β = 0.79 > 5/(6 C1): the series would no longer decrease
+    assert R.SERIES_BETA_MAX == pytest.approx(5 / (6 * R.c1()), rel=1e-14)
+
+
+def test_unrepresentable_derived_quantities():
+    with pytest.raises(ValueError, match="A"):
+        gg.Material(young=1e7, poisson=1e-200, eta1=1.0, eta2=1.0, density=1.0)
+    with pytest.raises(ValueError, match="A"):
+        gg.Material(young=1e7, poisson=0.3, eta1=1e300, eta2=1e300, density=1.0)
+    with pytest.raises(ValueError, match="radius"):
+        gg.Contact(gg.Material(**GOOD), 1e-200)
+    with pytest.raises(ValueError, match="radius"):
+        gg.Contact(gg.Material(**GOOD), 1e200)
+    with pytest.raises(ValueError, match="contact"):
+        gg.Viscoelastic.from_contact(object(), 1.0)
+
+
+def test_coefficient_orders_are_integers():
+    for bad in (2.7, "a", -1, True):
+        with pytest.raises(ValueError, match="order"):
+            R.series_coefficients("overlap", bad)
+        with pytest.raises(ValueError, match="order"):
+            R.pade_series_coefficients(bad)
+
+
+def test_power_law_contact_validation():
+    from granulargas.contact import PowerLawContact
+
+    law = PowerLawContact(1.5, 1.0, 0.5)
+    for rtol in (math.nan, 0.0, 1.0):
+        with pytest.raises(ValueError, match="rtol"):
+            law.epsilon(1.0, rtol=rtol)
+    for v in (1e-300, 1e300, -1.0, 0.0):
+        with pytest.raises(ValueError, match="v_imp"):
+            law.epsilon(v)
+    with pytest.raises(ValueError, match="alpha"):
+        PowerLawContact(0.0, 1.0, 0.5)
+    overdamped = PowerLawContact(1.0, 1.0, 0.0, k=1.0, c=5.0)  # ζ = 2.5
+    with pytest.raises(RuntimeError, match="do not separate"):
+        overdamped.epsilon(1.0)
+    # with the force end it separates when k ξ + c ξ' = 0
+    assert 0.0 < overdamped.epsilon(1.0, end="force") < 0.1

@@ -50,38 +50,61 @@ def test_first_coefficients_of_the_exact_solution():
 
 def test_higher_coefficients_against_pade_and_paper():
     # The Padé approximant (an independent, published fit of the force end) expands to the
-    # same coefficients; the paper's C3, C4 do not (docs/errata.md).
+    # same coefficients to its printed digits; the paper's C3, C4 do not (docs/errata.md).
     h = R.series_coefficients("overlap", 4)
-    g = R.series_coefficients("force", 4)
-    p = R.pade_series_coefficients(8)
-    assert g[5] == pytest.approx(4 / 15, rel=1e-4)
-    assert p[5] == pytest.approx(4 / 15, rel=1e-4)
-    assert h[3] == pytest.approx(p[6], abs=2e-5)
-    assert h[4] == pytest.approx(p[8], abs=1e-4)
-    assert g[7] == pytest.approx(-0.4 * R.c1(), rel=2e-3)
+    p = R.pade_series_coefficients(9)
+    assert p[5] == pytest.approx(4 / 15, abs=3e-6)
+    assert h[3] == pytest.approx(p[6], abs=3e-6)
+    assert h[4] == pytest.approx(p[8], abs=5e-6)
+    assert p[7] == pytest.approx(-0.4 * R.c1(), abs=1e-5)
     assert abs(h[3] - (-0.483582)) > 0.03
     assert abs(h[4] - 0.285279) > 0.03
 
 
-@pytest.mark.parametrize("beta", [1e-4, 3e-4, 1e-3])
+def test_overlap_coefficients_are_stable():
+    # Independent of the fit interval: a Chebyshev fit of other degree on [0, 0.1] only.
+    h = R.series_coefficients("overlap", 4)
+    b = 0.05 * (1 + np.cos(np.pi * (np.arange(13) + 0.5) / 13))
+    poly = np.polynomial.Polynomial.fit(b, R.epsilon(b, "exact", "overlap"), 12).convert().coef
+    assert poly[3] == pytest.approx(h[3], abs=2e-6)
+    assert poly[4] == pytest.approx(h[4], abs=1e-4)
+
+
+@given(st.floats(1e-3, 0.1))
+def test_force_expansion_through_s9(beta):
+    # ε_force = Σ_{k≤9} g_k s^k + O(s^10): the structure derived from the tail integral
+    g = R.series_coefficients("force", 4)
+    assert len(g) == 10
+    s = math.sqrt(beta)
+    series = sum(gk * s**k for k, gk in enumerate(g))
+    assert abs(R.epsilon(beta, "exact", "force") - series) <= 0.5 * beta**5 + 2e-15
+
+
+H3 = R.series_coefficients("overlap", 3)[3]
+
+
+@given(st.floats(1e-3, 0.05))
 def test_series_minus_exact_vanishes_at_derived_orders(beta):
     series = R.epsilon(beta, "series")
-    h3 = R.series_coefficients("overlap", 3)[3]
-    # overlap end: analytic in β, difference −h3 β³ + O(β⁴)
+    # overlap end: analytic in β, series − exact = −h3 β³ + O(β⁴), |h4| + |h5| β < 0.5
     d_over = series - R.epsilon(beta, "exact", "overlap")
-    assert d_over / beta**3 == pytest.approx(-h3, abs=0.5 * beta + 1e-6 / beta**2)
-    # force end: difference −(4/15) β^{5/2} + O(β³)
+    assert abs(d_over + H3 * beta**3) <= 0.5 * beta**4 + 1e-15
+    # force end: series − exact = −(4/15) β^{5/2} + O(β³), the β³ coefficient being
+    # −h3 + (2/5) C1 β^{1/2} − h4 β < 0.7 for β ≤ 0.05
     d_force = series - R.epsilon(beta, "exact", "force")
-    assert d_force / beta**2.5 == pytest.approx(-4 / 15, abs=0.6 * beta**0.5 + 1e-6)
+    assert abs(d_force + 4 / 15 * beta**2.5) <= 0.7 * beta**3 + 1e-15
+    # the orders differ: (4/15) β^{5/2} > |h3| β³ for β < 0.26
+    assert abs(d_force) > abs(d_over)
 
 
 @given(st.floats(1e-4, 0.05))
 def test_force_overlap_difference_is_tail_integral(beta):
-    # ε_force − ε_overlap = (4/15) β^{5/2} ε^{3/2} (1 + O(β)): the attractive tail.
+    # ε_force − ε_overlap = (4/15) β^{5/2} ε^{3/2} (1 + O(β^{5/2})): the attractive tail.
     ef = R.epsilon(beta, "exact", "force")
     eo = R.epsilon(beta, "exact", "overlap")
     lead = 4 / 15 * beta**2.5 * ef**1.5
-    assert abs((ef - eo) - lead) <= 0.1 * beta * lead + 1e-15
+    # the correction is O(β^{5/2}), not O(β): the tail formula holds to that order
+    assert abs((ef - eo) - lead) <= 0.15 * beta**2.5 * lead + 1e-15
 
 
 @given(st.floats(0.0, 16.0), st.sampled_from(["exact", "table", "pade"]), st.sampled_from(ENDS))
@@ -171,7 +194,7 @@ def test_beta_from_epsilon_inverts(eps):
 def test_models():
     m = gg.Viscoelastic(0.1)
     v = np.array([0.0, 0.5, 2.0, 10.0])
-    assert np.allclose(m(v), R.epsilon(0.1 * v**0.2), atol=1e-13)
+    assert np.allclose(m(v), R.epsilon(0.1 * v**0.2), rtol=0, atol=2e-13)
     assert 1.0 - 1e-13 <= m(0.0) <= 1.0
     assert gg.Viscoelastic(0.1, method="series")(2.0) == R.epsilon(0.1 * 2**0.2, "series")
     assert gg.Viscoelastic(0.1, method="pade")(2.0) == R.epsilon(0.1 * 2**0.2, "pade")
