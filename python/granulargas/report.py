@@ -46,65 +46,41 @@ def restitution_table(beta=TABLE_BETA) -> list[dict]:
 
 
 def coefficient_rows() -> list[dict]:
-    """The expansion coefficients from the exact solution next to the paper and the Padé."""
+    """The expansion coefficients from the exact solution next to the Padé and the paper.
+
+    Columns: ``closed_form`` (where one is known), ``overlap`` (fit of the exact ε, powers of
+    β), ``force`` (powers of √β), ``pade`` (its expansion), ``paper`` (as printed, a string)."""
     h = restitution.series_coefficients("overlap", 4)
     g = restitution.series_coefficients("force", 4)
     p = restitution.pade_series_coefficients(9)
     c1, c2 = restitution.c1(), restitution.c2()
+    # (label, power of √β, closed form, printed in the paper)
+    terms = [
+        ("β (−C1)", 2, -c1, "−1.15344"),
+        ("β² (C2)", 4, c2, "(3/5) C1²"),
+        ("β^{5/2}", 5, 4 / 15, None),
+        ("β³ (C3)", 6, None, str(PAPER_C3)),
+        ("β^{7/2}", 7, -0.4 * c1, None),
+        ("β⁴ (C4)", 8, None, str(PAPER_C4)),
+        ("β^{9/2}", 9, 4 / 15 * (1.5 * c2 + 0.375 * c1**2), None),
+    ]
     return [
         {
-            "term": "β (−C1)",
-            "closed_form": -c1,
-            "overlap": h[1],
-            "force": g[2],
-            "pade": p[2],
-            "paper": -c1,
-        },
-        {
-            "term": "β² (C2)",
-            "closed_form": c2,
-            "overlap": h[2],
-            "force": g[4],
-            "pade": p[4],
-            "paper": c2,
-        },
-        {
-            "term": "β^{5/2}",
-            "closed_form": 4 / 15,
-            "overlap": 0.0,
-            "force": g[5],
-            "pade": p[5],
-            "paper": None,
-        },
-        {
-            "term": "β³ (C3)",
-            "closed_form": None,
-            "overlap": h[3],
-            "force": g[6],
-            "pade": p[6],
-            "paper": PAPER_C3,
-        },
-        {
-            "term": "β^{7/2}",
-            "closed_form": -0.4 * c1,
-            "overlap": 0.0,
-            "force": g[7],
-            "pade": p[7],
-            "paper": None,
-        },
-        {
-            "term": "β⁴ (C4)",
-            "closed_form": None,
-            "overlap": h[4],
-            "force": g[8],
-            "pade": p[8],
-            "paper": PAPER_C4,
-        },
+            "term": label,
+            "closed_form": closed,
+            "overlap": float(h[k // 2]) if k % 2 == 0 else 0.0,
+            "force": float(g[k]),
+            "pade": float(p[k]),
+            "paper": printed,
+        }
+        for label, k, closed, printed in terms
     ]
 
 
 def _fmt(x) -> str:
-    return "—" if x is None else f"{x:.6f}"
+    if x is None:
+        return "—"
+    return x if isinstance(x, str) else f"{x:.8f}"
 
 
 def reproduce(out="reproduction") -> Path:

@@ -156,7 +156,7 @@ def series_coefficients(end: str = "overlap", order: int = 4) -> np.ndarray:
     ``end="force"``: half-integer powers appear; returns ``g[0..n]`` with ε = Σ_k g[k] s^k,
     s = √β, n = min(2 order + 1, 9). The force vanishes at x = β ε (y² = β ε), before the
     overlap does, and the attractive tail the overlap end integrates beyond that point gives
-    ε_force − ε_overlap = (4/15) β^{5/2} ε^{3/2} (1 + O(β^{5/2})) (``docs/errata.md``, E3;
+    ε_force − ε_overlap = (4/15) β^{5/2} ε^{3/2} (1 + O(β^{5/2})) (``docs/errata.md``, N1;
     checked numerically in the tests). Hence, through s^9, g[2k] = h[k] and
     g[5] = 4/15, g[7] = (2/5) h1 = −(2/5) C1, g[9] = (4/15)((3/2) h2 + (3/8) h1²)
     (the expansion of (4/15) ε^{3/2}); s^10 would need the O(β^{5/2}) correction.
