@@ -5,6 +5,7 @@ import subprocess
 import sys
 
 import pytest
+
 from granulargas import cli
 from granulargas import restitution as R
 

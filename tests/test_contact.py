@@ -2,13 +2,14 @@
 
 import math
 
-import granulargas as gg
 import numpy as np
 import pytest
-from granulargas import contact as C
-from granulargas import restitution as R
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
+import granulargas as gg
+from granulargas import contact as C
+from granulargas import restitution as R
 
 STEEL_LIKE = dict(young=2e11, poisson=0.29, eta1=2e2, eta2=1e2, density=7.8e3)
 RUBBER_LIKE = dict(young=1e7, poisson=0.45, eta1=5e2, eta2=1e3, density=1.1e3)

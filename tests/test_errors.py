@@ -3,9 +3,10 @@ reaches Python."""
 
 import math
 
-import granulargas as gg
 import numpy as np
 import pytest
+
+import granulargas as gg
 from granulargas import _core
 from granulargas import restitution as R
 

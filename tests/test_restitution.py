@@ -2,14 +2,15 @@
 
 import math
 
-import granulargas as gg
 import numpy as np
 import pytest
-from granulargas import _core
-from granulargas import restitution as R
 from hypothesis import given
 from hypothesis import strategies as st
 from scipy import integrate
+
+import granulargas as gg
+from granulargas import _core
+from granulargas import restitution as R
 
 ENDS = ("force", "overlap")
 

@@ -4,8 +4,9 @@ Small in CI; ``GG_FULL=1`` adds the slow small-β cases of the τ route and more
 
 import mpmath_reference as ref
 import pytest
-from granulargas import restitution as R
 from tests_support import FULL
+
+from granulargas import restitution as R
 
 pytestmark = pytest.mark.validation
 

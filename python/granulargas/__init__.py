@@ -3,11 +3,14 @@
 Built from Brilliantov & Pöschel, "Granular Gases with Impact-velocity Dependent Restitution
 Coefficient", Lecture Notes in Physics 564 (2000). Modules: :mod:`~granulargas.restitution`
 (ε(β) and restitution models), :mod:`~granulargas.contact` (materials and contacts in SI),
-:mod:`~granulargas.io` (provenance), :mod:`~granulargas.report` (the reproduction),
+:mod:`~granulargas.sonine`, :mod:`~granulargas.moments` (the collision integral),
+:mod:`~granulargas.constants`, :mod:`~granulargas.kinetics` (u(t), a2(t)),
+:mod:`~granulargas.diffusion` (self-diffusion), :mod:`~granulargas.io` (provenance),
+:mod:`~granulargas.report` (the reproduction),
 :mod:`~granulargas.cli` (the ``granulargas`` command).
 """
 
-from . import contact, io, restitution
+from . import constants, contact, diffusion, io, kinetics, moments, restitution, sonine
 from .contact import Contact, Material
 from .io import version as _version
 from .restitution import Constant, Viscoelastic
@@ -20,7 +23,12 @@ __all__ = [
     "Material",
     "Viscoelastic",
     "__version__",
+    "constants",
     "contact",
+    "diffusion",
     "io",
+    "kinetics",
+    "moments",
     "restitution",
+    "sonine",
 ]

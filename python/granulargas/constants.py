@@ -1,0 +1,59 @@
+"""Constants of the kinetic theory, each from its closed form (paper, sections 2–4).
+
+Reduced units: m = 1, T0 = 1, time in units of the initial mean collision time τ_c(0);
+δ = A κ^{2/5} T0^{1/10}, δ'(t) = δ (2u)^{1/10}.
+
+* C1 = Γ(3/5) √π / (2^{1/5} 5^{2/5} Γ(21/10)), C2 = (3/5) C1² (eq. ``C1C2``; derived in
+  :func:`granulargas.restitution.c1`).
+* ω0 = 2 √(2π) 2^{1/10} Γ(21/10) C1 and ω1 = √(2π) 2^{1/5} Γ(16/5) C1²: the first- and
+  second-order coefficients of μ2 = ω0 δ' − ω1 δ'² + … for a Maxwellian. With
+  ε = 1 − C1 δ' g^{1/5} + C2 δ'² g^{2/5} and μ2 = (π^{-1}) ... the g-integrals are
+  ∫ g^{3+k/5} e^{−g²/2} dg = 2^{1+k/10} Γ(2 + k/10), which is where Γ(21/10) and Γ(16/5)
+  = Γ(2 + 6/5)… come from (see :mod:`granulargas.moments`, where the tables are computed and
+  these values come out as A10 and −A20).
+* q0 = 2^{1/5} Γ(21/10) C1 / 8 = 5^{-2/5} √π Γ(3/5)/8: τ0^{-1} = (16/5) q0 δ τ_c(0)^{-1}
+  follows from u̇ = −(2/3)(8π)^{-1/2} u^{3/2} μ2 with μ2 = ω0 δ (2u)^{1/10}, i.e.
+  (5/3) τ0^{-1} = (2/3)(8π)^{-1/2} 2^{1/10} ω0 δ.
+* q1 = 2^{1/10} ω1/ω0: the ratio of the δ² and δ terms of u̇.
+* h = 2^{1/10} (B10 − 5 A10) / (4 √(2π)) = (3/10) Γ(21/10) 2^{1/5} C1: the quasi-steady
+  a2 = −h δ of the first stage, from 0 = (4/3) μ2 (1 + a2) − (4/15) μ4 to first order
+  (μ2 ≈ A10 δ', μ4 ≈ B01 a2 + B10 δ', B01 = 4√(2π)). The paper prints the denominator as
+  16π (``docs/errata.md``).
+* b = √(π/2) (16 q0/5)^{-1}: the tail exponent f̃ ~ exp[−(b/δ) c (1 + t/τ0)^{1/6}].
+* u1 prefactor (12/25) h + 2 q1 of u1(t) = (...)(t/τ0)^{-11/6}; D(t) prefactor
+  4 q0 + q1 + (21/400) h of eq. ``Diffinal``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import sympy as sp
+
+from .restitution import c1 as _c1
+
+#: C1 as a sympy expression (exact).
+C1_SYMBOLIC = (
+    sp.gamma(sp.Rational(3, 5))
+    * sp.sqrt(sp.pi)
+    / (2 ** sp.Rational(1, 5) * 5 ** sp.Rational(2, 5) * sp.gamma(sp.Rational(21, 10)))
+)
+
+C1 = _c1()
+C2 = 0.6 * C1**2
+OMEGA0 = 2.0 * math.sqrt(2.0 * math.pi) * 2.0**0.1 * math.gamma(2.1) * C1
+OMEGA1 = math.sqrt(2.0 * math.pi) * 2.0**0.2 * math.gamma(3.2) * C1**2
+Q0 = 2.0**0.2 * math.gamma(2.1) * C1 / 8.0
+Q1 = 2.0**0.1 * OMEGA1 / OMEGA0
+H = 0.3 * math.gamma(2.1) * 2.0**0.2 * C1
+B_TAIL = math.sqrt(math.pi / 2.0) / (16.0 * Q0 / 5.0)
+U1_PREFACTOR = 12.0 / 25.0 * H + 2.0 * Q1
+D_PREFACTOR_PAPER = 4.0 * Q0 + Q1 + 21.0 / 400.0 * H
+
+#: Symbolic versions (sympy) of ω0, ω1.
+OMEGA0_SYMBOLIC = (
+    2 * sp.sqrt(2 * sp.pi) * 2 ** sp.Rational(1, 10) * sp.gamma(sp.Rational(21, 10)) * C1_SYMBOLIC
+)
+OMEGA1_SYMBOLIC = (
+    sp.sqrt(2 * sp.pi) * 2 ** sp.Rational(1, 5) * sp.gamma(sp.Rational(16, 5)) * C1_SYMBOLIC**2
+)

@@ -1,0 +1,91 @@
+"""Self-diffusion in the homogeneous cooling state (paper, section 4).
+
+Units: time in τ_c(0), D in units of D0 = T0 τ_E(0) (the initial Enskog value,
+D0^{-1} = (8/3) √π n g2 σ² T0^{-1/2}), ⟨Δr²⟩ in units of D0 τ_c(0); τ_E(t) = (3/2) τ_c(t) and
+τ_c(t) = τ_c(0) u^{-1/2}.
+
+* τ_v^{-1} = τ_E^{-1} [1 + (3/16) a2 − 4 q0 δ u^{1/10}] (eq. ``tauva``; first order in a2 and
+  δ); :func:`granulargas.moments.tau_v_ratio` computes τ_E/τ_v from the collision integral
+  itself, for any restitution model (the tests check the first-order form against it).
+* D(t) = T(t) τ_v(t) (eq. ``Difviatau``), ⟨Δr²(t)⟩ = 6 ∫_0^t D dt' (eq. ``Dgengen``).
+* Long times, t ≫ τ0: D/D0 ≈ (t/τ0)^{-5/6} + δ K_D (t/τ0)^{-1}. Expanding u = u0 + δ u1,
+  a2 = −h δ (t/τ0)^{-1/6}, u^{1/10} ≈ (t/τ0)^{-1/6} in D/D0 = u^{1/2}/[1 + (3/16) a2 − 4 q0 δ
+  u^{1/10}] gives K_D = 4 q0 + q1 + (6/25 + 3/16) h = 4 q0 + q1 + (171/400) h; the paper prints
+  (21/400) h, i.e. 6/25 − 3/16, the sign of the a2 term reversed (``docs/errata.md``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.integrate import cumulative_simpson
+
+from . import _checks, constants, kinetics
+
+#: K_D of D/D0 ≈ (t/τ0)^{-5/6} + δ K_D (t/τ0)^{-1} from our expansion.
+K_D = 4.0 * constants.Q0 + constants.Q1 + 171.0 / 400.0 * constants.H
+
+
+def tau_v(u, a2, delta):
+    """τ_v in units of τ_c(0): (3/2) u^{-1/2} / [1 + (3/16) a2 − 4 q0 δ u^{1/10}]."""
+    u = _checks.array("u", u, min_value=0.0)
+    a2 = _checks.array("a2", a2, min_value=None)
+    d = _checks.scalar("delta", delta, low=0.0)
+    return 1.5 / np.sqrt(u) / (1.0 + 3.0 / 16.0 * a2 - 4.0 * constants.Q0 * d * u**0.1)
+
+
+def diffusion_coefficient(solution: kinetics.KineticSolution):
+    """D(t)/D0 = u τ_v / τ_E(0) along a kinetic solution (viscoelastic models)."""
+    if not isinstance(solution, kinetics.KineticSolution):
+        raise ValueError("solution must be a granulargas.kinetics.KineticSolution")
+    if solution.model == "constant":
+        return np.sqrt(solution.u) * 2.0 / (1.0 + solution.epsilon)
+    return solution.u * tau_v(solution.u, solution.a2, solution.delta) / 1.5
+
+
+def msd(solution: kinetics.KineticSolution, n_grid: int = 20001):
+    """⟨Δr²(t)⟩ = 6 ∫_0^t D dt' in units of D0 τ_c(0), at the solution's times. D is
+    integrated by Simpson's rule in s = ln(1 + t) on a fine grid from a solution re-solved
+    there (same model and parameters)."""
+    if not isinstance(solution, kinetics.KineticSolution):
+        raise ValueError("solution must be a granulargas.kinetics.KineticSolution")
+    # the requested times are grid points, so nothing is interpolated
+    s = np.union1d(np.linspace(0.0, np.log1p(solution.t[-1]), n_grid), np.log1p(solution.t))
+    fine = kinetics.solve(
+        solution.delta,
+        np.expm1(s),
+        solution.model,
+        epsilon=solution.epsilon,
+        end=solution.end,
+        u0=solution.attrs.get("u0", 1.0),
+        a2_0=solution.attrs.get("a2_0", 0.0),
+    )
+    d = diffusion_coefficient(fine)
+    integral = 6.0 * cumulative_simpson(d * np.exp(s), x=s, initial=0.0)
+    return integral[np.searchsorted(s, np.log1p(solution.t))]
+
+
+def D_long_time(t, delta, prefactor: float = K_D):
+    """D/D0 ≈ (t/τ0)^{-5/6} + δ K_D (t/τ0)^{-1} for t ≫ τ0 (eq. ``Diffinal`` with our K_D;
+    pass ``prefactor=constants.D_PREFACTOR_PAPER`` for the printed one)."""
+    times = kinetics._times(t)
+    x = times / kinetics.tau0(delta)
+    d = _checks.scalar("delta", delta, low=0.0, low_open=True)
+    return x ** (-5.0 / 6.0) + d * prefactor / x
+
+
+def msd_constant(t, epsilon):
+    """⟨Δr²⟩ for constant ε with a Maxwellian (paper): D/D0 = u^{1/2} · 2/(1 + ε),
+    u^{1/2} = 1/(1 + γ0 t), so ⟨Δr²⟩ = 6 · 2/(1 + ε) · ln(1 + γ0 t)/γ0 ∝ log t."""
+    times = kinetics._times(t)
+    eps = _checks.scalar("epsilon", epsilon, low=0.0, high=1.0, low_open=True)
+    gamma0 = (1.0 - eps * eps) / 6.0
+    if gamma0 == 0.0:
+        return 6.0 * times
+    return 12.0 / (1.0 + eps) * np.log1p(gamma0 * times) / gamma0
+
+
+def tau_v_constant(u, epsilon):
+    """τ_v = 2 τ_E/(1 + ε) (eq. ``tEt``), in units of τ_c(0): 3 u^{-1/2}/(1 + ε)."""
+    u = _checks.array("u", u, min_value=0.0)
+    eps = _checks.scalar("epsilon", epsilon, low=0.0, high=1.0, low_open=True)
+    return 3.0 / np.sqrt(u) / (1.0 + eps)

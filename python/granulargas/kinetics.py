@@ -1,0 +1,411 @@
+"""Kinetic theory of the homogeneous cooling state (paper, section 3).
+
+Units: time in the initial mean collision time τ_c(0), temperature u = T/T0, m = 1, velocities
+in (T0/m)^{1/2}; δ = A κ^{2/5} T0^{1/10}, δ'(t) = δ (2u)^{1/10}.
+
+Equations (eqs. ``dTdt``, ``eqa2`` with B = (8π)^{-1/2} τ_c(0)^{-1} u^{1/2}):
+
+    u̇  = −(2/3) (8π)^{-1/2} u^{3/2} μ2(δ', a2)
+    ȧ2 = (8π)^{-1/2} u^{1/2} [(4/3) μ2 (1 + a2) − (4/15) μ4]
+
+with μ2, μ4 from :mod:`granulargas.moments`:
+
+* ``model="paper"``: the second-order tables A_kn, B_kn (as computed, i.e. with the paper's
+  misprints corrected); this reproduces eqs. ``genseteq1``, ``genseteq2``;
+* ``model="full"``: μ2, μ4 of the truncated Sonine distribution with the exact ε(v) of a
+  :class:`~granulargas.restitution.Viscoelastic` model, not expanded in δ';
+* ``model="constant"``: constant ``epsilon``.
+
+Besides, 𝒩(t), the collisions per particle, is integrated along: d𝒩/dt = u^{1/2} R(a2), with
+R the collision-frequency ratio of the Sonine distribution (:func:`moments.frequency_ratio`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from functools import cache
+
+import numpy as np
+from numpy.polynomial import chebyshev
+from scipy import special
+from scipy.integrate import cumulative_simpson, solve_ivp
+
+from . import _checks, constants, io, moments
+from . import restitution as _restitution
+from .moments import haff_a2, moment_coefficients
+
+#: (8π)^{-1/2}: B(t) = (8π)^{-1/2} τ_c(0)^{-1} u^{1/2}.
+_B0 = 1.0 / math.sqrt(8.0 * math.pi)
+
+MODELS = ("paper", "full", "constant")
+
+
+def tau0(delta) -> float:
+    """τ0 = [(16/5) q0 δ]^{-1} in units of τ_c(0) (eq. ``tau0``)."""
+    delta = _checks.scalar("delta", delta, low=0.0, low_open=True)
+    return 1.0 / (16.0 / 5.0 * constants.Q0 * delta)
+
+
+def _times(t) -> np.ndarray:
+    arr = np.atleast_1d(_checks.array("t", t, ndim=None))
+    if arr.ndim != 1 or arr.size == 0:
+        raise ValueError(f"t must be a non-empty 1-D array of times, got shape {arr.shape}")
+    if arr.size > 1 and np.any(np.diff(arr) <= 0):
+        raise ValueError("t must be strictly increasing")
+    return arr
+
+
+# ---------------------------------------------------------------------------------------------
+# μ2, μ4 for the three models
+# ---------------------------------------------------------------------------------------------
+
+
+@cache
+def _paper_tables() -> tuple[np.ndarray, np.ndarray]:
+    a, b = moment_coefficients()
+    ta = np.array([[a[(k, n)] for n in range(3)] for k in range(3)])
+    tb = np.array([[b[(k, n)] for n in range(3)] for k in range(3)])
+    return ta, tb
+
+
+def _mu_paper(dp: float, a2: float) -> tuple[float, float]:
+    ta, tb = _paper_tables()
+    dk = np.array([1.0, dp, dp * dp])
+    an = np.array([1.0, a2, a2 * a2])
+    return float(dk @ ta @ an), float(dk @ tb @ an)
+
+
+class _FullMoments:
+    """μ2, μ4 with the exact ε: Σ κ a2^n I_jm(δ') with I_jm(δ') tabulated once per run as a
+    Chebyshev interpolant in √δ' on [0, √δ'_max] (the force end makes I non-smooth in δ'
+    itself: ε contains β^{5/2})."""
+
+    DEGREE = 28
+
+    def __init__(self, delta: float, end: str, dp_max: float):
+        self.model = _restitution.Viscoelastic(delta, method="exact", end=end)
+        self.s_max = math.sqrt(dp_max)
+        n = self.DEGREE + 1
+        tnodes = np.cos(np.pi * (np.arange(n) + 0.5) / n)
+        s = 0.5 * self.s_max * (tnodes + 1.0)
+        self.keys = {p: moments._kernel_float(p) for p in (2, 4)}
+        pairs = sorted(
+            {(j, m) for p in (2, 4) for j, m in zip(self.keys[p][1], self.keys[p][2], strict=True)}
+        )
+        values = np.empty((len(pairs), n))
+        for i, dp in enumerate(s * s):
+            beta_model = _restitution.Viscoelastic(float(dp), method="exact", end=end)
+            ints = moments.g_integrals(lambda g, mdl=beta_model: mdl(g), 4)
+            ints.update(moments.g_integrals(lambda g, mdl=beta_model: mdl(g), 2))
+            values[:, i] = [ints[pq] for pq in pairs]
+        self.index = {pq: i for i, pq in enumerate(pairs)}
+        self.coef = chebyshev.chebfit(tnodes, values.T, self.DEGREE).T
+
+    def integrals(self, dp: float) -> np.ndarray:
+        t = 2.0 * math.sqrt(max(dp, 0.0)) / self.s_max - 1.0
+        return chebyshev.chebval(t, self.coef.T)
+
+    def __call__(self, dp: float, a2: float) -> tuple[float, float]:
+        ints = self.integrals(dp)
+        out = []
+        for p in (2, 4):
+            n, j, m, c = self.keys[p]
+            vals = np.array([ints[self.index[(jj, mm)]] for jj, mm in zip(j, m, strict=True)])
+            out.append(float(np.sum(c * a2**n * vals)))
+        return out[0], out[1]
+
+
+def _mu_constant_factory(epsilon: float):
+    c2 = moments.mu_constant_polynomial(2, epsilon)
+    c4 = moments.mu_constant_polynomial(4, epsilon)
+
+    def mu(_dp: float, a2: float) -> tuple[float, float]:
+        return (
+            float(c2[0] + c2[1] * a2 + c2[2] * a2 * a2),
+            float(c4[0] + c4[1] * a2 + c4[2] * a2 * a2),
+        )
+
+    return mu
+
+
+# ---------------------------------------------------------------------------------------------
+# the solver
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass
+class KineticSolution:
+    """Solution of the kinetic equations.
+
+    Arrays (float64, shape (len(t),)): ``t`` [τ_c(0)], ``u`` = T/T0, ``a2``,
+    ``collisions_per_particle`` 𝒩(t), ``mu2``, ``mu4``. Scalars: ``delta``, ``epsilon``
+    (constant model), ``model``, ``end``.
+    """
+
+    t: np.ndarray
+    u: np.ndarray
+    a2: np.ndarray
+    collisions_per_particle: np.ndarray
+    mu2: np.ndarray
+    mu4: np.ndarray
+    delta: float | None
+    model: str
+    epsilon: float | None = None
+    end: str = "force"
+    attrs: dict = field(default_factory=dict)
+
+    def to_dataset(self):
+        """The solution as an ``xarray.Dataset`` on coordinate ``t``, with parameters and
+        provenance in its attributes."""
+        import xarray as xr
+
+        data = {
+            "u": ("t", self.u, {"long_name": "reduced temperature T/T0"}),
+            "a2": ("t", self.a2, {"long_name": "second Sonine coefficient"}),
+            "collisions_per_particle": ("t", self.collisions_per_particle),
+            "mu2": ("t", self.mu2),
+            "mu4": ("t", self.mu4),
+        }
+        attrs = {
+            "model": self.model,
+            "end": self.end,
+            **({"delta": self.delta} if self.delta is not None else {}),
+            **({"epsilon": self.epsilon} if self.epsilon is not None else {}),
+            **self.attrs,
+            **io.provenance(),
+        }
+        return xr.Dataset(data, coords={"t": ("t", self.t, {"units": "tau_c(0)"})}, attrs=attrs)
+
+
+def solve(
+    delta=None,
+    t=None,
+    model: str = "paper",
+    *,
+    epsilon=None,
+    end: str = "force",
+    u0: float = 1.0,
+    a2_0: float = 0.0,
+    rtol: float = 1e-12,
+) -> KineticSolution:
+    """Solve the coupled equations for u(t) and a2(t) (eqs. ``genseteq1``, ``genseteq2``).
+
+    Parameters
+    ----------
+    delta : float
+        Dissipative parameter δ >= 0 (models "paper", "full"; ignored for "constant").
+    t : array_like, shape (n,)
+        Output times in units of τ_c(0), >= 0 and strictly increasing.
+    model : {"paper", "full", "constant"}
+    epsilon : float
+        Constant restitution coefficient in (0, 1] (model "constant").
+    end : {"force", "overlap"}
+        End condition of the exact collision (model "full").
+    u0, a2_0 : float
+        Initial values u(0) > 0 and a2(0).
+
+    The equations are integrated in s = ln(1 + t) (DOP853, rtol 1e-12) with y = (ln u, a2, 𝒩).
+    """
+    _checks.choice("model", model, MODELS)
+    times = _times(t)
+    u0 = _checks.scalar("u0", u0, low=0.0, low_open=True)
+    a2_0 = _checks.scalar("a2_0", a2_0, low=-1.0, high=1.0)
+    rtol = _checks.scalar("rtol", rtol, low=1e-14, high=1e-3)
+    if model == "constant":
+        if epsilon is None:
+            raise ValueError("epsilon must be given for model='constant'")
+        epsilon = _checks.scalar("epsilon", epsilon, low=0.0, high=1.0, low_open=True)
+        mu = _mu_constant_factory(epsilon)
+        delta_value = 0.0
+    else:
+        if delta is None:
+            raise ValueError(f"delta must be given for model={model!r}")
+        delta_value = _checks.scalar("delta", delta, low=0.0, high=1.0)
+        _checks.choice("end", end, _checks.ALLOWED_ENDS)
+        if model == "paper":
+            mu = _mu_paper
+        else:
+            # δ' only decreases as the gas cools; cover u up to 1.5 u0 for heated starts
+            dp_max = max(delta_value * (2.0 * 1.5 * u0) ** 0.1, 1e-12)
+            mu = _FullMoments(delta_value, end, dp_max)
+
+    def rhs(s, y):
+        log_u, a2, _ = y
+        u = math.exp(log_u)
+        dp = delta_value * (2.0 * u) ** 0.1
+        m2, m4 = mu(dp, a2)
+        b = _B0 * math.sqrt(u)
+        dt_ds = math.exp(s)  # t = e^s − 1
+        return [
+            -2.0 / 3.0 * b * m2 * dt_ds,
+            b * (4.0 / 3.0 * m2 * (1.0 + a2) - 4.0 / 15.0 * m4) * dt_ds,
+            math.sqrt(u) * moments.frequency_ratio(a2) * dt_ds,
+        ]
+
+    s_eval = np.log1p(times)
+    sol = solve_ivp(
+        rhs,
+        (0.0, float(s_eval[-1]) if s_eval[-1] > 0 else 1e-300),
+        [math.log(u0), a2_0, 0.0],
+        method="BDF",
+        t_eval=s_eval,
+        rtol=rtol,
+        atol=[rtol, 1e-14, rtol],
+    )
+    if not sol.success:
+        raise RuntimeError(f"the kinetic equations could not be integrated: {sol.message}")
+    u = np.exp(sol.y[0])
+    a2 = sol.y[1]
+    dp = delta_value * (2.0 * u) ** 0.1
+    m2m4 = np.array([mu(d, a) for d, a in zip(dp, a2, strict=True)])
+    return KineticSolution(
+        t=times,
+        u=u,
+        a2=a2,
+        collisions_per_particle=sol.y[2],
+        mu2=m2m4[:, 0],
+        mu4=m2m4[:, 1],
+        delta=None if model == "constant" else delta_value,
+        model=model,
+        epsilon=epsilon if model == "constant" else None,
+        end=end,
+        attrs={"u0": u0, "a2_0": a2_0, "rtol": rtol},
+    )
+
+
+# ---------------------------------------------------------------------------------------------
+# analytic forms
+# ---------------------------------------------------------------------------------------------
+
+
+def u_zero_order(t, delta):
+    """u0(t) = (1 + t/τ0)^{-5/3} (eq. ``T(t)del1``)."""
+    times = _times(t)
+    return (1.0 + times / tau0(delta)) ** (-5.0 / 3.0)
+
+
+def u1_long_time(t, delta):
+    """The paper's long-time first-order correction u1 = ((12/25) h + 2 q1)(t/τ0)^{-11/6}
+    (eq. ``u1asympsol``), for t ≫ τ0. u ≈ u0 + δ u1."""
+    times = _times(t)
+    return constants.U1_PREFACTOR * (times / tau0(delta)) ** (-11.0 / 6.0)
+
+
+def _scaled_expi(x: np.ndarray) -> np.ndarray:
+    """e^{−x} Ei(x) for x > 0 without overflow: scipy's Ei below 40, the asymptotic series
+    Σ_{k<40} k!/x^{k+1} above (its error ≈ 40!/40^41 e^{...} is below 1e-17 relative)."""
+    x = np.asarray(x, dtype=float)
+    out = np.empty_like(x)
+    small = x < 40.0
+    out[small] = np.exp(-x[small]) * special.expi(x[small])
+    xs = x[~small]
+    term = 1.0 / xs
+    total = term.copy()
+    for k in range(1, 40):
+        term = term * k / xs
+        total += term
+    out[~small] = total
+    return out
+
+
+def a2_linear(t, delta):
+    """a2(t) = δ a21(t) = −(12/5) w^{-1} [Li(w) − Li(w(0))] (eq. ``a21gensolLi``), with
+    w = exp(z), z = (q0 δ)^{-1}(1 + t/τ0)^{1/6}, Li(e^z) = Ei(z). Evaluated as
+    −(12/5)[G(z) − e^{−(z − z0)} G(z0)], G(x) = e^{−x} Ei(x), which does not overflow for any
+    δ > 0 (w itself overflows double precision for δ below about 0.008)."""
+    times = _times(t)
+    d = _checks.scalar("delta", delta, low=0.0, low_open=True)
+    z0 = 1.0 / (constants.Q0 * d)
+    z = z0 * (1.0 + times / tau0(d)) ** (1.0 / 6.0)
+    g0 = _scaled_expi(np.array([z0]))[0]
+    return -12.0 / 5.0 * (_scaled_expi(z) - np.exp(-(z - z0)) * g0)
+
+
+def a2_short_time(t, delta):
+    """a2 ≈ −h δ (1 − exp(−4t/(5 τ_E(0)))), τ_E = (3/2) τ_c (eq. ``a21tsmallsol``), t ≪ τ0."""
+    times = _times(t)
+    d = _checks.scalar("delta", delta, low=0.0)
+    return -constants.H * d * (1.0 - np.exp(-4.0 * times / (5.0 * 1.5)))
+
+
+def a2_long_time(t, delta):
+    """a2 ≈ −h δ (t/τ0)^{-1/6} (eq. ``a21tlargesol``), t ≫ τ0."""
+    times = _times(t)
+    d = _checks.scalar("delta", delta, low=0.0, low_open=True)
+    return -constants.H * d * (times / tau0(d)) ** (-1.0 / 6.0)
+
+
+def u_first_order(t, delta, n_grid: int = 20001):
+    """u0 + δ u1 uniform in t: u1 solves the first-order equation
+    du1/dθ = −(8/3) u0^{3/5} u1 − (2/5) u0^{8/5} a21 + (5/3) q1 u0^{17/10} (θ = t/τ0), i.e.
+    u1(θ) = (1+θ)^{-8/3} [−(2/5) ∫_0^θ a21 dθ' + 2 q1 ((1+θ)^{5/6} − 1)],
+    with a21 = :func:`a2_linear`/δ; for θ ≫ 1 it tends to the paper's u1 (eq. ``u1asympsol``).
+    The integral of a21 is done by Simpson's rule on a grid uniform in ln(1 + θ)."""
+    times = _times(t)
+    d = _checks.scalar("delta", delta, low=0.0, low_open=True)
+    tau = tau0(d)
+    theta = times / tau
+    s_max = math.log1p(theta[-1]) if theta[-1] > 0 else 1e-12
+    s = np.linspace(0.0, s_max, n_grid)
+    th = np.expm1(s)
+    a21 = a2_linear(th * tau, d) / d
+    integral = cumulative_simpson(a21 * (1.0 + th), x=s, initial=0.0)
+    int_at = np.interp(np.log1p(theta), s, integral)
+    u1 = (1.0 + theta) ** (-8.0 / 3.0) * (
+        -0.4 * int_at + 2.0 * constants.Q1 * ((1.0 + theta) ** (5.0 / 6.0) - 1.0)
+    )
+    return (1.0 + theta) ** (-5.0 / 3.0) + d * u1
+
+
+def tail_exponent(t, delta):
+    """The high-velocity tail f̃(c, t) ~ exp[−(b/δ) c (1 + t/τ0)^{1/6}] (eq. ``veldiscgg1``):
+    returns the rate (b/δ)(1 + t/τ0)^{1/6} multiplying c, for t ≫ τ_c(0)."""
+    times = _times(t)
+    d = _checks.scalar("delta", delta, low=0.0, low_open=True)
+    return constants.B_TAIL / d * (1.0 + times / tau0(d)) ** (1.0 / 6.0)
+
+
+def collisions_zero_order(t, delta):
+    """𝒩(t) = ∫ τ_c(t)^{-1} dt = 6 τ0 [(1 + t/τ0)^{1/6} − 1] for u = u0 (∝ t^{1/6})."""
+    times = _times(t)
+    tau = tau0(delta)
+    return 6.0 * tau * ((1.0 + times / tau) ** (1.0 / 6.0) - 1.0)
+
+
+def temperature_time(u):
+    """The temperature-based time 𝒯 = T0/T(t) = 1/u."""
+    return 1.0 / _checks.array("u", u, min_value=0.0)
+
+
+# constant ε ------------------------------------------------------------------------------------
+
+
+def haff_u(t, epsilon, a2: float | None = None):
+    """Haff's law u = (1 + γ0 t)^{-2}, γ0 = (1 − ε²)/6 (1 + 3a2/16 + 9a2²/1024) in units of
+    τ_c(0) (with a2 = 0 the paper's γ0; ``a2=None`` uses the first-Sonine value)."""
+    times = _times(t)
+    eps = _checks.scalar("epsilon", epsilon, low=0.0, high=1.0, low_open=True)
+    a = haff_a2(eps) if a2 is None else _checks.scalar("a2", a2)
+    gamma0 = moments.mu_constant(2, eps, a) / (2.0 * math.sqrt(2.0 * math.pi)) / 3.0
+    return (1.0 + gamma0 * times) ** -2.0
+
+
+__all__ = [  # noqa: RUF022
+    "KineticSolution",
+    "MODELS",
+    "a2_linear",
+    "a2_long_time",
+    "a2_short_time",
+    "collisions_zero_order",
+    "haff_a2",
+    "haff_u",
+    "moment_coefficients",
+    "solve",
+    "tail_exponent",
+    "tau0",
+    "temperature_time",
+    "u1_long_time",
+    "u_first_order",
+    "u_zero_order",
+]
