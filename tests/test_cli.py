@@ -16,7 +16,7 @@ def run(*args):
     )
 
 
-@pytest.mark.parametrize("args", [[], ["restitution"], ["bench"], ["reproduce"]])
+@pytest.mark.parametrize("args", [[], ["restitution"], ["bench"], ["reproduce"], ["kinetics"]])
 def test_help_everywhere(args):
     out = run(*args, "--help")
     assert out.returncode == 0 and "usage:" in out.stdout
@@ -83,6 +83,10 @@ def test_reproduce_writes_report(tmp_path):
         "restitution.png",
         "restitution.pdf",
         "scaling.png",
+        "fig_a2.png",
+        "fig_u.pdf",
+        "fig_a2_large_delta.png",
+        "fig_a2_stages.png",
         "restitution_table.csv",
         "restitution.json",
         "report.md",
@@ -90,6 +94,7 @@ def test_reproduce_writes_report(tmp_path):
         assert (tmp_path / name).stat().st_size > 100, name
     report = (tmp_path / "report.md").read_text()
     assert "| β³ (C3) |" in report and "-0.483582" in report
+    assert "| B12 | -567/12500 | 567/12500 | **no** |" in report
     data = json.loads((tmp_path / "restitution.json").read_text())
     row = data["table"][4]
     assert row["exact_force"] == R.epsilon(row["beta"], "exact", "force")
@@ -111,3 +116,19 @@ def test_cli_errors_are_messages_not_tracebacks(args, message):
     out = run(*args)
     assert out.returncode == 2, out
     assert message in out.stderr and "Traceback" not in out.stderr
+
+
+def test_kinetics_cli(tmp_path):
+    out = run("kinetics", "--delta", "0.16", "--t-max", "1e4", "--n", "300", "--json")
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    from granulargas import kinetics
+
+    ref = kinetics.solve(0.16, data["t"])
+    assert data["u"] == pytest.approx(list(ref.u), rel=1e-12)
+    assert data["extrema"][0][2] == "max" and data["attrs"]["delta"] == 0.16
+    fig = tmp_path / "k.png"
+    assert run("kinetics", "--epsilon", "0.8", "--t-max", "1e3", "--plot", str(fig)).returncode == 0
+    assert fig.stat().st_size > 1000
+    bad = run("kinetics", "--delta", "0.1", "--epsilon", "0.8")
+    assert bad.returncode == 2 and "not both" in bad.stderr

@@ -264,3 +264,43 @@ def test_tau_v_first_order_form_against_collision_integral(u, a2, delta):
     assert exact == pytest.approx(
         first, abs=0.02 * a2**2 + 5 * delta**2 + 5 * abs(a2) * delta + 1e-13
     )
+
+
+def test_a2_features_on_known_curves():
+    t = np.linspace(0.0, 10.0, 2001)
+    a2 = np.sin(t)  # maxima at π/2 + 2πk, minima at 3π/2 + 2πk, zeros at kπ
+    f = KT.a2_features(t, a2)
+    assert [e[2] for e in f.extrema] == ["max", "min", "max"]
+    assert [e[0] for e in f.extrema] == pytest.approx(
+        [math.pi / 2, 1.5 * math.pi, 2.5 * math.pi], abs=1e-4
+    )
+    assert f.sign_changes == pytest.approx([math.pi, 2 * math.pi, 3 * math.pi], abs=1e-6)
+    assert [s[0] for s in f.stages] == ["fast", "intermediate", "slow"]
+    with pytest.raises(ValueError, match="shapes"):
+        KT.a2_features(t, a2[:-1])
+
+
+def test_stages_of_the_paper_equations():
+    grid = np.concatenate([[0.0], np.logspace(-2, 8, 1500)])
+    # δ = 0.16: positive first maximum within a few collisions, sign change, negative minimum
+    f = KT.a2_features(grid, KT.solve(0.16, grid).a2)
+    (t1, a1, k1), (t2, a2, k2) = f.extrema
+    assert k1 == "max" and a1 > 0 and 1 < t1 < 10
+    assert k2 == "min" and a2 < 0 and t2 > 100
+    assert len(f.sign_changes) == 1 and t1 < f.sign_changes[0] < t2
+    # δ = 0.1: no positive maximum
+    f = KT.a2_features(grid, KT.solve(0.1, grid).a2)
+    assert [e[2] for e in f.extrema] == ["min"] and not f.sign_changes
+
+
+def test_comparison_table_exponents():
+    from granulargas import report_kinetics as R
+
+    tab = R.comparison_tables()
+    assert tab["const_lnT_per_N"] == pytest.approx(tab["const_lnT_per_N_theory_a2"], rel=1e-6)
+    assert tab["const_lnT_per_N"] == pytest.approx(tab["const_lnT_per_N_paper_text"], rel=1e-2)
+    assert abs(tab["const_lnT_per_N"] - tab["const_lnT_per_N_paper_table"]) > 0.2
+    assert tab["visc_T_vs_N_exponent"] == pytest.approx(-10, abs=0.3)
+    assert tab["visc_r2_vs_N_exponent"] == pytest.approx(1, abs=0.02)
+    assert tab["visc_T_vs_TT_exponent"] == pytest.approx(-1, abs=1e-9)
+    assert tab["visc_r2_vs_TT_exponent"] == pytest.approx(0.1, abs=0.005)

@@ -43,3 +43,32 @@ def restitution(n: int = 10_000_000, n_integrator: int = 20_000, end: str = "for
         **machine(),
         **io.provenance(),
     }
+
+
+def kinetics(deltas=(1e-4, 1e-2, 0.1, 0.3), n_times: int = 400, repeat: int = 3) -> dict:
+    """Wall time of :func:`granulargas.kinetics.solve` over t = 0 … 1e8 τ_c(0) (``n_times``
+    log-spaced outputs), best of ``repeat``, for the paper's and the full model."""
+    import time
+
+    import numpy as np
+
+    from . import kinetics as _kinetics
+
+    t = np.concatenate([[0.0], np.logspace(-3, 8, n_times)])
+    rows = []
+    for model in ("paper", "full"):
+        for d in deltas:
+            best = float("inf")
+            for _ in range(repeat):
+                start = time.perf_counter()
+                _kinetics.solve(d, t, model)
+                best = min(best, time.perf_counter() - start)
+            rows.append({"model": model, "delta": d, "seconds": best})
+    return {
+        "benchmark": "kinetics",
+        "t_max": 1e8,
+        "n_times": n_times,
+        "runs": rows,
+        **machine(),
+        **io.provenance(),
+    }

@@ -110,7 +110,69 @@ def cmd_restitution(args) -> int:
     return 0
 
 
+def cmd_kinetics(args) -> int:
+    from . import kinetics
+
+    t = np.concatenate([[0.0], np.logspace(-2, np.log10(args.t_max), args.n)])
+    if args.epsilon is not None:
+        if args.delta is not None:
+            raise ValueError("give either --delta or --epsilon, not both")
+        sol = kinetics.solve(t=t, model="constant", epsilon=args.epsilon)
+    else:
+        if args.delta is None:
+            raise ValueError("give --delta (viscoelastic) or --epsilon (constant)")
+        sol = kinetics.solve(args.delta, t, args.model, end=args.end)
+    feats = kinetics.a2_features(sol.t, sol.a2)
+    if args.plot:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        from . import plotting
+
+        fig, axes = plt.subplots(1, 2, figsize=(10, 4))
+        label = f"delta = {args.delta}" if args.epsilon is None else f"epsilon = {args.epsilon}"
+        plotting.plot_u(sol, ax=axes[0], logx=True, label=label)
+        plotting.plot_a2(sol, ax=axes[1], logx=True, label=label)
+        for te, ae, _ in feats.extrema:
+            axes[1].plot([te], [ae], "ko", ms=4)
+        fig.savefig(args.plot, dpi=150, bbox_inches="tight")
+        plt.close(fig)
+    if args.json:
+        ds = sol.to_dataset()
+        out = {
+            "attrs": {k: (v.item() if hasattr(v, "item") else v) for k, v in ds.attrs.items()},
+            "t": sol.t.tolist(),
+            "u": sol.u.tolist(),
+            "a2": sol.a2.tolist(),
+            "collisions_per_particle": sol.collisions_per_particle.tolist(),
+            "extrema": [list(e) for e in feats.extrema],
+            "sign_changes": list(feats.sign_changes),
+        }
+        print(json.dumps(out))
+    elif not args.plot:
+        print(f"{'t':>12}  {'u':>14}  {'a2':>14}  {'collisions':>12}")
+        step = max(1, len(sol.t) // 25)
+        for i in range(0, len(sol.t), step):
+            print(
+                f"{sol.t[i]:12.5g}  {sol.u[i]:14.8g}  {sol.a2[i]:14.6e}  "
+                f"{sol.collisions_per_particle[i]:12.6g}"
+            )
+        for te, ae, kind in feats.extrema:
+            print(f"a2 {kind} at t = {te:.5g}: {ae:.6g}")
+    return 0
+
+
 def cmd_bench(args) -> int:
+    if args.what == "kinetics":
+        result = bench.kinetics()
+        if args.json:
+            print(json.dumps(result, indent=2))
+        else:
+            for r in result["runs"]:
+                print(f"{r['model']:>6} delta = {r['delta']:<7g} {r['seconds']:.3f} s")
+        return 0
     if args.what == "restitution":
         result = bench.restitution(n=args.n)
         if args.json:
@@ -157,8 +219,33 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--plot", metavar="FILE", help="write a figure (png, pdf, svg)")
     r.set_defaults(func=cmd_restitution)
 
+    k = sub.add_parser(
+        "kinetics",
+        help="u(t), a2(t) of the homogeneous cooling state",
+        description="Solve the kinetic equations for u(t) = T/T0 and a2(t); time in tau_c(0).",
+    )
+    k.add_argument("--delta", type=float, help="dissipative parameter delta >= 0")
+    k.add_argument("--epsilon", type=float, help="constant restitution coefficient instead")
+    k.add_argument("--t-max", type=float, default=1e6, help="last time (default 1e6)")
+    k.add_argument("--n", type=_count, default=200, help="number of log-spaced times")
+    k.add_argument(
+        "--model",
+        choices=["paper", "full"],
+        default="paper",
+        help="paper: second-order tables; full: exact epsilon (default paper)",
+    )
+    k.add_argument(
+        "--end",
+        choices=["force", "overlap"],
+        default="force",
+        help="collision end condition of the exact epsilon (model full)",
+    )
+    k.add_argument("--json", action="store_true", help="print JSON")
+    k.add_argument("--plot", metavar="FILE", help="write a figure of u(t) and a2(t)")
+    k.set_defaults(func=cmd_kinetics)
+
     b = sub.add_parser("bench", help="benchmarks", description="Throughput benchmarks.")
-    b.add_argument("what", choices=["restitution"], help="what to benchmark")
+    b.add_argument("what", choices=["restitution", "kinetics"], help="what to benchmark")
     b.add_argument("--json", action="store_true", help="print JSON")
     b.add_argument(
         "--n",

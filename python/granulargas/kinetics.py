@@ -392,7 +392,9 @@ def haff_u(t, epsilon, a2: float | None = None):
 
 
 __all__ = [  # noqa: RUF022
+    "A2Features",
     "KineticSolution",
+    "a2_features",
     "MODELS",
     "a2_linear",
     "a2_long_time",
@@ -409,3 +411,63 @@ __all__ = [  # noqa: RUF022
     "u_first_order",
     "u_zero_order",
 ]
+
+
+# ---------------------------------------------------------------------------------------------
+# features of a2(t)
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class A2Features:
+    """Features of a2(t) (times in τ_c(0)).
+
+    ``extrema``: tuple of (t, a2, "max" | "min") in time order, refined by a parabola in ln t
+    through the three grid points around each; ``sign_changes``: times where a2 changes sign
+    (linear interpolation; the start a2(0) = 0 is not counted); ``stages``: the paper's stages
+    as (name, t_start, t_end): "fast" (to the first extremum, a few collisions), for
+    δ >= 0.15 "intermediate" (from the first, positive, maximum to the negative minimum), and
+    "slow" (the decay to zero on the scale τ0, from the last extremum on).
+    """
+
+    extrema: tuple
+    sign_changes: tuple
+    stages: tuple
+
+
+def a2_features(t, a2) -> A2Features:
+    """Locate the extrema, sign changes and stages of a2(t) on a grid (t strictly increasing,
+    best log-spaced; 1-D arrays of equal length)."""
+    times = _times(t)
+    a = _checks.array("a2", a2, min_value=None, ndim=1)
+    if a.shape != times.shape:
+        raise ValueError(f"t and a2 must have equal shapes, got {times.shape} and {a.shape}")
+    extrema = []
+    da = np.diff(a)
+    for i in range(1, len(a) - 1):
+        if da[i - 1] > 0 >= da[i] or da[i - 1] < 0 <= da[i]:
+            kind = "max" if da[i - 1] > 0 else "min"
+            x = np.log(np.maximum(times[i - 1 : i + 2], 1e-300))
+            y = a[i - 1 : i + 2]
+            t_ext, a_ext = times[i], a[i]
+            if times[i - 1] > 0:
+                c = np.polyfit(x, y, 2)
+                if c[0] != 0:
+                    x0 = -c[1] / (2 * c[0])
+                    if x[0] <= x0 <= x[2]:
+                        t_ext, a_ext = float(np.exp(x0)), float(np.polyval(c, x0))
+            extrema.append((float(t_ext), float(a_ext), kind))
+    signs = np.sign(a)
+    changes = []
+    for i in range(1, len(a) - 1):
+        if signs[i] != 0 and signs[i + 1] != 0 and signs[i] != signs[i + 1]:
+            frac = a[i] / (a[i] - a[i + 1])
+            changes.append(float(times[i] + frac * (times[i + 1] - times[i])))
+    stages = []
+    if extrema:
+        first = extrema[0]
+        stages.append(("fast", float(times[0]), first[0]))
+        if first[1] > 0 and len(extrema) > 1:
+            stages.append(("intermediate", first[0], extrema[1][0]))
+        stages.append(("slow", extrema[-1][0] if len(extrema) > 1 else first[0], float(times[-1])))
+    return A2Features(tuple(extrema), tuple(changes), tuple(stages))

@@ -101,3 +101,51 @@ def plot_scaling(laws=None, ax=None):
     ax.set_ylabel(r"$\epsilon$")
     ax.legend(frameon=False, fontsize=7)
     return ax
+
+
+# ---------------------------------------------------------------------------------------------
+# kinetic theory (section 3)
+# ---------------------------------------------------------------------------------------------
+
+
+def _solution_label(solution) -> str:
+    if solution.delta is None:
+        return rf"$\epsilon = {solution.epsilon:g}$"
+    return rf"$\delta = {solution.delta:g}$"
+
+
+def plot_a2(
+    solution, ax=None, scale: float = 1.0, logx: bool = False, negative: bool = False, **style
+):
+    """a2(t) × ``scale`` of a :class:`~granulargas.kinetics.KineticSolution` (``negative``:
+    −a2 on log-log axes)."""
+    ax = _axes(ax)
+    t = solution.t
+    y = -solution.a2 if negative else solution.a2 * scale
+    mask = t > 0 if (logx or negative) else slice(None)
+    label = style.pop("label", None) or _solution_label(solution)
+    ax.plot(t[mask], y[mask], label=label, **style)
+    if logx or negative:
+        ax.set_xscale("log")
+    if negative:
+        ax.set_yscale("log")
+    ax.set_xlabel(r"$t\ /\ \tau_c(0)$")
+    ax.set_ylabel(
+        r"$-a_2$" if negative else (rf"$a_2 \times {scale:g}$" if scale != 1 else r"$a_2$")
+    )
+    return ax
+
+
+def plot_u(solution, ax=None, logx: bool = False, **style):
+    """u(t) = T/T0 of a kinetic solution."""
+    ax = _axes(ax)
+    t = solution.t
+    mask = t > 0 if logx else slice(None)
+    label = style.pop("label", None) or _solution_label(solution)
+    ax.plot(t[mask], solution.u[mask], label=label, **style)
+    if logx:
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+    ax.set_xlabel(r"$t\ /\ \tau_c(0)$")
+    ax.set_ylabel(r"$u = T/T_0$")
+    return ax

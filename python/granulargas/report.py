@@ -1,7 +1,8 @@
 """The reproduction: every figure and table of the paper that the package can compute, written
 into one folder with a Markdown report (``make reproduce`` runs :func:`reproduce`).
 
-At this stage: section 2 of the paper, the restitution coefficient of viscoelastic spheres.
+At this stage: section 2 of the paper (the restitution coefficient of viscoelastic spheres) and
+sections 3–4 (kinetic theory, self-diffusion; :mod:`granulargas.report_kinetics`).
 """
 
 from __future__ import annotations
@@ -205,6 +206,11 @@ def reproduce(out="reproduction") -> Path:
         lines.append(
             f"| {v:g} | {con.beta(v):.5f} | {con.epsilon(v):.8f} | {con.duration(v):.4e} |"
         )
+    from . import report_kinetics
+
+    kin_files, kin_lines = report_kinetics.section(out, _save)
+    files += kin_files
+    lines += ["", *kin_lines]
     lines += ["", "Files: " + ", ".join(files), ""]
     report = out / "report.md"
     report.write_text("\n".join(lines))
