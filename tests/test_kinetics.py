@@ -304,3 +304,25 @@ def test_comparison_table_exponents():
     assert tab["visc_r2_vs_N_exponent"] == pytest.approx(1, abs=0.02)
     assert tab["visc_T_vs_TT_exponent"] == pytest.approx(-1, abs=1e-9)
     assert tab["visc_r2_vs_TT_exponent"] == pytest.approx(0.1, abs=0.005)
+
+
+def test_remaining_closed_forms():
+    delta = 1e-4
+    tau = KT.tau0(delta)
+    x = np.array([1e5, 1e6])
+    sol = KT.solve(delta, np.concatenate([[0.0], x * tau]))
+    d_num = D.diffusion_coefficient(sol)[1:]
+    # D_long_time uses (t/τ0)^{-5/6}; at x = 1e6 the (1+x) difference is below δ/x
+    assert D.D_long_time(x * tau, delta) == pytest.approx(d_num, rel=2e-5)
+    # constant ε: the paper's Maxwellian ⟨Δr²⟩ ∝ ln(1 + γ0 t), against the solution with a2
+    t = np.array([0.0, 10.0, 1e3, 1e5])
+    const = KT.solve(t=t, model="constant", epsilon=0.8)
+    assert D.msd(const)[1:] == pytest.approx(D.msd_constant(t, 0.8)[1:], rel=1e-2)
+    assert D.tau_v_constant(0.25, 0.6) == pytest.approx(2 * 1.5 * 0.25**-0.5 / 1.6)
+    assert KT.temperature_time(np.array([0.5, 0.1])) == pytest.approx([2.0, 10.0])
+    # the two tail forms: same time dependence, coefficients b and b/2 (docs/errata.md N2)
+    tt = np.array([10.0, 1e4])
+    paper, derived = KT.tail_exponent(tt, 0.01), KT.tail_exponent(tt, 0.01, form="derived")
+    assert paper / derived == pytest.approx([2.0, 2.0], rel=1e-12)
+    assert paper[0] == pytest.approx(K.B_TAIL / 0.01 * (1 + 10 / KT.tau0(0.01)) ** (1 / 6))
+    assert KT.tail_exponent_constant(0.8) == pytest.approx(3 * math.sqrt(math.pi / 2) / 0.36)

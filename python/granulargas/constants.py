@@ -6,11 +6,12 @@ Reduced units: m = 1, T0 = 1, time in units of the initial mean collision time �
 * C1 = Γ(3/5) √π / (2^{1/5} 5^{2/5} Γ(21/10)), C2 = (3/5) C1² (eq. ``C1C2``; derived in
   :func:`granulargas.restitution.c1`).
 * ω0 = 2 √(2π) 2^{1/10} Γ(21/10) C1 and ω1 = √(2π) 2^{1/5} Γ(16/5) C1²: the first- and
-  second-order coefficients of μ2 = ω0 δ' − ω1 δ'² + … for a Maxwellian. With
-  ε = 1 − C1 δ' g^{1/5} + C2 δ'² g^{2/5} and μ2 = (π^{-1}) ... the g-integrals are
-  ∫ g^{3+k/5} e^{−g²/2} dg = 2^{1+k/10} Γ(2 + k/10), which is where Γ(21/10) and Γ(16/5)
-  = Γ(2 + 6/5)… come from (see :mod:`granulargas.moments`, where the tables are computed and
-  these values come out as A10 and −A20).
+  second-order coefficients of μ2 = ω0 δ' − ω1 δ'² + … for a Maxwellian. For a Maxwellian
+  μ2 = √(2π) (1/2) ∫_0^∞ g³ e^{−g²/2} (1 − ε(g)²) dg (the a2 = 0 part of
+  :func:`granulargas.moments.kernel`); with 1 − ε² = 2 C1 δ' g^{1/5} − (C1² + 2 C2) δ'² g^{2/5}
+  + … and ∫ g^{3+k/5} e^{−g²/2} dg = 2^{1+k/10} Γ(2 + k/10) this is
+  2 √(2π) 2^{1/10} Γ(21/10) C1 δ' + … = ω0 δ' + …; :mod:`granulargas.moments` computes the
+  tables and the tests check that A10 = ω0 and A20 = −ω1.
 * q0 = 2^{1/5} Γ(21/10) C1 / 8 = 5^{-2/5} √π Γ(3/5)/8: τ0^{-1} = (16/5) q0 δ τ_c(0)^{-1}
   follows from u̇ = −(2/3)(8π)^{-1/2} u^{3/2} μ2 with μ2 = ω0 δ (2u)^{1/10}, i.e.
   (5/3) τ0^{-1} = (2/3)(8π)^{-1/2} 2^{1/10} ω0 δ.

@@ -358,12 +358,31 @@ def u_first_order(t, delta, n_grid: int = 20001):
     return (1.0 + theta) ** (-5.0 / 3.0) + d * u1
 
 
-def tail_exponent(t, delta):
-    """The high-velocity tail f̃(c, t) ~ exp[−(b/δ) c (1 + t/τ0)^{1/6}] (eq. ``veldiscgg1``):
-    returns the rate (b/δ)(1 + t/τ0)^{1/6} multiplying c, for t ≫ τ_c(0)."""
+def tail_exponent(t, delta, form: str = "paper"):
+    """Rate A(t) of the high-velocity tail f̃(c, t) ~ exp[−A(t) c], c ≫ 1, t ≫ τ_c(0).
+
+    ``form="paper"``: A = (b/δ)(1 + t/τ0)^{1/6}, b = √(π/2)(16 q0/5)^{-1} = 5π/(2^{1/10} ω0)
+    (eq. ``veldiscgg1``).
+
+    ``form="derived"``: our leading-order balance of eq. ``geneqveldis`` at large c, where the
+    collision integral reduces to its loss term −π c f̃ and f̃ = e^{−A c} with
+    A ∝ (1 + t/τ0)^{1/6}: (μ2/3) A + B^{-1} Ȧ = π with μ2 = ω0 δ', which gives
+    A = (5π/2)/(2^{1/10} ω0 δ) (1 + t/τ0)^{1/6}, half the paper's (the same balance gives the
+    known 3π/μ2 for constant ε). Which one the gas follows is for the simulations to decide
+    (``docs/errata.md``, N2).
+    """
     times = _times(t)
     d = _checks.scalar("delta", delta, low=0.0, low_open=True)
-    return constants.B_TAIL / d * (1.0 + times / tau0(d)) ** (1.0 / 6.0)
+    _checks.choice("form", form, ("paper", "derived"))
+    b = constants.B_TAIL if form == "paper" else 2.5 * math.pi / (2.0**0.1 * constants.OMEGA0)
+    return b / d * (1.0 + times / tau0(d)) ** (1.0 / 6.0)
+
+
+def tail_exponent_constant(epsilon, a2: float = 0.0) -> float:
+    """A = 3π/μ2 of the tail f̃ ~ e^{−A c} for constant ε (van Noije & Ernst), with μ2 of the
+    Sonine distribution with ``a2``: 3√(π/2)/(1 − ε²) for a2 = 0."""
+    eps = _checks.scalar("epsilon", epsilon, low=0.0, high=1.0, low_open=True, high_open=True)
+    return 3.0 * math.pi / moments.mu_constant(2, eps, _checks.scalar("a2", a2))
 
 
 def collisions_zero_order(t, delta):
@@ -405,6 +424,7 @@ __all__ = [  # noqa: RUF022
     "moment_coefficients",
     "solve",
     "tail_exponent",
+    "tail_exponent_constant",
     "tau0",
     "temperature_time",
     "u1_long_time",
