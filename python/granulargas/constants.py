@@ -22,7 +22,7 @@ Reduced units: m = 1, T0 = 1, time in units of the initial mean collision time �
   16π (``docs/errata.md``).
 * b = √(π/2) (16 q0/5)^{-1}: the tail exponent f̃ ~ exp[−(b/δ) c (1 + t/τ0)^{1/6}].
 * u1 prefactor (12/25) h + 2 q1 of u1(t) = (...)(t/τ0)^{-11/6}; D(t) prefactor
-  4 q0 + q1 + (21/400) h of eq. ``Diffinal``.
+  4 q0 + q1 + (171/400) h (the paper prints (21/400) h in eq. ``Diffinal``; both are here).
 """
 
 from __future__ import annotations
@@ -50,6 +50,9 @@ H = 0.3 * math.gamma(2.1) * 2.0**0.2 * C1
 B_TAIL = math.sqrt(math.pi / 2.0) / (16.0 * Q0 / 5.0)
 U1_PREFACTOR = 12.0 / 25.0 * H + 2.0 * Q1
 D_PREFACTOR_PAPER = 4.0 * Q0 + Q1 + 21.0 / 400.0 * H
+#: K_D of D/D0 ≈ (t/τ0)^{-5/6} + δ K_D (t/τ0)^{-1} from our expansion (derivation in
+#: :mod:`granulargas.diffusion`; the paper's 21/400 has the sign of the a2 term reversed).
+D_PREFACTOR = 4.0 * Q0 + Q1 + 171.0 / 400.0 * H
 
 #: Symbolic versions (sympy) of ω0, ω1.
 OMEGA0_SYMBOLIC = (

@@ -22,7 +22,7 @@ from scipy.integrate import cumulative_simpson
 from . import _checks, constants, kinetics
 
 #: K_D of D/D0 ≈ (t/τ0)^{-5/6} + δ K_D (t/τ0)^{-1} from our expansion.
-K_D = 4.0 * constants.Q0 + constants.Q1 + 171.0 / 400.0 * constants.H
+K_D = constants.D_PREFACTOR
 
 
 def tau_v(u, a2, delta):
