@@ -326,3 +326,54 @@ def test_remaining_closed_forms():
     assert paper / derived == pytest.approx([2.0, 2.0], rel=1e-12)
     assert paper[0] == pytest.approx(K.B_TAIL / 0.01 * (1 + 10 / KT.tau0(0.01)) ** (1 / 6))
     assert KT.tail_exponent_constant(0.8) == pytest.approx(3 * math.sqrt(math.pi / 2) / 0.36)
+
+
+def test_full_model_at_vanishing_delta():
+    # δ = 0 is elastic: u and a2 stay exactly 1 and 0; tiny δ does not stall the solver
+    sol = KT.solve(0.0, T, model="full")
+    assert np.all(sol.u == 1.0) and np.all(sol.a2 == 0.0)
+    tiny = KT.solve(1e-6, T, model="full")
+    paper = KT.solve(1e-6, T)
+    assert np.max(np.abs(tiny.u / paper.u - 1)) < 1e-8
+
+
+def test_diffusion_uses_each_models_tau_v():
+    import granulargas as gg
+
+    t = np.array([0.0, 5.0, 50.0])
+    full = KT.solve(0.3, t, model="full")
+    dp = 0.3 * (2 * full.u) ** 0.1
+    ratio = [M.tau_v_ratio(a, gg.Viscoelastic(d), v0=1.0) for d, a in zip(dp, full.a2, strict=True)]
+    assert D.diffusion_coefficient(full) == pytest.approx(np.sqrt(full.u) / ratio, rel=1e-9)
+    const = KT.solve(t=t, model="constant", epsilon=0.7)
+    ratio = [M.tau_v_ratio(a, gg.Constant(0.7)) for a in const.a2]
+    assert D.diffusion_coefficient(const) == pytest.approx(np.sqrt(const.u) / ratio, rel=1e-12)
+
+
+def test_msd_long_time_form():
+    delta = 1e-3
+    x = np.array([1e4, 1e5, 1e6])
+    sol = KT.solve(delta, np.concatenate([[0.0], x * KT.tau0(delta)]))
+    num = D.msd(sol)[1:]
+    # the asymptotic form misses a constant; its increments must agree
+    assert np.diff(num) == pytest.approx(
+        np.diff(D.msd_long_time(x * KT.tau0(delta), delta)), rel=1e-4
+    )
+
+
+@pytest.mark.parametrize(
+    ("call", "match"),
+    [
+        (lambda: KT.solve(0.1, [0, 1], epsilon=0.8), "epsilon"),
+        (lambda: KT.solve(0.1, [0, 1], model="constant", epsilon=0.8), "delta"),
+        (lambda: KT.solve(0.7, [0, 1]), "delta"),
+        (lambda: KT.u_first_order([0, 1], 0.01, n_grid=2), "n_grid"),
+        (lambda: M.mu(2, 0.0, lambda v: np.full_like(v, np.nan)), "finite"),
+        (lambda: M.mu(2, 0.0, lambda v: np.ones_like(v), n_nodes=2.5), "n_nodes"),
+        (lambda: D.tau_v(np.ones(3), np.ones(2) * 0.1, 0.1), "broadcast"),
+        (lambda: KT.a2_features([0, 1, 2], [0.0, 0.1]), "shapes"),
+    ],
+)
+def test_more_bad_input(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()

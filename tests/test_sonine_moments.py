@@ -207,3 +207,56 @@ def test_collision_frequency_and_velocity_relaxation():
     delta, u = 1e-4, 0.7
     r = M.tau_v_ratio(0.0, gg.Viscoelastic(delta, method="series"), v0=math.sqrt(2 * u))
     assert (1 - r) / delta == pytest.approx(4 * K.Q0 * u**0.1, rel=1e-3)
+
+
+def _mu_by_direct_quadrature(p, dp):
+    """μ_p of eq. mupa2 by brute-force quadrature, independent of the sympy reduction:
+    Gauss–Hermite in the centre-of-mass velocity C (weight e^{−2C²}) and the transverse
+    relative velocity (weight e^{−(u²+v²)/2}), exact for these polynomial integrands, and
+    Gauss–Legendre in t = g^{1/5} for the normal one, with the paper's series ε.
+    Returns the coefficients of 1, a2, a2² (the Sonine weight is quadratic in a2)."""
+    y, w = np.polynomial.hermite.hermgauss(7)
+    xc, wc = y / math.sqrt(2), w / math.sqrt(2)  # ∫ f(x) e^{−2x²} dx
+    xu, wu = y * math.sqrt(2), w * math.sqrt(2)  # ∫ f(x) e^{−x²/2} dx
+    tl, wl = np.polynomial.legendre.leggauss(120)
+    tl, wl = 1.0 * (tl + 1.0), 1.0 * wl  # t ∈ [0, 2]
+    g = tl**5
+    wg = wl * 5 * tl**4 * np.exp(-0.5 * g * g)
+    grids = np.meshgrid(xc, xc, xc, xu, xu, g, indexing="ij")
+    weights = np.einsum("a,b,c,d,e,f->abcdef", wc, wc, wc, wu, wu, wg)
+    cx, cy, cz, u, v, gg_ = grids
+    c1 = np.stack([cx + u / 2, cy + v / 2, cz - gg_ / 2])
+    c2 = np.stack([cx - u / 2, cy - v / 2, cz + gg_ / 2])
+    eps = 1 - K.C1 * dp * gg_**0.2 + K.C2 * dp**2 * gg_**0.4
+    kick = (1 + eps) * gg_ / 2
+    c1s, c2s = c1.copy(), c2.copy()
+    c1s[2] += kick
+    c2s[2] -= kick
+
+    def sq(w_):
+        return (w_**2).sum(0)
+
+    def s2(x):
+        return x**2 / 2 - 2.5 * x + 15 / 8
+
+    q = p // 2
+    delta = sq(c1s) ** q + sq(c2s) ** q - sq(c1) ** q - sq(c2) ** q
+    base = -0.5 * 4 * math.pi / math.pi**3 * weights * gg_ * delta
+    s2a, s2b = s2(sq(c1)), s2(sq(c2))
+    return np.array([base.sum(), (base * (s2a + s2b)).sum(), (base * s2a * s2b).sum()])
+
+
+def test_tables_by_direct_quadrature():
+    # μ_p is a polynomial of degree 2 in a2 and 8 in δ' (ε^j, j <= 4, of the series ε): eleven
+    # δ' values determine every coefficient, misprinted ones included.
+    a_tab, b_tab = M.moment_coefficients()
+    dps = np.linspace(-0.2, 0.2, 11)
+    for p, tab in ((2, a_tab), (4, b_tab)):
+        in_a2 = np.array([_mu_by_direct_quadrature(p, dp) for dp in dps]).T
+        for n in range(3):
+            coef = np.polynomial.polynomial.polyfit(dps, in_a2[n], 8)
+            for k in range(3):
+                assert coef[k] == pytest.approx(tab[(k, n)], rel=1e-9, abs=1e-11), (p, k, n)
+    # the three printed entries that disagree, against this independent computation
+    assert b_tab[(1, 2)] == pytest.approx(-567 / 12500 * K.OMEGA0, rel=1e-9)
+    assert b_tab[(2, 2)] == pytest.approx(4459833 / 70400000 * K.OMEGA1, rel=1e-9)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 
 import numpy as np
@@ -113,6 +114,11 @@ def cmd_restitution(args) -> int:
 def cmd_kinetics(args) -> int:
     from . import kinetics
 
+    if not (math.isfinite(args.t_max) and args.t_max > 0.01):
+        raise ValueError(f"--t-max = {args.t_max} is out of range; allowed: (0.01, inf)")
+    if args.epsilon is not None and args.model is not None:
+        raise ValueError("--model applies to --delta; --epsilon means constant restitution")
+
     t = np.concatenate([[0.0], np.logspace(-2, np.log10(args.t_max), args.n)])
     if args.epsilon is not None:
         if args.delta is not None:
@@ -121,7 +127,7 @@ def cmd_kinetics(args) -> int:
     else:
         if args.delta is None:
             raise ValueError("give --delta (viscoelastic) or --epsilon (constant)")
-        sol = kinetics.solve(args.delta, t, args.model, end=args.end)
+        sol = kinetics.solve(args.delta, t, args.model or "paper", end=args.end)
     feats = kinetics.a2_features(sol.t, sol.a2)
     if args.plot:
         import matplotlib
@@ -231,7 +237,7 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument(
         "--model",
         choices=["paper", "full"],
-        default="paper",
+        default=None,
         help="paper: second-order tables; full: exact epsilon (default paper)",
     )
     k.add_argument(

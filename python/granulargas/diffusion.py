@@ -19,27 +19,47 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import cumulative_simpson
 
-from . import _checks, constants, kinetics
+from . import _checks, constants, kinetics, moments
+from . import restitution as _restitution
 
 #: K_D of D/D0 ≈ (t/τ0)^{-5/6} + δ K_D (t/τ0)^{-1} from our expansion.
 K_D = constants.D_PREFACTOR
 
 
 def tau_v(u, a2, delta):
-    """τ_v in units of τ_c(0): (3/2) u^{-1/2} / [1 + (3/16) a2 − 4 q0 δ u^{1/10}]."""
-    u = _checks.array("u", u, min_value=0.0)
-    a2 = _checks.array("a2", a2, min_value=None)
-    d = _checks.scalar("delta", delta, low=0.0)
+    """τ_v in units of τ_c(0): (3/2) u^{-1/2} / [1 + (3/16) a2 − 4 q0 δ u^{1/10}] (first order
+    in a2 and δ; u > 0, |a2| <= 1, δ in [0, 0.5]; u and a2 broadcast together)."""
+    u = _checks.array("u", u, min_value=1e-300)
+    a2 = _checks.array("a2", a2, min_value=-1.0, max_value=1.0)
+    d = _checks.scalar("delta", delta, low=0.0, high=0.5)
+    try:
+        np.broadcast_shapes(u.shape, a2.shape)
+    except ValueError as exc:
+        raise ValueError(f"u and a2 must broadcast, got shapes {u.shape} and {a2.shape}") from exc
     return 1.5 / np.sqrt(u) / (1.0 + 3.0 / 16.0 * a2 - 4.0 * constants.Q0 * d * u**0.1)
 
 
 def diffusion_coefficient(solution: kinetics.KineticSolution):
-    """D(t)/D0 = u τ_v / τ_E(0) along a kinetic solution (viscoelastic models)."""
+    """D(t)/D0 = u τ_v / τ_E(0) along a kinetic solution.
+
+    τ_v as each model has it: ``paper``, the first-order eq. ``tauva``; ``full``, τ_E/τ_v from
+    the collision integral with the exact ε and the solution's a2; ``constant``,
+    τ_E/τ_v = (1 + ε)/2 · (1 + 3a2/16 + 9a2²/1024) (:func:`granulargas.moments.tau_v_ratio`)."""
     if not isinstance(solution, kinetics.KineticSolution):
         raise ValueError("solution must be a granulargas.kinetics.KineticSolution")
+    u, a2 = solution.u, solution.a2
+    if solution.model == "paper":
+        return u * tau_v(u, a2, solution.delta) / 1.5
     if solution.model == "constant":
-        return np.sqrt(solution.u) * 2.0 / (1.0 + solution.epsilon)
-    return solution.u * tau_v(solution.u, solution.a2, solution.delta) / 1.5
+        # τ_E/τ_v is a quadratic in a2 for constant ε: three evaluations fix it
+        model = _restitution.Constant(solution.epsilon)
+        r = [moments.tau_v_ratio(a, model) for a in (-1.0, 0.0, 1.0)]
+        ratio = r[1] + 0.5 * (r[2] - r[0]) * a2 + (0.5 * (r[2] + r[0]) - r[1]) * a2**2
+    else:
+        full = solution.full_moments
+        dp = solution.delta * (2.0 * u) ** 0.1
+        ratio = np.array([full.tau_v_ratio(d, a) for d, a in zip(dp, a2, strict=True)])
+    return np.sqrt(u) / ratio
 
 
 def msd(solution: kinetics.KineticSolution, n_grid: int = 20001):
@@ -48,6 +68,7 @@ def msd(solution: kinetics.KineticSolution, n_grid: int = 20001):
     there (same model and parameters)."""
     if not isinstance(solution, kinetics.KineticSolution):
         raise ValueError("solution must be a granulargas.kinetics.KineticSolution")
+    n_grid = _checks.integer("n_grid", n_grid, low=101, high=10**7)
     # the requested times are grid points, so nothing is interpolated
     s = np.union1d(np.linspace(0.0, np.log1p(solution.t[-1]), n_grid), np.log1p(solution.t))
     fine = kinetics.solve(
@@ -71,6 +92,16 @@ def D_long_time(t, delta, prefactor: float = K_D):
     x = times / kinetics.tau0(delta)
     d = _checks.scalar("delta", delta, low=0.0, low_open=True)
     return x ** (-5.0 / 6.0) + d * prefactor / x
+
+
+def msd_long_time(t, delta, prefactor: float = K_D):
+    """⟨Δr²⟩ ≈ 6 τ0 [6 ((1 + x)^{1/6} − 1) + δ K_D ln(1 + x)], x = t/τ0: the integral of
+    :func:`D_long_time` with (1 + x) for x (eq. ``dRasym``: t^{1/6} + b δ log t, whose
+    unnamed b is thus K_D/6 relative to the t^{1/6} amplitude 36 τ0). For t ≫ τ0."""
+    times = kinetics._times(t)
+    tau = kinetics.tau0(delta)
+    x = times / tau
+    return 6.0 * tau * (6.0 * ((1.0 + x) ** (1.0 / 6.0) - 1.0) + delta * prefactor * np.log1p(x))
 
 
 def msd_constant(t, epsilon):

@@ -22,6 +22,7 @@ R the collision-frequency ratio of the Sonine distribution (:func:`moments.frequ
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass, field
 from functools import cache
@@ -77,43 +78,82 @@ def _mu_paper(dp: float, a2: float) -> tuple[float, float]:
 
 
 class _FullMoments:
-    """μ2, μ4 with the exact ε: Σ κ a2^n I_jm(δ') with I_jm(δ') tabulated once per run as a
-    Chebyshev interpolant in √δ' on [0, √δ'_max] (the force end makes I non-smooth in δ'
-    itself: ε contains β^{5/2})."""
+    """μ2, μ4 (and τ_E/τ_v) with the exact ε, as polynomials in a2 whose coefficients are
+    integrals over the normal relative velocity.
+
+    The elastic part (ε = 1) is exact (the rational tables A_0n, B_0n); only the integrals of
+    ε^j − 1, ΔI_jm(δ') = ∫ g^{m+1} e^{−g²/2} (ε(δ' g^{1/5})^j − 1) dg, are tabulated, once per
+    run, as Chebyshev interpolants in √δ' on [0, √δ'_max] (ε contains β^{5/2}, so ΔI is
+    smooth in √δ', not in δ'). Interpolating the full integrals instead would leave a rounding
+    residue of 1e-16 where μ2 itself is of order δ', which stalls the solver at small δ.
+    """
 
     DEGREE = 28
 
     def __init__(self, delta: float, end: str, dp_max: float):
-        self.model = _restitution.Viscoelastic(delta, method="exact", end=end)
-        self.s_max = math.sqrt(dp_max)
+        self.end = end
+        self.s_max = math.sqrt(max(dp_max, 1e-300))
         n = self.DEGREE + 1
         tnodes = np.cos(np.pi * (np.arange(n) + 0.5) / n)
         s = 0.5 * self.s_max * (tnodes + 1.0)
-        self.keys = {p: moments._kernel_float(p) for p in (2, 4)}
-        pairs = sorted(
-            {(j, m) for p in (2, 4) for j, m in zip(self.keys[p][1], self.keys[p][2], strict=True)}
-        )
+        kernels = {
+            2: moments._kernel_float(2),
+            4: moments._kernel_float(4),
+            "v": _float_kernel(moments.velocity_kernel()),
+        }
+        self.kernels = kernels
+        pairs = sorted({(j, m) for k in kernels.values() for j, m in zip(k[1], k[2], strict=True)})
+        self.index = {pq: i for i, pq in enumerate(pairs)}
+        tq, wq = moments._legendre(200)
+        g = tq**5
+        base = 5.0 * tq**4 * np.exp(-0.5 * g * g) * wq
         values = np.empty((len(pairs), n))
         for i, dp in enumerate(s * s):
-            beta_model = _restitution.Viscoelastic(float(dp), method="exact", end=end)
-            ints = moments.g_integrals(lambda g, mdl=beta_model: mdl(g), 4)
-            ints.update(moments.g_integrals(lambda g, mdl=beta_model: mdl(g), 2))
-            values[:, i] = [ints[pq] for pq in pairs]
-        self.index = {pq: i for i, pq in enumerate(pairs)}
+            eps = _restitution.Viscoelastic(float(dp), method="exact", end=end)(g)
+            for (j, m), row in self.index.items():
+                values[row, i] = np.sum(base * g ** (m + 1) * (eps**j - 1.0))
         self.coef = chebyshev.chebfit(tnodes, values.T, self.DEGREE).T
+        units = moments.table_units()[0]
+        a_exact, b_exact = moments.moment_coefficients_exact()
+        self.elastic = {
+            2: np.array([float(a_exact[(0, k)]) * units for k in range(3)]),
+            4: np.array([float(b_exact[(0, k)]) * units for k in range(3)]),
+        }
 
-    def integrals(self, dp: float) -> np.ndarray:
-        t = 2.0 * math.sqrt(max(dp, 0.0)) / self.s_max - 1.0
+    def _delta_integrals(self, dp: float) -> np.ndarray:
+        if dp <= 0.0:
+            return np.zeros(len(self.index))
+        t = 2.0 * math.sqrt(dp) / self.s_max - 1.0
         return chebyshev.chebval(t, self.coef.T)
 
+    def _sum(self, key, ints: np.ndarray, a2: float) -> float:
+        n, j, m, c = self.kernels[key]
+        vals = np.array([ints[self.index[(jj, mm)]] for jj, mm in zip(j, m, strict=True)])
+        return float(np.sum(c * a2**n * vals))
+
     def __call__(self, dp: float, a2: float) -> tuple[float, float]:
-        ints = self.integrals(dp)
-        out = []
-        for p in (2, 4):
-            n, j, m, c = self.keys[p]
-            vals = np.array([ints[self.index[(jj, mm)]] for jj, mm in zip(j, m, strict=True)])
-            out.append(float(np.sum(c * a2**n * vals)))
-        return out[0], out[1]
+        ints = self._delta_integrals(dp)
+        powers = np.array([1.0, a2, a2 * a2])
+        return (
+            float(self.elastic[2] @ powers) + self._sum(2, ints, a2),
+            float(self.elastic[4] @ powers) + self._sum(4, ints, a2),
+        )
+
+    def tau_v_ratio(self, dp: float, a2: float) -> float:
+        """τ_E/τ_v (see :func:`moments.tau_v_ratio`) with the exact ε: its elastic part
+        1 + 3a2/16 + 9a2²/1024 plus the tabulated correction."""
+        ints = self._delta_integrals(dp)
+        return moments.tau_v_ratio(a2) - self._sum("v", ints, a2) / 2.0
+
+
+def _float_kernel(kernel: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    items = sorted(kernel.items())
+    return (
+        np.array([k[0] for k, _ in items]),
+        np.array([k[1] for k, _ in items]),
+        np.array([k[2] for k, _ in items]),
+        np.array([float(v) for _, v in items]),
+    )
 
 
 def _mu_constant_factory(epsilon: float):
@@ -154,6 +194,8 @@ class KineticSolution:
     epsilon: float | None = None
     end: str = "force"
     attrs: dict = field(default_factory=dict)
+    #: the tabulated exact-ε integrals of a "full" solution (for τ_v in diffusion)
+    full_moments: object = field(default=None, repr=False, compare=False)
 
     def to_dataset(self):
         """The solution as an ``xarray.Dataset`` on coordinate ``t``, with parameters and
@@ -194,7 +236,7 @@ def solve(
     Parameters
     ----------
     delta : float
-        Dissipative parameter δ >= 0 (models "paper", "full"; ignored for "constant").
+        Dissipative parameter δ in [0, 0.5] (models "paper", "full"; not for "constant").
     t : array_like, shape (n,)
         Output times in units of τ_c(0), >= 0 and strictly increasing.
     model : {"paper", "full", "constant"}
@@ -205,7 +247,9 @@ def solve(
     u0, a2_0 : float
         Initial values u(0) > 0 and a2(0).
 
-    The equations are integrated in s = ln(1 + t) (DOP853, rtol 1e-12) with y = (ln u, a2, 𝒩).
+    The equations are integrated in s = ln(1 + t) with y = (ln u, a2, 𝒩) by LSODA (rtol
+    1e-12): a2 relaxes on the collision time while u evolves on τ0, so the system is stiff at
+    late times, where LSODA switches to its implicit method.
     """
     _checks.choice("model", model, MODELS)
     times = _times(t)
@@ -215,13 +259,19 @@ def solve(
     if model == "constant":
         if epsilon is None:
             raise ValueError("epsilon must be given for model='constant'")
+        if delta is not None:
+            raise ValueError("delta is not used by model='constant'; give epsilon only")
         epsilon = _checks.scalar("epsilon", epsilon, low=0.0, high=1.0, low_open=True)
         mu = _mu_constant_factory(epsilon)
         delta_value = 0.0
     else:
         if delta is None:
             raise ValueError(f"delta must be given for model={model!r}")
-        delta_value = _checks.scalar("delta", delta, low=0.0, high=1.0)
+        if epsilon is not None:
+            raise ValueError(f"epsilon is not used by model={model!r}; give delta only")
+        # the second-order tables stop describing a gas well before δ = 0.5 (at δ ≈ 0.7 the
+        # truncated μ2 turns negative early on and the equations blow up)
+        delta_value = _checks.scalar("delta", delta, low=0.0, high=0.5)
         _checks.choice("end", end, _checks.ALLOWED_ENDS)
         if model == "paper":
             mu = _mu_paper
@@ -248,7 +298,7 @@ def solve(
         rhs,
         (0.0, float(s_eval[-1]) if s_eval[-1] > 0 else 1e-300),
         [math.log(u0), a2_0, 0.0],
-        method="BDF",
+        method="LSODA",
         t_eval=s_eval,
         rtol=rtol,
         atol=[rtol, 1e-14, rtol],
@@ -271,6 +321,7 @@ def solve(
         epsilon=epsilon if model == "constant" else None,
         end=end,
         attrs={"u0": u0, "a2_0": a2_0, "rtol": rtol},
+        full_moments=mu if model == "full" else None,
     )
 
 
@@ -341,7 +392,9 @@ def u_first_order(t, delta, n_grid: int = 20001):
     du1/dθ = −(8/3) u0^{3/5} u1 − (2/5) u0^{8/5} a21 + (5/3) q1 u0^{17/10} (θ = t/τ0), i.e.
     u1(θ) = (1+θ)^{-8/3} [−(2/5) ∫_0^θ a21 dθ' + 2 q1 ((1+θ)^{5/6} − 1)],
     with a21 = :func:`a2_linear`/δ; for θ ≫ 1 it tends to the paper's u1 (eq. ``u1asympsol``).
-    The integral of a21 is done by Simpson's rule on a grid uniform in ln(1 + θ)."""
+    The integral of a21 is done by Simpson's rule on a grid uniform in ln(1 + θ) of
+    ``n_grid`` points."""
+    n_grid = _checks.integer("n_grid", n_grid, low=101, high=10**7)
     times = _times(t)
     d = _checks.scalar("delta", delta, low=0.0, low_open=True)
     tau = tau0(d)
@@ -455,34 +508,48 @@ class A2Features:
     stages: tuple
 
 
-def a2_features(t, a2) -> A2Features:
+def a2_features(t, a2, rtol: float = 1e-9) -> A2Features:
     """Locate the extrema, sign changes and stages of a2(t) on a grid (t strictly increasing,
-    best log-spaced; 1-D arrays of equal length)."""
+    best log-spaced; 1-D arrays of equal length). Changes of a2 smaller than
+    ``rtol`` · max|a2| between grid points count as flat (no extremum in the plateau of a
+    constant-ε gas); a sign change through an exact zero is counted once."""
     times = _times(t)
     a = _checks.array("a2", a2, min_value=None, ndim=1)
     if a.shape != times.shape:
         raise ValueError(f"t and a2 must have equal shapes, got {times.shape} and {a.shape}")
-    extrema = []
+    rtol = _checks.scalar("rtol", rtol, low=0.0, high=1e-2)
+    tol = rtol * float(np.max(np.abs(a))) if a.size else 0.0
     da = np.diff(a)
-    for i in range(1, len(a) - 1):
-        if da[i - 1] > 0 >= da[i] or da[i - 1] < 0 <= da[i]:
-            kind = "max" if da[i - 1] > 0 else "min"
-            x = np.log(np.maximum(times[i - 1 : i + 2], 1e-300))
-            y = a[i - 1 : i + 2]
-            t_ext, a_ext = times[i], a[i]
-            if times[i - 1] > 0:
-                c = np.polyfit(x, y, 2)
+    trend = np.where(da > tol, 1, np.where(da < -tol, -1, 0))
+    extrema = []
+    last, last_i = 0, 0
+    for i, tr in enumerate(trend):
+        if tr == 0:
+            continue
+        if last != 0 and tr != last:
+            # the extremum lies at the grid point where the trend turned (after any plateau)
+            k = last_i + 1 + int(np.argmax(a[last_i + 1 : i + 1] * last))
+            kind = "max" if last > 0 else "min"
+            t_ext, a_ext = float(times[k]), float(a[k])
+            if 0 < k < len(a) - 1 and times[k - 1] > 0:
+                x = np.log(times[k - 1 : k + 2])
+                c = np.polyfit(x, a[k - 1 : k + 2], 2)
                 if c[0] != 0:
                     x0 = -c[1] / (2 * c[0])
                     if x[0] <= x0 <= x[2]:
                         t_ext, a_ext = float(np.exp(x0)), float(np.polyval(c, x0))
-            extrema.append((float(t_ext), float(a_ext), kind))
-    signs = np.sign(a)
+            extrema.append((t_ext, a_ext, kind))
+        last, last_i = tr, i
+    # sign changes: between successive nonzero values of opposite sign
+    nz = np.flatnonzero(np.abs(a) > tol)
     changes = []
-    for i in range(1, len(a) - 1):
-        if signs[i] != 0 and signs[i + 1] != 0 and signs[i] != signs[i + 1]:
-            frac = a[i] / (a[i] - a[i + 1])
-            changes.append(float(times[i] + frac * (times[i + 1] - times[i])))
+    for i, j in itertools.pairwise(nz):
+        if np.sign(a[i]) != np.sign(a[j]):
+            if j == i + 1:
+                frac = a[i] / (a[i] - a[j])
+                changes.append(float(times[i] + frac * (times[j] - times[i])))
+            else:
+                changes.append(float(times[(i + j) // 2]))
     stages = []
     if extrema:
         first = extrema[0]

@@ -166,9 +166,12 @@ def tau_v_ratio(a2, restitution=None, v0: float = 1.0, n_nodes: int = 200) -> fl
 
     else:
         raise ValueError("restitution must be None, a restitution model or a callable")
+    n_nodes = _checks.integer("n_nodes", n_nodes, low=20, high=5000)
     t, w = _legendre(n_nodes)
     g = t**5
     e = np.asarray(eps(g), dtype=float)
+    if e.shape != g.shape or not np.all(np.isfinite(e)):
+        raise ValueError("restitution must return finite values, one per impact velocity")
     base = 5.0 * t**4 * np.exp(-0.5 * g * g) * w
     total = sum(
         float(k) * a2**n * float(np.sum(base * g ** (m + 1) * e**j))
@@ -216,9 +219,12 @@ def g_integrals(eps_of_g, p: int, n_nodes: int = 200) -> dict[tuple[int, int], f
     """I_{jm} = ∫_0^∞ g^{m+1} e^{−g²/2} ε(g)^j dg for the (j, m) of :func:`kernel` ``(p)``,
     by Gauss–Legendre quadrature in t = g^{1/5} (dg = 5 t⁴ dt; the integrand is then smooth
     even for ε depending on g^{1/5}). ``eps_of_g``: vectorised ε(g), g in thermal units."""
+    n_nodes = _checks.integer("n_nodes", n_nodes, low=20, high=5000)
     t, w = _legendre(n_nodes)
     g = t**5
     eps = np.asarray(eps_of_g(g), dtype=float)
+    if eps.shape != g.shape or not np.all(np.isfinite(eps)):
+        raise ValueError("restitution must return finite values, one per impact velocity")
     base = 5.0 * t**4 * np.exp(-0.5 * g * g) * w
     _, j, m, _ = _kernel_float(p)
     return {

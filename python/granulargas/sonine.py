@@ -103,6 +103,8 @@ def coefficients_from_moments(moments) -> np.ndarray:
     simulations: a_2 = (4/15)⟨c⁴⟩ − 1 (for ⟨c²⟩ = 3/2), a_3 = −(8/105)⟨c⁶⟩ + ... ."""
     m = _checks.array("moments", moments, min_value=None, ndim=1)
     k = m.size
+    if k == 0:
+        raise ValueError("moments must hold at least <c^2>")
     matrix = np.array([[nu(j, 2 * i) for j in range(1, k + 1)] for i in range(1, k + 1)])
     rhs = m - np.array([nu(0, 2 * i) for i in range(1, k + 1)])
     return np.linalg.solve(matrix, rhs)
