@@ -170,7 +170,8 @@ def test_collisions_per_particle():
     delta = 1e-3
     sol = KT.solve(delta, T)
     zero = KT.collisions_zero_order(T, delta)
-    assert np.allclose(sol.collisions_per_particle[1:], zero[1:], rtol=3e-2)
+    # they differ at first order in δ (u1 and the a2 term of the collision frequency)
+    assert np.allclose(sol.collisions_per_particle[1:], zero[1:], rtol=2 * delta)
     # d𝒩/dt ∝ t^{-5/6} at t ≫ τ0 (𝒩 ∝ t^{1/6}): measured exponent of the increments
     late = T > 1e2 * KT.tau0(delta)
     rate = np.diff(sol.collisions_per_particle[late]) / np.diff(T[late])
@@ -301,6 +302,8 @@ def test_comparison_table_exponents():
     assert tab["const_lnT_per_N"] == pytest.approx(tab["const_lnT_per_N_paper_text"], rel=1e-2)
     assert abs(tab["const_lnT_per_N"] - tab["const_lnT_per_N_paper_table"]) > 0.2
     assert tab["visc_T_vs_N_exponent"] == pytest.approx(-10, abs=0.3)
+    # the local exponent follows the zero-order form −10 (1 − (1 + t/τ0)^{-1/6}) there
+    assert tab["visc_T_vs_N_exponent"] == pytest.approx(tab["visc_T_vs_N_expected_local"], abs=0.15)
     assert tab["visc_r2_vs_N_exponent"] == pytest.approx(1, abs=0.02)
     assert tab["visc_T_vs_TT_exponent"] == pytest.approx(-1, abs=1e-9)
     assert tab["visc_r2_vs_TT_exponent"] == pytest.approx(0.1, abs=0.005)
@@ -317,7 +320,8 @@ def test_remaining_closed_forms():
     # constant ε: the paper's Maxwellian ⟨Δr²⟩ ∝ ln(1 + γ0 t), against the solution with a2
     t = np.array([0.0, 10.0, 1e3, 1e5])
     const = KT.solve(t=t, model="constant", epsilon=0.8)
-    assert D.msd(const)[1:] == pytest.approx(D.msd_constant(t, 0.8)[1:], rel=1e-2)
+    # they differ by the a2 correction of τ_v and of the cooling rate, −(3/16)·a2 ≈ 0.24 %
+    assert D.msd(const)[1:] == pytest.approx(D.msd_constant(t, 0.8)[1:], rel=6e-3)
     assert D.tau_v_constant(0.25, 0.6) == pytest.approx(2 * 1.5 * 0.25**-0.5 / 1.6)
     assert KT.temperature_time(np.array([0.5, 0.1])) == pytest.approx([2.0, 10.0])
     # the two tail forms: same time dependence, coefficients b and b/2 (docs/errata.md N2)

@@ -181,6 +181,8 @@ def test_constants_from_closed_forms_and_printed_values():
     assert a[(1, 0)] == pytest.approx(K.OMEGA0, rel=1e-14)
     assert -a[(2, 0)] == pytest.approx(K.OMEGA1, rel=1e-14)
     assert K.H == pytest.approx(12 / 5 * K.Q0, rel=1e-14)  # the linear solution's prefactor
+    assert K.B_TAIL == pytest.approx(5 * math.pi / (2**0.1 * K.OMEGA0), rel=1e-14)
+    assert K.B_TAIL == pytest.approx(2 * K.B_TAIL_DERIVED, rel=1e-14)
     # printed decimals: close, but each last digits off (docs/errata.md)
     printed = {
         "OMEGA0": 6.48562,

@@ -20,7 +20,12 @@ Reduced units: m = 1, T0 = 1, time in units of the initial mean collision time �
   a2 = −h δ of the first stage, from 0 = (4/3) μ2 (1 + a2) − (4/15) μ4 to first order
   (μ2 ≈ A10 δ', μ4 ≈ B01 a2 + B10 δ', B01 = 4√(2π)). The paper prints the denominator as
   16π (``docs/errata.md``).
-* b = √(π/2) (16 q0/5)^{-1}: the tail exponent f̃ ~ exp[−(b/δ) c (1 + t/τ0)^{1/6}].
+* b = √(π/2) (16 q0/5)^{-1} = 5π/(2^{1/10} ω0) (with q0 = (8π)^{-1/2} 2^{1/10} ω0 / 8): the
+  paper's tail f̃ ~ exp[−(b/δ) c (1 + t/τ0)^{1/6}]. Our own large-c balance
+  (μ2/3) A + B^{-1} Ȧ = π gives half of it, ``B_TAIL_DERIVED`` (open, ``docs/errata.md`` N2).
+* u1 prefactor: for t ≫ τ0, a2 ≈ −h δ (t/τ0)^{-1/6} in the first-order equation for u1
+  (see :func:`granulargas.kinetics.u_first_order`) gives
+  u1 = (1+θ)^{-8/3}[(2/5)(6/5) h (1+θ)^{5/6} + 2 q1 (1+θ)^{5/6}] → ((12/25) h + 2 q1) θ^{-11/6}.
 * u1 prefactor (12/25) h + 2 q1 of u1(t) = (...)(t/τ0)^{-11/6}; D(t) prefactor
   4 q0 + q1 + (171/400) h (the paper prints (21/400) h in eq. ``Diffinal``; both are here).
 """
@@ -48,6 +53,8 @@ Q0 = 2.0**0.2 * math.gamma(2.1) * C1 / 8.0
 Q1 = 2.0**0.1 * OMEGA1 / OMEGA0
 H = 0.3 * math.gamma(2.1) * 2.0**0.2 * C1
 B_TAIL = math.sqrt(math.pi / 2.0) / (16.0 * Q0 / 5.0)
+#: Our leading-order tail coefficient (5π/2)/(2^{1/10} ω0) = b/2 (``docs/errata.md``, N2).
+B_TAIL_DERIVED = 2.5 * math.pi / (2.0**0.1 * OMEGA0)
 U1_PREFACTOR = 12.0 / 25.0 * H + 2.0 * Q1
 D_PREFACTOR_PAPER = 4.0 * Q0 + Q1 + 21.0 / 400.0 * H
 #: K_D of D/D0 ≈ (t/τ0)^{-5/6} + δ K_D (t/τ0)^{-1} from our expansion (derivation in

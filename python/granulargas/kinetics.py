@@ -427,7 +427,7 @@ def tail_exponent(t, delta, form: str = "paper"):
     times = _times(t)
     d = _checks.scalar("delta", delta, low=0.0, low_open=True)
     _checks.choice("form", form, ("paper", "derived"))
-    b = constants.B_TAIL if form == "paper" else 2.5 * math.pi / (2.0**0.1 * constants.OMEGA0)
+    b = constants.B_TAIL if form == "paper" else constants.B_TAIL_DERIVED
     return b / d * (1.0 + times / tau0(d)) ** (1.0 / 6.0)
 
 
