@@ -93,7 +93,10 @@ def test_reproduce_writes_report(tmp_path):
     ):
         assert (tmp_path / name).stat().st_size > 100, name
     report = (tmp_path / "report.md").read_text()
-    assert "| β³ (C3) |" in report and "-0.483582" in report
+    from granulargas import paper
+
+    printed = paper.printed_values()["C3"]
+    assert "| β³ (C3) |" in report and (printed is None or printed in report)
     assert "| B12 | -567/12500 | 567/12500 | **no** |" in report
     data = json.loads((tmp_path / "restitution.json").read_text())
     row = data["table"][4]

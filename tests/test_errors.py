@@ -191,3 +191,16 @@ def test_power_law_contact_validation():
         overdamped.epsilon(1.0)
     # with the force end it separates when k ξ + c ξ' = 0
     assert 0.0 < overdamped.epsilon(1.0, end="force") < 0.1
+
+
+def test_printed_values_are_read_from_the_paper():
+    from granulargas import paper
+
+    values = paper.printed_values()
+    if values["C1"] is None:
+        pytest.skip("the paper's source is not beside the repository")
+    # every pattern finds its number, and the closed forms differ from them (docs/errata.md)
+    assert all(v is not None for v in values.values()), values
+    assert float(values["C1"]) == pytest.approx(R.c1(), rel=1e-5)
+    assert float(values["C1_conclusion"]) == pytest.approx(R.c1(), rel=1e-3)
+    assert float(values["C1_conclusion"]) != pytest.approx(R.c1(), rel=1e-4)  # E1: 1.15396

@@ -14,10 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import contact, io, plotting, restitution
-
-#: The paper's printed next-order coefficients (quoted to compare with, never used).
-PAPER_C3, PAPER_C4 = -0.483582, 0.285279
+from . import contact, io, paper, plotting, restitution
 
 TABLE_BETA = (1e-4, 1e-3, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0)
 
@@ -55,14 +52,15 @@ def coefficient_rows() -> list[dict]:
     g = restitution.series_coefficients("force", 4)
     p = restitution.pade_series_coefficients(9)
     c1, c2 = restitution.c1(), restitution.c2()
+    printed = paper.printed_values()
     # (label, power of √β, closed form, printed in the paper)
     terms = [
-        ("β (−C1)", 2, -c1, "−1.15344"),
+        ("β (−C1)", 2, -c1, printed["C1"] and "−" + printed["C1"]),
         ("β² (C2)", 4, c2, "(3/5) C1²"),
         ("β^{5/2}", 5, 4 / 15, None),
-        ("β³ (C3)", 6, None, str(PAPER_C3)),
+        ("β³ (C3)", 6, None, printed["C3"]),
         ("β^{7/2}", 7, -0.4 * c1, None),
-        ("β⁴ (C4)", 8, None, str(PAPER_C4)),
+        ("β⁴ (C4)", 8, None, printed["C4"]),
         ("β^{9/2}", 9, 4 / 15 * (1.5 * c2 + 0.375 * c1**2), None),
     ]
     return [

@@ -9,19 +9,21 @@ from pathlib import Path
 
 import numpy as np
 
-from . import constants, diffusion, kinetics, moments, plotting
+from . import constants, diffusion, kinetics, moments, paper, plotting
 
-#: Printed values of the paper, for the comparison columns only (never used in a computation).
-PRINTED_CONSTANTS = {
-    "omega0": ("OMEGA0", "6.48562"),
-    "omega1": ("OMEGA1", "9.28569"),
-    "q0": ("Q0", "0.173318"),
-    "q1": ("Q1", "1.53445"),
-    "h": ("H", "0.415964"),
-    "b": ("B_TAIL", "2.25978"),
-    "(12/25)h + 2q1": ("U1_PREFACTOR", "3.26856"),
-    "4q0 + q1 + (21/400)h": ("D_PREFACTOR_PAPER", "2.24956"),
+#: Constants compared with the printed values (read from the paper's source by
+#: :func:`granulargas.paper.printed_values`): label → attribute of :mod:`constants`.
+COMPARED_CONSTANTS = {
+    "omega0": "OMEGA0",
+    "omega1": "OMEGA1",
+    "q0": "Q0",
+    "q1": "Q1",
+    "h": "H",
+    "b": "B_TAIL",
+    "(12/25)h + 2q1": "U1_PREFACTOR",
+    "4q0 + q1 + (21/400)h": "D_PREFACTOR_PAPER",
 }
+#: The printed tables (as fractions, the subject of the comparison).
 PRINTED_A = {
     (1, 0): "1",
     (1, 1): "6/25",
@@ -219,8 +221,9 @@ def section(out: Path, save) -> tuple[list[str], list[str]]:
         "| constant | computed | printed |",
         "|---|---|---|",
     ]
-    for label, (attr, printed) in PRINTED_CONSTANTS.items():
-        lines.append(f"| {label} | {getattr(constants, attr):.7f} | {printed} |")
+    printed = paper.printed_values()
+    for label, attr in COMPARED_CONSTANTS.items():
+        lines.append(f"| {label} | {getattr(constants, attr):.7f} | {printed[attr] or '—'} |")
     lines.append(f"| 4q0 + q1 + (171/400)h (our D prefactor) | {diffusion.K_D:.7f} | — |")
 
     feats = {}
