@@ -381,3 +381,12 @@ def test_msd_long_time_form():
 def test_more_bad_input(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+def test_long_time_a2_against_the_numerical_solution():
+    # a2 → −h δ (t/τ0)^{-1/6}: the relative deviation is O(δ) (second order of the theory)
+    for delta in (1e-4, 1e-3):
+        x = np.array([1e3, 1e4, 1e5])
+        t = x * KT.tau0(delta)
+        sol = KT.solve(delta, np.concatenate([[0.0], t]))
+        assert np.max(np.abs(sol.a2[1:] / KT.a2_long_time(t, delta) - 1)) < 4 * delta
