@@ -33,6 +33,7 @@ import numpy as np
 import sympy as sp
 
 from . import _checks, constants
+from .sonine import _double_factorial
 
 _X, _Y, _Z, _U, _V, _G, _E, _A2 = sp.symbols("X Y Z u v g epsilon a2", real=True)
 _GENS = (_X, _Y, _Z, _U, _V, _G, _E, _A2)
@@ -40,14 +41,6 @@ _GENS = (_X, _Y, _Z, _U, _V, _G, _E, _A2)
 
 def _poly(expr) -> sp.Poly:
     return sp.Poly(expr, *_GENS, domain="QQ")
-
-
-def _double_factorial(n: int) -> int:
-    out = 1
-    while n > 1:
-        out *= n
-        n -= 2
-    return out
 
 
 def _gauss_rational(power: int, a_is_two: bool) -> Fraction:
