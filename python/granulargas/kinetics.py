@@ -99,19 +99,16 @@ class _FullMoments:
         kernels = {
             2: moments._kernel_float(2),
             4: moments._kernel_float(4),
-            "v": _float_kernel(moments.velocity_kernel()),
+            "v": moments._arrays(moments.velocity_kernel()),
         }
         self.kernels = kernels
         pairs = sorted({(j, m) for k in kernels.values() for j, m in zip(k[1], k[2], strict=True)})
         self.index = {pq: i for i, pq in enumerate(pairs)}
-        tq, wq = moments._legendre(200)
-        g = tq**5
-        base = 5.0 * tq**4 * np.exp(-0.5 * g * g) * wq
         values = np.empty((len(pairs), n))
         for i, dp in enumerate(s * s):
-            eps = _restitution.Viscoelastic(float(dp), method="exact", end=end)(g)
-            for (j, m), row in self.index.items():
-                values[row, i] = np.sum(base * g ** (m + 1) * (eps**j - 1.0))
+            model = _restitution.Viscoelastic(float(dp), method="exact", end=end)
+            ints = moments._integrals(model, pairs, minus_one=True)
+            values[:, i] = [ints[pq] for pq in pairs]
         self.coef = chebyshev.chebfit(tnodes, values.T, self.DEGREE).T
         units = moments.table_units()[0]
         a_exact, b_exact = moments.moment_coefficients_exact()
@@ -144,16 +141,6 @@ class _FullMoments:
         1 + 3a2/16 + 9a2²/1024 plus the tabulated correction."""
         ints = self._delta_integrals(dp)
         return moments.tau_v_ratio(a2) - self._sum("v", ints, a2) / 2.0
-
-
-def _float_kernel(kernel: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    items = sorted(kernel.items())
-    return (
-        np.array([k[0] for k, _ in items]),
-        np.array([k[1] for k, _ in items]),
-        np.array([k[2] for k, _ in items]),
-        np.array([float(v) for _, v in items]),
-    )
 
 
 def _mu_constant_factory(epsilon: float):

@@ -159,28 +159,26 @@ def tau_v_ratio(a2, restitution=None, v0: float = 1.0, n_nodes: int = 200) -> fl
 
     else:
         raise ValueError("restitution must be None, a restitution model or a callable")
-    n_nodes = _checks.integer("n_nodes", n_nodes, low=20, high=5000)
-    t, w = _legendre(n_nodes)
-    g = t**5
-    e = np.asarray(eps(g), dtype=float)
-    if e.shape != g.shape or not np.all(np.isfinite(e)):
-        raise ValueError("restitution must return finite values, one per impact velocity")
-    base = 5.0 * t**4 * np.exp(-0.5 * g * g) * w
-    total = sum(
-        float(k) * a2**n * float(np.sum(base * g ** (m + 1) * e**j))
-        for (n, j, m), k in velocity_kernel().items()
-    )
+    kern = velocity_kernel()
+    ints = _integrals(eps, {(j, m) for _, j, m in kern}, n_nodes)
+    total = sum(float(k) * a2**n * ints[(j, m)] for (n, j, m), k in kern.items())
     return -total / 2.0
+
+
+def _arrays(kern: dict, scale: float = 1.0):
+    """(n, j, m, coefficient·scale) of a kernel as four aligned arrays."""
+    items = sorted(kern.items())
+    return (
+        np.array([k[0] for k, _ in items]),
+        np.array([k[1] for k, _ in items]),
+        np.array([k[2] for k, _ in items]),
+        np.array([float(v) for _, v in items]) * scale,
+    )
 
 
 @cache
 def _kernel_float(p: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    items = sorted(kernel(p).items())
-    n = np.array([k[0] for k, _ in items])
-    j = np.array([k[1] for k, _ in items])
-    m = np.array([k[2] for k, _ in items])
-    c = np.array([float(v) for _, v in items]) * math.sqrt(2.0 * math.pi)
-    return n, j, m, c
+    return _arrays(kernel(p), math.sqrt(2.0 * math.pi))
 
 
 def mu_constant_polynomial(p: int, epsilon) -> np.ndarray:
@@ -208,10 +206,10 @@ def _legendre(n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
     return 0.5 * t_max * (x + 1.0), 0.5 * t_max * w
 
 
-def g_integrals(eps_of_g, p: int, n_nodes: int = 200) -> dict[tuple[int, int], float]:
-    """I_{jm} = ∫_0^∞ g^{m+1} e^{−g²/2} ε(g)^j dg for the (j, m) of :func:`kernel` ``(p)``,
-    by Gauss–Legendre quadrature in t = g^{1/5} (dg = 5 t⁴ dt; the integrand is then smooth
-    even for ε depending on g^{1/5}). ``eps_of_g``: vectorised ε(g), g in thermal units."""
+def _integrals(eps_of_g, pairs, n_nodes: int = 200, minus_one: bool = False) -> dict:
+    """∫_0^∞ g^{m+1} e^{−g²/2} ε(g)^j dg (or of ε^j − 1 with ``minus_one``) for the (j, m) in
+    ``pairs``, by Gauss–Legendre quadrature in t = g^{1/5} (dg = 5 t⁴ dt; the integrand is then
+    smooth even for ε depending on g^{1/5})."""
     n_nodes = _checks.integer("n_nodes", n_nodes, low=20, high=5000)
     t, w = _legendre(n_nodes)
     g = t**5
@@ -219,11 +217,15 @@ def g_integrals(eps_of_g, p: int, n_nodes: int = 200) -> dict[tuple[int, int], f
     if eps.shape != g.shape or not np.all(np.isfinite(eps)):
         raise ValueError("restitution must return finite values, one per impact velocity")
     base = 5.0 * t**4 * np.exp(-0.5 * g * g) * w
+    shift = 1.0 if minus_one else 0.0
+    return {(j, m): float(np.sum(base * g ** (m + 1) * (eps**j - shift))) for j, m in pairs}
+
+
+def g_integrals(eps_of_g, p: int, n_nodes: int = 200) -> dict[tuple[int, int], float]:
+    """I_{jm} = ∫_0^∞ g^{m+1} e^{−g²/2} ε(g)^j dg for the (j, m) of :func:`kernel` ``(p)``
+    (:func:`_integrals`). ``eps_of_g``: vectorised ε(g), g in thermal units."""
     _, j, m, _ = _kernel_float(p)
-    return {
-        (jj, mm): float(np.sum(base * g ** (mm + 1) * eps**jj))
-        for jj, mm in set(zip(j, m, strict=True))
-    }
+    return _integrals(eps_of_g, set(zip(j.tolist(), m.tolist(), strict=True)), n_nodes)
 
 
 def mu(p: int, a2, restitution, v0: float = 1.0, n_nodes: int = 200) -> float:
