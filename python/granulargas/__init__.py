@@ -10,7 +10,7 @@ Coefficient", Lecture Notes in Physics 564 (2000). Modules: :mod:`~granulargas.r
 :mod:`~granulargas.cli` (the ``granulargas`` command).
 """
 
-from . import constants, contact, diffusion, io, kinetics, moments, restitution, sonine
+from . import constants, contact, diffusion, dsmc, io, kinetics, moments, restitution, sonine
 from .contact import Contact, Material
 from .io import version as _version
 from .restitution import Constant, Viscoelastic
@@ -26,6 +26,7 @@ __all__ = [
     "constants",
     "contact",
     "diffusion",
+    "dsmc",
     "io",
     "kinetics",
     "moments",

@@ -72,3 +72,47 @@ def kinetics(deltas=(1e-4, 1e-2, 0.1, 0.3), n_times: int = 400, repeat: int = 3)
         **machine(),
         **io.provenance(),
     }
+
+
+def dsmc(
+    n: int = 1_000_000,
+    delta: float = 0.1,
+    collisions_per_particle: float = 10.0,
+    threads: int | None = None,
+    seed: int = 1,
+) -> dict:
+    """Accepted collisions per second of the DSMC engine with the exact viscoelastic ε
+    (δ = 0.1, fast table), all cores unless ``threads``: one warm-up collision per particle,
+    then about ``collisions_per_particle`` timed. Keys: ``collisions_per_second``,
+    ``bytes_per_particle`` (heap of the state), ``acceptance``, ``ns_per_collision_core``."""
+    import time
+
+    from . import dsmc as _dsmc
+    from . import restitution as _restitution
+
+    n = _checks.integer("n", n, low=2, high=2**32 - 1)
+    cpp = _checks.scalar("collisions_per_particle", collisions_per_particle, low=0.1, high=1e4)
+    sim = _dsmc.Simulation(n, _restitution.Viscoelastic(delta), seed, threads=threads)
+    sim.advance(1.0)
+    c0, k0 = sim.collisions, sim._engine.candidates
+    # early on u ≈ 1 and 𝒩 ≈ t: advance by cpp in time
+    start = time.perf_counter()
+    sim.advance(1.0 + cpp)
+    seconds = time.perf_counter() - start
+    c = sim.collisions - c0
+    cores = threads or os.cpu_count() or 1
+    return {
+        "benchmark": "dsmc",
+        "n_particles": n,
+        "delta": delta,
+        "method": "exact",
+        "threads": cores,
+        "collisions": c,
+        "seconds": seconds,
+        "collisions_per_second": c / seconds,
+        "ns_per_collision_core": 1e9 * seconds * cores / c,
+        "acceptance": c / (sim._engine.candidates - k0),
+        "bytes_per_particle": sim.bytes_per_particle,
+        **machine(),
+        **io.provenance(),
+    }

@@ -1,4 +1,5 @@
-"""The ``granulargas`` command. Subcommands: ``restitution``, ``bench``, ``reproduce``."""
+"""The ``granulargas`` command. Subcommands: ``restitution``, ``kinetics``, ``dsmc``, ``bench``,
+``reproduce``."""
 
 from __future__ import annotations
 
@@ -170,7 +171,66 @@ def cmd_kinetics(args) -> int:
     return 0
 
 
+def cmd_dsmc(args) -> int:
+    import os
+    from pathlib import Path
+
+    from . import dsmc
+
+    if (args.delta is None) == (args.epsilon is None):
+        raise ValueError("give exactly one of --delta (viscoelastic) or --epsilon (constant)")
+    if args.epsilon is not None:
+        model = restitution.Constant(args.epsilon)
+    else:
+        model = restitution.Viscoelastic(args.delta, args.method, args.end)
+    if not (math.isfinite(args.t_max) and args.t_max > 0):
+        raise ValueError(f"--t-max = {args.t_max} is out of range; allowed: (0, inf)")
+    t_min = min(args.t_min, args.t_max)
+    times = dsmc.log_times(args.t_max, args.n_times, t_min=t_min)
+    out = Path(args.out)
+    ckpt = Path(args.checkpoint) if args.checkpoint else out.with_name(out.name + ".ckpt")
+    if ckpt.exists() and not args.resume:
+        raise ValueError(f"checkpoint {ckpt} exists: pass --resume to continue it, or remove it")
+    ds = dsmc.simulate(
+        args.n,
+        model,
+        times,
+        seed=args.seed,
+        ensemble=args.ensemble,
+        packing_fraction=args.phi,
+        checkpoint=ckpt,
+        resume=args.resume,
+        checkpoint_every=args.checkpoint_every,
+        progress=args.progress,
+        threads=args.threads,
+    )
+    tmp = out.with_name("." + out.name + ".tmp")
+    ds.to_netcdf(tmp)
+    os.replace(tmp, out)
+    ckpt.unlink(missing_ok=True)
+    last = ds.isel(t=-1)
+    print(
+        f"wrote {out}: t = {float(last.t):.6g}, u = {float(last.u):.6g}, "
+        f"a2 = {float(last.a2):.5g}, collisions/particle = "
+        f"{float(last.collisions_per_particle):.6g}, {ds.attrs['wall_seconds']:.1f} s"
+    )
+    return 0
+
+
 def cmd_bench(args) -> int:
+    if args.what == "dsmc":
+        ns = args.scaling if args.scaling else [args.n or 1_000_000]
+        results = [bench.dsmc(n=n, threads=args.threads) for n in ns]
+        if args.json:
+            print(json.dumps(results[0] if len(results) == 1 else results, indent=2))
+        else:
+            for r in results:
+                print(
+                    f"N = {r['n_particles']:>9d}: {r['collisions_per_second']:.3e} collisions/s, "
+                    f"{r['ns_per_collision_core']:.0f} ns per collision and core, acceptance "
+                    f"{r['acceptance']:.3f}, {r['bytes_per_particle']:.0f} bytes/particle"
+                )
+        return 0
     if args.what == "kinetics":
         result = bench.kinetics()
         if args.json:
@@ -180,7 +240,7 @@ def cmd_bench(args) -> int:
                 print(f"{r['model']:>6} delta = {r['delta']:<7g} {r['seconds']:.3f} s")
         return 0
     if args.what == "restitution":
-        result = bench.restitution(n=args.n)
+        result = bench.restitution(n=args.n or 10_000_000)
         if args.json:
             print(json.dumps(result, indent=2))
         else:
@@ -251,15 +311,54 @@ def build_parser() -> argparse.ArgumentParser:
     k.set_defaults(func=cmd_kinetics)
 
     b = sub.add_parser("bench", help="benchmarks", description="Throughput benchmarks.")
-    b.add_argument("what", choices=["restitution", "kinetics"], help="what to benchmark")
+    b.add_argument("what", choices=["restitution", "kinetics", "dsmc"], help="what to benchmark")
     b.add_argument("--json", action="store_true", help="print JSON")
     b.add_argument(
         "--n",
         type=_count,
-        default=10_000_000,
-        help="number of fast evaluations (default 1e7)",
+        default=None,
+        help="restitution: evaluations (default 1e7); dsmc: particles (default 1e6)",
     )
+    b.add_argument(
+        "--scaling",
+        type=lambda x: [_count(v) for v in x.split(",")],
+        help="dsmc: comma-separated particle numbers, e.g. 1e4,1e5,1e6,1e7",
+    )
+    b.add_argument("--threads", type=_count, default=None, help="dsmc: threads (default all)")
     b.set_defaults(func=cmd_bench)
+
+    d = sub.add_parser(
+        "dsmc",
+        help="DSMC of the homogeneous cooling state",
+        description="Simulate the cooling gas by DSMC on a log-spaced time grid and write "
+        "an xarray Dataset as netCDF. A checkpoint OUT.ckpt is kept while running; rerun "
+        "with --resume after an interruption.",
+    )
+    d.add_argument("--delta", type=float, help="viscoelastic: dissipative parameter delta >= 0")
+    d.add_argument("--epsilon", type=float, help="constant restitution coefficient in (0, 1]")
+    d.add_argument("--method", default="exact", choices=["exact", "pade", "series"])
+    d.add_argument("--end", default="force", choices=["force", "overlap"])
+    d.add_argument("--n", type=_count, default=100_000, help="particles (default 1e5)")
+    d.add_argument("--t-max", type=float, default=1e4, help="last time, tau_c(0) (default 1e4)")
+    d.add_argument("--t-min", type=float, default=0.01, help="first time > 0 (default 0.01)")
+    d.add_argument("--n-times", type=_count, default=60, help="log-spaced times (default 60)")
+    d.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    d.add_argument("--ensemble", type=_count, default=1, help="independent runs (default 1)")
+    d.add_argument("--phi", type=float, default=0.1, help="packing fraction, for units (0.1)")
+    d.add_argument("--threads", type=_count, default=None, help="threads (default all)")
+    d.add_argument("--out", required=True, help="output netCDF file")
+    d.add_argument("--resume", action="store_true", help="continue from the checkpoint")
+    d.add_argument("--checkpoint", help="checkpoint path (default OUT.ckpt)")
+    d.add_argument(
+        "--checkpoint-every", type=float, default=60.0, help="seconds between checkpoints (60)"
+    )
+    d.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="progress bar (default: on a terminal only)",
+    )
+    d.set_defaults(func=cmd_dsmc)
 
     rep = sub.add_parser(
         "reproduce",

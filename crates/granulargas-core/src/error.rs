@@ -17,6 +17,11 @@ pub enum Error {
     },
     /// A numerical procedure did not converge (should not happen for valid input).
     NoConvergence(String),
+    /// A checkpoint file is not one this version can load (foreign, truncated, corrupted or
+    /// of another format version), or does not match the run it is loaded into.
+    Checkpoint(String),
+    /// Reading or writing a file failed.
+    Io(String),
 }
 
 impl fmt::Display for Error {
@@ -28,6 +33,8 @@ impl fmt::Display for Error {
                 allowed,
             } => write!(f, "{name} = {value} is out of range; allowed: {allowed}"),
             Error::NoConvergence(msg) => write!(f, "no convergence: {msg}"),
+            Error::Checkpoint(msg) => write!(f, "checkpoint refused: {msg}"),
+            Error::Io(msg) => write!(f, "{msg}"),
         }
     }
 }

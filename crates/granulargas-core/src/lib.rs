@@ -8,7 +8,11 @@
 //! restitution, `beta = A κ^{2/5} v_imp^{1/5}` its dimensionless argument, `delta` the
 //! dissipative parameter of the gas in reduced units.
 
+pub mod checkpoint;
+pub mod dsmc;
 pub mod error;
 pub mod restitution;
+pub mod rng;
+pub mod rules;
 
 pub use error::{Error, Result};

@@ -8,10 +8,15 @@ use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-fn to_py(e: Error) -> PyErr {
+mod dsmc;
+
+pub(crate) fn to_py(e: Error) -> PyErr {
     match e {
-        Error::InvalidParameter { .. } => PyValueError::new_err(e.to_string()),
+        Error::InvalidParameter { .. } | Error::Checkpoint(_) => {
+            PyValueError::new_err(e.to_string())
+        }
         Error::NoConvergence(_) => PyRuntimeError::new_err(e.to_string()),
+        Error::Io(_) => pyo3::exceptions::PyOSError::new_err(e.to_string()),
     }
 }
 
@@ -149,7 +154,13 @@ fn model_epsilon<'py>(
     method: &str,
     end: &str,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-    let model = match kind {
+    let model = parse_model(kind, param, method, end)?;
+    map_array(py, v_imp, |v| model.epsilon(v))
+}
+
+/// A restitution [`Model`] from its Python description.
+pub(crate) fn parse_model(kind: &str, param: f64, method: &str, end: &str) -> PyResult<Model> {
+    match kind {
         "constant" => Model::constant(param),
         "viscoelastic" => Model::viscoelastic(param, parse_method(method)?, parse_end(end)?),
         _ => {
@@ -158,8 +169,7 @@ fn model_epsilon<'py>(
             )))
         }
     }
-    .map_err(to_py)?;
-    map_array(py, v_imp, |v| model.epsilon(v))
+    .map_err(to_py)
 }
 
 /// Benchmark: evaluate ε at `n` β values spread over [0, beta_max] with the fast table
@@ -230,6 +240,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(series_beta_max, m)?)?;
     m.add_function(wrap_pyfunction!(model_epsilon, m)?)?;
     m.add_function(wrap_pyfunction!(bench_restitution, m)?)?;
+    m.add_class::<dsmc::Dsmc>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -155,7 +155,14 @@ impl Table {
     /// exactly, and the cap moves no value by more than the error bound.
     #[inline]
     pub fn eval(&self, beta: f64) -> f64 {
-        let x = beta.sqrt() * self.inv_h;
+        self.eval_sqrt(beta.sqrt())
+    }
+
+    /// ε as a function of s = √β (the table's own variable), s in [0, √beta_max]; as
+    /// [`Table::eval`] otherwise.
+    #[inline]
+    pub fn eval_sqrt(&self, s: f64) -> f64 {
+        let x = s * self.inv_h;
         let i = (x as usize).min(self.coef.len() - 1);
         let t = 2.0 * (x - i as f64) - 1.0;
         let c = &self.coef[i];

@@ -1,0 +1,812 @@
+//! Direct Simulation Monte Carlo of the homogeneous cooling state: a stochastic solution of
+//! the homogeneous Enskog–Boltzmann equation of the paper (eq. `Boltzmann`), for any
+//! restitution [`Model`].
+//!
+//! # Units
+//! Masses m = 1, velocities in (T0/m)^{1/2}, time in τ_c(0) with
+//! τ_c(0)^{-1} = 4 π^{1/2} g2(σ) σ² n T0^{1/2} (paper, eq. `tauc0`): a Maxwellian gas at
+//! T = T0 has one collision per particle per unit time. Positions (for the mean-square
+//! displacement) are in (T0/m)^{1/2} τ_c(0). The packing fraction and g2(σ) only convert these
+//! units to σ; they do not enter the dynamics of the homogeneous state.
+//!
+//! # The stochastic process
+//! A pair (i, j) collides at rate k_ij = (π^{1/2}/4) |v_i − v_j| / (M − 1), with e drawn
+//! from the density ∝ |ĝ·e| (see [`rules::normal_part`]): integrating the hard-sphere kernel
+//! |g·e| Θ(g·e) over e gives π|g|, and the prefactor makes the Maxwellian collision frequency
+//! (π^{1/2}/4)⟨|g|⟩ = 1 at T = T0. The process is simulated exactly (no time-step error in the
+//! velocities) by uniformisation: candidate pairs arrive as a Poisson process with the
+//! majorant rate Λ = M (π^{1/2}/8) g_max and are accepted with probability |g|/g_max. The
+//! majorant g_max = s1 + s2, the two largest speeds in the block, bounds every |v_i − v_j|
+//! strictly; it is raised at once when a collision creates a faster particle, so the
+//! acceptance is exact, not Bird's estimated maximum.
+//!
+//! # Blocks and mixing
+//! To keep the working set in cache, M ≈ `block_size` particles collide among themselves in
+//! one step, and the blocks are drawn afresh every step: the particle array is cut into
+//! chunks of [`CHUNK`] particles, the chunks are permuted at random, each block gathers its
+//! chunks into a contiguous buffer, collides, and permutes its particles at random before it
+//! is written back (so chunk membership changes too). Two particles that met in one step meet
+//! in the same block of the next with probability ≈ 1/B; the rate normalisation by M − 1 gives
+//! every particle its full collision frequency. A step is about `collisions_per_step`
+//! collisions per particle. For N < 2 `block_size` there is a single block: the exact Kac
+//! process of N particles. The tests check that block size and step length do not bias
+//! the results.
+//!
+//! # Cooling
+//! Velocities are stored in a unit `vscale` (T0/m)^{1/2} that follows the temperature: when
+//! the stored temperature leaves [1/4, 4] all velocities are multiplied by a power of two
+//! (exact in floating point) and `vscale` by its inverse; δ of the viscoelastic law is
+//! rescaled by vscale^{1/5} ([`Restitution::new`]). Stored velocities stay O(1) however far the
+//! gas cools, and the acceptance rate is independent of the temperature.
+//!
+//! # Free flights
+//! Positions advance with the physical velocity vscale · v: at the start of a step every
+//! particle moves by vscale v dt, and a collision at time τ into the step corrects each
+//! partner by ∓ vscale Δ (dt − τ). After each step positions are exact for the piecewise
+//! constant velocities of the process.
+//!
+//! # Determinism
+//! Every random number comes from a stream keyed by (seed, purpose, step, block)
+//! ([`crate::rng`]); reductions run over blocks in a fixed order. The state after any step is
+//! a function of the seed alone, whatever the number of threads; a checkpoint holds the whole
+//! state and no generator state.
+
+// Three-vector arithmetic reads best with an index over the components.
+#![allow(clippy::needless_range_loop)]
+
+use crate::checkpoint::{Reader, Writer};
+use crate::error::{Error, Result};
+use crate::restitution::{End, Method, Model};
+use crate::rng::{self, purpose};
+use crate::rules::{self, Restitution};
+use rand_distr::{Distribution, Exp1, StandardNormal};
+use rayon::prelude::*;
+use std::path::Path;
+
+/// Particles per chunk, the unit of the per-step permutation.
+pub const CHUNK: usize = 16;
+/// Default target number of particles per block (the working set, 48 bytes each, fits the
+/// L2 cache).
+pub const DEFAULT_BLOCK: usize = 4096;
+/// Kind bytes of a DSMC checkpoint.
+pub const CHECKPOINT_KIND: &[u8; 8] = b"DSMC\0\0\0\0";
+const SQRT_PI: f64 = 1.772_453_850_905_516;
+/// Particles per segment of the observation reductions (fixed, so sums do not depend on
+/// the number of threads).
+const SEGMENT: usize = 8192;
+
+/// One particle: velocity in stored units and displacement since t = 0 in
+/// (T0/m)^{1/2} τ_c(0).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C)]
+pub struct Particle {
+    /// Velocity, in units of `vscale` (T0/m)^{1/2}.
+    pub v: [f64; 3],
+    /// Displacement since t = 0.
+    pub r: [f64; 3],
+}
+
+/// Parameters of a run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Config {
+    /// Number of particles, >= 2.
+    pub n: usize,
+    /// The restitution law.
+    pub model: Model,
+    /// Seed of every random stream.
+    pub seed: u64,
+    /// Mean collisions per particle in one step, in (0, 10].
+    pub collisions_per_step: f64,
+    /// Target particles per block, >= 64.
+    pub block_size: usize,
+}
+
+impl Config {
+    /// A configuration with the default step and block size.
+    pub fn new(n: usize, model: Model, seed: u64) -> Config {
+        Config {
+            n,
+            model,
+            seed,
+            collisions_per_step: 1.0,
+            block_size: DEFAULT_BLOCK,
+        }
+    }
+
+    fn validate(&self) -> Result<()> {
+        if self.n < 2 || self.n > (u32::MAX as usize) {
+            return Err(Error::InvalidParameter {
+                name: "n_particles",
+                value: self.n as f64,
+                allowed: "integer in [2, 2^32 − 1]",
+            });
+        }
+        let c = self.collisions_per_step;
+        if !(c.is_finite() && c > 0.0 && c <= 10.0) {
+            return Err(Error::InvalidParameter {
+                name: "collisions_per_step",
+                value: c,
+                allowed: "(0, 10]",
+            });
+        }
+        if self.block_size < 64 || self.block_size > (u32::MAX as usize) {
+            return Err(Error::InvalidParameter {
+                name: "block_size",
+                value: self.block_size as f64,
+                allowed: "integer in [64, 2^32 − 1]",
+            });
+        }
+        match self.model {
+            Model::Constant { epsilon } => {
+                Model::constant(epsilon)?;
+            }
+            Model::Viscoelastic { delta, .. } => {
+                crate::error::check_nonnegative("delta", delta)?;
+            }
+        }
+        Ok(())
+    }
+
+    fn n_blocks(&self) -> usize {
+        (self.n / self.block_size).max(1)
+    }
+}
+
+/// Sums over particles at one instant, for the observables.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Observation {
+    /// Time, τ_c(0).
+    pub t: f64,
+    /// Temperature u = T/T0.
+    pub u: f64,
+    /// ⟨c^2⟩, ⟨c^4⟩, ⟨c^6⟩, ⟨c^8⟩ with c = v/v0, v0 = (2T/m)^{1/2}.
+    pub c_moments: [f64; 4],
+    /// Mean-square displacement ⟨Δr²⟩, in T0 τ_c(0)²/m.
+    pub msd: f64,
+    /// Total momentum per particle, (T0 m)^{1/2}.
+    pub momentum: [f64; 3],
+    /// Histogram of c on [0, c_max) in equal bins (particles beyond c_max are not counted).
+    pub histogram: Vec<u64>,
+    /// Accepted collisions since t = 0 (all particles; 𝒩 = 2 · collisions / N).
+    pub collisions: u64,
+    /// Candidate pairs since t = 0.
+    pub candidates: u64,
+    /// Sum of ε over all collisions since t = 0.
+    pub epsilon_sum: f64,
+    /// Kinetic energy lost in collisions since t = 0, summed collision by collision, T0.
+    pub energy_lost: f64,
+    /// Kinetic energy now, T0 (Σ v²/2, m = 1).
+    pub energy: f64,
+}
+
+#[derive(Default, Clone, Copy)]
+struct BlockStats {
+    collisions: u64,
+    candidates: u64,
+    epsilon_sum: f64,
+    energy_lost: f64,
+    sum_v2: f64,
+}
+
+/// A DSMC run: its parameters and its whole state.
+#[derive(Clone, Debug)]
+pub struct Dsmc {
+    cfg: Config,
+    parts: Vec<Particle>,
+    spare: Vec<Particle>,
+    perm: Vec<u32>,
+    t: f64,
+    step: u64,
+    vscale: f64,
+    sum_v2: f64,
+    collisions: u64,
+    candidates: u64,
+    epsilon_sum: f64,
+    energy_lost: f64,
+}
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// Sum f over particles in fixed segments, added in order (thread-count independent).
+fn ordered_sum<T, F>(parts: &[Particle], f: F) -> T
+where
+    T: Send + Default + std::ops::AddAssign,
+    F: Fn(&[Particle]) -> T + Sync,
+{
+    let partial: Vec<T> = parts.par_chunks(SEGMENT).map(&f).collect();
+    let mut total = T::default();
+    for p in partial {
+        total += p;
+    }
+    total
+}
+
+impl Dsmc {
+    /// A Maxwellian gas at T = T0 with zero total momentum, every particle at the origin.
+    /// Velocities are drawn per chunk from keyed streams (thread-count independent), then the
+    /// mean is removed and the temperature set to exactly T0 (up to rounding).
+    pub fn new(cfg: Config) -> Result<Dsmc> {
+        cfg.validate()?;
+        let mut parts = vec![Particle::default(); cfg.n];
+        parts
+            .par_chunks_mut(CHUNK)
+            .enumerate()
+            .for_each(|(c, chunk)| {
+                let mut r = rng::stream(cfg.seed, purpose::INIT, 0, c as u64);
+                for p in chunk {
+                    for k in 0..3 {
+                        p.v[k] = StandardNormal.sample(&mut r);
+                    }
+                }
+            });
+        let vel: Vec<[f64; 3]> = parts.iter().map(|p| p.v).collect();
+        Dsmc::from_velocities(cfg, &vel, true)
+    }
+
+    /// A gas with the given velocities ((T0/m)^{1/2}; finite), at the origin. With
+    /// `normalise`, the mean velocity is removed and the temperature set to T0.
+    pub fn from_velocities(cfg: Config, velocities: &[[f64; 3]], normalise: bool) -> Result<Dsmc> {
+        cfg.validate()?;
+        if velocities.len() != cfg.n {
+            return Err(Error::InvalidParameter {
+                name: "velocities",
+                value: velocities.len() as f64,
+                allowed: "one row (vx, vy, vz) per particle",
+            });
+        }
+        if let Some(bad) = velocities.iter().flatten().find(|x| !x.is_finite()) {
+            return Err(Error::InvalidParameter {
+                name: "velocities",
+                value: *bad,
+                allowed: "finite numbers",
+            });
+        }
+        let mut parts: Vec<Particle> = velocities
+            .iter()
+            .map(|&v| Particle { v, r: [0.0; 3] })
+            .collect();
+        let nf = cfg.n as f64;
+        if normalise {
+            let mean = ordered_sum(&parts, |s| Vec3(sum_v(s))).0;
+            let mean = mean.map(|x| x / nf);
+            parts.par_iter_mut().for_each(|p| {
+                for k in 0..3 {
+                    p.v[k] -= mean[k];
+                }
+            });
+            let s2: f64 = ordered_sum(&parts, |s| s.iter().map(|p| dot(p.v, p.v)).sum());
+            if s2 <= 0.0 {
+                return Err(Error::InvalidParameter {
+                    name: "velocities",
+                    value: 0.0,
+                    allowed: "not all equal (the temperature must be > 0)",
+                });
+            }
+            let f = (3.0 * nf / s2).sqrt();
+            parts.par_iter_mut().for_each(|p| p.v = p.v.map(|x| x * f));
+        }
+        let sum_v2 = ordered_sum(&parts, |s| s.iter().map(|p| dot(p.v, p.v)).sum());
+        let n_chunks = cfg.n.div_ceil(CHUNK);
+        Ok(Dsmc {
+            cfg,
+            spare: vec![Particle::default(); cfg.n],
+            perm: (0..n_chunks as u32).collect(),
+            parts,
+            t: 0.0,
+            step: 0,
+            vscale: 1.0,
+            sum_v2,
+            collisions: 0,
+            candidates: 0,
+            epsilon_sum: 0.0,
+            energy_lost: 0.0,
+        })
+    }
+
+    /// The run's parameters.
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+    /// Time, τ_c(0).
+    pub fn time(&self) -> f64 {
+        self.t
+    }
+    /// Steps taken.
+    pub fn steps(&self) -> u64 {
+        self.step
+    }
+    /// Accepted collisions so far.
+    pub fn collisions(&self) -> u64 {
+        self.collisions
+    }
+    /// Candidate pairs so far (acceptance rate = collisions / candidates).
+    pub fn candidates(&self) -> u64 {
+        self.candidates
+    }
+    /// Temperature u = T/T0.
+    pub fn u(&self) -> f64 {
+        self.vscale * self.vscale * self.sum_v2 / (3.0 * self.cfg.n as f64)
+    }
+    /// The particles (velocities in stored units, see [`Dsmc::velocity_scale`]).
+    pub fn particles(&self) -> &[Particle] {
+        &self.parts
+    }
+    /// The stored velocity unit, (T0/m)^{1/2} (a power of two).
+    pub fn velocity_scale(&self) -> f64 {
+        self.vscale
+    }
+    /// Heap bytes of the state, per particle.
+    pub fn bytes_per_particle(&self) -> f64 {
+        let b = (self.parts.capacity() + self.spare.capacity()) * std::mem::size_of::<Particle>()
+            + self.perm.capacity() * 4;
+        b as f64 / self.cfg.n as f64
+    }
+
+    /// Advance to time `t_target` (τ_c(0), >= the current time), taking at most `max_steps`
+    /// steps; returns whether `t_target` was reached. Steps end exactly at `t_target`, so
+    /// observations at a grid of times see the state at those times. On error (a collision
+    /// outside the restitution law's range) the state is that before the failed step.
+    pub fn advance(&mut self, t_target: f64, max_steps: u64) -> Result<bool> {
+        if !(t_target.is_finite() && t_target >= self.t) {
+            return Err(Error::InvalidParameter {
+                name: "t",
+                value: t_target,
+                allowed: "finite and >= the current time",
+            });
+        }
+        let mut taken = 0;
+        while self.t < t_target {
+            if taken == max_steps {
+                return Ok(false);
+            }
+            let target = self.cfg.collisions_per_step / self.u().sqrt();
+            let rem = t_target - self.t;
+            let (dt, last) = if rem <= target {
+                (rem, true)
+            } else if rem < 2.0 * target {
+                (0.5 * rem, false)
+            } else {
+                (target, false)
+            };
+            self.step_once(dt)?;
+            self.t = if last { t_target } else { self.t + dt };
+            taken += 1;
+        }
+        Ok(true)
+    }
+
+    /// One step of length `dt` (τ_c(0)); `t` is not updated here.
+    fn step_once(&mut self, dt: f64) -> Result<()> {
+        let n = self.cfg.n;
+        // Thermal rescaling by an exact power of two.
+        let ts = self.sum_v2 / (3.0 * n as f64);
+        let mut lambda = 1.0;
+        if !(0.25..=4.0).contains(&ts) {
+            let k = (0.5 * ts.log2()).round() as i32;
+            lambda = 2f64.powi(-k);
+        }
+        let vscale = self.vscale / lambda;
+        let rest = Restitution::new(&self.cfg.model, vscale);
+        let n_blocks = self.cfg.n_blocks();
+        let n_chunks = self.perm.len();
+        if n_blocks > 1 {
+            // Fisher–Yates on the chunk indices (the per-step regrouping); from the identity,
+            // so that the permutation is a function of (seed, step) and no part of the state.
+            for (i, c) in self.perm.iter_mut().enumerate() {
+                *c = i as u32;
+            }
+            let mut r = rng::stream(self.cfg.seed, purpose::SHUFFLE, self.step, 0);
+            for i in (1..n_chunks).rev() {
+                let j = rng::below(&mut r, (i + 1) as u32) as usize;
+                self.perm.swap(i, j);
+            }
+        }
+        let chunk_len = |c: u32| -> usize { (n - c as usize * CHUNK).min(CHUNK) };
+        let (base, extra) = (n_chunks / n_blocks, n_chunks % n_blocks);
+        let mut jobs: Vec<(usize, &mut [Particle], &[u32])> = Vec::with_capacity(n_blocks);
+        let mut rest_out: &mut [Particle] = &mut self.spare;
+        let mut c0 = 0;
+        for b in 0..n_blocks {
+            let nc = base + usize::from(b < extra);
+            let chunks = &self.perm[c0..c0 + nc];
+            let len: usize = chunks.iter().map(|&c| chunk_len(c)).sum();
+            let (head, tail) = std::mem::take(&mut rest_out).split_at_mut(len);
+            jobs.push((b, head, chunks));
+            rest_out = tail;
+            c0 += nc;
+        }
+        let src = &self.parts;
+        let (seed, step) = (self.cfg.seed, self.step);
+        let shuffle = n_blocks > 1;
+        let stats: Vec<Result<BlockStats>> = jobs
+            .into_par_iter()
+            .map(|(b, out, chunks)| {
+                if shuffle {
+                    gather_transposed(out, chunks, src, n_chunks, n);
+                } else {
+                    out.copy_from_slice(src);
+                }
+                let mut r = rng::stream(seed, purpose::BLOCK, step, b as u64);
+                collide_block(out, lambda, vscale, dt, &rest, &mut r)
+            })
+            .collect();
+        let mut total = BlockStats::default();
+        for s in stats {
+            let s = s?;
+            total.collisions += s.collisions;
+            total.candidates += s.candidates;
+            total.epsilon_sum += s.epsilon_sum;
+            total.energy_lost += s.energy_lost;
+            total.sum_v2 += s.sum_v2;
+        }
+        std::mem::swap(&mut self.parts, &mut self.spare);
+        self.vscale = vscale;
+        self.sum_v2 = total.sum_v2;
+        self.collisions += total.collisions;
+        self.candidates += total.candidates;
+        self.epsilon_sum += total.epsilon_sum;
+        self.energy_lost += total.energy_lost;
+        self.step += 1;
+        Ok(())
+    }
+
+    /// The observables now; the histogram has `bins` equal bins of c = v/v0 on [0, `c_max`).
+    pub fn observe(&self, bins: usize, c_max: f64) -> Result<Observation> {
+        if bins == 0 || bins > 1 << 20 {
+            return Err(Error::InvalidParameter {
+                name: "bins",
+                value: bins as f64,
+                allowed: "integer in [1, 2^20]",
+            });
+        }
+        if !(c_max.is_finite() && c_max > 0.0) {
+            return Err(Error::InvalidParameter {
+                name: "c_max",
+                value: c_max,
+                allowed: "finite and > 0",
+            });
+        }
+        let nf = self.cfg.n as f64;
+        // c² = v²/v0² with v0² = 2T: in stored units 2 T_s, T_s = Σv²/(3N).
+        let inv_v0sq = 1.5 * nf / self.sum_v2;
+        let width = c_max / bins as f64;
+        let acc = ordered_sum(&self.parts, |s| {
+            let mut a = Acc::new(bins);
+            for p in s {
+                let c2 = dot(p.v, p.v) * inv_v0sq;
+                let c4 = c2 * c2;
+                a.m[0] += c2;
+                a.m[1] += c4;
+                a.m[2] += c4 * c2;
+                a.m[3] += c4 * c4;
+                a.r2 += dot(p.r, p.r);
+                for k in 0..3 {
+                    a.p[k] += p.v[k];
+                }
+                let bin = (c2.sqrt() / width) as usize;
+                if bin < bins {
+                    a.hist[bin] += 1;
+                }
+            }
+            a
+        });
+        Ok(Observation {
+            t: self.t,
+            u: self.u(),
+            c_moments: acc.m.map(|x| x / nf),
+            msd: acc.r2 / nf,
+            momentum: acc.p.map(|x| self.vscale * x / nf),
+            histogram: acc.hist,
+            collisions: self.collisions,
+            candidates: self.candidates,
+            epsilon_sum: self.epsilon_sum,
+            energy_lost: self.energy_lost,
+            energy: 0.5 * self.vscale * self.vscale * self.sum_v2,
+        })
+    }
+
+    /// Write the whole state to `path` atomically (format: [`crate::checkpoint`], payload
+    /// documented in `docs/checkpoints.md`); `extra` is stored alongside, verbatim (the Python
+    /// layer keeps its records of observations there).
+    pub fn save(&self, path: &Path, extra: &[u8]) -> Result<()> {
+        let mut w = Writer::new();
+        w.reserve(200 + extra.len() + self.cfg.n * 48);
+        write_config(&mut w, &self.cfg);
+        w.u64(self.step);
+        w.f64(self.t);
+        w.f64(self.vscale);
+        w.f64(self.sum_v2);
+        w.u64(self.collisions);
+        w.u64(self.candidates);
+        w.f64(self.epsilon_sum);
+        w.f64(self.energy_lost);
+        w.bytes(extra);
+        for p in &self.parts {
+            w.f64s(&p.v);
+            w.f64s(&p.r);
+        }
+        w.save(path, CHECKPOINT_KIND)
+    }
+
+    /// Load a state written by [`Dsmc::save`], with its `extra` bytes. The file is verified
+    /// whole first (see [`crate::checkpoint::Reader`]); nothing half-read is returned.
+    pub fn load(path: &Path) -> Result<(Dsmc, Vec<u8>)> {
+        let mut r = Reader::open(path, CHECKPOINT_KIND)?;
+        let cfg = read_config(&mut r)?;
+        cfg.validate()
+            .map_err(|e| Error::Checkpoint(format!("invalid parameters: {e}")))?;
+        let step = r.u64()?;
+        let t = r.f64()?;
+        let vscale = r.f64()?;
+        let sum_v2 = r.f64()?;
+        let collisions = r.u64()?;
+        let candidates = r.u64()?;
+        let epsilon_sum = r.f64()?;
+        let energy_lost = r.f64()?;
+        let extra = r.bytes()?;
+        let raw = r.f64s(6 * cfg.n)?;
+        r.finish()?;
+        let parts: Vec<Particle> = raw
+            .chunks_exact(6)
+            .map(|c| Particle {
+                v: [c[0], c[1], c[2]],
+                r: [c[3], c[4], c[5]],
+            })
+            .collect();
+        if !(t.is_finite() && t >= 0.0 && vscale > 0.0 && vscale.is_finite()) {
+            return Err(Error::Checkpoint("invalid time or velocity scale".into()));
+        }
+        let mut d = Dsmc::from_velocities(cfg, &vec![[0.0; 3]; cfg.n], false)?;
+        d.parts = parts;
+        d.t = t;
+        d.step = step;
+        d.vscale = vscale;
+        d.sum_v2 = sum_v2;
+        d.collisions = collisions;
+        d.candidates = candidates;
+        d.epsilon_sum = epsilon_sum;
+        d.energy_lost = energy_lost;
+        Ok((d, extra))
+    }
+}
+
+#[derive(Default)]
+struct Vec3([f64; 3]);
+impl std::ops::AddAssign for Vec3 {
+    fn add_assign(&mut self, o: Vec3) {
+        for k in 0..3 {
+            self.0[k] += o.0[k];
+        }
+    }
+}
+
+fn sum_v(s: &[Particle]) -> [f64; 3] {
+    let mut m = [0.0; 3];
+    for p in s {
+        for k in 0..3 {
+            m[k] += p.v[k];
+        }
+    }
+    m
+}
+
+#[derive(Default)]
+struct Acc {
+    m: [f64; 4],
+    r2: f64,
+    p: [f64; 3],
+    hist: Vec<u64>,
+}
+impl Acc {
+    fn new(bins: usize) -> Acc {
+        Acc {
+            hist: vec![0; bins],
+            ..Acc::default()
+        }
+    }
+}
+impl std::ops::AddAssign for Acc {
+    fn add_assign(&mut self, o: Acc) {
+        for k in 0..4 {
+            self.m[k] += o.m[k];
+        }
+        self.r2 += o.r2;
+        for k in 0..3 {
+            self.p[k] += o.p[k];
+        }
+        if self.hist.is_empty() {
+            self.hist = o.hist;
+        } else {
+            for (a, b) in self.hist.iter_mut().zip(o.hist) {
+                *a += b;
+            }
+        }
+    }
+}
+
+/// Gather a block's chunks from `src` into `out`, transposed: particle k of the c-th full
+/// chunk goes to position k K + c (K full chunks), the one partial chunk of the array (if the
+/// block has it) to the end. The next step's chunks, 16 consecutive positions, then hold
+/// particles of 16 different chunks of this step: with the random chunk permutation this
+/// regroups the gas every step without a per-particle shuffle.
+fn gather_transposed(
+    out: &mut [Particle],
+    chunks: &[u32],
+    src: &[Particle],
+    n_chunks: usize,
+    n: usize,
+) {
+    let partial = n % CHUNK != 0;
+    let is_partial = |c: u32| partial && c as usize == n_chunks - 1;
+    let kf = chunks.iter().filter(|&&c| !is_partial(c)).count();
+    let mut ci = 0;
+    let mut tail = None;
+    for &c in chunks {
+        if is_partial(c) {
+            tail = Some(c);
+            continue;
+        }
+        let s = c as usize * CHUNK;
+        for (k, p) in src[s..s + CHUNK].iter().enumerate() {
+            out[k * kf + ci] = *p;
+        }
+        ci += 1;
+    }
+    if let Some(c) = tail {
+        let s = c as usize * CHUNK;
+        out[kf * CHUNK..].copy_from_slice(&src[s..n]);
+    }
+}
+
+/// Insert squared speed `s` into the top two `(a1 >= a2)`; returns whether they changed.
+#[inline]
+fn insert_top2(a1: &mut f64, a2: &mut f64, s: f64) -> bool {
+    if s > *a2 {
+        if s > *a1 {
+            *a2 = *a1;
+            *a1 = s;
+        } else {
+            *a2 = s;
+        }
+        true
+    } else {
+        false
+    }
+}
+
+/// Collide the particles of one block for a step of length `dt` (see the module docs).
+/// `lambda` rescales the stored velocities first; `vscale` is the unit after rescaling.
+fn collide_block(
+    out: &mut [Particle],
+    lambda: f64,
+    vscale: f64,
+    dt: f64,
+    rest: &Restitution,
+    r: &mut rng::Rng,
+) -> Result<BlockStats> {
+    let mut st = BlockStats::default();
+    let (mut a1, mut a2) = (0.0f64, 0.0f64);
+    let flight = vscale * dt;
+    for p in out.iter_mut() {
+        for k in 0..3 {
+            p.v[k] *= lambda;
+            p.r[k] += flight * p.v[k];
+        }
+        insert_top2(&mut a1, &mut a2, dot(p.v, p.v));
+    }
+    let m = out.len();
+    let rate_per_bound = m as f64 * SQRT_PI / 8.0 * vscale;
+    let mut bound = a1.sqrt() + a2.sqrt();
+    if m >= 2 && dt > 0.0 && bound > 0.0 {
+        let mut inv_rate = 1.0 / (rate_per_bound * bound);
+        let mut tau = 0.0;
+        let mu = m as u32;
+        loop {
+            let e: f64 = Exp1.sample(r);
+            tau += e * inv_rate;
+            if tau >= dt {
+                break;
+            }
+            st.candidates += 1;
+            let (i, j) = rng::pair(r, mu);
+            let (i, j) = (i as usize, j as usize);
+            let (vi, vj) = (out[i].v, out[j].v);
+            let g = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
+            let g2 = dot(g, g);
+            let x = rng::uniform(r) * bound;
+            if x * x >= g2 {
+                continue;
+            }
+            let gn = rules::normal_part(g, g2.sqrt(), rng::unit_vector(r));
+            let vimp2 = dot(gn, gn);
+            let eps = rest.epsilon_sq(vimp2)?;
+            let (mut wi, mut wj) = (vi, vj);
+            let d = rules::collide(&mut wi, &mut wj, gn, eps);
+            let lag = vscale * (dt - tau);
+            out[i].v = wi;
+            out[j].v = wj;
+            for k in 0..3 {
+                out[i].r[k] -= lag * d[k];
+                out[j].r[k] += lag * d[k];
+            }
+            st.collisions += 1;
+            st.epsilon_sum += eps;
+            st.energy_lost += rules::energy_loss(eps, vimp2) * vscale * vscale;
+            let c1 = insert_top2(&mut a1, &mut a2, dot(wi, wi));
+            let c2 = insert_top2(&mut a1, &mut a2, dot(wj, wj));
+            if c1 || c2 {
+                bound = a1.sqrt() + a2.sqrt();
+                inv_rate = 1.0 / (rate_per_bound * bound);
+            }
+        }
+    }
+    st.sum_v2 = out.iter().map(|p| dot(p.v, p.v)).sum();
+    Ok(st)
+}
+
+fn write_config(w: &mut Writer, cfg: &Config) {
+    w.u64(cfg.n as u64);
+    w.u64(cfg.seed);
+    w.f64(cfg.collisions_per_step);
+    w.u64(cfg.block_size as u64);
+    match cfg.model {
+        Model::Constant { epsilon } => {
+            w.u8(0);
+            w.f64(epsilon);
+            w.u8(0);
+            w.u8(0);
+        }
+        Model::Viscoelastic { delta, method, end } => {
+            w.u8(1);
+            w.f64(delta);
+            w.u8(match method {
+                Method::Series => 0,
+                Method::Pade => 1,
+                Method::Exact => 2,
+            });
+            w.u8(match end {
+                End::Force => 0,
+                End::Overlap => 1,
+            });
+        }
+    }
+}
+
+fn read_config(r: &mut Reader) -> Result<Config> {
+    let n = r.u64()? as usize;
+    let seed = r.u64()?;
+    let collisions_per_step = r.f64()?;
+    let block_size = r.u64()? as usize;
+    let kind = r.u8()?;
+    let param = r.f64()?;
+    let method = r.u8()?;
+    let end = r.u8()?;
+    let bad = |m: &str| Error::Checkpoint(m.to_string());
+    let model = match kind {
+        0 => Model::Constant { epsilon: param },
+        1 => Model::Viscoelastic {
+            delta: param,
+            method: match method {
+                0 => Method::Series,
+                1 => Method::Pade,
+                2 => Method::Exact,
+                _ => return Err(bad("unknown restitution method code")),
+            },
+            end: match end {
+                0 => End::Force,
+                1 => End::Overlap,
+                _ => return Err(bad("unknown end-condition code")),
+            },
+        },
+        _ => return Err(bad("unknown restitution model code")),
+    };
+    Ok(Config {
+        n,
+        model,
+        seed,
+        collisions_per_step,
+        block_size,
+    })
+}

@@ -1,0 +1,271 @@
+//! `granulargas._core.Dsmc`: a thin wrapper of `granulargas_core::dsmc::Dsmc`. The Python
+//! layer (`granulargas.dsmc`) validates and documents; this only converts.
+
+use crate::{parse_model, to_py};
+use granulargas_core::dsmc::{self, Config};
+use granulargas_core::restitution::{End, Method, Model};
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// A DSMC run (see `granulargas.dsmc.Simulation` for the documented interface).
+#[pyclass(module = "granulargas._core")]
+pub struct Dsmc {
+    inner: dsmc::Dsmc,
+    pool: Option<rayon::ThreadPool>,
+}
+
+fn make_pool(threads: usize) -> PyResult<Option<rayon::ThreadPool>> {
+    if threads == 0 {
+        return Ok(None);
+    }
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map(Some)
+        .map_err(|e| PyValueError::new_err(format!("cannot start {threads} threads: {e}")))
+}
+
+impl Dsmc {
+    fn run<T: Send>(&mut self, f: impl FnOnce(&mut dsmc::Dsmc) -> T + Send) -> T {
+        match &self.pool {
+            Some(p) => p.install(|| f(&mut self.inner)),
+            None => f(&mut self.inner),
+        }
+    }
+}
+
+fn model_dict<'py>(py: Python<'py>, m: &Model) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    match *m {
+        Model::Constant { epsilon } => {
+            d.set_item("kind", "constant")?;
+            d.set_item("param", epsilon)?;
+        }
+        Model::Viscoelastic { delta, method, end } => {
+            d.set_item("kind", "viscoelastic")?;
+            d.set_item("param", delta)?;
+            d.set_item(
+                "method",
+                match method {
+                    Method::Series => "series",
+                    Method::Pade => "pade",
+                    Method::Exact => "exact",
+                },
+            )?;
+            d.set_item(
+                "end",
+                match end {
+                    End::Force => "force",
+                    End::Overlap => "overlap",
+                },
+            )?;
+        }
+    }
+    Ok(d)
+}
+
+#[pymethods]
+impl Dsmc {
+    /// New run: a Maxwellian at T0 (or `velocities`, shape (n, 3), normalised to zero
+    /// momentum and T0 when `normalise`).
+    #[new]
+    #[pyo3(signature = (n, kind, param, method, end, seed, collisions_per_step, block_size,
+                        threads = 0, velocities = None, normalise = true))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        n: usize,
+        kind: &str,
+        param: f64,
+        method: &str,
+        end: &str,
+        seed: u64,
+        collisions_per_step: f64,
+        block_size: usize,
+        threads: usize,
+        velocities: Option<PyReadonlyArray2<'_, f64>>,
+        normalise: bool,
+    ) -> PyResult<Dsmc> {
+        let model = parse_model(kind, param, method, end)?;
+        let cfg = Config {
+            n,
+            model,
+            seed,
+            collisions_per_step,
+            block_size,
+        };
+        let pool = make_pool(threads)?;
+        let vel: Option<Vec<[f64; 3]>> = match velocities {
+            None => None,
+            Some(v) => {
+                let a = v.as_array();
+                if a.ncols() != 3 {
+                    return Err(PyValueError::new_err(format!(
+                        "velocities must have shape (n, 3), got {:?}",
+                        a.shape()
+                    )));
+                }
+                Some(a.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect())
+            }
+        };
+        let build = || match &vel {
+            None => dsmc::Dsmc::new(cfg),
+            Some(v) => dsmc::Dsmc::from_velocities(cfg, v, normalise),
+        };
+        let inner = py
+            .detach(|| match &pool {
+                Some(p) => p.install(build),
+                None => build(),
+            })
+            .map_err(to_py)?;
+        Ok(Dsmc { inner, pool })
+    }
+
+    /// Advance towards time `t`, returning after at most `max_seconds` of wall time (at a
+    /// step boundary); returns whether `t` was reached. Interruptible (Ctrl-C) between steps.
+    fn advance(&mut self, py: Python<'_>, t: f64, max_seconds: f64) -> PyResult<bool> {
+        let start = Instant::now();
+        let budget = Duration::from_secs_f64(max_seconds.clamp(0.0, 1e9));
+        loop {
+            // up to ~0.2 s of steps without the GIL, then a chance for signals
+            let slice = Instant::now();
+            let reached = py.detach(|| {
+                self.run(|d| -> granulargas_core::Result<bool> {
+                    loop {
+                        if d.advance(t, 1)? && d.time() >= t {
+                            return Ok(true);
+                        }
+                        if slice.elapsed() > Duration::from_millis(200) || start.elapsed() > budget
+                        {
+                            return Ok(false);
+                        }
+                    }
+                })
+            });
+            let reached = reached.map_err(to_py)?;
+            py.check_signals()?;
+            if reached {
+                return Ok(true);
+            }
+            if start.elapsed() > budget {
+                return Ok(false);
+            }
+        }
+    }
+
+    /// The observables now, as a dict (see `granulargas.dsmc.Simulation.observe`).
+    fn observe<'py>(
+        &mut self,
+        py: Python<'py>,
+        bins: usize,
+        c_max: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let o = py
+            .detach(|| self.run(|d| d.observe(bins, c_max)))
+            .map_err(to_py)?;
+        let d = PyDict::new(py);
+        d.set_item("t", o.t)?;
+        d.set_item("u", o.u)?;
+        d.set_item("c_moments", o.c_moments.to_vec())?;
+        d.set_item("msd", o.msd)?;
+        d.set_item("momentum", o.momentum.to_vec())?;
+        d.set_item("histogram", o.histogram.into_pyarray(py))?;
+        d.set_item("collisions", o.collisions)?;
+        d.set_item("candidates", o.candidates)?;
+        d.set_item("epsilon_sum", o.epsilon_sum)?;
+        d.set_item("energy_lost", o.energy_lost)?;
+        d.set_item("energy", o.energy)?;
+        Ok(d)
+    }
+
+    /// Write a checkpoint atomically, with `extra` bytes stored verbatim.
+    fn save(&mut self, py: Python<'_>, path: PathBuf, extra: &[u8]) -> PyResult<()> {
+        let extra = extra.to_vec();
+        py.detach(|| self.inner.save(&path, &extra)).map_err(to_py)
+    }
+
+    /// Load a checkpoint: (Dsmc, extra bytes).
+    #[staticmethod]
+    #[pyo3(signature = (path, threads = 0))]
+    fn load<'py>(
+        py: Python<'py>,
+        path: PathBuf,
+        threads: usize,
+    ) -> PyResult<(Dsmc, Bound<'py, PyBytes>)> {
+        let (inner, extra) = py.detach(|| dsmc::Dsmc::load(&path)).map_err(to_py)?;
+        let pool = make_pool(threads)?;
+        Ok((Dsmc { inner, pool }, PyBytes::new(py, &extra)))
+    }
+
+    /// Velocities in (T0/m)^{1/2}, shape (n, 3).
+    fn velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let s = self.inner.velocity_scale();
+        let p = self.inner.particles();
+        Array2::from_shape_fn((p.len(), 3), |(i, k)| s * p[i].v[k]).into_pyarray(py)
+    }
+
+    /// Displacements since t = 0 in (T0/m)^{1/2} τ_c(0), shape (n, 3).
+    fn displacements<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let p = self.inner.particles();
+        Array2::from_shape_fn((p.len(), 3), |(i, k)| p[i].r[k]).into_pyarray(py)
+    }
+
+    /// The parameters: dict with n, seed, collisions_per_step, block_size, model.
+    fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let c = self.inner.config();
+        let d = PyDict::new(py);
+        d.set_item("n", c.n)?;
+        d.set_item("seed", c.seed)?;
+        d.set_item("collisions_per_step", c.collisions_per_step)?;
+        d.set_item("block_size", c.block_size)?;
+        d.set_item("model", model_dict(py, &c.model)?)?;
+        Ok(d)
+    }
+
+    /// Time, τ_c(0).
+    #[getter]
+    fn t(&self) -> f64 {
+        self.inner.time()
+    }
+    /// Steps taken.
+    #[getter]
+    fn steps(&self) -> u64 {
+        self.inner.steps()
+    }
+    /// Accepted collisions.
+    #[getter]
+    fn collisions(&self) -> u64 {
+        self.inner.collisions()
+    }
+    /// Candidate pairs.
+    #[getter]
+    fn candidates(&self) -> u64 {
+        self.inner.candidates()
+    }
+    /// u = T/T0.
+    #[getter]
+    fn u(&self) -> f64 {
+        self.inner.u()
+    }
+    /// Heap bytes per particle.
+    #[getter]
+    fn bytes_per_particle(&self) -> f64 {
+        self.inner.bytes_per_particle()
+    }
+    /// Identity of the state: a CRC-32 of the particle data (for bit-identity tests).
+    fn state_digest(&self) -> u32 {
+        let mut h = crc32fast::Hasher::new();
+        for p in self.inner.particles() {
+            for x in p.v.iter().chain(p.r.iter()) {
+                h.update(&x.to_le_bytes());
+            }
+        }
+        h.update(&self.inner.time().to_le_bytes());
+        h.finalize()
+    }
+}

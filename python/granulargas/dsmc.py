@@ -1,0 +1,562 @@
+"""Direct Simulation Monte Carlo of the homogeneous cooling state (the Rust engine
+``granulargas-core::dsmc``; its module documentation derives the algorithm).
+
+Units, as in :mod:`granulargas.kinetics`: m = 1, velocities in (T0/m)^{1/2}, time ``t`` in
+τ_c(0) (eq. ``tauc0``, τ_c(0)^{-1} = 4 √π g2(σ) σ² n T0^{1/2}), so that u(t), a2(t) and
+𝒩(t) lie on top of the kinetic theory's curves. ``msd`` is in units of D0 τ_c(0) with
+D0 = T0 τ_E(0) = (3/2) T0 τ_c(0)/m, the unit of :func:`granulargas.diffusion.msd`. The packing
+fraction φ enters only the conversion to σ: the length unit (T0/m)^{1/2} τ_c(0) equals
+σ √π / (24 φ g2(σ)) with Carnahan–Starling g2(σ) = (2 − φ)/(2 (1 − φ)³) (eq. ``g2``).
+
+* :class:`Simulation`: one run; ``advance``, ``observe``/``record``, observers, checkpoints.
+* :func:`simulate`: runs on a time grid, ensembles, checkpoint/resume, an ``xarray.Dataset``.
+
+Observables at each time: u = T/T0; a2, a3 from ⟨c⁴⟩, ⟨c⁶⟩
+(:func:`sonine.coefficients_from_moments`); ``collisions_per_particle`` 𝒩 = 2 C/N;
+``mean_epsilon``, the mean ε of the collisions since the previous time; ``msd``; the
+histogram of c = v/v0, v0 = (2T/m)^{1/2}.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time as _time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import _checks, _core, io, sonine
+from . import restitution as _restitution
+
+#: Checkpoint payload tag of :func:`simulate` (stored in the engine checkpoint's extra bytes).
+SIMULATE_FORMAT = "granulargas.dsmc.simulate/1"
+DEFAULT_BINS = 200
+DEFAULT_C_MAX = 10.0
+
+
+def g2_carnahan_starling(packing_fraction):
+    """Contact value of the pair correlation, g2(σ) = (2 − φ)/(2 (1 − φ)³) (eq. ``g2``);
+    φ in [0, 0.5)."""
+    phi = _checks.scalar("packing_fraction", packing_fraction, low=0.0, high=0.5, high_open=True)
+    return (2.0 - phi) / (2.0 * (1.0 - phi) ** 3)
+
+
+def length_unit(packing_fraction) -> float:
+    """(T0/m)^{1/2} τ_c(0) in units of σ: √π / (24 φ g2(σ)) (from n σ³ = 6 φ/π); φ in (0, 0.5)."""
+    phi = _checks.scalar(
+        "packing_fraction", packing_fraction, low=0.0, high=0.5, low_open=True, high_open=True
+    )
+    return math.sqrt(math.pi) / (24.0 * phi * g2_carnahan_starling(phi))
+
+
+def log_times(t_max, n=60, t_min=0.1, include_zero=True) -> np.ndarray:
+    """A log-spaced grid from ``t_min`` to ``t_max`` (τ_c(0)), ``n`` points, with t = 0 first."""
+    t_max = _checks.scalar("t_max", t_max, low=0.0, low_open=True)
+    t_min = _checks.scalar("t_min", t_min, low=0.0, high=t_max, low_open=True)
+    n = _checks.integer("n", n, low=1, high=10**6)
+    grid = np.geomspace(t_min, t_max, n)
+    return np.concatenate([[0.0], grid]) if include_zero else grid
+
+
+def _model_args(restitution):
+    if isinstance(restitution, _restitution.Constant):
+        return ("constant", float(restitution.epsilon), "exact", "force")
+    if isinstance(restitution, _restitution.Viscoelastic):
+        return ("viscoelastic", float(restitution.delta), restitution.method, restitution.end)
+    raise ValueError(
+        "restitution must be a granulargas.restitution.Constant or Viscoelastic, "
+        f"got {type(restitution).__name__}"
+    )
+
+
+def _model_from_dict(d):
+    if d["kind"] == "constant":
+        return _restitution.Constant(d["param"])
+    return _restitution.Viscoelastic(d["param"], d["method"], d["end"])
+
+
+def _threads(threads):
+    if threads is None:
+        return 0
+    return _checks.integer("threads", threads, low=1, high=1024)
+
+
+@dataclass
+class Observation:
+    """The observables of one instant (see the module docstring for units)."""
+
+    t: float
+    u: float
+    a2: float
+    a3: float
+    collisions_per_particle: float
+    mean_epsilon: float
+    msd: float
+    momentum: tuple
+    energy: float
+    energy_lost: float
+    acceptance: float
+    histogram: np.ndarray
+
+    def to_json(self) -> dict:
+        d = dict(self.__dict__)
+        d["histogram"] = [int(x) for x in self.histogram]
+        d["momentum"] = [float(x) for x in self.momentum]
+        return d
+
+    @classmethod
+    def from_json(cls, d) -> Observation:
+        d = dict(d)
+        d["histogram"] = np.asarray(d["histogram"], dtype=np.int64)
+        d["momentum"] = tuple(d["momentum"])
+        return cls(**d)
+
+
+class Simulation:
+    """One DSMC run.
+
+    Parameters
+    ----------
+    n_particles : int >= 2
+    restitution : granulargas.restitution.Constant or Viscoelastic
+        ``Viscoelastic(delta, method="exact")`` uses the fast table of the exact ε.
+    seed : int in [0, 2^64)
+        Determines the run completely, whatever ``threads``.
+    collisions_per_step : float in (0, 10]
+        Mean collisions per particle between two regroupings of the blocks (the algorithm has
+        no time-step error in the velocities; see the engine's documentation).
+    block_size : int >= 64
+        Target particles per block.
+    threads : int or None
+        Worker threads (None: all cores). Does not change results.
+    velocities : array (n_particles, 3) or None
+        Initial velocities (T0/m)^{1/2}; None draws a Maxwellian. They are shifted to zero
+        momentum and scaled to T = T0 unless ``normalise=False``.
+    bins, c_max : histogram of c on [0, c_max) in ``bins`` bins.
+
+    ``observers`` (callables ``f(simulation, observation)``) are called at every
+    :meth:`record`.
+    """
+
+    def __init__(
+        self,
+        n_particles,
+        restitution,
+        seed=0,
+        *,
+        collisions_per_step=2.0,
+        block_size=4096,
+        threads=None,
+        velocities=None,
+        normalise=True,
+        bins=DEFAULT_BINS,
+        c_max=DEFAULT_C_MAX,
+        _engine=None,
+    ):
+        self.bins = _checks.integer("bins", bins, low=1, high=1 << 20)
+        self.c_max = _checks.scalar("c_max", c_max, low=0.0, low_open=True)
+        self.observers: list = []
+        self.records: list[Observation] = []
+        self._last = (0, 0.0)  # (collisions, epsilon_sum) at the previous observation
+        if _engine is not None:
+            self._engine = _engine
+            cfg = _engine.config()
+            self.restitution = _model_from_dict(cfg["model"])
+            self.n_particles, self.seed = cfg["n"], cfg["seed"]
+            return
+        self.n_particles = _checks.integer("n_particles", n_particles, low=2, high=2**32 - 1)
+        self.seed = _checks.integer("seed", seed, low=0, high=2**64 - 1)
+        self.restitution = restitution
+        kind, param, method, end = _model_args(restitution)
+        cps = _checks.scalar("collisions_per_step", collisions_per_step, low=0.0, high=10.0,
+                             low_open=True)  # fmt: skip
+        block = _checks.integer("block_size", block_size, low=64, high=2**32 - 1)
+        vel = None
+        if velocities is not None:
+            vel = np.ascontiguousarray(_checks.array("velocities", velocities, min_value=None))
+            if vel.shape != (self.n_particles, 3):
+                raise ValueError(
+                    f"velocities must have shape ({self.n_particles}, 3), got {vel.shape}"
+                )
+        self._engine = _core.Dsmc(
+            self.n_particles, kind, param, method, end, self.seed, cps, block,
+            threads=_threads(threads), velocities=vel, normalise=bool(normalise),
+        )  # fmt: skip
+
+    # -- state --------------------------------------------------------------------------
+    @property
+    def t(self) -> float:
+        """Time, τ_c(0)."""
+        return self._engine.t
+
+    @property
+    def u(self) -> float:
+        """u = T/T0 now."""
+        return self._engine.u
+
+    @property
+    def collisions(self) -> int:
+        """Accepted collisions so far (all particles)."""
+        return self._engine.collisions
+
+    @property
+    def collisions_per_particle(self) -> float:
+        """𝒩 = 2 C/N."""
+        return 2.0 * self._engine.collisions / self.n_particles
+
+    @property
+    def bytes_per_particle(self) -> float:
+        return self._engine.bytes_per_particle
+
+    def parameters(self) -> dict:
+        """The run's parameters (for attributes and checkpoints)."""
+        cfg = self._engine.config()
+        return {
+            "n_particles": cfg["n"],
+            "seed": cfg["seed"],
+            "collisions_per_step": cfg["collisions_per_step"],
+            "block_size": cfg["block_size"],
+            "model": cfg["model"],
+            "bins": self.bins,
+            "c_max": self.c_max,
+        }
+
+    def velocities(self) -> np.ndarray:
+        """Velocities, (T0/m)^{1/2}: float64 array (n_particles, 3)."""
+        return self._engine.velocities()
+
+    def displacements(self) -> np.ndarray:
+        """Displacements since t = 0, (T0/m)^{1/2} τ_c(0): float64 array (n_particles, 3)."""
+        return self._engine.displacements()
+
+    def digest(self) -> int:
+        """A CRC-32 of the particle state and time (equal states, equal digests)."""
+        return self._engine.state_digest()
+
+    # -- dynamics -----------------------------------------------------------------------
+    def advance(self, t, *, max_seconds=math.inf) -> bool:
+        """Advance to time ``t`` (τ_c(0), >= the current time); return early (False) after
+        ``max_seconds`` of wall time, at a step boundary. Ctrl-C interrupts between steps and
+        leaves a consistent state."""
+        t = _checks.scalar("t", t, low=self.t)
+        m = 1e9 if math.isinf(max_seconds) else _checks.scalar("max_seconds", max_seconds)
+        return self._engine.advance(t, m)
+
+    def observe(self) -> Observation:
+        """The observables now (nothing is recorded)."""
+        o = self._engine.observe(self.bins, self.c_max)
+        c = o["c_moments"]
+        # ⟨c²⟩ = 3/2 by construction (v0 from the instantaneous T): a2, a3 from ⟨c⁴⟩, ⟨c⁶⟩
+        a = sonine.coefficients_from_moments(np.array(c[:3]))
+        dc = o["collisions"] - self._last[0]
+        de = o["epsilon_sum"] - self._last[1]
+        return Observation(
+            t=o["t"],
+            u=o["u"],
+            a2=float(a[1]),
+            a3=float(a[2]),
+            collisions_per_particle=2.0 * o["collisions"] / self.n_particles,
+            mean_epsilon=de / dc if dc > 0 else math.nan,
+            msd=o["msd"] / 1.5,
+            momentum=tuple(o["momentum"]),
+            energy=o["energy"],
+            energy_lost=o["energy_lost"],
+            acceptance=o["collisions"] / o["candidates"] if o["candidates"] else math.nan,
+            histogram=np.asarray(o["histogram"], dtype=np.int64),
+        )
+
+    def record(self) -> Observation:
+        """Observe, keep the observation in :attr:`records`, call the observers."""
+        obs = self.observe()
+        o = self._engine.observe(1, 1.0)
+        self._last = (o["collisions"], o["epsilon_sum"])
+        self.records.append(obs)
+        for f in self.observers:
+            f(self, obs)
+        return obs
+
+    # -- checkpoints --------------------------------------------------------------------
+    def _extra(self, payload=None) -> bytes:
+        d = {
+            "format": "granulargas.dsmc.Simulation/1",
+            "bins": self.bins,
+            "c_max": self.c_max,
+            "last": list(self._last),
+            "records": [r.to_json() for r in self.records],
+            "payload": payload,
+        }
+        return json.dumps(d, allow_nan=True).encode()
+
+    def save_checkpoint(self, path, payload=None) -> None:
+        """Write the whole state (engine and records) to ``path`` atomically; ``payload`` is
+        any JSON-serialisable value stored with it. Format: ``docs/checkpoints.md``."""
+        self._engine.save(os.fspath(path), self._extra(payload))
+
+    @classmethod
+    def load_checkpoint(cls, path, *, threads=None, with_payload=False):
+        """A simulation from a checkpoint written by :meth:`save_checkpoint`; a foreign,
+        truncated or corrupted file raises ``ValueError`` and nothing is loaded."""
+        engine, extra = _core.Dsmc.load(os.fspath(path), threads=_threads(threads))
+        try:
+            d = json.loads(bytes(extra).decode())
+            if d.get("format") != "granulargas.dsmc.Simulation/1":
+                raise ValueError("unknown record format")
+            sim = cls(None, None, _engine=engine, bins=d["bins"], c_max=d["c_max"])
+            sim._last = (int(d["last"][0]), float(d["last"][1]))
+            sim.records = [Observation.from_json(r) for r in d["records"]]
+        except (ValueError, KeyError, TypeError, UnicodeDecodeError) as exc:
+            raise ValueError(f"checkpoint refused: {path}: its records are unreadable") from exc
+        return (sim, d["payload"]) if with_payload else sim
+
+    # -- output -------------------------------------------------------------------------
+    def to_dataset(self):
+        """The records as an ``xarray.Dataset`` on coordinate ``t``."""
+        return _records_dataset([self.records], self.parameters(), self.bins, self.c_max)
+
+
+def _records_dataset(members, params, bins, c_max, extra_attrs=None):
+    import xarray as xr
+
+    names = ("u", "a2", "a3", "collisions_per_particle", "mean_epsilon", "msd")
+    t = np.array([r.t for r in members[0]])
+    data = {k: np.array([[getattr(r, k) for r in m] for m in members]) for k in names}
+    hist = np.array([[r.histogram for r in m] for m in members]).sum(axis=0)
+    edges = np.linspace(0.0, c_max, bins + 1)
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    n_total = params["n_particles"] * len(members)
+    # f̃(c) = counts / (N 4π c² Δc): the isotropic density of eq. `ftilde`, ∫ f̃ d³c = 1
+    shell = 4.0 * np.pi / 3.0 * (edges[1:] ** 3 - edges[:-1] ** 3)
+    units = {
+        "u": "T/T0",
+        "a2": "1",
+        "a3": "1",
+        "collisions_per_particle": "1",
+        "mean_epsilon": "1",
+        "msd": "D0 tau_c(0), D0 = T0 tau_E(0) = 1.5 T0 tau_c(0)/m",
+    }
+    out = {}
+    ens = len(members)
+    import warnings
+
+    for k in names:
+        arr = data[k]
+        with warnings.catch_warnings():
+            # mean_epsilon is NaN where no collision happened yet (t = 0)
+            warnings.simplefilter("ignore", RuntimeWarning)
+            mean = np.nanmean(arr, axis=0) if ens > 1 else arr[0]
+            err = np.nanstd(arr, axis=0, ddof=1) / math.sqrt(ens) if ens > 1 else None
+        out[k] = (("t",), mean, {"units": units[k]})
+        if ens > 1:
+            out[f"{k}_stderr"] = (("t",), err, {"units": units[k], "ensemble": ens})
+            out[f"{k}_member"] = (("member", "t"), arr, {"units": units[k]})
+    out["histogram"] = (("t", "c"), hist, {"long_name": "particles per bin of c = v/v0"})
+    out["f_tilde"] = (
+        ("t", "c"),
+        hist / (n_total * shell),
+        {"long_name": "velocity distribution f~(c), integral over d^3c = 1"},
+    )
+    ds = xr.Dataset(
+        out,
+        coords={
+            "t": ("t", t, {"units": "tau_c(0)"}),
+            "c": ("c", centres, {"units": "v/v0, v0 = (2T/m)^(1/2)"}),
+            "c_edges": ("c_edge", edges),
+        },
+    )
+    model = params["model"]
+    attrs = {
+        "engine": "granulargas DSMC",
+        "n_particles": params["n_particles"],
+        "seed": params["seed"],
+        "ensemble": ens,
+        "collisions_per_step": params["collisions_per_step"],
+        "block_size": params["block_size"],
+        "restitution": model["kind"],
+        ("epsilon" if model["kind"] == "constant" else "delta"): model["param"],
+        **({"method": model["method"], "end": model["end"]} if "method" in model else {}),
+        **io.provenance(),
+    }
+    attrs.update(extra_attrs or {})
+    ds.attrs.update(attrs)
+    return ds
+
+
+def _member_seed(seed: int, member: int) -> int:
+    if member == 0:
+        return seed
+    return int(np.random.SeedSequence([seed, member]).generate_state(1, dtype=np.uint64)[0])
+
+
+def _progress(enabled, total, desc):
+    from tqdm.auto import tqdm
+
+    # disable=None: off when not a terminal
+    return tqdm(total=total, desc=desc, unit="t", disable=None if enabled is None else not enabled)
+
+
+def simulate(
+    n_particles,
+    restitution,
+    times,
+    seed=0,
+    ensemble=1,
+    *,
+    packing_fraction=0.1,
+    checkpoint=None,
+    resume=False,
+    checkpoint_every=60.0,
+    progress=None,
+    observers=(),
+    threads=None,
+    **options,
+):
+    """Run DSMC on the time grid ``times`` and return an ``xarray.Dataset``.
+
+    Parameters
+    ----------
+    n_particles : int >= 2
+    restitution : granulargas.restitution.Constant or Viscoelastic
+    times : 1-D array, τ_c(0)
+        Observation times, >= 0 and strictly increasing (see :func:`log_times`).
+    seed : int
+        Member m of the ensemble uses a seed derived from (seed, m); member 0 uses ``seed``.
+    ensemble : int >= 1
+        Independent runs; variables are ensemble means with ``<name>_stderr`` (standard error
+        of the mean) and ``<name>_member``; histograms are summed.
+    packing_fraction : float in (0, 0.5)
+        Only for the attributes g2 and the length unit (the homogeneous dynamics do not
+        depend on it).
+    checkpoint : path or None
+        Write the state there every ``checkpoint_every`` seconds, after each member, and on
+        Ctrl-C. With ``resume=True`` an existing checkpoint of the same run is continued; the
+        result is bit-identical to an uninterrupted run.
+    progress : bool or None
+        A progress bar (None: only on a terminal).
+    observers : callables ``f(simulation, observation)`` called at each time.
+    threads, **options : passed to :class:`Simulation` (collisions_per_step, block_size,
+        bins, c_max; not ``velocities``).
+
+    Returns
+    -------
+    xarray.Dataset with ``u``, ``a2``, ``a3``, ``collisions_per_particle``, ``mean_epsilon``,
+    ``msd`` on ``t``, ``histogram`` and ``f_tilde`` on (``t``, ``c``); attributes hold the
+    parameters, seeds, version, git revision and wall time.
+    """
+    times = _checks.array("times", times, min_value=0.0, ndim=1)
+    if times.size == 0:
+        raise ValueError("times must hold at least one time")
+    if np.any(np.diff(times) <= 0):
+        raise ValueError("times must be strictly increasing")
+    ensemble = _checks.integer("ensemble", ensemble, low=1, high=10**6)
+    seed = _checks.integer("seed", seed, low=0, high=2**64 - 1)
+    n_particles = _checks.integer("n_particles", n_particles, low=2, high=2**32 - 1)
+    phi = _checks.scalar(
+        "packing_fraction", packing_fraction, low=0.0, high=0.5, low_open=True, high_open=True
+    )
+    checkpoint_every = _checks.scalar("checkpoint_every", checkpoint_every, low=0.0)
+    if "velocities" in options:
+        raise ValueError("simulate draws Maxwellian initial states; use Simulation for velocities")
+    _model_args(restitution)
+    run_key = {
+        "format": SIMULATE_FORMAT,
+        "n_particles": n_particles,
+        "restitution": list(_model_args(restitution)),
+        "times": [float(x) for x in times],
+        "seed": seed,
+        "ensemble": ensemble,
+        "options": {k: options[k] for k in sorted(options)},
+    }
+    done: list[list[Observation]] = []
+    sim = None
+    wall = 0.0
+    path = None if checkpoint is None else Path(checkpoint)
+    if path is not None and resume and path.exists():
+        sim, payload = Simulation.load_checkpoint(path, threads=threads, with_payload=True)
+        if not isinstance(payload, dict) or payload.get("run") != run_key:
+            raise ValueError(
+                f"checkpoint {path} belongs to a different run (parameters, times or seed "
+                "differ); remove it or pass resume=False"
+            )
+        done = [[Observation.from_json(r) for r in m] for m in payload["done"]]
+        wall = float(payload["wall_seconds"])
+        if len(done) == ensemble:
+            sim = None
+
+    def save(current):
+        if path is None:
+            return
+        payload = {
+            "run": run_key,
+            "done": [[r.to_json() for r in m] for m in done],
+            "wall_seconds": wall + (_time.perf_counter() - t_start),
+        }
+        current.save_checkpoint(path, payload)
+
+    t_start = _time.perf_counter()
+    for member in range(len(done), ensemble):
+        if sim is None:
+            sim = Simulation(
+                n_particles, restitution, _member_seed(seed, member), threads=threads, **options
+            )
+        sim.observers.extend(observers)
+        bar = _progress(progress, len(times), f"DSMC {member + 1}/{ensemble}")
+        bar.update(len(sim.records))
+        last_save = _time.perf_counter()
+        c0, w0 = sim.collisions, _time.perf_counter()
+        try:
+            for tk in times[len(sim.records) :]:
+                while not sim.advance(tk, max_seconds=0.5):
+                    rate = (sim.collisions - c0) / max(_time.perf_counter() - w0, 1e-9)
+                    bar.set_postfix(N=f"{sim.collisions_per_particle:.4g}", rate=f"{rate:.3g}/s")
+                    if _time.perf_counter() - last_save > checkpoint_every:
+                        save(sim)
+                        last_save = _time.perf_counter()
+                sim.record()
+                bar.update(1)
+                rate = (sim.collisions - c0) / max(_time.perf_counter() - w0, 1e-9)
+                bar.set_postfix(N=f"{sim.collisions_per_particle:.4g}", rate=f"{rate:.3g}/s")
+        except KeyboardInterrupt:
+            save(sim)
+            raise
+        finally:
+            bar.close()
+        done.append(sim.records)
+        sim = None
+        if path is not None and member + 1 < ensemble:
+            # the next member's fresh state carries the finished members
+            nxt = Simulation(
+                n_particles, restitution, _member_seed(seed, member + 1), threads=threads,
+                **options,
+            )  # fmt: skip
+            save(nxt)
+            sim = nxt
+    params = {
+        "n_particles": n_particles,
+        "seed": seed,
+        "collisions_per_step": float(options.get("collisions_per_step", 2.0)),
+        "block_size": int(options.get("block_size", 4096)),
+        "model": _core_model_dict(restitution),
+    }
+    wall_total = wall + (_time.perf_counter() - t_start)
+    bins = options.get("bins", DEFAULT_BINS)
+    c_max = options.get("c_max", DEFAULT_C_MAX)
+    g2 = g2_carnahan_starling(phi)
+    attrs = {
+        "member_seeds": json.dumps([_member_seed(seed, m) for m in range(ensemble)]),
+        "packing_fraction": phi,
+        "g2": g2,
+        "length_unit_sigma": length_unit(phi),
+        "wall_seconds": wall_total,
+    }
+    return _records_dataset(done, params, bins, c_max, attrs)
+
+
+def _core_model_dict(restitution):
+    kind, param, method, end = _model_args(restitution)
+    d = {"kind": kind, "param": param}
+    if kind == "viscoelastic":
+        d.update(method=method, end=end)
+    return d

@@ -1,0 +1,307 @@
+"""Simulation against theory: the DSMC validation runs behind ``docs/validation.md``.
+
+Every measured number comes with its standard error, estimated from independent ensemble
+members (never from correlated snapshots of one run). ``granulargas validate dsmc`` runs it
+all and writes figures, ``dsmc.json`` and ``dsmc.md`` (the tables of ``docs/validation.md``).
+
+* :func:`haff` — constant ε: u(t) against the kinetic theory's constant-ε solution
+  (Haff's law with the a2 correction), and a2 of the scaling state against the first-Sonine
+  value of van Noije & Ernst (:func:`granulargas.moments.haff_a2`).
+* :func:`viscoelastic` — u(t), a2(t), a3(t) against ``kinetics.solve(model="paper")`` and
+  ``model="full"``; the first extremum of a2 and its sign.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _checks, dsmc, kinetics, moments
+from . import restitution as _restitution
+
+#: Sizes: (particles, ensemble members). ``small`` runs in CI, ``full`` for the docs.
+SCALES = {
+    "small": {"haff": (20_000, 4), "visco": (20_000, 4), "t_max": 1e4},
+    "full": {"haff": (500_000, 8), "visco": (200_000, 8), "t_max": 1e6},
+}
+
+
+@dataclass
+class Measured:
+    """A measured value with its standard error."""
+
+    value: float
+    stderr: float
+
+    def z(self, predicted: float) -> float:
+        """(measured − predicted)/stderr."""
+        return (self.value - predicted) / self.stderr if self.stderr > 0 else math.inf
+
+    def __format__(self, spec):
+        return f"{format(self.value, spec)} ± {format(self.stderr, spec)}"
+
+
+def _across_members(per_member) -> Measured:
+    x = np.asarray(per_member, dtype=float)
+    return Measured(float(x.mean()), float(x.std(ddof=1) / math.sqrt(x.size)))
+
+
+def haff_time(epsilon: float, collisions: float) -> float:
+    """The time (τ_c(0)) at which Haff's law (a2 = 0) has ``collisions`` per particle:
+    u = (1 + t/τ_H)^{-2}, 𝒩 = τ_H ln(1 + t/τ_H), τ_H^{-1} = (1 − ε²)/6 (eq. ``Haff``;
+    constant-ε limit of γ0)."""
+    eps = _checks.scalar("epsilon", epsilon, low=0.0, high=1.0, low_open=True, high_open=True)
+    tau = 6.0 / (1.0 - eps * eps)
+    return tau * math.expm1(collisions / tau)
+
+
+def scaling_a2(ds, min_collisions: float) -> Measured:
+    """a2 in the scaling state: per member the mean over snapshots with 𝒩 >= ``min_collisions``,
+    then mean and standard error over the members."""
+    n = ds["collisions_per_particle_member"].values
+    a2 = ds["a2_member"].values
+    per = [a2[m][n[m] >= min_collisions].mean() for m in range(a2.shape[0])]
+    return _across_members(per)
+
+
+def haff(epsilons=(0.9, 0.8, 0.7, 0.5), n=500_000, ensemble=8, collisions=80.0, seed=1):
+    """Constant-ε runs to ``collisions`` per particle. Returns a list of dicts: epsilon, the
+    dataset, the theory (kinetics constant model), a2 measured in the scaling state
+    (𝒩 >= collisions/4), the first-Sonine a2, and the largest |u/u_theory − 1| in units of
+    its standard error."""
+    out = []
+    for k, eps in enumerate(epsilons):
+        t_max = haff_time(eps, collisions)
+        times = dsmc.log_times(t_max, 40, t_min=min(0.05, t_max / 10))
+        ds = dsmc.simulate(n, _restitution.Constant(eps), times, seed=seed + k, ensemble=ensemble)
+        th = kinetics.solve(t=times, model="constant", epsilon=eps)
+        ratio = ds.u.values[1:] / th.u[1:]
+        rel_err = ds.u_stderr.values[1:] / th.u[1:]
+        z_u = (ratio - 1.0) / rel_err
+        out.append(
+            {
+                "epsilon": eps,
+                "dataset": ds,
+                "theory": th,
+                "a2": scaling_a2(ds, collisions / 4),
+                "a2_first_sonine": float(moments.haff_a2(eps)),
+                "a2_theory_late": float(th.a2[-1]),
+                "u_ratio_max_dev": float(np.max(np.abs(ratio - 1.0))),
+                "u_z_max": float(np.max(np.abs(z_u))),
+                "collisions_per_particle": float(ds.collisions_per_particle.values[-1]),
+            }
+        )
+    return out
+
+
+def first_extremum(t, a2, a2_err=None, t_max=None):
+    """The first local extremum of a smoothed a2(t) after t = 0: (t, a2, kind); on the DSMC's
+    noisy curve the extremum of a three-point running mean. ``t_max`` limits the search."""
+    t = np.asarray(t)
+    y = np.asarray(a2, dtype=float)
+    if t_max is not None:
+        keep = t <= t_max
+        t, y = t[keep], y[keep]
+    ys = np.convolve(y, np.ones(3) / 3, mode="same")
+    ys[0], ys[-1] = y[0], y[-1]
+    for i in range(2, len(ys) - 1):
+        if (ys[i] - ys[i - 1]) * (ys[i + 1] - ys[i]) < 0:
+            return float(t[i]), float(ys[i]), "max" if ys[i] > ys[i - 1] else "min"
+    return None
+
+
+def viscoelastic(deltas=(0.01, 0.05, 0.1, 0.16), n=200_000, ensemble=8, t_max=1e6, seed=11):
+    """Viscoelastic runs (exact ε) with both theories on the same grid. Returns a list of dicts:
+    delta, the dataset, the two kinetic solutions, and per model the largest deviation of u
+    (relative and in standard errors) and of a2 (absolute and in standard errors), and the
+    DSMC a2 at the paper model's positive maximum where it has one."""
+    out = []
+    for k, d in enumerate(deltas):
+        times = dsmc.log_times(t_max, 60, t_min=0.05)
+        ds = dsmc.simulate(n, _restitution.Viscoelastic(d), times, seed=seed + k, ensemble=ensemble)
+        row = {"delta": d, "dataset": ds}
+        for model in ("paper", "full"):
+            th = kinetics.solve(d, times, model)
+            row[model] = th
+            ru = ds.u.values[1:] / th.u[1:] - 1.0
+            zu = ru / (ds.u_stderr.values[1:] / th.u[1:])
+            da = ds.a2.values[1:] - th.a2[1:]
+            za = da / ds.a2_stderr.values[1:]
+            row[f"{model}_u_rel_max"] = float(np.max(np.abs(ru)))
+            row[f"{model}_u_z_max"] = float(np.max(np.abs(zu)))
+            row[f"{model}_a2_abs_max"] = float(np.max(np.abs(da)))
+            row[f"{model}_a2_z_max"] = float(np.max(np.abs(za)))
+            feats = kinetics.a2_features(th.t, th.a2)
+            row[f"{model}_first_extremum"] = feats.extrema[0] if feats.extrema else None
+        ext = row["paper_first_extremum"]
+        if ext is not None and ext[2] == "max":
+            i = int(np.argmin(np.abs(np.log(times[1:] / ext[0])))) + 1
+            row["a2_at_paper_max"] = {
+                "t": float(times[i]),
+                "dsmc": Measured(float(ds.a2.values[i]), float(ds.a2_stderr.values[i])),
+                "paper": float(row["paper"].a2[i]),
+                "full": float(row["full"].a2[i]),
+            }
+        row["dsmc_first_extremum"] = first_extremum(times[1:], ds.a2.values[1:])
+        row["a3_abs_max"] = float(np.max(np.abs(ds.a3.values[1:])))
+        out.append(row)
+    return out
+
+
+def plot_haff(rows, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
+    for r in rows:
+        ds, th = r["dataset"], r["theory"]
+        t = ds.t.values[1:]
+        (line,) = axes[0].plot(t, th.u[1:] * (1 + t / (6 / (1 - r["epsilon"] ** 2))) ** 2, "-")
+        hu = (1 + t / (6 / (1 - r["epsilon"] ** 2))) ** 2
+        axes[0].errorbar(
+            t, ds.u.values[1:] * hu, yerr=ds.u_stderr.values[1:] * hu, fmt="o", ms=3,
+            color=line.get_color(), label=f"ε = {r['epsilon']}",
+        )  # fmt: skip
+        axes[1].errorbar(
+            ds.collisions_per_particle.values[1:], ds.a2.values[1:],
+            yerr=ds.a2_stderr.values[1:], fmt="o", ms=3, color=line.get_color(),
+        )  # fmt: skip
+        axes[1].plot(th.collisions_per_particle[1:], th.a2[1:], "-", color=line.get_color())
+        axes[1].axhline(r["a2_first_sonine"], ls=":", color=line.get_color())
+    axes[0].set_xscale("log")
+    axes[0].set_xlabel("t / τ_c(0)")
+    axes[0].set_ylabel("u(t) (1 + t/τ_H)²  (Haff's law: 1)")
+    axes[0].legend()
+    axes[1].set_xlabel("collisions per particle 𝒩")
+    axes[1].set_ylabel("a2")
+    axes[1].set_xscale("log")
+    axes[0].set_title("DSMC (points) and kinetic theory (lines)")
+    axes[1].set_title("a2: theory (line), first Sonine (dotted)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def plot_viscoelastic(row, path):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    ds = row["dataset"]
+    t = ds.t.values[1:]
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    u0 = row["full"].u[1:]
+    axes[0].errorbar(
+        t, ds.u.values[1:] / u0, yerr=ds.u_stderr.values[1:] / u0, fmt="ko", ms=3, label="DSMC"
+    )
+    axes[0].plot(t, row["paper"].u[1:] / u0, "C0-", label='theory, model="paper"')
+    axes[0].axhline(1.0, color="C1", label='theory, model="full"')
+    axes[0].set_ylabel("u / u_full")
+    axes[1].errorbar(t, ds.a2.values[1:], yerr=ds.a2_stderr.values[1:], fmt="ko", ms=3)
+    axes[1].plot(t, row["paper"].a2[1:], "C0-")
+    axes[1].plot(t, row["full"].a2[1:], "C1-")
+    axes[1].axhline(0, color="0.7", lw=0.5)
+    axes[1].set_ylabel("a2")
+    axes[2].errorbar(t, ds.a3.values[1:], yerr=ds.a3_stderr.values[1:], fmt="ko", ms=3)
+    axes[2].axhline(0, color="C1", label="theory (a3 = 0)")
+    axes[2].set_ylabel("a3")
+    for ax in axes:
+        ax.set_xscale("log")
+        ax.set_xlabel("t / τ_c(0)")
+    axes[0].legend(fontsize=8)
+    axes[2].legend(fontsize=8)
+    fig.suptitle(
+        f"δ = {row['delta']}: DSMC, N = {ds.attrs['n_particles']}, "
+        f"{ds.attrs['ensemble']} runs (error bars: standard errors)"
+    )
+    fig.tight_layout()
+    fig.savefig(path, dpi=130)
+    plt.close(fig)
+
+
+def report_dsmc(out_dir, scale="small"):
+    """Run :func:`haff` and :func:`viscoelastic` at ``scale`` and write figures, ``dsmc.json``
+    and ``dsmc.md`` into ``out_dir``. Returns the path of ``dsmc.md``."""
+    import json
+    from pathlib import Path
+
+    _checks.choice("scale", scale, tuple(SCALES))
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    sc = SCALES[scale]
+    h = haff(n=sc["haff"][0], ensemble=sc["haff"][1])
+    plot_haff(h, out / "dsmc_haff.png")
+    extra = (0.2, 0.3)
+    v = viscoelastic(n=sc["visco"][0], ensemble=sc["visco"][1], t_max=sc["t_max"])
+    v += viscoelastic(deltas=extra, n=sc["visco"][0], ensemble=sc["visco"][1], t_max=1e4, seed=31)
+    for r in v:
+        plot_viscoelastic(r, out / f"dsmc_delta_{r['delta']}.png")
+
+    def clean(x):
+        if isinstance(x, Measured):
+            return {"value": x.value, "stderr": x.stderr}
+        if isinstance(x, dict):
+            return {k: clean(y) for k, y in x.items() if k not in ("dataset", "theory")}
+        if isinstance(x, (list, tuple)):
+            return [clean(y) for y in x]
+        if isinstance(x, kinetics.KineticSolution):
+            return None
+        return x
+
+    data = {
+        "scale": scale,
+        "haff": [clean(r) for r in h],
+        "viscoelastic": [
+            {k: clean(y) for k, y in r.items() if k not in ("dataset", "paper", "full")} for r in v
+        ],
+        "attrs": {k: str(x) for k, x in h[0]["dataset"].attrs.items()},
+    }
+    (out / "dsmc.json").write_text(json.dumps(data, indent=1, default=str))
+    lines = [
+        f"Scale `{scale}`: constant ε N = {sc['haff'][0]} × {sc['haff'][1]} runs; viscoelastic "
+        f"N = {sc['visco'][0]} × {sc['visco'][1]} runs.",
+        "",
+        "| ε | a2 DSMC (scaling state) | first Sonine | z | theory (2nd-order eqs) "
+        "| max dev. u/u_th |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in h:
+        lines.append(
+            f"| {r['epsilon']} | {r['a2']:.5f} | {r['a2_first_sonine']:.5f} | "
+            f"{r['a2'].z(r['a2_first_sonine']):+.1f} | {r['a2_theory_late']:.5f} | "
+            f"{r['u_ratio_max_dev']:.2e} ({r['u_z_max']:.1f} σ) |"
+        )
+    lines += [
+        "",
+        "| δ | model | max dev. u (rel.) | in σ | max dev. a2 (abs.) | in σ "
+        "| first a2 extremum (theory) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in v:
+        for m in ("paper", "full"):
+            e = r[f"{m}_first_extremum"]
+            es = f"{e[2]} {e[1]:+.4f} at t = {e[0]:.3g}" if e else "none"
+            lines.append(
+                f"| {r['delta']} | {m} | {r[f'{m}_u_rel_max']:.2e} | {r[f'{m}_u_z_max']:.1f} | "
+                f"{r[f'{m}_a2_abs_max']:.4f} | {r[f'{m}_a2_z_max']:.1f} | {es} |"
+            )
+    lines += ["", "| δ | t | a2 DSMC | a2 paper | a2 full | DSMC first extremum |", "|---|---|---|---|---|---|"]  # fmt: skip
+    for r in v:
+        e = r["dsmc_first_extremum"]
+        es = f"{e[2]} {e[1]:+.4f} at t = {e[0]:.3g}" if e else "none"
+        p = r.get("a2_at_paper_max")
+        if p:
+            lines.append(
+                f"| {r['delta']} | {p['t']:.3g} | {p['dsmc']:.4f} | {p['paper']:+.4f} | "
+                f"{p['full']:+.4f} | {es} |"
+            )
+        else:
+            lines.append(f"| {r['delta']} | – | – | – | – | {es} |")
+    path = out / "dsmc.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
