@@ -9,7 +9,7 @@ DEPS   := $(VENV)/.deps-installed
 BUILT  := $(VENV)/.extension-built
 RUST_SOURCES := $(shell find crates -name '*.rs' -o -name Cargo.toml) Cargo.toml Cargo.lock
 
-.PHONY: all reproduce test lint rust-test py-test validation bench clean
+.PHONY: all reproduce test lint rust-test py-test validation validation-report bench clean
 
 all: $(BUILT)
 
@@ -46,8 +46,13 @@ test: lint rust-test py-test
 validation: $(BUILT)
 	GG_FULL=1 $(BIN)/python -m pytest -m validation
 
+# The runs behind docs/validation.md (full size, about 10 minutes on 2 cores).
+validation-report: $(BUILT)
+	$(BIN)/granulargas validate dsmc --scale full --out docs/validation
+
 bench: $(BUILT)
 	$(BIN)/granulargas bench restitution --json
+	$(BIN)/granulargas bench dsmc --n 1000000 --json
 
 clean:
 	rm -rf $(VENV) target reproduction python/granulargas/_core*.so

@@ -250,6 +250,15 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_validate(args) -> int:
+    from . import validation
+
+    path = validation.report_dsmc(args.out, args.scale)
+    print(path.read_text())
+    print(f"wrote {path} and the figures beside it")
+    return 0
+
+
 def cmd_reproduce(args) -> int:
     from . import report
 
@@ -359,6 +368,17 @@ def build_parser() -> argparse.ArgumentParser:
         help="progress bar (default: on a terminal only)",
     )
     d.set_defaults(func=cmd_dsmc)
+
+    v = sub.add_parser(
+        "validate",
+        help="simulation against theory (the runs behind docs/validation.md)",
+        description="Run the DSMC validation (constant ε: Haff's law and a2; viscoelastic: "
+        "u, a2, a3 against both kinetic models) and write figures, dsmc.json and dsmc.md.",
+    )
+    v.add_argument("what", choices=["dsmc"], help="what to validate")
+    v.add_argument("--scale", choices=["small", "full"], default="small")
+    v.add_argument("--out", default="validation", help="output folder (default validation)")
+    v.set_defaults(func=cmd_validate)
 
     rep = sub.add_parser(
         "reproduce",

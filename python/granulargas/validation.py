@@ -23,7 +23,7 @@ from . import restitution as _restitution
 
 #: Sizes: (particles, ensemble members). ``small`` runs in CI, ``full`` for the docs.
 SCALES = {
-    "small": {"haff": (20_000, 4), "visco": (20_000, 4), "t_max": 1e4},
+    "small": {"haff": (5_000, 16), "visco": (5_000, 16), "t_max": 1e4},
     "full": {"haff": (500_000, 8), "visco": (200_000, 8), "t_max": 1e6},
 }
 
@@ -176,7 +176,7 @@ def plot_haff(rows, path):
     axes[0].set_xlabel("t / τ_c(0)")
     axes[0].set_ylabel("u(t) (1 + t/τ_H)²  (Haff's law: 1)")
     axes[0].legend()
-    axes[1].set_xlabel("collisions per particle 𝒩")
+    axes[1].set_xlabel("collisions per particle N(t)")
     axes[1].set_ylabel("a2")
     axes[1].set_xscale("log")
     axes[0].set_title("DSMC (points) and kinetic theory (lines)")
@@ -290,7 +290,11 @@ def report_dsmc(out_dir, scale="small"):
                 f"| {r['delta']} | {m} | {r[f'{m}_u_rel_max']:.2e} | {r[f'{m}_u_z_max']:.1f} | "
                 f"{r[f'{m}_a2_abs_max']:.4f} | {r[f'{m}_a2_z_max']:.1f} | {es} |"
             )
-    lines += ["", "| δ | t | a2 DSMC | a2 paper | a2 full | DSMC first extremum |", "|---|---|---|---|---|---|"]  # fmt: skip
+    lines += [
+        "",
+        "| δ | t | a2 DSMC | a2 paper | a2 full | DSMC first extremum |",
+        "|---|---|---|---|---|---|",
+    ]
     for r in v:
         e = r["dsmc_first_extremum"]
         es = f"{e[2]} {e[1]:+.4f} at t = {e[0]:.3g}" if e else "none"

@@ -1,0 +1,148 @@
+"""DSMC against the kinetic theory (validation tier: small in CI, GG_FULL=1 for full size).
+
+Tolerances are statistical (standard errors from independent ensemble members) plus, where a
+theory is truncated, the bound its truncation implies, derived where it is used. The measured
+numbers at full size are in docs/validation.md."""
+
+import math
+
+import numpy as np
+import pytest
+from tests_support import FULL
+
+import granulargas as gg
+from granulargas import dsmc, validation
+
+pytestmark = pytest.mark.validation
+
+SCALE = validation.SCALES["full" if FULL else "small"]
+
+
+def z_limit(ensemble, points=1, p=1e-3):
+    """Tolerance in standard errors of the mean over ``ensemble`` members for ``points``
+    comparisons at a total false-alarm probability ``p``: the Student-t quantile (the
+    standard error is itself estimated from the members) with a Bonferroni correction."""
+    from scipy.stats import t
+
+    return float(t.ppf(1.0 - p / (2.0 * points), ensemble - 1))
+
+
+def truncation_bound_u(a2_dsmc, a2_theory, u_theory):
+    """Bound on |ln u_dsmc − ln u_theory| from a difference of a2 alone: the cooling rate is
+    ∝ (1 + 3a2/16 + O(a2²)) and −ln u accumulates it, so Δ ln u ≈ (3/16) max|Δa2| |ln u|."""
+    return 3.0 / 16.0 * np.max(np.abs(a2_dsmc - a2_theory)) * np.abs(np.log(u_theory))
+
+
+@pytest.fixture(scope="module")
+def haff_rows():
+    n, ens = SCALE["haff"]
+    return {r["epsilon"]: r for r in validation.haff(n=n, ensemble=ens)}
+
+
+@pytest.fixture(scope="module")
+def visco_rows():
+    n, ens = SCALE["visco"]
+    rows = validation.viscoelastic(deltas=(0.05, 0.16), n=n, ensemble=ens, t_max=SCALE["t_max"])
+    return {r["delta"]: r for r in rows}
+
+
+@pytest.mark.parametrize("eps", [0.9, 0.8, 0.7, 0.5])
+def test_haff_law_with_the_theory_of_a2(haff_rows, eps):
+    r = haff_rows[eps]
+    ds, th = r["dataset"], r["theory"]
+    u, err = ds.u.values[1:], ds.u_stderr.values[1:]
+    z = z_limit(ds.attrs["ensemble"], u.size)
+    bound = truncation_bound_u(ds.a2.values[1:], th.a2[1:], th.u[1:])
+    dev = np.abs(np.log(u / th.u[1:]))
+    assert np.all(dev <= z * err / u + bound), np.max(dev - z * err / u - bound)
+    # the gas really followed Haff's t^-2 over the run: u fell by orders of magnitude
+    assert u[-1] < 1e-2
+    # 𝒩(t) = ∫ √u R(a2) dt with R = 1 − a2/16 + …: |Δ𝒩|/𝒩 <= |Δ ln u|/2 + max|Δa2|/16
+    n, n_err = ds.collisions_per_particle.values[1:], ds.collisions_per_particle_stderr.values[1:]
+    n_th = th.collisions_per_particle[1:]
+    da = np.max(np.abs(ds.a2.values[1:] - th.a2[1:]))
+    assert np.all(np.abs(n - n_th) <= z * n_err + (0.5 * bound + da / 16) * n_th)
+
+
+def test_a2_of_the_scaling_state_against_first_sonine(haff_rows):
+    """Weak dissipation: within statistics plus the first-Sonine truncation error, which the
+    third Sonine coefficient sets (|a3| is of the order of |a2|, Brilliantov & Pöschel, EPL 73,
+    424 (2006)); the measured a3 bounds it here: |Δa2| <= 4σ + |a3|."""
+    for eps in (0.9, 0.8):
+        r = haff_rows[eps]
+        a3 = float(np.mean(r["dataset"].a3.values[-10:]))
+        z = z_limit(r["dataset"].attrs["ensemble"], 2)
+        assert abs(r["a2"].value - r["a2_first_sonine"]) <= z * r["a2"].stderr + abs(a3), eps
+        assert r["a2"].value < 0  # the sign change of a2 is at ε = 1/√2
+    assert haff_rows[0.5]["a2"].value > 0
+    # strong dissipation: the first-Sonine value is off by many standard errors at full size;
+    # the sign and the order of magnitude hold
+    r = haff_rows[0.5]
+    assert 0.5 < r["a2"].value / r["a2_first_sonine"] < 1.5
+
+
+def test_full_theory_follows_the_simulation(visco_rows):
+    for d, r in visco_rows.items():
+        ds, th = r["dataset"], r["full"]
+        u = ds.u.values[1:]
+        z = z_limit(ds.attrs["ensemble"], 2 * u.size * len(visco_rows))
+        bound = truncation_bound_u(ds.a2.values[1:], th.a2[1:], th.u[1:])
+        dev = np.abs(np.log(u / th.u[1:]))
+        assert np.all(dev <= z * ds.u_stderr.values[1:] / u + bound), d
+        # a2 within statistics plus |a3| (the theory truncates the expansion at a2)
+        da = np.abs(ds.a2.values[1:] - th.a2[1:])
+        a3 = np.abs(ds.a3.values[1:])
+        assert np.all(da <= z * ds.a2_stderr.values[1:] + a3), d
+
+
+def test_the_paper_positive_a2_maximum_is_not_in_the_simulated_gas(visco_rows):
+    """δ = 0.16: the truncated equations (model="paper") predict a positive a2 maximum near
+    t = 3.5 τ_c(0); the simulated gas has a2 < 0 there, many standard errors away, as the full
+    theory says."""
+    r = visco_rows[0.16]
+    p = r["a2_at_paper_max"]
+    z = z_limit(r["dataset"].attrs["ensemble"], 2)
+    assert p["paper"] > 0.003
+    assert p["dsmc"].value < 0
+    assert p["dsmc"].z(p["paper"]) < -z
+    # the full theory, within statistics plus the a3 the simulation measures there
+    i = int(np.argmin(np.abs(r["dataset"].t.values - p["t"])))
+    a3 = abs(float(r["dataset"].a3.values[i]))
+    assert abs(p["dsmc"].value - p["full"]) <= z * p["dsmc"].stderr + a3
+
+
+def test_a2_does_not_depend_on_block_size_or_step():
+    """The block decomposition and the step length are algorithmic: a2 of the scaling state
+    (ε = 0.8) agrees within statistics between one block (the exact Kac process), the default,
+    and small blocks with long steps."""
+    n, ens = (100_000, 8) if FULL else (20_000, 6)
+    t = dsmc.log_times(validation.haff_time(0.8, 40), 20, t_min=0.1)
+    vals = []
+    for kw in (
+        {"block_size": 1 << 24, "collisions_per_step": 0.5},
+        {},
+        {"block_size": 128, "collisions_per_step": 8},
+    ):
+        ds = dsmc.simulate(n, gg.Constant(0.8), t, seed=21, ensemble=ens, **kw)
+        vals.append(validation.scaling_a2(ds, 10))
+    z = z_limit(ens, 2)
+    for a in vals[1:]:
+        assert abs(a.value - vals[0].value) <= z * math.hypot(a.stderr, vals[0].stderr), vals
+
+
+def test_moments_agree_with_a_recomputation_from_the_velocities():
+    sim = dsmc.Simulation(50_000, gg.Constant(0.6), seed=4)
+    sim.advance(30.0)
+    o = sim.observe()
+    v2 = np.sum(sim.velocities() ** 2, axis=1)
+    c2 = v2 / (2 * v2.mean() / 3)
+    a2 = 4 / 15 * np.mean(c2**2) - 1
+    # a3 from ⟨c⁶⟩ = (105/8)(1 + 3 a2 − a3) (Sonine polynomials of order 3, ⟨c²⟩ = 3/2)
+    a3 = 1 + 3 * a2 - 8 / 105 * np.mean(c2**3)
+    assert o.a2 == pytest.approx(a2, abs=1e-12)
+    assert o.a3 == pytest.approx(a3, abs=1e-12)
+    assert o.u == pytest.approx(v2.mean() / 3, rel=1e-12)
+    r2 = np.sum(sim.displacements() ** 2, axis=1).mean() / 1.5
+    assert o.msd == pytest.approx(r2, rel=1e-12)
+    hist, _ = np.histogram(np.sqrt(c2), bins=o.histogram.size, range=(0, 10))
+    assert np.array_equal(hist, o.histogram)
