@@ -146,3 +146,20 @@ def test_moments_agree_with_a_recomputation_from_the_velocities():
     assert o.msd == pytest.approx(r2, rel=1e-12)
     hist, _ = np.histogram(np.sqrt(c2), bins=o.histogram.size, range=(0, 10))
     assert np.array_equal(hist, o.histogram)
+
+
+def test_self_diffusion_of_the_elastic_gas():
+    """Free flights and the lag correction of the positions at collisions: the ballistic start
+    ⟨Δr²⟩ = 2t²(1 − t/(3τ_v)) (units D0 τ_c(0)), the diffusive slope, and the intercept −τ_v of
+    an exponential velocity autocorrelation with τ_v = τ_E = 1.5 τ_c(0). The slope exceeds the
+    first Chapman–Enskog D0 by the known correction of the next approximation for hard spheres
+    (about 2 %, Chapman & Cowling), so D/D0 is asserted in [1, 1.03] within statistics."""
+    n, ens = (100_000, 8) if FULL else (5_000, 16)
+    r = validation.self_diffusion_elastic(n=n, ensemble=ens)
+    z = z_limit(ens, 3)
+    t = 0.01
+    assert abs(r["ballistic"].value - (1 - t / 4.5)) <= z * r["ballistic"].stderr + 1e-4
+    d = r["D_over_D0"]
+    assert 1.0 - z * d.stderr <= d.value <= 1.03 + z * d.stderr
+    # the intercept of the line fitted from t_max/3 on: −τ_v, up to the slope's 2 % correction
+    assert abs(r["tau_v"].value - 1.5) <= z * r["tau_v"].stderr + 0.05 * 1.5

@@ -78,13 +78,16 @@ def dsmc(
     n: int = 1_000_000,
     delta: float = 0.1,
     collisions_per_particle: float = 10.0,
+    repeat: int = 3,
     threads: int | None = None,
     seed: int = 1,
 ) -> dict:
     """Accepted collisions per second of the DSMC engine with the exact viscoelastic ε
     (δ = 0.1, fast table), all cores unless ``threads``: one warm-up collision per particle,
-    then about ``collisions_per_particle`` timed. Keys: ``collisions_per_second``,
-    ``bytes_per_particle`` (heap of the state), ``acceptance``, ``ns_per_collision_core``."""
+    then ``repeat`` timed stretches of about ``collisions_per_particle`` each (at least 10⁷
+    collisions in all, so that small N is timed over enough work). Keys:
+    ``collisions_per_second`` (the best stretch; ``runs`` lists all), ``bytes_per_particle``
+    (heap of the state), ``acceptance``, ``ns_per_collision_core``."""
     import time
 
     from . import dsmc as _dsmc
@@ -92,14 +95,22 @@ def dsmc(
 
     n = _checks.integer("n", n, low=2, high=2**32 - 1)
     cpp = _checks.scalar("collisions_per_particle", collisions_per_particle, low=0.1, high=1e4)
+    repeat = _checks.integer("repeat", repeat, low=1, high=100)
+    cpp = max(cpp, 2e7 / n / repeat)
     sim = _dsmc.Simulation(n, _restitution.Viscoelastic(delta), seed, threads=threads)
     sim.advance(1.0)
-    c0, k0 = sim.collisions, sim._engine.candidates
-    # early on u ≈ 1 and 𝒩 ≈ t: advance by cpp in time
-    start = time.perf_counter()
-    sim.advance(1.0 + cpp)
-    seconds = time.perf_counter() - start
-    c = sim.collisions - c0
+    c_start, k_start = sim.collisions, sim._engine.candidates
+    runs = []
+    # the gas cools slowly at δ = 0.1 (u ≈ 0.9 after 10 τ_c(0)): advance by cpp in time
+    for _ in range(repeat):
+        c0, t0 = sim.collisions, sim.t
+        start = time.perf_counter()
+        sim.advance(t0 + cpp / max(sim.u, 1e-12) ** 0.5)
+        seconds = time.perf_counter() - start
+        runs.append({"collisions": sim.collisions - c0, "seconds": seconds})
+    best = max(r["collisions"] / r["seconds"] for r in runs)
+    total_c = sum(r["collisions"] for r in runs)
+    total_s = sum(r["seconds"] for r in runs)
     cores = threads or os.cpu_count() or 1
     return {
         "benchmark": "dsmc",
@@ -107,12 +118,14 @@ def dsmc(
         "delta": delta,
         "method": "exact",
         "threads": cores,
-        "collisions": c,
-        "seconds": seconds,
-        "collisions_per_second": c / seconds,
-        "ns_per_collision_core": 1e9 * seconds * cores / c,
-        "acceptance": c / (sim._engine.candidates - k0),
+        "collisions_per_second": best,
+        "collisions_per_second_mean": total_c / total_s,
+        "runs": runs,
+        "ns_per_collision_core": 1e9 * cores / best,
+        "acceptance": (sim.collisions - c_start) / (sim._engine.candidates - k_start),
         "bytes_per_particle": sim.bytes_per_particle,
+        "collisions_per_step": _dsmc.DEFAULT_COLLISIONS_PER_STEP,
+        "block_size": _dsmc.DEFAULT_BLOCK_SIZE,
         **machine(),
         **io.provenance(),
     }

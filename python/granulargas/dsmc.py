@@ -33,6 +33,10 @@ from . import restitution as _restitution
 
 #: Checkpoint payload tag of :func:`simulate` (stored in the engine checkpoint's extra bytes).
 SIMULATE_FORMAT = "granulargas.dsmc.simulate/1"
+#: Defaults of the algorithmic parameters (results do not depend on them within statistics:
+#: ``tests/test_dsmc_validation.py``); chosen for speed on a 2-core machine.
+DEFAULT_COLLISIONS_PER_STEP = 4.0
+DEFAULT_BLOCK_SIZE = 2048
 DEFAULT_BINS = 200
 DEFAULT_C_MAX = 10.0
 
@@ -147,8 +151,8 @@ class Simulation:
         restitution,
         seed=0,
         *,
-        collisions_per_step=2.0,
-        block_size=4096,
+        collisions_per_step=DEFAULT_COLLISIONS_PER_STEP,
+        block_size=DEFAULT_BLOCK_SIZE,
         threads=None,
         velocities=None,
         normalise=True,
@@ -536,8 +540,10 @@ def simulate(
     params = {
         "n_particles": n_particles,
         "seed": seed,
-        "collisions_per_step": float(options.get("collisions_per_step", 2.0)),
-        "block_size": int(options.get("block_size", 4096)),
+        "collisions_per_step": float(
+            options.get("collisions_per_step", DEFAULT_COLLISIONS_PER_STEP)
+        ),
+        "block_size": int(options.get("block_size", DEFAULT_BLOCK_SIZE)),
         "model": _core_model_dict(restitution),
     }
     wall_total = wall + (_time.perf_counter() - t_start)

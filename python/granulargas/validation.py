@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _checks, dsmc, kinetics, moments
+from . import _checks, diffusion, dsmc, kinetics, moments
 from . import restitution as _restitution
 
 #: Sizes: (particles, ensemble members). ``small`` runs in CI, ``full`` for the docs.
@@ -96,6 +96,23 @@ def haff(epsilons=(0.9, 0.8, 0.7, 0.5), n=500_000, ensemble=8, collisions=80.0, 
     return out
 
 
+def self_diffusion_elastic(n=100_000, ensemble=8, t_max=60.0, seed=41):
+    """Elastic gas (T = T0): D from the slope of ⟨Δr²⟩ between t_max/3 and t_max, in units
+    of the theory's D0 (first Chapman–Enskog/Sonine approximation), and the intercept, which
+    for an exponential velocity autocorrelation is −τ_v = −τ_E(0) = −1.5 τ_c(0); plus the
+    ballistic start ⟨Δr²⟩ = 3 t² T0/m (= 2 t² in units of D0 τ_c(0)) at t = 0.01."""
+    t = np.array([0.0, 0.01, t_max / 3, t_max])
+    ds = dsmc.simulate(n, _restitution.Constant(1.0), t, seed=seed, ensemble=ensemble)
+    m = ds["msd_member"].values
+    slope = (m[:, 3] - m[:, 2]) / (t[3] - t[2]) / 6.0
+    intercept = t[3] - m[:, 3] / (6.0 * slope)
+    return {
+        "D_over_D0": _across_members(slope),
+        "tau_v": _across_members(intercept),
+        "ballistic": _across_members(m[:, 1] / (2.0 * t[1] ** 2)),
+    }
+
+
 def first_extremum(t, a2, a2_err=None, t_max=None):
     """The first local extremum of a smoothed a2(t) after t = 0: (t, a2, kind); on the DSMC's
     noisy curve the extremum of a three-point running mean. ``t_max`` limits the search."""
@@ -135,6 +152,13 @@ def viscoelastic(deltas=(0.01, 0.05, 0.1, 0.16), n=200_000, ensemble=8, t_max=1e
             row[f"{model}_a2_z_max"] = float(np.max(np.abs(za)))
             feats = kinetics.a2_features(th.t, th.a2)
             row[f"{model}_first_extremum"] = feats.extrema[0] if feats.extrema else None
+            # ⟨Δr²⟩ against 6∫D dt (the theory's long-time form): ratio at t >= 100 τ_c(0),
+            # per member, then mean ± standard error
+            late = times >= 100.0
+            if late.any():
+                th_msd = diffusion.msd(th)[late]
+                per = (ds["msd_member"].values[:, late] / th_msd).mean(axis=1)
+                row[f"{model}_msd_ratio_late"] = _across_members(per)
         ext = row["paper_first_extremum"]
         if ext is not None and ext[2] == "max":
             i = int(np.argmin(np.abs(np.log(times[1:] / ext[0])))) + 1
@@ -236,6 +260,7 @@ def report_dsmc(out_dir, scale="small"):
     sc = SCALES[scale]
     h = haff(n=sc["haff"][0], ensemble=sc["haff"][1])
     plot_haff(h, out / "dsmc_haff.png")
+    sd = self_diffusion_elastic(**({} if scale == "full" else {"n": 5_000, "ensemble": 16}))
     extra = (0.2, 0.3)
     v = viscoelastic(n=sc["visco"][0], ensemble=sc["visco"][1], t_max=sc["t_max"])
     v += viscoelastic(deltas=extra, n=sc["visco"][0], ensemble=sc["visco"][1], t_max=1e4, seed=31)
@@ -256,6 +281,7 @@ def report_dsmc(out_dir, scale="small"):
     data = {
         "scale": scale,
         "haff": [clean(r) for r in h],
+        "self_diffusion_elastic": clean(sd),
         "viscoelastic": [
             {k: clean(y) for k, y in r.items() if k not in ("dataset", "paper", "full")} for r in v
         ],
@@ -306,6 +332,20 @@ def report_dsmc(out_dir, scale="small"):
             )
         else:
             lines.append(f"| {r['delta']} | – | – | – | – | {es} |")
+    lines += [
+        "",
+        f"Elastic gas: D/D0 = {sd['D_over_D0']:.4f}, τ_v = {sd['tau_v']:.3f} τ_c(0) "
+        f"(exponential VACF: 1.5), ballistic ⟨Δr²⟩/(2t²) = {sd['ballistic']:.4f} at t = 0.01.",
+        "",
+        "| δ | ⟨Δr²⟩ DSMC / paper theory (t ≥ 100) | / full theory |",
+        "|---|---|---|",
+    ]
+    for r in v:
+        if "full_msd_ratio_late" in r:
+            lines.append(
+                f"| {r['delta']} | {r['paper_msd_ratio_late']:.4f} | "
+                f"{r['full_msd_ratio_late']:.4f} |"
+            )
     path = out / "dsmc.md"
     path.write_text("\n".join(lines) + "\n")
     return path

@@ -65,9 +65,11 @@ use std::path::Path;
 
 /// Particles per chunk, the unit of the per-step permutation.
 pub const CHUNK: usize = 16;
-/// Default target number of particles per block (the working set, 48 bytes each, fits the
-/// L2 cache).
-pub const DEFAULT_BLOCK: usize = 4096;
+/// Default target number of particles per block (the working set, 48 bytes each, well inside
+/// the L2 cache; measured fastest among 1024 … 16384).
+pub const DEFAULT_BLOCK: usize = 2048;
+/// Default mean collisions per particle per step.
+pub const DEFAULT_COLLISIONS_PER_STEP: f64 = 4.0;
 /// Kind bytes of a DSMC checkpoint.
 pub const CHECKPOINT_KIND: &[u8; 8] = b"DSMC\0\0\0\0";
 const SQRT_PI: f64 = 1.772_453_850_905_516;
@@ -108,7 +110,7 @@ impl Config {
             n,
             model,
             seed,
-            collisions_per_step: 1.0,
+            collisions_per_step: DEFAULT_COLLISIONS_PER_STEP,
             block_size: DEFAULT_BLOCK,
         }
     }
@@ -203,6 +205,9 @@ pub struct Dsmc {
     candidates: u64,
     epsilon_sum: f64,
     energy_lost: f64,
+    /// The ε evaluator of the current velocity unit (derived, rebuilt when the unit changes;
+    /// not part of the state).
+    rest: Option<(f64, Restitution)>,
 }
 
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -302,6 +307,7 @@ impl Dsmc {
             candidates: 0,
             epsilon_sum: 0.0,
             energy_lost: 0.0,
+            rest: None,
         })
     }
 
@@ -388,7 +394,14 @@ impl Dsmc {
             lambda = 2f64.powi(-k);
         }
         let vscale = self.vscale / lambda;
-        let rest = Restitution::new(&self.cfg.model, vscale);
+        let rest = match &self.rest {
+            Some((s, r)) if *s == vscale => r.clone(),
+            _ => {
+                let r = Restitution::new(&self.cfg.model, vscale);
+                self.rest = Some((vscale, r.clone()));
+                r
+            }
+        };
         let n_blocks = self.cfg.n_blocks();
         let n_chunks = self.perm.len();
         if n_blocks > 1 {
@@ -643,7 +656,12 @@ fn gather_transposed(
     let kf = chunks.iter().filter(|&&c| !is_partial(c)).count();
     let mut ci = 0;
     let mut tail = None;
-    for &c in chunks {
+    for (q, &c) in chunks.iter().enumerate() {
+        // The chunks are scattered over the whole array: ask for the one 4 ahead now, so that
+        // its cache misses overlap this copy (measured: the gather was the hottest line).
+        if let Some(&ahead) = chunks.get(q + 4) {
+            prefetch(&src[ahead as usize * CHUNK..]);
+        }
         if is_partial(c) {
             tail = Some(c);
             continue;
@@ -658,6 +676,26 @@ fn gather_transposed(
         let s = c as usize * CHUNK;
         out[kf * CHUNK..].copy_from_slice(&src[s..n]);
     }
+}
+
+/// Hint the processor to fetch the first cache lines of `data` (no effect on results).
+#[inline]
+fn prefetch<T>(data: &[T]) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        let bytes = std::mem::size_of_val(data).min(CHUNK * std::mem::size_of::<Particle>());
+        let p = data.as_ptr() as *const i8;
+        let mut off = 0;
+        while off < bytes {
+            // SAFETY: a prefetch is only a hint; the address lies within `data` (it is never
+            // dereferenced by the instruction, which cannot fault).
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(off)) };
+            off += 64;
+        }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = data;
 }
 
 /// Insert squared speed `s` into the top two `(a1 >= a2)`; returns whether they changed.

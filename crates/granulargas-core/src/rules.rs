@@ -14,8 +14,8 @@
 //! [`Table`] in its own variable √β.
 
 use crate::error::{Error, Result};
-use crate::restitution::{self, End, Method, Model, Table};
-use std::sync::OnceLock;
+use crate::restitution::{self, End, Method, Model, Table, WTable};
+use std::sync::{Arc, OnceLock};
 
 /// Tables of x^{1/20} = 2^{E/20} m^{1/20}, for [`Root20::eval`].
 #[derive(Debug)]
@@ -130,7 +130,7 @@ pub fn energy_loss(epsilon: f64, v_imp_sq: f64) -> f64 {
 
 /// The engines' evaluator of ε(v_imp) for velocities stored in a unit `scale` times the
 /// reduced unit (T0/m)^{1/2} of [`Model`]: β = δ (scale v)^{1/5} = δ_s v^{1/5}.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub enum Restitution {
     /// Constant ε.
     Constant(f64),
@@ -156,6 +156,8 @@ pub enum Restitution {
         s_max: f64,
         /// x^{1/20}.
         root: &'static Root20,
+        /// ε(v_imp²) directly, the fast path ([`WTable`]).
+        wtab: Arc<WTable>,
         /// End condition.
         end: End,
     },
@@ -179,6 +181,7 @@ impl Restitution {
                             table,
                             s_max: table.beta_max().sqrt(),
                             root: Root20::shared(),
+                            wtab: Arc::new(WTable::build(table, d)),
                             end,
                         }
                     }
@@ -199,8 +202,12 @@ impl Restitution {
                 table,
                 s_max,
                 root,
+                ref wtab,
                 end,
             } => {
+                if let Some(e) = wtab.eval(v_imp_sq) {
+                    return Ok(e);
+                }
                 let s = sqrt_delta * root.eval(v_imp_sq);
                 if s <= s_max {
                     Ok(table.eval_sqrt(s))

@@ -53,7 +53,7 @@ fn checkpoint_resume_is_bit_identical() {
 
     let mut part = Dsmc::new(cfg).unwrap();
     // stop in the middle of the advance, not at the target
-    assert!(!part.advance(50.0, 7).unwrap());
+    assert!(!part.advance(50.0, 2).unwrap());
     part.save(&path, b"records").unwrap();
     drop(part);
     let (mut resumed, extra) = Dsmc::load(&path).unwrap();

@@ -13,9 +13,11 @@
 
 pub mod collision;
 pub mod table;
+pub mod wtable;
 
 pub use collision::{check_beta, integrate, integrate_continued, Collision, End, BETA_LIMIT};
 pub use table::Table;
+pub use wtable::WTable;
 
 use crate::error::{Error, Result};
 
