@@ -54,8 +54,9 @@ def test_dataset_has_the_documented_variables_and_attributes(tmp_path):
     # at t = 0 the state is the normalised Maxwellian: u = 1, no collisions
     assert ds.u.values[0] == pytest.approx(1.0, abs=1e-12)
     assert ds.collisions_per_particle.values[0] == 0.0
-    # every particle is in the histogram at t = 0 (c < 10 always holds for 4000 particles)
-    assert ds.histogram.values[0].sum() == 3 * 4000
+    # every particle is counted, in a bin or beyond c_max (none beyond c = 10 here)
+    assert (ds.histogram.sum("c") + ds.histogram_overflow == 3 * 4000).all()
+    assert ds.histogram_overflow.values[0] == 0
     # f~ integrates to 1 over d^3c
     shell = 4 / 3 * np.pi * np.diff(ds.c_edges.values**3)
     assert (ds.f_tilde.values[-1] * shell).sum() == pytest.approx(1.0, abs=1e-12)
@@ -67,17 +68,19 @@ def test_dataset_has_the_documented_variables_and_attributes(tmp_path):
 
 
 def test_same_seed_same_result_for_any_thread_count():
-    a = small(seed=5, threads=1, block_size=256)
-    b = small(seed=5, threads=2, block_size=256)
+    kw = {"block_size": 256, "collisions_per_step": 1.0}
+    a = small(seed=5, threads=1, **kw)
+    b = small(seed=5, threads=2, **kw)
     assert same_data(a, b)
-    c = small(seed=6, threads=2, block_size=256)
+    c = small(seed=6, threads=2, **kw)
     assert not np.array_equal(a.u.values, c.u.values)
 
 
 def test_simulation_checkpoint_mid_advance_is_bit_identical(tmp_path):
-    ref = dsmc.Simulation(5000, VISCO, seed=3, block_size=512)
+    kw = {"block_size": 512, "collisions_per_step": 2.0}
+    ref = dsmc.Simulation(5000, VISCO, seed=3, **kw)
     ref.advance(40.0)
-    sim = dsmc.Simulation(5000, VISCO, seed=3, block_size=512)
+    sim = dsmc.Simulation(5000, VISCO, seed=3, **kw)
     assert not sim.advance(40.0, max_seconds=0.0)  # one slice only: stops mid-way
     assert 0 < sim.t < 40.0
     sim.record()
@@ -92,7 +95,7 @@ def test_simulation_checkpoint_mid_advance_is_bit_identical(tmp_path):
 
 def test_simulate_interrupted_and_resumed_is_bit_identical(tmp_path):
     times = dsmc.log_times(30.0, 8)
-    kw = dict(seed=9, ensemble=2, block_size=512)
+    kw = dict(seed=9, ensemble=2, block_size=512, collisions_per_step=2.0)
     ref = dsmc.simulate(6000, VISCO, times, **kw)
     ckpt = tmp_path / "run.ckpt"
     seen = []
@@ -109,7 +112,8 @@ def test_simulate_interrupted_and_resumed_is_bit_identical(tmp_path):
     assert same_data(ref, resumed)
     # a different run is refused, not continued
     with pytest.raises(ValueError, match="different run"):
-        dsmc.simulate(6000, VISCO, times, checkpoint=ckpt, resume=True, seed=10, ensemble=2)
+        kw["seed"] = 10
+        dsmc.simulate(6000, VISCO, times, checkpoint=ckpt, resume=True, **kw)
 
 
 def test_killed_process_resumes_bit_identical(tmp_path):
@@ -159,6 +163,25 @@ def test_bad_checkpoints_are_refused(tmp_path):
             dsmc.Simulation.load_checkpoint(p)
     with pytest.raises(OSError):
         dsmc.Simulation.load_checkpoint(tmp_path / "missing.ckpt")
+    # a crafted file with a valid CRC: a huge length field, or a zeroed temperature, is
+    # refused with ValueError (never a Rust panic, never NaN moments)
+    import struct
+    import zlib
+
+    body = bytearray(data[:-4])
+    n = struct.unpack_from("<Q", body, 32)[0]
+    extra_len_at = 32 + 8 * 3 + 8 + (1 + 8 + 1 + 1) + 8 * 4 + 8 * 2 + 8 * 2
+    assert struct.unpack_from("<Q", body, extra_len_at)[0] < len(data) and n == 300
+    for what, offset, value, match in [
+        ("huge", extra_len_at, struct.pack("<Q", 2**64 - 1), "exceeds"),
+        ("cold", extra_len_at - 8 * 5, struct.pack("<d", 0.0), "temperature"),
+    ]:
+        crafted = bytearray(body)
+        crafted[offset : offset + 8] = value
+        p = tmp_path / f"{what}.ckpt"
+        p.write_bytes(bytes(crafted) + struct.pack("<I", zlib.crc32(crafted)))
+        with pytest.raises(ValueError, match=match):
+            dsmc.Simulation.load_checkpoint(p)
     # a failed write leaves the previous checkpoint intact
     with pytest.raises(OSError):
         sim.save_checkpoint(tmp_path / "no-such-dir" / "x.ckpt")
@@ -204,7 +227,9 @@ def test_elastic_gas():
     assert np.allclose(ds.u.values, 1.0, atol=1e-12)
     # 𝒩 = t for a Maxwellian at T0 (Poisson: sd √(N t/2)·2/N ≈ 0.013 at t = 4)
     assert ds.collisions_per_particle.values[2] == pytest.approx(4.0, abs=0.06)
-    assert abs(ds.a2.values[2]) < 6 * 1.8 / math.sqrt(50_000)
+    # a2 of an N-particle Maxwellian sample with T from the same sample: sd 0.73/√N
+    # ((4/15)√7.5, the delta method on (3/5)⟨v⁴⟩/⟨v²⟩² − 1)
+    assert abs(ds.a2.values[2]) < 5 * 0.73 / math.sqrt(50_000)
     assert np.allclose(ds.mean_epsilon.values[1:], 1.0)
 
 
@@ -219,8 +244,13 @@ def test_velocities_given_and_rescaling_keeps_physics():
     assert u < 1e-4  # stored temperature left [1/4, 4] six times or more
     vel = sim.velocities()
     assert np.mean(np.sum(vel**2, axis=1)) / 3.0 == pytest.approx(u, rel=1e-12)
-    raw = dsmc.Simulation(3000, gg.Constant(0.5), velocities=v, normalise=False)
-    assert raw.u == pytest.approx(np.mean(np.sum(v**2, axis=1)) / 3.0, rel=1e-12)
+    # without normalisation the velocities are taken as they are, but a bulk flow is refused
+    # (the homogeneous state is simulated in its centre-of-mass frame)
+    with pytest.raises(ValueError, match="mean velocity"):
+        dsmc.Simulation(3000, gg.Constant(0.5), velocities=v, normalise=False)
+    w = v - v.mean(axis=0)
+    raw = dsmc.Simulation(3000, gg.Constant(0.5), velocities=w, normalise=False)
+    assert raw.u == pytest.approx(np.mean(np.sum(w**2, axis=1)) / 3.0, rel=1e-12)
 
 
 @pytest.mark.parametrize(
@@ -242,6 +272,12 @@ def test_velocities_given_and_rescaling_keeps_physics():
         (lambda: dsmc.Simulation(10, VISCO, velocities=np.zeros((9, 3))), "velocities"),
         (lambda: dsmc.Simulation(2, VISCO, velocities=[[0, 0, np.nan], [1, 1, 1]]), "velocities"),
         (lambda: dsmc.Simulation(10, VISCO, seed=-1), "seed"),
+        (lambda: dsmc.Simulation(10, VISCO, velocities=np.zeros((10, 3))), "velocities"),
+        (lambda: dsmc.Simulation(10, VISCO, velocities=np.full((10, 3), 1e200)), "velocities"),
+        (
+            lambda: dsmc.simulate(100, VISCO, [1.0], block_size=64, collisions_per_step=1),
+            "collisions_per_step",
+        ),
     ],
 )
 def test_bad_input_is_refused_with_the_parameter_named(call, match):
@@ -254,6 +290,8 @@ def test_advance_refuses_going_back():
     sim.advance(1.0)
     with pytest.raises(ValueError, match="t"):
         sim.advance(0.5)
+    with pytest.raises(ValueError, match="max_seconds"):
+        sim._engine.advance(2.0, float("nan"))
 
 
 def test_series_beyond_its_range_is_an_error_not_a_wrong_answer():

@@ -27,10 +27,17 @@ def z_limit(ensemble, points=1, p=1e-3):
     return float(t.ppf(1.0 - p / (2.0 * points), ensemble - 1))
 
 
-def truncation_bound_u(a2_dsmc, a2_theory, u_theory):
+#: Relative sensitivity of the cooling rate to a2: constant ε, μ2 ∝ 1 + 3a2/16; viscoelastic
+#: (eq. ``genseteq1``), (5/3 + (2/5) a2) and, at first order in δ, (5/3 + (119/240) a2):
+#: the larger, 119/400, bounds both.
+SENSITIVITY = {"constant": 3.0 / 16.0, "viscoelastic": 119.0 / 400.0}
+
+
+def truncation_bound_u(a2_dsmc, a2_theory, u_theory, kind):
     """Bound on |ln u_dsmc − ln u_theory| from a difference of a2 alone: the cooling rate is
-    ∝ (1 + 3a2/16 + O(a2²)) and −ln u accumulates it, so Δ ln u ≈ (3/16) max|Δa2| |ln u|."""
-    return 3.0 / 16.0 * np.max(np.abs(a2_dsmc - a2_theory)) * np.abs(np.log(u_theory))
+    ∝ (1 + s a2 + O(a2²)) with s = SENSITIVITY[kind], and −ln u accumulates it, so
+    Δ ln u ≈ s max|Δa2| |ln u|."""
+    return SENSITIVITY[kind] * np.max(np.abs(a2_dsmc - a2_theory)) * np.abs(np.log(u_theory))
 
 
 @pytest.fixture(scope="module")
@@ -52,7 +59,7 @@ def test_haff_law_with_the_theory_of_a2(haff_rows, eps):
     ds, th = r["dataset"], r["theory"]
     u, err = ds.u.values[1:], ds.u_stderr.values[1:]
     z = z_limit(ds.attrs["ensemble"], u.size)
-    bound = truncation_bound_u(ds.a2.values[1:], th.a2[1:], th.u[1:])
+    bound = truncation_bound_u(ds.a2.values[1:], th.a2[1:], th.u[1:], "constant")
     dev = np.abs(np.log(u / th.u[1:]))
     assert np.all(dev <= z * err / u + bound), np.max(dev - z * err / u - bound)
     # the gas really followed Haff's t^-2 over the run: u fell by orders of magnitude
@@ -70,7 +77,7 @@ def test_a2_of_the_scaling_state_against_first_sonine(haff_rows):
     424 (2006)); the measured a3 bounds it here: |Δa2| <= 4σ + |a3|."""
     for eps in (0.9, 0.8):
         r = haff_rows[eps]
-        a3 = float(np.mean(r["dataset"].a3.values[-10:]))
+        a3 = r["a3"].value  # checked against a recomputation from the velocities below
         z = z_limit(r["dataset"].attrs["ensemble"], 2)
         assert abs(r["a2"].value - r["a2_first_sonine"]) <= z * r["a2"].stderr + abs(a3), eps
         assert r["a2"].value < 0  # the sign change of a2 is at ε = 1/√2
@@ -79,6 +86,10 @@ def test_a2_of_the_scaling_state_against_first_sonine(haff_rows):
     # the sign and the order of magnitude hold
     r = haff_rows[0.5]
     assert 0.5 < r["a2"].value / r["a2_first_sonine"] < 1.5
+    # ε = 0.7, next to the first-Sonine sign change at 1/√2: a2 is small on both sides
+    r = haff_rows[0.7]
+    z = z_limit(r["dataset"].attrs["ensemble"], 1)
+    assert abs(r["a2"].value) <= z * r["a2"].stderr + 2 * abs(r["a2_first_sonine"])
 
 
 def test_full_theory_follows_the_simulation(visco_rows):
@@ -86,13 +97,26 @@ def test_full_theory_follows_the_simulation(visco_rows):
         ds, th = r["dataset"], r["full"]
         u = ds.u.values[1:]
         z = z_limit(ds.attrs["ensemble"], 2 * u.size * len(visco_rows))
-        bound = truncation_bound_u(ds.a2.values[1:], th.a2[1:], th.u[1:])
+        bound = truncation_bound_u(ds.a2.values[1:], th.a2[1:], th.u[1:], "viscoelastic")
         dev = np.abs(np.log(u / th.u[1:]))
         assert np.all(dev <= z * ds.u_stderr.values[1:] / u + bound), d
         # a2 within statistics plus |a3| (the theory truncates the expansion at a2)
         da = np.abs(ds.a2.values[1:] - th.a2[1:])
         a3 = np.abs(ds.a3.values[1:])
         assert np.all(da <= z * ds.a2_stderr.values[1:] + a3), d
+
+
+def test_the_paper_equations_hold_at_small_delta_and_fail_at_large(visco_rows):
+    """model="paper": at δ = 0.05 u follows the simulation as the full theory does (within
+    statistics and the a2-difference bound); at δ = 0.16 it does not."""
+    for d, expect in ((0.05, True), (0.16, False)):
+        r = visco_rows[d]
+        ds, th = r["dataset"], r["paper"]
+        u = ds.u.values[1:]
+        z = z_limit(ds.attrs["ensemble"], 2 * u.size)
+        bound = truncation_bound_u(ds.a2.values[1:], th.a2[1:], th.u[1:], "viscoelastic")
+        within = np.abs(np.log(u / th.u[1:])) <= z * ds.u_stderr.values[1:] / u + bound
+        assert bool(np.all(within)) is expect, d
 
 
 def test_the_paper_positive_a2_maximum_is_not_in_the_simulated_gas(visco_rows):
@@ -113,17 +137,18 @@ def test_the_paper_positive_a2_maximum_is_not_in_the_simulated_gas(visco_rows):
 
 def test_a2_does_not_depend_on_block_size_or_step():
     """The block decomposition and the step length are algorithmic: a2 of the scaling state
-    (ε = 0.8) agrees within statistics between one block (the exact Kac process), the default,
-    and small blocks with long steps."""
-    n, ens = (100_000, 8) if FULL else (20_000, 6)
-    t = dsmc.log_times(validation.haff_time(0.8, 40), 20, t_min=0.1)
+    (ε = 0.5, where it is largest) agrees within statistics between one block (the exact Kac
+    process), the default, and the largest collisions_per_step/block_size allowed. (Beyond
+    the limit it does not: 10 collisions per step in blocks of 64 give a2 7 % low.)"""
+    n, ens = (200_000, 8) if FULL else (20_000, 6)
+    t = dsmc.log_times(validation.haff_time(0.5, 40), 20, t_min=0.1)
     vals = []
     for kw in (
         {"block_size": 1 << 24, "collisions_per_step": 0.5},
         {},
-        {"block_size": 128, "collisions_per_step": 8},
+        {"block_size": 512, "collisions_per_step": 2.5},  # the largest ratio allowed
     ):
-        ds = dsmc.simulate(n, gg.Constant(0.8), t, seed=21, ensemble=ens, **kw)
+        ds = dsmc.simulate(n, gg.Constant(0.5), t, seed=21, ensemble=ens, **kw)
         vals.append(validation.scaling_a2(ds, 10))
     z = z_limit(ens, 2)
     for a in vals[1:]:

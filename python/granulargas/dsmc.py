@@ -104,6 +104,7 @@ class Observation:
     energy_lost: float
     acceptance: float
     histogram: np.ndarray
+    histogram_overflow: int = 0
 
     def to_json(self) -> dict:
         d = dict(self.__dict__)
@@ -270,6 +271,7 @@ class Simulation:
             energy_lost=o["energy_lost"],
             acceptance=o["collisions"] / o["candidates"] if o["candidates"] else math.nan,
             histogram=np.asarray(o["histogram"], dtype=np.int64),
+            histogram_overflow=int(o["overflow"]),
         )
 
     def record(self) -> Observation:
@@ -328,6 +330,7 @@ def _records_dataset(members, params, bins, c_max, extra_attrs=None):
     t = np.array([r.t for r in members[0]])
     data = {k: np.array([[getattr(r, k) for r in m] for m in members]) for k in names}
     hist = np.array([[r.histogram for r in m] for m in members]).sum(axis=0)
+    overflow = np.array([[r.histogram_overflow for r in m] for m in members]).sum(axis=0)
     edges = np.linspace(0.0, c_max, bins + 1)
     centres = 0.5 * (edges[1:] + edges[:-1])
     n_total = params["n_particles"] * len(members)
@@ -357,6 +360,7 @@ def _records_dataset(members, params, bins, c_max, extra_attrs=None):
             out[f"{k}_stderr"] = (("t",), err, {"units": units[k], "ensemble": ens})
             out[f"{k}_member"] = (("member", "t"), arr, {"units": units[k]})
     out["histogram"] = (("t", "c"), hist, {"long_name": "particles per bin of c = v/v0"})
+    out["histogram_overflow"] = (("t",), overflow, {"long_name": "particles with c >= c_max"})
     out["f_tilde"] = (
         ("t", "c"),
         hist / (n_total * shell),
@@ -394,11 +398,40 @@ def _member_seed(seed: int, member: int) -> int:
     return int(np.random.SeedSequence([seed, member]).generate_state(1, dtype=np.uint64)[0])
 
 
+def expected_collisions(restitution, t) -> float:
+    """A prior estimate of 𝒩(t) for the progress bar's total (the work is ∝ 𝒩, not ∝ t):
+    Haff's law for constant ε, the zero-order 6 τ0 [(1 + t/τ0)^{1/6} − 1] for viscoelastic
+    spheres, t for elastic ones."""
+    from . import kinetics
+
+    t = float(t)
+    if isinstance(restitution, _restitution.Constant) and restitution.epsilon < 1.0:
+        tau = 6.0 / (1.0 - restitution.epsilon**2)
+        return tau * math.log1p(t / tau)
+    if isinstance(restitution, _restitution.Viscoelastic) and restitution.delta > 0.0:
+        return float(np.ravel(kinetics.collisions_zero_order([t], restitution.delta))[0])
+    return t
+
+
+def _show(bar, sim, total, c0, w0):
+    """Progress: 𝒩 so far (capped at the estimated total), collisions per second, time."""
+    bar.n = min(sim.collisions_per_particle, total)
+    rate = (sim.collisions - c0) / max(_time.perf_counter() - w0, 1e-9)
+    bar.set_postfix_str(f"t={sim.t:.3g}, {rate:.3g} coll/s")
+
+
 def _progress(enabled, total, desc):
     from tqdm.auto import tqdm
 
-    # disable=None: off when not a terminal
-    return tqdm(total=total, desc=desc, unit="t", disable=None if enabled is None else not enabled)
+    # disable=None: off when not a terminal; progress counts collisions per particle
+    return tqdm(
+        total=total,
+        desc=desc,
+        unit=" coll/particle",
+        unit_scale=False,
+        bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} [{elapsed}<{remaining}{postfix}]",
+        disable=None if enabled is None else not enabled,
+    )
 
 
 def simulate(
@@ -506,22 +539,21 @@ def simulate(
                 n_particles, restitution, _member_seed(seed, member), threads=threads, **options
             )
         sim.observers.extend(observers)
-        bar = _progress(progress, len(times), f"DSMC {member + 1}/{ensemble}")
-        bar.update(len(sim.records))
+        total = expected_collisions(restitution, times[-1])
+        bar = _progress(progress, total, f"DSMC {member + 1}/{ensemble}")
         last_save = _time.perf_counter()
         c0, w0 = sim.collisions, _time.perf_counter()
+
+        _show(bar, sim, total, c0, w0)
         try:
             for tk in times[len(sim.records) :]:
                 while not sim.advance(tk, max_seconds=0.5):
-                    rate = (sim.collisions - c0) / max(_time.perf_counter() - w0, 1e-9)
-                    bar.set_postfix(N=f"{sim.collisions_per_particle:.4g}", rate=f"{rate:.3g}/s")
+                    _show(bar, sim, total, c0, w0)
                     if _time.perf_counter() - last_save > checkpoint_every:
                         save(sim)
                         last_save = _time.perf_counter()
                 sim.record()
-                bar.update(1)
-                rate = (sim.collisions - c0) / max(_time.perf_counter() - w0, 1e-9)
-                bar.set_postfix(N=f"{sim.collisions_per_particle:.4g}", rate=f"{rate:.3g}/s")
+                _show(bar, sim, total, c0, w0)
         except KeyboardInterrupt:
             save(sim)
             raise

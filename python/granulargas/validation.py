@@ -57,13 +57,17 @@ def haff_time(epsilon: float, collisions: float) -> float:
     return tau * math.expm1(collisions / tau)
 
 
+def _scaling(ds, name: str, min_collisions: float) -> Measured:
+    n = ds["collisions_per_particle_member"].values
+    x = ds[f"{name}_member"].values
+    per = [x[m][n[m] >= min_collisions].mean() for m in range(x.shape[0])]
+    return _across_members(per)
+
+
 def scaling_a2(ds, min_collisions: float) -> Measured:
     """a2 in the scaling state: per member the mean over snapshots with 𝒩 >= ``min_collisions``,
     then mean and standard error over the members."""
-    n = ds["collisions_per_particle_member"].values
-    a2 = ds["a2_member"].values
-    per = [a2[m][n[m] >= min_collisions].mean() for m in range(a2.shape[0])]
-    return _across_members(per)
+    return _scaling(ds, "a2", min_collisions)
 
 
 def haff(epsilons=(0.9, 0.8, 0.7, 0.5), n=500_000, ensemble=8, collisions=80.0, seed=1):
@@ -86,6 +90,7 @@ def haff(epsilons=(0.9, 0.8, 0.7, 0.5), n=500_000, ensemble=8, collisions=80.0, 
                 "dataset": ds,
                 "theory": th,
                 "a2": scaling_a2(ds, collisions / 4),
+                "a3": _scaling(ds, "a3", collisions / 4),
                 "a2_first_sonine": float(moments.haff_a2(eps)),
                 "a2_theory_late": float(th.a2[-1]),
                 "u_ratio_max_dev": float(np.max(np.abs(ratio - 1.0))),
@@ -152,12 +157,15 @@ def viscoelastic(deltas=(0.01, 0.05, 0.1, 0.16), n=200_000, ensemble=8, t_max=1e
             row[f"{model}_a2_z_max"] = float(np.max(np.abs(za)))
             feats = kinetics.a2_features(th.t, th.a2)
             row[f"{model}_first_extremum"] = feats.extrema[0] if feats.extrema else None
-            # ⟨Δr²⟩ against 6∫D dt (the theory's long-time form): ratio at t >= 100 τ_c(0),
-            # per member, then mean ± standard error
-            late = times >= 100.0
-            if late.any():
-                th_msd = diffusion.msd(th)[late]
-                per = (ds["msd_member"].values[:, late] / th_msd).mean(axis=1)
+            # D: the increase of ⟨Δr²⟩ from t = 100 τ_c(0) to the end against that of
+            # 6∫D dt (differences, so the ballistic offset −6Dτ_v of the simulation cancels)
+            late = np.flatnonzero(times >= 100.0)
+            if late.size >= 2:
+                a, b = late[0], late[-1]
+                th_msd = diffusion.msd(th)
+                per = (ds["msd_member"].values[:, b] - ds["msd_member"].values[:, a]) / (
+                    th_msd[b] - th_msd[a]
+                )
                 row[f"{model}_msd_ratio_late"] = _across_members(per)
         ext = row["paper_first_extremum"]
         if ext is not None and ext[2] == "max":
@@ -293,13 +301,14 @@ def report_dsmc(out_dir, scale="small"):
         f"N = {sc['visco'][0]} × {sc['visco'][1]} runs.",
         "",
         "| ε | a2 DSMC (scaling state) | first Sonine | z | theory (2nd-order eqs) "
-        "| max dev. u/u_th |",
-        "|---|---|---|---|---|---|",
+        "| a3 DSMC | max dev. u/u_th |",
+        "|---|---|---|---|---|---|---|",
     ]
     for r in h:
         lines.append(
             f"| {r['epsilon']} | {r['a2']:.5f} | {r['a2_first_sonine']:.5f} | "
             f"{r['a2'].z(r['a2_first_sonine']):+.1f} | {r['a2_theory_late']:.5f} | "
+            f"{r['a3']:.5f} | "
             f"{r['u_ratio_max_dev']:.2e} ({r['u_z_max']:.1f} σ) |"
         )
     lines += [
@@ -337,7 +346,7 @@ def report_dsmc(out_dir, scale="small"):
         f"Elastic gas: D/D0 = {sd['D_over_D0']:.4f}, τ_v = {sd['tau_v']:.3f} τ_c(0) "
         f"(exponential VACF: 1.5), ballistic ⟨Δr²⟩/(2t²) = {sd['ballistic']:.4f} at t = 0.01.",
         "",
-        "| δ | ⟨Δr²⟩ DSMC / paper theory (t ≥ 100) | / full theory |",
+        "| δ | D DSMC / D paper theory (t ≥ 100, from increments of ⟨Δr²⟩) | / full theory |",
         "|---|---|---|",
     ]
     for r in v:

@@ -120,6 +120,10 @@ pub fn write_atomic(path: &Path, data: &[u8]) -> Result<()> {
     result
 }
 
+fn too_long() -> Error {
+    Error::Checkpoint("a length field exceeds the file (a format defect or a crafted file)".into())
+}
+
 /// A verified payload being read.
 pub struct Reader {
     buf: Vec<u8>,
@@ -160,7 +164,7 @@ impl Reader {
             ));
         }
         let len = u64::from_le_bytes(data[24..32].try_into().unwrap());
-        let expected = (HEADER + TRAILER) as u64 + len;
+        let expected = ((HEADER + TRAILER) as u64).saturating_add(len);
         if (data.len() as u64) < expected {
             return bad(format!(
                 "truncated: {} bytes of {expected} (was the run killed while copying it?)",
@@ -173,7 +177,7 @@ impl Reader {
                 data.len()
             ));
         }
-        let body = HEADER + len as usize;
+        let body = HEADER + usize::try_from(len).map_err(|_| too_long())?;
         let stored = u32::from_le_bytes(data[body..body + 4].try_into().unwrap());
         if crc32fast::hash(&data[..body]) != stored {
             return bad("corrupted: the CRC-32 does not match the contents".into());
@@ -184,10 +188,13 @@ impl Reader {
     }
 
     fn take(&mut self, n: usize) -> Result<&[u8]> {
-        if self.pos + n > self.buf.len() {
-            return Err(Error::Checkpoint(
-                "payload shorter than its fields (a format defect)".into(),
-            ));
+        // checked: a length field of a crafted file may be anything up to 2^64 − 1
+        if self
+            .pos
+            .checked_add(n)
+            .map_or(true, |end| end > self.buf.len())
+        {
+            return Err(too_long());
         }
         let s = &self.buf[self.pos..self.pos + n];
         self.pos += n;
@@ -207,12 +214,12 @@ impl Reader {
     }
     /// Read a length-prefixed byte string.
     pub fn bytes(&mut self) -> Result<Vec<u8>> {
-        let n = self.u64()? as usize;
+        let n = usize::try_from(self.u64()?).map_err(|_| too_long())?;
         Ok(self.take(n)?.to_vec())
     }
     /// Read `n` f64s.
     pub fn f64s(&mut self, n: usize) -> Result<Vec<f64>> {
-        let raw = self.take(8 * n)?;
+        let raw = self.take(n.checked_mul(8).ok_or_else(too_long)?)?;
         Ok(raw
             .chunks_exact(8)
             .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
@@ -280,6 +287,19 @@ mod tests {
         d.push(0);
         refuse(d, b"TEST\0\0\0\0", "header says");
         refuse(b"\x80\x04\x95 pickle".to_vec(), b"TEST\0\0\0\0", "magic");
+        // a crafted file with a valid CRC whose inner length is huge: an error, no panic
+        let mut w = Writer::new();
+        w.u64(u64::MAX);
+        let crafted = dir.join("crafted.ckpt");
+        w.save(&crafted, b"TEST\0\0\0\0").unwrap();
+        let mut r = Reader::open(&crafted, b"TEST\0\0\0\0").unwrap();
+        assert!(r.bytes().unwrap_err().to_string().contains("exceeds"));
+        let mut r = Reader::open(&crafted, b"TEST\0\0\0\0").unwrap();
+        assert!(r.f64s(usize::MAX / 4).is_err());
+        std::fs::remove_file(&crafted).unwrap();
+        let mut d = data.clone();
+        d[24..32].copy_from_slice(&u64::MAX.to_le_bytes());
+        refuse(d, b"TEST\0\0\0\0", "truncated");
         // no temporary file is left behind
         let left: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
         assert_eq!(left.len(), 1);

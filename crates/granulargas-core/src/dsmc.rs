@@ -23,14 +23,18 @@
 //! # Blocks and mixing
 //! To keep the working set in cache, M ≈ `block_size` particles collide among themselves in
 //! one step, and the blocks are drawn afresh every step: the particle array is cut into
-//! chunks of [`CHUNK`] particles, the chunks are permuted at random, each block gathers its
-//! chunks into a contiguous buffer, collides, and permutes its particles at random before it
-//! is written back (so chunk membership changes too). Two particles that met in one step meet
-//! in the same block of the next with probability ≈ 1/B; the rate normalisation by M − 1 gives
-//! every particle its full collision frequency. A step is about `collisions_per_step`
-//! collisions per particle. For N < 2 `block_size` there is a single block: the exact Kac
-//! process of N particles. The tests check that block size and step length do not bias
-//! the results.
+//! chunks of [`CHUNK`] particles, the chunks are permuted at random, and each block gathers
+//! its chunks transposed into a contiguous buffer (particle k of its c-th chunk to position
+//! k K + c), so that the next step's chunks hold particles of 16 different chunks. Two
+//! particles of one block share a block again in the next step with probability
+//! ≈ 1/B + 15/(M − 1) (their new chunk-mates). The rate normalisation by M − 1 gives every
+//! particle its full collision frequency. A step is about `collisions_per_step` collisions per
+//! particle; within a step a block is a closed system of M particles, whose finite-M
+//! correlations bias a2 when collisions_per_step/M is large (measured: −7 % at 10/64), so the
+//! ratio is limited to [`MAX_COLLISIONS_PER_BLOCK_PARTICLE`] (the defaults use 4/2048). For
+//! N < 2 `block_size` there is a single block: the exact Kac process of N particles, where
+//! the step does not matter. The tests check that block size and step length within the
+//! limits do not bias a2.
 //!
 //! # Cooling
 //! Velocities are stored in a unit `vscale` (T0/m)^{1/2} that follows the temperature: when
@@ -63,6 +67,8 @@ use rand_distr::{Distribution, Exp1, StandardNormal};
 use rayon::prelude::*;
 use std::path::Path;
 
+/// Unit vectors drawn ahead per batch in a block's collision loop.
+const DIR_BATCH: usize = 32;
 /// Particles per chunk, the unit of the per-step permutation.
 pub const CHUNK: usize = 16;
 /// Default target number of particles per block (the working set, 48 bytes each, well inside
@@ -70,6 +76,8 @@ pub const CHUNK: usize = 16;
 pub const DEFAULT_BLOCK: usize = 2048;
 /// Default mean collisions per particle per step.
 pub const DEFAULT_COLLISIONS_PER_STEP: f64 = 4.0;
+/// Largest collisions_per_step / block_size allowed (see the module docs).
+pub const MAX_COLLISIONS_PER_BLOCK_PARTICLE: f64 = 0.005;
 /// Kind bytes of a DSMC checkpoint.
 pub const CHECKPOINT_KIND: &[u8; 8] = b"DSMC\0\0\0\0";
 const SQRT_PI: f64 = 1.772_453_850_905_516;
@@ -138,6 +146,13 @@ impl Config {
                 allowed: "integer in [64, 2^32 − 1]",
             });
         }
+        if c > MAX_COLLISIONS_PER_BLOCK_PARTICLE * self.block_size as f64 {
+            return Err(Error::InvalidParameter {
+                name: "collisions_per_step",
+                value: c,
+                allowed: "<= block_size / 200 (blocks are closed systems during a step)",
+            });
+        }
         match self.model {
             Model::Constant { epsilon } => {
                 Model::constant(epsilon)?;
@@ -167,8 +182,10 @@ pub struct Observation {
     pub msd: f64,
     /// Total momentum per particle, (T0 m)^{1/2}.
     pub momentum: [f64; 3],
-    /// Histogram of c on [0, c_max) in equal bins (particles beyond c_max are not counted).
+    /// Histogram of c on [0, c_max) in equal bins.
     pub histogram: Vec<u64>,
+    /// Particles with c >= c_max.
+    pub overflow: u64,
     /// Accepted collisions since t = 0 (all particles; 𝒩 = 2 · collisions / N).
     pub collisions: u64,
     /// Candidate pairs since t = 0.
@@ -292,7 +309,28 @@ impl Dsmc {
             let f = (3.0 * nf / s2).sqrt();
             parts.par_iter_mut().for_each(|p| p.v = p.v.map(|x| x * f));
         }
-        let sum_v2 = ordered_sum(&parts, |s| s.iter().map(|p| dot(p.v, p.v)).sum());
+        let sum_v2: f64 = ordered_sum(&parts, |s| s.iter().map(|p| dot(p.v, p.v)).sum());
+        if !(sum_v2.is_finite() && sum_v2 > 0.0) {
+            return Err(Error::InvalidParameter {
+                name: "velocities",
+                value: sum_v2,
+                allowed: "a temperature > 0 and finite (sum of v² in (0, 1e300))",
+            });
+        }
+        if !normalise {
+            // u and the Sonine coefficients are those of the peculiar velocity: the
+            // homogeneous state is simulated in its centre-of-mass frame.
+            let p = ordered_sum(&parts, |s| Vec3(sum_v(s))).0;
+            let bulk = dot(p, p).sqrt() / nf;
+            let rms = (sum_v2 / nf).sqrt();
+            if bulk > 1e-9 * rms {
+                return Err(Error::InvalidParameter {
+                    name: "velocities",
+                    value: bulk,
+                    allowed: "zero mean velocity (|mean| <= 1e-9 rms; normalise=true shifts it)",
+                });
+            }
+        }
         let n_chunks = cfg.n.div_ceil(CHUNK);
         Ok(Dsmc {
             cfg,
@@ -388,6 +426,11 @@ impl Dsmc {
         let n = self.cfg.n;
         // Thermal rescaling by an exact power of two.
         let ts = self.sum_v2 / (3.0 * n as f64);
+        if !(ts.is_finite() && ts > 0.0) {
+            return Err(Error::NoConvergence(format!(
+                "the stored temperature is {ts}: the gas can no longer be rescaled"
+            )));
+        }
         let mut lambda = 1.0;
         if !(0.25..=4.0).contains(&ts) {
             let k = (0.5 * ts.log2()).round() as i32;
@@ -501,6 +544,8 @@ impl Dsmc {
                 let bin = (c2.sqrt() / width) as usize;
                 if bin < bins {
                     a.hist[bin] += 1;
+                } else {
+                    a.over += 1;
                 }
             }
             a
@@ -512,6 +557,7 @@ impl Dsmc {
             msd: acc.r2 / nf,
             momentum: acc.p.map(|x| self.vscale * x / nf),
             histogram: acc.hist,
+            overflow: acc.over,
             collisions: self.collisions,
             candidates: self.candidates,
             epsilon_sum: self.epsilon_sum,
@@ -568,19 +614,42 @@ impl Dsmc {
                 r: [c[3], c[4], c[5]],
             })
             .collect();
-        if !(t.is_finite() && t >= 0.0 && vscale > 0.0 && vscale.is_finite()) {
+        // a power of two, as the engine keeps it
+        let pow2 = vscale > 0.0 && vscale.is_finite() && (vscale.log2().fract() == 0.0);
+        if !(t.is_finite() && t >= 0.0 && pow2) {
             return Err(Error::Checkpoint("invalid time or velocity scale".into()));
         }
-        let mut d = Dsmc::from_velocities(cfg, &vec![[0.0; 3]; cfg.n], false)?;
-        d.parts = parts;
-        d.t = t;
-        d.step = step;
-        d.vscale = vscale;
-        d.sum_v2 = sum_v2;
-        d.collisions = collisions;
-        d.candidates = candidates;
-        d.epsilon_sum = epsilon_sum;
-        d.energy_lost = energy_lost;
+        if parts
+            .iter()
+            .any(|p| !(p.v.iter().chain(&p.r).all(|x| x.is_finite())))
+        {
+            return Err(Error::Checkpoint("non-finite velocity or position".into()));
+        }
+        let check = ordered_sum(&parts, |s| s.iter().map(|p| dot(p.v, p.v)).sum::<f64>());
+        if !(sum_v2 > 0.0 && ((check - sum_v2) / sum_v2).abs() < 1e-9) {
+            return Err(Error::Checkpoint(
+                "the stored temperature does not match the particles".into(),
+            ));
+        }
+        if !(epsilon_sum.is_finite() && energy_lost.is_finite()) || candidates < collisions {
+            return Err(Error::Checkpoint("inconsistent collision counters".into()));
+        }
+        let n_chunks = cfg.n.div_ceil(CHUNK);
+        let d = Dsmc {
+            cfg,
+            spare: vec![Particle::default(); cfg.n],
+            perm: (0..n_chunks as u32).collect(),
+            parts,
+            t,
+            step,
+            vscale,
+            sum_v2,
+            collisions,
+            candidates,
+            epsilon_sum,
+            energy_lost,
+            rest: None,
+        };
         Ok((d, extra))
     }
 }
@@ -611,6 +680,7 @@ struct Acc {
     r2: f64,
     p: [f64; 3],
     hist: Vec<u64>,
+    over: u64,
 }
 impl Acc {
     fn new(bins: usize) -> Acc {
@@ -626,6 +696,7 @@ impl std::ops::AddAssign for Acc {
             self.m[k] += o.m[k];
         }
         self.r2 += o.r2;
+        self.over += o.over;
         for k in 0..3 {
             self.p[k] += o.p[k];
         }
@@ -741,6 +812,10 @@ fn collide_block(
         let mut inv_rate = 1.0 / (rate_per_bound * bound);
         let mut tau = 0.0;
         let mu = m as u32;
+        // Directions are drawn ahead in batches (a loop of independent Marsaglia draws runs
+        // with more overlap than one draw inside the collision's dependency chain).
+        let mut dirs = [[0.0f64; 3]; DIR_BATCH];
+        let mut next_dir = DIR_BATCH;
         loop {
             let e: f64 = Exp1.sample(r);
             tau += e * inv_rate;
@@ -757,7 +832,15 @@ fn collide_block(
             if x * x >= g2 {
                 continue;
             }
-            let gn = rules::normal_part(g, g2.sqrt(), rng::unit_vector(r));
+            if next_dir == DIR_BATCH {
+                for w in dirs.iter_mut() {
+                    *w = rng::unit_vector(r);
+                }
+                next_dir = 0;
+            }
+            let w = dirs[next_dir];
+            next_dir += 1;
+            let gn = rules::normal_part(g, g2.sqrt(), w);
             let vimp2 = dot(gn, gn);
             let eps = rest.epsilon_sq(vimp2)?;
             let (mut wi, mut wj) = (vi, vj);

@@ -48,6 +48,7 @@ fn checkpoint_resume_is_bit_identical() {
     let path = dir.join("run.ckpt");
     let mut cfg = Config::new(5000, visco(0.2), 5);
     cfg.block_size = 512;
+    cfg.collisions_per_step = 2.0;
     let mut full = Dsmc::new(cfg).unwrap();
     full.advance(50.0, u64::MAX).unwrap();
 
@@ -124,6 +125,18 @@ fn bad_parameters_are_refused() {
     let mut c = Config::new(100, m, 0);
     c.collisions_per_step = 0.0;
     assert!(Dsmc::new(c).is_err());
+    c.collisions_per_step = 1.0; // > block_size / 200 = 0.32 for blocks of 64
+    c.block_size = 64;
+    assert!(Dsmc::new(c).is_err());
+    // no temperature, or a bulk flow without normalisation: refused
+    let z = vec![[0.0; 3]; 100];
+    assert!(Dsmc::from_velocities(Config::new(100, m, 0), &z, false).is_err());
+    assert!(Dsmc::from_velocities(Config::new(100, m, 0), &z, true).is_err());
+    let flow: Vec<[f64; 3]> = (0..100).map(|i| [1.0 + (i % 7) as f64, 0.0, 0.0]).collect();
+    assert!(Dsmc::from_velocities(Config::new(100, m, 0), &flow, false).is_err());
+    assert!(Dsmc::from_velocities(Config::new(100, m, 0), &flow, true).is_ok());
+    let huge = vec![[1e200, -1e200, 0.0]; 100];
+    assert!(Dsmc::from_velocities(Config::new(100, m, 0), &huge, true).is_err());
     let mut d = Dsmc::new(Config::new(100, m, 0)).unwrap();
     assert!(d.advance(f64::NAN, 1).is_err());
     d.advance(1.0, u64::MAX).unwrap();

@@ -129,6 +129,11 @@ impl Dsmc {
     /// Advance towards time `t`, returning after at most `max_seconds` of wall time (at a
     /// step boundary); returns whether `t` was reached. Interruptible (Ctrl-C) between steps.
     fn advance(&mut self, py: Python<'_>, t: f64, max_seconds: f64) -> PyResult<bool> {
+        if max_seconds.is_nan() {
+            return Err(PyValueError::new_err(
+                "max_seconds must be a number >= 0, got nan",
+            ));
+        }
         let start = Instant::now();
         let budget = Duration::from_secs_f64(max_seconds.clamp(0.0, 1e9));
         loop {
@@ -175,6 +180,7 @@ impl Dsmc {
         d.set_item("msd", o.msd)?;
         d.set_item("momentum", o.momentum.to_vec())?;
         d.set_item("histogram", o.histogram.into_pyarray(py))?;
+        d.set_item("overflow", o.overflow)?;
         d.set_item("collisions", o.collisions)?;
         d.set_item("candidates", o.candidates)?;
         d.set_item("epsilon_sum", o.epsilon_sum)?;
