@@ -65,6 +65,12 @@ def log_times(t_max, n=60, t_min=0.1, include_zero=True) -> np.ndarray:
     return np.concatenate([[0.0], grid]) if include_zero else grid
 
 
+def _blas_single_thread():
+    from threadpoolctl import threadpool_limits
+
+    return threadpool_limits(limits=1, user_api="blas")
+
+
 def _model_args(restitution):
     if isinstance(restitution, _restitution.Constant):
         return ("constant", float(restitution.epsilon), "exact", "force")
@@ -248,7 +254,11 @@ class Simulation:
         leaves a consistent state."""
         t = _checks.scalar("t", t, low=self.t)
         m = 1e9 if math.isinf(max_seconds) else _checks.scalar("max_seconds", max_seconds)
-        return self._engine.advance(t, m)
+        # numpy's and scipy's OpenBLAS threads spin for a while after any BLAS call and then
+        # compete with the engine's threads for the cores (measured: 10-15 % of the
+        # throughput); the engine needs no BLAS, so they are held at one thread meanwhile.
+        with _blas_single_thread():
+            return self._engine.advance(t, m)
 
     def observe(self) -> Observation:
         """The observables now (nothing is recorded)."""
