@@ -119,7 +119,7 @@ def test_simulate_interrupted_and_resumed_is_bit_identical(tmp_path):
 def test_killed_process_resumes_bit_identical(tmp_path):
     """SIGKILL at an arbitrary moment (no chance to clean up), then --resume."""
     out, ref = tmp_path / "run.nc", tmp_path / "ref.nc"
-    args = ["dsmc", "--delta", "0.1", "--n", "300000", "--t-max", "1e4", "--n-times", "10"]
+    args = ["dsmc", "--delta", "0.1", "--n", "300000", "--t-max", "1e5", "--n-times", "10"]
     cmd = [sys.executable, "-m", "granulargas", *args]
     subprocess.run([*cmd, "--out", str(ref)], check=True, capture_output=True)
     proc = subprocess.Popen(

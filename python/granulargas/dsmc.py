@@ -262,6 +262,10 @@ class Simulation:
 
     def observe(self) -> Observation:
         """The observables now (nothing is recorded)."""
+        return self._observe()[0]
+
+    def _observe(self):
+        """(Observation, the engine's raw sums) now."""
         o = self._engine.observe(self.bins, self.c_max)
         c = o["c_moments"]
         # ⟨c²⟩ = 3/2 by construction (v0 from the instantaneous T): a2, a3 from ⟨c⁴⟩, ⟨c⁶⟩
@@ -282,12 +286,11 @@ class Simulation:
             acceptance=o["collisions"] / o["candidates"] if o["candidates"] else math.nan,
             histogram=np.asarray(o["histogram"], dtype=np.int64),
             histogram_overflow=int(o["overflow"]),
-        )
+        ), o
 
     def record(self) -> Observation:
         """Observe, keep the observation in :attr:`records`, call the observers."""
-        obs = self.observe()
-        o = self._engine.observe(1, 1.0)
+        obs, o = self._observe()
         self._last = (o["collisions"], o["epsilon_sum"])
         self.records.append(obs)
         for f in self.observers:
