@@ -28,9 +28,9 @@ def z_limit(ensemble, points=1, p=1e-3):
 
 
 #: Relative sensitivity of the cooling rate to a2: constant ε, μ2 ∝ 1 + 3a2/16; viscoelastic
-#: (eq. ``genseteq1``), (5/3 + (2/5) a2) and, at first order in δ, (5/3 + (119/240) a2):
-#: the larger, 119/400, bounds both.
-SENSITIVITY = {"constant": 3.0 / 16.0, "viscoelastic": 119.0 / 400.0}
+#: (eq. ``genseteq1``), a rate A(1 + (6/25) a2) − B(1 + (119/400) a2) with q = B/A in (0, 1),
+#: whose relative a2 sensitivity (6/25 − (119/400) q)/(1 − q) is at most 6/25.
+SENSITIVITY = {"constant": 3.0 / 16.0, "viscoelastic": 6.0 / 25.0}
 
 
 def truncation_bound_u(a2_dsmc, a2_theory, u_theory, kind):

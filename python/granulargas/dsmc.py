@@ -65,6 +65,12 @@ def log_times(t_max, n=60, t_min=0.1, include_zero=True) -> np.ndarray:
     return np.concatenate([[0.0], grid]) if include_zero else grid
 
 
+def default_collisions_per_step(block_size: int) -> float:
+    """The default step: 4 collisions per particle, or fewer where ``block_size`` is small
+    (at most block_size/200, the engine's limit against finite-block correlations)."""
+    return min(DEFAULT_COLLISIONS_PER_STEP, block_size / 200.0)
+
+
 def _blas_single_thread():
     from threadpoolctl import threadpool_limits
 
@@ -136,11 +142,12 @@ class Simulation:
         ``Viscoelastic(delta, method="exact")`` uses the fast table of the exact ε.
     seed : int in [0, 2^64)
         Determines the run completely, whatever ``threads``.
-    collisions_per_step : float in (0, 10]
+    collisions_per_step : float in (0, min(10, block_size/200)] or None
         Mean collisions per particle between two regroupings of the blocks (the algorithm has
-        no time-step error in the velocities; see the engine's documentation).
+        no time-step error in the velocities; see the engine's documentation). None: 4, or
+        block_size/200 where that is smaller.
     block_size : int >= 64
-        Target particles per block.
+        Target particles per block (default 2048).
     threads : int or None
         Worker threads (None: all cores). Does not change results.
     velocities : array (n_particles, 3) or None
@@ -158,7 +165,7 @@ class Simulation:
         restitution,
         seed=0,
         *,
-        collisions_per_step=DEFAULT_COLLISIONS_PER_STEP,
+        collisions_per_step=None,
         block_size=DEFAULT_BLOCK_SIZE,
         threads=None,
         velocities=None,
@@ -182,9 +189,11 @@ class Simulation:
         self.seed = _checks.integer("seed", seed, low=0, high=2**64 - 1)
         self.restitution = restitution
         kind, param, method, end = _model_args(restitution)
+        block = _checks.integer("block_size", block_size, low=64, high=2**32 - 1)
+        if collisions_per_step is None:
+            collisions_per_step = default_collisions_per_step(block)
         cps = _checks.scalar("collisions_per_step", collisions_per_step, low=0.0, high=10.0,
                              low_open=True)  # fmt: skip
-        block = _checks.integer("block_size", block_size, low=64, high=2**32 - 1)
         vel = None
         if velocities is not None:
             vel = np.ascontiguousarray(_checks.array("velocities", velocities, min_value=None))
@@ -433,12 +442,13 @@ def _show(bar, sim, total, c0, w0):
     bar.set_postfix_str(f"t={sim.t:.3g}, {rate:.3g} coll/s")
 
 
-def _progress(enabled, total, desc):
+def _progress(enabled, total, desc, initial=0.0):
     from tqdm.auto import tqdm
 
     # disable=None: off when not a terminal; progress counts collisions per particle
     return tqdm(
         total=total,
+        initial=min(initial, total),
         desc=desc,
         unit=" coll/particle",
         unit_scale=False,
@@ -518,6 +528,8 @@ def simulate(
         "seed": seed,
         "ensemble": ensemble,
         "options": {k: options[k] for k in sorted(options)},
+        # bit-identical resume is promised within one version of the engine
+        "version": io.version(),
     }
     done: list[list[Observation]] = []
     sim = None
@@ -553,7 +565,9 @@ def simulate(
             )
         sim.observers.extend(observers)
         total = expected_collisions(restitution, times[-1])
-        bar = _progress(progress, total, f"DSMC {member + 1}/{ensemble}")
+        bar = _progress(
+            progress, total, f"DSMC {member + 1}/{ensemble}", sim.collisions_per_particle
+        )
         last_save = _time.perf_counter()
         c0, w0 = sim.collisions, _time.perf_counter()
 
@@ -586,7 +600,8 @@ def simulate(
         "n_particles": n_particles,
         "seed": seed,
         "collisions_per_step": float(
-            options.get("collisions_per_step", DEFAULT_COLLISIONS_PER_STEP)
+            options.get("collisions_per_step")
+            or default_collisions_per_step(options.get("block_size", DEFAULT_BLOCK_SIZE))
         ),
         "block_size": int(options.get("block_size", DEFAULT_BLOCK_SIZE)),
         "model": _core_model_dict(restitution),

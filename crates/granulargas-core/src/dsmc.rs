@@ -290,6 +290,15 @@ impl Dsmc {
             .map(|&v| Particle { v, r: [0.0; 3] })
             .collect();
         let nf = cfg.n as f64;
+        // the input's mean v² in the normal floating-point range, so that no digits are lost
+        let raw: f64 = ordered_sum(&parts, |s| s.iter().map(|p| dot(p.v, p.v)).sum());
+        if !(raw.is_finite() && raw / nf >= 1e-200 && raw / nf <= 1e200) {
+            return Err(Error::InvalidParameter {
+                name: "velocities",
+                value: raw / nf,
+                allowed: "a mean v² (3T/m) in [1e-200, 1e200]",
+            });
+        }
         if normalise {
             let mean = ordered_sum(&parts, |s| Vec3(sum_v(s))).0;
             let mean = mean.map(|x| x / nf);
@@ -310,11 +319,12 @@ impl Dsmc {
             parts.par_iter_mut().for_each(|p| p.v = p.v.map(|x| x * f));
         }
         let sum_v2: f64 = ordered_sum(&parts, |s| s.iter().map(|p| dot(p.v, p.v)).sum());
-        if !(sum_v2.is_finite() && sum_v2 > 0.0) {
+        // mean v² in the normal floating-point range, so that no digits are lost
+        if !(sum_v2.is_finite() && sum_v2 / nf >= 1e-200 && sum_v2 / nf <= 1e200) {
             return Err(Error::InvalidParameter {
                 name: "velocities",
-                value: sum_v2,
-                allowed: "a temperature > 0 and finite (sum of v² in (0, 1e300))",
+                value: sum_v2 / nf,
+                allowed: "a mean v² (3T/m) in [1e-200, 1e200]",
             });
         }
         if !normalise {

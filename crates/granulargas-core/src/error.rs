@@ -31,7 +31,15 @@ impl fmt::Display for Error {
                 name,
                 value,
                 allowed,
-            } => write!(f, "{name} = {value} is out of range; allowed: {allowed}"),
+            } => {
+                // plain decimals for ordinary magnitudes, scientific notation otherwise
+                let a = value.abs();
+                if a == 0.0 || !a.is_finite() || (1e-4..1e15).contains(&a) {
+                    write!(f, "{name} = {value} is out of range; allowed: {allowed}")
+                } else {
+                    write!(f, "{name} = {value:e} is out of range; allowed: {allowed}")
+                }
+            }
             Error::NoConvergence(msg) => write!(f, "no convergence: {msg}"),
             Error::Checkpoint(msg) => write!(f, "checkpoint refused: {msg}"),
             Error::Io(msg) => write!(f, "{msg}"),
