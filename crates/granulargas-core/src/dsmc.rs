@@ -290,15 +290,23 @@ impl Dsmc {
             .map(|&v| Particle { v, r: [0.0; 3] })
             .collect();
         let nf = cfg.n as f64;
-        // the input's mean v² in the normal floating-point range, so that no digits are lost
-        let raw: f64 = ordered_sum(&parts, |s| s.iter().map(|p| dot(p.v, p.v)).sum());
-        if !(raw.is_finite() && raw / nf >= 1e-200 && raw / nf <= 1e200) {
-            return Err(Error::InvalidParameter {
-                name: "velocities",
-                value: raw / nf,
-                allowed: "a mean v² (3T/m) in [1e-200, 1e200]",
-            });
-        }
+        let sum_sq = |parts: &[Particle]| -> f64 {
+            ordered_sum(parts, |s| s.iter().map(|p| dot(p.v, p.v)).sum())
+        };
+        // mean v² in the normal floating-point range, so that no digits are lost
+        let check = |sum: f64| -> Result<()> {
+            if sum.is_finite() && sum / nf >= 1e-200 && sum / nf <= 1e200 {
+                Ok(())
+            } else {
+                Err(Error::InvalidParameter {
+                    name: "velocities",
+                    value: sum / nf,
+                    allowed: "a mean v² (3T/m) in [1e-200, 1e200], not all equal",
+                })
+            }
+        };
+        let mut sum_v2 = sum_sq(&parts);
+        check(sum_v2)?;
         if normalise {
             let mean = ordered_sum(&parts, |s| Vec3(sum_v(s))).0;
             let mean = mean.map(|x| x / nf);
@@ -307,25 +315,11 @@ impl Dsmc {
                     p.v[k] -= mean[k];
                 }
             });
-            let s2: f64 = ordered_sum(&parts, |s| s.iter().map(|p| dot(p.v, p.v)).sum());
-            if s2 <= 0.0 {
-                return Err(Error::InvalidParameter {
-                    name: "velocities",
-                    value: 0.0,
-                    allowed: "not all equal (the temperature must be > 0)",
-                });
-            }
+            let s2 = sum_sq(&parts);
+            check(s2)?;
             let f = (3.0 * nf / s2).sqrt();
             parts.par_iter_mut().for_each(|p| p.v = p.v.map(|x| x * f));
-        }
-        let sum_v2: f64 = ordered_sum(&parts, |s| s.iter().map(|p| dot(p.v, p.v)).sum());
-        // mean v² in the normal floating-point range, so that no digits are lost
-        if !(sum_v2.is_finite() && sum_v2 / nf >= 1e-200 && sum_v2 / nf <= 1e200) {
-            return Err(Error::InvalidParameter {
-                name: "velocities",
-                value: sum_v2 / nf,
-                allowed: "a mean v² (3T/m) in [1e-200, 1e200]",
-            });
+            sum_v2 = sum_sq(&parts);
         }
         if !normalise {
             // u and the Sonine coefficients are those of the peculiar velocity: the
