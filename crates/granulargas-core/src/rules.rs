@@ -308,6 +308,28 @@ mod tests {
     }
 
     #[test]
+    fn exact_evaluator_outside_the_v2_table_falls_back_correctly() {
+        // Below the ε(v²) table (w < 2^-44), above it (√β beyond the √β table: the
+        // integrator), and w = 0: each path against the exact integration of the collision.
+        let model = Model::viscoelastic(0.3, Method::Exact, End::Force).unwrap();
+        let ev = Restitution::new(&model, 1.0);
+        let wtab = match &ev {
+            Restitution::Exact { wtab, .. } => wtab.clone(),
+            _ => unreachable!("an exact model gives the exact evaluator"),
+        };
+        let (lo, hi) = wtab.w_range();
+        for w in [lo * 1e-6, hi * 4.0, hi * 1e6] {
+            assert!(wtab.eval(w).is_none(), "{w} should be outside the table");
+            let exact = restitution::integrate(0.3 * w.powf(0.1), End::Force)
+                .unwrap()
+                .epsilon;
+            let a = ev.epsilon_sq(w).unwrap();
+            assert!((a - exact).abs() < 2e-13, "w = {w}: {a} vs {exact}");
+        }
+        assert_eq!(ev.epsilon_sq(0.0).unwrap(), 1.0);
+    }
+
+    #[test]
     fn root20_matches_powf() {
         let root = Root20::shared();
         let mut r = rng::stream(5, 0, 0, 0);
