@@ -129,3 +129,66 @@ def dsmc(
         **machine(),
         **io.provenance(),
     }
+
+
+#: The reference workload of ``granulargas bench edmd`` (issue 5): DynamO measured ~7.8e4
+#: collisions/s (ε = 0.9) and Smallenburg's EDMD ~4.6e5 (elastic) on it, one core.
+EDMD_REFERENCE = {"n": 97_556, "packing_fraction": 0.10, "collisions_per_particle": 20.0}
+EDMD_CASES = ("elastic", "constant", "viscoelastic")
+
+
+def edmd(
+    case: str = "elastic",
+    n: int = EDMD_REFERENCE["n"],
+    packing_fraction: float = EDMD_REFERENCE["packing_fraction"],
+    collisions_per_particle: float = EDMD_REFERENCE["collisions_per_particle"],
+    seed: int = 1,
+) -> dict:
+    """Collisions per second of the EDMD engine (one core: the engine is serial) on an
+    equilibrated gas: ``case`` 'elastic', 'constant' (ε = 0.9) or 'viscoelastic' (δ = 0.1,
+    exact ε). The initial melt is not timed; then ``collisions_per_particle`` collisions per
+    particle are. Keys: ``collisions_per_second``, ``bytes_per_particle`` (heap of the
+    state), ``events_per_collision``, ``ns_per_collision``, ``init_seconds``."""
+    import time
+
+    from . import edmd as _edmd
+    from . import restitution as _restitution
+
+    case = _checks.choice("case", case, EDMD_CASES)
+    model = {
+        "elastic": _restitution.Constant(1.0),
+        "constant": _restitution.Constant(0.9),
+        "viscoelastic": _restitution.Viscoelastic(0.1),
+    }[case]
+    n = _checks.integer("n", n, low=2, high=2**31 - 1)
+    cpp = _checks.scalar("collisions_per_particle", collisions_per_particle, low=0.1, high=1e4)
+    start = time.perf_counter()
+    sim = _edmd.Simulation(n, packing_fraction, model, seed)
+    init = time.perf_counter() - start
+    target = sim.collisions + cpp * n / 2.0
+    e0 = sim._engine.events
+    start = time.perf_counter()
+    while sim.collisions < target:
+        # collisions per particle per τ_c(0) ≈ √u: aim at the remaining ones
+        remaining = 2.0 * (target - sim.collisions) / n
+        sim.advance(sim.t + max(remaining, 1e-3) / max(sim.u, 1e-300) ** 0.5)
+    seconds = time.perf_counter() - start
+    collisions = sim.collisions
+    rate = collisions / seconds
+    return {
+        "benchmark": "edmd",
+        "case": case,
+        "restitution": repr(model),
+        "n_particles": n,
+        "packing_fraction": packing_fraction,
+        "collisions": collisions,
+        "seconds": seconds,
+        "collisions_per_second": rate,
+        "ns_per_collision": 1e9 / rate,
+        "events_per_collision": (sim._engine.events - e0) / collisions,
+        "bytes_per_particle": sim.bytes_per_particle,
+        "init_seconds": init,
+        "threads": 1,
+        **machine(),
+        **io.provenance(),
+    }

@@ -1,5 +1,5 @@
-"""The ``granulargas`` command. Subcommands: ``restitution``, ``kinetics``, ``dsmc``, ``bench``,
-``reproduce``."""
+"""The ``granulargas`` command. Subcommands: ``restitution``, ``kinetics``, ``dsmc``, ``edmd``,
+``bench``, ``validate``, ``reproduce``."""
 
 from __future__ import annotations
 
@@ -171,26 +171,49 @@ def cmd_kinetics(args) -> int:
     return 0
 
 
-def cmd_dsmc(args) -> int:
-    import os
+def _model_from_args(args):
+    if (args.delta is None) == (args.epsilon is None):
+        raise ValueError("give exactly one of --delta (viscoelastic) or --epsilon (constant)")
+    if args.epsilon is not None:
+        return restitution.Constant(args.epsilon)
+    return restitution.Viscoelastic(args.delta, args.method, args.end)
+
+
+def _times_and_checkpoint(args):
     from pathlib import Path
 
     from . import dsmc
 
-    if (args.delta is None) == (args.epsilon is None):
-        raise ValueError("give exactly one of --delta (viscoelastic) or --epsilon (constant)")
-    if args.epsilon is not None:
-        model = restitution.Constant(args.epsilon)
-    else:
-        model = restitution.Viscoelastic(args.delta, args.method, args.end)
     if not (math.isfinite(args.t_max) and args.t_max > 0):
         raise ValueError(f"--t-max = {args.t_max} is out of range; allowed: (0, inf)")
-    t_min = min(args.t_min, args.t_max)
-    times = dsmc.log_times(args.t_max, args.n_times, t_min=t_min)
+    times = dsmc.log_times(args.t_max, args.n_times, t_min=min(args.t_min, args.t_max))
     out = Path(args.out)
     ckpt = Path(args.checkpoint) if args.checkpoint else out.with_name(out.name + ".ckpt")
     if ckpt.exists() and not args.resume:
         raise ValueError(f"checkpoint {ckpt} exists: pass --resume to continue it, or remove it")
+    return times, out, ckpt
+
+
+def _write_run(ds, out, ckpt) -> None:
+    import os
+
+    tmp = out.with_name("." + out.name + ".tmp")
+    ds.to_netcdf(tmp)
+    os.replace(tmp, out)
+    ckpt.unlink(missing_ok=True)
+    last = ds.isel(t=-1)
+    print(
+        f"wrote {out}: t = {float(last.t):.6g}, u = {float(last.u):.6g}, "
+        f"a2 = {float(last.a2):.5g}, collisions/particle = "
+        f"{float(last.collisions_per_particle):.6g}, {ds.attrs['wall_seconds']:.1f} s"
+    )
+
+
+def cmd_dsmc(args) -> int:
+    from . import dsmc
+
+    model = _model_from_args(args)
+    times, out, ckpt = _times_and_checkpoint(args)
     ds = dsmc.simulate(
         args.n,
         model,
@@ -204,20 +227,52 @@ def cmd_dsmc(args) -> int:
         progress=args.progress,
         threads=args.threads,
     )
-    tmp = out.with_name("." + out.name + ".tmp")
-    ds.to_netcdf(tmp)
-    os.replace(tmp, out)
-    ckpt.unlink(missing_ok=True)
-    last = ds.isel(t=-1)
-    print(
-        f"wrote {out}: t = {float(last.t):.6g}, u = {float(last.u):.6g}, "
-        f"a2 = {float(last.a2):.5g}, collisions/particle = "
-        f"{float(last.collisions_per_particle):.6g}, {ds.attrs['wall_seconds']:.1f} s"
+    _write_run(ds, out, ckpt)
+    return 0
+
+
+def cmd_edmd(args) -> int:
+    from . import edmd
+
+    model = _model_from_args(args)
+    times, out, ckpt = _times_and_checkpoint(args)
+    ds = edmd.simulate(
+        args.n,
+        args.phi,
+        model,
+        times,
+        seed=args.seed,
+        ensemble=args.ensemble,
+        checkpoint=ckpt,
+        resume=args.resume,
+        checkpoint_every=args.checkpoint_every,
+        snapshots=args.snapshots,
+        progress=args.progress,
+        tc=args.tc,
     )
+    _write_run(ds, out, ckpt)
     return 0
 
 
 def cmd_bench(args) -> int:
+    if args.what == "edmd":
+        cases = args.case or list(bench.EDMD_CASES)
+        ns = args.scaling if args.scaling else [args.n or bench.EDMD_REFERENCE["n"]]
+        for n in ns:
+            for case in cases:
+                r = bench.edmd(case=case, n=n)
+                if args.json:
+                    # one JSON object per case and line
+                    print(json.dumps(r), flush=True)
+                else:
+                    print(
+                        f"{case:>12} N = {r['n_particles']:>8d}: "
+                        f"{r['collisions_per_second']:.3e} collisions/s (1 core), "
+                        f"{r['events_per_collision']:.2f} events/collision, "
+                        f"{r['bytes_per_particle']:.0f} bytes/particle",
+                        flush=True,
+                    )
+        return 0
     if args.what == "dsmc":
         ns = args.scaling if args.scaling else [args.n or 1_000_000]
         results = [bench.dsmc(n=n, threads=args.threads) for n in ns]
@@ -320,7 +375,9 @@ def build_parser() -> argparse.ArgumentParser:
     k.set_defaults(func=cmd_kinetics)
 
     b = sub.add_parser("bench", help="benchmarks", description="Throughput benchmarks.")
-    b.add_argument("what", choices=["restitution", "kinetics", "dsmc"], help="what to benchmark")
+    b.add_argument(
+        "what", choices=["restitution", "kinetics", "dsmc", "edmd"], help="what to benchmark"
+    )
     b.add_argument("--json", action="store_true", help="print JSON")
     b.add_argument(
         "--n",
@@ -334,6 +391,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="dsmc: comma-separated particle numbers, e.g. 1e4,1e5,1e6,1e7",
     )
     b.add_argument("--threads", type=_count, default=None, help="dsmc: threads (default all)")
+    b.add_argument(
+        "--case",
+        action="append",
+        choices=["elastic", "constant", "viscoelastic"],
+        help="edmd: a case (repeatable; default all three: elastic, eps = 0.9, delta = 0.1)",
+    )
     b.set_defaults(func=cmd_bench)
 
     d = sub.add_parser(
@@ -368,6 +431,40 @@ def build_parser() -> argparse.ArgumentParser:
         help="progress bar (default: on a terminal only)",
     )
     d.set_defaults(func=cmd_dsmc)
+
+    e = sub.add_parser(
+        "edmd",
+        help="event-driven molecular dynamics of viscoelastic hard spheres",
+        description="Simulate N hard spheres in a periodic box by EDMD on a log-spaced time "
+        "grid and write an xarray Dataset as netCDF. A checkpoint OUT.ckpt is kept while "
+        "running; rerun with --resume after an interruption.",
+    )
+    e.add_argument("--delta", type=float, help="viscoelastic: dissipative parameter delta >= 0")
+    e.add_argument("--epsilon", type=float, help="constant restitution coefficient in (0, 1]")
+    e.add_argument("--method", default="exact", choices=["exact", "pade", "series"])
+    e.add_argument("--end", default="force", choices=["force", "overlap"])
+    e.add_argument("--n", type=_count, default=100_000, help="particles (default 1e5)")
+    e.add_argument("--phi", type=float, default=0.1, help="packing fraction (default 0.1)")
+    e.add_argument("--tc", type=float, default=0.0, help="TC model time, tau_c(0) (default 0)")
+    e.add_argument("--t-max", type=float, default=1e4, help="last time, tau_c(0) (default 1e4)")
+    e.add_argument("--t-min", type=float, default=0.01, help="first time > 0 (default 0.01)")
+    e.add_argument("--n-times", type=_count, default=60, help="log-spaced times (default 60)")
+    e.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    e.add_argument("--ensemble", type=_count, default=1, help="independent runs (default 1)")
+    e.add_argument("--snapshots", help="GSD file with a frame at every time (member 0)")
+    e.add_argument("--out", required=True, help="output netCDF file")
+    e.add_argument("--resume", action="store_true", help="continue from the checkpoint")
+    e.add_argument("--checkpoint", help="checkpoint path (default OUT.ckpt)")
+    e.add_argument(
+        "--checkpoint-every", type=float, default=60.0, help="seconds between checkpoints (60)"
+    )
+    e.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="progress bar (default: on a terminal only)",
+    )
+    e.set_defaults(func=cmd_edmd)
 
     v = sub.add_parser(
         "validate",

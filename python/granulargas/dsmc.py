@@ -346,18 +346,6 @@ class Simulation:
 
 
 def _records_dataset(members, params, bins, c_max, extra_attrs=None):
-    import xarray as xr
-
-    names = ("u", "a2", "a3", "collisions_per_particle", "mean_epsilon", "msd")
-    t = np.array([r.t for r in members[0]])
-    data = {k: np.array([[getattr(r, k) for r in m] for m in members]) for k in names}
-    hist = np.array([[r.histogram for r in m] for m in members]).sum(axis=0)
-    overflow = np.array([[r.histogram_overflow for r in m] for m in members]).sum(axis=0)
-    edges = np.linspace(0.0, c_max, bins + 1)
-    centres = 0.5 * (edges[1:] + edges[:-1])
-    n_total = params["n_particles"] * len(members)
-    # f̃(c) = counts / (N 4π c² Δc): the isotropic density of eq. `ftilde`, ∫ f̃ d³c = 1
-    shell = 4.0 * np.pi / 3.0 * (edges[1:] ** 3 - edges[:-1] ** 3)
     units = {
         "u": "T/T0",
         "a2": "1",
@@ -366,14 +354,57 @@ def _records_dataset(members, params, bins, c_max, extra_attrs=None):
         "mean_epsilon": "1",
         "msd": "D0 tau_c(0), D0 = T0 tau_E(0) = 1.5 T0 tau_c(0)/m",
     }
-    out = {}
-    ens = len(members)
+    ds = _ensemble_dataset(members, units, params["n_particles"], bins, c_max)
+    model = params["model"]
+    attrs = {
+        "engine": "granulargas DSMC",
+        "n_particles": params["n_particles"],
+        "seed": params["seed"],
+        "ensemble": len(members),
+        "collisions_per_step": params["collisions_per_step"],
+        "block_size": params["block_size"],
+        **_model_attrs(model),
+        **io.provenance(),
+    }
+    attrs.update(extra_attrs or {})
+    ds.attrs.update(attrs)
+    return ds
+
+
+def _model_attrs(model: dict) -> dict:
+    """The restitution law as Dataset attributes."""
+    return {
+        "restitution": model["kind"],
+        ("epsilon" if model["kind"] == "constant" else "delta"): model["param"],
+        **({"method": model["method"], "end": model["end"]} if "method" in model else {}),
+    }
+
+
+def _ensemble_dataset(members, units: dict, n_particles: int, bins: int, c_max: float):
+    """An ``xarray.Dataset`` on ``t`` from ensemble members (lists of observations with the
+    attributes named in ``units``, plus ``t``, ``histogram`` and ``histogram_overflow``):
+    means, and with more than one member ``<name>_stderr`` and ``<name>_member``; the
+    histograms summed, and f̃(c)."""
     import warnings
 
+    import xarray as xr
+
+    names = tuple(units)
+    t = np.array([r.t for r in members[0]])
+    data = {k: np.array([[getattr(r, k) for r in m] for m in members]) for k in names}
+    hist = np.array([[r.histogram for r in m] for m in members]).sum(axis=0)
+    overflow = np.array([[r.histogram_overflow for r in m] for m in members]).sum(axis=0)
+    edges = np.linspace(0.0, c_max, bins + 1)
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    n_total = n_particles * len(members)
+    # f̃(c) = counts / (N 4π c² Δc): the isotropic density of eq. `ftilde`, ∫ f̃ d³c = 1
+    shell = 4.0 * np.pi / 3.0 * (edges[1:] ** 3 - edges[:-1] ** 3)
+    out = {}
+    ens = len(members)
     for k in names:
         arr = data[k]
         with warnings.catch_warnings():
-            # mean_epsilon is NaN where no collision happened yet (t = 0)
+            # interval quantities are NaN at the first time (no interval yet)
             warnings.simplefilter("ignore", RuntimeWarning)
             mean = np.nanmean(arr, axis=0) if ens > 1 else arr[0]
             err = np.nanstd(arr, axis=0, ddof=1) / math.sqrt(ens) if ens > 1 else None
@@ -388,7 +419,7 @@ def _records_dataset(members, params, bins, c_max, extra_attrs=None):
         hist / (n_total * shell),
         {"long_name": "velocity distribution f~(c), integral over d^3c = 1"},
     )
-    ds = xr.Dataset(
+    return xr.Dataset(
         out,
         coords={
             "t": ("t", t, {"units": "tau_c(0)"}),
@@ -396,22 +427,6 @@ def _records_dataset(members, params, bins, c_max, extra_attrs=None):
             "c_edges": ("c_edge", edges),
         },
     )
-    model = params["model"]
-    attrs = {
-        "engine": "granulargas DSMC",
-        "n_particles": params["n_particles"],
-        "seed": params["seed"],
-        "ensemble": ens,
-        "collisions_per_step": params["collisions_per_step"],
-        "block_size": params["block_size"],
-        "restitution": model["kind"],
-        ("epsilon" if model["kind"] == "constant" else "delta"): model["param"],
-        **({"method": model["method"], "end": model["end"]} if "method" in model else {}),
-        **io.provenance(),
-    }
-    attrs.update(extra_attrs or {})
-    ds.attrs.update(attrs)
-    return ds
 
 
 def _member_seed(seed: int, member: int) -> int:

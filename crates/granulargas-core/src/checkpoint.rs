@@ -19,6 +19,7 @@
 //! the new one, never a half-written file.
 
 use crate::error::{Error, Result};
+use crate::restitution::{End, Method, Model};
 use std::io::Write;
 use std::path::Path;
 
@@ -62,6 +63,38 @@ impl Writer {
         self.buf.reserve(8 * xs.len());
         for &x in xs {
             self.f64(x);
+        }
+    }
+    /// Append u32s without a length (the caller wrote it).
+    pub fn u32s(&mut self, xs: &[u32]) {
+        self.buf.reserve(4 * xs.len());
+        for &x in xs {
+            self.buf.extend_from_slice(&x.to_le_bytes());
+        }
+    }
+    /// Append a restitution [`Model`]: kind u8 (0 constant, 1 viscoelastic), its parameter
+    /// f64 (ε or δ), method u8 (series 0, Padé 1, exact 2), end u8 (force 0, overlap 1).
+    pub fn model(&mut self, m: &Model) {
+        match *m {
+            Model::Constant { epsilon } => {
+                self.u8(0);
+                self.f64(epsilon);
+                self.u8(0);
+                self.u8(0);
+            }
+            Model::Viscoelastic { delta, method, end } => {
+                self.u8(1);
+                self.f64(delta);
+                self.u8(match method {
+                    Method::Series => 0,
+                    Method::Pade => 1,
+                    Method::Exact => 2,
+                });
+                self.u8(match end {
+                    End::Force => 0,
+                    End::Overlap => 1,
+                });
+            }
         }
     }
     /// Reserve room for `n` more bytes.
@@ -224,6 +257,41 @@ impl Reader {
             .chunks_exact(8)
             .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
             .collect())
+    }
+    /// Read `n` u32s.
+    pub fn u32s(&mut self, n: usize) -> Result<Vec<u32>> {
+        let raw = self.take(n.checked_mul(4).ok_or_else(too_long)?)?;
+        Ok(raw
+            .chunks_exact(4)
+            .map(|c| u32::from_le_bytes(c.try_into().unwrap()))
+            .collect())
+    }
+    /// Read a [`Model`] written by [`Writer::model`] (its parameter unchecked: the caller
+    /// validates the configuration).
+    pub fn model(&mut self) -> Result<Model> {
+        let kind = self.u8()?;
+        let param = self.f64()?;
+        let method = self.u8()?;
+        let end = self.u8()?;
+        let bad = |m: &str| Error::Checkpoint(m.to_string());
+        Ok(match kind {
+            0 => Model::Constant { epsilon: param },
+            1 => Model::Viscoelastic {
+                delta: param,
+                method: match method {
+                    0 => Method::Series,
+                    1 => Method::Pade,
+                    2 => Method::Exact,
+                    _ => return Err(bad("unknown restitution method code")),
+                },
+                end: match end {
+                    0 => End::Force,
+                    1 => End::Overlap,
+                    _ => return Err(bad("unknown end-condition code")),
+                },
+            },
+            _ => return Err(bad("unknown restitution model code")),
+        })
     }
     /// Fail unless the whole payload was read.
     pub fn finish(self) -> Result<()> {

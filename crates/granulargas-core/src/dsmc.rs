@@ -60,7 +60,7 @@
 
 use crate::checkpoint::{Reader, Writer};
 use crate::error::{Error, Result};
-use crate::restitution::{End, Method, Model};
+use crate::restitution::Model;
 use crate::rng::{self, purpose};
 use crate::rules::{self, Restitution};
 use rand_distr::{Distribution, Exp1, StandardNormal};
@@ -876,27 +876,7 @@ fn write_config(w: &mut Writer, cfg: &Config) {
     w.u64(cfg.seed);
     w.f64(cfg.collisions_per_step);
     w.u64(cfg.block_size as u64);
-    match cfg.model {
-        Model::Constant { epsilon } => {
-            w.u8(0);
-            w.f64(epsilon);
-            w.u8(0);
-            w.u8(0);
-        }
-        Model::Viscoelastic { delta, method, end } => {
-            w.u8(1);
-            w.f64(delta);
-            w.u8(match method {
-                Method::Series => 0,
-                Method::Pade => 1,
-                Method::Exact => 2,
-            });
-            w.u8(match end {
-                End::Force => 0,
-                End::Overlap => 1,
-            });
-        }
-    }
+    w.model(&cfg.model);
 }
 
 fn read_config(r: &mut Reader) -> Result<Config> {
@@ -904,29 +884,7 @@ fn read_config(r: &mut Reader) -> Result<Config> {
     let seed = r.u64()?;
     let collisions_per_step = r.f64()?;
     let block_size = r.u64()? as usize;
-    let kind = r.u8()?;
-    let param = r.f64()?;
-    let method = r.u8()?;
-    let end = r.u8()?;
-    let bad = |m: &str| Error::Checkpoint(m.to_string());
-    let model = match kind {
-        0 => Model::Constant { epsilon: param },
-        1 => Model::Viscoelastic {
-            delta: param,
-            method: match method {
-                0 => Method::Series,
-                1 => Method::Pade,
-                2 => Method::Exact,
-                _ => return Err(bad("unknown restitution method code")),
-            },
-            end: match end {
-                0 => End::Force,
-                1 => End::Overlap,
-                _ => return Err(bad("unknown end-condition code")),
-            },
-        },
-        _ => return Err(bad("unknown restitution model code")),
-    };
+    let model = r.model()?;
     Ok(Config {
         n,
         model,

@@ -10,6 +10,7 @@
 
 pub mod checkpoint;
 pub mod dsmc;
+pub mod edmd;
 pub mod error;
 pub mod restitution;
 pub mod rng;

@@ -17,6 +17,10 @@ pub mod purpose {
     pub const SHUFFLE: u64 = 2;
     /// The initial velocities of one chunk.
     pub const INIT: u64 = 3;
+    /// The vacant sites of an EDMD initial lattice.
+    pub const LATTICE: u64 = 4;
+    /// The velocities that melt an EDMD initial lattice.
+    pub const MELT: u64 = 5;
 }
 
 /// SplitMix64 finaliser (Steele, Lea & Flood 2014): a bijective 64-bit mixer.

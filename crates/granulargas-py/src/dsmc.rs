@@ -1,9 +1,8 @@
 //! `granulargas._core.Dsmc`: a thin wrapper of `granulargas_core::dsmc::Dsmc`. The Python
 //! layer (`granulargas.dsmc`) validates and documents; this only converts.
 
-use crate::{parse_model, to_py};
+use crate::{model_dict, parse_model, to_py};
 use granulargas_core::dsmc::{self, Config};
-use granulargas_core::restitution::{End, Method, Model};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
@@ -37,36 +36,6 @@ impl Dsmc {
             None => f(&mut self.inner),
         }
     }
-}
-
-fn model_dict<'py>(py: Python<'py>, m: &Model) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    match *m {
-        Model::Constant { epsilon } => {
-            d.set_item("kind", "constant")?;
-            d.set_item("param", epsilon)?;
-        }
-        Model::Viscoelastic { delta, method, end } => {
-            d.set_item("kind", "viscoelastic")?;
-            d.set_item("param", delta)?;
-            d.set_item(
-                "method",
-                match method {
-                    Method::Series => "series",
-                    Method::Pade => "pade",
-                    Method::Exact => "exact",
-                },
-            )?;
-            d.set_item(
-                "end",
-                match end {
-                    End::Force => "force",
-                    End::Overlap => "overlap",
-                },
-            )?;
-        }
-    }
-    Ok(d)
 }
 
 #[pymethods]

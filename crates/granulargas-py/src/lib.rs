@@ -9,6 +9,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 mod dsmc;
+mod edmd;
 
 pub(crate) fn to_py(e: Error) -> PyErr {
     match e {
@@ -172,6 +173,37 @@ pub(crate) fn parse_model(kind: &str, param: f64, method: &str, end: &str) -> Py
     .map_err(to_py)
 }
 
+/// A restitution [`Model`] as the dict `parse_model` reads (kind, param, method, end).
+pub(crate) fn model_dict<'py>(py: Python<'py>, m: &Model) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    match *m {
+        Model::Constant { epsilon } => {
+            d.set_item("kind", "constant")?;
+            d.set_item("param", epsilon)?;
+        }
+        Model::Viscoelastic { delta, method, end } => {
+            d.set_item("kind", "viscoelastic")?;
+            d.set_item("param", delta)?;
+            d.set_item(
+                "method",
+                match method {
+                    Method::Series => "series",
+                    Method::Pade => "pade",
+                    Method::Exact => "exact",
+                },
+            )?;
+            d.set_item(
+                "end",
+                match end {
+                    End::Force => "force",
+                    End::Overlap => "overlap",
+                },
+            )?;
+        }
+    }
+    Ok(d)
+}
+
 /// Benchmark: evaluate ε at `n` β values spread over [0, beta_max] with the fast table
 /// (`what = 'table'`) or the integrator (`what = 'integrator'`), or a viscoelastic model
 /// (δ = 0.1, exact) at `n` impact velocities spread over [0, 10] (`what = 'model'`). Returns (evaluations,
@@ -241,6 +273,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(model_epsilon, m)?)?;
     m.add_function(wrap_pyfunction!(bench_restitution, m)?)?;
     m.add_class::<dsmc::Dsmc>()?;
+    m.add_class::<edmd::Edmd>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -1,0 +1,341 @@
+//! The event calendar of [`super::Edmd`]: one entry per particle (its next event time), with
+//! O(1) expected cost per update, as in the queues of Paul (J. Comput. Phys. 221, 615 (2007))
+//! and Smallenburg's EDMD.
+//!
+//! Time is cut into buckets of width Δ. Entries of the current bucket (and any in the past)
+//! sit in a small binary heap; entries of the next `nb` buckets in per-bucket intrusive doubly
+//! linked lists; later ones in one "far" list, swept into the buckets once per revolution.
+//! When the heap runs empty the next bucket is moved into it. Δ is chosen by the engine so
+//! that a bucket holds a few entries.
+//!
+//! The order in which entries leave is the total order of (time, particle index), whatever
+//! Δ, the bucket count or the current bucket: an entry's bucket is a monotone function of its
+//! time. A calendar rebuilt from the per-particle times (after loading a checkpoint) therefore
+//! releases the events in exactly the order of the original. Hand-written because no crate
+//! offers an indexed calendar queue with that guarantee and update-in-place.
+
+const NIL: u32 = u32::MAX;
+/// `loc` values: < BUCKET a heap position, BUCKET + b bucket b, FAR the far list, OUT none.
+const BUCKET: u32 = 1 << 31;
+const FAR: u32 = u32::MAX;
+const OUT: u32 = u32::MAX - 1;
+
+#[derive(Clone, Debug)]
+pub(crate) struct Calendar {
+    time: Vec<f64>,
+    loc: Vec<u32>,
+    next: Vec<u32>,
+    prev: Vec<u32>,
+    heads: Vec<u32>,
+    far: u32,
+    heap: Vec<(f64, u32)>,
+    width: f64,
+    inv_width: f64,
+    mask: u64,
+    base: u64,
+    in_buckets: usize,
+    in_far: usize,
+}
+
+#[inline]
+fn less(a: (f64, u32), b: (f64, u32)) -> bool {
+    a.0 < b.0 || (a.0 == b.0 && a.1 < b.1)
+}
+
+impl Calendar {
+    /// An empty calendar for `n` particles with `nb` buckets (a power of two) of `width`,
+    /// the current bucket being the one of time `now`.
+    pub(crate) fn new(n: usize, nb: usize, width: f64, now: f64) -> Calendar {
+        debug_assert!(nb.is_power_of_two() && nb < (1 << 30));
+        let mut c = Calendar {
+            time: vec![f64::INFINITY; n],
+            loc: vec![OUT; n],
+            next: vec![NIL; n],
+            prev: vec![NIL; n],
+            heads: vec![NIL; nb],
+            far: NIL,
+            heap: Vec::with_capacity(64),
+            width,
+            inv_width: 1.0 / width,
+            mask: nb as u64 - 1,
+            base: 0,
+            in_buckets: 0,
+            in_far: 0,
+        };
+        c.base = c.key(now);
+        c
+    }
+
+    /// Bucket width Δ.
+    pub(crate) fn width(&self) -> f64 {
+        self.width
+    }
+    /// Number of buckets.
+    pub(crate) fn buckets(&self) -> usize {
+        self.heads.len()
+    }
+    /// The current bucket.
+    pub(crate) fn base(&self) -> u64 {
+        self.base
+    }
+    /// Set the current bucket (when rebuilding a saved calendar; before any insertion).
+    pub(crate) fn set_base(&mut self, base: u64) {
+        self.base = base;
+    }
+    /// All scheduled times.
+    pub(crate) fn times(&self) -> &[f64] {
+        &self.time
+    }
+    /// Heap bytes.
+    pub(crate) fn bytes(&self) -> usize {
+        self.time.capacity() * 8
+            + (self.loc.capacity() + self.next.capacity() + self.prev.capacity()) * 4
+            + self.heads.capacity() * 4
+            + self.heap.capacity() * 16
+    }
+
+    #[inline]
+    fn key(&self, t: f64) -> u64 {
+        // t >= 0; saturating: +inf (never) maps to u64::MAX
+        (t * self.inv_width) as u64
+    }
+
+    /// Schedule particle `i` at time `t` (>= 0, or +inf for never), replacing its entry.
+    #[inline]
+    pub(crate) fn set(&mut self, i: usize, t: f64) {
+        self.remove(i);
+        self.insert(i, t);
+    }
+
+    fn insert(&mut self, i: usize, t: f64) {
+        self.time[i] = t;
+        let k = self.key(t);
+        if k <= self.base {
+            self.heap_push(i);
+        } else if k - self.base <= self.mask {
+            let b = (k & self.mask) as usize;
+            let h = self.heads[b];
+            Self::link(&mut self.next, &mut self.prev, &mut self.heads[b], h, i);
+            self.loc[i] = BUCKET + b as u32;
+            self.in_buckets += 1;
+        } else {
+            let h = self.far;
+            Self::link(&mut self.next, &mut self.prev, &mut self.far, h, i);
+            self.loc[i] = FAR;
+            self.in_far += 1;
+        }
+    }
+
+    #[inline]
+    fn link(next: &mut [u32], prev: &mut [u32], head: &mut u32, h: u32, i: usize) {
+        next[i] = h;
+        prev[i] = NIL;
+        if h != NIL {
+            prev[h as usize] = i as u32;
+        }
+        *head = i as u32;
+    }
+
+    #[inline]
+    fn unlink(next: &mut [u32], prev: &mut [u32], head: &mut u32, i: usize) {
+        let (p, n) = (prev[i], next[i]);
+        if p == NIL {
+            *head = n;
+        } else {
+            next[p as usize] = n;
+        }
+        if n != NIL {
+            prev[n as usize] = p;
+        }
+    }
+
+    fn remove(&mut self, i: usize) {
+        let l = self.loc[i];
+        match l {
+            OUT => return,
+            FAR => {
+                Self::unlink(&mut self.next, &mut self.prev, &mut self.far, i);
+                self.in_far -= 1;
+            }
+            l if l >= BUCKET => {
+                let b = (l - BUCKET) as usize;
+                Self::unlink(&mut self.next, &mut self.prev, &mut self.heads[b], i);
+                self.in_buckets -= 1;
+            }
+            p => self.heap_remove(p as usize),
+        }
+        self.loc[i] = OUT;
+    }
+
+    /// The earliest entry (time, particle), or None when nothing is ever scheduled.
+    pub(crate) fn peek(&mut self) -> Option<(f64, u32)> {
+        loop {
+            if let Some(&e) = self.heap.first() {
+                return Some(e);
+            }
+            if self.in_buckets == 0 {
+                // nothing within the horizon: jump to the earliest far entry
+                let mut kmin = u64::MAX;
+                let mut i = self.far;
+                while i != NIL {
+                    kmin = kmin.min(self.key(self.time[i as usize]));
+                    i = self.next[i as usize];
+                }
+                if kmin == u64::MAX {
+                    return None;
+                }
+                self.base = kmin;
+                self.sweep_far();
+                continue;
+            }
+            self.base += 1;
+            if self.base & self.mask == 0 {
+                self.sweep_far();
+            }
+            let b = (self.base & self.mask) as usize;
+            let mut i = self.heads[b];
+            self.heads[b] = NIL;
+            while i != NIL {
+                let n = self.next[i as usize];
+                self.in_buckets -= 1;
+                self.heap_push(i as usize);
+                i = n;
+            }
+        }
+    }
+
+    /// Move far entries that are now within the horizon to their buckets (or the heap).
+    fn sweep_far(&mut self) {
+        let mut i = self.far;
+        while i != NIL {
+            let n = self.next[i as usize];
+            let k = self.key(self.time[i as usize]);
+            if k == u64::MAX || k - self.base.min(k) > self.mask {
+                i = n;
+                continue;
+            }
+            let t = self.time[i as usize];
+            self.remove(i as usize);
+            self.insert(i as usize, t);
+            i = n;
+        }
+    }
+
+    fn heap_push(&mut self, i: usize) {
+        let p = self.heap.len();
+        self.heap.push((self.time[i], i as u32));
+        self.loc[i] = p as u32;
+        self.sift_up(p);
+    }
+
+    fn heap_remove(&mut self, p: usize) {
+        let last = self
+            .heap
+            .pop()
+            .expect("a heap position implies a heap entry");
+        if p < self.heap.len() {
+            self.heap[p] = last;
+            self.loc[last.1 as usize] = p as u32;
+            self.sift_down(p);
+            self.sift_up(p);
+        }
+    }
+
+    fn sift_up(&mut self, mut p: usize) {
+        let e = self.heap[p];
+        while p > 0 {
+            let q = (p - 1) / 2;
+            if !less(e, self.heap[q]) {
+                break;
+            }
+            self.heap[p] = self.heap[q];
+            self.loc[self.heap[p].1 as usize] = p as u32;
+            p = q;
+        }
+        self.heap[p] = e;
+        self.loc[e.1 as usize] = p as u32;
+    }
+
+    fn sift_down(&mut self, mut p: usize) {
+        let e = self.heap[p];
+        let n = self.heap.len();
+        loop {
+            let mut c = 2 * p + 1;
+            if c >= n {
+                break;
+            }
+            if c + 1 < n && less(self.heap[c + 1], self.heap[c]) {
+                c += 1;
+            }
+            if !less(self.heap[c], e) {
+                break;
+            }
+            self.heap[p] = self.heap[c];
+            self.loc[self.heap[p].1 as usize] = p as u32;
+            p = c;
+        }
+        self.heap[p] = e;
+        self.loc[e.1 as usize] = p as u32;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng;
+
+    /// Against a sorted reference: random updates, including past times, equal times and
+    /// +inf, in any bucket configuration, release entries in (time, index) order.
+    #[test]
+    fn releases_in_time_then_index_order() {
+        for (nb, width) in [(64usize, 0.01), (64, 10.0), (1024, 0.0003), (64, 1e-9)] {
+            let n = 500;
+            let mut r = rng::stream(11, 0, nb as u64, 0);
+            let mut cal = Calendar::new(n, nb, width, 0.0);
+            let mut reference = vec![f64::INFINITY; n];
+            let mut now = 0.0;
+            for i in 0..n {
+                let t = now + 3.0 * rng::uniform(&mut r);
+                cal.set(i, t);
+                reference[i] = t;
+            }
+            for step in 0..20_000 {
+                let (t, i) = cal.peek().unwrap();
+                let expect = (0..n).map(|k| (reference[k], k as u32)).fold(
+                    (f64::INFINITY, u32::MAX),
+                    |a, b| if less(b, a) { b } else { a },
+                );
+                assert_eq!((t, i), expect, "step {step}");
+                assert!(t >= now);
+                now = t;
+                // reschedule the popped entry and a random other one
+                let dt = match step % 7 {
+                    0 => 0.0,
+                    1 => f64::INFINITY,
+                    2 => 50.0 * rng::uniform(&mut r),
+                    _ => rng::uniform(&mut r),
+                };
+                let t_new = now + dt;
+                cal.set(i as usize, t_new);
+                reference[i as usize] = t_new;
+                let k = rng::below(&mut r, n as u32) as usize;
+                if reference[k].is_finite() || step % 3 == 0 {
+                    let t2 = now + rng::uniform(&mut r);
+                    cal.set(k, t2);
+                    reference[k] = t2;
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn only_never_entries_give_none() {
+        let mut cal = Calendar::new(3, 64, 1.0, 0.0);
+        for i in 0..3 {
+            cal.set(i, f64::INFINITY);
+        }
+        assert!(cal.peek().is_none());
+        cal.set(1, 1e6);
+        assert_eq!(cal.peek(), Some((1e6, 1)));
+    }
+}

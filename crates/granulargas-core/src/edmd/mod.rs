@@ -1,0 +1,1581 @@
+//! Event-driven molecular dynamics (EDMD) of N monodisperse viscoelastic hard spheres in a
+//! periodic cubic box: the actual dynamics of the gas, without the molecular chaos DSMC and
+//! the kinetic theory assume.
+//!
+//! # Units
+//! Lengths in σ, masses m = 1, velocities in (T0/m)^{1/2}: the "natural" time unit is
+//! σ (m/T0)^{1/2}. The public time is in τ_c(0), the Enskog mean collision time of the
+//! initial state, τ_c(0)^{-1} = ω0 = 4 π^{1/2} g2(σ) n σ² (T0/m)^{1/2} with the
+//! Carnahan–Starling g2(σ) = (1 − φ/2)/(1 − φ)³ (as in [`crate::dsmc`] and the kinetic theory),
+//! so that results of the three lie on the same axes.
+//!
+//! # Algorithm
+//! * **Cells**: the box is cut into nc³ cubic cells of edge ≥ σ (target [`Config::cell`]);
+//!   each cell keeps a singly linked list of its particles. A particle's possible partners
+//!   are in the 27 cells around it; crossing a cell face is an event, after which only the
+//!   9 newly adjacent cells are searched.
+//! * **Events**: each particle has one scheduled event, the earlier of its next cell crossing
+//!   and the earliest collision found in its neighbourhood, with that partner's collision
+//!   counter at prediction (DynamO's scheme). An event whose partner has collided since is
+//!   stale: the particle's neighbourhood is searched again. The events sit in a calendar
+//!   queue ([`calendar`]): O(1) per event.
+//! * **Lazy streaming**: a particle's position is stored at the time of its last event and
+//!   advanced only when an event touches it (or at a synchronisation).
+//! * **Collisions**: eq. `directcoll` ([`rules::collide`]) with ε(|g·e|) of any restitution
+//!   [`Model`]; optionally the TC model of Luding & McNamara: a collision within `tc` of either
+//!   partner's previous collision is elastic.
+//! * **Synchronisations**: when the internal clock passes [`CLOCK_MAX`] or the stored
+//!   temperature drops below 1/4, every particle is advanced to the clock, the clock restarts
+//!   at 0, the velocities are multiplied by a power of two (exact) so that the stored
+//!   temperature returns to [1/4, 1], and all events are predicted afresh. Nothing
+//!   underflows however far the gas cools, and the clock keeps full precision.
+//!
+//! # Robustness
+//! Collision times are computed in the cancellation-free form s/(√D − b); an approaching
+//! pair found overlapping by rounding collides at once; the collision rule and the
+//! prediction share one expression for the relative position, so a pair found separating at
+//! contact is never predicted again (no livelock at grazing incidence). Ties are broken by
+//! particle index, so simultaneous events are processed in a fixed order.
+//!
+//! # Determinism and checkpoints
+//! The run is a function of the configuration (seed) alone; there is no randomness after
+//! the initial state. A checkpoint holds the whole state, including every particle's
+//! scheduled event; the calendar releases events in (time, index) order whatever its
+//! layout, so a loaded run continues bit for bit.
+
+// Three-vector arithmetic reads best with an index over the components.
+#![allow(clippy::needless_range_loop)]
+
+pub(crate) mod calendar;
+
+use crate::checkpoint::{Reader, Writer};
+use crate::error::{Error, Result};
+use crate::restitution::Model;
+use crate::rng::{self, purpose};
+use crate::rules::{self, Restitution};
+use calendar::Calendar;
+use rand_distr::{Distribution, StandardNormal};
+use std::f64::consts::PI;
+use std::path::Path;
+
+/// Kind bytes of an EDMD checkpoint.
+pub const CHECKPOINT_KIND: &[u8; 8] = b"EDMD\0\0\0\0";
+/// Default target cell edge, σ (measured fastest at φ = 0.1; see docs/benchmarks.md).
+pub const DEFAULT_CELL: f64 = 1.0;
+/// Default elastic collisions per particle that melt the initial lattice.
+pub const DEFAULT_EQUILIBRATION: f64 = 20.0;
+/// Largest internal clock before a synchronisation (natural units scaled by the stored
+/// velocity unit): keeps the clock's rounding below 6e-14.
+pub const CLOCK_MAX: f64 = 256.0;
+/// Events per particle between synchronisations that restore the spatial order of the
+/// storage (about 17 collisions per particle at φ = 0.1).
+pub const SORT_EVENTS_PER_PARTICLE: u64 = 64;
+/// The closest approach accepted in an initial state or a checkpoint, σ: 1 − 1e-9.
+pub const CONTACT_TOLERANCE: f64 = 1e-9;
+const NIL: u32 = u32::MAX;
+const MAX_CELLS_PER_AXIS: usize = 1023;
+/// Target edge of the coarse grid of the density-variance clustering indicator, σ.
+const DENSITY_GRID_EDGE: f64 = 4.0;
+
+/// Parameters of a run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Config {
+    /// Number of particles, >= 2 (and enough for a box edge of 3 σ).
+    pub n: usize,
+    /// Packing fraction φ = N π σ³ / (6 L³), in (0, 0.5).
+    pub packing_fraction: f64,
+    /// The restitution law.
+    pub model: Model,
+    /// Seed of the initial state.
+    pub seed: u64,
+    /// TC time, τ_c(0): collisions within `tc` of a partner's previous one are elastic
+    /// (0: off).
+    pub tc: f64,
+    /// Target cell edge, σ, >= 1.
+    pub cell: f64,
+    /// Elastic collisions per particle melting the initial lattice (ignored for a given
+    /// initial state).
+    pub equilibration: f64,
+}
+
+impl Config {
+    /// A configuration with the defaults: no TC, default cells and equilibration.
+    pub fn new(n: usize, packing_fraction: f64, model: Model, seed: u64) -> Config {
+        Config {
+            n,
+            packing_fraction,
+            model,
+            seed,
+            tc: 0.0,
+            cell: DEFAULT_CELL,
+            equilibration: DEFAULT_EQUILIBRATION,
+        }
+    }
+
+    /// Box edge L, σ: (N π / (6 φ))^{1/3}.
+    pub fn box_length(&self) -> f64 {
+        (self.n as f64 * PI / (6.0 * self.packing_fraction)).cbrt()
+    }
+
+    /// Number density n σ³ = 6 φ / π.
+    pub fn density(&self) -> f64 {
+        6.0 * self.packing_fraction / PI
+    }
+
+    /// Carnahan–Starling contact value g2(σ) = (1 − φ/2)/(1 − φ)³.
+    pub fn g2(&self) -> f64 {
+        let p = self.packing_fraction;
+        (1.0 - 0.5 * p) / (1.0 - p).powi(3)
+    }
+
+    /// ω0 = 1/τ_c(0) = 4 π^{1/2} g2 n σ², in (T0/m)^{1/2}/σ.
+    pub fn omega0(&self) -> f64 {
+        4.0 * PI.sqrt() * self.g2() * self.density()
+    }
+
+    fn validate(&self) -> Result<()> {
+        if self.n < 2 || self.n > (i32::MAX as usize) {
+            return Err(Error::InvalidParameter {
+                name: "n_particles",
+                value: self.n as f64,
+                allowed: "integer in [2, 2^31 − 1]",
+            });
+        }
+        let p = self.packing_fraction;
+        if !(p.is_finite() && p > 0.0 && p < 0.5) {
+            return Err(Error::InvalidParameter {
+                name: "packing_fraction",
+                value: p,
+                allowed: "(0, 0.5)",
+            });
+        }
+        if self.box_length() < 3.0 {
+            return Err(Error::InvalidParameter {
+                name: "n_particles",
+                value: self.n as f64,
+                allowed: "at least 162 φ/π particles (a box edge of 3 σ or more)",
+            });
+        }
+        crate::error::check_nonnegative("tc", self.tc)?;
+        if !(self.cell.is_finite() && (1.0..=1e6).contains(&self.cell)) {
+            return Err(Error::InvalidParameter {
+                name: "cell",
+                value: self.cell,
+                allowed: "[1, 1e6] (σ)",
+            });
+        }
+        if !(self.equilibration.is_finite() && (0.0..=1e6).contains(&self.equilibration)) {
+            return Err(Error::InvalidParameter {
+                name: "equilibration",
+                value: self.equilibration,
+                allowed: "[0, 1e6] collisions per particle",
+            });
+        }
+        match self.model {
+            Model::Constant { epsilon } => {
+                Model::constant(epsilon)?;
+            }
+            Model::Viscoelastic { delta, .. } => {
+                crate::error::check_nonnegative("delta", delta)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Cells per axis: the most with an edge >= max(σ, `cell`), at least 3, at most 1023.
+    fn cells_per_axis(&self) -> usize {
+        let l = self.box_length();
+        let mut nc = ((l / self.cell).floor() as usize).clamp(3, MAX_CELLS_PER_AXIS);
+        while nc > 3 && l / (nc as f64) < 1.0 {
+            nc -= 1;
+        }
+        nc
+    }
+}
+
+/// The hot per-particle data: one cache line.
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(64))]
+struct Hot {
+    /// Position at time `t`, σ (the cell index, not `r`, decides the cell).
+    r: [f64; 3],
+    /// Velocity, in the stored unit (see [`Edmd::velocity_scale`]).
+    v: [f64; 3],
+    /// Internal time of `r`.
+    t: f64,
+    /// Collisions of this particle (wrapping): detects stale events.
+    count: u32,
+    /// Next particle in the same cell, NIL at the end.
+    next: u32,
+}
+
+/// Sums over particles at one instant, and counters, for the observables.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Observation {
+    /// Time, τ_c(0).
+    pub t: f64,
+    /// Temperature u = T/T0 (of the velocities about their mean, which is zero to rounding).
+    pub u: f64,
+    /// ⟨c^2⟩, ⟨c^4⟩, ⟨c^6⟩, ⟨c^8⟩ with c = v/v0, v0 = (2T/m)^{1/2}.
+    pub c_moments: [f64; 4],
+    /// Mean-square displacement of the unwrapped positions since t = 0, σ².
+    pub msd: f64,
+    /// Total momentum per particle, (T0 m)^{1/2}.
+    pub momentum: [f64; 3],
+    /// Histogram of c on [0, c_max) in equal bins.
+    pub histogram: Vec<u64>,
+    /// Particles with c >= c_max.
+    pub overflow: u64,
+    /// Collisions since t = 0 (𝒩 = 2 · collisions / N).
+    pub collisions: u64,
+    /// Collisions made elastic by the TC rule since t = 0.
+    pub tc_elastic: u64,
+    /// Events processed since t = 0: collisions, cell crossings, stale events, and
+    /// grazing contacts found separating.
+    pub events: u64,
+    /// Cell crossings since t = 0.
+    pub crossings: u64,
+    /// Stale events since t = 0.
+    pub stale: u64,
+    /// Sum of ε over the collisions since t = 0.
+    pub epsilon_sum: f64,
+    /// Kinetic energy lost in collisions since t = 0, T0.
+    pub energy_lost: f64,
+    /// Kinetic energy now, T0.
+    pub energy: f64,
+    /// Collisional virial Σ σ |Δp| since t = 0, σ (m T0)^{1/2}.
+    pub virial: f64,
+    /// ∫ E dt since t = 0, T0 σ (m/T0)^{1/2}: with `virial`, the compressibility factor
+    /// over an interval is Z = 1 + ΔW / (2 Δ∫E dt).
+    pub energy_time: f64,
+    /// ∫ u^{1/2} dt since t = 0, τ_c(0): the collision frequency over an interval in units of
+    /// the Enskog value is 2 ΔC / (N Δ∫u^{1/2} dt).
+    pub sqrt_u_time: f64,
+    /// Clustering: variance / mean of the particle counts on a coarse grid of edge ≈ 4 σ
+    /// (NaN when the box holds fewer than 2 grid cells per axis).
+    pub density_variance: f64,
+    /// Clustering: S(k) at the smallest wave vectors 2π/L along x, y, z, averaged.
+    pub s_k_min: f64,
+}
+
+/// An EDMD run: its parameters and its whole state.
+#[derive(Clone, Debug)]
+pub struct Edmd {
+    cfg: Config,
+    l: f64,
+    nc: usize,
+    cs: f64,
+    hot: Vec<Hot>,
+    /// Cell coordinates, packed x | y << 10 | z << 20.
+    cell_of: Vec<u32>,
+    cell_head: Vec<u32>,
+    /// One bit per cell: occupied. Scans skip empty cells without touching their heads
+    /// (at φ = 0.1 four cells in five are empty; the bitmask stays in cache).
+    occupied: Vec<u64>,
+    /// Particle identity of each storage slot (slots are reordered by cell).
+    id: Vec<u32>,
+    /// Events since the last synchronisation.
+    since_sync: u64,
+    /// The earliest collision found for each particle: time, partner, partner's counter.
+    coll_t: Vec<f64>,
+    partner: Vec<u32>,
+    pcount: Vec<u32>,
+    /// Periodic images crossed since t = 0.
+    image: Vec<[i32; 3]>,
+    /// Unwrapped positions at t = 0, σ.
+    r0: Vec<[f64; 3]>,
+    /// Internal time of each particle's last collision (the TC model only; else empty).
+    last: Vec<f64>,
+    queue: Calendar,
+    /// Internal time of the last event.
+    clock: f64,
+    /// Stored velocity unit, (T0/m)^{1/2}: a power of two.
+    vs: f64,
+    /// Natural time at clock = 0, σ (m/T0)^{1/2}.
+    t_base: f64,
+    /// Time of the state, τ_c(0).
+    t_state: f64,
+    /// Σ v² in stored units.
+    sum_v2: f64,
+    /// Internal time up to which `energy_time` is summed.
+    et_mark: f64,
+    collisions: u64,
+    tc_elastic: u64,
+    events: u64,
+    crossings: u64,
+    stale: u64,
+    syncs: u64,
+    epsilon_sum: f64,
+    energy_lost: f64,
+    virial: f64,
+    energy_time: f64,
+    /// ∫ u^{1/2} dt, natural units.
+    sqrt_u_time: f64,
+    /// The lattice is being melted: collisions are elastic.
+    melting: bool,
+    /// The ε evaluator of the current velocity unit (derived; not part of the state).
+    rest: Restitution,
+}
+
+#[inline]
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+#[inline]
+fn unpack(c: u32) -> [usize; 3] {
+    [
+        (c & 1023) as usize,
+        ((c >> 10) & 1023) as usize,
+        (c >> 20) as usize,
+    ]
+}
+
+#[inline]
+fn pack(c: [usize; 3]) -> u32 {
+    (c[0] | (c[1] << 10) | (c[2] << 20)) as u32
+}
+
+/// Hint the processor to fetch the cache line of `x` (no effect on results).
+#[inline(always)]
+fn prefetch<T>(x: &T) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        // SAFETY: a prefetch is only a hint and cannot fault; the address is that of `x`.
+        unsafe { _mm_prefetch::<_MM_HINT_T0>((x as *const T).cast::<i8>()) };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = x;
+}
+
+/// Lexicographic minimum of (time, partner): independent of the order of the search.
+#[inline]
+fn better(a: (f64, u32), b: (f64, u32)) -> bool {
+    a.0 < b.0 || (a.0 == b.0 && a.1 < b.1)
+}
+
+impl Edmd {
+    fn empty(cfg: Config) -> Result<Edmd> {
+        cfg.validate()?;
+        let n = cfg.n;
+        let l = cfg.box_length();
+        let nc = cfg.cells_per_axis();
+        Ok(Edmd {
+            cfg,
+            l,
+            nc,
+            cs: l / nc as f64,
+            hot: vec![Hot::default(); n],
+            cell_of: vec![0; n],
+            cell_head: vec![NIL; nc * nc * nc],
+            occupied: vec![0; (nc * nc * nc).div_ceil(64)],
+            id: (0..n as u32).collect(),
+            since_sync: 0,
+            coll_t: vec![f64::INFINITY; n],
+            partner: vec![NIL; n],
+            pcount: vec![0; n],
+            image: vec![[0; 3]; n],
+            r0: vec![[0.0; 3]; n],
+            last: if cfg.tc > 0.0 {
+                vec![f64::NEG_INFINITY; n]
+            } else {
+                Vec::new()
+            },
+            queue: Calendar::new(n, 64, 1.0, 0.0),
+            clock: 0.0,
+            vs: 1.0,
+            t_base: 0.0,
+            t_state: 0.0,
+            sum_v2: 0.0,
+            et_mark: 0.0,
+            collisions: 0,
+            tc_elastic: 0,
+            events: 0,
+            crossings: 0,
+            stale: 0,
+            syncs: 0,
+            epsilon_sum: 0.0,
+            energy_lost: 0.0,
+            virial: 0.0,
+            energy_time: 0.0,
+            sqrt_u_time: 0.0,
+            melting: false,
+            rest: Restitution::new(&cfg.model, 1.0),
+        })
+    }
+
+    /// A gas in equilibrium at packing fraction φ: the spheres are put on the lattice (simple
+    /// cubic, bcc or fcc, whichever leaves the widest gaps) with vacancies at random sites,
+    /// melted by `cfg.equilibration` elastic collisions per particle, and then given fresh
+    /// Maxwellian velocities with zero momentum and T = T0; t = 0 from there.
+    pub fn new(cfg: Config) -> Result<Edmd> {
+        let mut e = Edmd::empty(cfg)?;
+        let pos = e.lattice()?;
+        for (h, p) in e.hot.iter_mut().zip(&pos) {
+            h.r = *p;
+        }
+        e.maxwellian(purpose::MELT);
+        e.assign_cells();
+        e.melting = true;
+        e.rest = Restitution::Constant(1.0);
+        e.rebuild_events();
+        let target = (cfg.equilibration * cfg.n as f64 / 2.0).ceil() as u64;
+        while e.collisions < target {
+            if !e.process(f64::INFINITY)? {
+                break;
+            }
+            e.maybe_sync();
+        }
+        e.melting = false;
+        e.start_from_here(purpose::INIT);
+        Ok(e)
+    }
+
+    /// A gas with the given positions (σ; wrapped into the box) and velocities
+    /// ((T0/m)^{1/2}), non-overlapping to [`CONTACT_TOLERANCE`]. With `normalise` the mean
+    /// velocity is removed and T set to T0; otherwise it must be zero.
+    pub fn from_state(
+        cfg: Config,
+        positions: &[[f64; 3]],
+        velocities: &[[f64; 3]],
+        normalise: bool,
+    ) -> Result<Edmd> {
+        let mut e = Edmd::empty(cfg)?;
+        let n = cfg.n;
+        if positions.len() != n || velocities.len() != n {
+            return Err(Error::InvalidParameter {
+                name: "positions",
+                value: positions.len().min(velocities.len()) as f64,
+                allowed: "one row (x, y, z) and one (vx, vy, vz) per particle",
+            });
+        }
+        if let Some(bad) = positions.iter().flatten().find(|x| !x.is_finite()) {
+            return Err(Error::InvalidParameter {
+                name: "positions",
+                value: *bad,
+                allowed: "finite numbers",
+            });
+        }
+        if let Some(bad) = velocities.iter().flatten().find(|x| !x.is_finite()) {
+            return Err(Error::InvalidParameter {
+                name: "velocities",
+                value: *bad,
+                allowed: "finite numbers",
+            });
+        }
+        let l = e.l;
+        for (h, (p, v)) in e.hot.iter_mut().zip(positions.iter().zip(velocities)) {
+            h.r = p.map(|x| {
+                let w = x.rem_euclid(l);
+                if w >= l {
+                    0.0
+                } else {
+                    w
+                }
+            });
+            h.v = *v;
+        }
+        e.assign_cells();
+        let d = e.min_distance();
+        if d < 1.0 - CONTACT_TOLERANCE {
+            return Err(Error::InvalidParameter {
+                name: "positions",
+                value: d,
+                allowed: "non-overlapping spheres: every centre distance >= σ (1 − 1e-9)",
+            });
+        }
+        let nf = n as f64;
+        let sum_v2: f64 = e.hot.iter().map(|h| dot(h.v, h.v)).sum();
+        if !(sum_v2.is_finite() && sum_v2 / nf >= 1e-200 && sum_v2 / nf <= 1e200) {
+            return Err(Error::InvalidParameter {
+                name: "velocities",
+                value: sum_v2 / nf,
+                allowed: "a mean v² (3T/m) in [1e-200, 1e200]",
+            });
+        }
+        if normalise {
+            e.normalise_velocities()?;
+        } else {
+            let p = e.momentum_sum();
+            if dot(p, p).sqrt() / nf > 1e-9 * (sum_v2 / nf).sqrt() {
+                return Err(Error::InvalidParameter {
+                    name: "velocities",
+                    value: dot(p, p).sqrt() / nf,
+                    allowed: "zero mean velocity (|mean| <= 1e-9 rms; normalise=true shifts it)",
+                });
+            }
+        }
+        e.start_from_here(u64::MAX);
+        Ok(e)
+    }
+
+    /// Sites of the widest-gap lattice with at least N sites, N of them chosen at random
+    /// (sorted, for memory locality).
+    fn lattice(&self) -> Result<Vec<[f64; 3]>> {
+        let n = self.cfg.n;
+        let l = self.l;
+        let bases: [&[[f64; 3]]; 3] = [
+            &[[0.0, 0.0, 0.0]],
+            &[[0.0, 0.0, 0.0], [0.5, 0.5, 0.5]],
+            &[
+                [0.0, 0.0, 0.0],
+                [0.0, 0.5, 0.5],
+                [0.5, 0.0, 0.5],
+                [0.5, 0.5, 0.0],
+            ],
+        ];
+        let nn_factor = [1.0, 3f64.sqrt() / 2.0, 0.5f64.sqrt()];
+        let mut best: Option<(f64, usize, usize)> = None;
+        for (k, basis) in bases.iter().enumerate() {
+            let b = basis.len();
+            let mut m = 1usize;
+            while b * m * m * m < n {
+                m += 1;
+            }
+            let gap = l / m as f64 * nn_factor[k];
+            if best.map_or(true, |(g, _, _)| gap > g) {
+                best = Some((gap, k, m));
+            }
+        }
+        let (gap, k, m) = best.expect("three lattices were tried");
+        if gap < 1.0 + 1e-6 {
+            return Err(Error::InvalidParameter {
+                name: "packing_fraction",
+                value: self.cfg.packing_fraction,
+                allowed: "low enough that n_particles spheres fit on a lattice in the box \
+                          (use more particles or a lower φ, or give an initial state)",
+            });
+        }
+        let basis = bases[k];
+        let sites = basis.len() * m * m * m;
+        // choose N of the sites: a partial Fisher–Yates shuffle of the site indices
+        let mut idx: Vec<u32> = (0..sites as u32).collect();
+        let mut r = rng::stream(self.cfg.seed, purpose::LATTICE, 0, 0);
+        for i in 0..n {
+            let j = i + rng::below(&mut r, (sites - i) as u32) as usize;
+            idx.swap(i, j);
+        }
+        idx.truncate(n);
+        idx.sort_unstable();
+        let a = l / m as f64;
+        Ok(idx
+            .iter()
+            .map(|&s| {
+                let s = s as usize;
+                let (c, b) = (s / basis.len(), s % basis.len());
+                let cell = [c % m, (c / m) % m, c / (m * m)];
+                // a quarter spacing off the origin: no site on the box faces
+                [0, 1, 2].map(|d| (cell[d] as f64 + basis[b][d] + 0.25) * a)
+            })
+            .collect())
+    }
+
+    /// Maxwellian velocities at T0 with zero momentum, from stream `purpose` of the seed
+    /// (per chunk of 16 particles, as in DSMC).
+    fn maxwellian(&mut self, purpose: u64) {
+        for (c, chunk) in self.hot.chunks_mut(16).enumerate() {
+            let mut r = rng::stream(self.cfg.seed, purpose, 0, c as u64);
+            for h in chunk {
+                for k in 0..3 {
+                    h.v[k] = StandardNormal.sample(&mut r);
+                }
+            }
+        }
+        self.normalise_velocities()
+            .expect("Gaussian velocities have a positive temperature");
+    }
+
+    fn momentum_sum(&self) -> [f64; 3] {
+        let mut p = [0.0; 3];
+        for h in &self.hot {
+            for k in 0..3 {
+                p[k] += h.v[k];
+            }
+        }
+        p
+    }
+
+    fn normalise_velocities(&mut self) -> Result<()> {
+        let nf = self.cfg.n as f64;
+        let p = self.momentum_sum().map(|x| x / nf);
+        for h in &mut self.hot {
+            for k in 0..3 {
+                h.v[k] -= p[k];
+            }
+        }
+        let s2: f64 = self.hot.iter().map(|h| dot(h.v, h.v)).sum();
+        if !(s2.is_finite() && s2 / nf >= 1e-200) {
+            return Err(Error::InvalidParameter {
+                name: "velocities",
+                value: s2 / nf,
+                allowed: "not all equal (a positive temperature about the mean)",
+            });
+        }
+        let f = (3.0 * nf / s2).sqrt();
+        for h in &mut self.hot {
+            h.v = h.v.map(|x| x * f);
+        }
+        Ok(())
+    }
+
+    /// Make the current configuration the state at t = 0: particles advanced to the clock,
+    /// new velocities from stream `purpose` (u64::MAX: keep them), counters cleared.
+    fn start_from_here(&mut self, purpose: u64) {
+        let c = self.clock;
+        for h in &mut self.hot {
+            for k in 0..3 {
+                h.r[k] += h.v[k] * (c - h.t);
+            }
+            h.t = 0.0;
+        }
+        // velocities in the stored unit 1: undo a rescaling of the melt
+        if purpose != u64::MAX {
+            self.maxwellian(purpose);
+        }
+        for i in 0..self.cfg.n {
+            self.r0[i] = self.hot[i].r;
+            self.image[i] = [0; 3];
+        }
+        self.vs = 1.0;
+        self.clock = 0.0;
+        self.t_base = 0.0;
+        self.t_state = 0.0;
+        self.et_mark = 0.0;
+        self.sum_v2 = self.hot.iter().map(|h| dot(h.v, h.v)).sum();
+        self.collisions = 0;
+        self.tc_elastic = 0;
+        self.events = 0;
+        self.crossings = 0;
+        self.stale = 0;
+        self.syncs = 0;
+        self.epsilon_sum = 0.0;
+        self.energy_lost = 0.0;
+        self.virial = 0.0;
+        self.energy_time = 0.0;
+        self.sqrt_u_time = 0.0;
+        for x in &mut self.last {
+            *x = f64::NEG_INFINITY;
+        }
+        self.rest = Restitution::new(&self.cfg.model, 1.0);
+        self.since_sync = 0;
+        self.sort_by_cell();
+        self.rebuild_events();
+    }
+
+    /// Cell of every particle from its position; cell lists rebuilt.
+    fn assign_cells(&mut self) {
+        let nc = self.nc;
+        let inv = 1.0 / self.cs;
+        for i in 0..self.cfg.n {
+            let r = self.hot[i].r;
+            let c = r.map(|x| ((x * inv).floor().max(0.0) as usize).min(nc - 1));
+            self.cell_of[i] = pack(c);
+        }
+        self.rebuild_cell_lists();
+    }
+
+    fn rebuild_cell_lists(&mut self) {
+        self.cell_head.iter_mut().for_each(|h| *h = NIL);
+        self.occupied.iter_mut().for_each(|w| *w = 0);
+        for i in (0..self.cfg.n).rev() {
+            let c = self.cell_index(unpack(self.cell_of[i]));
+            self.hot[i].next = self.cell_head[c];
+            self.cell_head[c] = i as u32;
+            self.occupied[c >> 6] |= 1 << (c & 63);
+        }
+    }
+
+    /// Reorder the storage slots by cell (x fastest), so that particles of neighbouring
+    /// cells lie close in memory. Call with every particle at the same time (a
+    /// synchronisation); the events are then predicted afresh by the caller.
+    fn sort_by_cell(&mut self) {
+        let n = self.cfg.n;
+        let ncell = self.cell_head.len();
+        let mut start = vec![0u32; ncell + 1];
+        for &c in &self.cell_of {
+            start[self.cell_index(unpack(c)) + 1] += 1;
+        }
+        for k in 0..ncell {
+            start[k + 1] += start[k];
+        }
+        let mut slot = vec![0u32; n];
+        for i in 0..n {
+            let c = self.cell_index(unpack(self.cell_of[i]));
+            slot[i] = start[c];
+            start[c] += 1;
+        }
+        fn permute<T: Copy>(v: &mut Vec<T>, slot: &[u32]) {
+            if v.is_empty() {
+                return;
+            }
+            let mut out = v.clone();
+            for (i, x) in v.iter().enumerate() {
+                out[slot[i] as usize] = *x;
+            }
+            *v = out;
+        }
+        permute(&mut self.hot, &slot);
+        permute(&mut self.cell_of, &slot);
+        permute(&mut self.image, &slot);
+        permute(&mut self.r0, &slot);
+        permute(&mut self.last, &slot);
+        permute(&mut self.id, &slot);
+        self.rebuild_cell_lists();
+    }
+
+    #[inline]
+    fn cell_index(&self, c: [usize; 3]) -> usize {
+        (c[2] * self.nc + c[1]) * self.nc + c[0]
+    }
+
+    /// Position of particle `i` at internal time `now`.
+    #[inline]
+    fn position_at(&self, i: usize, now: f64) -> [f64; 3] {
+        let h = &self.hot[i];
+        let dt = now - h.t;
+        [
+            h.r[0] + h.v[0] * dt,
+            h.r[1] + h.v[1] * dt,
+            h.r[2] + h.v[2] * dt,
+        ]
+    }
+
+    /// Relative position r_j + shift − r_i at `now` (r_i given at `now`) and relative
+    /// velocity v_j − v_i: the one expression of both prediction and collision.
+    #[inline]
+    fn relative(
+        &self,
+        ri: [f64; 3],
+        vi: [f64; 3],
+        j: usize,
+        shift: [f64; 3],
+        now: f64,
+    ) -> ([f64; 3], [f64; 3]) {
+        let h = &self.hot[j];
+        let dt = now - h.t;
+        (
+            [
+                h.r[0] + h.v[0] * dt + shift[0] - ri[0],
+                h.r[1] + h.v[1] * dt + shift[1] - ri[1],
+                h.r[2] + h.v[2] * dt + shift[2] - ri[2],
+            ],
+            [h.v[0] - vi[0], h.v[1] - vi[1], h.v[2] - vi[2]],
+        )
+    }
+
+    /// Collision time of i (at `ri`, `vi` at `now`) with j (image `shift`): >= now, or +inf.
+    #[inline]
+    fn predict(&self, ri: [f64; 3], vi: [f64; 3], j: usize, shift: [f64; 3], now: f64) -> f64 {
+        let (dr, dv) = self.relative(ri, vi, j, shift, now);
+        let b = dot(dr, dv);
+        if b >= 0.0 {
+            return f64::INFINITY;
+        }
+        let s = dot(dr, dr) - 1.0;
+        if s <= 0.0 {
+            // overlapping by rounding and approaching: collide now
+            return now;
+        }
+        let v2 = dot(dv, dv);
+        let disc = b * b - v2 * s;
+        if disc <= 0.0 {
+            return f64::INFINITY;
+        }
+        now + s / (disc.sqrt() - b)
+    }
+
+    /// Earliest collision of i with the particles of the cells at offsets `dx × dy × dz`
+    /// from its cell, better than `best`.
+    #[inline]
+    fn scan(
+        &self,
+        i: usize,
+        now: f64,
+        ranges: [(i32, i32); 3],
+        mut best: (f64, u32),
+    ) -> (f64, u32) {
+        let ri = self.position_at(i, now);
+        let vi = self.hot[i].v;
+        let c = unpack(self.cell_of[i]);
+        let nc = self.nc as i32;
+        let l = self.l;
+        let wrap = |x: i32| -> (usize, f64) {
+            if x < 0 {
+                ((x + nc) as usize, -l)
+            } else if x >= nc {
+                ((x - nc) as usize, l)
+            } else {
+                (x as usize, 0.0)
+            }
+        };
+        // Two passes: first the cells' heads (independent loads) with a prefetch of their
+        // first particle, then the lists. The misses of the 27 cells overlap instead of
+        // following one another (measured: the scan was bound by them).
+        let mut heads = [(NIL, [0.0; 3]); 27];
+        let mut m = 0;
+        for dz in ranges[2].0..=ranges[2].1 {
+            let (z, sz) = wrap(c[2] as i32 + dz);
+            for dy in ranges[1].0..=ranges[1].1 {
+                let (y, sy) = wrap(c[1] as i32 + dy);
+                for dx in ranges[0].0..=ranges[0].1 {
+                    let (x, sx) = wrap(c[0] as i32 + dx);
+                    let ci = self.cell_index([x, y, z]);
+                    if self.occupied[ci >> 6] & (1 << (ci & 63)) == 0 {
+                        continue;
+                    }
+                    let h = self.cell_head[ci];
+                    if h != NIL {
+                        prefetch(&self.hot[h as usize]);
+                        heads[m] = (h, [sx, sy, sz]);
+                        m += 1;
+                    }
+                }
+            }
+        }
+        for &(h, shift) in &heads[..m] {
+            let mut j = h;
+            while j != NIL {
+                let ju = j as usize;
+                if ju != i {
+                    let t = self.predict(ri, vi, ju, shift, now);
+                    if better((t, j), best) {
+                        best = (t, j);
+                    }
+                }
+                j = self.hot[ju].next;
+            }
+        }
+        best
+    }
+
+    /// Next cell crossing of i: (time, axis, direction ±1). Direction 0: never.
+    #[inline]
+    fn crossing(&self, i: usize) -> (f64, usize, i32) {
+        let h = &self.hot[i];
+        let c = unpack(self.cell_of[i]);
+        let mut best = (f64::INFINITY, 0usize, 0i32);
+        for k in 0..3 {
+            let v = h.v[k];
+            let (dt, dir) = if v > 0.0 {
+                (((c[k] + 1) as f64 * self.cs - h.r[k]) / v, 1)
+            } else if v < 0.0 {
+                ((c[k] as f64 * self.cs - h.r[k]) / v, -1)
+            } else {
+                continue;
+            };
+            if dt < best.0 {
+                best = (dt, k, dir);
+            }
+        }
+        if best.2 == 0 {
+            return best;
+        }
+        (h.t + best.0.max(0.0), best.1, best.2)
+    }
+
+    /// Record `best` as i's collision and schedule i's next event.
+    #[inline]
+    fn schedule(&mut self, i: usize, best: (f64, u32)) {
+        self.coll_t[i] = best.0;
+        self.partner[i] = best.1;
+        self.pcount[i] = if best.1 == NIL {
+            0
+        } else {
+            self.hot[best.1 as usize].count
+        };
+        let cross = self.crossing(i).0;
+        let t = best.0.min(cross).max(self.clock);
+        self.queue.set(i, t);
+    }
+
+    fn reschedule_full(&mut self, i: usize) {
+        let best = self.scan(i, self.clock, [(-1, 1); 3], (f64::INFINITY, NIL));
+        self.schedule(i, best);
+    }
+
+    /// Predict every event afresh at the clock and rebuild the calendar, with a bucket width
+    /// of 4 mean leads per bucket count (a few entries per bucket).
+    fn rebuild_events(&mut self) {
+        let n = self.cfg.n;
+        let now = self.clock;
+        let mut times = vec![0.0; n];
+        let (mut lead, mut finite) = (0.0, 0usize);
+        for i in 0..n {
+            let best = self.scan(i, now, [(-1, 1); 3], (f64::INFINITY, NIL));
+            self.coll_t[i] = best.0;
+            self.partner[i] = best.1;
+            self.pcount[i] = if best.1 == NIL {
+                0
+            } else {
+                self.hot[best.1 as usize].count
+            };
+            let t = best.0.min(self.crossing(i).0).max(now);
+            times[i] = t;
+            if t.is_finite() {
+                lead += t - now;
+                finite += 1;
+            }
+        }
+        let nb = ((n / 2).max(64)).next_power_of_two();
+        let mean = if finite > 0 {
+            lead / finite as f64
+        } else {
+            1.0
+        };
+        let width = if mean > 0.0 && mean.is_finite() {
+            4.0 * mean / nb as f64
+        } else {
+            1.0
+        };
+        self.queue = Calendar::new(n, nb, width, now);
+        for (i, &t) in times.iter().enumerate() {
+            self.queue.set(i, t);
+        }
+    }
+
+    /// Process the next event if it is at internal time <= `limit`; false when there is none.
+    fn process(&mut self, limit: f64) -> Result<bool> {
+        let Some((t, i)) = self.queue.peek() else {
+            return Ok(false);
+        };
+        if t > limit {
+            return Ok(false);
+        }
+        let i = i as usize;
+        let j = self.partner[i];
+        if t == self.coll_t[i] && j != NIL {
+            let j = j as usize;
+            if self.hot[j].count != self.pcount[i] {
+                self.clock = t;
+                self.stale += 1;
+                self.reschedule_full(i);
+            } else {
+                self.collide(i, j, t)?;
+            }
+        } else {
+            self.clock = t;
+            self.crossings += 1;
+            self.cross(i, t);
+        }
+        self.events += 1;
+        Ok(true)
+    }
+
+    fn collide(&mut self, i: usize, j: usize, t: f64) -> Result<()> {
+        let ri = self.position_at(i, t);
+        let rj = self.position_at(j, t);
+        let l = self.l;
+        let shift = [0, 1, 2].map(|k| -l * ((rj[k] - ri[k]) / l).round());
+        let vi = self.hot[i].v;
+        let (dr, dv) = self.relative(ri, vi, j, shift, t);
+        let b = dot(dr, dv);
+        if b >= 0.0 {
+            // grazing contact found separating at contact: no collision (the prediction uses
+            // the same expression, so the pair is not predicted again)
+            self.clock = t;
+            self.reschedule_full(i);
+            return Ok(());
+        }
+        let dist = dot(dr, dr).sqrt();
+        // e from i to j: g = v_i − v_j approaches along e, g·e = −b/|dr| > 0
+        let e = dr.map(|x| x / dist);
+        let gne = -b / dist;
+        let v_imp_sq = gne * gne;
+        let tc_on = !self.last.is_empty();
+        let elastic_tc = tc_on && {
+            let tc = self.cfg.tc / self.cfg.omega0() * self.vs;
+            t - self.last[i] < tc || t - self.last[j] < tc
+        };
+        let eps = if elastic_tc {
+            1.0
+        } else {
+            self.rest.epsilon_sq(v_imp_sq)?
+        };
+        self.clock = t;
+        let mut vi = self.hot[i].v;
+        let mut vj = self.hot[j].v;
+        let before = dot(vi, vi) + dot(vj, vj);
+        rules::collide(&mut vi, &mut vj, e.map(|x| x * gne), eps);
+        let after = dot(vi, vi) + dot(vj, vj);
+        // ∫E dt and ∫u^{1/2} dt up to now, then the energy change
+        self.integrate_to(t);
+        self.sum_v2 += after - before;
+        self.energy_lost += self.vs * self.vs * rules::energy_loss(eps, v_imp_sq);
+        self.epsilon_sum += eps;
+        self.virial += self.vs * 0.5 * (1.0 + eps) * gne;
+        self.collisions += 1;
+        self.tc_elastic += elastic_tc as u64;
+        for (k, r, v) in [(i, ri, vi), (j, rj, vj)] {
+            let h = &mut self.hot[k];
+            h.r = r;
+            h.t = t;
+            h.v = v;
+            h.count = h.count.wrapping_add(1);
+        }
+        if tc_on {
+            self.last[i] = t;
+            self.last[j] = t;
+        }
+        self.reschedule_full(i);
+        self.reschedule_full(j);
+        Ok(())
+    }
+
+    fn cross(&mut self, i: usize, t: f64) {
+        let (_, axis, dir) = self.crossing(i);
+        let r = self.position_at(i, t);
+        let old = unpack(self.cell_of[i]);
+        // unlink i from its cell (lists hold a particle or two: a walk is cheapest)
+        let oc = self.cell_index(old);
+        if self.cell_head[oc] == i as u32 {
+            self.cell_head[oc] = self.hot[i].next;
+            if self.cell_head[oc] == NIL {
+                self.occupied[oc >> 6] &= !(1 << (oc & 63));
+            }
+        } else {
+            let mut p = self.cell_head[oc] as usize;
+            while self.hot[p].next != i as u32 {
+                p = self.hot[p].next as usize;
+            }
+            self.hot[p].next = self.hot[i].next;
+        }
+        let mut c = old;
+        let mut r = r;
+        let nc = self.nc;
+        if dir > 0 {
+            if c[axis] + 1 == nc {
+                c[axis] = 0;
+                r[axis] -= self.l;
+                self.image[i][axis] += 1;
+            } else {
+                c[axis] += 1;
+            }
+        } else if c[axis] == 0 {
+            c[axis] = nc - 1;
+            r[axis] += self.l;
+            self.image[i][axis] -= 1;
+        } else {
+            c[axis] -= 1;
+        }
+        self.cell_of[i] = pack(c);
+        let nci = self.cell_index(c);
+        let h = &mut self.hot[i];
+        h.r = r;
+        h.t = t;
+        h.next = self.cell_head[nci];
+        self.cell_head[nci] = i as u32;
+        self.occupied[nci >> 6] |= 1 << (nci & 63);
+        let p = self.partner[i];
+        if p != NIL && self.hot[p as usize].count != self.pcount[i] {
+            self.reschedule_full(i);
+            return;
+        }
+        // only the slab of cells that just became adjacent
+        let mut ranges = [(-1, 1); 3];
+        ranges[axis] = (dir, dir);
+        let best = self.scan(i, t, ranges, (self.coll_t[i], p));
+        self.schedule(i, best);
+    }
+
+    /// The integrals of E and u^{1/2} over time, from `et_mark` to internal time `t`, for
+    /// piecewise constant energy: E dt_nat = vs Σv²/2 dt_int, u^{1/2} dt_nat =
+    /// (Σv²/3N)^{1/2} dt_int.
+    fn integrals_to(&self, t: f64) -> (f64, f64) {
+        let dt = (t - self.et_mark).max(0.0);
+        (
+            self.energy_time + self.vs * 0.5 * self.sum_v2 * dt,
+            self.sqrt_u_time + (self.sum_v2 / (3.0 * self.cfg.n as f64)).sqrt() * dt,
+        )
+    }
+
+    fn integrate_to(&mut self, t: f64) {
+        (self.energy_time, self.sqrt_u_time) = self.integrals_to(t);
+        self.et_mark = t;
+    }
+
+    fn maybe_sync(&mut self) {
+        self.since_sync += 1;
+        if self.clock > CLOCK_MAX
+            || self.sum_v2 < 0.75 * self.cfg.n as f64
+            || self.since_sync > SORT_EVENTS_PER_PARTICLE * self.cfg.n as u64
+        {
+            self.sync();
+        }
+    }
+
+    /// Advance every particle to the clock, restart the clock at 0, rescale velocities by a
+    /// power of two to a stored temperature in [1/4, 1] when below 1/4, predict afresh.
+    fn sync(&mut self) {
+        let c = self.clock;
+        self.integrate_to(c);
+        for h in &mut self.hot {
+            for k in 0..3 {
+                h.r[k] += h.v[k] * (c - h.t);
+            }
+            h.t = 0.0;
+        }
+        self.t_base += c / self.vs;
+        let n = self.cfg.n as f64;
+        let mut sum_v2: f64 = self.hot.iter().map(|h| dot(h.v, h.v)).sum();
+        let mut lambda = 1.0;
+        while sum_v2 * lambda * lambda < 0.75 * n && lambda < 2f64.powi(500) {
+            lambda *= 2.0;
+        }
+        while sum_v2 * lambda * lambda > 12.0 * n && lambda > 2f64.powi(-500) {
+            lambda *= 0.5;
+        }
+        if lambda != 1.0 {
+            for h in &mut self.hot {
+                h.v = h.v.map(|x| x * lambda);
+            }
+            self.vs /= lambda;
+            sum_v2 = self.hot.iter().map(|h| dot(h.v, h.v)).sum();
+            if !self.melting {
+                self.rest = Restitution::new(&self.cfg.model, self.vs);
+            }
+        }
+        for x in &mut self.last {
+            *x = (*x - c) / lambda;
+        }
+        self.sum_v2 = sum_v2;
+        self.clock = 0.0;
+        self.et_mark = 0.0;
+        self.syncs += 1;
+        self.since_sync = 0;
+        self.sort_by_cell();
+        self.rebuild_events();
+    }
+
+    /// Internal time of τ_c(0)-time `t`.
+    fn internal(&self, t: f64) -> f64 {
+        (t / self.cfg.omega0() - self.t_base) * self.vs
+    }
+
+    /// Advance to time `t_target` (τ_c(0), >= the current time), processing at most
+    /// `max_events` events; returns whether `t_target` was reached. On error (a collision
+    /// outside the restitution law's range) the state is that before the failed event.
+    pub fn advance(&mut self, t_target: f64, max_events: u64) -> Result<bool> {
+        if !(t_target.is_finite() && t_target >= self.t_state) {
+            return Err(Error::InvalidParameter {
+                name: "t",
+                value: t_target,
+                allowed: "finite and >= the current time",
+            });
+        }
+        let mut done = 0u64;
+        loop {
+            if done >= max_events {
+                let now = (self.t_base + self.clock / self.vs) * self.cfg.omega0();
+                self.t_state = now.max(self.t_state).min(t_target);
+                return Ok(false);
+            }
+            if !self.process(self.internal(t_target))? {
+                break;
+            }
+            done += 1;
+            self.maybe_sync();
+        }
+        self.t_state = t_target;
+        Ok(true)
+    }
+
+    /// The run's parameters.
+    pub fn config(&self) -> &Config {
+        &self.cfg
+    }
+    /// Time of the state, τ_c(0).
+    pub fn time(&self) -> f64 {
+        self.t_state
+    }
+    /// Collisions since t = 0.
+    pub fn collisions(&self) -> u64 {
+        self.collisions
+    }
+    /// Events processed since t = 0.
+    pub fn events(&self) -> u64 {
+        self.events
+    }
+    /// Synchronisations since t = 0.
+    pub fn syncs(&self) -> u64 {
+        self.syncs
+    }
+    /// Temperature u = T/T0.
+    pub fn u(&self) -> f64 {
+        self.vs * self.vs * self.sum_v2 / (3.0 * self.cfg.n as f64)
+    }
+    /// Box edge L, σ.
+    pub fn box_length(&self) -> f64 {
+        self.l
+    }
+    /// Cells per axis.
+    pub fn cells_per_axis(&self) -> usize {
+        self.nc
+    }
+    /// The stored velocity unit, (T0/m)^{1/2} (a power of two).
+    pub fn velocity_scale(&self) -> f64 {
+        self.vs
+    }
+    /// Heap bytes of the state, per particle.
+    pub fn bytes_per_particle(&self) -> f64 {
+        let b = self.hot.capacity() * std::mem::size_of::<Hot>()
+            + (self.cell_of.capacity()
+                + self.cell_head.capacity()
+                + self.partner.capacity()
+                + self.pcount.capacity()
+                + self.id.capacity())
+                * 4
+            + self.occupied.capacity() * 8
+            + (self.coll_t.capacity() + self.last.capacity()) * 8
+            + self.image.capacity() * 12
+            + self.r0.capacity() * 24
+            + self.queue.bytes();
+        b as f64 / self.cfg.n as f64
+    }
+
+    /// Positions at the state's time, σ, wrapped into [0, L) (up to rounding at the faces).
+    pub fn positions(&self) -> Vec<[f64; 3]> {
+        let now = self.internal(self.t_state).max(self.clock);
+        self.by_id(|s| self.position_at(s, now))
+    }
+    /// Periodic images crossed since t = 0 (unwrapped position = position + image · L).
+    pub fn images(&self) -> Vec<[i32; 3]> {
+        self.by_id(|s| self.image[s])
+    }
+    /// Velocities, (T0/m)^{1/2}.
+    pub fn velocities(&self) -> Vec<[f64; 3]> {
+        self.by_id(|s| self.hot[s].v.map(|x| x * self.vs))
+    }
+
+    /// Per-particle values in particle order (the input order), from storage slots.
+    fn by_id<T: Copy + Default>(&self, f: impl Fn(usize) -> T) -> Vec<T> {
+        let mut out = vec![T::default(); self.cfg.n];
+        for (s, &i) in self.id.iter().enumerate() {
+            out[i as usize] = f(s);
+        }
+        out
+    }
+
+    /// The smallest centre distance of any pair at the state's time, σ (>= 1 up to rounding
+    /// in a valid state; +inf when no two particles are in neighbouring cells).
+    pub fn min_distance(&self) -> f64 {
+        let now = self.internal(self.t_state).max(self.clock);
+        let pos: Vec<[f64; 3]> = (0..self.cfg.n).map(|i| self.position_at(i, now)).collect();
+        let mut best = f64::INFINITY;
+        let nc = self.nc as i32;
+        for i in 0..self.cfg.n {
+            let c = unpack(self.cell_of[i]);
+            for dz in -1..=1 {
+                for dy in -1..=1 {
+                    for dx in -1..=1 {
+                        let off = [dx, dy, dz];
+                        let idx = [0, 1, 2].map(|k| (c[k] as i32 + off[k]).rem_euclid(nc) as usize);
+                        let mut j = self.cell_head[self.cell_index(idx)];
+                        while j != NIL {
+                            let ju = j as usize;
+                            if ju > i {
+                                let mut d2 = 0.0;
+                                for k in 0..3 {
+                                    let mut d = pos[ju][k] - pos[i][k];
+                                    d -= self.l * (d / self.l).round();
+                                    d2 += d * d;
+                                }
+                                best = best.min(d2);
+                            }
+                            j = self.hot[ju].next;
+                        }
+                    }
+                }
+            }
+        }
+        best.sqrt()
+    }
+
+    /// The observables now; the histogram has `bins` equal bins of c = v/v0 on [0, `c_max`).
+    pub fn observe(&self, bins: usize, c_max: f64) -> Result<Observation> {
+        if bins == 0 || bins > 1 << 20 {
+            return Err(Error::InvalidParameter {
+                name: "bins",
+                value: bins as f64,
+                allowed: "integer in [1, 2^20]",
+            });
+        }
+        if !(c_max.is_finite() && c_max > 0.0) {
+            return Err(Error::InvalidParameter {
+                name: "c_max",
+                value: c_max,
+                allowed: "finite and > 0",
+            });
+        }
+        let n = self.cfg.n;
+        let nf = n as f64;
+        let now = self.internal(self.t_state).max(self.clock);
+        let inv_v0sq = 1.5 * nf / self.sum_v2;
+        let width = c_max / bins as f64;
+        let l = self.l;
+        let mg = (l / DENSITY_GRID_EDGE).floor() as usize;
+        let mut grid = vec![0u32; if mg >= 2 { mg * mg * mg } else { 0 }];
+        let mut hist = vec![0u64; bins];
+        let (mut m, mut over, mut r2, mut p) = ([0.0; 4], 0u64, 0.0, [0.0; 3]);
+        let mut sk = [[0.0f64; 2]; 3];
+        let kk = 2.0 * PI / l;
+        for i in 0..n {
+            let h = &self.hot[i];
+            let c2 = dot(h.v, h.v) * inv_v0sq;
+            let c4 = c2 * c2;
+            m[0] += c2;
+            m[1] += c4;
+            m[2] += c4 * c2;
+            m[3] += c4 * c4;
+            for k in 0..3 {
+                p[k] += h.v[k];
+            }
+            let bin = (c2.sqrt() / width) as usize;
+            if bin < bins {
+                hist[bin] += 1;
+            } else {
+                over += 1;
+            }
+            let x = self.position_at(i, now);
+            let mut d2 = 0.0;
+            for k in 0..3 {
+                let d = x[k] + self.image[i][k] as f64 * l - self.r0[i][k];
+                d2 += d * d;
+                let (s, c) = (kk * x[k]).sin_cos();
+                sk[k][0] += c;
+                sk[k][1] += s;
+            }
+            r2 += d2;
+            if mg >= 2 {
+                let g = x.map(|y| {
+                    let w = y.rem_euclid(l);
+                    ((w / l * mg as f64) as usize).min(mg - 1)
+                });
+                grid[(g[2] * mg + g[1]) * mg + g[0]] += 1;
+            }
+        }
+        let integrals = self.integrals_to(now);
+        let density_variance = if mg >= 2 {
+            let mean = nf / grid.len() as f64;
+            let var =
+                grid.iter().map(|&c| (c as f64 - mean).powi(2)).sum::<f64>() / grid.len() as f64;
+            var / mean
+        } else {
+            f64::NAN
+        };
+        let s_k_min = sk
+            .iter()
+            .map(|a| (a[0] * a[0] + a[1] * a[1]) / nf)
+            .sum::<f64>()
+            / 3.0;
+        Ok(Observation {
+            t: self.t_state,
+            u: self.u(),
+            c_moments: m.map(|x| x / nf),
+            msd: r2 / nf,
+            momentum: p.map(|x| self.vs * x / nf),
+            histogram: hist,
+            overflow: over,
+            collisions: self.collisions,
+            tc_elastic: self.tc_elastic,
+            events: self.events,
+            crossings: self.crossings,
+            stale: self.stale,
+            epsilon_sum: self.epsilon_sum,
+            energy_lost: self.energy_lost,
+            energy: 0.5 * self.vs * self.vs * self.sum_v2,
+            virial: self.virial,
+            energy_time: integrals.0,
+            sqrt_u_time: integrals.1 * self.cfg.omega0(),
+            density_variance,
+            s_k_min,
+        })
+    }
+
+    /// Write the whole state to `path` atomically (format: [`crate::checkpoint`], payload
+    /// documented in `docs/checkpoints.md`); `extra` is stored alongside, verbatim.
+    pub fn save(&self, path: &Path, extra: &[u8]) -> Result<()> {
+        let n = self.cfg.n;
+        let mut w = Writer::new();
+        w.reserve(400 + extra.len() + n * 140);
+        let c = &self.cfg;
+        w.u64(c.n as u64);
+        w.f64(c.packing_fraction);
+        w.u64(c.seed);
+        w.f64(c.tc);
+        w.f64(c.cell);
+        w.f64(c.equilibration);
+        w.model(&c.model);
+        w.u64(self.nc as u64);
+        for x in [
+            self.clock,
+            self.vs,
+            self.t_base,
+            self.t_state,
+            self.sum_v2,
+            self.et_mark,
+            self.epsilon_sum,
+            self.energy_lost,
+            self.virial,
+            self.energy_time,
+            self.sqrt_u_time,
+            self.queue.width(),
+        ] {
+            w.f64(x);
+        }
+        for x in [
+            self.collisions,
+            self.tc_elastic,
+            self.events,
+            self.crossings,
+            self.stale,
+            self.syncs,
+            self.queue.buckets() as u64,
+            self.queue.base(),
+            self.since_sync,
+        ] {
+            w.u64(x);
+        }
+        w.bytes(extra);
+        let mut f = Vec::with_capacity(n * 14);
+        for h in &self.hot {
+            f.extend_from_slice(&h.r);
+            f.extend_from_slice(&h.v);
+            f.push(h.t);
+        }
+        w.f64s(&f);
+        w.f64s(&self.coll_t);
+        w.f64s(self.queue.times());
+        w.f64s(&self.r0.concat());
+        w.f64s(&self.last);
+        let counts: Vec<u32> = self.hot.iter().map(|h| h.count).collect();
+        w.u32s(&counts);
+        w.u32s(&self.cell_of);
+        w.u32s(&self.partner);
+        w.u32s(&self.pcount);
+        let im: Vec<u32> = self.image.iter().flatten().map(|&x| x as u32).collect();
+        w.u32s(&im);
+        w.u32s(&self.id);
+        w.save(path, CHECKPOINT_KIND)
+    }
+
+    /// Load a state written by [`Edmd::save`], with its `extra` bytes. The file is verified
+    /// whole first and the state checked (cells, partners, no overlaps); nothing half-read is
+    /// returned.
+    pub fn load(path: &Path) -> Result<(Edmd, Vec<u8>)> {
+        let bad = |m: &str| Error::Checkpoint(m.to_string());
+        let mut r = Reader::open(path, CHECKPOINT_KIND)?;
+        let n = usize::try_from(r.u64()?).map_err(|_| bad("particle count"))?;
+        let cfg = Config {
+            n,
+            packing_fraction: r.f64()?,
+            seed: r.u64()?,
+            tc: r.f64()?,
+            cell: r.f64()?,
+            equilibration: r.f64()?,
+            model: r.model()?,
+        };
+        cfg.validate()
+            .map_err(|e| Error::Checkpoint(format!("invalid parameters: {e}")))?;
+        let nc = r.u64()? as usize;
+        let mut e = Edmd::empty(cfg)?;
+        if nc != e.nc {
+            return Err(bad("the cell grid does not match the parameters"));
+        }
+        let s: Vec<f64> = (0..12).map(|_| r.f64()).collect::<Result<_>>()?;
+        let u: Vec<u64> = (0..9).map(|_| r.u64()).collect::<Result<_>>()?;
+        let extra = r.bytes()?;
+        let f = r.f64s(7 * n)?;
+        let coll_t = r.f64s(n)?;
+        let times = r.f64s(n)?;
+        let r0 = r.f64s(3 * n)?;
+        let last = r.f64s(if cfg.tc > 0.0 { n } else { 0 })?;
+        let counts = r.u32s(n)?;
+        let cell_of = r.u32s(n)?;
+        let partner = r.u32s(n)?;
+        let pcount = r.u32s(n)?;
+        let im = r.u32s(3 * n)?;
+        let id = r.u32s(n)?;
+        r.finish()?;
+        let (width, nb) = (s[11], u[6] as usize);
+        let pow2 = |x: f64| x > 0.0 && x.is_finite() && x.log2().fract() == 0.0;
+        if !(pow2(s[1])
+            && s.iter().all(|x| x.is_finite())
+            && width > 0.0
+            && nb.is_power_of_two()
+            && (64..(1 << 30)).contains(&nb))
+        {
+            return Err(bad("invalid clock, velocity unit or calendar"));
+        }
+        if !(f.iter().chain(&r0).all(|x| x.is_finite())
+            && coll_t
+                .iter()
+                .chain(&times)
+                .all(|x| !x.is_nan() && *x >= 0.0)
+            && last.iter().all(|x| !x.is_nan()))
+        {
+            return Err(bad("non-finite positions, velocities or event times"));
+        }
+        if cell_of
+            .iter()
+            .any(|&c| unpack(c).iter().any(|&x| x >= nc) || c >> 30 != 0)
+            || partner.iter().any(|&p| p != NIL && p as usize >= n)
+        {
+            return Err(bad("a cell or partner index out of range"));
+        }
+        let mut seen = vec![false; n];
+        for &i in &id {
+            if i as usize >= n || std::mem::replace(&mut seen[i as usize], true) {
+                return Err(bad("the particle identities are not a permutation"));
+            }
+        }
+        for i in 0..n {
+            let h = &mut e.hot[i];
+            h.r = [f[7 * i], f[7 * i + 1], f[7 * i + 2]];
+            h.v = [f[7 * i + 3], f[7 * i + 4], f[7 * i + 5]];
+            h.t = f[7 * i + 6];
+            h.count = counts[i];
+            e.r0[i] = [r0[3 * i], r0[3 * i + 1], r0[3 * i + 2]];
+            e.image[i] = [im[3 * i] as i32, im[3 * i + 1] as i32, im[3 * i + 2] as i32];
+        }
+        e.cell_of = cell_of;
+        e.coll_t = coll_t;
+        e.partner = partner;
+        e.pcount = pcount;
+        e.last = last;
+        e.clock = s[0];
+        e.vs = s[1];
+        e.t_base = s[2];
+        e.t_state = s[3];
+        e.sum_v2 = s[4];
+        e.et_mark = s[5];
+        e.epsilon_sum = s[6];
+        e.energy_lost = s[7];
+        e.virial = s[8];
+        e.energy_time = s[9];
+        e.sqrt_u_time = s[10];
+        e.collisions = u[0];
+        e.tc_elastic = u[1];
+        e.events = u[2];
+        e.crossings = u[3];
+        e.stale = u[4];
+        e.syncs = u[5];
+        e.since_sync = u[8];
+        e.id = id;
+        let check: f64 = e.hot.iter().map(|h| dot(h.v, h.v)).sum();
+        if !(e.sum_v2 > 0.0 && ((check - e.sum_v2) / e.sum_v2).abs() < 1e-9) {
+            return Err(bad("the stored temperature does not match the particles"));
+        }
+        e.rebuild_cell_lists();
+        e.queue = Calendar::new(n, nb, width, 0.0);
+        e.queue.set_base(u[7]);
+        for (i, &t) in times.iter().enumerate() {
+            e.queue.set(i, t);
+        }
+        e.rest = Restitution::new(&cfg.model, e.vs);
+        if e.min_distance() < 1.0 - CONTACT_TOLERANCE {
+            return Err(bad("two spheres overlap"));
+        }
+        Ok((e, extra))
+    }
+}

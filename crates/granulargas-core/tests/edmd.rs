@@ -1,0 +1,278 @@
+//! EDMD engine: against an independent brute-force event-driven simulation, invariants,
+//! checkpoints and bad input.
+
+use granulargas_core::edmd::{Config, Edmd, CONTACT_TOLERANCE};
+use granulargas_core::restitution::{End, Method, Model};
+use granulargas_core::rules;
+
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// The simplest correct EDMD: every pair, every one of the 27 periodic images, the globally
+/// earliest collision each time; no cells, no calendar, no lazy streaming. Time natural.
+fn brute_force(
+    mut r: Vec<[f64; 3]>,
+    mut v: Vec<[f64; 3]>,
+    l: f64,
+    model: &Model,
+    t_end: f64,
+) -> (Vec<[f64; 3]>, Vec<[f64; 3]>, usize) {
+    let n = r.len();
+    let mut t = 0.0;
+    let mut collisions = 0;
+    loop {
+        let mut best = (f64::INFINITY, 0, 0);
+        for i in 0..n {
+            for j in i + 1..n {
+                for sx in -1..=1 {
+                    for sy in -1..=1 {
+                        for sz in -1..=1 {
+                            let s = [sx as f64 * l, sy as f64 * l, sz as f64 * l];
+                            let dr = [0, 1, 2].map(|k| r[j][k] + s[k] - r[i][k]);
+                            let dv = [0, 1, 2].map(|k| v[j][k] - v[i][k]);
+                            let b = dot(dr, dv);
+                            if b >= 0.0 {
+                                continue;
+                            }
+                            let c = dot(dr, dr) - 1.0;
+                            let a = dot(dv, dv);
+                            let disc = b * b - a * c;
+                            if disc <= 0.0 {
+                                continue;
+                            }
+                            let dt = (-b - disc.sqrt()) / a;
+                            if dt < best.0 {
+                                best = (dt.max(0.0), i, j);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        let (dt, i, j) = best;
+        if t + dt > t_end {
+            for k in 0..n {
+                for d in 0..3 {
+                    r[k][d] += v[k][d] * (t_end - t);
+                }
+            }
+            return (r, v, collisions);
+        }
+        t += dt;
+        for k in 0..n {
+            for d in 0..3 {
+                // back into the box, so that the 27 images hold every pair's nearest
+                r[k][d] = (r[k][d] + v[k][d] * dt).rem_euclid(l);
+            }
+        }
+        // the pair is at contact: its nearest image is the colliding one
+        let dr = [0, 1, 2].map(|k| {
+            let d = r[j][k] - r[i][k];
+            d - l * (d / l).round()
+        });
+        let dist = dot(dr, dr).sqrt();
+        let e = dr.map(|x| x / dist);
+        let g = [0, 1, 2].map(|k| v[i][k] - v[j][k]);
+        let gne = dot(g, e);
+        let eps = model.epsilon(gne).unwrap();
+        let (mut vi, mut vj) = (v[i], v[j]);
+        rules::collide(&mut vi, &mut vj, e.map(|x| x * gne), eps);
+        v[i] = vi;
+        v[j] = vj;
+        collisions += 1;
+    }
+}
+
+fn wrapped_diff(a: [f64; 3], b: [f64; 3], l: f64) -> f64 {
+    let mut m: f64 = 0.0;
+    for k in 0..3 {
+        let mut d = a[k] - b[k];
+        d -= l * (d / l).round();
+        m = m.max(d.abs());
+    }
+    m
+}
+
+#[test]
+fn matches_a_brute_force_simulation() {
+    let models = [
+        Model::constant(1.0).unwrap(),
+        Model::constant(0.7).unwrap(),
+        Model::viscoelastic(0.2, Method::Exact, End::Force).unwrap(),
+    ];
+    for (k, model) in models.iter().enumerate() {
+        for phi in [0.05, 0.25] {
+            let cfg = Config::new(60, phi, *model, 7 + k as u64);
+            let mut e = Edmd::new(cfg).unwrap();
+            let (r0, v0) = (e.positions(), e.velocities());
+            let t = 3.0; // τ_c(0): about 3 collisions per particle
+            assert!(e.advance(t, u64::MAX).unwrap());
+            let (rb, vb, nb) = brute_force(r0, v0, e.box_length(), model, t / cfg.omega0());
+            assert_eq!(e.collisions() as usize, nb, "{model:?} φ = {phi}");
+            assert!(nb > 60, "too few collisions to test anything: {nb}");
+            let (re, ve) = (e.positions(), e.velocities());
+            for i in 0..60 {
+                assert!(
+                    wrapped_diff(re[i], rb[i], e.box_length()) < 1e-8,
+                    "{model:?} r {i}"
+                );
+                for d in 0..3 {
+                    assert!((ve[i][d] - vb[i][d]).abs() < 1e-8, "{model:?} v {i}");
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn elastic_gas_conserves_energy_and_momentum_without_overlaps() {
+    let mut e = Edmd::new(Config::new(1000, 0.3, Model::constant(1.0).unwrap(), 3)).unwrap();
+    assert!(e.min_distance() >= 1.0 - CONTACT_TOLERANCE);
+    let o0 = e.observe(10, 5.0).unwrap();
+    // ~1.3e6 collisions; the clock restarts every ~2400 τ_c(0) at φ = 0.3
+    assert!(e.advance(2600.0, u64::MAX).unwrap());
+    let o = e.observe(10, 5.0).unwrap();
+    assert!(e.syncs() > 0);
+    assert!(((o.energy - o0.energy) / o0.energy).abs() < 1e-11, "{o:?}");
+    assert!(
+        o.momentum.iter().all(|p| p.abs() < 1e-13),
+        "{:?}",
+        o.momentum
+    );
+    assert!(
+        e.min_distance() >= 1.0 - CONTACT_TOLERANCE,
+        "{}",
+        e.min_distance()
+    );
+    assert_eq!(o.energy_lost, 0.0);
+}
+
+#[test]
+fn inelastic_energy_loss_is_accounted_collision_by_collision() {
+    for model in [
+        Model::constant(0.6).unwrap(),
+        Model::viscoelastic(0.3, Method::Pade, End::Force).unwrap(),
+    ] {
+        let mut e = Edmd::new(Config::new(2000, 0.1, model, 5)).unwrap();
+        let e0 = e.observe(10, 5.0).unwrap().energy;
+        assert!(e.advance(200.0, u64::MAX).unwrap());
+        let o = e.observe(10, 5.0).unwrap();
+        assert!(o.u < 0.2, "{model:?}: the gas should cool, u = {}", o.u);
+        let balance = (e0 - o.energy - o.energy_lost) / e0;
+        assert!(balance.abs() < 1e-10, "{model:?}: {balance}");
+        assert!(o.momentum.iter().all(|p| p.abs() < 1e-12));
+        assert!(e.min_distance() >= 1.0 - CONTACT_TOLERANCE);
+        // stored velocities were rescaled by powers of two as T fell
+        assert!(e.velocity_scale() < 1.0 && e.velocity_scale().log2().fract() == 0.0);
+    }
+}
+
+#[test]
+fn checkpoint_resume_is_bit_identical() {
+    let dir = std::env::temp_dir().join(format!("gg-edmd-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("run.ckpt");
+    for (model, tc) in [
+        (
+            Model::viscoelastic(0.1, Method::Exact, End::Force).unwrap(),
+            0.0,
+        ),
+        (Model::constant(0.5).unwrap(), 1e-3),
+    ] {
+        let mut cfg = Config::new(1500, 0.2, model, 11);
+        cfg.tc = tc;
+        let mut a = Edmd::new(cfg).unwrap();
+        let mut b = a.clone();
+        assert!(a.advance(400.0, u64::MAX).unwrap());
+        assert!(b.advance(37.5, u64::MAX).unwrap());
+        // stop mid-interval too (max_events), save, load
+        assert!(!b.advance(90.0, 500).unwrap());
+        b.save(&p, b"extra").unwrap();
+        let (mut c, extra) = Edmd::load(&p).unwrap();
+        assert_eq!(extra, b"extra");
+        assert!(c.advance(400.0, u64::MAX).unwrap());
+        let (oa, oc) = (a.observe(20, 5.0).unwrap(), c.observe(20, 5.0).unwrap());
+        assert_eq!(oa, oc);
+        assert!(a.syncs() > 0);
+        let bits = |e: &Edmd| -> Vec<u64> {
+            e.positions()
+                .iter()
+                .chain(e.velocities().iter())
+                .flatten()
+                .map(|x| x.to_bits())
+                .collect()
+        };
+        assert_eq!(bits(&a), bits(&c));
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn tc_model_makes_close_collisions_elastic() {
+    let model = Model::constant(0.3).unwrap();
+    let mut cfg = Config::new(1000, 0.25, model, 2);
+    let mut plain = Edmd::new(cfg).unwrap();
+    cfg.tc = 1e9; // every particle's second collision, and all later ones, are elastic
+    let mut tc = Edmd::new(cfg).unwrap();
+    assert!(plain.advance(20.0, u64::MAX).unwrap());
+    assert!(tc.advance(20.0, u64::MAX).unwrap());
+    let (op, ot) = (plain.observe(5, 5.0).unwrap(), tc.observe(5, 5.0).unwrap());
+    assert_eq!(op.tc_elastic, 0);
+    assert!(ot.tc_elastic > ot.collisions / 2, "{ot:?}");
+    // at most one inelastic collision per particle pair... per particle: N of them
+    assert!(ot.collisions - ot.tc_elastic <= 1000);
+    assert!(ot.u > 0.5 && op.u < 0.1, "{} {}", ot.u, op.u);
+}
+
+#[test]
+fn from_state_validates_and_bad_input_is_refused() {
+    let m = Model::constant(1.0).unwrap();
+    let cases = [
+        (Config::new(1000, 0.5, m, 0), "packing_fraction"),
+        (Config::new(1000, f64::NAN, m, 0), "packing_fraction"),
+        (Config::new(1000, -0.1, m, 0), "packing_fraction"),
+        (Config::new(1, 0.1, m, 0), "n_particles"),
+        (Config::new(4, 0.1, m, 0), "n_particles"),
+        (
+            Config {
+                cell: 0.5,
+                ..Config::new(1000, 0.1, m, 0)
+            },
+            "cell",
+        ),
+        (
+            Config {
+                tc: f64::NAN,
+                ..Config::new(1000, 0.1, m, 0)
+            },
+            "tc",
+        ),
+    ];
+    for (cfg, name) in cases {
+        let err = Edmd::new(cfg).unwrap_err().to_string();
+        assert!(err.contains(name), "{err} should name {name}");
+    }
+    let cfg = Config::new(100, 0.1, m, 0);
+    let e = Edmd::new(cfg).unwrap();
+    let (mut r, v) = (e.positions(), e.velocities());
+    let ok = Edmd::from_state(cfg, &r, &v, false).unwrap();
+    assert_eq!(ok.positions().len(), 100);
+    r[1] = [r[0][0] + 0.5, r[0][1], r[0][2]];
+    let err = Edmd::from_state(cfg, &r, &v, false)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        err.contains("positions") && err.contains("overlapping"),
+        "{err}"
+    );
+    let mut vb = v.clone();
+    vb[3][0] = f64::NAN;
+    let err = Edmd::from_state(cfg, &e.positions(), &vb, false)
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("velocities"), "{err}");
+    let mut e2 = e.clone();
+    let err = e2.advance(-1.0, 10).unwrap_err().to_string();
+    assert!(err.contains("t ="), "{err}");
+}

@@ -1,0 +1,247 @@
+//! `granulargas._core.Edmd`: a thin wrapper of `granulargas_core::edmd::Edmd`. The Python
+//! layer (`granulargas.edmd`) validates and documents; this only converts.
+
+use crate::{model_dict, parse_model, to_py};
+use granulargas_core::edmd::{self, Config};
+use numpy::ndarray::Array2;
+use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2};
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+use pyo3::types::{PyBytes, PyDict};
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+/// An EDMD run (see `granulargas.edmd.Simulation` for the documented interface).
+#[pyclass(module = "granulargas._core")]
+pub struct Edmd {
+    inner: edmd::Edmd,
+}
+
+fn rows(name: &str, a: Option<PyReadonlyArray2<'_, f64>>) -> PyResult<Option<Vec<[f64; 3]>>> {
+    let Some(a) = a else { return Ok(None) };
+    let a = a.as_array();
+    if a.ncols() != 3 {
+        return Err(PyValueError::new_err(format!(
+            "{name} must have shape (n, 3), got {:?}",
+            a.shape()
+        )));
+    }
+    Ok(Some(
+        a.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect(),
+    ))
+}
+
+fn to_array<'py>(py: Python<'py>, v: &[[f64; 3]]) -> Bound<'py, PyArray2<f64>> {
+    Array2::from_shape_fn((v.len(), 3), |(i, k)| v[i][k]).into_pyarray(py)
+}
+
+#[pymethods]
+impl Edmd {
+    /// New run: an equilibrated hard-sphere fluid (or the given `positions` and `velocities`,
+    /// shape (n, 3); velocities normalised to zero momentum and T0 when `normalise`).
+    #[new]
+    #[pyo3(signature = (n, packing_fraction, kind, param, method, end, seed, tc, cell,
+                        equilibration, positions = None, velocities = None, normalise = true))]
+    #[allow(clippy::too_many_arguments)]
+    fn new(
+        py: Python<'_>,
+        n: usize,
+        packing_fraction: f64,
+        kind: &str,
+        param: f64,
+        method: &str,
+        end: &str,
+        seed: u64,
+        tc: f64,
+        cell: f64,
+        equilibration: f64,
+        positions: Option<PyReadonlyArray2<'_, f64>>,
+        velocities: Option<PyReadonlyArray2<'_, f64>>,
+        normalise: bool,
+    ) -> PyResult<Edmd> {
+        let cfg = Config {
+            n,
+            packing_fraction,
+            model: parse_model(kind, param, method, end)?,
+            seed,
+            tc,
+            cell,
+            equilibration,
+        };
+        let pos = rows("positions", positions)?;
+        let vel = rows("velocities", velocities)?;
+        let inner = py
+            .detach(|| match (&pos, &vel) {
+                (Some(p), Some(v)) => edmd::Edmd::from_state(cfg, p, v, normalise),
+                _ => edmd::Edmd::new(cfg),
+            })
+            .map_err(to_py)?;
+        Ok(Edmd { inner })
+    }
+
+    /// Advance towards time `t`, returning after at most `max_seconds` of wall time; returns
+    /// whether `t` was reached. Interruptible (Ctrl-C) every ~0.2 s.
+    fn advance(&mut self, py: Python<'_>, t: f64, max_seconds: f64) -> PyResult<bool> {
+        if max_seconds.is_nan() {
+            return Err(PyValueError::new_err(
+                "max_seconds must be a number >= 0, got nan",
+            ));
+        }
+        let start = Instant::now();
+        let budget = Duration::from_secs_f64(max_seconds.clamp(0.0, 1e9));
+        loop {
+            let slice = Instant::now();
+            let inner = &mut self.inner;
+            let reached = py
+                .detach(|| -> granulargas_core::Result<bool> {
+                    loop {
+                        // ~20 000 events between looks at the clock (a few ms)
+                        if inner.advance(t, 20_000)? {
+                            return Ok(true);
+                        }
+                        if slice.elapsed() > Duration::from_millis(200) || start.elapsed() > budget
+                        {
+                            return Ok(false);
+                        }
+                    }
+                })
+                .map_err(to_py)?;
+            py.check_signals()?;
+            if reached {
+                return Ok(true);
+            }
+            if start.elapsed() > budget {
+                return Ok(false);
+            }
+        }
+    }
+
+    /// The observables now, as a dict (see `granulargas.edmd.Simulation.observe`).
+    fn observe<'py>(
+        &mut self,
+        py: Python<'py>,
+        bins: usize,
+        c_max: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let inner = &self.inner;
+        let o = py.detach(|| inner.observe(bins, c_max)).map_err(to_py)?;
+        let d = PyDict::new(py);
+        d.set_item("t", o.t)?;
+        d.set_item("u", o.u)?;
+        d.set_item("c_moments", o.c_moments.to_vec())?;
+        d.set_item("msd", o.msd)?;
+        d.set_item("momentum", o.momentum.to_vec())?;
+        d.set_item("histogram", o.histogram.into_pyarray(py))?;
+        d.set_item("overflow", o.overflow)?;
+        d.set_item("collisions", o.collisions)?;
+        d.set_item("tc_elastic", o.tc_elastic)?;
+        d.set_item("events", o.events)?;
+        d.set_item("crossings", o.crossings)?;
+        d.set_item("stale", o.stale)?;
+        d.set_item("epsilon_sum", o.epsilon_sum)?;
+        d.set_item("energy_lost", o.energy_lost)?;
+        d.set_item("energy", o.energy)?;
+        d.set_item("virial", o.virial)?;
+        d.set_item("energy_time", o.energy_time)?;
+        d.set_item("sqrt_u_time", o.sqrt_u_time)?;
+        d.set_item("density_variance", o.density_variance)?;
+        d.set_item("s_k_min", o.s_k_min)?;
+        Ok(d)
+    }
+
+    /// Write a checkpoint atomically, with `extra` bytes stored verbatim.
+    fn save(&self, py: Python<'_>, path: PathBuf, extra: &[u8]) -> PyResult<()> {
+        let extra = extra.to_vec();
+        let inner = &self.inner;
+        py.detach(|| inner.save(&path, &extra)).map_err(to_py)
+    }
+
+    /// Load a checkpoint: (Edmd, extra bytes).
+    #[staticmethod]
+    fn load<'py>(py: Python<'py>, path: PathBuf) -> PyResult<(Edmd, Bound<'py, PyBytes>)> {
+        let (inner, extra) = py.detach(|| edmd::Edmd::load(&path)).map_err(to_py)?;
+        Ok((Edmd { inner }, PyBytes::new(py, &extra)))
+    }
+
+    /// Positions at the current time, σ, in [0, L), shape (n, 3).
+    fn positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        to_array(py, &self.inner.positions())
+    }
+
+    /// Periodic images crossed since t = 0, shape (n, 3), int32.
+    fn images<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<i32>> {
+        let im = self.inner.images();
+        Array2::from_shape_fn((im.len(), 3), |(i, k)| im[i][k]).into_pyarray(py)
+    }
+
+    /// Velocities in (T0/m)^{1/2}, shape (n, 3).
+    fn velocities<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        to_array(py, &self.inner.velocities())
+    }
+
+    /// The smallest centre distance of any pair now, σ.
+    fn min_distance(&self) -> f64 {
+        self.inner.min_distance()
+    }
+
+    /// The parameters: dict with n, packing_fraction, seed, tc, cell, equilibration, model,
+    /// and the derived box_length, cells_per_axis, g2 and omega0.
+    fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let c = self.inner.config();
+        let d = PyDict::new(py);
+        d.set_item("n", c.n)?;
+        d.set_item("packing_fraction", c.packing_fraction)?;
+        d.set_item("seed", c.seed)?;
+        d.set_item("tc", c.tc)?;
+        d.set_item("cell", c.cell)?;
+        d.set_item("equilibration", c.equilibration)?;
+        d.set_item("model", model_dict(py, &c.model)?)?;
+        d.set_item("box_length", self.inner.box_length())?;
+        d.set_item("cells_per_axis", self.inner.cells_per_axis())?;
+        d.set_item("g2", c.g2())?;
+        d.set_item("omega0", c.omega0())?;
+        Ok(d)
+    }
+
+    /// Time, τ_c(0).
+    #[getter]
+    fn t(&self) -> f64 {
+        self.inner.time()
+    }
+    /// Collisions since t = 0.
+    #[getter]
+    fn collisions(&self) -> u64 {
+        self.inner.collisions()
+    }
+    /// Events processed since t = 0.
+    #[getter]
+    fn events(&self) -> u64 {
+        self.inner.events()
+    }
+    /// u = T/T0.
+    #[getter]
+    fn u(&self) -> f64 {
+        self.inner.u()
+    }
+    /// Heap bytes per particle.
+    #[getter]
+    fn bytes_per_particle(&self) -> f64 {
+        self.inner.bytes_per_particle()
+    }
+    /// Identity of the state: a CRC-32 of positions, velocities and time (bit-identity tests).
+    fn state_digest(&self) -> u32 {
+        let mut h = crc32fast::Hasher::new();
+        for p in self
+            .inner
+            .positions()
+            .iter()
+            .chain(self.inner.velocities().iter())
+        {
+            for x in p {
+                h.update(&x.to_le_bytes());
+            }
+        }
+        h.update(&self.inner.time().to_le_bytes());
+        h.finalize()
+    }
+}

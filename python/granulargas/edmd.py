@@ -1,0 +1,666 @@
+"""Event-driven molecular dynamics of viscoelastic hard spheres (the Rust engine
+``granulargas-core::edmd``; its module documentation describes the algorithm).
+
+DSMC and the kinetic theory assume molecular chaos; EDMD simulates the actual dynamics of N
+spheres of diameter σ in a periodic cubic box at packing fraction φ, with its velocity
+correlations and, eventually, its clusters.
+
+Units, as in :mod:`granulargas.dsmc` and :mod:`granulargas.kinetics`: m = 1, velocities in
+(T0/m)^{1/2}, time ``t`` in τ_c(0), the Enskog mean collision time of the initial state with
+the Carnahan–Starling g2(σ) (τ_c(0)^{-1} = 4 √π g2(σ) σ² n T0^{1/2}), so that the three lie on
+the same axes. ``msd`` is in D0 τ_c(0) (the unit of :func:`granulargas.diffusion.msd` and of
+DSMC); ``msd_sigma2`` in σ². Positions are in σ.
+
+* :class:`Simulation`: one run; ``advance``, ``observe``/``record``, observers, checkpoints,
+  GSD snapshots.
+* :func:`simulate`: runs on a time grid, ensembles, checkpoint/resume, an ``xarray.Dataset``.
+
+Observables at each time (interval quantities refer to the interval since the previous
+time, NaN at the first): u, a2, a3, ``collisions_per_particle`` 𝒩, ``mean_epsilon``, ``msd``;
+``vacf`` ⟨v(t)·v(t_0)⟩/⟨v(t_0)²⟩ with t_0 the first time; ``collision_frequency`` per particle
+in units of the Enskog value √u/τ_c(0), averaged exactly over the interval (1 for a
+Maxwellian gas whose pair correlation at contact is Carnahan–Starling's);
+``compressibility`` Z = PV/(N⟨T⟩) from the collisional virial; ``pressure`` n⟨T⟩Z in T0/σ³;
+the clustering indicators ``density_variance`` (variance/mean of counts on a coarse grid of
+≈ 4σ cells; ≈ S(0) in a homogeneous gas) and ``s_k_min`` (S(k) at k = 2π/L);
+``tc_elastic_fraction``; the histogram of c = v/v0.
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import math
+import os
+import time as _time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from . import _checks, _core, io, sonine
+from .dsmc import (
+    DEFAULT_BINS,
+    DEFAULT_C_MAX,
+    _ensemble_dataset,
+    _member_seed,
+    _model_args,
+    _model_attrs,
+    _model_from_dict,
+    _progress,
+    expected_collisions,
+    g2_carnahan_starling,
+    length_unit,
+)
+
+#: Checkpoint payload tag of :func:`simulate`.
+SIMULATE_FORMAT = "granulargas.edmd.simulate/1"
+_RECORD_FORMAT = "granulargas.edmd.Simulation/1"
+#: Defaults of the algorithmic parameters (results do not depend on them: the cell size only
+#: changes the speed; the equilibration only the initial configuration's history).
+DEFAULT_CELL = 1.0
+DEFAULT_EQUILIBRATION = 20.0
+
+_UNITS = {
+    "u": "T/T0",
+    "a2": "1",
+    "a3": "1",
+    "collisions_per_particle": "1",
+    "mean_epsilon": "1",
+    "msd": "D0 tau_c(0), D0 = T0 tau_E(0) = 1.5 T0 tau_c(0)/m",
+    "msd_sigma2": "sigma^2",
+    "vacf": "1",
+    "collision_frequency": "Enskog value sqrt(u)/tau_c(0), Carnahan-Starling g2",
+    "compressibility": "1 (Z = PV/(N<T>))",
+    "pressure": "T0/sigma^3",
+    "density_variance": "1",
+    "s_k_min": "1",
+    "tc_elastic_fraction": "1",
+}
+
+
+def carnahan_starling_z(packing_fraction):
+    """Carnahan–Starling compressibility factor Z = (1 + φ + φ² − φ³)/(1 − φ)³, φ in [0, 0.5)."""
+    phi = _checks.scalar("packing_fraction", packing_fraction, low=0.0, high=0.5, high_open=True)
+    return (1.0 + phi + phi**2 - phi**3) / (1.0 - phi) ** 3
+
+
+@dataclass
+class Observation:
+    """The observables of one instant (see the module docstring for units)."""
+
+    t: float
+    u: float
+    a2: float
+    a3: float
+    collisions_per_particle: float
+    mean_epsilon: float
+    msd: float
+    msd_sigma2: float
+    vacf: float
+    collision_frequency: float
+    compressibility: float
+    pressure: float
+    density_variance: float
+    s_k_min: float
+    tc_elastic_fraction: float
+    momentum: tuple
+    energy: float
+    energy_lost: float
+    events: int
+    histogram: np.ndarray
+    histogram_overflow: int = 0
+
+    def to_json(self) -> dict:
+        d = dict(self.__dict__)
+        d["histogram"] = [int(x) for x in self.histogram]
+        d["momentum"] = [float(x) for x in self.momentum]
+        return d
+
+    @classmethod
+    def from_json(cls, d) -> Observation:
+        d = dict(d)
+        d["histogram"] = np.asarray(d["histogram"], dtype=np.int64)
+        d["momentum"] = tuple(d["momentum"])
+        return cls(**d)
+
+
+def _rows(name, a, n):
+    if a is None:
+        return None
+    a = np.ascontiguousarray(_checks.array(name, a, min_value=None), dtype=np.float64)
+    if a.shape != (n, 3):
+        raise ValueError(f"{name} must have shape ({n}, 3), got {a.shape}")
+    return a
+
+
+class Simulation:
+    """One EDMD run.
+
+    Parameters
+    ----------
+    n_particles : int >= 2
+        At least 162 φ/π, so that the box edge is 3 σ or more.
+    packing_fraction : float in (0, 0.5)
+        φ = N π σ³/(6 L³).
+    restitution : granulargas.restitution.Constant or Viscoelastic
+    seed : int in [0, 2^64)
+        Determines the initial state and so the whole run.
+    tc : float >= 0, τ_c(0)
+        The TC model (Luding & McNamara): a collision within ``tc`` of either partner's
+        previous collision is elastic; 0 switches it off. Prevents inelastic collapse for
+        constant ε; viscoelastic spheres need none (ε → 1 as the impact velocity → 0).
+    cell : float >= 1, σ
+        Target cell edge (speed only).
+    equilibration : float >= 0
+        Elastic collisions per particle that melt the initial lattice.
+    positions, velocities : arrays (n_particles, 3) or None
+        An initial state instead (σ and (T0/m)^{1/2}); velocities are shifted to zero
+        momentum and scaled to T0 unless ``normalise=False``. See :meth:`from_gsd`.
+    bins, c_max : histogram of c on [0, c_max) in ``bins`` bins.
+
+    ``observers`` (callables ``f(simulation, observation)``) are called at every
+    :meth:`record`.
+    """
+
+    def __init__(
+        self,
+        n_particles,
+        packing_fraction,
+        restitution,
+        seed=0,
+        *,
+        tc=0.0,
+        cell=DEFAULT_CELL,
+        equilibration=DEFAULT_EQUILIBRATION,
+        positions=None,
+        velocities=None,
+        normalise=True,
+        bins=DEFAULT_BINS,
+        c_max=DEFAULT_C_MAX,
+        _engine=None,
+    ):
+        self.bins = _checks.integer("bins", bins, low=1, high=1 << 20)
+        self.c_max = _checks.scalar("c_max", c_max, low=0.0, low_open=True)
+        self.observers: list = []
+        self.records: list[Observation] = []
+        self._last = None  # raw sums at the previous record
+        self._v_ref = None  # velocities at the first record, for the VACF
+        if _engine is not None:
+            self._engine = _engine
+            self._cache_config()
+            return
+        n = _checks.integer("n_particles", n_particles, low=2, high=2**31 - 1)
+        phi = _checks.scalar(
+            "packing_fraction", packing_fraction, low=0.0, high=0.5, low_open=True,
+            high_open=True,
+        )  # fmt: skip
+        min_n = math.ceil(162.0 * phi / math.pi)
+        if n < min_n:
+            raise ValueError(
+                f"n_particles = {n} is out of range; allowed: >= 162 φ/π = {min_n} at "
+                f"packing_fraction = {phi} (a box edge of at least 3 σ)"
+            )
+        seed = _checks.integer("seed", seed, low=0, high=2**64 - 1)
+        tc = _checks.scalar("tc", tc, low=0.0)
+        cell = _checks.scalar("cell", cell, low=1.0, high=1e6)
+        equilibration = _checks.scalar("equilibration", equilibration, low=0.0, high=1e6)
+        kind, param, method, end = _model_args(restitution)
+        pos = _rows("positions", positions, n)
+        vel = _rows("velocities", velocities, n)
+        if (pos is None) != (vel is None):
+            raise ValueError("positions and velocities must be given together")
+        self._engine = _core.Edmd(
+            n, phi, kind, param, method, end, seed, tc, cell, equilibration,
+            positions=pos, velocities=vel, normalise=bool(normalise),
+        )  # fmt: skip
+        self._cache_config()
+
+    def _cache_config(self):
+        cfg = self._engine.config()
+        self._cfg = cfg
+        self.restitution = _model_from_dict(cfg["model"])
+        self.n_particles, self.seed = cfg["n"], cfg["seed"]
+        self.packing_fraction = cfg["packing_fraction"]
+
+    @classmethod
+    def from_gsd(cls, path, restitution, *, frame=-1, normalise=True, **options):
+        """A simulation starting from frame ``frame`` of a GSD file (HOOMD schema: a cubic
+        box, positions in [−L/2, L/2), velocities; diameters, if stored, must all be 1). The
+        packing fraction follows from the box."""
+        import gsd.hoomd
+
+        with gsd.hoomd.open(os.fspath(path), "r") as f:
+            snap = f[frame]
+        box = np.asarray(snap.configuration.box, dtype=float)
+        if not (box[0] == box[1] == box[2] and np.all(box[3:] == 0)):
+            raise ValueError(f"{path}: the box must be cubic and not tilted, got {box}")
+        n = int(snap.particles.N)
+        d = snap.particles.diameter
+        if d is not None and len(d) and not np.allclose(d, 1.0, rtol=0, atol=1e-6):
+            raise ValueError(f"{path}: every diameter must be 1 (σ), got {np.unique(d)[:5]}")
+        if snap.particles.velocity is None:
+            raise ValueError(f"{path}: frame {frame} has no velocities")
+        pos = np.asarray(snap.particles.position, dtype=float) + 0.5 * box[0]
+        vel = np.asarray(snap.particles.velocity, dtype=float)
+        phi = n * math.pi / (6.0 * box[0] ** 3)
+        return cls(
+            n, phi, restitution, positions=pos, velocities=vel, normalise=normalise, **options
+        )
+
+    # -- state --------------------------------------------------------------------------
+    @property
+    def t(self) -> float:
+        """Time, τ_c(0)."""
+        return self._engine.t
+
+    @property
+    def u(self) -> float:
+        """u = T/T0 now."""
+        return self._engine.u
+
+    @property
+    def collisions(self) -> int:
+        """Collisions so far."""
+        return self._engine.collisions
+
+    @property
+    def collisions_per_particle(self) -> float:
+        """𝒩 = 2 C/N."""
+        return 2.0 * self._engine.collisions / self.n_particles
+
+    @property
+    def bytes_per_particle(self) -> float:
+        return self._engine.bytes_per_particle
+
+    @property
+    def box_length(self) -> float:
+        """Box edge L, σ."""
+        return self._cfg["box_length"]
+
+    def parameters(self) -> dict:
+        """The run's parameters (for attributes and checkpoints)."""
+        c = self._cfg
+        return {
+            "n_particles": c["n"],
+            "packing_fraction": c["packing_fraction"],
+            "seed": c["seed"],
+            "tc": c["tc"],
+            "cell": c["cell"],
+            "equilibration": c["equilibration"],
+            "model": c["model"],
+            "bins": self.bins,
+            "c_max": self.c_max,
+        }
+
+    def positions(self) -> np.ndarray:
+        """Positions now, σ, in the box [0, L)³: float64 array (n_particles, 3)."""
+        return self._engine.positions()
+
+    def images(self) -> np.ndarray:
+        """Periodic images crossed since t = 0: int32 array (n_particles, 3)."""
+        return self._engine.images()
+
+    def unwrapped_positions(self) -> np.ndarray:
+        """Positions + images · L, σ: float64 array (n_particles, 3)."""
+        return self.positions() + self.images() * self.box_length
+
+    def velocities(self) -> np.ndarray:
+        """Velocities, (T0/m)^{1/2}: float64 array (n_particles, 3)."""
+        return self._engine.velocities()
+
+    def min_distance(self) -> float:
+        """The smallest centre distance of any pair now, σ (>= 1 up to rounding)."""
+        return self._engine.min_distance()
+
+    def digest(self) -> int:
+        """A CRC-32 of positions, velocities and time (equal states, equal digests)."""
+        return self._engine.state_digest()
+
+    # -- dynamics -----------------------------------------------------------------------
+    def advance(self, t, *, max_seconds=math.inf) -> bool:
+        """Advance to time ``t`` (τ_c(0), >= the current time); return early (False) after
+        ``max_seconds`` of wall time. Ctrl-C interrupts between events, leaving a consistent
+        state."""
+        t = _checks.scalar("t", t, low=self.t)
+        m = 1e9 if math.isinf(max_seconds) else _checks.scalar("max_seconds", max_seconds)
+        return self._engine.advance(t, m)
+
+    def observe(self) -> Observation:
+        """The observables now (nothing is recorded)."""
+        return self._observe()[0]
+
+    def _observe(self):
+        o = self._engine.observe(self.bins, self.c_max)
+        c = o["c_moments"]
+        a = sonine.coefficients_from_moments(np.array(c[:3]))
+        n = self.n_particles
+        phi = self.packing_fraction
+        omega0 = self._cfg["omega0"]
+        v = self._engine.velocities()
+        v_ref = self._v_ref if self._v_ref is not None else v
+        vacf = float(np.einsum("ij,ij->", v, v_ref) / np.einsum("ij,ij->", v_ref, v_ref))
+        nan = math.nan
+        freq = z = p = me = tcf = nan
+        last = self._last
+        if last is not None and o["t"] > last["t"]:
+            dt = o["t"] - last["t"]
+            dc = o["collisions"] - last["collisions"]
+            # the Enskog frequency is √u/τ_c(0): its integral over the interval is Δ∫√u dt
+            freq = 2.0 * dc / (n * (o["sqrt_u_time"] - last["sqrt_u_time"]))
+            de_t = o["energy_time"] - last["energy_time"]
+            if de_t > 0:
+                z = 1.0 + (o["virial"] - last["virial"]) / (2.0 * de_t)
+                # n ⟨T⟩ Z with ⟨T⟩ = (2/3) ∫E dt / (N Δt), Δt in natural units
+                t_mean = (2.0 / 3.0) * de_t / (n * dt / omega0)
+                p = 6.0 * phi / math.pi * t_mean * z
+            if dc > 0:
+                me = (o["epsilon_sum"] - last["epsilon_sum"]) / dc
+                tcf = (o["tc_elastic"] - last["tc_elastic"]) / dc
+        # D0 τ_c(0) = 1.5 (T0/m) τ_c(0)² = 1.5 σ²/ω0²
+        msd = o["msd"] * omega0**2 / 1.5
+        return (
+            Observation(
+                t=o["t"],
+                u=o["u"],
+                a2=float(a[1]),
+                a3=float(a[2]),
+                collisions_per_particle=2.0 * o["collisions"] / n,
+                mean_epsilon=me,
+                msd=msd,
+                msd_sigma2=o["msd"],
+                vacf=vacf,
+                collision_frequency=freq,
+                compressibility=z,
+                pressure=p,
+                density_variance=o["density_variance"],
+                s_k_min=o["s_k_min"],
+                tc_elastic_fraction=tcf,
+                momentum=tuple(o["momentum"]),
+                energy=o["energy"],
+                energy_lost=o["energy_lost"],
+                events=int(o["events"]),
+                histogram=np.asarray(o["histogram"], dtype=np.int64),
+                histogram_overflow=int(o["overflow"]),
+            ),
+            o,
+            v,
+        )
+
+    def record(self) -> Observation:
+        """Observe, keep the observation in :attr:`records`, call the observers."""
+        obs, o, v = self._observe()
+        keys = (
+            "t", "u", "collisions", "energy_time", "sqrt_u_time", "virial", "epsilon_sum",
+            "tc_elastic",
+        )  # fmt: skip
+        self._last = {k: o[k] for k in keys}
+        if self._v_ref is None:
+            self._v_ref = v
+        self.records.append(obs)
+        for f in self.observers:
+            f(self, obs)
+        return obs
+
+    # -- snapshots ----------------------------------------------------------------------
+    def write_snapshot(self, path, *, mode="a") -> None:
+        """Append the configuration now as a frame of the GSD file ``path`` (HOOMD schema,
+        readable by OVITO and freud: box, positions in [−L/2, L/2), velocities, images,
+        diameters; the time in τ_c(0) is logged as ``log/granulargas/t``). ``mode='w'``
+        starts a new file."""
+        import gsd.hoomd
+
+        mode = _checks.choice("mode", mode, ("a", "w"))
+        if mode == "a" and not os.path.exists(path):
+            mode = "w"
+        L = self.box_length
+        frame = gsd.hoomd.Frame()
+        frame.configuration.step = int(self._engine.events)
+        frame.configuration.box = [L, L, L, 0.0, 0.0, 0.0]
+        frame.particles.N = self.n_particles
+        frame.particles.types = ["A"]
+        frame.particles.position = (self.positions() - 0.5 * L).astype(np.float32)
+        frame.particles.velocity = self.velocities().astype(np.float32)
+        frame.particles.image = self.images()
+        frame.particles.diameter = np.ones(self.n_particles, dtype=np.float32)
+        frame.log["granulargas/t"] = np.array([self.t])
+        with gsd.hoomd.open(os.fspath(path), mode) as f:
+            f.append(frame)
+
+    # -- checkpoints --------------------------------------------------------------------
+    def _extra(self, payload=None) -> bytes:
+        v_ref = None
+        if self._v_ref is not None:
+            v_ref = base64.b64encode(np.ascontiguousarray(self._v_ref).tobytes()).decode()
+        d = {
+            "format": _RECORD_FORMAT,
+            "bins": self.bins,
+            "c_max": self.c_max,
+            "last": self._last,
+            "v_ref": v_ref,
+            "records": [r.to_json() for r in self.records],
+            "payload": payload,
+        }
+        return json.dumps(d, allow_nan=True).encode()
+
+    def save_checkpoint(self, path, payload=None) -> None:
+        """Write the whole state (engine and records) to ``path`` atomically; ``payload`` is
+        any JSON-serialisable value stored with it. Format: ``docs/checkpoints.md``."""
+        self._engine.save(os.fspath(path), self._extra(payload))
+
+    @classmethod
+    def load_checkpoint(cls, path, *, with_payload=False):
+        """A simulation from a checkpoint written by :meth:`save_checkpoint`; a foreign,
+        truncated or corrupted file raises ``ValueError`` and nothing is loaded."""
+        engine, extra = _core.Edmd.load(os.fspath(path))
+        try:
+            d = json.loads(bytes(extra).decode())
+            if d.get("format") != _RECORD_FORMAT:
+                raise ValueError("unknown record format")
+            sim = cls(None, None, None, _engine=engine, bins=d["bins"], c_max=d["c_max"])
+            sim._last = d["last"]
+            if d["v_ref"] is not None:
+                raw = base64.b64decode(d["v_ref"])
+                sim._v_ref = np.frombuffer(raw, dtype=np.float64).reshape(-1, 3).copy()
+                if sim._v_ref.shape != (sim.n_particles, 3):
+                    raise ValueError("reference velocities of the wrong shape")
+            sim.records = [Observation.from_json(r) for r in d["records"]]
+        except (ValueError, KeyError, TypeError, UnicodeDecodeError) as exc:
+            raise ValueError(f"checkpoint refused: {path}: its records are unreadable") from exc
+        return (sim, d["payload"]) if with_payload else sim
+
+    # -- output -------------------------------------------------------------------------
+    def to_dataset(self):
+        """The records as an ``xarray.Dataset`` on coordinate ``t``."""
+        return _records_dataset([self.records], self.parameters(), self.bins, self.c_max)
+
+
+def _records_dataset(members, params, bins, c_max, extra_attrs=None):
+    ds = _ensemble_dataset(members, _UNITS, params["n_particles"], bins, c_max)
+    phi = params["packing_fraction"]
+    attrs = {
+        "engine": "granulargas EDMD",
+        "n_particles": params["n_particles"],
+        "packing_fraction": phi,
+        "seed": params["seed"],
+        "ensemble": len(members),
+        "tc": params["tc"],
+        "cell": params["cell"],
+        "equilibration": params["equilibration"],
+        "g2": g2_carnahan_starling(phi),
+        "z_carnahan_starling": carnahan_starling_z(phi),
+        "length_unit_sigma": length_unit(phi),
+        **_model_attrs(params["model"]),
+        **io.provenance(),
+    }
+    attrs.update(extra_attrs or {})
+    ds.attrs.update(attrs)
+    return ds
+
+
+def _show(bar, sim, total, c0, w0):
+    bar.n = min(sim.collisions_per_particle, total)
+    rate = (sim.collisions - c0) / max(_time.perf_counter() - w0, 1e-9)
+    bar.set_postfix_str(f"t={sim.t:.3g}, {rate:.3g} coll/s")
+
+
+def simulate(
+    n_particles,
+    packing_fraction,
+    restitution,
+    times,
+    seed=0,
+    ensemble=1,
+    *,
+    checkpoint=None,
+    resume=False,
+    checkpoint_every=60.0,
+    snapshots=None,
+    progress=None,
+    observers=(),
+    **options,
+):
+    """Run EDMD on the time grid ``times`` and return an ``xarray.Dataset``.
+
+    Parameters
+    ----------
+    n_particles : int
+    packing_fraction : float in (0, 0.5)
+    restitution : granulargas.restitution.Constant or Viscoelastic
+    times : 1-D array, τ_c(0)
+        Observation times, >= 0 and strictly increasing (see
+        :func:`granulargas.dsmc.log_times`).
+    seed : int
+        Member m of the ensemble uses a seed derived from (seed, m); member 0 uses ``seed``.
+    ensemble : int >= 1
+        Independent runs; variables are ensemble means with ``<name>_stderr`` and
+        ``<name>_member``; histograms are summed.
+    checkpoint : path or None
+        Write the state there every ``checkpoint_every`` seconds, after each member, and on
+        Ctrl-C. With ``resume=True`` an existing checkpoint of the same run is continued; the
+        result is bit-identical to an uninterrupted run.
+    snapshots : path or None
+        A GSD file receiving a frame at every time of ``times`` (member 0 only).
+    progress : bool or None
+        A progress bar in collisions per particle (None: only on a terminal).
+    observers : callables ``f(simulation, observation)`` called at each time.
+    **options : passed to :class:`Simulation` (tc, cell, equilibration, bins, c_max).
+
+    Returns
+    -------
+    xarray.Dataset with ``u``, ``a2``, ``a3``, ``msd``, ``collisions_per_particle``,
+    ``pressure``, ``compressibility``, ``collision_frequency``, ``vacf``, the clustering
+    indicators, ... on ``t``, ``histogram`` and ``f_tilde`` on (``t``, ``c``); attributes hold
+    the parameters, seeds, version, git revision and wall time.
+    """
+    times = _checks.array("times", times, min_value=0.0, ndim=1)
+    if times.size == 0:
+        raise ValueError("times must hold at least one time")
+    if np.any(np.diff(times) <= 0):
+        raise ValueError("times must be strictly increasing")
+    ensemble = _checks.integer("ensemble", ensemble, low=1, high=10**6)
+    seed = _checks.integer("seed", seed, low=0, high=2**64 - 1)
+    checkpoint_every = _checks.scalar("checkpoint_every", checkpoint_every, low=0.0)
+    for k in ("positions", "velocities"):
+        if k in options:
+            raise ValueError(f"simulate builds its initial states; use Simulation for {k}")
+    _model_args(restitution)
+
+    def new(member):
+        return Simulation(
+            n_particles, packing_fraction, restitution, _member_seed(seed, member), **options
+        )
+
+    run_key = {
+        "format": SIMULATE_FORMAT,
+        "n_particles": int(n_particles),
+        "packing_fraction": float(packing_fraction),
+        "restitution": list(_model_args(restitution)),
+        "times": [float(x) for x in times],
+        "seed": seed,
+        "ensemble": ensemble,
+        "options": {k: options[k] for k in sorted(options)},
+        "version": io.version(),
+    }
+    done: list[list[Observation]] = []
+    sim = None
+    wall = 0.0
+    path = None if checkpoint is None else Path(checkpoint)
+    if path is not None and resume and path.exists():
+        sim, payload = Simulation.load_checkpoint(path, with_payload=True)
+        if not isinstance(payload, dict) or payload.get("run") != run_key:
+            raise ValueError(
+                f"checkpoint {path} belongs to a different run (parameters, times or seed "
+                "differ); remove it or pass resume=False"
+            )
+        done = [[Observation.from_json(r) for r in m] for m in payload["done"]]
+        wall = float(payload["wall_seconds"])
+        if len(done) == ensemble:
+            sim = None
+
+    def save(current):
+        if path is None:
+            return
+        payload = {
+            "run": run_key,
+            "done": [[r.to_json() for r in m] for m in done],
+            "wall_seconds": wall + (_time.perf_counter() - t_start),
+        }
+        current.save_checkpoint(path, payload)
+
+    t_start = _time.perf_counter()
+    for member in range(len(done), ensemble):
+        if sim is None:
+            sim = new(member)
+        sim.observers.extend(observers)
+        if snapshots is not None and member == 0:
+
+            def snap(s, _obs):
+                s.write_snapshot(snapshots, mode="w" if len(s.records) == 1 else "a")
+
+            sim.observers.append(snap)
+        total = expected_collisions(restitution, times[-1])
+        bar = _progress(
+            progress, total, f"EDMD {member + 1}/{ensemble}", sim.collisions_per_particle
+        )
+        last_save = _time.perf_counter()
+        c0, w0 = sim.collisions, _time.perf_counter()
+        _show(bar, sim, total, c0, w0)
+        try:
+            for tk in times[len(sim.records) :]:
+                while not sim.advance(tk, max_seconds=0.5):
+                    _show(bar, sim, total, c0, w0)
+                    if _time.perf_counter() - last_save > checkpoint_every:
+                        save(sim)
+                        last_save = _time.perf_counter()
+                sim.record()
+                _show(bar, sim, total, c0, w0)
+        except KeyboardInterrupt:
+            save(sim)
+            raise
+        finally:
+            bar.close()
+        done.append(sim.records)
+        sim = None
+        if path is not None and member + 1 < ensemble:
+            nxt = new(member + 1)
+            save(nxt)
+            sim = nxt
+    kind, param, method, end = _model_args(restitution)
+    params = {
+        "n_particles": int(n_particles),
+        "packing_fraction": float(packing_fraction),
+        "seed": seed,
+        "tc": float(options.get("tc", 0.0)),
+        "cell": float(options.get("cell", DEFAULT_CELL)),
+        "equilibration": float(options.get("equilibration", DEFAULT_EQUILIBRATION)),
+        "model": {"kind": kind, "param": param}
+        | ({"method": method, "end": end} if kind == "viscoelastic" else {}),
+        "bins": options.get("bins", DEFAULT_BINS),
+        "c_max": options.get("c_max", DEFAULT_C_MAX),
+    }
+    attrs = {
+        "member_seeds": json.dumps([_member_seed(seed, m) for m in range(ensemble)]),
+        "wall_seconds": wall + (_time.perf_counter() - t_start),
+    }
+    return _records_dataset(done, params, params["bins"], params["c_max"], attrs)
