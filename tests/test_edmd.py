@@ -166,7 +166,7 @@ def test_bad_checkpoints_are_refused(tmp_path):
 def test_killed_process_resumes_bit_identical(tmp_path):
     """SIGKILL at an arbitrary moment, then --resume: the same file as an uninterrupted run."""
     out, ref = tmp_path / "run.nc", tmp_path / "ref.nc"
-    args = ["edmd", "--delta", "0.1", "--n", "40000", "--phi", "0.1", "--t-max", "100",
+    args = ["edmd", "--delta", "0.1", "--n", "50000", "--phi", "0.1", "--t-max", "300",
             "--n-times", "6"]  # fmt: skip
     cmd = [sys.executable, "-m", "granulargas", *args]
     subprocess.run([*cmd, "--out", str(ref)], check=True, capture_output=True)
@@ -179,12 +179,14 @@ def test_killed_process_resumes_bit_identical(tmp_path):
     deadline = time.time() + 60
     while not ckpt.exists() and proc.poll() is None and time.time() < deadline:
         time.sleep(0.05)
-    time.sleep(0.5)
+    time.sleep(0.2)
     if proc.poll() is not None:
         pytest.skip("the run finished before it could be killed (machine too fast)")
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
-    assert not out.exists() and ckpt.exists()
+    if out.exists():
+        pytest.skip("the run finished just before the kill (machine too fast)")
+    assert ckpt.exists()
     done = subprocess.run([*cmd, "--out", str(out), "--resume"], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert same_data(xr.load_dataset(ref), xr.load_dataset(out))

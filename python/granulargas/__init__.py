@@ -5,12 +5,13 @@ Coefficient", Lecture Notes in Physics 564 (2000). Modules: :mod:`~granulargas.r
 (ε(β) and restitution models), :mod:`~granulargas.contact` (materials and contacts in SI),
 :mod:`~granulargas.sonine`, :mod:`~granulargas.moments` (the collision integral),
 :mod:`~granulargas.constants`, :mod:`~granulargas.kinetics` (u(t), a2(t)),
-:mod:`~granulargas.diffusion` (self-diffusion), :mod:`~granulargas.io` (provenance),
+:mod:`~granulargas.diffusion` (self-diffusion), :mod:`~granulargas.dsmc` and
+:mod:`~granulargas.edmd` (the simulation engines), :mod:`~granulargas.io` (provenance),
 :mod:`~granulargas.report` (the reproduction),
 :mod:`~granulargas.cli` (the ``granulargas`` command).
 """
 
-from . import constants, contact, diffusion, dsmc, io, kinetics, moments, restitution, sonine
+from . import constants, contact, diffusion, dsmc, edmd, io, kinetics, moments, restitution, sonine
 from .contact import Contact, Material
 from .io import version as _version
 from .restitution import Constant, Viscoelastic
@@ -27,6 +28,7 @@ __all__ = [
     "contact",
     "diffusion",
     "dsmc",
+    "edmd",
     "io",
     "kinetics",
     "moments",

@@ -276,3 +276,64 @@ fn from_state_validates_and_bad_input_is_refused() {
     let err = e2.advance(-1.0, 10).unwrap_err().to_string();
     assert!(err.contains("t ="), "{err}");
 }
+
+/// Centre distance of a pair, minimum image.
+fn distance(a: [f64; 3], b: [f64; 3], l: f64) -> f64 {
+    let mut d2 = 0.0;
+    for k in 0..3 {
+        let mut d = b[k] - a[k];
+        d -= l * (d / l).round();
+        d2 += d * d;
+    }
+    d2.sqrt()
+}
+
+#[test]
+fn simultaneous_and_grazing_events_keep_the_spheres_apart() {
+    let model = Model::constant(1.0).unwrap();
+    // A → B ← C on a line: both collisions at exactly the same time (t = 2 σ/v); then a
+    // pair passing at an impact parameter of σ (1 − 1e-15) and one at σ (1 + 1e-15).
+    let positions = vec![
+        [1.0, 5.0, 5.0],
+        [4.0, 5.0, 5.0],
+        [7.0, 5.0, 5.0],
+        [1.0, 9.0, 2.0],
+        [7.0, 10.0 - 1e-15, 2.0],
+        [1.0, 9.0, 8.0],
+        [7.0, 10.0 + 1e-15, 8.0],
+    ];
+    let velocities = vec![
+        [1.0, 0.0, 0.0],
+        [0.0, 0.0, 0.0],
+        [-1.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [-1.0, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [-1.0, 0.0, 0.0],
+    ];
+    // a box of edge ≈ 14 σ
+    let phi = 7.0 * std::f64::consts::PI / (6.0 * 14.0f64.powi(3));
+    let cfg = Config::new(7, phi, model, 0);
+    let mut e = Edmd::from_state(cfg, &positions, &velocities, false).unwrap();
+    let l = e.box_length();
+    let energy = |v: &[[f64; 3]]| v.iter().map(|x| dot(*x, *x)).sum::<f64>();
+    let e0 = energy(&e.velocities());
+    // advance in small steps through the events, checking every pair each time
+    for k in 1..=400 {
+        assert!(e.advance(k as f64 * 0.01 * cfg.omega0(), u64::MAX).unwrap());
+        let r = e.positions();
+        for i in 0..7 {
+            for j in i + 1..7 {
+                assert!(
+                    distance(r[i], r[j], l) >= 1.0 - 1e-12,
+                    "{i} {j} at step {k}"
+                );
+            }
+        }
+    }
+    let v = e.velocities();
+    assert!((energy(&v) - e0).abs() < 1e-12);
+    // the middle sphere was hit from both sides at once: the outer ones come back
+    assert!(v[0][0] < 0.0 && v[2][0] > 0.0, "{v:?}");
+    assert!(e.collisions() >= 3);
+}

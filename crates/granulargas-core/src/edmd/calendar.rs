@@ -94,6 +94,16 @@ impl Calendar {
             + self.heap.capacity() * 16
     }
 
+    /// The heap's entry after the earliest: a guess at the event after the next.
+    #[inline]
+    pub(crate) fn second(&self) -> Option<usize> {
+        match (self.heap.get(1), self.heap.get(2)) {
+            (Some(&a), Some(&b)) => Some(if less(a, b) { a.1 } else { b.1 } as usize),
+            (Some(&a), None) => Some(a.1 as usize),
+            _ => None,
+        }
+    }
+
     #[inline]
     fn key(&self, t: f64) -> u64 {
         // t >= 0; saturating: +inf (never) maps to u64::MAX
@@ -168,7 +178,24 @@ impl Calendar {
     }
 
     /// The earliest entry (time, particle), or None when nothing is ever scheduled.
+    /// `soon(i)` is called for each particle whose entry moves into the heap: its event is
+    /// among the next few (the engine prefetches its data).
+    #[inline]
+    pub(crate) fn peek_with(&mut self, soon: impl Fn(usize)) -> Option<(f64, u32)> {
+        if let Some(&e) = self.heap.first() {
+            return Some(e);
+        }
+        self.refill(soon)
+    }
+
+    /// The earliest entry (time, particle), or None when nothing is ever scheduled.
+    #[cfg(test)]
     pub(crate) fn peek(&mut self) -> Option<(f64, u32)> {
+        self.peek_with(|_| {})
+    }
+
+    #[inline(never)]
+    fn refill(&mut self, soon: impl Fn(usize)) -> Option<(f64, u32)> {
         loop {
             if let Some(&e) = self.heap.first() {
                 return Some(e);
@@ -198,6 +225,7 @@ impl Calendar {
             while i != NIL {
                 let n = self.next[i as usize];
                 self.in_buckets -= 1;
+                soon(i as usize);
                 self.heap_push(i as usize);
                 i = n;
             }

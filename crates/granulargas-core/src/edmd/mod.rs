@@ -209,6 +209,83 @@ struct Hot {
     next: u32,
 }
 
+/// A predicted collision: internal time (+inf: none), partner (NIL: none) and the
+/// partner's collision counter at prediction.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Cand {
+    t: f64,
+    partner: u32,
+    pcount: u32,
+}
+
+const NO_CAND: Cand = Cand {
+    t: f64::INFINITY,
+    partner: NIL,
+    pcount: 0,
+};
+
+/// `Warm::cell` bit: the candidates hold every finite collision of the last search.
+const COMPLETE: u32 = 1 << 31;
+
+/// The per-particle data of the event bookkeeping.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(16))]
+struct Warm {
+    /// The two earliest collisions found, sorted by (time, partner). Keeping two, with the
+    /// COMPLETE flag, spares most searches after an invalidation: the earliest event of a
+    /// particle with the partners that have not collided since is the earliest surviving
+    /// candidate (collisions with partners that have are found by their own searches).
+    cand: [Cand; 2],
+    /// Cell coordinates x | y << 10 | z << 20, and the COMPLETE flag.
+    cell: u32,
+    /// Periodic images crossed since t = 0.
+    image: [i32; 3],
+}
+
+impl Default for Warm {
+    fn default() -> Warm {
+        Warm {
+            cand: [NO_CAND; 2],
+            cell: 0,
+            image: [0; 3],
+        }
+    }
+}
+
+/// The two earliest of a stream of (time, partner), and whether a finite one was dropped.
+#[derive(Clone, Copy, Debug)]
+struct Top2 {
+    c: [(f64, u32); 2],
+    dropped: bool,
+}
+
+impl Top2 {
+    const EMPTY: Top2 = Top2 {
+        c: [(f64::INFINITY, NIL); 2],
+        dropped: false,
+    };
+
+    #[inline]
+    fn offer(&mut self, e: (f64, u32)) {
+        if e.0 == f64::INFINITY {
+            return;
+        }
+        if better(e, self.c[1]) {
+            if self.c[1].0 < f64::INFINITY {
+                self.dropped = true;
+            }
+            if better(e, self.c[0]) {
+                self.c[1] = self.c[0];
+                self.c[0] = e;
+            } else {
+                self.c[1] = e;
+            }
+        } else {
+            self.dropped = true;
+        }
+    }
+}
+
 /// Sums over particles at one instant, and counters, for the observables.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Observation {
@@ -266,8 +343,8 @@ pub struct Edmd {
     nc: usize,
     cs: f64,
     hot: Vec<Hot>,
-    /// Cell coordinates, packed x | y << 10 | z << 20.
-    cell_of: Vec<u32>,
+    /// Per-particle event data, one struct (one cache line holds two).
+    warm: Vec<Warm>,
     cell_head: Vec<u32>,
     /// One bit per cell: occupied. Scans skip empty cells without touching their heads
     /// (at φ = 0.1 four cells in five are empty; the bitmask stays in cache).
@@ -276,12 +353,6 @@ pub struct Edmd {
     id: Vec<u32>,
     /// Events since the last synchronisation.
     since_sync: u64,
-    /// The earliest collision found for each particle: time, partner, partner's counter.
-    coll_t: Vec<f64>,
-    partner: Vec<u32>,
-    pcount: Vec<u32>,
-    /// Periodic images crossed since t = 0.
-    image: Vec<[i32; 3]>,
     /// Unwrapped positions at t = 0, σ.
     r0: Vec<[f64; 3]>,
     /// Internal time of each particle's last collision (the TC model only; else empty).
@@ -327,7 +398,7 @@ fn unpack(c: u32) -> [usize; 3] {
     [
         (c & 1023) as usize,
         ((c >> 10) & 1023) as usize,
-        (c >> 20) as usize,
+        ((c >> 20) & 1023) as usize,
     ]
 }
 
@@ -367,15 +438,11 @@ impl Edmd {
             nc,
             cs: l / nc as f64,
             hot: vec![Hot::default(); n],
-            cell_of: vec![0; n],
+            warm: vec![Warm::default(); n],
             cell_head: vec![NIL; nc * nc * nc],
             occupied: vec![0; (nc * nc * nc).div_ceil(64)],
             id: (0..n as u32).collect(),
             since_sync: 0,
-            coll_t: vec![f64::INFINITY; n],
-            partner: vec![NIL; n],
-            pcount: vec![0; n],
-            image: vec![[0; 3]; n],
             r0: vec![[0.0; 3]; n],
             last: if cfg.tc > 0.0 {
                 vec![f64::NEG_INFINITY; n]
@@ -635,7 +702,7 @@ impl Edmd {
         }
         for i in 0..self.cfg.n {
             self.r0[i] = self.hot[i].r;
-            self.image[i] = [0; 3];
+            self.warm[i].image = [0; 3];
         }
         self.vs = 1.0;
         self.clock = 0.0;
@@ -670,7 +737,7 @@ impl Edmd {
         for i in 0..self.cfg.n {
             let r = self.hot[i].r;
             let c = r.map(|x| ((x * inv).floor().max(0.0) as usize).min(nc - 1));
-            self.cell_of[i] = pack(c);
+            self.warm[i].cell = (self.warm[i].cell & COMPLETE) | pack(c);
         }
         self.rebuild_cell_lists();
     }
@@ -679,7 +746,7 @@ impl Edmd {
         self.cell_head.iter_mut().for_each(|h| *h = NIL);
         self.occupied.iter_mut().for_each(|w| *w = 0);
         for i in (0..self.cfg.n).rev() {
-            let c = self.cell_index(unpack(self.cell_of[i]));
+            let c = self.cell_index(unpack(self.warm[i].cell));
             self.hot[i].next = self.cell_head[c];
             self.cell_head[c] = i as u32;
             self.occupied[c >> 6] |= 1 << (c & 63);
@@ -693,15 +760,15 @@ impl Edmd {
         let n = self.cfg.n;
         let ncell = self.cell_head.len();
         let mut start = vec![0u32; ncell + 1];
-        for &c in &self.cell_of {
-            start[self.cell_index(unpack(c)) + 1] += 1;
+        for w in &self.warm {
+            start[self.cell_index(unpack(w.cell)) + 1] += 1;
         }
         for k in 0..ncell {
             start[k + 1] += start[k];
         }
         let mut slot = vec![0u32; n];
         for i in 0..n {
-            let c = self.cell_index(unpack(self.cell_of[i]));
+            let c = self.cell_index(unpack(self.warm[i].cell));
             slot[i] = start[c];
             start[c] += 1;
         }
@@ -716,8 +783,7 @@ impl Edmd {
             *v = out;
         }
         permute(&mut self.hot, &slot);
-        permute(&mut self.cell_of, &slot);
-        permute(&mut self.image, &slot);
+        permute(&mut self.warm, &slot);
         permute(&mut self.r0, &slot);
         permute(&mut self.last, &slot);
         permute(&mut self.id, &slot);
@@ -768,81 +834,84 @@ impl Edmd {
     #[inline]
     fn predict(&self, ri: [f64; 3], vi: [f64; 3], j: usize, shift: [f64; 3], now: f64) -> f64 {
         let (dr, dv) = self.relative(ri, vi, j, shift, now);
+        // Computed whole and selected at the end: whether a pair approaches is a coin toss
+        // for the branch predictor. Approaching (b < 0) with D = b² − v² s > 0: the first
+        // root s/(√D − b); overlapping by rounding (s <= 0): now.
         let b = dot(dr, dv);
-        if b >= 0.0 {
-            return f64::INFINITY;
-        }
         let s = dot(dr, dr) - 1.0;
-        if s <= 0.0 {
-            // overlapping by rounding and approaching: collide now
-            return now;
-        }
         let v2 = dot(dv, dv);
         let disc = b * b - v2 * s;
-        if disc <= 0.0 {
-            return f64::INFINITY;
+        let t = now + (s / (disc.max(0.0).sqrt() - b)).max(0.0);
+        if b < 0.0 && disc > 0.0 {
+            t
+        } else {
+            f64::INFINITY
         }
-        now + s / (disc.sqrt() - b)
     }
 
     /// Earliest collision of i with the particles of the cells at offsets `dx × dy × dz`
     /// from its cell, better than `best`.
     #[inline]
-    fn scan(
-        &self,
-        i: usize,
-        now: f64,
-        ranges: [(i32, i32); 3],
-        mut best: (f64, u32),
-    ) -> (f64, u32) {
+    fn scan(&self, i: usize, now: f64, ranges: [(i32, i32); 3], mut best: Top2) -> Top2 {
         let ri = self.position_at(i, now);
         let vi = self.hot[i].v;
-        let c = unpack(self.cell_of[i]);
+        let c = unpack(self.warm[i].cell);
         let nc = self.nc as i32;
         let l = self.l;
-        let wrap = |x: i32| -> (usize, f64) {
-            if x < 0 {
-                ((x + nc) as usize, -l)
-            } else if x >= nc {
-                ((x - nc) as usize, l)
-            } else {
-                (x as usize, 0.0)
+        // The cells (and periodic shifts) of each axis's offsets in range.
+        let axis = |k: usize| -> ([(usize, f64); 3], usize) {
+            let mut out = [(0usize, 0.0); 3];
+            let mut n = 0;
+            for d in ranges[k].0..=ranges[k].1 {
+                let x = c[k] as i32 + d;
+                out[n] = if x < 0 {
+                    ((x + nc) as usize, -l)
+                } else if x >= nc {
+                    ((x - nc) as usize, l)
+                } else {
+                    (x as usize, 0.0)
+                };
+                n += 1;
             }
+            (out, n)
         };
-        // Two passes: first the cells' heads (independent loads) with a prefetch of their
-        // first particle, then the lists. The misses of the 27 cells overlap instead of
-        // following one another (measured: the scan was bound by them).
-        let mut heads = [(NIL, [0.0; 3]); 27];
-        let mut m = 0;
-        for dz in ranges[2].0..=ranges[2].1 {
-            let (z, sz) = wrap(c[2] as i32 + dz);
-            for dy in ranges[1].0..=ranges[1].1 {
-                let (y, sy) = wrap(c[1] as i32 + dy);
-                for dx in ranges[0].0..=ranges[0].1 {
-                    let (x, sx) = wrap(c[0] as i32 + dx);
-                    let ci = self.cell_index([x, y, z]);
-                    if self.occupied[ci >> 6] & (1 << (ci & 63)) == 0 {
-                        continue;
-                    }
-                    let h = self.cell_head[ci];
-                    if h != NIL {
-                        prefetch(&self.hot[h as usize]);
-                        heads[m] = (h, [sx, sy, sz]);
-                        m += 1;
-                    }
+        let (ax, nx) = axis(0);
+        let (ay, ny) = axis(1);
+        let (az, nz) = axis(2);
+        // Pass 1: the occupied cells, compacted without a branch per cell (the occupancy
+        // is random: a branch on it was mispredicted about once in four).
+        let mut occ = [(0u32, 0u8); 27];
+        let mut m = 0usize;
+        for (iz, &(z, _)) in az[..nz].iter().enumerate() {
+            for (iy, &(y, _)) in ay[..ny].iter().enumerate() {
+                let row = (z * self.nc + y) * self.nc;
+                for (ix, &(x, _)) in ax[..nx].iter().enumerate() {
+                    let ci = row + x;
+                    let bit = (self.occupied[ci >> 6] >> (ci & 63)) & 1;
+                    occ[m] = (ci as u32, (ix | (iy << 2) | (iz << 4)) as u8);
+                    m += bit as usize;
                 }
             }
         }
-        for &(h, shift) in &heads[..m] {
+        // Pass 2: their heads (independent loads), prefetching the first particles, so that
+        // the misses overlap instead of following one another.
+        let mut heads = [(NIL, 0u8); 27];
+        for k in 0..m {
+            let h = self.cell_head[occ[k].0 as usize];
+            if let Some(p) = self.hot.get(h as usize) {
+                prefetch(p);
+            }
+            heads[k] = (h, occ[k].1);
+        }
+        // Pass 3: the lists. i itself needs no test: its relative position and velocity are
+        // exactly zero, so it is never approaching.
+        for &(h, code) in &heads[..m] {
+            let code = code as usize;
+            let shift = [ax[code & 3].1, ay[(code >> 2) & 3].1, az[(code >> 4) & 3].1];
             let mut j = h;
             while j != NIL {
                 let ju = j as usize;
-                if ju != i {
-                    let t = self.predict(ri, vi, ju, shift, now);
-                    if better((t, j), best) {
-                        best = (t, j);
-                    }
-                }
+                best.offer((self.predict(ri, vi, ju, shift, now), j));
                 j = self.hot[ju].next;
             }
         }
@@ -853,19 +922,19 @@ impl Edmd {
     #[inline]
     fn crossing(&self, i: usize) -> (f64, usize, i32) {
         let h = &self.hot[i];
-        let c = unpack(self.cell_of[i]);
+        let c = unpack(self.warm[i].cell);
         let mut best = (f64::INFINITY, 0usize, 0i32);
         for k in 0..3 {
             let v = h.v[k];
-            let (dt, dir) = if v > 0.0 {
-                (((c[k] + 1) as f64 * self.cs - h.r[k]) / v, 1)
-            } else if v < 0.0 {
-                ((c[k] as f64 * self.cs - h.r[k]) / v, -1)
+            let up = v > 0.0;
+            let face = (c[k] + up as usize) as f64 * self.cs;
+            let dt = if v != 0.0 {
+                (face - h.r[k]) / v
             } else {
-                continue;
+                f64::INFINITY
             };
             if dt < best.0 {
-                best = (dt, k, dir);
+                best = (dt, k, if up { 1 } else { -1 });
             }
         }
         if best.2 == 0 {
@@ -874,24 +943,62 @@ impl Edmd {
         (h.t + best.0.max(0.0), best.1, best.2)
     }
 
-    /// Record `best` as i's collision and schedule i's next event.
+    /// Record the candidates `top` of i (`complete`: no finite one was ever dropped) and
+    /// return i's next event time.
     #[inline]
-    fn schedule(&mut self, i: usize, best: (f64, u32)) {
-        self.coll_t[i] = best.0;
-        self.partner[i] = best.1;
-        self.pcount[i] = if best.1 == NIL {
-            0
-        } else {
-            self.hot[best.1 as usize].count
-        };
+    fn record(&mut self, i: usize, top: Top2, complete: bool) -> f64 {
+        for k in 0..2 {
+            let (t, j) = top.c[k];
+            self.warm[i].cand[k] = Cand {
+                t,
+                partner: j,
+                pcount: if j == NIL {
+                    0
+                } else {
+                    self.hot[j as usize].count
+                },
+            };
+        }
+        let w = &mut self.warm[i];
+        w.cell = (w.cell & !COMPLETE) | if complete { COMPLETE } else { 0 };
         let cross = self.crossing(i).0;
-        let t = best.0.min(cross).max(self.clock);
+        top.c[0].0.min(cross).max(self.clock)
+    }
+
+    #[inline]
+    fn schedule(&mut self, i: usize, top: Top2, complete: bool) {
+        let t = self.record(i, top, complete);
         self.queue.set(i, t);
     }
 
     fn reschedule_full(&mut self, i: usize) {
-        let best = self.scan(i, self.clock, [(-1, 1); 3], (f64::INFINITY, NIL));
-        self.schedule(i, best);
+        let top = self.scan(i, self.clock, [(-1, 1); 3], Top2::EMPTY);
+        self.schedule(i, top, !top.dropped);
+    }
+
+    /// i's candidates whose partners have not collided since, and the COMPLETE flag; None
+    /// when none survives and others may exist (a full search is needed).
+    #[inline]
+    fn surviving(&self, i: usize) -> Option<(Top2, bool)> {
+        let w = &self.warm[i];
+        let complete = w.cell & COMPLETE != 0;
+        let mut top = Top2::EMPTY;
+        let mut lost = false;
+        for c in w.cand {
+            if c.partner == NIL {
+                continue;
+            }
+            if self.hot[c.partner as usize].count == c.pcount {
+                top.offer((c.t, c.partner));
+            } else {
+                lost = true;
+            }
+        }
+        if lost && !complete && top.c[0].1 == NIL {
+            None
+        } else {
+            Some((top, complete))
+        }
     }
 
     /// Predict every event afresh at the clock and rebuild the calendar, with a bucket width
@@ -902,15 +1009,8 @@ impl Edmd {
         let mut times = vec![0.0; n];
         let (mut lead, mut finite) = (0.0, 0usize);
         for i in 0..n {
-            let best = self.scan(i, now, [(-1, 1); 3], (f64::INFINITY, NIL));
-            self.coll_t[i] = best.0;
-            self.partner[i] = best.1;
-            self.pcount[i] = if best.1 == NIL {
-                0
-            } else {
-                self.hot[best.1 as usize].count
-            };
-            let t = best.0.min(self.crossing(i).0).max(now);
+            let top = self.scan(i, now, [(-1, 1); 3], Top2::EMPTY);
+            let t = self.record(i, top, !top.dropped);
             times[i] = t;
             if t.is_finite() {
                 lead += t - now;
@@ -934,22 +1034,53 @@ impl Edmd {
         }
     }
 
+    /// Hint the processor to fetch what the event of particle `k` will read: its cell's
+    /// neighbourhood (heads and occupancy) and its candidate partner.
+    #[inline]
+    fn prefetch_neighbourhood(&self, k: usize) {
+        let w = &self.warm[k];
+        let c = unpack(w.cell);
+        let nc = self.nc;
+        for dz in [nc - 1, 0, 1] {
+            let z = (c[2] + dz) % nc;
+            for dy in [nc - 1, 0, 1] {
+                let y = (c[1] + dy) % nc;
+                let ci = (z * nc + y) * nc + c[0];
+                prefetch(&self.cell_head[ci]);
+                prefetch(&self.occupied[ci >> 6]);
+            }
+        }
+        if let Some(p) = self.hot.get(w.cand[0].partner as usize) {
+            prefetch(p);
+        }
+    }
+
     /// Process the next event if it is at internal time <= `limit`; false when there is none.
     fn process(&mut self, limit: f64) -> Result<bool> {
-        let Some((t, i)) = self.queue.peek() else {
+        let (hot, warm) = (&self.hot, &self.warm);
+        let Some((t, i)) = self.queue.peek_with(|k| {
+            prefetch(&hot[k]);
+            prefetch(&warm[k]);
+        }) else {
             return Ok(false);
         };
         if t > limit {
             return Ok(false);
         }
+        if let Some(k) = self.queue.second() {
+            self.prefetch_neighbourhood(k);
+        }
         let i = i as usize;
-        let j = self.partner[i];
-        if t == self.coll_t[i] && j != NIL {
-            let j = j as usize;
-            if self.hot[j].count != self.pcount[i] {
+        let c0 = self.warm[i].cand[0];
+        if t == c0.t && c0.partner != NIL {
+            let j = c0.partner as usize;
+            if self.hot[j].count != c0.pcount {
                 self.clock = t;
                 self.stale += 1;
-                self.reschedule_full(i);
+                match self.surviving(i) {
+                    Some((top, complete)) => self.schedule(i, top, complete),
+                    None => self.reschedule_full(i),
+                }
             } else {
                 self.collide(i, j, t)?;
             }
@@ -1025,7 +1156,7 @@ impl Edmd {
     fn cross(&mut self, i: usize, t: f64) {
         let (_, axis, dir) = self.crossing(i);
         let r = self.position_at(i, t);
-        let old = unpack(self.cell_of[i]);
+        let old = unpack(self.warm[i].cell);
         // unlink i from its cell (lists hold a particle or two: a walk is cheapest)
         let oc = self.cell_index(old);
         if self.cell_head[oc] == i as u32 {
@@ -1047,18 +1178,18 @@ impl Edmd {
             if c[axis] + 1 == nc {
                 c[axis] = 0;
                 r[axis] -= self.l;
-                self.image[i][axis] += 1;
+                self.warm[i].image[axis] += 1;
             } else {
                 c[axis] += 1;
             }
         } else if c[axis] == 0 {
             c[axis] = nc - 1;
             r[axis] += self.l;
-            self.image[i][axis] -= 1;
+            self.warm[i].image[axis] -= 1;
         } else {
             c[axis] -= 1;
         }
-        self.cell_of[i] = pack(c);
+        self.warm[i].cell = (self.warm[i].cell & COMPLETE) | pack(c);
         let nci = self.cell_index(c);
         let h = &mut self.hot[i];
         h.r = r;
@@ -1066,16 +1197,15 @@ impl Edmd {
         h.next = self.cell_head[nci];
         self.cell_head[nci] = i as u32;
         self.occupied[nci >> 6] |= 1 << (nci & 63);
-        let p = self.partner[i];
-        if p != NIL && self.hot[p as usize].count != self.pcount[i] {
+        let Some((top, complete)) = self.surviving(i) else {
             self.reschedule_full(i);
             return;
-        }
+        };
         // only the slab of cells that just became adjacent
         let mut ranges = [(-1, 1); 3];
         ranges[axis] = (dir, dir);
-        let best = self.scan(i, t, ranges, (self.coll_t[i], p));
-        self.schedule(i, best);
+        let top = self.scan(i, t, ranges, top);
+        self.schedule(i, top, complete && !top.dropped);
     }
 
     /// The integrals of E and u^{1/2} over time, from `et_mark` to internal time `t`, for
@@ -1219,15 +1349,10 @@ impl Edmd {
     /// Heap bytes of the state, per particle.
     pub fn bytes_per_particle(&self) -> f64 {
         let b = self.hot.capacity() * std::mem::size_of::<Hot>()
-            + (self.cell_of.capacity()
-                + self.cell_head.capacity()
-                + self.partner.capacity()
-                + self.pcount.capacity()
-                + self.id.capacity())
-                * 4
+            + self.warm.capacity() * std::mem::size_of::<Warm>()
+            + (self.cell_head.capacity() + self.id.capacity()) * 4
             + self.occupied.capacity() * 8
-            + (self.coll_t.capacity() + self.last.capacity()) * 8
-            + self.image.capacity() * 12
+            + self.last.capacity() * 8
             + self.r0.capacity() * 24
             + self.queue.bytes();
         b as f64 / self.cfg.n as f64
@@ -1240,7 +1365,7 @@ impl Edmd {
     }
     /// Periodic images crossed since t = 0 (unwrapped position = position + image · L).
     pub fn images(&self) -> Vec<[i32; 3]> {
-        self.by_id(|s| self.image[s])
+        self.by_id(|s| self.warm[s].image)
     }
     /// Velocities, (T0/m)^{1/2}.
     pub fn velocities(&self) -> Vec<[f64; 3]> {
@@ -1264,7 +1389,7 @@ impl Edmd {
         let mut best = f64::INFINITY;
         let nc = self.nc as i32;
         for i in 0..self.cfg.n {
-            let c = unpack(self.cell_of[i]);
+            let c = unpack(self.warm[i].cell);
             for dz in -1..=1 {
                 for dy in -1..=1 {
                     for dx in -1..=1 {
@@ -1339,7 +1464,7 @@ impl Edmd {
             let x = self.position_at(i, now);
             let mut d2 = 0.0;
             for k in 0..3 {
-                let d = x[k] + self.image[i][k] as f64 * l - self.r0[i][k];
+                let d = x[k] + self.warm[i].image[k] as f64 * l - self.r0[i][k];
                 d2 += d * d;
                 let (s, c) = (kk * x[k]).sin_cos();
                 sk[k][0] += c;
@@ -1444,16 +1569,33 @@ impl Edmd {
             f.push(h.t);
         }
         w.f64s(&f);
-        w.f64s(&self.coll_t);
+        let cand_t: Vec<f64> = self.warm.iter().flat_map(|w| w.cand.map(|c| c.t)).collect();
+        w.f64s(&cand_t);
         w.f64s(self.queue.times());
         w.f64s(&self.r0.concat());
         w.f64s(&self.last);
         let counts: Vec<u32> = self.hot.iter().map(|h| h.count).collect();
         w.u32s(&counts);
-        w.u32s(&self.cell_of);
-        w.u32s(&self.partner);
-        w.u32s(&self.pcount);
-        let im: Vec<u32> = self.image.iter().flatten().map(|&x| x as u32).collect();
+        let cells: Vec<u32> = self.warm.iter().map(|w| w.cell).collect();
+        w.u32s(&cells);
+        let partners: Vec<u32> = self
+            .warm
+            .iter()
+            .flat_map(|w| w.cand.map(|c| c.partner))
+            .collect();
+        w.u32s(&partners);
+        let pcounts: Vec<u32> = self
+            .warm
+            .iter()
+            .flat_map(|w| w.cand.map(|c| c.pcount))
+            .collect();
+        w.u32s(&pcounts);
+        let im: Vec<u32> = self
+            .warm
+            .iter()
+            .flat_map(|w| w.image)
+            .map(|x| x as u32)
+            .collect();
         w.u32s(&im);
         w.u32s(&self.id);
         w.save(path, CHECKPOINT_KIND)
@@ -1486,14 +1628,14 @@ impl Edmd {
         let u: Vec<u64> = (0..9).map(|_| r.u64()).collect::<Result<_>>()?;
         let extra = r.bytes()?;
         let f = r.f64s(7 * n)?;
-        let coll_t = r.f64s(n)?;
+        let coll_t = r.f64s(2 * n)?;
         let times = r.f64s(n)?;
         let r0 = r.f64s(3 * n)?;
         let last = r.f64s(if cfg.tc > 0.0 { n } else { 0 })?;
         let counts = r.u32s(n)?;
         let cell_of = r.u32s(n)?;
-        let partner = r.u32s(n)?;
-        let pcount = r.u32s(n)?;
+        let partner = r.u32s(2 * n)?;
+        let pcount = r.u32s(2 * n)?;
         let im = r.u32s(3 * n)?;
         let id = r.u32s(n)?;
         r.finish()?;
@@ -1518,7 +1660,7 @@ impl Edmd {
         }
         if cell_of
             .iter()
-            .any(|&c| unpack(c).iter().any(|&x| x >= nc) || c >> 30 != 0)
+            .any(|&c| unpack(c).iter().any(|&x| x >= nc) || (c & !COMPLETE) >> 30 != 0)
             || partner.iter().any(|&p| p != NIL && p as usize >= n)
         {
             return Err(bad("a cell or partner index out of range"));
@@ -1536,12 +1678,17 @@ impl Edmd {
             h.t = f[7 * i + 6];
             h.count = counts[i];
             e.r0[i] = [r0[3 * i], r0[3 * i + 1], r0[3 * i + 2]];
-            e.image[i] = [im[3 * i] as i32, im[3 * i + 1] as i32, im[3 * i + 2] as i32];
+            let cand = |k: usize| Cand {
+                t: coll_t[2 * i + k],
+                partner: partner[2 * i + k],
+                pcount: pcount[2 * i + k],
+            };
+            e.warm[i] = Warm {
+                cand: [cand(0), cand(1)],
+                cell: cell_of[i],
+                image: [im[3 * i] as i32, im[3 * i + 1] as i32, im[3 * i + 2] as i32],
+            };
         }
-        e.cell_of = cell_of;
-        e.coll_t = coll_t;
-        e.partner = partner;
-        e.pcount = pcount;
         e.last = last;
         e.clock = s[0];
         e.vs = s[1];
