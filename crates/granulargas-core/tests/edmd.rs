@@ -337,3 +337,19 @@ fn simultaneous_and_grazing_events_keep_the_spheres_apart() {
     assert!(v[0][0] < 0.0 && v[2][0] > 0.0, "{v:?}");
     assert!(e.collisions() >= 3);
 }
+
+#[test]
+fn dense_gas_has_no_overlap_at_any_check() {
+    // A lost collision lets two spheres pass through each other. An early version that
+    // trusted a collision candidate added after another had been dropped overlapped here at
+    // t = 21 (seed 3) and t = 80 (seed 2).
+    for seed in 1..=4 {
+        let cfg = Config::new(2000, 0.3, Model::constant(1.0).unwrap(), seed);
+        let mut e = Edmd::new(cfg).unwrap();
+        for k in 1..=100 {
+            assert!(e.advance(k as f64, u64::MAX).unwrap());
+            let d = e.min_distance();
+            assert!(d >= 1.0 - CONTACT_TOLERANCE, "seed {seed}: {d} at t = {k}");
+        }
+    }
+}

@@ -224,19 +224,19 @@ const NO_CAND: Cand = Cand {
     pcount: 0,
 };
 
-/// `Warm::cell` bit: the candidates hold every finite collision of the last search.
-const COMPLETE: u32 = 1 << 31;
-
 /// The per-particle data of the event bookkeeping.
 #[derive(Clone, Copy, Debug)]
-#[repr(C, align(16))]
+#[repr(C)]
 struct Warm {
-    /// The two earliest collisions found, sorted by (time, partner). Keeping two, with the
-    /// COMPLETE flag, spares most searches after an invalidation: the earliest event of a
-    /// particle with the partners that have not collided since is the earliest surviving
-    /// candidate (collisions with partners that have are found by their own searches).
-    cand: [Cand; 2],
-    /// Cell coordinates x | y << 10 | z << 20, and the COMPLETE flag.
+    /// The earliest collision found.
+    cand: Cand,
+    /// A lower bound of the times of all other collisions found (+inf: there was none). When
+    /// `cand` is invalidated and `next_t` is infinite, the particle has no collision with a
+    /// partner that has not collided since (those with partners that have are found by the
+    /// partners' own searches), so no new search is needed; this spares most searches after
+    /// an invalidation.
+    next_t: f64,
+    /// Cell coordinates x | y << 10 | z << 20.
     cell: u32,
     /// Periodic images crossed since t = 0.
     image: [i32; 3],
@@ -245,24 +245,25 @@ struct Warm {
 impl Default for Warm {
     fn default() -> Warm {
         Warm {
-            cand: [NO_CAND; 2],
+            cand: NO_CAND,
+            next_t: f64::INFINITY,
             cell: 0,
             image: [0; 3],
         }
     }
 }
 
-/// The two earliest of a stream of (time, partner), and whether a finite one was dropped.
+/// The earliest of a stream of (time, partner), and a lower bound of the others' times.
 #[derive(Clone, Copy, Debug)]
-struct Top2 {
-    c: [(f64, u32); 2],
-    dropped: bool,
+struct Best {
+    first: (f64, u32),
+    next_t: f64,
 }
 
-impl Top2 {
-    const EMPTY: Top2 = Top2 {
-        c: [(f64::INFINITY, NIL); 2],
-        dropped: false,
+impl Best {
+    const NONE: Best = Best {
+        first: (f64::INFINITY, NIL),
+        next_t: f64::INFINITY,
     };
 
     #[inline]
@@ -270,18 +271,11 @@ impl Top2 {
         if e.0 == f64::INFINITY {
             return;
         }
-        if better(e, self.c[1]) {
-            if self.c[1].0 < f64::INFINITY {
-                self.dropped = true;
-            }
-            if better(e, self.c[0]) {
-                self.c[1] = self.c[0];
-                self.c[0] = e;
-            } else {
-                self.c[1] = e;
-            }
+        if better(e, self.first) {
+            self.next_t = self.next_t.min(self.first.0);
+            self.first = e;
         } else {
-            self.dropped = true;
+            self.next_t = self.next_t.min(e.0);
         }
     }
 }
@@ -737,7 +731,7 @@ impl Edmd {
         for i in 0..self.cfg.n {
             let r = self.hot[i].r;
             let c = r.map(|x| ((x * inv).floor().max(0.0) as usize).min(nc - 1));
-            self.warm[i].cell = (self.warm[i].cell & COMPLETE) | pack(c);
+            self.warm[i].cell = pack(c);
         }
         self.rebuild_cell_lists();
     }
@@ -852,7 +846,7 @@ impl Edmd {
     /// Earliest collision of i with the particles of the cells at offsets `dx × dy × dz`
     /// from its cell, better than `best`.
     #[inline]
-    fn scan(&self, i: usize, now: f64, ranges: [(i32, i32); 3], mut best: Top2) -> Top2 {
+    fn scan(&self, i: usize, now: f64, ranges: [(i32, i32); 3], mut best: Best) -> Best {
         let ri = self.position_at(i, now);
         let vi = self.hot[i].v;
         let c = unpack(self.warm[i].cell);
@@ -943,61 +937,59 @@ impl Edmd {
         (h.t + best.0.max(0.0), best.1, best.2)
     }
 
-    /// Record the candidates `top` of i (`complete`: no finite one was ever dropped) and
-    /// return i's next event time.
+    /// Record `best` as i's collision candidates and return i's next event time.
     #[inline]
-    fn record(&mut self, i: usize, top: Top2, complete: bool) -> f64 {
-        for k in 0..2 {
-            let (t, j) = top.c[k];
-            self.warm[i].cand[k] = Cand {
-                t,
-                partner: j,
-                pcount: if j == NIL {
-                    0
-                } else {
-                    self.hot[j as usize].count
-                },
-            };
-        }
+    fn record(&mut self, i: usize, best: Best) -> f64 {
+        let (t, j) = best.first;
+        let pcount = if j == NIL {
+            0
+        } else {
+            self.hot[j as usize].count
+        };
         let w = &mut self.warm[i];
-        w.cell = (w.cell & !COMPLETE) | if complete { COMPLETE } else { 0 };
+        w.cand = Cand {
+            t,
+            partner: j,
+            pcount,
+        };
+        w.next_t = best.next_t;
         let cross = self.crossing(i).0;
-        top.c[0].0.min(cross).max(self.clock)
+        t.min(cross).max(self.clock)
     }
 
     #[inline]
-    fn schedule(&mut self, i: usize, top: Top2, complete: bool) {
-        let t = self.record(i, top, complete);
+    fn schedule(&mut self, i: usize, best: Best) {
+        let t = self.record(i, best);
         self.queue.set(i, t);
     }
 
     fn reschedule_full(&mut self, i: usize) {
-        let top = self.scan(i, self.clock, [(-1, 1); 3], Top2::EMPTY);
-        self.schedule(i, top, !top.dropped);
+        let best = self.scan(i, self.clock, [(-1, 1); 3], Best::NONE);
+        self.schedule(i, best);
     }
 
-    /// i's candidates whose partners have not collided since, and the COMPLETE flag; None
-    /// when none survives and others may exist (a full search is needed).
+    /// What i's candidates still tell: the candidate if its partner has not collided since;
+    /// nothing known (but nothing to search) if it was invalidated with no other collision
+    /// found; None when a new search is needed.
     #[inline]
-    fn surviving(&self, i: usize) -> Option<(Top2, bool)> {
+    fn surviving(&self, i: usize) -> Option<Best> {
         let w = &self.warm[i];
-        let complete = w.cell & COMPLETE != 0;
-        let mut top = Top2::EMPTY;
-        let mut lost = false;
-        for c in w.cand {
-            if c.partner == NIL {
-                continue;
-            }
-            if self.hot[c.partner as usize].count == c.pcount {
-                top.offer((c.t, c.partner));
-            } else {
-                lost = true;
-            }
+        let c = w.cand;
+        if c.partner == NIL {
+            return Some(Best {
+                first: (f64::INFINITY, NIL),
+                next_t: w.next_t,
+            });
         }
-        if lost && !complete && top.c[0].1 == NIL {
-            None
+        if self.hot[c.partner as usize].count == c.pcount {
+            Some(Best {
+                first: (c.t, c.partner),
+                next_t: w.next_t,
+            })
+        } else if w.next_t == f64::INFINITY {
+            Some(Best::NONE)
         } else {
-            Some((top, complete))
+            None
         }
     }
 
@@ -1009,8 +1001,8 @@ impl Edmd {
         let mut times = vec![0.0; n];
         let (mut lead, mut finite) = (0.0, 0usize);
         for i in 0..n {
-            let top = self.scan(i, now, [(-1, 1); 3], Top2::EMPTY);
-            let t = self.record(i, top, !top.dropped);
+            let best = self.scan(i, now, [(-1, 1); 3], Best::NONE);
+            let t = self.record(i, best);
             times[i] = t;
             if t.is_finite() {
                 lead += t - now;
@@ -1050,7 +1042,7 @@ impl Edmd {
                 prefetch(&self.occupied[ci >> 6]);
             }
         }
-        if let Some(p) = self.hot.get(w.cand[0].partner as usize) {
+        if let Some(p) = self.hot.get(w.cand.partner as usize) {
             prefetch(p);
         }
     }
@@ -1071,14 +1063,14 @@ impl Edmd {
             self.prefetch_neighbourhood(k);
         }
         let i = i as usize;
-        let c0 = self.warm[i].cand[0];
+        let c0 = self.warm[i].cand;
         if t == c0.t && c0.partner != NIL {
             let j = c0.partner as usize;
             if self.hot[j].count != c0.pcount {
                 self.clock = t;
                 self.stale += 1;
                 match self.surviving(i) {
-                    Some((top, complete)) => self.schedule(i, top, complete),
+                    Some(best) => self.schedule(i, best),
                     None => self.reschedule_full(i),
                 }
             } else {
@@ -1189,7 +1181,7 @@ impl Edmd {
         } else {
             c[axis] -= 1;
         }
-        self.warm[i].cell = (self.warm[i].cell & COMPLETE) | pack(c);
+        self.warm[i].cell = pack(c);
         let nci = self.cell_index(c);
         let h = &mut self.hot[i];
         h.r = r;
@@ -1197,15 +1189,15 @@ impl Edmd {
         h.next = self.cell_head[nci];
         self.cell_head[nci] = i as u32;
         self.occupied[nci >> 6] |= 1 << (nci & 63);
-        let Some((top, complete)) = self.surviving(i) else {
+        let Some(best) = self.surviving(i) else {
             self.reschedule_full(i);
             return;
         };
         // only the slab of cells that just became adjacent
         let mut ranges = [(-1, 1); 3];
         ranges[axis] = (dir, dir);
-        let top = self.scan(i, t, ranges, top);
-        self.schedule(i, top, complete && !top.dropped);
+        let best = self.scan(i, t, ranges, best);
+        self.schedule(i, best);
     }
 
     /// The integrals of E and u^{1/2} over time, from `et_mark` to internal time `t`, for
@@ -1569,7 +1561,11 @@ impl Edmd {
             f.push(h.t);
         }
         w.f64s(&f);
-        let cand_t: Vec<f64> = self.warm.iter().flat_map(|w| w.cand.map(|c| c.t)).collect();
+        let cand_t: Vec<f64> = self
+            .warm
+            .iter()
+            .flat_map(|w| [w.cand.t, w.next_t])
+            .collect();
         w.f64s(&cand_t);
         w.f64s(self.queue.times());
         w.f64s(&self.r0.concat());
@@ -1578,17 +1574,9 @@ impl Edmd {
         w.u32s(&counts);
         let cells: Vec<u32> = self.warm.iter().map(|w| w.cell).collect();
         w.u32s(&cells);
-        let partners: Vec<u32> = self
-            .warm
-            .iter()
-            .flat_map(|w| w.cand.map(|c| c.partner))
-            .collect();
+        let partners: Vec<u32> = self.warm.iter().map(|w| w.cand.partner).collect();
         w.u32s(&partners);
-        let pcounts: Vec<u32> = self
-            .warm
-            .iter()
-            .flat_map(|w| w.cand.map(|c| c.pcount))
-            .collect();
+        let pcounts: Vec<u32> = self.warm.iter().map(|w| w.cand.pcount).collect();
         w.u32s(&pcounts);
         let im: Vec<u32> = self
             .warm
@@ -1634,8 +1622,8 @@ impl Edmd {
         let last = r.f64s(if cfg.tc > 0.0 { n } else { 0 })?;
         let counts = r.u32s(n)?;
         let cell_of = r.u32s(n)?;
-        let partner = r.u32s(2 * n)?;
-        let pcount = r.u32s(2 * n)?;
+        let partner = r.u32s(n)?;
+        let pcount = r.u32s(n)?;
         let im = r.u32s(3 * n)?;
         let id = r.u32s(n)?;
         r.finish()?;
@@ -1660,7 +1648,7 @@ impl Edmd {
         }
         if cell_of
             .iter()
-            .any(|&c| unpack(c).iter().any(|&x| x >= nc) || (c & !COMPLETE) >> 30 != 0)
+            .any(|&c| unpack(c).iter().any(|&x| x >= nc) || c >> 30 != 0)
             || partner.iter().any(|&p| p != NIL && p as usize >= n)
         {
             return Err(bad("a cell or partner index out of range"));
@@ -1678,13 +1666,13 @@ impl Edmd {
             h.t = f[7 * i + 6];
             h.count = counts[i];
             e.r0[i] = [r0[3 * i], r0[3 * i + 1], r0[3 * i + 2]];
-            let cand = |k: usize| Cand {
-                t: coll_t[2 * i + k],
-                partner: partner[2 * i + k],
-                pcount: pcount[2 * i + k],
-            };
             e.warm[i] = Warm {
-                cand: [cand(0), cand(1)],
+                cand: Cand {
+                    t: coll_t[2 * i],
+                    partner: partner[i],
+                    pcount: pcount[i],
+                },
+                next_t: coll_t[2 * i + 1],
                 cell: cell_of[i],
                 image: [im[3 * i] as i32, im[3 * i + 1] as i32, im[3 * i + 2] as i32],
             };
