@@ -4,15 +4,11 @@ The physics against the kinetic theory is in ``test_dsmc_validation.py``."""
 
 import json
 import math
-import os
-import signal
-import subprocess
-import sys
-import time
 
 import numpy as np
 import pytest
 import xarray as xr
+from tests_support import kill_and_resume
 
 import granulargas as gg
 from granulargas import cli, dsmc
@@ -118,30 +114,9 @@ def test_simulate_interrupted_and_resumed_is_bit_identical(tmp_path):
 
 def test_killed_process_resumes_bit_identical(tmp_path):
     """SIGKILL at an arbitrary moment (no chance to clean up), then --resume."""
-    out, ref = tmp_path / "run.nc", tmp_path / "ref.nc"
     args = ["dsmc", "--delta", "0.1", "--n", "300000", "--t-max", "1e5", "--n-times", "10"]
-    cmd = [sys.executable, "-m", "granulargas", *args]
-    subprocess.run([*cmd, "--out", str(ref)], check=True, capture_output=True)
-    proc = subprocess.Popen(
-        [*cmd, "--out", str(out), "--checkpoint-every", "0"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    ckpt = tmp_path / "run.nc.ckpt"
-    deadline = time.time() + 60
-    while not ckpt.exists() and proc.poll() is None and time.time() < deadline:
-        time.sleep(0.05)
-    time.sleep(0.3)
-    if proc.poll() is not None:
-        pytest.skip("the run finished before it could be killed (machine too fast)")
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
-    assert not out.exists() and ckpt.exists()
-    # no half-written temporary file is taken for a checkpoint
-    done = subprocess.run([*cmd, "--out", str(out), "--resume"], capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
-    assert not ckpt.exists()
-    assert same_data(xr.load_dataset(ref), xr.load_dataset(out))
+    ref, out = kill_and_resume(args, tmp_path, settle=0.3)
+    assert same_data(ref, out)
 
 
 def test_bad_checkpoints_are_refused(tmp_path):

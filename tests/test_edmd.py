@@ -6,15 +6,11 @@ The physics against the equation of state, DSMC and the kinetic theory is in
 
 import json
 import math
-import os
-import signal
-import subprocess
-import sys
-import time
 
 import numpy as np
 import pytest
 import xarray as xr
+from tests_support import kill_and_resume
 
 import granulargas as gg
 from granulargas import bench, cli, edmd
@@ -164,32 +160,11 @@ def test_bad_checkpoints_are_refused(tmp_path):
 
 
 def test_killed_process_resumes_bit_identical(tmp_path):
-    """SIGKILL at an arbitrary moment, then --resume: the same file as an uninterrupted run."""
-    out, ref = tmp_path / "run.nc", tmp_path / "ref.nc"
+    """SIGKILL at an arbitrary moment (no chance to clean up), then --resume."""
     args = ["edmd", "--delta", "0.1", "--n", "50000", "--phi", "0.1", "--t-max", "300",
             "--n-times", "6"]  # fmt: skip
-    cmd = [sys.executable, "-m", "granulargas", *args]
-    subprocess.run([*cmd, "--out", str(ref)], check=True, capture_output=True)
-    proc = subprocess.Popen(
-        [*cmd, "--out", str(out), "--checkpoint-every", "0"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-    ckpt = tmp_path / "run.nc.ckpt"
-    deadline = time.time() + 60
-    while not ckpt.exists() and proc.poll() is None and time.time() < deadline:
-        time.sleep(0.05)
-    time.sleep(0.2)
-    if proc.poll() is not None:
-        pytest.skip("the run finished before it could be killed (machine too fast)")
-    os.kill(proc.pid, signal.SIGKILL)
-    proc.wait()
-    if out.exists():
-        pytest.skip("the run finished just before the kill (machine too fast)")
-    assert ckpt.exists()
-    done = subprocess.run([*cmd, "--out", str(out), "--resume"], capture_output=True, text=True)
-    assert done.returncode == 0, done.stderr
-    assert same_data(xr.load_dataset(ref), xr.load_dataset(out))
+    ref, out = kill_and_resume(args, tmp_path, settle=0.2)
+    assert same_data(ref, out)
 
 
 def test_gsd_snapshots_round_trip(tmp_path):

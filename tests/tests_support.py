@@ -4,3 +4,44 @@ import os
 
 #: The validation tier runs at full size when GG_FULL=1.
 FULL = os.environ.get("GG_FULL") == "1"
+
+
+def kill_and_resume(args, tmp_path, settle=0.2):
+    """Run ``granulargas ARGS --out ref.nc`` uninterrupted; run it again with a checkpoint
+    every slice, SIGKILL it (no chance to clean up) once its checkpoint exists, and finish it
+    with ``--resume``. Returns the two datasets (reference, resumed); skips the test when the
+    run finished before it could be killed."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    import pytest
+    import xarray as xr
+
+    out, ref = tmp_path / "run.nc", tmp_path / "ref.nc"
+    cmd = [sys.executable, "-m", "granulargas", *args]
+    subprocess.run([*cmd, "--out", str(ref)], check=True, capture_output=True)
+    proc = subprocess.Popen(
+        [*cmd, "--out", str(out), "--checkpoint-every", "0"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    ckpt = tmp_path / "run.nc.ckpt"
+    deadline = time.time() + 60
+    while not ckpt.exists() and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.05)
+    time.sleep(settle)
+    if proc.poll() is not None:
+        pytest.skip("the run finished before it could be killed (machine too fast)")
+    os.kill(proc.pid, signal.SIGKILL)
+    proc.wait()
+    if out.exists():
+        pytest.skip("the run finished just before the kill (machine too fast)")
+    assert ckpt.exists()
+    # no half-written temporary file is taken for a checkpoint
+    done = subprocess.run([*cmd, "--out", str(out), "--resume"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert not ckpt.exists()
+    return xr.load_dataset(ref), xr.load_dataset(out)

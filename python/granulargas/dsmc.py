@@ -22,13 +22,11 @@ from __future__ import annotations
 import json
 import math
 import os
-import time as _time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from . import _checks, _core, io, sonine
+from . import _checks, _core, _runner, io, sonine
 from . import restitution as _restitution
 
 #: Checkpoint payload tag of :func:`simulate` (stored in the engine checkpoint's extra bytes).
@@ -450,28 +448,6 @@ def expected_collisions(restitution, t) -> float:
     return t
 
 
-def _show(bar, sim, total, c0, w0):
-    """Progress: 𝒩 so far (capped at the estimated total), collisions per second, time."""
-    bar.n = min(sim.collisions_per_particle, total)
-    rate = (sim.collisions - c0) / max(_time.perf_counter() - w0, 1e-9)
-    bar.set_postfix_str(f"t={sim.t:.3g}, {rate:.3g} coll/s")
-
-
-def _progress(enabled, total, desc, initial=0.0):
-    from tqdm.auto import tqdm
-
-    # disable=None: off when not a terminal; progress counts collisions per particle
-    return tqdm(
-        total=total,
-        initial=min(initial, total),
-        desc=desc,
-        unit=" coll/particle",
-        unit_scale=False,
-        bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} [{elapsed}<{remaining}{postfix}]",
-        disable=None if enabled is None else not enabled,
-    )
-
-
 def simulate(
     n_particles,
     restitution,
@@ -546,71 +522,23 @@ def simulate(
         # bit-identical resume is promised within one version of the engine
         "version": io.version(),
     }
-    done: list[list[Observation]] = []
-    sim = None
-    wall = 0.0
-    path = None if checkpoint is None else Path(checkpoint)
-    if path is not None and resume and path.exists():
-        sim, payload = Simulation.load_checkpoint(path, threads=threads, with_payload=True)
-        if not isinstance(payload, dict) or payload.get("run") != run_key:
-            raise ValueError(
-                f"checkpoint {path} belongs to a different run (parameters, times or seed "
-                "differ); remove it or pass resume=False"
-            )
-        done = [[Observation.from_json(r) for r in m] for m in payload["done"]]
-        wall = float(payload["wall_seconds"])
-        if len(done) == ensemble:
-            sim = None
-
-    def save(current):
-        if path is None:
-            return
-        payload = {
-            "run": run_key,
-            "done": [[r.to_json() for r in m] for m in done],
-            "wall_seconds": wall + (_time.perf_counter() - t_start),
-        }
-        current.save_checkpoint(path, payload)
-
-    t_start = _time.perf_counter()
-    for member in range(len(done), ensemble):
-        if sim is None:
-            sim = Simulation(
-                n_particles, restitution, _member_seed(seed, member), threads=threads, **options
-            )
-        sim.observers.extend(observers)
-        total = expected_collisions(restitution, times[-1])
-        bar = _progress(
-            progress, total, f"DSMC {member + 1}/{ensemble}", sim.collisions_per_particle
-        )
-        last_save = _time.perf_counter()
-        c0, w0 = sim.collisions, _time.perf_counter()
-
-        _show(bar, sim, total, c0, w0)
-        try:
-            for tk in times[len(sim.records) :]:
-                while not sim.advance(tk, max_seconds=0.5):
-                    _show(bar, sim, total, c0, w0)
-                    if _time.perf_counter() - last_save > checkpoint_every:
-                        save(sim)
-                        last_save = _time.perf_counter()
-                sim.record()
-                _show(bar, sim, total, c0, w0)
-        except KeyboardInterrupt:
-            save(sim)
-            raise
-        finally:
-            bar.close()
-        done.append(sim.records)
-        sim = None
-        if path is not None and member + 1 < ensemble:
-            # the next member's fresh state carries the finished members
-            nxt = Simulation(
-                n_particles, restitution, _member_seed(seed, member + 1), threads=threads,
-                **options,
-            )  # fmt: skip
-            save(nxt)
-            sim = nxt
+    done, wall_total = _runner.run_members(
+        new=lambda m: Simulation(
+            n_particles, restitution, _member_seed(seed, m), threads=threads, **options
+        ),
+        load=lambda p: Simulation.load_checkpoint(p, threads=threads, with_payload=True),
+        observation=Observation,
+        run_key=run_key,
+        times=times,
+        ensemble=ensemble,
+        checkpoint=checkpoint,
+        resume=resume,
+        checkpoint_every=checkpoint_every,
+        progress=progress,
+        observers=observers,
+        total=expected_collisions(restitution, times[-1]),
+        name="DSMC",
+    )
     params = {
         "n_particles": n_particles,
         "seed": seed,
@@ -621,7 +549,6 @@ def simulate(
         "block_size": int(options.get("block_size", DEFAULT_BLOCK_SIZE)),
         "model": _core_model_dict(restitution),
     }
-    wall_total = wall + (_time.perf_counter() - t_start)
     bins = options.get("bins", DEFAULT_BINS)
     c_max = options.get("c_max", DEFAULT_C_MAX)
     g2 = g2_carnahan_starling(phi)

@@ -32,13 +32,11 @@ import base64
 import json
 import math
 import os
-import time as _time
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 
-from . import _checks, _core, io, sonine
+from . import _checks, _core, _runner, io, sonine
 from .dsmc import (
     DEFAULT_BINS,
     DEFAULT_C_MAX,
@@ -47,7 +45,6 @@ from .dsmc import (
     _model_args,
     _model_attrs,
     _model_from_dict,
-    _progress,
     expected_collisions,
     g2_carnahan_starling,
     length_unit,
@@ -498,12 +495,6 @@ def _records_dataset(members, params, bins, c_max, extra_attrs=None):
     return ds
 
 
-def _show(bar, sim, total, c0, w0):
-    bar.n = min(sim.collisions_per_particle, total)
-    rate = (sim.collisions - c0) / max(_time.perf_counter() - w0, 1e-9)
-    bar.set_postfix_str(f"t={sim.t:.3g}, {rate:.3g} coll/s")
-
-
 def simulate(
     n_particles,
     packing_fraction,
@@ -582,70 +573,31 @@ def simulate(
         "options": {k: options[k] for k in sorted(options)},
         "version": io.version(),
     }
-    done: list[list[Observation]] = []
-    sim = None
-    wall = 0.0
-    path = None if checkpoint is None else Path(checkpoint)
-    if path is not None and resume and path.exists():
-        sim, payload = Simulation.load_checkpoint(path, with_payload=True)
-        if not isinstance(payload, dict) or payload.get("run") != run_key:
-            raise ValueError(
-                f"checkpoint {path} belongs to a different run (parameters, times or seed "
-                "differ); remove it or pass resume=False"
-            )
-        done = [[Observation.from_json(r) for r in m] for m in payload["done"]]
-        wall = float(payload["wall_seconds"])
-        if len(done) == ensemble:
-            sim = None
 
-    def save(current):
-        if path is None:
-            return
-        payload = {
-            "run": run_key,
-            "done": [[r.to_json() for r in m] for m in done],
-            "wall_seconds": wall + (_time.perf_counter() - t_start),
-        }
-        current.save_checkpoint(path, payload)
-
-    t_start = _time.perf_counter()
-    for member in range(len(done), ensemble):
-        if sim is None:
-            sim = new(member)
-        sim.observers.extend(observers)
+    def setup(sim, member):
         if snapshots is not None and member == 0:
 
             def snap(s, _obs):
                 s.write_snapshot(snapshots, mode="w" if len(s.records) == 1 else "a")
 
             sim.observers.append(snap)
-        total = expected_collisions(restitution, times[-1])
-        bar = _progress(
-            progress, total, f"EDMD {member + 1}/{ensemble}", sim.collisions_per_particle
-        )
-        last_save = _time.perf_counter()
-        c0, w0 = sim.collisions, _time.perf_counter()
-        _show(bar, sim, total, c0, w0)
-        try:
-            for tk in times[len(sim.records) :]:
-                while not sim.advance(tk, max_seconds=0.5):
-                    _show(bar, sim, total, c0, w0)
-                    if _time.perf_counter() - last_save > checkpoint_every:
-                        save(sim)
-                        last_save = _time.perf_counter()
-                sim.record()
-                _show(bar, sim, total, c0, w0)
-        except KeyboardInterrupt:
-            save(sim)
-            raise
-        finally:
-            bar.close()
-        done.append(sim.records)
-        sim = None
-        if path is not None and member + 1 < ensemble:
-            nxt = new(member + 1)
-            save(nxt)
-            sim = nxt
+
+    done, wall = _runner.run_members(
+        new=new,
+        load=lambda p: Simulation.load_checkpoint(p, with_payload=True),
+        observation=Observation,
+        run_key=run_key,
+        times=times,
+        ensemble=ensemble,
+        checkpoint=checkpoint,
+        resume=resume,
+        checkpoint_every=checkpoint_every,
+        progress=progress,
+        observers=observers,
+        total=expected_collisions(restitution, times[-1]),
+        name="EDMD",
+        setup=setup,
+    )
     kind, param, method, end = _model_args(restitution)
     params = {
         "n_particles": int(n_particles),
@@ -661,6 +613,6 @@ def simulate(
     }
     attrs = {
         "member_seeds": json.dumps([_member_seed(seed, m) for m in range(ensemble)]),
-        "wall_seconds": wall + (_time.perf_counter() - t_start),
+        "wall_seconds": wall,
     }
     return _records_dataset(done, params, params["bins"], params["c_max"], attrs)

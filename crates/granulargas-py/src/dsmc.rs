@@ -1,7 +1,7 @@
 //! `granulargas._core.Dsmc`: a thin wrapper of `granulargas_core::dsmc::Dsmc`. The Python
 //! layer (`granulargas.dsmc`) validates and documents; this only converts.
 
-use crate::{model_dict, parse_model, to_py};
+use crate::{advance_in_slices, model_dict, parse_model, to_py};
 use granulargas_core::dsmc::{self, Config};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2};
@@ -9,7 +9,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 /// A DSMC run (see `granulargas.dsmc.Simulation` for the documented interface).
 #[pyclass(module = "granulargas._core")]
@@ -98,38 +98,18 @@ impl Dsmc {
     /// Advance towards time `t`, returning after at most `max_seconds` of wall time (at a
     /// step boundary); returns whether `t` was reached. Interruptible (Ctrl-C) between steps.
     fn advance(&mut self, py: Python<'_>, t: f64, max_seconds: f64) -> PyResult<bool> {
-        if max_seconds.is_nan() {
-            return Err(PyValueError::new_err(
-                "max_seconds must be a number >= 0, got nan",
-            ));
-        }
-        let start = Instant::now();
-        let budget = Duration::from_secs_f64(max_seconds.clamp(0.0, 1e9));
-        loop {
-            // up to ~0.2 s of steps without the GIL, then a chance for signals
-            let slice = Instant::now();
-            let reached = py.detach(|| {
-                self.run(|d| -> granulargas_core::Result<bool> {
-                    loop {
-                        if d.advance(t, 1)? && d.time() >= t {
-                            return Ok(true);
-                        }
-                        if slice.elapsed() > Duration::from_millis(200) || start.elapsed() > budget
-                        {
-                            return Ok(false);
-                        }
+        advance_in_slices(py, max_seconds, |deadline| {
+            self.run(|d| -> granulargas_core::Result<bool> {
+                loop {
+                    if d.advance(t, 1)? && d.time() >= t {
+                        return Ok(true);
                     }
-                })
-            });
-            let reached = reached.map_err(to_py)?;
-            py.check_signals()?;
-            if reached {
-                return Ok(true);
-            }
-            if start.elapsed() > budget {
-                return Ok(false);
-            }
-        }
+                    if Instant::now() > deadline {
+                        return Ok(false);
+                    }
+                }
+            })
+        })
     }
 
     /// The observables now, as a dict (see `granulargas.dsmc.Simulation.observe`).

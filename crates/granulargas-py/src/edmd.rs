@@ -1,7 +1,7 @@
 //! `granulargas._core.Edmd`: a thin wrapper of `granulargas_core::edmd::Edmd`. The Python
 //! layer (`granulargas.edmd`) validates and documents; this only converts.
 
-use crate::{model_dict, parse_model, to_py};
+use crate::{advance_in_slices, model_dict, parse_model, to_py};
 use granulargas_core::edmd::{self, Config};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2};
@@ -9,7 +9,7 @@ use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 use std::path::PathBuf;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 /// An EDMD run (see `granulargas.edmd.Simulation` for the documented interface).
 #[pyclass(module = "granulargas._core")]
@@ -82,38 +82,16 @@ impl Edmd {
     /// Advance towards time `t`, returning after at most `max_seconds` of wall time; returns
     /// whether `t` was reached. Interruptible (Ctrl-C) every ~0.2 s.
     fn advance(&mut self, py: Python<'_>, t: f64, max_seconds: f64) -> PyResult<bool> {
-        if max_seconds.is_nan() {
-            return Err(PyValueError::new_err(
-                "max_seconds must be a number >= 0, got nan",
-            ));
-        }
-        let start = Instant::now();
-        let budget = Duration::from_secs_f64(max_seconds.clamp(0.0, 1e9));
-        loop {
-            let slice = Instant::now();
-            let inner = &mut self.inner;
-            let reached = py
-                .detach(|| -> granulargas_core::Result<bool> {
-                    loop {
-                        // ~20 000 events between looks at the clock (a few ms)
-                        if inner.advance(t, 20_000)? {
-                            return Ok(true);
-                        }
-                        if slice.elapsed() > Duration::from_millis(200) || start.elapsed() > budget
-                        {
-                            return Ok(false);
-                        }
-                    }
-                })
-                .map_err(to_py)?;
-            py.check_signals()?;
-            if reached {
+        let inner = &mut self.inner;
+        advance_in_slices(py, max_seconds, |deadline| loop {
+            // ~20 000 events between looks at the clock (a few ms)
+            if inner.advance(t, 20_000)? {
                 return Ok(true);
             }
-            if start.elapsed() > budget {
+            if Instant::now() > deadline {
                 return Ok(false);
             }
-        }
+        })
     }
 
     /// The observables now, as a dict (see `granulargas.edmd.Simulation.observe`).

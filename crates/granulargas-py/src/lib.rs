@@ -159,6 +159,35 @@ fn model_epsilon<'py>(
     map_array(py, v_imp, |v| model.epsilon(v))
 }
 
+/// Run `slice(deadline)` without the GIL until it returns true (the target was reached) or
+/// `max_seconds` of wall time have passed; between slices of at most 0.2 s, Python gets the
+/// chance to raise KeyboardInterrupt. `slice` must return by `deadline` (or shortly after).
+pub(crate) fn advance_in_slices(
+    py: Python<'_>,
+    max_seconds: f64,
+    mut slice: impl FnMut(std::time::Instant) -> granulargas_core::Result<bool> + Send,
+) -> PyResult<bool> {
+    use std::time::{Duration, Instant};
+    if max_seconds.is_nan() {
+        return Err(PyValueError::new_err(
+            "max_seconds must be a number >= 0, got nan",
+        ));
+    }
+    let start = Instant::now();
+    let end = start + Duration::from_secs_f64(max_seconds.clamp(0.0, 1e9));
+    loop {
+        let deadline = end.min(Instant::now() + Duration::from_millis(200));
+        let reached = py.detach(|| slice(deadline)).map_err(to_py)?;
+        py.check_signals()?;
+        if reached {
+            return Ok(true);
+        }
+        if Instant::now() >= end {
+            return Ok(false);
+        }
+    }
+}
+
 /// A restitution [`Model`] from its Python description.
 pub(crate) fn parse_model(kind: &str, param: f64, method: &str, end: &str) -> PyResult<Model> {
     match kind {

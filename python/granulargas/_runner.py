@@ -1,0 +1,117 @@
+"""The driver shared by :func:`granulargas.dsmc.simulate` and :func:`granulargas.edmd.simulate`:
+ensemble members run one after another on a time grid, with a progress bar, periodic and
+Ctrl-C checkpoints, and a resume that continues bit-identically."""
+
+from __future__ import annotations
+
+import time as _time
+from pathlib import Path
+
+
+def _show(bar, sim, total, c0, w0):
+    """Progress: 𝒩 so far (capped at the estimated total), collisions per second, time."""
+    bar.n = min(sim.collisions_per_particle, total)
+    rate = (sim.collisions - c0) / max(_time.perf_counter() - w0, 1e-9)
+    bar.set_postfix_str(f"t={sim.t:.3g}, {rate:.3g} coll/s")
+
+
+def progress_bar(enabled, total, desc, initial=0.0):
+    """A tqdm bar counting collisions per particle (enabled None: only on a terminal)."""
+    from tqdm.auto import tqdm
+
+    return tqdm(
+        total=total,
+        initial=min(initial, total),
+        desc=desc,
+        unit=" coll/particle",
+        unit_scale=False,
+        bar_format="{l_bar}{bar}| {n:.3g}/{total:.3g} [{elapsed}<{remaining}{postfix}]",
+        disable=None if enabled is None else not enabled,
+    )
+
+
+def run_members(
+    *,
+    new,
+    load,
+    observation,
+    run_key: dict,
+    times,
+    ensemble: int,
+    checkpoint,
+    resume: bool,
+    checkpoint_every: float,
+    progress,
+    observers,
+    total: float,
+    name: str,
+    setup=None,
+):
+    """Run the members of an ensemble; returns (records per member, wall seconds in all).
+
+    ``new(member)`` builds a member's simulation; ``load(path)`` gives (simulation, payload)
+    from a checkpoint; ``observation`` is the record class (``from_json``, ``to_json``);
+    ``run_key`` identifies the run (a resume refuses a checkpoint of another);
+    ``setup(sim, member)`` may add observers. ``total`` is the expected 𝒩 at the end, for the
+    progress bar."""
+    done: list = []
+    sim = None
+    wall = 0.0
+    path = None if checkpoint is None else Path(checkpoint)
+    if path is not None and resume and path.exists():
+        sim, payload = load(path)
+        if not isinstance(payload, dict) or payload.get("run") != run_key:
+            raise ValueError(
+                f"checkpoint {path} belongs to a different run (parameters, times or seed "
+                "differ); remove it or pass resume=False"
+            )
+        done = [[observation.from_json(r) for r in m] for m in payload["done"]]
+        wall = float(payload["wall_seconds"])
+        if len(done) == ensemble:
+            sim = None
+
+    def save(current):
+        if path is None:
+            return
+        payload = {
+            "run": run_key,
+            "done": [[r.to_json() for r in m] for m in done],
+            "wall_seconds": wall + (_time.perf_counter() - t_start),
+        }
+        current.save_checkpoint(path, payload)
+
+    t_start = _time.perf_counter()
+    for member in range(len(done), ensemble):
+        if sim is None:
+            sim = new(member)
+        sim.observers.extend(observers)
+        if setup is not None:
+            setup(sim, member)
+        bar = progress_bar(
+            progress, total, f"{name} {member + 1}/{ensemble}", sim.collisions_per_particle
+        )
+        last_save = _time.perf_counter()
+        c0, w0 = sim.collisions, _time.perf_counter()
+        _show(bar, sim, total, c0, w0)
+        try:
+            for tk in times[len(sim.records) :]:
+                while not sim.advance(tk, max_seconds=0.5):
+                    _show(bar, sim, total, c0, w0)
+                    if _time.perf_counter() - last_save > checkpoint_every:
+                        save(sim)
+                        last_save = _time.perf_counter()
+                sim.record()
+                _show(bar, sim, total, c0, w0)
+        except KeyboardInterrupt:
+            save(sim)
+            raise
+        finally:
+            bar.close()
+        done.append(sim.records)
+        sim = None
+        if path is not None and member + 1 < ensemble:
+            # the next member's fresh state carries the finished members
+            nxt = new(member + 1)
+            save(nxt)
+            sim = nxt
+    return done, wall + (_time.perf_counter() - t_start)
