@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 import pytest
-from tests_support import FULL
+from tests_support import FULL, z_limit
 
 import granulargas as gg
 from granulargas import dsmc, validation
@@ -16,15 +16,6 @@ from granulargas import dsmc, validation
 pytestmark = pytest.mark.validation
 
 SCALE = validation.SCALES["full" if FULL else "small"]
-
-
-def z_limit(ensemble, points=1, p=1e-3):
-    """Tolerance in standard errors of the mean over ``ensemble`` members for ``points``
-    comparisons at a total false-alarm probability ``p``: the Student-t quantile (the
-    standard error is itself estimated from the members) with a Bonferroni correction."""
-    from scipy.stats import t
-
-    return float(t.ppf(1.0 - p / (2.0 * points), ensemble - 1))
 
 
 #: Relative sensitivity of the cooling rate to a2: constant ε, μ2 ∝ 1 + 3a2/16; viscoelastic
