@@ -308,7 +308,8 @@ def cmd_bench(args) -> int:
 def cmd_validate(args) -> int:
     from . import validation
 
-    path = validation.report_dsmc(args.out, args.scale)
+    report = {"dsmc": validation.report_dsmc, "edmd": validation.report_edmd}[args.what]
+    path = report(args.out, args.scale)
     print(path.read_text())
     print(f"wrote {path} and the figures beside it")
     return 0
@@ -469,10 +470,13 @@ def build_parser() -> argparse.ArgumentParser:
     v = sub.add_parser(
         "validate",
         help="simulation against theory (the runs behind docs/validation.md)",
-        description="Run the DSMC validation (constant ε: Haff's law and a2; viscoelastic: "
-        "u, a2, a3 against both kinetic models) and write figures, dsmc.json and dsmc.md.",
+        description="dsmc: constant ε (Haff's law and a2) and viscoelastic (u, a2, a3 against "
+        "both kinetic models), written as figures, dsmc.json and dsmc.md. edmd: the elastic "
+        "gas against Enskog and Carnahan-Starling; constant ε and viscoelastic u, a2 and "
+        "<dr^2> against DSMC and the kinetic theory in the homogeneous regime; figures, "
+        "edmd.json and edmd.md.",
     )
-    v.add_argument("what", choices=["dsmc"], help="what to validate")
+    v.add_argument("what", choices=["dsmc", "edmd"], help="what to validate")
     v.add_argument("--scale", choices=["small", "full"], default="small")
     v.add_argument("--out", default="validation", help="output folder (default validation)")
     v.set_defaults(func=cmd_validate)
