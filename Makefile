@@ -46,9 +46,11 @@ test: lint rust-test py-test
 validation: $(BUILT)
 	GG_FULL=1 $(BIN)/python -m pytest -m validation
 
-# The runs behind docs/validation.md (full size, about 10 minutes on 2 cores).
+# The runs behind docs/validation.md (full size: DSMC about 10 minutes on 2 cores, EDMD
+# about 20 minutes on one core).
 validation-report: $(BUILT)
 	$(BIN)/granulargas validate dsmc --scale full --out docs/validation
+	$(BIN)/granulargas validate edmd --scale full --out docs/validation
 
 bench: $(BUILT)
 	$(BIN)/granulargas bench restitution --json

@@ -403,6 +403,25 @@ def s0_carnahan_starling(packing_fraction) -> float:
     return (1.0 - phi) ** 4 / (1.0 + 4.0 * phi + 4.0 * phi**2 - 4.0 * phi**3 + phi**4)
 
 
+#: Reduced virial coefficients B_n/b^{n−1} of hard spheres, b = B2 = 2πσ³/3, for n = 2 … 10:
+#: 1 and 5/8 (exact), B4 (exact, Boltzmann and van Laar), B5 … B10 (Monte Carlo, Clisby &
+#: McCoy, J. Stat. Phys. 122, 15 (2006)). No closed form exists beyond B4.
+VIRIAL_REDUCED = (1.0, 0.625, 0.2869495, 0.1102520, 0.03888198, 0.01302354, 0.0041832,
+                  0.0013094, 0.0004035)  # fmt: skip
+
+
+def virial_series_z(packing_fraction) -> tuple[float, float]:
+    """Z of hard spheres from the virial series through B10: 1 + Σ (B_n/b^{n−1}) (4φ)^{n−1}
+    (b n = 4φ), and a bound on the terms left out: the tail of Carnahan–Starling's series,
+    Σ_{n>=11} (n² + n − 2) φ^{n−1}, whose coefficients exceed the true ones from B6 on."""
+    phi = _checks.scalar("packing_fraction", packing_fraction, low=0.0, high=0.5, high_open=True)
+    z = 1.0 + sum(b * (4.0 * phi) ** (k + 1) for k, b in enumerate(VIRIAL_REDUCED))
+    from . import edmd
+
+    cs_head = 1.0 + sum((n * n + n - 2) * phi ** (n - 1) for n in range(2, 11))
+    return z, edmd.carnahan_starling_z(phi) - cs_head
+
+
 def transverse_momentum(positions, velocities, box_length) -> float:
     """Shear-mode indicator: |Σ_j v_{j,b} exp(i k x_{j,a})|² / (N ⟨v_b²⟩) at k = 2π/L, averaged
     over the six pairs a ≠ b; 1 for velocities uncorrelated with positions, ∝ the kinetic
@@ -571,6 +590,7 @@ def analyse_elastic(ds):
     dt = np.diff(times, prepend=0.0)[keep]
     g2 = dsmc.g2_carnahan_starling(phi)
     z_cs = edmd.carnahan_starling_z(phi)
+    z_vir, tail = virial_series_z(phi)
     freq = _members(ds, "collision_frequency")[:, keep] @ dt / dt.sum()
     z = _members(ds, "compressibility")[:, keep] @ dt / dt.sum()
     msd = _members(ds, "msd")
@@ -584,6 +604,11 @@ def analyse_elastic(ds):
         "z_ratio": _across_members(z / z_cs),
         # (Z − 1)/(4 φ g2 ν/ν_E): 1 in equilibrium whatever g(σ) is
         "virial_identity": _across_members((z - 1.0) / (4.0 * phi * g2 * freq)),
+        # the exact equation of state (virial series through B10) and what it implies for ν
+        "z_virial": z_vir,
+        "z_virial_tail": tail,
+        "z_minus_virial": _across_members(z - z_vir),
+        "frequency_ratio_virial": (z_vir - 1.0) / (z_cs - 1.0),
         "D_over_D0": _across_members((msd[:, -1] - msd[:, -2]) / (6.0 * (times[-1] - times[-2]))),
         "collisions_per_particle": float(ds.collisions_per_particle.values[-1]),
     }
@@ -892,6 +917,12 @@ def plot_edmd_elastic(rows, path):
         ax.axhline(1.0, color="C1")
         if key != "D_over_D0":
             ax.axhspan(0.99, 1.01, color="C1", alpha=0.15, label="±1 %")
+            vir = [
+                r["frequency_ratio_virial"] if key == "frequency_ratio"
+                else r["z_virial"] / r["z_carnahan_starling"]
+                for r in rows
+            ]  # fmt: skip
+            ax.plot(phi, vir, "C2x-", label="virial series through B10")
             ax.legend()
         ax.set_xlabel("packing fraction φ")
         ax.set_ylabel(label)
@@ -945,6 +976,16 @@ def plot_edmd_haff(row, path):
     ax.plot(nc, ds.s_k_min.values / s0, "C2-", label="S(2π/L) / S_CS(0)")
     ax.plot(nc, ds.density_variance.values / ds.density_variance.values[0], "C4-",
             label="count variance (4σ grid) / initial")  # fmt: skip
+    sm = row["shear_mode"]
+    if sm["stable"]:
+        ax.axhline(sm["enhancement"], color="C3", ls="--", lw=0.8,
+                   label="linear hydrodynamics (stable box)")  # fmt: skip
+    elif sm.get("window_collisions"):
+        n0 = sm["window_collisions"][0]
+        i0 = int(np.argmin(np.abs(nc - n0)))
+        f0 = ds.transverse_momentum.values[i0]
+        ax.plot(nc[i0:], f0 * np.exp(sm["growth_per_collision"] * (nc[i0:] - n0)), "C3--",
+                lw=0.8, label="linear hydrodynamics: growth rate")  # fmt: skip
     ax.axhline(FLOW_MAX, color="C3", ls=":")
     ax.axhline(S_K_MAX, color="C2", ls=":")
     ax.set_yscale("log")
@@ -1162,14 +1203,16 @@ def _edmd_markdown(scale, elastic, haff_rows, visco) -> str:
         f"{vd['n_particles']} × {vd['ensemble']}; DSMC references N = {sc['dsmc'][0]} × "
         f"{sc['dsmc'][1]}. Errors: standard errors over the runs.",
         "",
-        "| φ | ν / ν_Enskog(CS g2) | Z | Z_CS | Z / Z_CS | (Z − 1)/(4φ g2 ν/ν_E) | D / D0 |",
-        "|---|---|---|---|---|---|---|",
+        "| φ | ν / ν_Enskog(CS g2) | same from the virial series | Z | Z_CS | Z / Z_CS "
+        "| Z, virial series to B10 (tail bound) | (Z − 1)/(4φ g2 ν/ν_E) | D / D0 |",
+        "|---|---|---|---|---|---|---|---|---|",
     ]
     for r in elastic:
         lines.append(
-            f"| {r['packing_fraction']} | {r['frequency_ratio']:.4f} | {r['z']:.4f} | "
-            f"{r['z_carnahan_starling']:.4f} | {r['z_ratio']:.4f} | {r['virial_identity']:.4f} "
-            f"| {r['D_over_D0']:.3f} |"
+            f"| {r['packing_fraction']} | {r['frequency_ratio']:.5f} | "
+            f"{r['frequency_ratio_virial']:.5f} | {r['z']:.5f} | {r['z_carnahan_starling']:.5f} "
+            f"| {r['z_ratio']:.5f} | {r['z_virial']:.5f} ({r['z_virial_tail']:.0e}) | "
+            f"{r['virial_identity']:.5f} | {r['D_over_D0']:.4f} |"
         )
     lines += ["", *_haff_table(haff_rows), ""]
     lines += [
