@@ -120,7 +120,7 @@ def test_shear_mode_indicator_and_the_homogeneous_regime():
     assert validation.homogeneous_regime(ds, flow).tolist() == [True] + [False] * 5
 
 
-def test_initial_cooling_is_the_kinetic_theory_s(runs, elastic):
+def test_the_first_collisions_cool_as_the_kinetic_theory_says(runs, elastic):
     """The first collision per particle starts from an equilibrium fluid, where molecular chaos
     holds: the energy lost by 𝒩 = 1 is the theory's times the collision frequency the elastic
     gas measures at the same φ (within the errors of both)."""
@@ -134,10 +134,10 @@ def test_initial_cooling_is_the_kinetic_theory_s(runs, elastic):
 
 def test_shear_mode_against_linear_hydrodynamics(runs):
     """Below L_c the transverse flow at 2π/L settles at the enhancement linear hydrodynamics
-    predicts, above it it grows at the predicted rate and the homogeneous regime ends; the
-    prediction uses the elastic Enskog viscosity and equilibrium noise, whose neglected
-    inelastic corrections are documented at about 10 % of ν, so ±25 % is asserted (measured:
-    16 % low for the enhancement, 5 % low for the growth rate)."""
+    predicts, above it it grows at the predicted rate and the homogeneous regime ends. The
+    prediction uses the elastic Enskog viscosity and equilibrium noise (inelastic corrections
+    neglected), so ±25 % is asserted (measured at full size: 5 % low for the enhancement, 7 %
+    low for the growth rate, an effective ν 2–7 % larger; 16 % low at the small size)."""
     for r in runs[1]:
         m = r["shear_mode"]
         assert r["clustering_seen"] is (not m["stable"]), r["n_particles"]
@@ -169,7 +169,7 @@ def test_cooling_and_collision_rate_of_the_cooling_state_are_below_enskog(runs):
     """Documented result (velocity correlations of the homogeneous cooling state, which
     molecular chaos neglects): in a box below L_c the cooling per collision −d ln u/d𝒩 and the
     collision frequency at given temperature are both below the theory's, by a fraction of a
-    percent (measured −0.25 % and −0.4 %); asserted: significantly below, by less than 1 %."""
+    percent (measured −0.27 % and −0.45 %); asserted: significantly below, by less than 1 %."""
     rows = [r for r in runs[1] if r["shear_mode"]["stable"]]
     assert rows
     for r in rows:
@@ -184,7 +184,7 @@ def test_cooling_and_collision_rate_of_the_cooling_state_are_below_enskog(runs):
 
 def test_a2_of_the_scaling_state_against_dsmc(runs):
     """Documented result: EDMD's a2 of the scaling state is negative and smaller in magnitude
-    than DSMC's at the same ε (measured by 9–11 %, 4–5σ); asserted: the same sign at
+    than DSMC's at the same ε (measured by 9–10 %, 4–8σ at full size); asserted: the same sign at
     z σ, and |Δa2| <= 20 % of |a2_DSMC| plus statistics."""
     for r in runs[1]:
         a, b = r["a2"], r["a2_dsmc"]
@@ -195,7 +195,7 @@ def test_a2_of_the_scaling_state_against_dsmc(runs):
 
 def test_viscoelastic_u_and_a2_follow_dsmc_and_the_full_theory(runs):
     """δ = 0.1 (and 0.05 at full size), φ = 0.05: in the homogeneous regime u follows DSMC and
-    model="full" to 2 % (measured ≤ 1 %; the cooling-state correlations of the constant-ε test
+    model="full" to 2 % (measured ≤ 1.3 %; the cooling-state correlations of the constant-ε test
     act here too), and a2 follows DSMC within statistics plus the 20 % of |a2| of the
     constant-ε result."""
     for r in runs[2]:
@@ -225,10 +225,11 @@ def test_msd_exponent_against_dsmc_and_the_theory(runs):
 
 
 def test_msd_magnitude_against_dsmc_and_the_theory(runs):
-    """Documented result: ⟨Δr²⟩ grows faster in EDMD than in DSMC at φ = 0.05 (measured +4 %
-    for δ = 0.1, +5 % for ε = 0.9 in the log-t slope), as velocity correlations add to the
-    Boltzmann diffusion; DSMC itself exceeds the first-Sonine theory by its known few %.
-    Asserted: EDMD/DSMC and DSMC/theory within [1, 1.1] up to statistics."""
+    """Documented result: ⟨Δr²⟩ grows faster in EDMD than in DSMC at φ = 0.05 (measured at
+    full size +5 % for δ = 0.1, +4 % for δ = 0.05, +6 % for ε = 0.9 in the log-t slope), as
+    velocity correlations add to the Boltzmann diffusion; DSMC itself exceeds the first-Sonine
+    theory by its known few %. Asserted: EDMD/DSMC and DSMC/theory within [1, 1.1] up to
+    statistics."""
     for r in runs[2]:
         if "msd_ratio_dsmc" not in r:
             continue

@@ -413,11 +413,12 @@ VIRIAL_REDUCED = (1.0, 0.625, 0.2869495, 0.1102520, 0.03888198, 0.01302354, 0.00
 def virial_series_z(packing_fraction) -> tuple[float, float]:
     """Z of hard spheres from the virial series through B10: 1 + Σ (B_n/b^{n−1}) (4φ)^{n−1}
     (b n = 4φ), and a bound on the terms left out: the tail of Carnahan–Starling's series,
-    Σ_{n>=11} (n² + n − 2) φ^{n−1}, whose coefficients exceed the true ones from B6 on."""
-    phi = _checks.scalar("packing_fraction", packing_fraction, low=0.0, high=0.5, high_open=True)
-    z = 1.0 + sum(b * (4.0 * phi) ** (k + 1) for k, b in enumerate(VIRIAL_REDUCED))
+    Σ_{n>=11} (n² + n − 2) φ^{n−1}, whose coefficients exceed the known ones from B6 to B10
+    (assumed beyond)."""
     from . import edmd
 
+    phi = _checks.scalar("packing_fraction", packing_fraction, low=0.0, high=0.5, high_open=True)
+    z = 1.0 + sum(b * (4.0 * phi) ** (k + 1) for k, b in enumerate(VIRIAL_REDUCED))
     cs_head = 1.0 + sum((n * n + n - 2) * phi ** (n - 1) for n in range(2, 11))
     return z, edmd.carnahan_starling_z(phi) - cs_head
 
@@ -504,9 +505,9 @@ class ShearModeRecorder:
 def homogeneous_regime(ds, flow) -> np.ndarray:
     """Mask of the times before clustering sets in: True up to (excluding) the first time where
     the ensemble mean of ``flow`` (:class:`ShearModeRecorder` values, array (members, times))
-    exceeds FLOW_MAX, that of
-    ``s_k_min`` exceeds S_K_MAX · S_CS(0), or that of ``density_variance`` exceeds
-    DENSITY_VARIANCE_MAX times its value at t = 0. For an equilibrium fluid the three are 1,
+    exceeds FLOW_MAX, that of ``s_k_min`` exceeds S_K_MAX · S_CS(0), or that of
+    ``density_variance`` exceeds DENSITY_VARIANCE_MAX times its value at t = 0. For an
+    equilibrium fluid the three are 1,
     S(0) and constant; the limits lie far beyond the scatter of the ensemble means (s_k_min of
     one run is a mean of three exponential variables)."""
     s0 = s0_carnahan_starling(ds.attrs["packing_fraction"])
@@ -525,12 +526,10 @@ def _members(ds, name) -> np.ndarray:
     return ds[key].values if key in ds else ds[name].values[None, :]
 
 
-def _window(ds, name, keep, weights=None) -> Measured:
-    """Per member the (weighted) mean of ``name`` over the times ``keep``, then the mean and
-    standard error over the members."""
-    x = _members(ds, name)[:, keep]
-    w = np.ones_like(x) if weights is None else np.broadcast_to(weights[..., keep], x.shape)
-    return _across_members((x * w).sum(axis=1) / w.sum(axis=1))
+def _window(ds, name, keep) -> Measured:
+    """Per member the mean of ``name`` over the times ``keep``, then the mean and standard
+    error over the members."""
+    return _across_members(_members(ds, name)[:, keep].mean(axis=1))
 
 
 def _ratio_series(num, num_err, den, den_err=None):
