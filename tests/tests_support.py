@@ -6,6 +6,15 @@ import os
 FULL = os.environ.get("GG_FULL") == "1"
 
 
+def z_limit(ensemble, points=1, p=1e-3):
+    """Tolerance in standard errors of the mean over ``ensemble`` members for ``points``
+    comparisons at a total false-alarm probability ``p``: the Student-t quantile (the
+    standard error is itself estimated from the members) with a Bonferroni correction."""
+    from scipy.stats import t
+
+    return float(t.ppf(1.0 - p / (2.0 * points), ensemble - 1))
+
+
 def kill_and_resume(args, tmp_path, settle=0.2):
     """Run ``granulargas ARGS --out ref.nc`` uninterrupted; run it again with a checkpoint
     every slice, SIGKILL it (no chance to clean up) once its checkpoint exists, and finish it
