@@ -55,6 +55,7 @@ validation-report: $(BUILT)
 bench: $(BUILT)
 	$(BIN)/granulargas bench restitution --json
 	$(BIN)/granulargas bench dsmc --n 1000000 --json
+	$(BIN)/granulargas bench edmd --json
 
 clean:
 	rm -rf $(VENV) target reproduction python/granulargas/_core*.so
