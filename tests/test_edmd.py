@@ -153,6 +153,19 @@ def test_bad_checkpoints_are_refused(tmp_path):
         p.write_bytes(blob)
         with pytest.raises(ValueError, match=what):
             edmd.Simulation.load_checkpoint(p)
+    # the Python records: not a JSON object, a missing payload, a malformed last observation
+    for extra in (b"[1, 2]", b'{"format": "granulargas.edmd.Simulation/1"}', b"\xff"):
+        p = tmp_path / "records.ckpt"
+        sim._engine.save(str(p), extra)
+        with pytest.raises(ValueError, match="records are unreadable"):
+            edmd.Simulation.load_checkpoint(p)
+    sim.record()
+    sim.save_checkpoint(tmp_path / "ok.ckpt")
+    d = json.loads(edmd.Simulation.load_checkpoint(tmp_path / "ok.ckpt")._extra())
+    d["last"] = {"t": 0.0}
+    sim._engine.save(str(tmp_path / "last.ckpt"), json.dumps(d).encode())
+    with pytest.raises(ValueError, match="records are unreadable"):
+        edmd.Simulation.load_checkpoint(tmp_path / "last.ckpt")
     dsmc_ckpt = tmp_path / "dsmc.ckpt"
     gg.dsmc.Simulation(300, VISCO, seed=1).save_checkpoint(dsmc_ckpt)
     with pytest.raises(ValueError, match="another engine"):
@@ -181,12 +194,23 @@ def test_gsd_snapshots_round_trip(tmp_path):
     sim = edmd.Simulation(600, 0.1, VISCO, seed=2)
     sim.advance(2.0)
     sim.write_snapshot(path, mode="w")
-    back = edmd.Simulation.from_gsd(path, VISCO)  # float32 file: renormalised
-    assert back.packing_fraction == pytest.approx(0.1, rel=1e-6)
+    # granulargas's own frames restart exactly, from the float64 copies in the log
+    back = edmd.Simulation.from_gsd(path, VISCO, normalise=False)
+    assert back.packing_fraction == pytest.approx(0.1, rel=1e-12)
+    assert np.array_equal(back.positions(), sim.positions())
+    assert np.array_equal(back.velocities(), sim.velocities())
+    # a foreign frame (float32 HOOMD fields only) is read from those, renormalised
+    with gsd_hoomd.open(path, "r") as f:
+        frame = f[-1]
+    frame.log = {}
+    foreign = tmp_path / "foreign.gsd"
+    with gsd_hoomd.open(foreign, "w") as f:
+        f.append(frame)
+    back = edmd.Simulation.from_gsd(foreign, VISCO)
     L = sim.box_length
     d = back.positions() - sim.positions()
     d -= L * np.round(d / L)
-    assert np.abs(d).max() < 1e-5  # float32 in the file
+    assert 0 < np.abs(d).max() < 1e-5  # float32 in the file
     # normalised to T0: the stored velocities times (T/T0)^{1/2}
     assert np.allclose(back.velocities() * math.sqrt(sim.u), sim.velocities(), rtol=0, atol=1e-6)
 

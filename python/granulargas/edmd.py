@@ -58,6 +58,11 @@ _RECORD_FORMAT = "granulargas.edmd.Simulation/1"
 DEFAULT_CELL = 1.0
 DEFAULT_EQUILIBRATION = 20.0
 
+#: The engine's sums kept from the previous record (the interval quantities need them).
+_LAST_KEYS = (
+    "t", "u", "collisions", "energy_time", "sqrt_u_time", "virial", "epsilon_sum", "tc_elastic",
+)  # fmt: skip
+
 _UNITS = {
     "u": "T/T0",
     "a2": "1",
@@ -238,9 +243,18 @@ class Simulation:
             raise ValueError(f"{path}: every diameter must be 1 (σ), got {np.unique(d)[:5]}")
         if snap.particles.velocity is None:
             raise ValueError(f"{path}: frame {frame} has no velocities")
-        pos = np.asarray(snap.particles.position, dtype=float) + 0.5 * box[0]
-        vel = np.asarray(snap.particles.velocity, dtype=float)
+        # the full-precision copies granulargas logs (float32 positions of a dense gas can
+        # overlap by ~1e-7 σ after rounding); the HOOMD fields otherwise
+        log = getattr(snap, "log", {}) or {}
         phi = n * math.pi / (6.0 * box[0] ** 3)
+        names = ("position", "velocity", "packing_fraction")
+        if all(f"granulargas/{k}" in log for k in names):
+            pos = np.asarray(log["granulargas/position"], dtype=float).reshape(n, 3)
+            vel = np.asarray(log["granulargas/velocity"], dtype=float).reshape(n, 3)
+            phi = float(np.ravel(log["granulargas/packing_fraction"])[0])
+        else:
+            pos = np.asarray(snap.particles.position, dtype=float) + 0.5 * box[0]
+            vel = np.asarray(snap.particles.velocity, dtype=float)
         return cls(
             n, phi, restitution, positions=pos, velocities=vel, normalise=normalise, **options
         )
@@ -387,11 +401,7 @@ class Simulation:
     def record(self) -> Observation:
         """Observe, keep the observation in :attr:`records`, call the observers."""
         obs, o, v = self._observe()
-        keys = (
-            "t", "u", "collisions", "energy_time", "sqrt_u_time", "virial", "epsilon_sum",
-            "tc_elastic",
-        )  # fmt: skip
-        self._last = {k: o[k] for k in keys}
+        self._last = {k: o[k] for k in _LAST_KEYS}
         if self._v_ref is None:
             self._v_ref = v
         self.records.append(obs)
@@ -403,8 +413,10 @@ class Simulation:
     def write_snapshot(self, path, *, mode="a") -> None:
         """Append the configuration now as a frame of the GSD file ``path`` (HOOMD schema,
         readable by OVITO and freud: box, positions in [−L/2, L/2), velocities, images,
-        diameters; the time in τ_c(0) is logged as ``log/granulargas/t``). ``mode='w'``
-        starts a new file."""
+        diameters; the time in τ_c(0) is logged as ``log/granulargas/t``, and float64 copies of
+        positions in [0, L) and velocities as ``log/granulargas/position`` and ``…/velocity``,
+        with the exact packing fraction, from which :meth:`from_gsd` restarts exactly).
+        ``mode='w'`` starts a new file."""
         import gsd.hoomd
 
         mode = _checks.choice("mode", mode, ("a", "w"))
@@ -421,6 +433,10 @@ class Simulation:
         frame.particles.image = self.images()
         frame.particles.diameter = np.ones(self.n_particles, dtype=np.float32)
         frame.log["granulargas/t"] = np.array([self.t])
+        # float64 copies, from which from_gsd restarts exactly
+        frame.log["granulargas/position"] = self.positions()
+        frame.log["granulargas/velocity"] = self.velocities()
+        frame.log["granulargas/packing_fraction"] = np.array([self.packing_fraction])
         with gsd.hoomd.open(os.fspath(path), mode) as f:
             f.append(frame)
 
@@ -450,21 +466,28 @@ class Simulation:
         """A simulation from a checkpoint written by :meth:`save_checkpoint`; a foreign,
         truncated or corrupted file raises ``ValueError`` and nothing is loaded."""
         engine, extra = _core.Edmd.load(os.fspath(path))
+        keys = _LAST_KEYS
         try:
             d = json.loads(bytes(extra).decode())
-            if d.get("format") != _RECORD_FORMAT:
+            if not isinstance(d, dict) or d.get("format") != _RECORD_FORMAT:
                 raise ValueError("unknown record format")
             sim = cls(None, None, None, _engine=engine, bins=d["bins"], c_max=d["c_max"])
-            sim._last = d["last"]
+            last = d["last"]
+            if last is not None:
+                if not isinstance(last, dict) or set(last) != set(keys):
+                    raise ValueError("malformed last observation")
+                last = {k: float(last[k]) for k in keys}
+            sim._last = last
             if d["v_ref"] is not None:
                 raw = base64.b64decode(d["v_ref"])
                 sim._v_ref = np.frombuffer(raw, dtype=np.float64).reshape(-1, 3).copy()
                 if sim._v_ref.shape != (sim.n_particles, 3):
                     raise ValueError("reference velocities of the wrong shape")
             sim.records = [Observation.from_json(r) for r in d["records"]]
-        except (ValueError, KeyError, TypeError, UnicodeDecodeError) as exc:
+            payload = d["payload"]
+        except (ValueError, KeyError, TypeError, AttributeError, UnicodeDecodeError) as exc:
             raise ValueError(f"checkpoint refused: {path}: its records are unreadable") from exc
-        return (sim, d["payload"]) if with_payload else sim
+        return (sim, payload) if with_payload else sim
 
     # -- output -------------------------------------------------------------------------
     def to_dataset(self):

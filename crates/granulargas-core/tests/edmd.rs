@@ -353,3 +353,58 @@ fn dense_gas_has_no_overlap_at_any_check() {
         }
     }
 }
+
+/// Offsets in an EDMD checkpoint of `n` particles without TC and with empty extra bytes:
+/// the payload starts at 32; 67 bytes of parameters and cell count, then 12 f64 and 9 u64.
+const PAYLOAD: usize = 32;
+const WIDTH_AT: usize = PAYLOAD + 67 + 11 * 8;
+const ARRAYS_AT: usize = PAYLOAD + 235 + 8;
+
+/// Re-seal a modified checkpoint with a valid CRC (a crafted file, not a corrupted one).
+fn reseal(mut d: Vec<u8>) -> Vec<u8> {
+    let body = d.len() - 4;
+    let crc = crc32fast::hash(&d[..body]);
+    d[body..].copy_from_slice(&crc.to_le_bytes());
+    d
+}
+
+#[test]
+fn crafted_checkpoints_with_inconsistent_events_are_refused() {
+    let dir = std::env::temp_dir().join(format!("gg-edmd-crafted-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let n = 500;
+    let mut e = Edmd::new(Config::new(n, 0.2, Model::constant(1.0).unwrap(), 1)).unwrap();
+    assert!(e.advance(3.0, u64::MAX).unwrap());
+    let p = dir.join("a.ckpt");
+    e.save(&p, b"").unwrap();
+    let good = std::fs::read(&p).unwrap();
+    let refuse = |d: Vec<u8>, what: &str| {
+        let q = dir.join("crafted.ckpt");
+        std::fs::write(&q, reseal(d)).unwrap();
+        let err = Edmd::load(&q).expect_err("a crafted checkpoint must be refused");
+        assert!(err.to_string().contains(what), "{err} lacks {what:?}");
+    };
+    // a particle moved far from its cell (next to another one, hiding an overlap)
+    let mut d = good.clone();
+    let x = f64::from_le_bytes(d[ARRAYS_AT..ARRAYS_AT + 8].try_into().unwrap());
+    let moved = (x + 0.5 * e.box_length()).rem_euclid(e.box_length());
+    d[ARRAYS_AT..ARRAYS_AT + 8].copy_from_slice(&moved.to_le_bytes());
+    refuse(d, "outside its cell");
+    // a bucket width so small that no event time has a finite bucket: a frozen calendar
+    let mut d = good.clone();
+    d[WIDTH_AT..WIDTH_AT + 8].copy_from_slice(&5e-324f64.to_le_bytes());
+    refuse(d, "bucket width");
+    // an event time after the particle's next cell crossing
+    let mut d = good.clone();
+    let times_at = ARRAYS_AT + 8 * (7 * n + 2 * n);
+    d[times_at..times_at + 8].copy_from_slice(&1e300f64.to_le_bytes());
+    refuse(d, "after a cell crossing");
+    // a particle count far beyond the file: refused before anything is allocated
+    let mut d = good.clone();
+    d[PAYLOAD..PAYLOAD + 8].copy_from_slice(&((1u64 << 31) - 1).to_le_bytes());
+    refuse(d.clone(), "cell grid");
+    // ... also with the cell count that n implies (1023 per axis): the arrays are missing
+    d[PAYLOAD + 59..PAYLOAD + 67].copy_from_slice(&1023u64.to_le_bytes());
+    refuse(d, "exceeds the file");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -401,6 +401,49 @@ fn pack(c: [usize; 3]) -> u32 {
     (c[0] | (c[1] << 10) | (c[2] << 20)) as u32
 }
 
+/// The smallest centre distance of any pair of `pos` (σ) in a periodic box of edge `l`, on a
+/// grid of `nc`³ cells of its own (so that it checks the engine's cell bookkeeping rather
+/// than relying on it); +inf when no two particles are in neighbouring cells.
+fn min_distance_of(pos: &[[f64; 3]], l: f64, nc: usize) -> f64 {
+    let cell = |x: [f64; 3]| -> [usize; 3] {
+        x.map(|y| ((y.rem_euclid(l) / l * nc as f64) as usize).min(nc - 1))
+    };
+    let index = |c: [usize; 3]| (c[2] * nc + c[1]) * nc + c[0];
+    let mut head = vec![NIL; nc * nc * nc];
+    let mut next = vec![NIL; pos.len()];
+    for (i, &x) in pos.iter().enumerate() {
+        let c = index(cell(x));
+        next[i] = head[c];
+        head[c] = i as u32;
+    }
+    let mut best = f64::INFINITY;
+    for (i, &x) in pos.iter().enumerate() {
+        let c = cell(x);
+        for dz in [nc - 1, 0, 1] {
+            for dy in [nc - 1, 0, 1] {
+                for dx in [nc - 1, 0, 1] {
+                    let cc = [(c[0] + dx) % nc, (c[1] + dy) % nc, (c[2] + dz) % nc];
+                    let mut j = head[index(cc)];
+                    while j != NIL {
+                        let ju = j as usize;
+                        if ju > i {
+                            let mut d2 = 0.0;
+                            for k in 0..3 {
+                                let mut d = pos[ju][k] - x[k];
+                                d -= l * (d / l).round();
+                                d2 += d * d;
+                            }
+                            best = best.min(d2);
+                        }
+                        j = next[ju];
+                    }
+                }
+            }
+        }
+    }
+    best.sqrt()
+}
+
 /// Hint the processor to fetch the cache line of `x` (no effect on results).
 #[inline(always)]
 fn prefetch<T>(x: &T) {
@@ -1378,34 +1421,7 @@ impl Edmd {
     pub fn min_distance(&self) -> f64 {
         let now = self.internal(self.t_state).max(self.clock);
         let pos: Vec<[f64; 3]> = (0..self.cfg.n).map(|i| self.position_at(i, now)).collect();
-        let mut best = f64::INFINITY;
-        let nc = self.nc as i32;
-        for i in 0..self.cfg.n {
-            let c = unpack(self.warm[i].cell);
-            for dz in -1..=1 {
-                for dy in -1..=1 {
-                    for dx in -1..=1 {
-                        let off = [dx, dy, dz];
-                        let idx = [0, 1, 2].map(|k| (c[k] as i32 + off[k]).rem_euclid(nc) as usize);
-                        let mut j = self.cell_head[self.cell_index(idx)];
-                        while j != NIL {
-                            let ju = j as usize;
-                            if ju > i {
-                                let mut d2 = 0.0;
-                                for k in 0..3 {
-                                    let mut d = pos[ju][k] - pos[i][k];
-                                    d -= self.l * (d / self.l).round();
-                                    d2 += d * d;
-                                }
-                                best = best.min(d2);
-                            }
-                            j = self.hot[ju].next;
-                        }
-                    }
-                }
-            }
-        }
-        best.sqrt()
+        min_distance_of(&pos, self.l, self.nc)
     }
 
     /// The observables now; the histogram has `bins` equal bins of c = v/v0 on [0, `c_max`).
@@ -1608,8 +1624,7 @@ impl Edmd {
         cfg.validate()
             .map_err(|e| Error::Checkpoint(format!("invalid parameters: {e}")))?;
         let nc = r.u64()? as usize;
-        let mut e = Edmd::empty(cfg)?;
-        if nc != e.nc {
+        if nc != cfg.cells_per_axis() {
             return Err(bad("the cell grid does not match the parameters"));
         }
         let s: Vec<f64> = (0..12).map(|_| r.f64()).collect::<Result<_>>()?;
@@ -1627,6 +1642,8 @@ impl Edmd {
         let im = r.u32s(3 * n)?;
         let id = r.u32s(n)?;
         r.finish()?;
+        // allocated only now: every array was present, so n is that of the file
+        let mut e = Edmd::empty(cfg)?;
         let (width, nb) = (s[11], u[6] as usize);
         let pow2 = |x: f64| x > 0.0 && x.is_finite() && x.log2().fract() == 0.0;
         if !(pow2(s[1])
@@ -1700,6 +1717,37 @@ impl Edmd {
         let check: f64 = e.hot.iter().map(|h| dot(h.v, h.v)).sum();
         if !(e.sum_v2 > 0.0 && ((check - e.sum_v2) / e.sum_v2).abs() < 1e-9) {
             return Err(bad("the stored temperature does not match the particles"));
+        }
+        // the event state must be one the engine can have produced: particles stored at or
+        // before the clock and inside their cells, events not before the clock and not after
+        // the particle's next cell crossing, and a bucket width that keeps every finite event
+        // time's bucket index finite
+        let clock = e.clock;
+        let tol = 1e-9 * e.cs.max(1.0);
+        for i in 0..n {
+            let h = &e.hot[i];
+            let c = unpack(e.warm[i].cell);
+            let inside = (0..3).all(|k| {
+                h.r[k] >= c[k] as f64 * e.cs - tol && h.r[k] <= (c[k] + 1) as f64 * e.cs + tol
+            });
+            if !(inside && h.t >= 0.0 && h.t <= clock) {
+                return Err(bad("a particle lies outside its cell or after the clock"));
+            }
+            let t = times[i];
+            if !(t >= clock && t <= e.crossing(i).0.max(clock)) {
+                return Err(bad(
+                    "an event time is before the clock or after a cell crossing",
+                ));
+            }
+        }
+        let latest = times
+            .iter()
+            .filter(|t| t.is_finite())
+            .fold(0.0f64, |a, &b| a.max(b));
+        if !(clock >= 0.0 && latest / width < 2f64.powi(60) && u[7] < 1 << 62) {
+            return Err(bad(
+                "the calendar's bucket width does not fit the event times",
+            ));
         }
         e.rebuild_cell_lists();
         e.queue = Calendar::new(n, nb, width, 0.0);
