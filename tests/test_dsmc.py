@@ -8,7 +8,7 @@ import math
 import numpy as np
 import pytest
 import xarray as xr
-from tests_support import kill_and_resume
+from tests_support import assert_damaged_checkpoints_refused, kill_and_resume
 
 import granulargas as gg
 from granulargas import cli, dsmc
@@ -124,18 +124,10 @@ def test_bad_checkpoints_are_refused(tmp_path):
     sim.advance(1.0)
     good = tmp_path / "good.ckpt"
     sim.save_checkpoint(good)
+    assert_damaged_checkpoints_refused(
+        good, dsmc.Simulation.load_checkpoint, b"EDMD\0\0\0\0", tmp_path
+    )
     data = good.read_bytes()
-    cases = {
-        "truncated": data[: len(data) // 2],
-        "corrupted": data[:100] + bytes([data[100] ^ 1]) + data[101:],
-        "magic": b"\x80\x04\x95pickle" + data[16:],
-        "another engine": data[:8] + b"EDMD\0\0\0\0" + data[16:],
-    }
-    for what, blob in cases.items():
-        p = tmp_path / f"{what}.ckpt"
-        p.write_bytes(blob)
-        with pytest.raises(ValueError, match=what):
-            dsmc.Simulation.load_checkpoint(p)
     with pytest.raises(OSError):
         dsmc.Simulation.load_checkpoint(tmp_path / "missing.ckpt")
     # a crafted file with a valid CRC: a huge length field, or a zeroed temperature, is

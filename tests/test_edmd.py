@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 import xarray as xr
-from tests_support import kill_and_resume
+from tests_support import assert_damaged_checkpoints_refused, kill_and_resume
 
 import granulargas as gg
 from granulargas import bench, cli, edmd
@@ -141,18 +141,9 @@ def test_bad_checkpoints_are_refused(tmp_path):
     sim.advance(1.0)
     good = tmp_path / "good.ckpt"
     sim.save_checkpoint(good)
-    data = good.read_bytes()
-    cases = {
-        "truncated": data[: len(data) // 2],
-        "corrupted": data[:100] + bytes([data[100] ^ 1]) + data[101:],
-        "magic": b"\x80\x04\x95pickle" + data[16:],
-        "another engine": data[:8] + b"DSMC\0\0\0\0" + data[16:],
-    }
-    for what, blob in cases.items():
-        p = tmp_path / f"{what}.ckpt"
-        p.write_bytes(blob)
-        with pytest.raises(ValueError, match=what):
-            edmd.Simulation.load_checkpoint(p)
+    assert_damaged_checkpoints_refused(
+        good, edmd.Simulation.load_checkpoint, b"DSMC\0\0\0\0", tmp_path
+    )
     # the Python records: not a JSON object, a missing payload, a malformed last observation
     for extra in (b"[1, 2]", b'{"format": "granulargas.edmd.Simulation/1"}', b"\xff"):
         p = tmp_path / "records.ckpt"

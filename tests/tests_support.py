@@ -54,3 +54,22 @@ def kill_and_resume(args, tmp_path, settle=0.2):
     assert done.returncode == 0, done.stderr
     assert not ckpt.exists()
     return xr.load_dataset(ref), xr.load_dataset(out)
+
+
+def assert_damaged_checkpoints_refused(good, load, other_kind: bytes, tmp_path):
+    """Truncated, corrupted, foreign (a pickle) and other-engine copies of the checkpoint
+    ``good`` are each refused by ``load`` with ValueError naming the defect."""
+    import pytest
+
+    data = good.read_bytes()
+    cases = {
+        "truncated": data[: len(data) // 2],
+        "corrupted": data[:100] + bytes([data[100] ^ 1]) + data[101:],
+        "magic": b"\x80\x04\x95pickle" + data[16:],
+        "another engine": data[:8] + other_kind + data[16:],
+    }
+    for what, blob in cases.items():
+        p = tmp_path / f"{what}.ckpt"
+        p.write_bytes(blob)
+        with pytest.raises(ValueError, match=what):
+            load(p)

@@ -323,6 +323,33 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
+def _run_arguments(p) -> None:
+    """The arguments of a simulation run shared by ``dsmc`` and ``edmd``: the restitution
+    law, particles, time grid, seed, ensemble, output, checkpoint and progress."""
+    p.add_argument("--delta", type=float, help="viscoelastic: dissipative parameter delta >= 0")
+    p.add_argument("--epsilon", type=float, help="constant restitution coefficient in (0, 1]")
+    p.add_argument("--method", default="exact", choices=["exact", "pade", "series"])
+    p.add_argument("--end", default="force", choices=["force", "overlap"])
+    p.add_argument("--n", type=_count, default=100_000, help="particles (default 1e5)")
+    p.add_argument("--t-max", type=float, default=1e4, help="last time, tau_c(0) (default 1e4)")
+    p.add_argument("--t-min", type=float, default=0.01, help="first time > 0 (default 0.01)")
+    p.add_argument("--n-times", type=_count, default=60, help="log-spaced times (default 60)")
+    p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
+    p.add_argument("--ensemble", type=_count, default=1, help="independent runs (default 1)")
+    p.add_argument("--out", required=True, help="output netCDF file")
+    p.add_argument("--resume", action="store_true", help="continue from the checkpoint")
+    p.add_argument("--checkpoint", help="checkpoint path (default OUT.ckpt)")
+    p.add_argument(
+        "--checkpoint-every", type=float, default=60.0, help="seconds between checkpoints (60)"
+    )
+    p.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="progress bar (default: on a terminal only)",
+    )
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="granulargas",
@@ -407,30 +434,9 @@ def build_parser() -> argparse.ArgumentParser:
         "an xarray Dataset as netCDF. A checkpoint OUT.ckpt is kept while running; rerun "
         "with --resume after an interruption.",
     )
-    d.add_argument("--delta", type=float, help="viscoelastic: dissipative parameter delta >= 0")
-    d.add_argument("--epsilon", type=float, help="constant restitution coefficient in (0, 1]")
-    d.add_argument("--method", default="exact", choices=["exact", "pade", "series"])
-    d.add_argument("--end", default="force", choices=["force", "overlap"])
-    d.add_argument("--n", type=_count, default=100_000, help="particles (default 1e5)")
-    d.add_argument("--t-max", type=float, default=1e4, help="last time, tau_c(0) (default 1e4)")
-    d.add_argument("--t-min", type=float, default=0.01, help="first time > 0 (default 0.01)")
-    d.add_argument("--n-times", type=_count, default=60, help="log-spaced times (default 60)")
-    d.add_argument("--seed", type=int, default=0, help="seed (default 0)")
-    d.add_argument("--ensemble", type=_count, default=1, help="independent runs (default 1)")
+    _run_arguments(d)
     d.add_argument("--phi", type=float, default=0.1, help="packing fraction, for units (0.1)")
     d.add_argument("--threads", type=_count, default=None, help="threads (default all)")
-    d.add_argument("--out", required=True, help="output netCDF file")
-    d.add_argument("--resume", action="store_true", help="continue from the checkpoint")
-    d.add_argument("--checkpoint", help="checkpoint path (default OUT.ckpt)")
-    d.add_argument(
-        "--checkpoint-every", type=float, default=60.0, help="seconds between checkpoints (60)"
-    )
-    d.add_argument(
-        "--progress",
-        action=argparse.BooleanOptionalAction,
-        default=None,
-        help="progress bar (default: on a terminal only)",
-    )
     d.set_defaults(func=cmd_dsmc)
 
     e = sub.add_parser(
@@ -440,31 +446,10 @@ def build_parser() -> argparse.ArgumentParser:
         "grid and write an xarray Dataset as netCDF. A checkpoint OUT.ckpt is kept while "
         "running; rerun with --resume after an interruption.",
     )
-    e.add_argument("--delta", type=float, help="viscoelastic: dissipative parameter delta >= 0")
-    e.add_argument("--epsilon", type=float, help="constant restitution coefficient in (0, 1]")
-    e.add_argument("--method", default="exact", choices=["exact", "pade", "series"])
-    e.add_argument("--end", default="force", choices=["force", "overlap"])
-    e.add_argument("--n", type=_count, default=100_000, help="particles (default 1e5)")
+    _run_arguments(e)
     e.add_argument("--phi", type=float, default=0.1, help="packing fraction (default 0.1)")
     e.add_argument("--tc", type=float, default=0.0, help="TC model time, tau_c(0) (default 0)")
-    e.add_argument("--t-max", type=float, default=1e4, help="last time, tau_c(0) (default 1e4)")
-    e.add_argument("--t-min", type=float, default=0.01, help="first time > 0 (default 0.01)")
-    e.add_argument("--n-times", type=_count, default=60, help="log-spaced times (default 60)")
-    e.add_argument("--seed", type=int, default=0, help="seed (default 0)")
-    e.add_argument("--ensemble", type=_count, default=1, help="independent runs (default 1)")
     e.add_argument("--snapshots", help="GSD file with a frame at every time (member 0)")
-    e.add_argument("--out", required=True, help="output netCDF file")
-    e.add_argument("--resume", action="store_true", help="continue from the checkpoint")
-    e.add_argument("--checkpoint", help="checkpoint path (default OUT.ckpt)")
-    e.add_argument(
-        "--checkpoint-every", type=float, default=60.0, help="seconds between checkpoints (60)"
-    )
-    e.add_argument(
-        "--progress",
-        action=argparse.BooleanOptionalAction,
-        default=None,
-        help="progress bar (default: on a terminal only)",
-    )
     e.set_defaults(func=cmd_edmd)
 
     v = sub.add_parser(
