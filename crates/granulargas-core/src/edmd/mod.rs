@@ -333,6 +333,8 @@ pub struct Observation {
 #[derive(Clone, Debug)]
 pub struct Edmd {
     cfg: Config,
+    /// ω0 = 1/τ_c(0) of `cfg` (derived once: it converts times at every event).
+    omega0: f64,
     l: f64,
     nc: usize,
     cs: f64,
@@ -471,6 +473,7 @@ impl Edmd {
         let nc = cfg.cells_per_axis();
         Ok(Edmd {
             cfg,
+            omega0: cfg.omega0(),
             l,
             nc,
             cs: l / nc as f64,
@@ -1150,7 +1153,7 @@ impl Edmd {
         let v_imp_sq = gne * gne;
         let tc_on = !self.last.is_empty();
         let elastic_tc = tc_on && {
-            let tc = self.cfg.tc / self.cfg.omega0() * self.vs;
+            let tc = self.cfg.tc / self.omega0 * self.vs;
             t - self.last[i] < tc || t - self.last[j] < tc
         };
         let eps = if elastic_tc {
@@ -1314,7 +1317,7 @@ impl Edmd {
 
     /// Internal time of τ_c(0)-time `t`.
     fn internal(&self, t: f64) -> f64 {
-        (t / self.cfg.omega0() - self.t_base) * self.vs
+        (t / self.omega0 - self.t_base) * self.vs
     }
 
     /// Advance to time `t_target` (τ_c(0), >= the current time), processing at most
@@ -1331,7 +1334,7 @@ impl Edmd {
         let mut done = 0u64;
         loop {
             if done >= max_events {
-                let now = (self.t_base + self.clock / self.vs) * self.cfg.omega0();
+                let now = (self.t_base + self.clock / self.vs) * self.omega0;
                 self.t_state = now.max(self.t_state).min(t_target);
                 return Ok(false);
             }
@@ -1519,7 +1522,7 @@ impl Edmd {
             energy: 0.5 * self.vs * self.vs * self.sum_v2,
             virial: self.virial,
             energy_time: integrals.0,
-            sqrt_u_time: integrals.1 * self.cfg.omega0(),
+            sqrt_u_time: integrals.1 * self.omega0,
             density_variance,
             s_k_min,
         })
