@@ -9,7 +9,7 @@ DEPS   := $(VENV)/.deps-installed
 BUILT  := $(VENV)/.extension-built
 RUST_SOURCES := $(shell find crates -name '*.rs' -o -name Cargo.toml) Cargo.toml Cargo.lock
 
-.PHONY: all reproduce test lint rust-test py-test validation validation-report bench clean
+.PHONY: all reproduce test lint rust-test py-test browser validation validation-report bench clean
 
 all: $(BUILT)
 
@@ -26,7 +26,7 @@ $(BUILT): $(DEPS) $(RUST_SOURCES) pyproject.toml
 	touch $@
 
 reproduce: $(BUILT)
-	$(BIN)/granulargas reproduce --out reproduction
+	$(BIN)/granulargas reproduce --out reproduction --progress
 
 lint: $(DEPS)
 	cargo fmt --all --check
@@ -37,7 +37,17 @@ lint: $(DEPS)
 rust-test:
 	cargo test --release -p granulargas-core
 
-py-test: $(BUILT)
+# The browser of the report's rendering test (Debian's chromium), installed where this user
+# may (root with apt-get); otherwise that one test is skipped with its reason.
+browser:
+	@command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1 || \
+	{ if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "installing chromium (apt-get) for the report's browser test"; \
+	    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+	      chromium >/dev/null) || echo "note: chromium could not be installed: test skipped"; \
+	  else echo "note: chromium is not installed and apt-get is not usable: test skipped"; fi; }
+
+py-test: $(BUILT) browser
 	$(BIN)/python -m pytest
 
 test: lint rust-test py-test

@@ -77,19 +77,21 @@ def test_bench_json():
 
 
 def test_reproduce_writes_report(tmp_path):
-    out = run("reproduce", "--out", str(tmp_path))
+    out = run("reproduce", "--out", str(tmp_path), "--only", "restitution,kinetics")
     assert out.returncode == 0, out.stderr
     for name in (
-        "restitution.png",
-        "restitution.pdf",
-        "scaling.png",
-        "fig_a2.png",
-        "fig_u.pdf",
-        "fig_a2_large_delta.png",
-        "fig_a2_stages.png",
+        "figures/restitution.png",
+        "figures/restitution.pdf",
+        "figures/scaling.png",
+        "figures/fig_a2.png",
+        "figures/fig_u.pdf",
+        "figures/fig_a2_large_delta.png",
+        "figures/fig_a2_stages.png",
+        "data/fig_u.nc",
         "restitution_table.csv",
         "restitution.json",
         "report.md",
+        "report.html",
     ):
         assert (tmp_path / name).stat().st_size > 100, name
     report = (tmp_path / "report.md").read_text()
@@ -98,6 +100,7 @@ def test_reproduce_writes_report(tmp_path):
     printed = paper.printed_values()["C3"]
     assert "| β³ (C3) |" in report and (printed is None or printed in report)
     assert "| B12 | -567/12500 | 567/12500 | **no** |" in report
+    assert "## Errata" in report and "## The paper's figures with DSMC" not in report
     data = json.loads((tmp_path / "restitution.json").read_text())
     row = data["table"][4]
     assert row["exact_force"] == R.epsilon(row["beta"], "exact", "force")
@@ -113,6 +116,7 @@ def test_reproduce_writes_report(tmp_path):
         (["restitution", "--beta", "0.1", "--plot", "/nonexistent/dir/x.png"], "error"),
         (["bench", "restitution", "--n", "1e30"], "integer"),
         (["reproduce", "--out", "/proc/granulargas"], "error"),
+        (["reproduce", "--only", "md"], "only"),
     ],
 )
 def test_cli_errors_are_messages_not_tracebacks(args, message):

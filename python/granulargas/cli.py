@@ -318,8 +318,13 @@ def cmd_validate(args) -> int:
 def cmd_reproduce(args) -> int:
     from . import report
 
-    path = report.reproduce(args.out)
-    print(f"wrote {path}")
+    only = None
+    if args.only:
+        only = [p.strip() for chunk in args.only for p in chunk.split(",") if p.strip()]
+    path = report.reproduce(
+        args.out, scale=args.scale, only=only, fresh=args.fresh, progress=args.progress
+    )
+    print(f"wrote {path} and report.md, figures/, data/ beside it")
     return 0
 
 
@@ -468,10 +473,32 @@ def build_parser() -> argparse.ArgumentParser:
 
     rep = sub.add_parser(
         "reproduce",
-        help="regenerate the paper's figures and tables",
-        description="Write figures, tables and report.md into --out.",
+        help="regenerate the paper's figures and tables, theory against simulation",
+        description="Regenerate every figure and table of the paper and test them against "
+        "DSMC and EDMD: writes report.html (self-contained), report.md, figures/, data/ "
+        "(netCDF) and cache/ into --out. Finished simulations are reused from cache/ "
+        "(content-addressed by parameters and version) unless --fresh.",
     )
     rep.add_argument("--out", default="reproduction", help="output folder (default reproduction)")
+    rep.add_argument(
+        "--scale",
+        choices=["small", "default", "full"],
+        default="default",
+        help="simulation sizes: small (seconds), default (<= 10 min on 2 cores), full (hours)",
+    )
+    rep.add_argument(
+        "--only",
+        action="append",
+        metavar="PARTS",
+        help="comma-separated parts: restitution, kinetics, dsmc, edmd (default all)",
+    )
+    rep.add_argument("--fresh", action="store_true", help="recompute cached simulations")
+    rep.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="progress lines on stderr (default: on a terminal only)",
+    )
     rep.set_defaults(func=cmd_reproduce)
     return p
 

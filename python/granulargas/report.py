@@ -1,31 +1,201 @@
-"""The reproduction: every figure and table of the paper that the package can compute, written
-into one folder with a Markdown report (``make reproduce`` runs :func:`reproduce`).
+"""The reproduction: every figure and table of the paper, theory against the project's own
+simulations, in one report (``make reproduce`` runs :func:`reproduce`).
 
-At this stage: section 2 of the paper (the restitution coefficient of viscoelastic spheres) and
-sections 3–4 (kinetic theory, self-diffusion; :mod:`granulargas.report_kinetics`).
+Layout of the output folder::
+
+    report.html        one self-contained page (figures embedded as data URIs, inline CSS)
+    report.md          the same report in Markdown (figures linked from figures/)
+    figures/*.png|pdf  every figure
+    data/*.nc          the data behind every figure (netCDF), and every simulation dataset
+    cache/*.nc         simulation results, content-addressed by parameters and version
+    restitution_table.csv, restitution.json, provenance.json
+
+Parts (``only=``): ``restitution`` (section 2), ``kinetics`` (sections 3–4, theory only),
+``dsmc`` (the theory's figures with DSMC ensembles on top), ``edmd`` (EDMD against DSMC and the
+theory, self-diffusion). The conclusion table of the paper, every entry measured, needs the
+``dsmc`` and ``edmd`` parts.
+
+Sizes (``scale=``): ``small`` (seconds; the test suite), ``default`` (at most 10 minutes on
+two cores), ``full`` (publication statistics, hours).
 """
 
 from __future__ import annotations
 
+import base64
 import csv
 import datetime as _dt
+import hashlib
 import json
+import os
+import re
+import sys
+import time
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
 
-from . import contact, io, paper, plotting, restitution
+from . import _checks, contact, io, paper, plotting, restitution
 
 TABLE_BETA = (1e-4, 1e-3, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0)
+PARTS = ("restitution", "kinetics", "dsmc", "edmd")
+SCALES = ("small", "default", "full")
+#: Bumped when the meaning of a cached result changes without a version change.
+CACHE_SCHEMA = 1
 
 
-def _save(fig, out: Path, stem: str) -> list[str]:
-    names = []
-    for ext in ("png", "pdf"):
-        path = out / f"{stem}.{ext}"
-        fig.savefig(path, dpi=150, bbox_inches="tight")
-        names.append(path.name)
-    return names
+def _jsonable(x):
+    if isinstance(x, dict):
+        return {str(k): _jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return [_jsonable(v) for v in x.tolist()]
+    if isinstance(x, (np.floating, np.integer, np.bool_)):
+        return x.item()
+    return x  # floats: json writes the shortest repr that round-trips (exact)
+
+
+def cache_key(kind: str, params: dict) -> str:
+    """Content address of a result: sha256 over the kind, the parameters (floats exactly), the
+    package version and :data:`CACHE_SCHEMA`."""
+    blob = json.dumps(
+        {
+            "kind": kind,
+            "params": _jsonable(params),
+            "version": io.version(),
+            "schema": CACHE_SCHEMA,
+        },
+        sort_keys=True,
+    )
+    return hashlib.sha256(blob.encode()).hexdigest()[:20]
+
+
+@dataclass
+class Run:
+    """One simulation result of the report: what, its parameters, where it lies, whether it
+    was reused from the cache, and the wall time it took when it was computed."""
+
+    name: str
+    params: dict
+    key: str
+    reused: bool
+    wall_seconds: float
+
+
+@dataclass
+class Context:
+    """The state of a reproduction: the folders, the scale, the cache policy, the progress
+    display, and what has been written so far."""
+
+    out: Path
+    scale: str = "default"
+    fresh: bool = False
+    progress: bool = False
+    files: list[str] = field(default_factory=list)
+    runs: list[Run] = field(default_factory=list)
+    started: float = field(default_factory=time.monotonic)
+
+    def __post_init__(self):
+        self.out = Path(self.out)
+        for sub in ("figures", "data", "cache"):
+            (self.out / sub).mkdir(parents=True, exist_ok=True)
+
+    def say(self, text: str) -> None:
+        """One progress line (stderr), with the elapsed time."""
+        if self.progress:
+            print(f"[{time.monotonic() - self.started:7.1f} s] {text}", file=sys.stderr, flush=True)
+
+    def figure(self, fig, stem: str, data=None) -> str:
+        """Save ``fig`` as figures/STEM.png and .pdf and its data as data/STEM.nc (``data``, an
+        ``xarray.Dataset``, or else every line drawn in the figure); close it; return the
+        Markdown image reference."""
+        import matplotlib.pyplot as plt
+
+        for ext in ("png", "pdf"):
+            fig.savefig(self.out / "figures" / f"{stem}.{ext}", dpi=150, bbox_inches="tight")
+            self.files.append(f"figures/{stem}.{ext}")
+        ds = data if data is not None else figure_data(fig)
+        self.write_data(ds, stem)
+        plt.close(fig)
+        return f"![{stem}](figures/{stem}.png)"
+
+    def write_data(self, ds, stem: str) -> None:
+        path = self.out / "data" / f"{stem}.nc"
+        _write_netcdf(ds, path)
+        self.files.append(f"data/{stem}.nc")
+
+    def dataset(self, name: str, params: dict, compute):
+        """The result of ``compute()`` (an ``xarray.Dataset``) for ``params``: read from the
+        cache when a finished result with the same key exists (unless ``fresh``), else computed
+        and stored atomically. Recorded in :attr:`runs`."""
+        import xarray as xr
+
+        key = cache_key(name, params)
+        path = self.out / "cache" / f"{name}-{key}.nc"
+        if path.exists() and not self.fresh:
+            self.say(f"{name}: reusing cache/{path.name}")
+            with xr.open_dataset(path) as ds:
+                loaded = ds.load()
+            self.runs.append(Run(name, params, key, True, float(loaded.attrs.get("wall", 0.0))))
+            return loaded
+        self.say(f"{name}: running {_short(params)}")
+        t0 = time.monotonic()
+        ds = compute()
+        wall = time.monotonic() - t0
+        ds.attrs["wall"] = wall
+        _write_netcdf(ds, path)
+        self.runs.append(Run(name, params, key, False, wall))
+        return ds
+
+
+def _short(params: dict) -> str:
+    return ", ".join(f"{k}={v}" for k, v in params.items() if k != "times")
+
+
+def _write_netcdf(ds, path: Path) -> None:
+    """Atomic: a reader never sees half a file, an interruption leaves the old one."""
+    tmp = path.with_name("." + path.name + ".tmp")
+    clean = ds.copy()
+    clean.attrs = {k: _attr(v) for k, v in ds.attrs.items()}
+    clean.to_netcdf(tmp)
+    os.replace(tmp, path)
+
+
+def _attr(v):
+    if isinstance(v, (str, int, float, np.ndarray, np.number)):
+        return v
+    if isinstance(v, bool):
+        return int(v)
+    return json.dumps(_jsonable(v))
+
+
+def figure_data(fig):
+    """Every line drawn in ``fig`` as an ``xarray.Dataset``: for axes a and line k the
+    variables ``a{a}_line{k}_x`` and ``_y`` (own dimension each) with the line's label and the
+    axes' labels as attributes."""
+    import xarray as xr
+
+    data = {}
+    for a, ax in enumerate(fig.axes):
+        for k, line in enumerate(ax.get_lines()):
+            x = np.asarray(line.get_xdata(), dtype=float)
+            y = np.asarray(line.get_ydata(), dtype=float)
+            dim = f"a{a}_line{k}"
+            attrs = {
+                "label": str(line.get_label()),
+                "xlabel": ax.get_xlabel(),
+                "ylabel": ax.get_ylabel(),
+                "title": ax.get_title(),
+            }
+            data[f"{dim}_x"] = (dim, x, attrs)
+            data[f"{dim}_y"] = (dim, y, attrs)
+    return xr.Dataset(data, attrs=io.provenance())
+
+
+# ---------------------------------------------------------------------------------------------
+# section 2: the restitution coefficient
+# ---------------------------------------------------------------------------------------------
 
 
 def restitution_table(beta=TABLE_BETA) -> list[dict]:
@@ -82,67 +252,53 @@ def _fmt(x) -> str:
     return x if isinstance(x, str) else f"{x:.8f}"
 
 
-def reproduce(out="reproduction") -> Path:
-    """Write the figures, tables and ``report.md`` into ``out``; returns the report's path."""
-    import matplotlib
-
-    matplotlib.use("Agg")
+def section_restitution(ctx: Context) -> list[str]:
+    """Section 2: ε by every method and end condition, the expansion coefficients, the
+    dimensional argument, an example material. Returns Markdown lines."""
     import matplotlib.pyplot as plt
-
-    out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
-    files: list[str] = []
 
     fig, axes = plt.subplots(1, 2, figsize=(11, 4))
     plotting.plot_restitution(ax=axes[0])
     plotting.plot_restitution_error(ax=axes[1])
     fig.suptitle("Coefficient of normal restitution of viscoelastic spheres")
-    files += _save(fig, out, "restitution")
-    plt.close(fig)
+    img_rest = ctx.figure(fig, "restitution")
 
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     plotting.plot_scaling(ax=ax)
     ax.set_title("Dimensional argument: ε depends on v only through Π")
-    files += _save(fig, out, "scaling")
-    plt.close(fig)
+    img_scaling = ctx.figure(fig, "scaling")
 
     rows = restitution_table()
-    with open(out / "restitution_table.csv", "w", newline="") as fh:
+    with open(ctx.out / "restitution_table.csv", "w", newline="") as fh:
         writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
-    files.append("restitution_table.csv")
+    ctx.files.append("restitution_table.csv")
 
     coef = coefficient_rows()
     info = {end: restitution.table_info(end) for end in ("force", "overlap")}
     b = np.logspace(-4, np.log10(16.0), 4001)
     pade_err = float(np.max(np.abs(restitution.epsilon(b, "pade") - restitution.epsilon(b))))
     meta = {
-        "generated": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         **io.provenance(),
         "c1": restitution.c1(),
         "c2": restitution.c2(),
         "pade_max_abs_error_beta_le_16": pade_err,
         "table_error_bound": {k: v["error_bound"] for k, v in info.items()},
     }
-    (out / "restitution.json").write_text(
+    (ctx.out / "restitution.json").write_text(
         json.dumps({"meta": meta, "table": rows, "coefficients": coef}, indent=2)
     )
-    files.append("restitution.json")
+    ctx.files.append("restitution.json")
 
     lines = [
-        "# granulargas reproduction report",
-        "",
-        f"Generated {meta['generated']} by granulargas {meta['granulargas_version']} "
-        f"(git {meta['git_revision']}).",
-        "",
         "## Section 2: the restitution coefficient of viscoelastic spheres",
         "",
         "ε depends on the material and the impact velocity only through "
         "β = A κ^{2/5} v_imp^{1/5}. Exact values integrate the collision "
         "(Taylor-series method, machine precision; validated against mpmath).",
         "",
-        "![restitution](restitution.png)",
+        img_rest,
         "",
         f"C1 = {restitution.c1():.10f} (closed form), C2 = (3/5) C1² = {restitution.c2():.10f}.",
         f"Largest |Padé − exact(force)| for β ≤ 16: {pade_err:.2e}. "
@@ -167,7 +323,7 @@ def reproduce(out="reproduction") -> Path:
         "Chebyshev fit of the exact ε on β ∈ [−0.2, 0.2]); the force end has half-integer "
         "powers from β^{5/2} on, given by the attractive-tail integral "
         "(4/15) β^{5/2} ε^{3/2} and checked against the exact ε to O(β⁵). "
-        "See docs/errata.md for the paper's C3, C4.",
+        "See the errata for the paper's C3, C4.",
         "",
         "| term | closed form | exact, overlap | exact, force | Padé | paper |",
         "|---|---|---|---|---|---|",
@@ -186,7 +342,7 @@ def reproduce(out="reproduction") -> Path:
         "2(γ−α) + β(1+α) = 0 (spring-dashpot; Hertz with γ = 1/4), v^{1/5} for viscoelastic "
         "Hertz spheres.",
         "",
-        "![scaling](scaling.png)",
+        img_scaling,
         "",
         "### Example material",
         "",
@@ -204,12 +360,176 @@ def reproduce(out="reproduction") -> Path:
         lines.append(
             f"| {v:g} | {con.beta(v):.5f} | {con.epsilon(v):.8f} | {con.duration(v):.4e} |"
         )
-    from . import report_kinetics
+    return lines
 
-    kin_files, kin_lines = report_kinetics.section(out, _save)
-    files += kin_files
-    lines += ["", *kin_lines]
-    lines += ["", "Files: " + ", ".join(files), ""]
-    report = out / "report.md"
-    report.write_text("\n".join(lines))
-    return report
+
+# ---------------------------------------------------------------------------------------------
+# errata, provenance, rendering
+# ---------------------------------------------------------------------------------------------
+
+
+def _errata_path() -> Path | None:
+    """docs/errata.md of the source tree (None when the package runs outside a checkout)."""
+    path = Path(__file__).resolve().parents[2] / "docs" / "errata.md"
+    return path if path.exists() else None
+
+
+def section_errata() -> list[str]:
+    """The misprints found in the paper (docs/errata.md), one heading level down."""
+    path = _errata_path()
+    if path is None:
+        return ["## Errata", "", "docs/errata.md is not available outside a source checkout."]
+    text = path.read_text()
+    body = re.sub(r"^(#+) ", lambda m: "#" + m.group(1) + " ", text, flags=re.M)
+    body = re.sub(r"^## .*\n", "", body, count=1)  # its own title
+    return ["## Errata: misprints of the paper found by recomputation", "", body.strip()]
+
+
+def section_provenance(ctx: Context, wall: float) -> list[str]:
+    prov = io.provenance()
+    lines = [
+        "## Provenance",
+        "",
+        f"granulargas {prov['granulargas_version']}, git {prov['git_revision']}, Python "
+        f"{sys.version.split()[0]}, scale `{ctx.scale}`, {os.cpu_count()} cores, wall time "
+        f"{wall:.1f} s. Rerun: `granulargas reproduce --scale {ctx.scale}` (finished results "
+        "are reused from `cache/` unless `--fresh`).",
+        "",
+    ]
+    if ctx.runs:
+        lines += [
+            "| run | parameters | seed | cache key | computed / reused | wall [s] |",
+            "|---|---|---|---|---|---|",
+        ]
+        for r in ctx.runs:
+            params = {k: v for k, v in r.params.items() if k not in ("times", "seed")}
+            lines.append(
+                f"| {r.name} | {_short(params)} | {r.params.get('seed', '—')} | `{r.key}` | "
+                f"{'reused' if r.reused else 'computed'} | {r.wall_seconds:.1f} |"
+            )
+    return lines
+
+
+_CSS = """
+body{font-family:system-ui,-apple-system,'Segoe UI',sans-serif;max-width:1180px;margin:2em auto;
+padding:0 1em;line-height:1.45;color:#222}
+h1,h2,h3,h4{line-height:1.2}h2{border-bottom:1px solid #ccc;padding-bottom:.2em;margin-top:2em}
+table{border-collapse:collapse;margin:1em 0;font-size:.9em}
+th,td{border:1px solid #bbb;padding:.25em .5em;text-align:left;vertical-align:top}
+th{background:#f0f0f0}tr:nth-child(even) td{background:#fafafa}
+img{max-width:100%;height:auto}code{background:#f4f4f4;padding:0 .2em}
+.agrees{color:#176117;font-weight:600}.differs{color:#a11;font-weight:600}
+"""
+
+
+def render_html(markdown_text: str, out: Path) -> str:
+    """The report as one self-contained HTML page: Markdown rendered by Python-Markdown
+    (tables, table of contents), every figure embedded as a data URI."""
+    import markdown
+
+    text = markdown_text.replace("<!-- toc -->", "[TOC]")
+    html = markdown.markdown(text, extensions=["tables", "toc", "sane_lists"])
+
+    def embed(m):
+        src = m.group(2)
+        path = out / src
+        if not path.exists():
+            raise FileNotFoundError(f"report figure {src} is missing")
+        data = base64.b64encode(path.read_bytes()).decode()
+        return f'{m.group(1)}"data:image/png;base64,{data}"'
+
+    html = re.sub(r'(<img[^>]*?src=)"([^"]+\.png)"', embed, html)
+    html = html.replace("<strong>agrees</strong>", '<span class="agrees">agrees</span>')
+    html = html.replace("<strong>differs</strong>", '<span class="differs">differs</span>')
+    title = "granulargas: Brilliantov &amp; Pöschel (2000) reproduced"
+    return (
+        f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
+        f'<meta name="viewport" content="width=device-width, initial-scale=1">'
+        f"<title>{title}</title><style>{_CSS}</style></head><body>\n{html}\n</body></html>\n"
+    )
+
+
+def _write_text(path: Path, text: str) -> None:
+    tmp = path.with_name("." + path.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    os.replace(tmp, path)
+
+
+def reproduce(
+    out="reproduction", scale: str = "default", only=None, fresh: bool = False, progress=None
+) -> Path:
+    """Regenerate the paper into ``out``; returns the path of ``report.html``.
+
+    Parameters
+    ----------
+    out : path
+        Output folder (created).
+    scale : {"small", "default", "full"}
+        Simulation sizes (see the module docstring).
+    only : iterable of {"restitution", "kinetics", "dsmc", "edmd"}, optional
+        The parts to produce (default all; the conclusion table needs dsmc and edmd).
+    fresh : bool
+        Recompute simulations even when the cache holds them.
+    progress : bool, optional
+        Progress lines on stderr (default: when stderr is a terminal).
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from . import report_kinetics, report_sim
+
+    _checks.choice("scale", scale, SCALES)
+    parts = tuple(PARTS if only is None else only)
+    for p in parts:
+        _checks.choice("only", p, PARTS)
+    if progress is None:
+        progress = sys.stderr.isatty()
+    ctx = Context(Path(out), scale=scale, fresh=bool(fresh), progress=bool(progress))
+    generated = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
+    prov = io.provenance()
+    lines = [
+        "# Granular gases with impact-velocity dependent restitution coefficient, reproduced",
+        "",
+        "Brilliantov & Pöschel, Lecture Notes in Physics 564 (2000): every figure and table, "
+        "recomputed from closed forms and tested against the project's own DSMC and EDMD. "
+        f"Generated {generated} by granulargas {prov['granulargas_version']} "
+        f"(git {prov['git_revision']}), scale `{scale}`, parts: {', '.join(parts)}.",
+        "",
+        "<!-- toc -->",
+        "",
+    ]
+    results = {}
+    if "restitution" in parts:
+        ctx.say("restitution")
+        lines += [*section_restitution(ctx), ""]
+    if "kinetics" in parts:
+        ctx.say("kinetics")
+        lines += [*report_kinetics.section(ctx), ""]
+    if "dsmc" in parts:
+        sec, results["dsmc"] = report_sim.section_dsmc(ctx)
+        lines += [*sec, ""]
+    if "edmd" in parts:
+        sec, results["edmd"] = report_sim.section_edmd(ctx)
+        lines += [*sec, ""]
+    if "dsmc" in results and "edmd" in results:
+        ctx.say("conclusion table")
+        lines += [*report_sim.section_conclusion(ctx, results["dsmc"], results["edmd"]), ""]
+    if "restitution" in parts or "kinetics" in parts:
+        lines += [*section_errata(), ""]
+    wall = time.monotonic() - ctx.started
+    lines += section_provenance(ctx, wall)
+    meta = {
+        "generated": generated,
+        **prov,
+        "scale": scale,
+        "parts": list(parts),
+        "wall_seconds": wall,
+        "runs": [r.__dict__ for r in ctx.runs],
+    }
+    _write_text(ctx.out / "provenance.json", json.dumps(_jsonable(meta), indent=1))
+    text = "\n".join(lines) + "\n"
+    _write_text(ctx.out / "report.md", text)
+    html = ctx.out / "report.html"
+    _write_text(html, render_html(text, ctx.out))
+    ctx.say(f"wrote {html}")
+    return html

@@ -5,7 +5,6 @@ with every exponent measured by a fit. Called by :func:`granulargas.report.repro
 from __future__ import annotations
 
 from fractions import Fraction
-from pathlib import Path
 
 import numpy as np
 
@@ -52,11 +51,12 @@ def _lin(t_max: float, n: int = 400) -> np.ndarray:
     return np.linspace(0.0, t_max, n)
 
 
-def figures(out: Path, save) -> list[str]:
-    """Write the paper's figures of section 3 into ``out`` with ``save(fig, out, stem)``."""
+def figures(ctx) -> dict[str, str]:
+    """Write the paper's figures of section 3 with ``ctx.figure``
+    (:class:`granulargas.report.Context`); returns stem → Markdown image reference."""
     import matplotlib.pyplot as plt
 
-    files: list[str] = []
+    files: dict[str, str] = {}
 
     # fig:a2 — a2 × 1000 at small δ with the linear theory, two time ranges; −a2 on log axes
     fig, axes = plt.subplots(1, 3, figsize=(15, 4))
@@ -77,8 +77,7 @@ def figures(out: Path, save) -> list[str]:
     axes[2].set_title(r"$-a_2$ with $-h\delta(t/\tau_0)^{-1/6}$ dotted")
     for ax in axes:
         ax.legend(frameon=False, fontsize=7)
-    files += save(fig, out, "fig_a2")
-    plt.close(fig)
+    files["fig_a2"] = ctx.figure(fig, "fig_a2")
 
     # fig:T — u(t) with zero- and first-order theory
     fig, axes = plt.subplots(1, 3, figsize=(15, 4))
@@ -96,8 +95,7 @@ def figures(out: Path, save) -> list[str]:
             ax.plot(tt, kinetics.u_first_order(tt, d), color=f"C{i}", ls="--", lw=1)
         ax.legend(frameon=False, fontsize=7)
     axes[0].set_title(r"solid: numerical; dotted: $u_0$; dashed: $u_0 + \delta u_1$")
-    files += save(fig, out, "fig_u")
-    plt.close(fig)
+    files["fig_u"] = ctx.figure(fig, "fig_u")
 
     # fig:a2time — a2 × 100 for δ = 0.10 … 0.20: the first stage
     fig, ax = plt.subplots(figsize=(6, 4.2))
@@ -108,8 +106,7 @@ def figures(out: Path, save) -> list[str]:
         )
     ax.set_title(r"$a_2\times 100$, $\delta = 0.10 \ldots 0.20$ (paper's equations)")
     ax.legend(frameon=False, fontsize=6, ncol=2)
-    files += save(fig, out, "fig_a2_large_delta")
-    plt.close(fig)
+    files["fig_a2_large_delta"] = ctx.figure(fig, "fig_a2_large_delta")
 
     # fig:a2evo — the stages of a2 for δ = 0.16, paper's equations and the full theory
     fig, axes = plt.subplots(2, 2, figsize=(11, 7.5))
@@ -131,8 +128,7 @@ def figures(out: Path, save) -> list[str]:
         ax.axhline(0.0, color="0.7", lw=0.5)
         ax.legend(frameon=False, fontsize=7)
     fig.suptitle(r"Stages of $a_2(t)$ for $\delta = 0.16$ (dots: extrema)")
-    files += save(fig, out, "fig_a2_stages")
-    plt.close(fig)
+    files["fig_a2_stages"] = ctx.figure(fig, "fig_a2_stages")
     return files
 
 
@@ -182,9 +178,10 @@ def comparison_tables() -> dict:
     }
 
 
-def section(out: Path, save) -> tuple[list[str], list[str]]:
-    """Figures and the Markdown lines of the report's kinetic-theory section."""
-    files = figures(out, save)
+def section(ctx) -> list[str]:
+    """The Markdown lines of the report's kinetic-theory section (figures written by
+    ``ctx.figure``)."""
+    img = figures(ctx)
     a_exact, b_exact = moments.moment_coefficients_exact()
     lines = [
         "## Sections 3 and 4: kinetic theory of the homogeneous cooling state",
@@ -193,13 +190,13 @@ def section(out: Path, save) -> tuple[list[str], list[str]]:
         "computed here (`model=\"paper\"`: second order in δ' and a2, the paper's misprinted "
         'table entries corrected; `model="full"`: exact ε, no expansion). Time in τ_c(0).',
         "",
-        "![a2](fig_a2.png)",
+        img["fig_a2"],
         "",
-        "![u](fig_u.png)",
+        img["fig_u"],
         "",
-        "![a2 large delta](fig_a2_large_delta.png)",
+        img["fig_a2_large_delta"],
         "",
-        "![a2 stages](fig_a2_stages.png)",
+        img["fig_a2_stages"],
         "",
         "### Coefficient tables A_kn, B_kn (units: A_0n, B_0n in √(2π); k = 1 in ω0; k = 2 in ω1)",
         "",
@@ -272,4 +269,4 @@ def section(out: Path, save) -> tuple[list[str], list[str]]:
         f"∝ 𝒯^{tab['visc_r2_vs_TT_exponent']:.4f} | log 𝒯 ; 𝒯^{{1/10}} |",
         "",
     ]
-    return files, lines
+    return lines

@@ -1,0 +1,683 @@
+"""The simulation parts of the reproduction (:func:`granulargas.report.reproduce`): the
+paper's figures with DSMC ensembles on top, EDMD against DSMC and the kinetic theory, and the
+paper's conclusion table with every entry measured.
+
+Every measured number is a mean over independent ensemble members with its standard error
+(:class:`granulargas.validation.Measured`). A verdict compares it with the kinetic theory's
+value of the *same* fit on the *same* times (the theory's local exponent at finite t, not only
+its asymptote): **agrees** when |z| <= 3, **differs** otherwise. The paper's asymptotic values
+are shown beside them.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from . import diffusion, dsmc, kinetics, restitution, validation
+from .validation import Measured, _across_members, _fit_slopes, _members
+
+#: Sizes per scale. dsmc: (particles, members, t_max) of the viscoelastic runs at each δ;
+#: edmd_visco: (particles, members, t_max, deltas); edmd_haff: (particles, members,
+#: collisions per particle) at ε = 0.9; ref: DSMC (particles, members) beside EDMD.
+SIM_SCALES = {
+    "small": {
+        "dsmc": (4_000, 4, 1e3),
+        "edmd_visco": (1_000, 4, 1e3, (0.1,)),
+        "edmd_haff": (1_000, 4, 50.0),
+        "ref": (10_000, 4),
+    },
+    "default": {
+        "dsmc": (50_000, 8, 1e5),
+        "edmd_visco": (5_000, 8, 1e4, (0.1, 0.05)),
+        "edmd_haff": (5_000, 8, 100.0),
+        "ref": (50_000, 8),
+    },
+    "full": {
+        "dsmc": (200_000, 8, 1e6),
+        "edmd_visco": (20_000, 16, 1e5, (0.1, 0.05)),
+        "edmd_haff": (10_000, 64, 200.0),
+        "ref": (200_000, 8),
+    },
+}
+DSMC_DELTAS = (0.01, 0.05, 0.1, 0.16)
+EDMD_PHI = 0.05
+HAFF_EPSILON = 0.9
+Z_AGREE = 3.0
+
+
+def verdict(measured: Measured, predicted: float) -> str:
+    """``**agrees**`` when |measured − predicted| <= 3 standard errors, else ``**differs**``
+    with z."""
+    z = measured.z(predicted)
+    if abs(z) <= Z_AGREE:
+        return f"**agrees** (z = {z:+.1f})"
+    return f"**differs** (z = {z:+.1f})"
+
+
+def _dsmc_run(ctx, delta, n, ensemble, times, seed, phi=0.1, name="dsmc"):
+    params = {
+        "engine": "dsmc",
+        "delta": delta,
+        "n": n,
+        "ensemble": ensemble,
+        "times": times,
+        "seed": seed,
+        "packing_fraction": phi,
+    }
+    model = restitution.Viscoelastic(delta) if delta is not None else None
+
+    def compute():
+        return dsmc.simulate(
+            n, model, times, seed=seed, ensemble=ensemble, packing_fraction=phi, progress=False
+        )
+
+    return ctx.dataset(name, params, compute)
+
+
+def _prefixed(prefix: str, ds):
+    """``ds`` with every variable and dimension (but t) prefixed, for merging datasets of
+    different ensembles into one file."""
+    ren = {v: f"{prefix}_{v}" for v in ds.data_vars}
+    ren.update({d: f"{prefix}_{d}" for d in ds.dims if d != "t"})
+    out = ds.rename(ren)
+    out.attrs = {f"{prefix}_{k}": v for k, v in ds.attrs.items() if not isinstance(v, dict)}
+    return out
+
+
+def _theory_vars(sol, prefix: str) -> dict:
+    return {
+        f"{prefix}_u": ("t", sol.u),
+        f"{prefix}_a2": ("t", sol.a2),
+        f"{prefix}_collisions_per_particle": ("t", sol.collisions_per_particle),
+    }
+
+
+# ---------------------------------------------------------------------------------------------
+# DSMC on the paper's figures
+# ---------------------------------------------------------------------------------------------
+
+
+def section_dsmc(ctx) -> tuple[list[str], dict]:
+    """u(t) and a2(t) at δ = 0.01, 0.05, 0.1, 0.16: DSMC ensembles (bands: ± one standard error)
+    on the kinetic theory, ``model="paper"`` and ``model="full"``. Returns the Markdown lines
+    and the results (datasets, theories) for the conclusion table."""
+    import matplotlib.pyplot as plt
+    import xarray as xr
+
+    n, ens, t_max = SIM_SCALES[ctx.scale]["dsmc"]
+    times = dsmc.log_times(t_max, 60, t_min=0.05)
+    rows = []
+    for k, d in enumerate(DSMC_DELTAS):
+        ds = _dsmc_run(ctx, d, n, ens, times, seed=11 + k)
+        rows.append(
+            {
+                "delta": d,
+                "dataset": ds,
+                "paper": kinetics.solve(d, times, "paper"),
+                "full": kinetics.solve(d, times, "full"),
+            }
+        )
+    fig, axes = plt.subplots(3, 4, figsize=(17, 11), sharex=True)
+    t = times[1:]
+    for col, r in enumerate(rows):
+        ds, p, f = r["dataset"], r["paper"], r["full"]
+        u, ue, a2, a2e = (ds[v].values[1:] for v in ("u", "u_stderr", "a2", "a2_stderr"))
+        ax = axes[0, col]
+        ax.fill_between(t, u - ue, u + ue, color="k", alpha=0.35, lw=0, label="DSMC ± s.e.")
+        ax.plot(t, u, "k.", ms=3)
+        ax.plot(t, p.u[1:], "C0-", label='theory, model="paper"')
+        ax.plot(t, f.u[1:], "C1--", label='theory, model="full"')
+        ax.set_yscale("log")
+        ax.set_title(f"δ = {r['delta']}")
+        ax = axes[1, col]
+        ref = f.u[1:]
+        ax.fill_between(t, (u - ue) / ref, (u + ue) / ref, color="k", alpha=0.35, lw=0)
+        ax.plot(t, u / ref, "k.", ms=3, label="DSMC")
+        ax.plot(t, p.u[1:] / ref, "C0-", label="paper")
+        ax.axhline(1.0, color="C1", ls="--", label="full")
+        ax = axes[2, col]
+        ax.fill_between(t, a2 - a2e, a2 + a2e, color="k", alpha=0.35, lw=0)
+        ax.plot(t, a2, "k.", ms=3, label="DSMC")
+        ax.plot(t, p.a2[1:], "C0-", label="paper")
+        ax.plot(t, f.a2[1:], "C1--", label="full")
+        ax.axhline(0.0, color="0.7", lw=0.5)
+        ax.set_xlabel("t / τ_c(0)")
+        for ax in axes[:, col]:
+            ax.set_xscale("log")
+    axes[0, 0].set_ylabel("u = T/T0")
+    axes[1, 0].set_ylabel('u / u_full  (model="full")')
+    axes[2, 0].set_ylabel("a2")
+    axes[0, 0].legend(fontsize=8)
+    axes[1, 0].legend(fontsize=8)
+    fig.suptitle(
+        f"The paper's u(t) and a2(t) with DSMC on top: N = {n}, {ens} independent runs per δ "
+        "(bands: ± one standard error of the mean)"
+    )
+    fig.tight_layout()
+    data = xr.Dataset(
+        {
+            **{
+                f"{v}_{s}": (("delta", "t"), np.stack([getattr(r[key], v) for r in rows]))
+                for key, s in (("paper", "paper"), ("full", "full"))
+                for v in ("u", "a2")
+            },
+            **{
+                f"dsmc_{v}": (("delta", "t"), np.stack([r["dataset"][v].values for r in rows]))
+                for v in ("u", "u_stderr", "a2", "a2_stderr", "collisions_per_particle")
+            },
+        },
+        coords={"delta": list(DSMC_DELTAS), "t": times},
+        attrs={"n_particles": n, "ensemble": ens, "seeds": "11 + index of delta"},
+    )
+    img = ctx.figure(fig, "dsmc_u_a2", data=data)
+    lines = [
+        "## The paper's figures with DSMC on top",
+        "",
+        "Direct Simulation Monte Carlo of the homogeneous cooling state with the exact ε(v_imp) "
+        f"(N = {n}, {ens} independent runs per δ). Bands: ± one standard error of the ensemble "
+        'mean. `model="paper"`: the paper\'s equations (second order in δ and a2, misprints '
+        'corrected); `model="full"`: the same equations with the exact ε, no expansion.',
+        "",
+        img,
+        "",
+        "| δ | max abs(u/u_paper − 1) | max abs(u/u_full − 1) | max abs(a2 − a2_paper) "
+        "| max abs(a2 − a2_full) | max z(a2, full) "
+        "| first extremum of a2 after t = 1: DSMC (t, a2) | theory, full (t, a2) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        ds = r["dataset"]
+        cells = []
+        for model in ("paper", "full"):
+            cells.append(f"{np.max(np.abs(ds.u.values[1:] / r[model].u[1:] - 1)):.2%}")
+        for model in ("paper", "full"):
+            cells.append(f"{np.max(np.abs(ds.a2.values[1:] - r[model].a2[1:])):.2e}")
+        z = (ds.a2.values[1:] - r["full"].a2[1:]) / ds.a2_stderr.values[1:]
+        cells.append(f"{np.max(np.abs(z)):.1f}")
+        # from t = 1 τ_c(0): before, a2 is still of the order of its noise
+        keep = times >= 1.0
+        ext = validation.first_extremum(times[keep], ds.a2.values[keep])
+        feats = kinetics.a2_features(times, r["full"].a2)
+        th = feats.extrema[0] if feats.extrema else None
+        cells.append(f"{ext[0]:.3g}, {ext[1]:+.4f} ({ext[2]})" if ext else "none")
+        cells.append(f"{th[0]:.3g}, {th[1]:+.4f} ({th[2]})" if th else "none")
+        lines.append(f"| {r['delta']} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "Early times are ballistic for a2: the DSMC starts from a Maxwellian (a2 = 0) as the "
+        "theory does. docs/validation.md discusses each δ at full size.",
+    ]
+    for r in rows:
+        ctx.write_data(r["dataset"], f"dsmc_delta_{r['delta']}")
+    return lines, {"rows": rows, "times": times}
+
+
+# ---------------------------------------------------------------------------------------------
+# EDMD against DSMC and the theory
+# ---------------------------------------------------------------------------------------------
+
+
+def _edmd_run(ctx, model_params: dict, n, ensemble, times, seed, **options):
+    from .restitution import Constant, Viscoelastic
+
+    params = {
+        "engine": "edmd",
+        **model_params,
+        "n": n,
+        "ensemble": ensemble,
+        "packing_fraction": EDMD_PHI,
+        "times": times,
+        "seed": seed,
+        **options,
+    }
+    if "delta" in model_params:
+        model = Viscoelastic(model_params["delta"])
+    else:
+        model = Constant(model_params["epsilon"])
+
+    def compute():
+        return validation.run_edmd(n, EDMD_PHI, model, times, seed, ensemble, **options)
+
+    return ctx.dataset("edmd", params, compute)
+
+
+def _figure_from(ctx, plot, stem: str, data, *args) -> str:
+    """A figure drawn by one of :mod:`granulargas.validation`'s plotting functions (which
+    save to a path), as PNG and PDF, with ``data`` as its netCDF."""
+    for ext in ("png", "pdf"):
+        plot(*args, ctx.out / "figures" / f"{stem}.{ext}")
+        ctx.files.append(f"figures/{stem}.{ext}")
+    ctx.write_data(data, stem)
+    return f"![{stem}](figures/{stem}.png)"
+
+
+def _edmd_data(row, theory_msd_name="theory_msd"):
+    import xarray as xr
+
+    data = xr.merge(
+        [_prefixed("edmd", row["dataset"]), _prefixed("dsmc", row["dsmc"])],
+        compat="override",
+        combine_attrs="drop_conflicts",
+    )
+    for k, v in _theory_vars(row["theory"], "theory").items():
+        data[k] = v
+    data["theory_msd"] = ("t", row[theory_msd_name])
+    return data
+
+
+def section_edmd(ctx) -> tuple[list[str], dict]:
+    """Viscoelastic and constant-ε gases by EDMD (φ = 0.05) against DSMC and the kinetic
+    theory, in the homogeneous regime; ⟨Δr²⟩ ∝ t^{1/6} against ln t."""
+    sc = SIM_SCALES[ctx.scale]
+    n_v, ens_v, t_v, deltas = sc["edmd_visco"]
+    n_h, ens_h, coll_h = sc["edmd_haff"]
+    n_r, ens_r = sc["ref"]
+    visco = []
+    for k, d in enumerate(deltas):
+        times = dsmc.log_times(t_v, 48, t_min=0.05)
+        ds = _edmd_run(ctx, {"delta": d}, n_v, ens_v, times, seed=71 + k)
+        ref = _dsmc_run(ctx, d, n_r, ens_r, times, seed=71 + k, phi=EDMD_PHI, name="dsmc-ref")
+        visco.append(validation.analyse_viscoelastic(ds, ref))
+    times = validation.haff_grid(HAFF_EPSILON, coll_h)
+    ds = _edmd_run(ctx, {"epsilon": HAFF_EPSILON}, n_h, ens_h, times, seed=61, tc=1e-5)
+
+    def ref_compute():
+        return dsmc.simulate(
+            n_r, restitution.Constant(HAFF_EPSILON), times, seed=61, ensemble=ens_r,
+            packing_fraction=EDMD_PHI, progress=False,
+        )  # fmt: skip
+
+    ref = ctx.dataset(
+        "dsmc-ref",
+        {"engine": "dsmc", "epsilon": HAFF_EPSILON, "n": n_r, "ensemble": ens_r, "times": times,
+         "seed": 61, "packing_fraction": EDMD_PHI},
+        ref_compute,
+    )  # fmt: skip
+    haff = validation.analyse_haff(ds, ref, scaling_from=min(20.0, coll_h / 3))
+    img_v = [
+        _figure_from(
+            ctx,
+            validation.plot_edmd_viscoelastic,
+            f"edmd_viscoelastic_delta_{r['delta']}",
+            _edmd_data(r),
+            r,
+        )
+        for r in visco
+    ]
+    img_h = _figure_from(
+        ctx, validation.plot_edmd_haff, f"edmd_constant_eps_{HAFF_EPSILON}", _edmd_data(haff), haff
+    )
+    import xarray as xr
+
+    msd_data = xr.Dataset(
+        {
+            **{
+                f"visco_{r['delta']}_{k}": ("t_visco", v)
+                for r in visco
+                for k, v in (
+                    ("edmd_msd", r["dataset"].msd.values),
+                    ("edmd_msd_stderr", r["dataset"].msd_stderr.values),
+                    ("dsmc_msd", r["dsmc"].msd.values),
+                    ("theory_msd", r["theory_msd"]),
+                )
+            },
+            "const_edmd_msd": ("t_const", haff["dataset"].msd.values),
+            "const_edmd_msd_stderr": ("t_const", haff["dataset"].msd_stderr.values),
+            "const_dsmc_msd": ("t_const", haff["dsmc"].msd.values),
+            "const_theory_msd": ("t_const", haff["theory_msd"]),
+        },
+        coords={"t_visco": visco[0]["dataset"].t.values, "t_const": times},
+    )
+    img_msd = _figure_from(ctx, validation.plot_edmd_msd, "edmd_msd", msd_data, haff, visco)
+    lines = [
+        "## Event-driven molecular dynamics against DSMC and the theory",
+        "",
+        f"EDMD of hard spheres at φ = {EDMD_PHI} (the real dynamics, with velocity correlations "
+        "and clustering) against DSMC (molecular chaos) and the kinetic theory "
+        '(`model="full"` or the constant-ε theory). Comparisons use only the homogeneous '
+        "regime (clustering indicators below their limits; grey: clustering). Error bars: "
+        "standard errors over independent runs.",
+        "",
+        "### Viscoelastic particles",
+        "",
+        *[x for im in img_v for x in (im, "")],
+        "| δ | N × runs | homogeneous until t | max abs(u/u_DSMC − 1) | max abs(u/u_full − 1) "
+        "| max abs(a2 − a2_DSMC) | MSD exponent: EDMD | DSMC | theory (same fit) | window |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in visco:
+        lines.append(
+            f"| {r['delta']} | {r['n_particles']} × {r['ensemble']} | "
+            f"{r['homogeneous_until']['t']:.3g} | {r['u_vs_dsmc_rel_max']:.2%} | "
+            f"{r['u_vs_full_rel_max']:.2%} | {r['a2_vs_dsmc_abs_max']:.2e} | "
+            f"{r['msd_exponent']:.4f} | {r['msd_exponent_dsmc']:.4f} | "
+            f"{r['msd_exponent_full']:.4f} | {r['msd_window'][0]:.3g}–{r['msd_window'][1]:.3g} |"
+        )
+    h = haff
+    lines += [
+        "",
+        f"### Constant ε = {HAFF_EPSILON}",
+        "",
+        img_h,
+        "",
+        "| quantity | EDMD | DSMC | theory |",
+        "|---|---|---|---|",
+        f"| a2 (scaling state) | {h['a2']:.5f} | {h['a2_dsmc']:.5f} | {h['a2_theory']:.5f} |",
+        f"| cooling per collision −d ln u/d𝒩 | {h['cooling_per_collision']:.5f} | — | "
+        f"{h['cooling_per_collision_theory']:.5f} |",
+        f"| dMSD/d ln t, t = {h['msd_window'][0]:.3g}–{h['msd_window'][1]:.3g} | "
+        f"{h['msd_log_slope']:.3f} | {h['msd_log_slope_dsmc']:.3f} | "
+        f"{h['msd_log_slope_theory']:.3f} |",
+        f"| max abs(u/u_theory − 1), homogeneous regime | {h['u_rel_max']:.2%} | — | — |",
+        "",
+        "### Self-diffusion: t^{1/6} against ln t",
+        "",
+        img_msd,
+        "",
+        "For viscoelastic particles ⟨Δr²⟩ grows as a power of t whose local exponent falls "
+        "towards 1/6 only at t ≈ 1e7–1e8 τ_c(0); for constant ε it grows as ln t (a straight "
+        "line on the log-t axis).",
+    ]
+    return lines, {"visco": visco, "haff": haff}
+
+
+# ---------------------------------------------------------------------------------------------
+# the conclusion table
+# ---------------------------------------------------------------------------------------------
+
+
+def _member_slopes(x, y, keep) -> Measured:
+    """Per member the least-squares slope of y against x over ``keep``; x is shared (1-D) or
+    per member (2-D)."""
+    y = np.atleast_2d(y)[:, keep]
+    x = np.asarray(x)
+    if x.ndim == 1:
+        return _across_members(_fit_slopes(x[keep], y))
+    x = x[:, keep]
+    return _across_members([_fit_slopes(x[m], y[m])[0] for m in range(y.shape[0])])
+
+
+def _halves(keep):
+    idx = np.flatnonzero(keep)
+    mid = idx.size // 2
+    first, second = np.zeros_like(keep), np.zeros_like(keep)
+    first[idx[: mid + 1]] = True
+    second[idx[mid:]] = True
+    return first, second
+
+
+def _linearity(x, y, keep) -> Measured:
+    """Per member the slope of y against x over the second half of ``keep`` divided by that
+    over the first half (1 for a straight line, whatever its offset)."""
+    a, b = _halves(keep)
+    y = np.atleast_2d(y)
+    x = np.asarray(x)
+    xs = x if x.ndim == 2 else np.broadcast_to(x, y.shape)
+    per = [
+        _fit_slopes(xs[m][b], y[m][b])[0] / _fit_slopes(xs[m][a], y[m][a])[0]
+        for m in range(y.shape[0])
+    ]
+    return _across_members(per)
+
+
+def _theory_linearity(x, y, keep) -> float:
+    a, b = _halves(keep)
+    return _theory_slope(x, y, b) / _theory_slope(x, y, a)
+
+
+def _theory_slope(x, y, keep) -> float:
+    return float(_fit_slopes(np.asarray(x)[keep], np.asarray(y)[keep])[0])
+
+
+def conclusion_measurements(dsmc_res: dict, edmd_res: dict) -> dict:
+    """See :func:`_conclusion_measurements`; logs of the t = 0 entries (outside every fit
+    window) are silenced."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return _conclusion_measurements(dsmc_res, edmd_res)
+
+
+def _conclusion_measurements(dsmc_res: dict, edmd_res: dict) -> dict:
+    """Every entry of the paper's conclusion table (and of its two tables in 𝒩 and 𝒯) that a
+    simulation can measure, with the theory's value of the same fit. Returns name →
+    (measured, theory, paper's asymptotic value or None)."""
+    out = {}
+    # restitution law: C1 and C2 from the exact collision (fit of the exact ε at small β)
+    g = restitution.series_coefficients("force", 4)
+    out["C1"] = (float(-g[2]), restitution.c1(), None)
+    out["C2"] = (float(g[4]), 0.6 * restitution.c1() ** 2, None)
+
+    # viscoelastic DSMC at δ = 0.1 over the last decade of its run
+    row = next(r for r in dsmc_res["rows"] if r["delta"] == 0.1)
+    ds, th = row["dataset"], row["full"]
+    t = ds.t.values
+    late = (t >= t[-1] / 10) & (t > 0)
+    lt = np.log(t)
+    u_m = _members(ds, "u")
+    nc_m = _members(ds, "collisions_per_particle")
+    msd_m = _members(ds, "msd")
+    th_msd = diffusion.msd(th)
+    out["visco_T_t"] = (
+        _member_slopes(lt, np.log(u_m), late), _theory_slope(lt, np.log(th.u), late), -5 / 3,
+    )  # fmt: skip
+    out["visco_T_N"] = (
+        _member_slopes(np.log(nc_m), np.log(u_m), late),
+        _theory_slope(np.log(th.collisions_per_particle), np.log(th.u), late),
+        -10.0,
+    )
+    out["visco_msd_N"] = (
+        _linearity(nc_m, msd_m, late),
+        _theory_linearity(th.collisions_per_particle, th_msd, late),
+        1.0,
+    )
+    out["visco_msd_TT"] = (
+        _member_slopes(-np.log(u_m), np.log(msd_m), late),
+        _theory_slope(-np.log(th.u), np.log(th_msd), late),
+        0.1,
+    )
+    out["visco_msd_t_dsmc"] = (
+        _member_slopes(lt, np.log(msd_m), late), _theory_slope(lt, np.log(th_msd), late), 1 / 6,
+    )  # fmt: skip
+    # a2(t): the first extremum (DSMC) against the theory's, and a2 there
+    feats = kinetics.a2_features(t, th.a2)
+    ext = feats.extrema[0] if feats.extrema else None
+    if ext is not None:
+        i = int(np.argmin(np.abs(np.log(t[1:] / ext[0])))) + 1
+        out["visco_a2_extremum"] = (
+            Measured(float(ds.a2.values[i]), float(ds.a2_stderr.values[i])), float(th.a2[i]), None,
+        )  # fmt: skip
+        out["visco_a2_extremum_where"] = (float(t[i]), ext[2])
+    # small parameter: 1 − u at t ≈ 1 τ_c(0) scales as δ (first order), δ = 0.01 → 0.05
+    r1, r5 = (next(r for r in dsmc_res["rows"] if r["delta"] == d) for d in (0.01, 0.05))
+    i = int(np.argmin(np.abs(t - 1.0)))
+    loss1 = 1 - _members(r1["dataset"], "u")[:, i]
+    loss5 = 1 - _members(r5["dataset"], "u")[:, i]
+    k = min(loss1.size, loss5.size)
+    out["delta_scaling"] = (
+        _across_members(np.log(loss5[:k] / loss1[:k]) / math.log(5.0)),
+        math.log((1 - r5["full"].u[i]) / (1 - r1["full"].u[i])) / math.log(5.0),
+        1.0,
+    )
+    # EDMD viscoelastic: the MSD exponent (the real dynamics)
+    v = edmd_res["visco"][0]
+    out["visco_msd_t_edmd"] = (v["msd_exponent"], v["msd_exponent_full"], 1 / 6)
+    out["visco_msd_t_edmd_dsmc"] = (v["msd_exponent_dsmc"], v["msd_exponent_full"], 1 / 6)
+
+    # constant ε (ε = 0.9, φ = 0.05): DSMC and EDMD in the scaling state
+    h = edmd_res["haff"]
+    eps = h["epsilon"]
+    for eng, d in (("dsmc", h["dsmc"]), ("edmd", h["dataset"])):
+        tt = d.t.values
+        nc = d.collisions_per_particle.values
+        scal = (nc >= h["scaling_from"]) & h["homogeneous"] & (tt > 0)
+        lt = np.log(tt)
+        u_m = _members(d, "u")
+        nc_m = _members(d, "collisions_per_particle")
+        msd_m = _members(d, "msd")
+        th = h["theory"]
+        out[f"const_T_t_{eng}"] = (
+            _member_slopes(lt, np.log(u_m), scal), _theory_slope(lt, np.log(th.u), scal), -2.0,
+        )  # fmt: skip
+        out[f"const_T_N_{eng}"] = (
+            _member_slopes(nc_m, np.log(u_m), scal),
+            _theory_slope(th.collisions_per_particle, np.log(th.u), scal),
+            -2.0 * (1 - eps**2),
+        )
+        out[f"const_a2_{eng}"] = (
+            h["a2_dsmc"] if eng == "dsmc" else h["a2"], h["a2_theory"], "constant",
+        )  # fmt: skip
+        out[f"const_a2_drift_{eng}"] = (
+            _member_slopes(nc_m, _members(d, "a2"), scal), 0.0, 0.0,
+        )  # fmt: skip
+        out[f"const_msd_lnt_{eng}"] = (
+            _member_slopes(lt, msd_m, scal), _theory_slope(lt, h["theory_msd"], scal),
+            12.0 / ((1.0 + eps) * (1.0 - eps**2) / 6.0),
+        )  # fmt: skip
+        out[f"const_msd_N_{eng}"] = (
+            _linearity(nc_m, msd_m, scal),
+            _theory_linearity(th.collisions_per_particle, h["theory_msd"], scal),
+            1.0,
+        )
+        # the magnitude of D: measured over the theory's, against the cooling correction
+        # 1/(1 − ζτ_v/2) of D = (T/m)/(1/τ_v − ζ/2) (Brey et al. 2000), ζ from the measured
+        # cooling per collision, τ_v = 3/(1 + ε) collision times (diffusion.tau_v_constant)
+        slope = out[f"const_msd_lnt_{eng}"][0]
+        ratio = Measured(slope.value / out[f"const_msd_lnt_{eng}"][1],
+                         slope.stderr / out[f"const_msd_lnt_{eng}"][1])  # fmt: skip
+        zeta_tau_v = -out[f"const_T_N_{eng}"][0].value * float(diffusion.tau_v_constant(1.0, eps))
+        out[f"const_D_ratio_{eng}"] = (ratio, 1.0 / (1.0 - zeta_tau_v / 2.0), None)
+        out[f"const_msd_lnTT_{eng}"] = (
+            _member_slopes(-np.log(u_m), msd_m, scal),
+            _theory_slope(-np.log(th.u), h["theory_msd"], scal),
+            None,
+        )
+    return out
+
+
+def _printed_verdict(printed: str | None, computed: float) -> str:
+    """A printed decimal against the computed value: agrees when it is the computed value
+    rounded to the printed digits."""
+    if printed is None:
+        return "not found in the source"
+    digits = len(printed.split(".")[1]) if "." in printed else 0
+    ok = round(computed, digits) == float(printed)
+    return "**agrees**" if ok else f"**differs**: {computed:.{digits}f} rounded"
+
+
+def _m(x, spec=".4f") -> str:
+    return format(x, spec) if isinstance(x, Measured) else format(float(x), spec)
+
+
+def section_conclusion(ctx, dsmc_res: dict, edmd_res: dict) -> list[str]:
+    """The paper's conclusion table (and its tables in 𝒩 and 𝒯), each entry measured."""
+    m = conclusion_measurements(dsmc_res, edmd_res)
+    from . import paper
+
+    printed = paper.printed_values()
+    c1_printed = printed["C1_conclusion"]
+    c1_measured, c1_closed, _ = m["C1"]
+    h = edmd_res["haff"]
+    rows = []
+
+    def add(group, claim_const, claim_visco, what, key, note=""):
+        meas, theory, asym = m[key]
+        v = verdict(meas, theory) if isinstance(meas, Measured) else ""
+        asym_s = "—" if asym is None else (asym if isinstance(asym, str) else f"{asym:.4g}")
+        rows.append(
+            f"| {group} | {claim_const} | {claim_visco} | {what} | {_m(meas)} | {_m(theory)} | "
+            f"{asym_s} | {v}{note} |"
+        )
+
+    lines = [
+        "## The conclusion table of the paper, measured",
+        "",
+        "Each row: the paper's statement for ε = const and for ε = ε(v_imp), what is measured, "
+        "the measurement (mean ± standard error over independent runs), the kinetic theory's "
+        "value of the same fit on the same times, the paper's asymptotic value, and the "
+        "verdict of measured against theory (**agrees**: within 3 standard errors). Finite "
+        "times: a local exponent is not yet its asymptote; the theory column says what it "
+        "should be at these times. Viscoelastic rows: DSMC at δ = 0.1 over the last decade of "
+        f"its run (to t = {dsmc_res['times'][-1]:.0e}) unless marked EDMD; constant ε = "
+        f"{h['epsilon']} (φ = {h['packing_fraction']}) in its scaling state (𝒩 ≥ "
+        f"{h['scaling_from']:g}, homogeneous regime).",
+        "",
+        "| | ε = const (paper) | ε = ε(v_imp) (paper) | measured quantity | measured "
+        "| theory, same fit | paper, asymptotic | verdict |",
+        "|---|---|---|---|---|---|---|---|",
+        f"| restitution | model parameter | ε = 1 − C1 β + C2 β² …, C1 = {c1_printed} "
+        f"| C1 from the exact collision (fit, β → 0) | {c1_measured:.7f} | closed form "
+        f"{c1_closed:.7f} | {c1_printed} | "
+        f"{_printed_verdict(c1_printed, c1_closed)} (section 2 prints {printed['C1']}; "
+        "errata E1) |",
+        f"| | | C2 = (3/5) C1² | C2 from the exact collision | {m['C2'][0]:.7f} | "
+        f"{m['C2'][1]:.7f} | (3/5) C1² | "
+        f"{'**agrees**' if abs(m['C2'][0] - m['C2'][1]) < 1e-6 else '**differs**'} |",
+    ]
+    lines += rows
+    rows.clear()
+    add("small parameter", "1 − ε², state-independent", "δ = A κ^{2/5} T0^{1/10}",
+        "d ln(1 − u(t≈1))/d ln δ, δ = 0.01 → 0.05 (DSMC)", "delta_scaling")  # fmt: skip
+    add("temperature", "T0 (1 + t/τ0')^{−2}", "", "const: d ln u/d ln t, DSMC", "const_T_t_dsmc")
+    add("", "", "", "const: d ln u/d ln t, EDMD", "const_T_t_edmd")
+    add("", "", "T0 (1 + t/τ0)^{−5/3}", "visco: d ln u/d ln t", "visco_T_t")
+    add("velocity distribution", "a2 = const", "", "const: a2, DSMC", "const_a2_dsmc")
+    add("", "", "", "const: a2, EDMD", "const_a2_edmd")
+    add("", "", "", "const: da2/d𝒩, DSMC", "const_a2_drift_dsmc")
+    add("", "", "", "const: da2/d𝒩, EDMD", "const_a2_drift_edmd")
+    if "visco_a2_extremum" in m:
+        t_e, kind = m["visco_a2_extremum_where"]
+        what = f"visco: a2 at the theory's first {kind} (t = {t_e:.3g})"
+        add("", "", "a2 = a2(t), complicated", what, "visco_a2_extremum")
+    add("self-diffusion", "⟨Δr²⟩ ∼ log t", "", "const: d⟨Δr²⟩/d ln t, DSMC", "const_msd_lnt_dsmc")
+    add("", "", "", "const: d⟨Δr²⟩/d ln t, EDMD", "const_msd_lnt_edmd")
+    add("", "", "", "const: that slope over the theory's, DSMC; theory column: 1/(1 − ζτ_v/2)",
+        "const_D_ratio_dsmc")  # fmt: skip
+    add("", "", "", "const: the same, EDMD", "const_D_ratio_edmd")
+    add("", "", "⟨Δr²⟩ ∼ t^{1/6}", "visco: d ln⟨Δr²⟩/d ln t, DSMC", "visco_msd_t_dsmc")
+    add("", "", "", "visco: d ln⟨Δr²⟩/d ln t, EDMD (its window)", "visco_msd_t_edmd")
+    lines += rows
+    rows.clear()
+    lines += [
+        "",
+        "The paper's tables in the inherent times 𝒩 (collisions per particle) and "
+        "𝒯 = T0/T, measured on the same runs:",
+        "",
+        "| | ε = const (paper) | ε = ε(v_imp) (paper) | measured quantity | measured "
+        "| theory, same fit | paper, asymptotic | verdict |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    add("T(𝒩)", "e^{−2(1−ε²)𝒩}", "", "const: d ln u/d𝒩, DSMC", "const_T_N_dsmc",
+        " (the table's −2(1−ε²) is errata E8; the text's −2γ0 = "
+        f"{-(1 - h['epsilon'] ** 2) / 3:.4f})")  # fmt: skip
+    add("", "", "", "const: d ln u/d𝒩, EDMD", "const_T_N_edmd")
+    add("", "", "𝒩^{−10}", "visco: d ln u/d ln 𝒩", "visco_T_N")
+    lin = "d⟨Δr²⟩/d𝒩, second half of the window over first half"
+    add("⟨Δr²⟩(𝒩)", "∼ 𝒩", "", f"const: {lin}, DSMC", "const_msd_N_dsmc")
+    add("", "", "", f"const: {lin}, EDMD", "const_msd_N_edmd")
+    add("", "", "∼ 𝒩", f"visco: {lin}", "visco_msd_N")
+    add("⟨Δr²⟩(𝒯)", "∼ log 𝒯", "", "const: d⟨Δr²⟩/d ln 𝒯, DSMC", "const_msd_lnTT_dsmc")
+    add("", "", "", "const: d⟨Δr²⟩/d ln 𝒯, EDMD", "const_msd_lnTT_edmd")
+    add("", "", "∼ 𝒯^{1/10}", "visco: d ln⟨Δr²⟩/d ln 𝒯", "visco_msd_TT")
+    lines += rows
+    eps = h["epsilon"]
+    zeta_tau_v = -m["const_T_N_dsmc"][0].value * float(diffusion.tau_v_constant(1.0, eps))
+    lines += [
+        "",
+        "T(𝒯) ∼ 1/𝒯 holds by the definition of 𝒯 and is not a measurement. "
+        "The magnitude of ⟨Δr²⟩ for constant ε exceeds the theory's: its D(t) = T τ_v/m "
+        "takes the velocity relaxation time τ_v of a gas at fixed temperature, while the gas "
+        "cools during one τ_v. With D = (T/m)/(1/τ_v − ζ/2) for the cooling state (Brey, "
+        "Ruiz-Montero, Cubero & García-Rojo, Phys. Fluids 12, 876 (2000)) the measured cooling "
+        f"rate gives ζ τ_v = {zeta_tau_v:.4f} and D larger by "
+        f"{1 / (1 - zeta_tau_v / 2) - 1:.2%} (rows 'over the theory's' above: an estimate "
+        "from the measured ζ, nothing fitted; the Sonine truncation of D adds to it; "
+        "docs/errata.md N4). EDMD exceeds DSMC further by the correlated motion of the dense "
+        "gas. "
+        "Where a row **differs**, the difference is a result, reported with its errors: "
+        "EDMD includes the velocity correlations that DSMC and the theory neglect "
+        "(docs/validation.md §6), and DSMC and the theory differ by the truncation of the "
+        "Sonine expansion. The power laws in 𝒩 and 𝒯 are asymptotic; the theory column is "
+        "their value at the measured times.",
+    ]
+    return lines

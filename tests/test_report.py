@@ -1,0 +1,227 @@
+"""The reproduction report (issue 6): layout, content-addressed reuse, the conclusion table, the
+self-contained HTML, and its rendering in a real browser (headless Chromium)."""
+
+from __future__ import annotations
+
+import base64
+import json
+import re
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+import xarray as xr
+from scipy import stats
+
+from granulargas import io, report, report_sim
+from granulargas.validation import Measured
+
+
+@pytest.fixture(scope="module")
+def small(tmp_path_factory):
+    """One small reproduction of every part (about 40 s)."""
+    out = tmp_path_factory.mktemp("reproduction")
+    html = report.reproduce(out, scale="small", progress=False)
+    return out, html
+
+
+def _images(markdown_text):
+    return re.findall(r"!\[[^\]]*\]\((figures/[^)]+\.png)\)", markdown_text)
+
+
+def test_layout_every_figure_has_png_pdf_and_data(small):
+    out, _ = small
+    md = (out / "report.md").read_text()
+    imgs = _images(md)
+    # restitution 2, kinetics 4, dsmc 1, edmd 3 (one viscoelastic δ at small scale)
+    assert len(imgs) == 10 and len(set(imgs)) == 10
+    for ref in imgs:
+        stem = ref.removeprefix("figures/").removesuffix(".png")
+        assert (out / "figures" / f"{stem}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert (out / "figures" / f"{stem}.pdf").read_bytes()[:5] == b"%PDF-"
+        with xr.open_dataset(out / "data" / f"{stem}.nc") as ds:
+            assert len(ds.data_vars) > 0, stem
+    for name in ("restitution_table.csv", "restitution.json", "provenance.json"):
+        assert (out / name).stat().st_size > 100
+
+
+def test_html_is_self_contained_and_embeds_every_figure(small):
+    out, html = small
+    text = html.read_text()
+    md = (out / "report.md").read_text()
+    srcs = re.findall(r'<img[^>]*src="([^"]+)"', text)
+    assert len(srcs) == len(_images(md))
+    for src in srcs:
+        assert src.startswith("data:image/png;base64,")
+        assert base64.b64decode(src.split(",", 1)[1])[:4] == b"\x89PNG"
+    # nothing to fetch: no external script, stylesheet or link to a file
+    assert not re.search(r'<(script|link)[^>]*(src|href)="', text)
+    assert text.count("<table>") == len(re.findall(r"^\|(?:---\|)+$", md, re.M)) >= 12
+
+
+def test_figure_data_matches_the_plotted_arrays(small):
+    out, _ = small
+    with xr.open_dataset(out / "data" / "dsmc_u_a2.nc") as ds:
+        with xr.open_dataset(out / "data" / "dsmc_delta_0.1.nc") as run:
+            np.testing.assert_array_equal(ds.dsmc_u.sel(delta=0.1).values, run.u.values)
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots()
+    x = np.linspace(0, 1, 7)
+    ax.plot(x, x**2, label="square")
+    data = report.figure_data(fig)
+    plt.close(fig)
+    np.testing.assert_array_equal(data.a0_line0_x.values, x)
+    np.testing.assert_array_equal(data.a0_line0_y.values, x**2)
+    assert data.a0_line0_y.attrs["label"] == "square"
+
+
+def test_contents_constants_errata_conclusion_provenance(small):
+    out, _ = small
+    md = (out / "report.md").read_text()
+    for heading in (
+        "## Section 2: the restitution coefficient",
+        "### Constants (closed forms)",
+        "## The paper's figures with DSMC on top",
+        "## Event-driven molecular dynamics against DSMC and the theory",
+        "## The conclusion table of the paper, measured",
+        "## Errata: misprints of the paper found by recomputation",
+        "## Provenance",
+    ):
+        assert heading in md, heading
+    # the conclusion table: every row of the paper's table has a measured entry and a verdict
+    conclusion = md.split("## The conclusion table of the paper, measured")[1].split("## ")[0]
+    for claim in ("C1 = 1.15396", "(1 + t/τ0)^{−5/3}", "a2 = const", "t^{1/6}", "∼ log t"):
+        assert claim in conclusion, claim
+    rows = [r for r in conclusion.splitlines() if r.startswith("|") and "±" in r]
+    assert len(rows) >= 18
+    assert all(("**agrees**" in r) or ("**differs**" in r) for r in rows)
+    assert "printed C1" not in conclusion and "1.15345 rounded" in conclusion
+    prov = json.loads((out / "provenance.json").read_text())
+    assert prov["git_revision"] == io.git_revision() and prov["scale"] == "small"
+    assert {r["name"] for r in prov["runs"]} == {"dsmc", "dsmc-ref", "edmd"}
+    assert all(r["key"] in md for r in prov["runs"])
+
+
+def test_rerun_reuses_finished_results(small, tmp_path):
+    out, _ = small
+    # a copy of the cache in a new folder: every simulation is found, nothing recomputed
+    shutil.copytree(out / "cache", tmp_path / "cache")
+    before = {p.name: p.stat().st_mtime_ns for p in (tmp_path / "cache").iterdir()}
+    report.reproduce(tmp_path, scale="small", only=["dsmc", "edmd"], progress=False)
+    prov = json.loads((tmp_path / "provenance.json").read_text())
+    assert prov["runs"] and all(r["reused"] for r in prov["runs"])
+    assert {p.name: p.stat().st_mtime_ns for p in (tmp_path / "cache").iterdir()} == before
+
+    # the same numbers as the run that computed them
+    def conclusion(path):
+        return path.read_text().split("## The conclusion")[1].split("\n## ")[0]
+
+    assert conclusion(tmp_path / "report.md") == conclusion(out / "report.md")
+
+
+def test_cache_key_is_content_addressed(monkeypatch):
+    base = {"n": 1000, "delta": 0.1, "times": np.array([0.0, 1.0])}
+    k = report.cache_key("dsmc", base)
+    assert k == report.cache_key("dsmc", dict(reversed(list(base.items()))))
+    assert k != report.cache_key("edmd", base)
+    assert k != report.cache_key("dsmc", {**base, "delta": np.nextafter(0.1, 1.0)})
+    assert k != report.cache_key("dsmc", {**base, "times": np.array([0.0, 2.0])})
+    monkeypatch.setattr(io, "version", lambda: "999.0")
+    assert k != report.cache_key("dsmc", base)
+
+
+def test_only_restitution_runs_no_simulation(tmp_path):
+    html = report.reproduce(tmp_path, scale="small", only=["restitution"], progress=False)
+    md = (tmp_path / "report.md").read_text()
+    assert "## Section 2" in md and "## The paper's figures with DSMC" not in md
+    assert "## The conclusion table" not in md
+    assert not any((tmp_path / "cache").iterdir())
+    assert html.exists()
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [({"scale": "huge"}, "scale"), ({"only": ["restitution", "md"]}, "only")],
+)
+def test_bad_arguments_name_the_parameter(tmp_path, kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        report.reproduce(tmp_path, progress=False, **kwargs)
+
+
+def test_verdict_and_member_slopes():
+    assert report_sim.verdict(Measured(1.0, 0.1), 1.25).startswith("**agrees**")
+    assert report_sim.verdict(Measured(1.0, 0.1), 1.35).startswith("**differs**")
+    rng = np.random.default_rng(3)
+    x = np.linspace(0.0, 2.0, 9)
+    y = 0.7 * x + rng.normal(0, 0.1, (5, x.size))
+    keep = x > 0.3
+    got = report_sim._member_slopes(x, y, keep)
+    per = [stats.linregress(x[keep], y[m, keep]).slope for m in range(5)]
+    assert got.value == pytest.approx(np.mean(per), rel=1e-12)
+    assert got.stderr == pytest.approx(np.std(per, ddof=1) / np.sqrt(5), rel=1e-12)
+    # per-member abscissae
+    xm = np.vstack([x * (1 + 0.1 * m) for m in range(5)])
+    got = report_sim._member_slopes(xm, y, keep)
+    per = [stats.linregress(xm[m, keep], y[m, keep]).slope for m in range(5)]
+    assert got.value == pytest.approx(np.mean(per), rel=1e-12)
+    assert report_sim._printed_verdict("1.15396", 1.1534489).startswith("**differs**")
+    assert report_sim._printed_verdict("1.15345", 1.1534489) == "**agrees**"
+
+
+_CHECK_SCRIPT = """<script>
+window.addEventListener("load", function () {
+  var imgs = Array.from(document.images).map(function (i) {
+    return {alt: i.alt, complete: i.complete, width: i.naturalWidth, height: i.naturalHeight};
+  });
+  var tables = Array.from(document.querySelectorAll("table")).map(function (t) {
+    return {rows: t.rows.length, cols: t.rows[0] ? t.rows[0].cells.length : 0};
+  });
+  var pre = document.createElement("pre");
+  pre.id = "gg-check";
+  pre.textContent = JSON.stringify({images: imgs, tables: tables, title: document.title});
+  document.body.appendChild(pre);
+});
+</script>"""
+
+
+def _browser():
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        path = shutil.which(name)
+        if path:
+            return path
+    return None
+
+
+def test_report_renders_in_headless_chromium(small, tmp_path):
+    """Every figure decodes in a real browser and every table is present. Needs Debian's
+    chromium (``make test`` installs it where it can)."""
+    browser = _browser()
+    if browser is None:
+        pytest.skip("chromium is not installed (apt-get install chromium); browser check skipped")
+    out, html = small
+    page = tmp_path / "check.html"
+    text = html.read_text()
+    assert text.count("</body>") == 1
+    page.write_text(text.replace("</body>", _CHECK_SCRIPT + "</body>"))
+    res = subprocess.run(
+        [browser, "--headless", "--no-sandbox", "--disable-gpu", "--dump-dom",
+         "--virtual-time-budget=20000", page.as_uri()],
+        capture_output=True, text=True, timeout=120,
+    )  # fmt: skip
+    m = re.search(r'<pre id="gg-check">(.*?)</pre>', res.stdout, re.S)
+    assert m, f"the page did not finish loading: {res.stderr[-2000:]}"
+    import html as _html
+
+    got = json.loads(_html.unescape(m.group(1)))
+    md = (out / "report.md").read_text()
+    alts = [a.removeprefix("figures/").removesuffix(".png") for a in _images(md)]
+    assert [i["alt"] for i in got["images"]] == alts
+    assert all(i["complete"] and i["width"] > 100 and i["height"] > 100 for i in got["images"])
+    n_tables = len(re.findall(r"^\|(?:---\|)+$", md, re.M))
+    assert len(got["tables"]) == n_tables and all(t["rows"] >= 2 for t in got["tables"])
+    assert "reproduced" in got["title"]
