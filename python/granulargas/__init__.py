@@ -6,12 +6,25 @@ Coefficient", Lecture Notes in Physics 564 (2000). Modules: :mod:`~granulargas.r
 :mod:`~granulargas.sonine`, :mod:`~granulargas.moments` (the collision integral),
 :mod:`~granulargas.constants`, :mod:`~granulargas.kinetics` (u(t), a2(t)),
 :mod:`~granulargas.diffusion` (self-diffusion), :mod:`~granulargas.dsmc` and
-:mod:`~granulargas.edmd` (the simulation engines), :mod:`~granulargas.io` (provenance),
+:mod:`~granulargas.edmd` (the simulation engines), :mod:`~granulargas.sweep` (parameter
+sweeps on Dask), :mod:`~granulargas.io` (provenance),
 :mod:`~granulargas.report` (the reproduction),
 :mod:`~granulargas.cli` (the ``granulargas`` command).
 """
 
-from . import constants, contact, diffusion, dsmc, edmd, io, kinetics, moments, restitution, sonine
+from . import (
+    constants,
+    contact,
+    diffusion,
+    dsmc,
+    edmd,
+    io,
+    kinetics,
+    moments,
+    restitution,
+    sonine,
+    sweep,
+)
 from .contact import Contact, Material
 from .io import version as _version
 from .restitution import Constant, Viscoelastic
@@ -34,4 +47,5 @@ __all__ = [
     "moments",
     "restitution",
     "sonine",
+    "sweep",
 ]

@@ -1,0 +1,736 @@
+"""Parameter sweeps: a grid of independent DSMC/EDMD runs on Dask distributed, merged into one
+``xarray.Dataset`` (``docs/sweep.md``).
+
+A sweep is described by a TOML file (or the same structure as a dict)::
+
+    engine = "dsmc"              # or "edmd", or a list of both
+    method = "exact"             # viscoelastic ε(β): exact | pade | series (optional)
+    end = "force"                # exact ε's collision end: force | overlap (optional)
+    out = "sweep.nc"             # optional; relative to the config file's folder
+    [grid]
+    delta = [0.05, 0.1]          # viscoelastic δ >= 0; or epsilon = [...] in (0, 1]
+    n = [2000]                   # particles, integers >= 2
+    phi = [0.1]                  # packing fraction in (0, 0.5); dsmc: units only
+    seed = [1, 2]                # integers in [0, 2^63)
+    [times]                      # the grid of granulargas.dsmc.log_times, τ_c(0)
+    t_max = 50.0                 # > 0
+    points = 12                  # log-spaced points after t = 0, integer >= 1 (default 60)
+    t_min = 0.1                  # in (0, t_max) (default 0.1, or t_max when smaller)
+    [dsmc]                       # optional: collisions_per_step, block_size
+    [edmd]                       # optional: tc, cell, equilibration
+    [dask]                       # optional: scheduler, workers, tls_ca_file, tls_cert, tls_key
+
+Every list of ``[grid]`` (and ``engine``) is one axis of the result, always present, even
+with a single value: the merged Dataset has dims (``engine``, ``delta`` or ``epsilon``, ``n``,
+``phi``, ``seed``, ``t``; ``c`` for the histograms), coordinates in the config's order, and
+every variable of the engines' ``simulate`` (a variable one engine does not produce, such as
+EDMD's ``pressure`` for a DSMC member, is NaN there). A *member* is one point of the grid:
+one ``simulate`` run with ``ensemble=1``.
+
+Resume: each finished member is written atomically to ``OUT.parts/<key>.nc``, the key a
+SHA-256 over the member's parameters, the time grid, the engine options and the package
+version; a rerun skips members whose part exists and rebuilds the merged file from the parts.
+
+Failures: a member that raises is retried once (dask ``retries=1``; the serial path does the
+same); if it fails again it is logged, its entries in the merged file are NaN, the file's
+attribute ``failures`` lists it with the exception, and :func:`run` raises
+:class:`SweepError` (after writing the file) carrying the failures and the Dataset.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+import logging
+import math
+import os
+import tomllib
+from pathlib import Path
+
+from . import io
+
+__all__ = [
+    "SCHEMA",
+    "SweepError",
+    "compute_member",
+    "load_config",
+    "member_key",
+    "members",
+    "run",
+    "times",
+    "validate",
+]
+
+log = logging.getLogger(__name__)
+
+#: Part files and merged datasets carry this tag (``sweep_format`` attribute).
+FORMAT = "granulargas.sweep/1"
+ENGINES = ("dsmc", "edmd")
+SEED_MAX = 2**63 - 1  # TOML integers are signed 64-bit
+
+
+def _list(item: dict, what: str) -> dict:
+    return {
+        "type": "array",
+        "minItems": 1,
+        "uniqueItems": True,
+        "items": item,
+        "description": f"a non-empty list of distinct values; {what}",
+    }
+
+
+def _number(desc: str, **bounds) -> dict:
+    return {"type": "number", "description": desc, **bounds}
+
+
+def _integer(desc: str, **bounds) -> dict:
+    return {"type": "integer", "description": desc, **bounds}
+
+
+def _string(desc: str, **kw) -> dict:
+    return {"type": "string", "description": desc, **kw}
+
+
+_ENGINE = _string("engine must be one of: dsmc, edmd", enum=list(ENGINES))
+_DELTA = _number("delta must be a real number >= 0", minimum=0)
+_EPSILON = _number("epsilon must be a real number in (0, 1]", exclusiveMinimum=0, maximum=1)
+_N = _integer("n must be an integer in [2, 2^31)", minimum=2, maximum=2**31 - 1)
+_PHI = _number("phi must be a real number in (0, 0.5)", exclusiveMinimum=0, exclusiveMaximum=0.5)
+_SEED = _integer("seed must be an integer in [0, 2^63)", minimum=0, maximum=SEED_MAX)
+
+#: The JSON Schema (draft 2020-12) of a sweep config; ``description`` holds the allowed range
+#: that error messages quote.
+SCHEMA: dict = {
+    "$schema": "https://json-schema.org/draft/2020-12/schema",
+    "type": "object",
+    "description": "a sweep config table",
+    "additionalProperties": False,
+    "required": ["engine", "grid", "times"],
+    "properties": {
+        "engine": {
+            "type": ["string", "array"],
+            "description": "engine must be dsmc, edmd, or a non-empty list of them",
+            "if": {"type": "string"},
+            "then": _ENGINE,
+            "else": _list(_ENGINE, _ENGINE["description"]),
+        },
+        "method": _string(
+            "method must be one of: exact, pade, series", enum=["exact", "pade", "series"]
+        ),
+        "end": _string("end must be one of: force, overlap", enum=["force", "overlap"]),
+        "out": _string("out must be a path (string)"),
+        "grid": {
+            "type": "object",
+            "description": "grid must be a table with delta or epsilon, n, and optionally phi, "
+            "seed",
+            "additionalProperties": False,
+            "required": ["n"],
+            "properties": {
+                "delta": _list(_DELTA, _DELTA["description"]),
+                "epsilon": _list(_EPSILON, _EPSILON["description"]),
+                "n": _list(_N, _N["description"]),
+                "phi": _list(_PHI, _PHI["description"]),
+                "seed": _list(_SEED, _SEED["description"]),
+            },
+        },
+        "times": {
+            "type": "object",
+            "description": "times must be a table with t_max, and optionally points, t_min",
+            "additionalProperties": False,
+            "required": ["t_max"],
+            "properties": {
+                "t_max": _number("t_max must be a real number > 0", exclusiveMinimum=0),
+                "points": _integer(
+                    "points must be an integer in [1, 100000]", minimum=1, maximum=100000
+                ),
+                "t_min": _number("t_min must be a real number in (0, t_max)", exclusiveMinimum=0),
+            },
+        },
+        "dsmc": {
+            "type": "object",
+            "description": "dsmc must be a table of collisions_per_step, block_size",
+            "additionalProperties": False,
+            "properties": {
+                "collisions_per_step": _number(
+                    "collisions_per_step must be a real number in (0, 10]",
+                    exclusiveMinimum=0,
+                    maximum=10,
+                ),
+                "block_size": _integer(
+                    "block_size must be an integer in [64, 2^32)", minimum=64, maximum=2**32 - 1
+                ),
+            },
+        },
+        "edmd": {
+            "type": "object",
+            "description": "edmd must be a table of tc, cell, equilibration",
+            "additionalProperties": False,
+            "properties": {
+                "tc": _number("tc must be a real number >= 0", minimum=0),
+                "cell": _number("cell must be a real number > 0", exclusiveMinimum=0),
+                "equilibration": _number("equilibration must be a real number >= 0", minimum=0),
+            },
+        },
+        "dask": {
+            "type": "object",
+            "description": "dask must be a table of scheduler, workers, tls_ca_file, tls_cert, "
+            "tls_key",
+            "additionalProperties": False,
+            "properties": {
+                "scheduler": _string("scheduler must be an address such as tls://host:8786"),
+                "workers": _integer(
+                    "workers must be an integer in [1, 4096]", minimum=1, maximum=4096
+                ),
+                "tls_ca_file": _string("tls_ca_file must be a path (string)"),
+                "tls_cert": _string("tls_cert must be a path (string)"),
+                "tls_key": _string("tls_key must be a path (string)"),
+            },
+        },
+    },
+}
+
+
+class SweepError(RuntimeError):
+    """Members of a sweep failed (after one retry). ``failures``: a list of
+    ``{"index", "member", "error"}``; ``dataset``: the merged result (NaN where they failed),
+    already written to ``out``."""
+
+    def __init__(self, message, failures, dataset=None, out=None):
+        super().__init__(message)
+        self.failures = failures
+        self.dataset = dataset
+        self.out = out
+
+
+# -- config ------------------------------------------------------------------------------
+
+
+def _path(parts) -> str:
+    s = ""
+    for p in parts:
+        s += f"[{p}]" if isinstance(p, int) else (f".{p}" if s else str(p))
+    return s
+
+
+def _join(path: str, key: str) -> str:
+    return f"{path}.{key}" if path else key
+
+
+def _describe(err) -> str:
+    """One schema violation as a sentence naming the key path and the allowed values."""
+    path = _path(err.absolute_path)
+    desc = err.schema.get("description", "")
+    value = err.instance
+    kind = err.validator
+    if kind == "additionalProperties":
+        allowed = sorted(err.schema.get("properties", {}))
+        extra = sorted(set(value) - set(allowed))
+        keys = ", ".join(_join(path, k) for k in extra)
+        return f"unknown key {keys}; allowed in {path or 'the top level'}: {', '.join(allowed)}"
+    if kind == "required":
+        missing = [k for k in err.validator_value if k not in value]
+        return f"missing key {', '.join(_join(path, k) for k in missing)} ({desc})"
+    if kind == "type":
+        return f"{path} = {value!r} has the wrong type: {desc}"
+    if kind == "minItems":
+        return f"{path} is empty: {desc}"
+    if kind == "uniqueItems":
+        return f"{path} = {value!r} repeats a value: {desc}"
+    if kind in ("minimum", "maximum", "exclusiveMinimum", "exclusiveMaximum", "enum"):
+        return f"{path} = {value!r} is out of range: {desc}"
+    return f"{path or 'config'}: {err.message} ({desc})"
+
+
+def _fail(messages) -> None:
+    if isinstance(messages, str):
+        messages = [messages]
+    raise ValueError("sweep config: " + "\nsweep config: ".join(messages))
+
+
+def validate(config: dict) -> dict:
+    """Check ``config`` (the TOML structure, see the module docstring) and return a normalised
+    copy with the defaults filled in (``engine`` a list; ``grid.phi`` [0.1] and ``grid.seed``
+    [0] when absent; ``times.points`` 60, ``times.t_min`` min(0.1, t_max); ``method`` exact,
+    ``end`` force; empty ``dsmc``/``edmd``/``dask`` tables).
+
+    Raises ``ValueError`` starting ``sweep config:`` with one line per problem, each naming
+    the key path (``grid.delta[1]``) and the allowed range. The schema (:data:`SCHEMA`,
+    checked with jsonschema) covers keys, types and ranges; the rules between keys are checked
+    here by hand, as a schema would only say "does not match oneOf": exactly one of
+    ``grid.delta``/``grid.epsilon``, ``grid.phi`` given when an engine is edmd, t_min < t_max,
+    and EDMD's box of at least 3 σ (n >= 162 φ/π)."""
+    import jsonschema
+
+    if not isinstance(config, dict):
+        _fail(f"the config must be a table (dict), got {type(config).__name__}")
+    validator = jsonschema.Draft202012Validator(SCHEMA)
+    errors = sorted(validator.iter_errors(config), key=lambda e: _path(e.absolute_path))
+    if errors:
+        _fail([_describe(e) for e in errors])
+    cfg = copy.deepcopy(config)
+    grid = cfg["grid"]
+    if ("delta" in grid) == ("epsilon" in grid):
+        _fail(
+            "grid must have exactly one of grid.delta (viscoelastic, delta >= 0) or "
+            "grid.epsilon (constant restitution, epsilon in (0, 1])"
+            + (", not both" if "delta" in grid else "")
+        )
+    if isinstance(cfg["engine"], str):
+        cfg["engine"] = [cfg["engine"]]
+    if "edmd" in cfg["engine"] and "phi" not in grid:
+        _fail("grid.phi is required for engine edmd (the packing fraction, in (0, 0.5))")
+    grid.setdefault("phi", [0.1])
+    grid.setdefault("seed", [0])
+    for k in ("delta", "epsilon", "phi"):
+        if k in grid:
+            grid[k] = [float(x) for x in grid[k]]
+    t = cfg["times"]
+    t["t_max"] = float(t["t_max"])
+    t.setdefault("points", 60)
+    t["t_min"] = float(t.get("t_min", min(0.1, t["t_max"])))
+    if t["t_min"] > t["t_max"]:
+        _fail(f"times.t_min = {t['t_min']!r} is out of range: t_min must be in (0, t_max]")
+    cfg.setdefault("method", "exact")
+    cfg.setdefault("end", "force")
+    for k in ("dsmc", "edmd", "dask"):
+        cfg.setdefault(k, {})
+    if "edmd" in cfg["engine"]:
+        bad = []
+        for i, n in enumerate(grid["n"]):
+            for phi in grid["phi"]:
+                min_n = 162.0 * phi / math.pi
+                if n < min_n:
+                    bad.append(
+                        f"grid.n[{i}] = {n} is out of range for engine edmd at phi = {phi}: "
+                        f"n must be >= 162 phi/pi = {min_n:.4g} (a box edge of at least 3 sigma)"
+                    )
+        if bad:
+            _fail(bad)
+    return cfg
+
+
+def load_config(path) -> dict:
+    """Read and :func:`validate` a TOML sweep config; ``out`` and the ``[dask]`` TLS paths,
+    when relative, are taken relative to the config file's folder (and returned absolute)."""
+    path = Path(path)
+    with open(path, "rb") as f:
+        try:
+            raw = tomllib.load(f)
+        except tomllib.TOMLDecodeError as exc:
+            raise ValueError(f"sweep config {path}: not valid TOML: {exc}") from exc
+    cfg = validate(raw)
+    base = path.resolve().parent
+    if "out" in cfg:
+        cfg["out"] = str(base / cfg["out"])
+    for k in ("tls_ca_file", "tls_cert", "tls_key"):
+        if k in cfg["dask"]:
+            cfg["dask"][k] = str(base / cfg["dask"][k])
+    return cfg
+
+
+def _config(config_or_path) -> dict:
+    if isinstance(config_or_path, dict):
+        return validate(config_or_path)
+    return load_config(config_or_path)
+
+
+def times(config) -> list[float]:
+    """The time grid of a (validated) config, τ_c(0): t = 0 and ``points`` log-spaced times
+    from t_min to t_max (:func:`granulargas.dsmc.log_times`)."""
+    from . import dsmc
+
+    t = _config(config)["times"]
+    return [float(x) for x in dsmc.log_times(t["t_max"], t["points"], t_min=t["t_min"])]
+
+
+def _restitution_axis(cfg) -> str:
+    return "delta" if "delta" in cfg["grid"] else "epsilon"
+
+
+def _axes(cfg) -> dict[str, list]:
+    """The grid axes and their values, in the merged Dataset's dim order."""
+    r = _restitution_axis(cfg)
+    g = cfg["grid"]
+    return {"engine": cfg["engine"], r: g[r], "n": g["n"], "phi": g["phi"], "seed": g["seed"]}
+
+
+def members(config) -> list[dict]:
+    """The members of a sweep (``config``: a dict or a TOML path), in grid order (the last
+    axis, seed, fastest). Each is a dict ``{"engine", "delta" or "epsilon", "n", "phi",
+    "seed", "method", "end", "times", "options"}`` (times in τ_c(0); options: the engine's
+    table of the config), the arguments of :func:`compute_member`."""
+    cfg = _config(config)
+    axes = _axes(cfg)
+    t = times(cfg)
+    out = []
+    for values in itertools.product(*axes.values()):
+        m = dict(zip(axes, values, strict=True))
+        m.update(method=cfg["method"], end=cfg["end"], times=t)
+        m["options"] = dict(cfg[m["engine"]])
+        out.append(m)
+    return out
+
+
+def member_key(member: dict) -> str:
+    """The content hash naming a member's part file: SHA-256 (hex, 32 digits) over the
+    member's parameters, time grid and options, and the package version (a new version
+    recomputes, as results are bit-identical only within one version)."""
+    payload = {"format": FORMAT, "member": member, "version": io.version()}
+    blob = json.dumps(payload, sort_keys=True, allow_nan=False).encode()
+    return hashlib.sha256(blob).hexdigest()[:32]
+
+
+def _label(member: dict) -> str:
+    r = "delta" if "delta" in member else "epsilon"
+    return (
+        f"engine={member['engine']}, {r}={member[r]!r}, n={member['n']}, "
+        f"phi={member['phi']!r}, seed={member['seed']}"
+    )
+
+
+# -- members -----------------------------------------------------------------------------
+
+
+def compute_member(member: dict, threads=None):
+    """Run one member (a dict of :func:`members`) and return its ``xarray.Dataset`` (that of
+    :func:`granulargas.dsmc.simulate` or :func:`granulargas.edmd.simulate`, ensemble 1, on
+    coordinate ``t`` in τ_c(0)). ``threads``: DSMC worker threads (None: all cores; results
+    do not depend on it)."""
+    from . import dsmc, edmd, restitution
+
+    if "delta" in member:
+        model = restitution.Viscoelastic(member["delta"], member["method"], member["end"])
+    else:
+        model = restitution.Constant(member["epsilon"])
+    opts = dict(member["options"])
+    if member["engine"] == "dsmc":
+        return dsmc.simulate(
+            member["n"],
+            model,
+            member["times"],
+            seed=member["seed"],
+            packing_fraction=member["phi"],
+            progress=False,
+            threads=threads,
+            **opts,
+        )
+    return edmd.simulate(
+        member["n"],
+        member["phi"],
+        model,
+        member["times"],
+        seed=member["seed"],
+        progress=False,
+        **opts,
+    )
+
+
+def _attempt_twice(compute, member, threads):
+    """The serial path's retry: the same one retry dask's ``retries=1`` gives."""
+    try:
+        return compute(member, threads)
+    except Exception as exc:
+        log.warning(
+            "sweep member %s failed (%s: %s); retrying once",
+            _label(member),
+            type(exc).__name__,
+            exc,
+        )
+        return compute(member, threads)
+
+
+def _write_part(ds, path: Path, member: dict, key: str) -> None:
+    """Write a member's Dataset to ``path`` atomically (a temporary file in the same folder,
+    then ``os.replace``), tagged with its key and parameters."""
+    ds = ds.copy()
+    ds.attrs.update(
+        sweep_format=FORMAT,
+        sweep_key=key,
+        sweep_member=json.dumps(member, sort_keys=True),
+    )
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        ds.to_netcdf(tmp)
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+def _read_part(path: Path, key: str):
+    """A finished member's Dataset from its part, or None when the part is absent, unreadable
+    or of another member (then it is recomputed)."""
+    import xarray as xr
+
+    if not path.exists():
+        return None
+    try:
+        ds = xr.load_dataset(path)
+    except (OSError, ValueError, RuntimeError) as exc:
+        log.warning("sweep part %s is unreadable (%s); recomputing it", path, exc)
+        return None
+    if ds.attrs.get("sweep_key") != key:
+        log.warning("sweep part %s belongs to another member; recomputing it", path)
+        return None
+    return ds
+
+
+def parts_folder(out) -> Path:
+    """The folder of finished members' parts next to the output: ``OUT.parts``."""
+    out = Path(out)
+    return out.with_name(out.name + ".parts")
+
+
+# -- merging -----------------------------------------------------------------------------
+
+
+def _merge(cfg, member_list, datasets, failures):
+    """One Dataset over the grid: each member's Dataset gets its axis coordinates, they are
+    concatenated along a ``member`` dim, unstacked into the grid axes (xarray fills NaN where
+    a member is missing) and reindexed onto the full grid in the config's order."""
+    import xarray as xr
+
+    axes = _axes(cfg)
+    done = [
+        ds.expand_dims("member").assign_coords({a: ("member", [m[a]]) for a in axes})
+        for m, ds in zip(member_list, datasets, strict=True)
+        if ds is not None
+    ]
+    if done:
+        stacked = xr.concat(
+            done,
+            dim="member",
+            data_vars="all",
+            coords="different",
+            compat="equals",
+            join="exact",
+            combine_attrs="drop",
+        )
+        merged = stacked.set_index(member=list(axes)).unstack("member")
+        merged = merged.reindex(axes).transpose(*axes, ...)
+    else:
+        merged = xr.Dataset(coords=axes)
+    for a in axes:
+        merged[a].attrs["long_name"] = f"sweep axis {a}"
+    merged.attrs.update(
+        sweep_format=FORMAT,
+        sweep_config=json.dumps(cfg, sort_keys=True),
+        sweep_axes=json.dumps(list(axes)),
+        members=len(member_list),
+        members_finished=len(done),
+        members_failed=len(failures),
+        failures=json.dumps(failures),
+        **io.provenance(),
+    )
+    return merged
+
+
+def _write_atomic(ds, out: Path) -> None:
+    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
+    try:
+        ds.to_netcdf(tmp)
+        os.replace(tmp, out)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
+# -- running -----------------------------------------------------------------------------
+
+
+def security_from_files(ca_file=None, cert=None, key=None):
+    """A ``distributed.security.Security`` for a client of a TLS cluster, with encryption
+    required, from PEM files (``cert`` may hold the key too, then ``key`` is None); None when
+    no file is given, so that Dask's own config ``distributed.comm.tls.*`` applies."""
+    if ca_file is None and cert is None and key is None:
+        return None
+    names = {"tls_ca_file": ca_file, "tls_cert": cert, "tls_key": key}
+    for name, p in names.items():
+        if p is not None and not Path(p).is_file():
+            raise ValueError(f"{name} = {str(p)!r}: no such file")
+    if ca_file is None or cert is None:
+        raise ValueError("TLS needs tls_ca_file and tls_cert (and tls_key unless the cert has it)")
+    from distributed.security import Security
+
+    return Security(
+        tls_ca_file=str(ca_file),
+        tls_client_cert=str(cert),
+        tls_client_key=None if key is None else str(key),
+        require_encryption=True,
+    )
+
+
+def _progress_bar(progress, total, initial):
+    from tqdm.auto import tqdm
+
+    return tqdm(
+        total=total,
+        initial=initial,
+        desc="sweep",
+        unit=" member",
+        disable=None if progress is None else not progress,
+    )
+
+
+def _run_serial(pending, compute, on_done, on_failed):
+    for index, member, _key in pending:
+        try:
+            ds = _attempt_twice(compute, member, None)
+        except Exception as exc:
+            on_failed(index, member, exc)
+        else:
+            on_done(index, member, ds)
+
+
+def _run_dask(pending, compute, on_done, on_failed, client):
+    from distributed import as_completed
+
+    futures = {}
+    for index, member, key in pending:
+        f = client.submit(
+            compute, member, 1, key=f"sweep-member-{index}-{key}", retries=1, pure=False
+        )
+        futures[f] = (index, member)
+    for f in as_completed(futures):
+        index, member = futures[f]
+        if f.status == "finished":
+            on_done(index, member, f.result())
+        elif f.status == "error":
+            on_failed(index, member, f.exception())
+        else:
+            on_failed(index, member, RuntimeError(f"the task was {f.status}"))
+        f.release()
+
+
+def _client(scheduler, security, n_workers):
+    """(client, cluster or None) for the given scheduler: a ``LocalCluster`` of processes with
+    one thread each when None, else an address (``tls://`` uses ``security``, or Dask's config
+    when that is None)."""
+    from distributed import Client, LocalCluster
+
+    if scheduler is None:
+        workers = n_workers or os.cpu_count() or 1
+        cluster = LocalCluster(
+            n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
+        )
+        return Client(cluster), cluster
+    if not isinstance(scheduler, str) or "://" not in scheduler:
+        raise ValueError(
+            f"scheduler = {scheduler!r} is not allowed; allowed: None (a LocalCluster), "
+            "'serial', a distributed.Client, or an address such as tls://host:8786"
+        )
+    return Client(scheduler, security=security, timeout="30s"), None
+
+
+def run(
+    config_or_path,
+    out,
+    *,
+    scheduler=None,
+    security=None,
+    n_workers=None,
+    progress=None,
+    compute=None,
+):
+    """Run a sweep and return the merged ``xarray.Dataset`` (also written to ``out``).
+
+    Parameters
+    ----------
+    config_or_path : dict or path
+        The sweep config (module docstring; validated before any work starts).
+    out : path
+        The merged netCDF file, written atomically; finished members go to ``OUT.parts/``
+        and are not recomputed by a rerun.
+    scheduler : None, "serial", an address or a ``distributed.Client``
+        None: the config's ``dask.scheduler`` if any, else a ``LocalCluster`` on this machine
+        (``n_workers`` worker processes, default the config's ``dask.workers`` or the number of
+        cores, one thread each). "serial": in this process, one member after another. An
+        address (``tcp://``, ``tls://``) connects to a running scheduler; the workers must be
+        able to import granulargas (the parts are written here, by this process).
+    security : distributed.security.Security or None
+        For a ``tls://`` address. None: from the config's ``dask.tls_*`` files when given
+        (:func:`security_from_files`), else Dask's config ``distributed.comm.tls.*``.
+    progress : bool or None
+        A progress bar over members (None: only on a terminal).
+    compute : callable ``(member, threads) -> xarray.Dataset`` or None
+        What runs a member (default :func:`compute_member`); it must be importable on the
+        workers. For tests and other engines.
+
+    Returns
+    -------
+    xarray.Dataset with dims (engine, delta or epsilon, n, phi, seed, t[, c]) and the
+    attributes ``sweep_config`` (JSON), ``members``, ``members_finished``, ``members_failed``,
+    ``failures`` (JSON list), version and git revision.
+
+    Raises
+    ------
+    SweepError
+        When members failed twice; the merged file is written first (NaN for them).
+    ValueError
+        An invalid config or scheduler, before any work.
+    """
+    cfg = _config(config_or_path)
+    compute = compute_member if compute is None else compute
+    out = Path(out)
+    member_list = members(cfg)
+    keys = [member_key(m) for m in member_list]
+    parts = parts_folder(out)
+    parts.mkdir(parents=True, exist_ok=True)
+    datasets = [_read_part(parts / f"{k}.nc", k) for k in keys]
+    pending = [
+        (i, m, k)
+        for i, (m, k) in enumerate(zip(member_list, keys, strict=True))
+        if datasets[i] is None
+    ]
+    failures: list[dict] = []
+    bar = _progress_bar(progress, len(member_list), len(member_list) - len(pending))
+
+    def on_done(index, member, ds):
+        _write_part(ds, parts / f"{keys[index]}.nc", member, keys[index])
+        datasets[index] = _read_part(parts / f"{keys[index]}.nc", keys[index])
+        bar.update(1)
+
+    def on_failed(index, member, exc):
+        error = f"{type(exc).__name__}: {exc}"
+        log.error("sweep member %d (%s) failed after a retry: %s", index, _label(member), error)
+        failures.append({"index": index, "member": _label(member), "error": error})
+        bar.update(1)
+
+    dask_cfg = cfg["dask"]
+    if scheduler is None:
+        scheduler = dask_cfg.get("scheduler")
+    if security is None:
+        security = security_from_files(
+            dask_cfg.get("tls_ca_file"), dask_cfg.get("tls_cert"), dask_cfg.get("tls_key")
+        )
+    n_workers = n_workers if n_workers is not None else dask_cfg.get("workers")
+    try:
+        if not pending:
+            pass
+        elif scheduler == "serial":
+            _run_serial(pending, compute, on_done, on_failed)
+        elif hasattr(scheduler, "submit"):  # a distributed.Client
+            _run_dask(pending, compute, on_done, on_failed, scheduler)
+        else:
+            client, cluster = _client(scheduler, security, n_workers)
+            try:
+                _run_dask(pending, compute, on_done, on_failed, client)
+            finally:
+                client.close()
+                if cluster is not None:
+                    cluster.close()
+    finally:
+        bar.close()
+    failures.sort(key=lambda f: f["index"])
+    merged = _merge(cfg, member_list, datasets, failures)
+    _write_atomic(merged, out)
+    if failures:
+        lines = [f"member {f['index']} ({f['member']}): {f['error']}" for f in failures]
+        raise SweepError(
+            f"{len(failures)} of {len(member_list)} sweep members failed after a retry; "
+            f"{out} records them (attribute 'failures', NaN entries):\n  " + "\n  ".join(lines),
+            failures,
+            merged,
+            out,
+        )
+    return merged
