@@ -254,6 +254,34 @@ def cmd_edmd(args) -> int:
     return 0
 
 
+def cmd_sweep(args) -> int:
+    from pathlib import Path
+
+    from . import sweep
+
+    cfg = sweep.load_config(args.config)
+    out = Path(args.out or cfg.get("out") or Path(args.config).with_suffix(".nc"))
+    dask_cfg = cfg["dask"]
+    security = sweep.security_from_files(
+        args.tls_ca_file or dask_cfg.get("tls_ca_file"),
+        args.tls_cert or dask_cfg.get("tls_cert"),
+        args.tls_key or dask_cfg.get("tls_key"),
+    )
+    scheduler = args.scheduler or dask_cfg.get("scheduler")
+    if args.workers is not None and scheduler not in (None, "serial"):
+        raise ValueError("--workers applies to the local cluster, not to --scheduler ADDRESS")
+    ds = sweep.run(
+        cfg,
+        out,
+        scheduler=scheduler,
+        security=security,
+        n_workers=args.workers,
+        progress=args.progress,
+    )
+    print(f"wrote {out}: {ds.attrs['members']} members, parts in {sweep.parts_folder(out)}")
+    return 0
+
+
 def cmd_bench(args) -> int:
     if args.what == "edmd":
         cases = args.case or list(bench.EDMD_CASES)
@@ -451,6 +479,31 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--tc", type=float, default=0.0, help="TC model time, tau_c(0) (default 0)")
     e.add_argument("--snapshots", help="GSD file with a frame at every time (member 0)")
     e.set_defaults(func=cmd_edmd)
+
+    sw = sub.add_parser(
+        "sweep",
+        help="a grid of DSMC/EDMD runs on Dask, merged into one netCDF file",
+        description="Run the members of the grid in CONFIG.toml (docs/sweep.md) as Dask tasks "
+        "(a local cluster of one process per core by default) and merge them into one Dataset. "
+        "Finished members are kept in OUT.parts/; a rerun skips them. A member that fails twice "
+        "is recorded in the output (NaN) and the command exits with status 2.",
+    )
+    sw.add_argument("config", help="sweep config (TOML)")
+    sw.add_argument("--out", help="output netCDF (default: the config's out, or CONFIG.nc)")
+    sw.add_argument(
+        "--scheduler", help="'serial', or a Dask scheduler address (tcp://, tls://HOST:PORT)"
+    )
+    sw.add_argument("--workers", type=_count, help="local cluster workers (default: cores)")
+    sw.add_argument("--tls-ca-file", help="TLS: CA certificate (PEM)")
+    sw.add_argument("--tls-cert", help="TLS: client certificate (PEM)")
+    sw.add_argument("--tls-key", help="TLS: client key (PEM; omit when in --tls-cert)")
+    sw.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="progress bar (default: on a terminal only)",
+    )
+    sw.set_defaults(func=cmd_sweep)
 
     v = sub.add_parser(
         "validate",
