@@ -511,6 +511,8 @@ def _merge(cfg, member_list, datasets, failures):
         merged = merged.reindex(axes).transpose(*axes, ...)
     else:
         merged = xr.Dataset(coords=axes)
+    # the parts' on-disk encodings (int64 histograms) must not apply to NaN-filled grids
+    merged = merged.drop_encoding()
     for a in axes:
         merged[a].attrs["long_name"] = f"sweep axis {a}"
     merged.attrs.update(

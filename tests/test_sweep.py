@@ -1,0 +1,475 @@
+"""granulargas.sweep: config validation, the merged grid, a worker killed mid-run, an
+interrupted sweep resumed without recomputation, failed members retried once and recorded,
+and a TLS cluster."""
+
+import copy
+import functools
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+import uuid
+
+import numpy as np
+import pytest
+import xarray as xr
+
+from granulargas import cli, dsmc, sweep
+from granulargas import restitution as R
+
+#: Fast members (~0.05 s each): validation, failures, resume, TLS.
+SMALL = {
+    "engine": "dsmc",
+    "grid": {"delta": [0.05, 0.1], "n": [2000], "seed": [1, 2]},
+    "times": {"t_max": 20.0, "points": 12},
+}
+#: Slow members (~1-2 s each on one core), so that a kill lands while some run.
+SLOW = {
+    "engine": "dsmc",
+    "grid": {"delta": [0.05, 0.1], "n": [150_000], "seed": [1, 2]},
+    "times": {"t_max": 2000.0, "points": 12},
+}
+
+
+def with_changes(base, **changes):
+    """A deep copy of ``base`` with ``changes`` applied; keys 'a.b' reach into tables, a value
+    None removes the key."""
+    cfg = copy.deepcopy(base)
+    for path, value in changes.items():
+        *tables, key = path.split("__")
+        d = cfg
+        for t in tables:
+            d = d.setdefault(t, {})
+        if value is None:
+            d.pop(key, None)
+        else:
+            d[key] = value
+    return cfg
+
+
+def toml_text(cfg) -> str:
+    """A sweep config dict as TOML (flat tables of scalars and lists only)."""
+
+    def value(v):
+        return json.dumps(v)  # JSON scalars and lists of them are TOML too
+
+    top = [f"{k} = {value(v)}" for k, v in cfg.items() if not isinstance(v, dict)]
+    tables = [
+        f"[{k}]\n" + "\n".join(f"{kk} = {value(vv)}" for kk, vv in v.items())
+        for k, v in cfg.items()
+        if isinstance(v, dict)
+    ]
+    return "\n".join(top) + "\n" + "\n".join(tables) + "\n"
+
+
+def data_equal(a: xr.Dataset, b: xr.Dataset) -> None:
+    """Exact equality of every data variable and coordinate (NaN equal to NaN)."""
+    assert set(a.data_vars) == set(b.data_vars)
+    xr.testing.assert_equal(a, b)
+
+
+# -- config validation ---------------------------------------------------------------------
+
+BAD_CONFIGS = [
+    (
+        with_changes(SMALL, grid__foo=1),
+        "sweep config: unknown key grid.foo; allowed in grid: delta, epsilon, n, phi, seed",
+    ),
+    (with_changes(SMALL, enigne="dsmc"), "unknown key enigne; allowed in the top level: dask"),
+    (
+        with_changes(SMALL, grid__delta=[0.05, -0.2]),
+        "sweep config: grid.delta[1] = -0.2 is out of range: delta must be a real number >= 0",
+    ),
+    (
+        with_changes(SMALL, grid__delta=None, grid__epsilon=[0.9, 1.5]),
+        "grid.epsilon[1] = 1.5 is out of range: epsilon must be a real number in (0, 1]",
+    ),
+    (
+        with_changes(SMALL, grid__phi=[0.5]),
+        "grid.phi[0] = 0.5 is out of range: phi must be a real number in (0, 0.5)",
+    ),
+    (
+        with_changes(SMALL, grid__n=["2000"]),
+        "grid.n[0] = '2000' has the wrong type: n must be an integer in [2, 2^31)",
+    ),
+    (
+        with_changes(SMALL, grid__n=[2000.5]),
+        "grid.n[0] = 2000.5 has the wrong type: n must be an integer in [2, 2^31)",
+    ),
+    (
+        with_changes(SMALL, grid__seed=[True]),
+        "grid.seed[0] = True has the wrong type: seed must be an integer in [0, 2^63)",
+    ),
+    (
+        with_changes(SMALL, grid__seed=3),
+        "grid.seed = 3 has the wrong type: a non-empty list of distinct values; seed must be",
+    ),
+    (with_changes(SMALL, grid__seed=[1, 1]), "grid.seed = [1, 1] repeats a value"),
+    (with_changes(SMALL, grid__delta=[]), "grid.delta is empty"),
+    (
+        with_changes(SMALL, times__t_max="50"),
+        "times.t_max = '50' has the wrong type: t_max must be a real number > 0",
+    ),
+    (
+        with_changes(SMALL, times__points=0),
+        "times.points = 0 is out of range: points must be an integer in [1, 100000]",
+    ),
+    (
+        with_changes(SMALL, times__t_min=30.0),
+        "times.t_min = 30.0 is out of range: t_min must be in (0, t_max]",
+    ),
+    (with_changes(SMALL, times=None), "missing key times (a sweep config table)"),
+    (
+        with_changes(SMALL, engine="md"),
+        "engine = 'md' is out of range: engine must be one of: dsmc, edmd",
+    ),
+    (
+        with_changes(SMALL, engine=["dsmc", "lbm"]),
+        "engine[1] = 'lbm' is out of range: engine must be one of: dsmc, edmd",
+    ),
+    (
+        with_changes(SMALL, grid__epsilon=[0.9]),
+        "grid must have exactly one of grid.delta (viscoelastic, delta >= 0) or grid.epsilon "
+        "(constant restitution, epsilon in (0, 1]), not both",
+    ),
+    (with_changes(SMALL, grid__delta=None), "grid must have exactly one of grid.delta"),
+    (with_changes(SMALL, engine="edmd"), "grid.phi is required for engine edmd"),
+    (
+        with_changes(SMALL, engine="edmd", grid__phi=[0.3], grid__n=[10, 2000]),
+        "grid.n[0] = 10 is out of range for engine edmd at phi = 0.3: n must be >= 162 phi/pi",
+    ),
+    (
+        with_changes(SMALL, dsmc={"block_size": 8}),
+        "dsmc.block_size = 8 is out of range: block_size must be an integer in [64, 2^32)",
+    ),
+    (with_changes(SMALL, edmd={"tc": -1.0}), "edmd.tc = -1.0 is out of range: tc must be"),
+    (with_changes(SMALL, dask={"workers": 0}), "dask.workers = 0 is out of range"),
+]
+
+
+@pytest.mark.parametrize(("cfg", "message"), BAD_CONFIGS)
+def test_invalid_config_names_key_and_range(cfg, message):
+    with pytest.raises(ValueError) as info:
+        sweep.validate(cfg)
+    assert message in str(info.value)
+    assert str(info.value).startswith("sweep config: ")
+
+
+def test_every_problem_reported_at_once():
+    cfg = with_changes(SMALL, grid__foo=1, grid__delta=[-1.0], times__points="x")
+    with pytest.raises(ValueError) as info:
+        sweep.validate(cfg)
+    lines = str(info.value).splitlines()
+    assert len(lines) == 3
+    assert any("grid.foo" in x for x in lines)
+    assert any("grid.delta[0] = -1.0" in x for x in lines)
+    assert any("times.points = 'x'" in x for x in lines)
+
+
+def test_cli_refuses_invalid_config_before_any_work(tmp_path, capsys):
+    path = tmp_path / "bad.toml"
+    path.write_text(toml_text(with_changes(SMALL, grid__delta=[0.05, -0.2])))
+    out = tmp_path / "out.nc"
+    assert cli.main(["sweep", str(path), "--out", str(out), "--scheduler", "serial"]) == 2
+    err = capsys.readouterr().err
+    assert (
+        "granulargas: error: sweep config: grid.delta[1] = -0.2 is out of range: "
+        "delta must be a real number >= 0" in err
+    )
+    assert not out.exists() and not sweep.parts_folder(out).exists()
+    path.write_text("engine = [dsmc\n")
+    assert cli.main(["sweep", str(path), "--out", str(out)]) == 2
+    assert "not valid TOML" in capsys.readouterr().err
+
+
+def test_load_config_defaults_and_relative_out(tmp_path):
+    path = tmp_path / "conf" / "s.toml"
+    path.parent.mkdir()
+    path.write_text(toml_text(with_changes(SMALL, out="res/s.nc")))
+    cfg = sweep.load_config(path)
+    assert cfg["out"] == str(tmp_path / "conf" / "res" / "s.nc")
+    assert cfg["engine"] == ["dsmc"]
+    assert cfg["grid"]["phi"] == [0.1] and cfg["method"] == "exact"
+    assert cfg["times"] == {"t_max": 20.0, "points": 12, "t_min": 0.1}
+
+
+def test_members_grid_order_and_keys():
+    ms = sweep.members(with_changes(SMALL, grid__n=[2000, 3000]))
+    assert len(ms) == 8
+    assert [(m["delta"], m["n"], m["seed"]) for m in ms[:3]] == [
+        (0.05, 2000, 1),
+        (0.05, 2000, 2),
+        (0.05, 3000, 1),
+    ]
+    assert ms[0]["times"] == list(dsmc.log_times(20.0, 12, t_min=0.1))
+    keys = {sweep.member_key(m) for m in ms}
+    assert len(keys) == 8
+    # the key is a function of the content only
+    assert sweep.member_key(ms[0]) == sweep.member_key(copy.deepcopy(ms[0]))
+    assert sweep.member_key(ms[0]) != sweep.member_key(ms[0] | {"options": {"block_size": 64}})
+
+
+# -- running -------------------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def slow_reference(tmp_path_factory):
+    """The SLOW sweep run serially: the reference of the distributed and resumed runs."""
+    out = tmp_path_factory.mktemp("slow") / "serial.nc"
+    sweep.run(SLOW, out, scheduler="serial")
+    return xr.load_dataset(out)
+
+
+@pytest.fixture(scope="module")
+def small_reference(tmp_path_factory):
+    out = tmp_path_factory.mktemp("small") / "serial.nc"
+    sweep.run(SMALL, out, scheduler="serial")
+    return xr.load_dataset(out)
+
+
+@pytest.fixture
+def cluster_client():
+    from distributed import Client, LocalCluster
+
+    cluster = LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None
+    )
+    client = Client(cluster)
+    try:
+        yield client
+    finally:
+        client.close()
+        cluster.close()
+
+
+def test_merged_grid_matches_single_runs(small_reference):
+    ds = small_reference
+    assert dict(ds.sizes) == {
+        "engine": 1,
+        "delta": 2,
+        "n": 1,
+        "phi": 1,
+        "seed": 2,
+        "t": 13,
+        "c": 200,
+        "c_edge": 201,
+    }
+    assert ds.u.dims == ("engine", "delta", "n", "phi", "seed", "t")
+    assert ds.attrs["members"] == 4 and ds.attrs["members_finished"] == 4
+    assert json.loads(ds.attrs["failures"]) == []
+    assert json.loads(ds.attrs["sweep_config"])["grid"]["delta"] == [0.05, 0.1]
+    assert "git_revision" in ds.attrs and "granulargas_version" in ds.attrs
+    t = dsmc.log_times(20.0, 12, t_min=0.1)
+    one = dsmc.simulate(2000, R.Viscoelastic(0.1), t, seed=2, progress=False)
+    member = ds.sel(engine="dsmc", delta=0.1, n=2000, phi=0.1, seed=2)
+    for k in ("u", "a2", "a3", "msd", "collisions_per_particle", "histogram"):
+        np.testing.assert_array_equal(member[k].values, one[k].values)
+
+
+def _kill_a_busy_worker(client, parts, total, report):
+    """Once a member's part exists, SIGKILL a worker process that is running a member;
+    ``report`` gets what was finished at that moment and what the worker held."""
+    deadline = time.time() + 120
+    while time.time() < deadline:
+        finished = len(list(parts.glob("*.nc"))) if parts.exists() else 0
+        if finished:
+            busy = {w: ks for w, ks in client.processing().items() if ks}
+            if not busy:
+                report["finished"] = finished
+                return
+            worker, keys = next(iter(busy.items()))
+            pid = client.run(os.getpid, workers=[worker])[worker]
+            report.update(finished=finished, keys=list(keys), pid=pid)
+            os.kill(pid, signal.SIGKILL)
+            return
+        time.sleep(0.02)
+
+
+def test_worker_killed_mid_run_gives_the_serial_result(cluster_client, slow_reference, tmp_path):
+    out = tmp_path / "dist.nc"
+    parts = sweep.parts_folder(out)
+    report = {}
+    killer = threading.Thread(
+        target=_kill_a_busy_worker, args=(cluster_client, parts, 4, report), daemon=True
+    )
+    killer.start()
+    ds = sweep.run(SLOW, out, scheduler=cluster_client)
+    killer.join(timeout=10)
+    # the kill happened while members were still running
+    assert "pid" in report, f"no worker was killed mid-run: {report}"
+    assert 1 <= report["finished"] < 4
+    assert any(k.startswith("sweep-member-") for k in report["keys"])
+    assert ds.attrs["members_finished"] == 4 and ds.attrs["members_failed"] == 0
+    assert len(list(parts.glob("*.nc"))) == 4
+    data_equal(xr.load_dataset(out), slow_reference)
+    assert np.all(np.isfinite(ds.u.values))
+
+
+def _sweep_cli(*args):
+    return [sys.executable, "-m", "granulargas", "sweep", *map(str, args)]
+
+
+def test_interrupted_sweep_resumes_without_recomputing(slow_reference, tmp_path):
+    conf = tmp_path / "slow.toml"
+    conf.write_text(toml_text(SLOW))
+    out = tmp_path / "slow.nc"
+    parts = sweep.parts_folder(out)
+    proc = subprocess.Popen(
+        _sweep_cli(conf, "--scheduler", "serial", "--out", out),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        deadline = time.time() + 120
+        while proc.poll() is None and time.time() < deadline:
+            if parts.exists() and any(parts.glob("*.nc")):
+                break
+            time.sleep(0.02)
+        assert proc.poll() is None, "the sweep finished before it could be interrupted"
+        os.kill(proc.pid, signal.SIGKILL)
+    finally:
+        proc.wait()
+    before = {p.name: p.stat().st_mtime_ns for p in parts.glob("*.nc")}
+    assert 1 <= len(before) < 4 and not out.exists()
+    done = subprocess.run(
+        _sweep_cli(conf, "--scheduler", "serial", "--out", out), capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr
+    after = {p.name: p.stat().st_mtime_ns for p in parts.glob("*.nc")}
+    assert len(after) == 4
+    assert all(after[name] == mtime for name, mtime in before.items())
+    assert not list(parts.glob(".*.tmp"))  # the killed write left no temporary behind
+    data_equal(xr.load_dataset(out), slow_reference)
+
+
+def recording_compute(member, threads, *, log_dir, fail_seed=None):
+    """:func:`sweep.compute_member`, leaving one file per call in ``log_dir``; raises for
+    members of seed ``fail_seed``. Importable by the workers (tests/ is on their sys.path)."""
+    from pathlib import Path
+
+    label = f"{member['delta']}-{member['seed']}"
+    (Path(log_dir) / f"{label}@{uuid.uuid4().hex}").touch()
+    if member["seed"] == fail_seed:
+        raise RuntimeError(f"injected failure of member {label}")
+    return sweep.compute_member(member, threads)
+
+
+def calls(log_dir) -> dict:
+    from collections import Counter
+
+    return dict(Counter(p.name.split("@", 1)[0] for p in log_dir.iterdir()))
+
+
+def check_failed_result(err, ds, out):
+    assert [f["member"] for f in err.failures] == [
+        "engine=dsmc, delta=0.05, n=2000, phi=0.1, seed=2",
+        "engine=dsmc, delta=0.1, n=2000, phi=0.1, seed=2",
+    ]
+    assert all("RuntimeError: injected failure of member" in f["error"] for f in err.failures)
+    assert "2 of 4 sweep members failed after a retry" in str(err)
+    saved = xr.load_dataset(out)
+    assert saved.attrs["members_failed"] == 2 and saved.attrs["members_finished"] == 2
+    assert json.loads(saved.attrs["failures"]) == err.failures
+    # nothing dropped: the failed entries are there, NaN
+    assert saved.sizes["seed"] == 2 and saved.sizes["delta"] == 2
+    assert np.all(np.isnan(saved.u.sel(seed=2).values))
+    assert np.all(np.isfinite(saved.u.sel(seed=1).values))
+    data_equal(saved, ds)
+
+
+def test_failed_member_retried_recorded_and_resumed(small_reference, tmp_path):
+    logs = tmp_path / "calls"
+    logs.mkdir()
+    out = tmp_path / "s.nc"
+    failing = functools.partial(recording_compute, log_dir=logs, fail_seed=2)
+    with pytest.raises(sweep.SweepError) as info:
+        sweep.run(SMALL, out, scheduler="serial", compute=failing)
+    check_failed_result(info.value, info.value.dataset, out)
+    # each failing member tried twice (one retry), the others once
+    assert calls(logs) == {"0.05-1": 1, "0.1-1": 1, "0.05-2": 2, "0.1-2": 2}
+    parts = sweep.parts_folder(out)
+    before = {p.name: p.stat().st_mtime_ns for p in parts.glob("*.nc")}
+    assert len(before) == 2
+    # the rerun computes only the members without a part
+    for p in logs.iterdir():
+        p.unlink()
+    working = functools.partial(recording_compute, log_dir=logs)
+    ds = sweep.run(SMALL, out, scheduler="serial", compute=working)
+    assert calls(logs) == {"0.05-2": 1, "0.1-2": 1}
+    after = {p.name: p.stat().st_mtime_ns for p in parts.glob("*.nc")}
+    assert len(after) == 4 and all(after[k] == v for k, v in before.items())
+    assert ds.attrs["members_failed"] == 0 and json.loads(ds.attrs["failures"]) == []
+    data_equal(xr.load_dataset(out), small_reference)
+
+
+def test_failed_member_on_dask_retried_once(cluster_client, tmp_path):
+    logs = tmp_path / "calls"
+    logs.mkdir()
+    out = tmp_path / "d.nc"
+    failing = functools.partial(recording_compute, log_dir=logs, fail_seed=2)
+    with pytest.raises(sweep.SweepError) as info:
+        sweep.run(SMALL, out, scheduler=cluster_client, compute=failing)
+    check_failed_result(info.value, info.value.dataset, out)
+    # dask's retries=1: two attempts of a failing member, on whichever workers
+    assert calls(logs) == {"0.05-1": 1, "0.1-1": 1, "0.05-2": 2, "0.1-2": 2}
+
+
+def test_cli_exits_nonzero_when_members_fail(tmp_path, monkeypatch, capsys):
+    conf = tmp_path / "s.toml"
+    conf.write_text(toml_text(SMALL))
+
+    def broken(member, threads=None):
+        if member["delta"] == 0.1:
+            raise ValueError("broken engine for the test")
+        return original(member, threads)
+
+    original = sweep.compute_member
+    monkeypatch.setattr(sweep, "compute_member", broken)
+    assert cli.main(["sweep", str(conf), "--scheduler", "serial"]) == 2
+    err = capsys.readouterr().err
+    assert "granulargas: error: 2 of 4 sweep members failed after a retry" in err
+    assert "member 2 (engine=dsmc, delta=0.1, n=2000, phi=0.1, seed=1): ValueError: broken" in err
+    saved = xr.load_dataset(tmp_path / "s.nc")  # the default output: CONFIG with .nc
+    assert saved.attrs["members_failed"] == 2
+
+
+def test_tls_cluster(small_reference, tmp_path):
+    pytest.importorskip("cryptography")
+    from distributed import LocalCluster
+    from distributed.security import Security
+
+    sec = Security.temporary()
+    files = {}
+    for name, attr in (
+        ("ca", "tls_ca_file"),
+        ("cert", "tls_client_cert"),
+        ("key", "tls_client_key"),
+    ):
+        files[name] = tmp_path / f"{name}.pem"
+        files[name].write_text(getattr(sec, attr))
+    cluster = LocalCluster(
+        n_workers=1,
+        threads_per_worker=1,
+        processes=True,
+        protocol="tls://",
+        security=sec,
+        dashboard_address=None,
+    )
+    try:
+        address = cluster.scheduler_address
+        assert address.startswith("tls://")
+        conf = tmp_path / "s.toml"
+        conf.write_text(toml_text(SMALL))
+        out = tmp_path / "tls.nc"
+        argv = ["sweep", str(conf), "--out", str(out), "--scheduler", address]
+        argv += ["--tls-ca-file", str(files["ca"]), "--tls-cert", str(files["cert"])]
+        argv += ["--tls-key", str(files["key"])]
+        assert cli.main(argv) == 0
+        data_equal(xr.load_dataset(out), small_reference)
+    finally:
+        cluster.close()
+    with pytest.raises(ValueError, match=r"tls_ca_file = .*no such file"):
+        sweep.security_from_files(tmp_path / "missing.pem", files["cert"], files["key"])
