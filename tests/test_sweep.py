@@ -473,3 +473,26 @@ def test_tls_cluster(small_reference, tmp_path):
         cluster.close()
     with pytest.raises(ValueError, match=r"tls_ca_file = .*no such file"):
         sweep.security_from_files(tmp_path / "missing.pem", files["cert"], files["key"])
+
+
+def test_both_engines_and_constant_restitution_on_one_grid(tmp_path):
+    cfg = {
+        "engine": ["dsmc", "edmd"],
+        "grid": {"epsilon": [0.9], "n": [500], "phi": [0.05, 0.1], "seed": [3]},
+        "times": {"t_max": 5.0, "points": 4},
+        "edmd": {"equilibration": 5.0},
+    }
+    ds = sweep.run(cfg, tmp_path / "both.nc", scheduler="serial")
+    assert ds.u.dims == ("engine", "epsilon", "n", "phi", "seed", "t")
+    assert list(ds.engine.values) == ["dsmc", "edmd"]
+    assert list(ds.phi.values) == [0.05, 0.1]
+    t = dsmc.log_times(5.0, 4, t_min=0.1)
+    from granulargas import edmd
+
+    one = edmd.simulate(500, 0.05, R.Constant(0.9), t, seed=3, progress=False, equilibration=5.0)
+    got = ds.sel(engine="edmd", epsilon=0.9, n=500, phi=0.05, seed=3)
+    np.testing.assert_array_equal(got.pressure.values, one.pressure.values)
+    np.testing.assert_array_equal(got.u.values, one.u.values)
+    # a variable only EDMD produces is NaN on the DSMC rows; DSMC's own are finite
+    assert np.all(np.isnan(ds.pressure.sel(engine="dsmc").values))
+    assert np.all(np.isfinite(ds.u.sel(engine="dsmc").values))
