@@ -341,7 +341,7 @@ def test_interrupted_sweep_resumes_without_recomputing(slow_reference, tmp_path)
     after = {p.name: p.stat().st_mtime_ns for p in parts.glob("*.nc")}
     assert len(after) == 4
     assert all(after[name] == mtime for name, mtime in before.items())
-    assert not list(parts.glob(".*.tmp"))  # the killed write left no temporary behind
+    assert not list(parts.glob(".*.tmp"))  # a write cut short by the kill is cleaned up
     data_equal(xr.load_dataset(out), slow_reference)
 
 

@@ -450,12 +450,7 @@ def _write_part(ds, path: Path, member: dict, key: str) -> None:
         sweep_key=key,
         sweep_member=json.dumps(member, sort_keys=True),
     )
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
-    try:
-        ds.to_netcdf(tmp)
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+    _write_atomic(ds, path)
 
 
 def _read_part(path: Path, key: str):
@@ -529,12 +524,25 @@ def _merge(cfg, member_list, datasets, failures):
 
 
 def _write_atomic(ds, out: Path) -> None:
+    """``ds`` to netCDF ``out`` atomically, as the engines' checkpoints: a temporary file in the
+    same folder, flushed to disk, renamed over ``out`` (a reader, or a rerun after a crash,
+    sees the old file or the new one, never a partial one)."""
     tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
     try:
         ds.to_netcdf(tmp)
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
         os.replace(tmp, out)
     finally:
         tmp.unlink(missing_ok=True)
+    try:
+        fd = os.open(out.parent, os.O_RDONLY)
+    except OSError:  # a folder cannot be opened on some platforms; the rename stands
+        return
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
 
 
 # -- running -----------------------------------------------------------------------------
@@ -678,6 +686,8 @@ def run(
     keys = [member_key(m) for m in member_list]
     parts = parts_folder(out)
     parts.mkdir(parents=True, exist_ok=True)
+    for stale in parts.glob(".*.tmp"):  # a write cut short by a crash or kill
+        stale.unlink(missing_ok=True)
     datasets = [_read_part(parts / f"{k}.nc", k) for k in keys]
     pending = [
         (i, m, k)
