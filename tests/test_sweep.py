@@ -26,10 +26,10 @@ SMALL = {
     "grid": {"delta": [0.05, 0.1], "n": [2000], "seed": [1, 2]},
     "times": {"t_max": 20.0, "points": 12},
 }
-#: Slow members (~1-2 s each on one core), so that a kill lands while some run.
+#: Slow members (~1 s each on one core), so that a kill lands while some run.
 SLOW = {
     "engine": "dsmc",
-    "grid": {"delta": [0.05, 0.1], "n": [150_000], "seed": [1, 2]},
+    "grid": {"delta": [0.05, 0.1], "n": [100_000], "seed": [1, 2]},
     "times": {"t_max": 2000.0, "points": 12},
 }
 
@@ -496,3 +496,15 @@ def test_both_engines_and_constant_restitution_on_one_grid(tmp_path):
     # a variable only EDMD produces is NaN on the DSMC rows; DSMC's own are finite
     assert np.all(np.isnan(ds.pressure.sel(engine="dsmc").values))
     assert np.all(np.isfinite(ds.u.sel(engine="dsmc").values))
+
+
+def test_cli_help_and_progress_bar(tmp_path, capsys):
+    out = subprocess.run(_sweep_cli("--help"), capture_output=True, text=True)
+    assert out.returncode == 0 and "--scheduler" in out.stdout and "--tls-ca-file" in out.stdout
+    conf = tmp_path / "s.toml"
+    conf.write_text(toml_text(with_changes(SMALL, grid__seed=[1])))
+    argv = ["sweep", str(conf), "--scheduler", "serial", "--progress"]
+    assert cli.main(argv) == 0
+    captured = capsys.readouterr()
+    assert "sweep: 100%" in captured.err and "2/2" in captured.err
+    assert f"wrote {tmp_path / 's.nc'}: 2 members" in captured.out
