@@ -185,6 +185,15 @@ def test_cli_refuses_invalid_config_before_any_work(tmp_path, capsys):
     assert "not valid TOML" in capsys.readouterr().err
 
 
+def test_bad_scheduler_or_workers_refused_before_any_work(tmp_path):
+    out = tmp_path / "o.nc"
+    with pytest.raises(ValueError, match="scheduler = 'local' is not allowed; allowed: None"):
+        sweep.run(SMALL, out, scheduler="local")
+    with pytest.raises(ValueError, match=r"n_workers = 0 is out of range; allowed: \[1, 4096\]"):
+        sweep.run(SMALL, out, n_workers=0)
+    assert not out.exists() and not sweep.parts_folder(out).exists()
+
+
 def test_load_config_defaults_and_relative_out(tmp_path):
     path = tmp_path / "conf" / "s.toml"
     path.parent.mkdir()

@@ -624,11 +624,6 @@ def _client(scheduler, security, n_workers):
             n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=None
         )
         return Client(cluster), cluster
-    if not isinstance(scheduler, str) or "://" not in scheduler:
-        raise ValueError(
-            f"scheduler = {scheduler!r} is not allowed; allowed: None (a LocalCluster), "
-            "'serial', a distributed.Client, or an address such as tls://host:8786"
-        )
     return Client(scheduler, security=security, timeout="30s"), None
 
 
@@ -679,9 +674,28 @@ def run(
     ValueError
         An invalid config or scheduler, before any work.
     """
+    from . import _checks
+
     cfg = _config(config_or_path)
     compute = compute_member if compute is None else compute
     out = Path(out)
+    dask_cfg = cfg["dask"]
+    if scheduler is None:
+        scheduler = dask_cfg.get("scheduler")
+    is_client = hasattr(scheduler, "submit")  # a distributed.Client
+    if not (scheduler is None or scheduler == "serial" or is_client):
+        if not isinstance(scheduler, str) or "://" not in scheduler:
+            raise ValueError(
+                f"scheduler = {scheduler!r} is not allowed; allowed: None (a LocalCluster), "
+                "'serial', a distributed.Client, or an address such as tls://host:8786"
+            )
+    if security is None:
+        security = security_from_files(
+            dask_cfg.get("tls_ca_file"), dask_cfg.get("tls_cert"), dask_cfg.get("tls_key")
+        )
+    n_workers = n_workers if n_workers is not None else dask_cfg.get("workers")
+    if n_workers is not None:
+        n_workers = _checks.integer("n_workers", n_workers, low=1, high=4096)
     member_list = members(cfg)
     keys = [member_key(m) for m in member_list]
     parts = parts_folder(out)
@@ -708,20 +722,12 @@ def run(
         failures.append({"index": index, "member": _label(member), "error": error})
         bar.update(1)
 
-    dask_cfg = cfg["dask"]
-    if scheduler is None:
-        scheduler = dask_cfg.get("scheduler")
-    if security is None:
-        security = security_from_files(
-            dask_cfg.get("tls_ca_file"), dask_cfg.get("tls_cert"), dask_cfg.get("tls_key")
-        )
-    n_workers = n_workers if n_workers is not None else dask_cfg.get("workers")
     try:
         if not pending:
             pass
         elif scheduler == "serial":
             _run_serial(pending, compute, on_done, on_failed)
-        elif hasattr(scheduler, "submit"):  # a distributed.Client
+        elif is_client:
             _run_dask(pending, compute, on_done, on_failed, scheduler)
         else:
             client, cluster = _client(scheduler, security, n_workers)
