@@ -70,8 +70,9 @@ def _dsmc_run(ctx, delta, n, ensemble, times, seed, phi=0.1, name="dsmc"):
 
     def compute():
         return dsmc.simulate(
-            n, model, times, seed=seed, ensemble=ensemble, packing_fraction=phi, progress=False
-        )
+            n, model, times, seed=seed, ensemble=ensemble, packing_fraction=phi,
+            progress=ctx.progress,
+        )  # fmt: skip
 
     return ctx.dataset(name, params, compute)
 
@@ -238,7 +239,9 @@ def _edmd_run(ctx, model_params: dict, n, ensemble, times, seed, **options):
         model = Constant(model_params["epsilon"])
 
     def compute():
-        return validation.run_edmd(n, EDMD_PHI, model, times, seed, ensemble, **options)
+        return validation.run_edmd(
+            n, EDMD_PHI, model, times, seed, ensemble, progress=ctx.progress, **options
+        )
 
     return ctx.dataset("edmd", params, compute)
 
@@ -286,7 +289,7 @@ def section_edmd(ctx) -> tuple[list[str], dict]:
     def ref_compute():
         return dsmc.simulate(
             n_r, restitution.Constant(HAFF_EPSILON), times, seed=61, ensemble=ens_r,
-            packing_fraction=EDMD_PHI, progress=False,
+            packing_fraction=EDMD_PHI, progress=ctx.progress,
         )  # fmt: skip
 
     ref = ctx.dataset(

@@ -673,7 +673,7 @@ def _shear_mode_measured(ds, pred, homog) -> dict:
     return out
 
 
-def run_edmd(n, packing_fraction, restitution, times, seed, ensemble, **options):
+def run_edmd(n, packing_fraction, restitution, times, seed, ensemble, progress=False, **options):
     """:func:`granulargas.edmd.simulate` with the shear-mode indicator
     (:func:`transverse_momentum`, recorded by a :class:`ShearModeRecorder`) added to the
     dataset as ``transverse_momentum`` (ensemble mean) and ``transverse_momentum_member``, so
@@ -683,7 +683,7 @@ def run_edmd(n, packing_fraction, restitution, times, seed, ensemble, **options)
     flow = ShearModeRecorder()
     ds = edmd.simulate(
         n, packing_fraction, restitution, times, seed=seed, ensemble=ensemble, observers=[flow],
-        progress=False, **options,
+        progress=progress, **options,
     )  # fmt: skip
     fl = flow.values()
     ds["transverse_momentum"] = ("t", fl.mean(axis=0), {"units": "1 (equipartition)"})
