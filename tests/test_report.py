@@ -14,7 +14,7 @@ import pytest
 import xarray as xr
 from scipy import stats
 
-from granulargas import io, report, report_sim
+from granulargas import io, paper, report, report_sim
 from granulargas.validation import Measured
 
 
@@ -95,12 +95,16 @@ def test_contents_constants_errata_conclusion_provenance(small):
         assert heading in md, heading
     # the conclusion table: every row of the paper's table has a measured entry and a verdict
     conclusion = md.split("## The conclusion table of the paper, measured")[1].split("## ")[0]
-    for claim in ("C1 = 1.15396", "(1 + t/τ0)^{−5/3}", "a2 = const", "t^{1/6}", "∼ log t"):
+    for claim in ("(1 + t/τ0)^{−5/3}", "a2 = const", "t^{1/6}", "∼ log t"):
         assert claim in conclusion, claim
     rows = [r for r in conclusion.splitlines() if r.startswith("|") and "±" in r]
     assert len(rows) >= 18
     assert all(("**agrees**" in r) or ("**differs**" in r) for r in rows)
-    assert "printed C1" not in conclusion and "1.15345 rounded" in conclusion
+    printed = paper.printed_values()["C1_conclusion"]  # None without the paper's source
+    if printed is not None:
+        assert f"C1 = {printed}" in conclusion and "1.15345 rounded" in conclusion
+    else:
+        assert "the paper's source is not available" in conclusion
     prov = json.loads((out / "provenance.json").read_text())
     assert prov["git_revision"] == io.git_revision() and prov["scale"] == "small"
     assert {r["name"] for r in prov["runs"]} == {"dsmc", "dsmc-ref", "edmd"}
@@ -131,8 +135,11 @@ def test_cache_key_is_content_addressed(monkeypatch):
     assert k != report.cache_key("edmd", base)
     assert k != report.cache_key("dsmc", {**base, "delta": np.nextafter(0.1, 1.0)})
     assert k != report.cache_key("dsmc", {**base, "times": np.array([0.0, 2.0])})
-    monkeypatch.setattr(io, "version", lambda: "999.0")
+    monkeypatch.setattr(io, "engine_build", lambda: "0" * 16)
     assert k != report.cache_key("dsmc", base)
+    k_build = report.cache_key("dsmc", base)
+    monkeypatch.setattr(io, "version", lambda: "999.0")
+    assert k_build != report.cache_key("dsmc", base)
 
 
 def test_only_restitution_runs_no_simulation(tmp_path):
@@ -225,3 +232,15 @@ def test_report_renders_in_headless_chromium(small, tmp_path):
     n_tables = len(re.findall(r"^\|(?:---\|)+$", md, re.M))
     assert len(got["tables"]) == n_tables and all(t["rows"] >= 2 for t in got["tables"])
     assert "reproduced" in got["title"]
+
+
+def test_netcdf_writes_are_atomic_and_keep_any_attribute(tmp_path):
+    ds = xr.Dataset({"u": ("t", np.array([1.0, 0.5]))})
+    ds.attrs = {"flag": True, "np_flag": np.bool_(False), "nested": {"a": [1, 2.5]}, "n": 3}
+    path = tmp_path / "x.nc"
+    report._write_netcdf(ds, path)
+    with xr.open_dataset(path) as back:
+        assert back.attrs["flag"] == 1 and back.attrs["np_flag"] == 0 and back.attrs["n"] == 3
+        assert json.loads(back.attrs["nested"]) == {"a": [1, 2.5]}
+        np.testing.assert_array_equal(back.u.values, ds.u.values)
+    assert [p.name for p in tmp_path.iterdir()] == ["x.nc"]  # no temporary left

@@ -37,6 +37,23 @@ def git_revision() -> str:
     return rev + ("-dirty" if dirty else "")
 
 
+@functools.cache
+def engine_build() -> str:
+    """A hash (16 hex digits) of the compiled Rust extension ``granulargas._core``: it changes
+    whenever the engines are rebuilt from changed sources, so that cached simulation results
+    are keyed by the code that made them, not only by the version number."""
+    import hashlib
+
+    from . import _core
+
+    path = Path(_core.__file__)
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()[:16]
+
+
 def provenance() -> dict[str, str]:
     """Attributes every result carries: ``{'granulargas_version', 'git_revision'}``."""
     return {"granulargas_version": version(), "git_revision": git_revision()}

@@ -58,12 +58,14 @@ def _jsonable(x):
 
 def cache_key(kind: str, params: dict) -> str:
     """Content address of a result: sha256 over the kind, the parameters (floats exactly), the
-    package version and :data:`CACHE_SCHEMA`."""
+    package version, the engine build (:func:`granulargas.io.engine_build`: a rebuilt engine
+    does not reuse results of the old one) and :data:`CACHE_SCHEMA`."""
     blob = json.dumps(
         {
             "kind": kind,
             "params": _jsonable(params),
             "version": io.version(),
+            "engine": io.engine_build(),
             "schema": CACHE_SCHEMA,
         },
         sort_keys=True,
@@ -163,10 +165,10 @@ def _write_netcdf(ds, path: Path) -> None:
 
 
 def _attr(v):
+    if isinstance(v, (bool, np.bool_)):  # before int: bool is an int, netCDF has no bool
+        return int(v)
     if isinstance(v, (str, int, float, np.ndarray, np.number)):
         return v
-    if isinstance(v, bool):
-        return int(v)
     return json.dumps(_jsonable(v))
 
 

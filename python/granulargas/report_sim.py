@@ -579,6 +579,7 @@ def section_conclusion(ctx, dsmc_res: dict, edmd_res: dict) -> list[str]:
 
     printed = paper.printed_values()
     c1_printed = printed["C1_conclusion"]
+    c1_shown = c1_printed or "(printed value: the paper's source is not available)"
     c1_measured, c1_closed, _ = m["C1"]
     h = edmd_res["haff"]
     rows = []
@@ -608,9 +609,9 @@ def section_conclusion(ctx, dsmc_res: dict, edmd_res: dict) -> list[str]:
         "| | ε = const (paper) | ε = ε(v_imp) (paper) | measured quantity | measured "
         "| theory, same fit | paper, asymptotic | verdict |",
         "|---|---|---|---|---|---|---|---|",
-        f"| restitution | model parameter | ε = 1 − C1 β + C2 β² …, C1 = {c1_printed} "
+        f"| restitution | model parameter | ε = 1 − C1 β + C2 β² …, C1 = {c1_shown} "
         f"| C1 from the exact collision (fit, β → 0) | {c1_measured:.7f} | closed form "
-        f"{c1_closed:.7f} | {c1_printed} | "
+        f"{c1_closed:.7f} | {c1_printed or '—'} | "
         f"{_printed_verdict(c1_printed, c1_closed)} (section 2 prints {printed['C1']}; "
         "errata E1) |",
         f"| | | C2 = (3/5) C1² | C2 from the exact collision | {m['C2'][0]:.7f} | "

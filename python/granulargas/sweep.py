@@ -375,9 +375,15 @@ def members(config) -> list[dict]:
 
 def member_key(member: dict) -> str:
     """The content hash naming a member's part file: SHA-256 (hex, 32 digits) over the
-    member's parameters, time grid and options, and the package version (a new version
-    recomputes, as results are bit-identical only within one version)."""
-    payload = {"format": FORMAT, "member": member, "version": io.version()}
+    member's parameters, time grid and options, the package version and the engine build
+    (:func:`granulargas.io.engine_build`; a new version or a rebuilt engine recomputes, as
+    results are bit-identical only within one build)."""
+    payload = {
+        "format": FORMAT,
+        "member": member,
+        "version": io.version(),
+        "engine": io.engine_build(),
+    }
     blob = json.dumps(payload, sort_keys=True, allow_nan=False).encode()
     return hashlib.sha256(blob).hexdigest()[:32]
 
