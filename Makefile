@@ -26,7 +26,7 @@ $(BUILT): $(DEPS) $(RUST_SOURCES) pyproject.toml
 	touch $@
 
 reproduce: $(BUILT)
-	$(BIN)/granulargas reproduce --out reproduction --progress
+	$(BIN)/granulargas reproduce --out reproduction
 
 lint: $(DEPS)
 	cargo fmt --all --check

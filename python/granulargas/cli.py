@@ -356,6 +356,10 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
+def _progress_argument(p, text: str = "progress bar (default: on a terminal only)") -> None:
+    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None, help=text)
+
+
 def _run_arguments(p) -> None:
     """The arguments of a simulation run shared by ``dsmc`` and ``edmd``: the restitution
     law, particles, time grid, seed, ensemble, output, checkpoint and progress."""
@@ -375,12 +379,7 @@ def _run_arguments(p) -> None:
     p.add_argument(
         "--checkpoint-every", type=float, default=60.0, help="seconds between checkpoints (60)"
     )
-    p.add_argument(
-        "--progress",
-        action=argparse.BooleanOptionalAction,
-        default=None,
-        help="progress bar (default: on a terminal only)",
-    )
+    _progress_argument(p)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -502,12 +501,7 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument("--tls-ca-file", help="TLS: CA certificate (PEM)")
     sw.add_argument("--tls-cert", help="TLS: client certificate (PEM)")
     sw.add_argument("--tls-key", help="TLS: client key (PEM; omit when in --tls-cert)")
-    sw.add_argument(
-        "--progress",
-        action=argparse.BooleanOptionalAction,
-        default=None,
-        help="progress bar (default: on a terminal only)",
-    )
+    _progress_argument(sw)
     sw.set_defaults(func=cmd_sweep)
 
     v = sub.add_parser(
@@ -546,12 +540,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="comma-separated parts: restitution, kinetics, dsmc, edmd (default all)",
     )
     rep.add_argument("--fresh", action="store_true", help="recompute cached simulations")
-    rep.add_argument(
-        "--progress",
-        action=argparse.BooleanOptionalAction,
-        default=None,
-        help="progress lines on stderr (default: on a terminal only)",
-    )
+    _progress_argument(rep, "progress lines on stderr (default: on a terminal only)")
     rep.set_defaults(func=cmd_reproduce)
     return p
 
