@@ -1079,10 +1079,16 @@ impl Edmd {
         let w = &self.warm[k];
         let c = unpack(w.cell);
         let nc = self.nc;
-        for dz in [nc - 1, 0, 1] {
-            let z = (c[2] + dz) % nc;
-            for dy in [nc - 1, 0, 1] {
-                let y = (c[1] + dy) % nc;
+        // the periodic neighbours by comparison, not `%` (an integer division each)
+        let around = |x: usize| {
+            [
+                if x == 0 { nc - 1 } else { x - 1 },
+                x,
+                if x + 1 == nc { 0 } else { x + 1 },
+            ]
+        };
+        for z in around(c[2]) {
+            for y in around(c[1]) {
                 let ci = (z * nc + y) * nc + c[0];
                 prefetch(&self.cell_head[ci]);
                 prefetch(&self.occupied[ci >> 6]);
