@@ -135,7 +135,7 @@ def test_cache_key_is_content_addressed(monkeypatch):
     assert k != report.cache_key("edmd", base)
     assert k != report.cache_key("dsmc", {**base, "delta": np.nextafter(0.1, 1.0)})
     assert k != report.cache_key("dsmc", {**base, "times": np.array([0.0, 2.0])})
-    monkeypatch.setattr(io, "engine_build", lambda: "0" * 16)
+    monkeypatch.setattr(io, "code_digest", lambda modules: "0" * 16)
     assert k != report.cache_key("dsmc", base)
     k_build = report.cache_key("dsmc", base)
     monkeypatch.setattr(io, "version", lambda: "999.0")
@@ -244,3 +244,78 @@ def test_netcdf_writes_are_atomic_and_keep_any_attribute(tmp_path):
         assert json.loads(back.attrs["nested"]) == {"a": [1, 2.5]}
         np.testing.assert_array_equal(back.u.values, ds.u.values)
     assert [p.name for p in tmp_path.iterdir()] == ["x.nc"]  # no temporary left
+
+
+def _fake_run(sol, msd, members=3):
+    """A dataset whose every run is the kinetic solution ``sol`` (the shape of a simulation's)."""
+    rep = lambda x: np.tile(np.asarray(x, float), (members, 1))  # noqa: E731
+    ds = xr.Dataset(
+        {
+            "u_member": (("member", "t"), rep(sol.u)),
+            "a2_member": (("member", "t"), rep(sol.a2)),
+            "collisions_per_particle_member": (("member", "t"), rep(sol.collisions_per_particle)),
+            "msd_member": (("member", "t"), rep(msd)),
+            "u": ("t", sol.u),
+            "a2": ("t", sol.a2),
+            "a2_stderr": ("t", np.full(sol.t.size, 1e-3)),
+            "collisions_per_particle": ("t", sol.collisions_per_particle),
+        },
+        coords={"t": sol.t},
+        attrs={"ensemble": members},
+    )
+    return ds
+
+
+def test_conclusion_measures_the_theory_when_fed_the_theory():
+    """Every measured entry of the conclusion table, computed from runs that are the theory
+    itself, equals the theory column: the fits, windows, abscissae and signs of measured and
+    predicted are the same. And the cooling correction of D is 2/(1+ε) for a Maxwellian."""
+    from granulargas import diffusion, dsmc, kinetics, validation
+
+    times = dsmc.log_times(1e3, 60, t_min=0.05)
+    rows = []
+    for d in report_sim.DSMC_DELTAS:
+        full = kinetics.solve(d, times, "full")
+        rows.append({"delta": d, "dataset": _fake_run(full, diffusion.msd(full)), "full": full})
+    eps = 0.9
+    t_c = validation.haff_grid(eps, 60.0)
+    th = kinetics.solve(t=t_c, model="constant", epsilon=eps)
+    th_msd = diffusion.msd(th)
+    fake = _fake_run(th, th_msd)
+    one = Measured(0.2, 0.01, 3)
+    haff = {
+        "epsilon": eps, "dataset": fake, "dsmc": fake, "theory": th, "theory_msd": th_msd,
+        "homogeneous": np.ones(t_c.size, bool), "scaling_from": 20.0,
+        "a2": Measured(float(th.a2[-1]), 1e-4, 3), "a2_dsmc": Measured(float(th.a2[-1]), 1e-4, 3),
+        "a2_theory": float(th.a2[-1]),
+    }  # fmt: skip
+    visco = {"msd_exponent": one, "msd_exponent_dsmc": one, "msd_exponent_full": 0.2}
+    m = report_sim.conclusion_measurements(
+        {"rows": rows, "times": times}, {"visco": [visco], "haff": haff}
+    )
+    checked = 0
+    for key, entry in m.items():
+        if key.endswith("_where") or key.startswith("const_D_ratio"):
+            continue
+        measured, theory, _ = entry
+        if not isinstance(measured, Measured):
+            continue
+        assert measured.value == pytest.approx(theory, rel=1e-9, abs=1e-12), key
+        checked += 1
+    assert checked >= 20
+    # the D ratio is 1 (runs = theory); its prediction is the cooling correction, 2/(1+ε) for
+    # a Maxwellian, here with the theory's a2 ≈ −0.015 (a 2·10⁻⁴ change)
+    ratio, correction, _ = m["const_D_ratio_dsmc"]
+    assert ratio.value == pytest.approx(1.0, rel=1e-12)
+    assert correction == pytest.approx(2.0 / (1.0 + eps), rel=1e-3)
+    assert correction != pytest.approx(2.0 / (1.0 + eps), rel=1e-6)
+
+
+def test_agreement_bound_widens_with_few_runs():
+    assert report_sim.agreement_bound(None) == 3.0
+    assert report_sim.agreement_bound(8) == pytest.approx(4.53, abs=0.01)
+    assert report_sim.agreement_bound(4) == pytest.approx(9.22, abs=0.01)
+    assert report_sim.agreement_bound(10**6) == pytest.approx(3.0, abs=1e-3)
+    # 8 runs at z = 4: agrees (t₇), where a normal 3σ rule would say differs
+    assert report_sim.verdict(Measured(1.4, 0.1, 8), 1.0).startswith("**agrees**")
+    assert report_sim.verdict(Measured(1.4, 0.1, None), 1.0).startswith("**differs**")

@@ -119,7 +119,13 @@ BAD_CONFIGS = [
     ),
     (
         with_changes(SMALL, times__t_min=30.0),
-        "times.t_min = 30.0 is out of range: t_min must be in (0, t_max]",
+        "times.t_min = 30.0 is out of range: t_min must be in (0, t_max) "
+        "(t_min = t_max only with points = 1)",
+    ),
+    (
+        with_changes(SMALL, times__t_min=20.0),
+        "times.t_min = 20.0 is out of range: t_min must be in (0, t_max) "
+        "(t_min = t_max only with points = 1)",
     ),
     (with_changes(SMALL, times=None), "missing key times (a sweep config table)"),
     (
@@ -203,6 +209,10 @@ def test_load_config_defaults_and_relative_out(tmp_path):
     assert cfg["engine"] == ["dsmc"]
     assert cfg["grid"]["phi"] == [0.1] and cfg["method"] == "exact"
     assert cfg["times"] == {"t_max": 20.0, "points": 12, "t_min": 0.1}
+    # a short run: the default first time is t_max/10, so the grid still increases
+    short = sweep.validate(with_changes(SMALL, times__t_max=0.05, times__points=5))
+    assert short["times"]["t_min"] == 0.005
+    assert np.all(np.diff(sweep.times(short)) > 0)
 
 
 def test_members_grid_order_and_keys():

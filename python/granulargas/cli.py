@@ -524,7 +524,7 @@ def build_parser() -> argparse.ArgumentParser:
         description="Regenerate every figure and table of the paper and test them against "
         "DSMC and EDMD: writes report.html (self-contained), report.md, figures/, data/ "
         "(netCDF) and cache/ into --out. Finished simulations are reused from cache/ "
-        "(content-addressed by parameters, version and engine build) unless --fresh.",
+        "(content-addressed by parameters, version and code) unless --fresh.",
     )
     rep.add_argument("--out", default="reproduction", help="output folder (default reproduction)")
     rep.add_argument(

@@ -54,6 +54,25 @@ def engine_build() -> str:
     return h.hexdigest()[:16]
 
 
+#: The modules whose code makes a simulation dataset (engine wrappers, models, checks).
+SIMULATION_MODULES = ("dsmc", "edmd", "_runner", "restitution", "_checks")
+
+
+@functools.cache
+def code_digest(modules: tuple[str, ...] = SIMULATION_MODULES) -> str:
+    """A hash (16 hex digits) of the compiled engines (:func:`engine_build`) and of the source
+    of the package's ``modules``: what a cached simulation result is keyed by besides its
+    parameters and the version, so that a changed engine or wrapper recomputes."""
+    import hashlib
+
+    h = hashlib.sha256(engine_build().encode())
+    here = Path(__file__).resolve().parent
+    for name in modules:
+        h.update(name.encode())
+        h.update((here / f"{name}.py").read_bytes())
+    return h.hexdigest()[:16]
+
+
 def provenance() -> dict[str, str]:
     """Attributes every result carries: ``{'granulargas_version', 'git_revision'}``."""
     return {"granulargas_version": version(), "git_revision": git_revision()}

@@ -58,14 +58,15 @@ def _jsonable(x):
 
 def cache_key(kind: str, params: dict) -> str:
     """Content address of a result: sha256 over the kind, the parameters (floats exactly), the
-    package version, the engine build (:func:`granulargas.io.engine_build`: a rebuilt engine
-    does not reuse results of the old one) and :data:`CACHE_SCHEMA`."""
+    package version, the code that makes the datasets (:func:`granulargas.io.code_digest`: the
+    compiled engines and the wrappers' source, so that changed code does not reuse old
+    results) and :data:`CACHE_SCHEMA`."""
     blob = json.dumps(
         {
             "kind": kind,
             "params": _jsonable(params),
             "version": io.version(),
-            "engine": io.engine_build(),
+            "code": io.code_digest((*io.SIMULATION_MODULES, "validation")),
             "schema": CACHE_SCHEMA,
         },
         sort_keys=True,
@@ -123,7 +124,10 @@ class Context:
         return f"![{stem}](figures/{stem}.png)"
 
     def write_data(self, ds, stem: str) -> None:
+        """``ds`` as data/STEM.nc, with the provenance and scale added to its attributes."""
         path = self.out / "data" / f"{stem}.nc"
+        ds = ds.copy()
+        ds.attrs = {**io.provenance(), "report_scale": self.scale, **ds.attrs}
         _write_netcdf(ds, path)
         self.files.append(f"data/{stem}.nc")
 
@@ -400,7 +404,7 @@ def section_provenance(ctx: Context, wall: float) -> list[str]:
     ]
     if ctx.runs:
         lines += [
-            "| run | parameters | seed | cache key | computed / reused | wall [s] |",
+            "| run | parameters | seed | cache key | computed / reused | wall when computed [s] |",
             "|---|---|---|---|---|---|",
         ]
         for r in ctx.runs:

@@ -5,7 +5,8 @@ paper's conclusion table with every entry measured.
 Every measured number is a mean over independent ensemble members with its standard error
 (:class:`granulargas.validation.Measured`). A verdict compares it with the kinetic theory's
 value of the *same* fit on the *same* times (the theory's local exponent at finite t, not only
-its asymptote): **agrees** when |z| <= 3, **differs** otherwise. The paper's asymptotic values
+its asymptote): **agrees** when |z| is within :func:`agreement_bound` (3σ, widened by
+Student's t for the number of runs), **differs** otherwise. The paper's asymptotic values
 are shown beside them.
 """
 
@@ -44,16 +45,29 @@ SIM_SCALES = {
 DSMC_DELTAS = (0.01, 0.05, 0.1, 0.16)
 EDMD_PHI = 0.05
 HAFF_EPSILON = 0.9
-Z_AGREE = 3.0
+#: Two-sided probability of a deviation beyond the agreement bound for a normal variable
+#: (the 3σ level), kept for any number of runs by Student's t.
+P_AGREE = math.erfc(3.0 / math.sqrt(2.0))
+
+
+def agreement_bound(runs: int | None) -> float:
+    """The |z| below which a measurement agrees with a prediction: 3 for a normal mean (runs
+    unknown), else the same two-sided probability for Student's t with runs − 1 degrees of
+    freedom (a standard error from 8 runs is itself uncertain: 4.5 instead of 3)."""
+    from scipy import stats
+
+    if runs is None or runs < 2:
+        return 3.0
+    return float(stats.t.isf(P_AGREE / 2.0, runs - 1))
 
 
 def verdict(measured: Measured, predicted: float) -> str:
-    """``**agrees**`` when |measured − predicted| <= 3 standard errors, else ``**differs**``
-    with z."""
+    """``**agrees**`` when |measured − predicted| is within :func:`agreement_bound` standard
+    errors, else ``**differs**``; with z and the bound."""
     z = measured.z(predicted)
-    if abs(z) <= Z_AGREE:
-        return f"**agrees** (z = {z:+.1f})"
-    return f"**differs** (z = {z:+.1f})"
+    bound = agreement_bound(measured.runs)
+    word = "**agrees**" if abs(z) <= bound else "**differs**"
+    return f"{word} (z = {z:+.1f}, bound {bound:.1f})"
 
 
 def _dsmc_run(ctx, delta, n, ensemble, times, seed, phi=0.1, name="dsmc"):
@@ -183,32 +197,37 @@ def section_dsmc(ctx) -> tuple[list[str], dict]:
         "",
         img,
         "",
+        "Deviations from t = 1 τ_c(0) on (each run starts from a Maxwellian sampled with N "
+        "particles, whose a2 is of the order of its sampling noise, while the theory starts "
+        "from a2 = 0 exactly):",
+        "",
         "| δ | max abs(u/u_paper − 1) | max abs(u/u_full − 1) | max abs(a2 − a2_paper) "
-        "| max abs(a2 − a2_full) | max z(a2, full) "
-        "| first extremum of a2 after t = 1: DSMC (t, a2) | theory, full (t, a2) |",
-        "|---|---|---|---|---|---|---|---|",
+        "| max abs(a2 − a2_full) | theory (full): first extremum of a2 (t, a2) "
+        "| DSMC a2 there (± s.e.) |",
+        "|---|---|---|---|---|---|---|",
     ]
+    keep = times >= 1.0
     for r in rows:
         ds = r["dataset"]
         cells = []
         for model in ("paper", "full"):
-            cells.append(f"{np.max(np.abs(ds.u.values[1:] / r[model].u[1:] - 1)):.2%}")
+            cells.append(f"{np.max(np.abs(ds.u.values[keep] / r[model].u[keep] - 1)):.2%}")
         for model in ("paper", "full"):
-            cells.append(f"{np.max(np.abs(ds.a2.values[1:] - r[model].a2[1:])):.2e}")
-        z = (ds.a2.values[1:] - r["full"].a2[1:]) / ds.a2_stderr.values[1:]
-        cells.append(f"{np.max(np.abs(z)):.1f}")
-        # from t = 1 τ_c(0): before, a2 is still of the order of its noise
-        keep = times >= 1.0
-        ext = validation.first_extremum(times[keep], ds.a2.values[keep])
+            cells.append(f"{np.max(np.abs(ds.a2.values[keep] - r[model].a2[keep])):.2e}")
         feats = kinetics.a2_features(times, r["full"].a2)
         th = feats.extrema[0] if feats.extrema else None
-        cells.append(f"{ext[0]:.3g}, {ext[1]:+.4f} ({ext[2]})" if ext else "none")
-        cells.append(f"{th[0]:.3g}, {th[1]:+.4f} ({th[2]})" if th else "none")
+        if th:
+            i = int(np.argmin(np.abs(np.log(times[1:] / th[0])))) + 1
+            cells.append(f"{th[0]:.3g}, {th[1]:+.4f} ({th[2]})")
+            cells.append(
+                f"{ds.a2.values[i]:+.4f} ± {ds.a2_stderr.values[i]:.4f} (t = {times[i]:.3g})"
+            )
+        else:
+            cells += ["none", "—"]
         lines.append(f"| {r['delta']} | " + " | ".join(cells) + " |")
     lines += [
         "",
-        "Early times are ballistic for a2: the DSMC starts from a Maxwellian (a2 = 0) as the "
-        "theory does. docs/validation.md discusses each δ at full size.",
+        "docs/validation.md discusses each δ at full size.",
     ]
     for r in rows:
         ctx.write_data(r["dataset"], f"dsmc_delta_{r['delta']}")
@@ -464,6 +483,10 @@ def _conclusion_measurements(dsmc_res: dict, edmd_res: dict) -> dict:
     out["visco_T_t"] = (
         _member_slopes(lt, np.log(u_m), late), _theory_slope(lt, np.log(th.u), late), -5 / 3,
     )  # fmt: skip
+    # the functional forms: u^{-3/5} = 1 + t/τ0 at zero order (straight in t)
+    out["visco_T_form"] = (
+        _linearity(t, u_m ** (-0.6), late), _theory_linearity(t, th.u ** (-0.6), late), 1.0,
+    )  # fmt: skip
     out["visco_T_N"] = (
         _member_slopes(np.log(nc_m), np.log(u_m), late),
         _theory_slope(np.log(th.collisions_per_particle), np.log(th.u), late),
@@ -488,7 +511,9 @@ def _conclusion_measurements(dsmc_res: dict, edmd_res: dict) -> dict:
     if ext is not None:
         i = int(np.argmin(np.abs(np.log(t[1:] / ext[0])))) + 1
         out["visco_a2_extremum"] = (
-            Measured(float(ds.a2.values[i]), float(ds.a2_stderr.values[i])), float(th.a2[i]), None,
+            Measured(float(ds.a2.values[i]), float(ds.a2_stderr.values[i]),
+                     int(ds.attrs["ensemble"])),
+            float(th.a2[i]), None,
         )  # fmt: skip
         out["visco_a2_extremum_where"] = (float(t[i]), ext[2])
     # small parameter: 1 − u at t ≈ 1 τ_c(0) scales as δ (first order), δ = 0.01 → 0.05
@@ -522,6 +547,13 @@ def _conclusion_measurements(dsmc_res: dict, edmd_res: dict) -> dict:
         out[f"const_T_t_{eng}"] = (
             _member_slopes(lt, np.log(u_m), scal), _theory_slope(lt, np.log(th.u), scal), -2.0,
         )  # fmt: skip
+        # Haff's law: u^{-1/2} = 1 + t/τ0' (straight in t); ⟨Δr²⟩ straight in ln t
+        out[f"const_T_form_{eng}"] = (
+            _linearity(tt, u_m ** (-0.5), scal), _theory_linearity(tt, th.u ** (-0.5), scal), 1.0,
+        )  # fmt: skip
+        out[f"const_msd_form_{eng}"] = (
+            _linearity(lt, msd_m, scal), _theory_linearity(lt, h["theory_msd"], scal), 1.0,
+        )  # fmt: skip
         out[f"const_T_N_{eng}"] = (
             _member_slopes(nc_m, np.log(u_m), scal),
             _theory_slope(th.collisions_per_particle, np.log(th.u), scal),
@@ -531,8 +563,10 @@ def _conclusion_measurements(dsmc_res: dict, edmd_res: dict) -> dict:
             h["a2_dsmc"] if eng == "dsmc" else h["a2"], h["a2_theory"], "constant",
         )  # fmt: skip
         out[f"const_a2_drift_{eng}"] = (
-            _member_slopes(nc_m, _members(d, "a2"), scal), 0.0, 0.0,
-        )  # fmt: skip
+            _member_slopes(nc_m, _members(d, "a2"), scal),
+            _theory_slope(th.collisions_per_particle, th.a2, scal),
+            0.0,
+        )
         out[f"const_msd_lnt_{eng}"] = (
             _member_slopes(lt, msd_m, scal), _theory_slope(lt, h["theory_msd"], scal),
             12.0 / ((1.0 + eps) * (1.0 - eps**2) / 6.0),
@@ -547,7 +581,7 @@ def _conclusion_measurements(dsmc_res: dict, edmd_res: dict) -> dict:
         # cooling per collision, τ_v = 3/(1 + ε) collision times (diffusion.tau_v_constant)
         slope = out[f"const_msd_lnt_{eng}"][0]
         ratio = Measured(slope.value / out[f"const_msd_lnt_{eng}"][1],
-                         slope.stderr / out[f"const_msd_lnt_{eng}"][1])  # fmt: skip
+                         slope.stderr / out[f"const_msd_lnt_{eng}"][1], slope.runs)  # fmt: skip
         zeta_tau_v = -out[f"const_T_N_{eng}"][0].value * float(diffusion.tau_v_constant(1.0, eps))
         out[f"const_D_ratio_{eng}"] = (ratio, 1.0 / (1.0 - zeta_tau_v / 2.0), None)
         out[f"const_msd_lnTT_{eng}"] = (
@@ -580,6 +614,7 @@ def section_conclusion(ctx, dsmc_res: dict, edmd_res: dict) -> list[str]:
     printed = paper.printed_values()
     c1_printed = printed["C1_conclusion"]
     c1_shown = c1_printed or "(printed value: the paper's source is not available)"
+    c1_section2 = printed["C1"] or "—"
     c1_measured, c1_closed, _ = m["C1"]
     h = edmd_res["haff"]
     rows = []
@@ -599,12 +634,19 @@ def section_conclusion(ctx, dsmc_res: dict, edmd_res: dict) -> list[str]:
         "Each row: the paper's statement for ε = const and for ε = ε(v_imp), what is measured, "
         "the measurement (mean ± standard error over independent runs), the kinetic theory's "
         "value of the same fit on the same times, the paper's asymptotic value, and the "
-        "verdict of measured against theory (**agrees**: within 3 standard errors). Finite "
+        "verdict of measured against theory (**agrees**: within the bound, the two-sided 3σ "
+        "probability of Student's t for the number of runs). Finite "
         "times: a local exponent is not yet its asymptote; the theory column says what it "
         "should be at these times. Viscoelastic rows: DSMC at δ = 0.1 over the last decade of "
         f"its run (to t = {dsmc_res['times'][-1]:.0e}) unless marked EDMD; constant ε = "
         f"{h['epsilon']} (φ = {h['packing_fraction']}) in its scaling state (𝒩 ≥ "
-        f"{h['scaling_from']:g}, homogeneous regime).",
+        f"{h['scaling_from']:g}, homogeneous regime)."
+        + (
+            " **Scale `small`: a few short runs, for the test suite; the verdicts are "
+            "indicative only (use the default or full scale).**"
+            if ctx is not None and getattr(ctx, "scale", None) == "small"
+            else ""
+        ),
         "",
         "| | ε = const (paper) | ε = ε(v_imp) (paper) | measured quantity | measured "
         "| theory, same fit | paper, asymptotic | verdict |",
@@ -612,7 +654,7 @@ def section_conclusion(ctx, dsmc_res: dict, edmd_res: dict) -> list[str]:
         f"| restitution | model parameter | ε = 1 − C1 β + C2 β² …, C1 = {c1_shown} "
         f"| C1 from the exact collision (fit, β → 0) | {c1_measured:.7f} | closed form "
         f"{c1_closed:.7f} | {c1_printed or '—'} | "
-        f"{_printed_verdict(c1_printed, c1_closed)} (section 2 prints {printed['C1']}; "
+        f"{_printed_verdict(c1_printed, c1_closed)} (section 2 prints {c1_section2}; "
         "errata E1) |",
         f"| | | C2 = (3/5) C1² | C2 from the exact collision | {m['C2'][0]:.7f} | "
         f"{m['C2'][1]:.7f} | (3/5) C1² | "
@@ -624,9 +666,13 @@ def section_conclusion(ctx, dsmc_res: dict, edmd_res: dict) -> list[str]:
         "d ln(1 − u(t≈1))/d ln δ, δ = 0.01 → 0.05 (DSMC)", "delta_scaling")  # fmt: skip
     add("temperature", "T0 (1 + t/τ0')^{−2}", "", "const: d ln u/d ln t, DSMC", "const_T_t_dsmc")
     add("", "", "", "const: d ln u/d ln t, EDMD", "const_T_t_edmd")
+    form = "slope in the second half of the window over the first (1: a straight line)"
+    add("", "", "", f"const: u^{{−1/2}} against t, {form}, DSMC", "const_T_form_dsmc")
+    add("", "", "", "const: the same, EDMD", "const_T_form_edmd")
     add("", "", "T0 (1 + t/τ0)^{−5/3}", "visco: d ln u/d ln t", "visco_T_t")
+    add("", "", "", f"visco: u^{{−3/5}} against t, {form}", "visco_T_form")
     add("velocity distribution", "a2 = const", "", "const: a2, DSMC", "const_a2_dsmc")
-    add("", "", "", "const: a2, EDMD", "const_a2_edmd")
+    add("", "", "", "const: a2, EDMD (theory: its scaling-state value)", "const_a2_edmd")
     add("", "", "", "const: da2/d𝒩, DSMC", "const_a2_drift_dsmc")
     add("", "", "", "const: da2/d𝒩, EDMD", "const_a2_drift_edmd")
     if "visco_a2_extremum" in m:
@@ -635,6 +681,8 @@ def section_conclusion(ctx, dsmc_res: dict, edmd_res: dict) -> list[str]:
         add("", "", "a2 = a2(t), complicated", what, "visco_a2_extremum")
     add("self-diffusion", "⟨Δr²⟩ ∼ log t", "", "const: d⟨Δr²⟩/d ln t, DSMC", "const_msd_lnt_dsmc")
     add("", "", "", "const: d⟨Δr²⟩/d ln t, EDMD", "const_msd_lnt_edmd")
+    add("", "", "", f"const: ⟨Δr²⟩ against ln t, {form}, DSMC", "const_msd_form_dsmc")
+    add("", "", "", "const: the same, EDMD", "const_msd_form_edmd")
     add("", "", "", "const: that slope over the theory's, DSMC; theory column: 1/(1 − ζτ_v/2)",
         "const_D_ratio_dsmc")  # fmt: skip
     add("", "", "", "const: the same, EDMD", "const_D_ratio_edmd")
@@ -669,19 +717,17 @@ def section_conclusion(ctx, dsmc_res: dict, edmd_res: dict) -> list[str]:
     lines += [
         "",
         "T(𝒯) ∼ 1/𝒯 holds by the definition of 𝒯 and is not a measurement. "
-        "The magnitude of ⟨Δr²⟩ for constant ε exceeds the theory's: its D(t) = T τ_v/m "
-        "takes the velocity relaxation time τ_v of a gas at fixed temperature, while the gas "
-        "cools during one τ_v. With D = (T/m)/(1/τ_v − ζ/2) for the cooling state (Brey, "
-        "Ruiz-Montero, Cubero & García-Rojo, Phys. Fluids 12, 876 (2000)) the measured cooling "
-        f"rate gives ζ τ_v = {zeta_tau_v:.4f} and D larger by "
-        f"{1 / (1 - zeta_tau_v / 2) - 1:.2%} (rows 'over the theory's' above: an estimate "
-        "from the measured ζ, nothing fitted; the Sonine truncation of D adds to it; "
-        "docs/errata.md N4). EDMD exceeds DSMC further by the correlated motion of the dense "
-        "gas. "
-        "Where a row **differs**, the difference is a result, reported with its errors: "
-        "EDMD includes the velocity correlations that DSMC and the theory neglect "
-        "(docs/validation.md §6), and DSMC and the theory differ by the truncation of the "
-        "Sonine expansion. The power laws in 𝒩 and 𝒯 are asymptotic; the theory column is "
-        "their value at the measured times.",
+        "The magnitude of ⟨Δr²⟩ exceeds the theory's: its D(t) = T τ_v/m takes the velocity "
+        "relaxation time τ_v of a gas at fixed temperature, while the gas cools during one "
+        "τ_v. With D = (T/m)/(1/τ_v − ζ/2) for the cooling state (Brey, Ruiz-Montero, Cubero "
+        "& García-Rojo, Phys. Fluids 12, 876 (2000)) D is larger by 1/(1 − ζτ_v/2): "
+        f"2/(1 + ε) = {2 / (1 + eps):.4f} for a Maxwellian at constant ε (ζτ_v = 1 − ε), "
+        f"{1 / (1 - zeta_tau_v / 2):.4f} with the measured cooling rate (ζτ_v = "
+        f"{zeta_tau_v:.4f}; rows 'over the theory's' above), and first order in δ for "
+        "viscoelastic particles, 4 q0 δ (1 + t/τ0)^{−1/6} (docs/errata.md N4). Nothing is "
+        "fitted; what remains beyond it is not explained here. EDMD exceeds DSMC further by "
+        "the correlated motion of the real dynamics (docs/validation.md §6). Where a row "
+        "**differs**, the difference is a result, reported with its errors. The verdict's "
+        "bound is 3σ for a normal mean, widened by Student's t for the number of runs.",
     ]
     return lines

@@ -15,7 +15,7 @@ A sweep is described by a TOML file (or the same structure as a dict)::
     [times]                      # the grid of granulargas.dsmc.log_times, τ_c(0)
     t_max = 50.0                 # > 0
     points = 12                  # log-spaced points after t = 0, integer >= 1 (default 60)
-    t_min = 0.1                  # in (0, t_max) (default 0.1, or t_max when smaller)
+    t_min = 0.1                  # in (0, t_max) (default min(0.1, t_max/10))
     [dsmc]                       # optional: collisions_per_step, block_size
     [edmd]                       # optional: tc, cell, equilibration
     [dask]                       # optional: scheduler, workers, tls_ca_file, tls_cert, tls_key
@@ -252,7 +252,7 @@ def _fail(messages) -> None:
 def validate(config: dict) -> dict:
     """Check ``config`` (the TOML structure, see the module docstring) and return a normalised
     copy with the defaults filled in (``engine`` a list; ``grid.phi`` [0.1] and ``grid.seed``
-    [0] when absent; ``times.points`` 60, ``times.t_min`` min(0.1, t_max); ``method`` exact,
+    [0] when absent; ``times.points`` 60, ``times.t_min`` min(0.1, t_max/10); ``method`` exact,
     ``end`` force; empty ``dsmc``/``edmd``/``dask`` tables).
 
     Raises ``ValueError`` starting ``sweep config:`` with one line per problem, each naming
@@ -289,9 +289,13 @@ def validate(config: dict) -> dict:
     t = cfg["times"]
     t["t_max"] = float(t["t_max"])
     t.setdefault("points", 60)
-    t["t_min"] = float(t.get("t_min", min(0.1, t["t_max"])))
-    if t["t_min"] > t["t_max"]:
-        _fail(f"times.t_min = {t['t_min']!r} is out of range: t_min must be in (0, t_max]")
+    t["t_min"] = float(t.get("t_min", min(0.1, t["t_max"] / 10.0)))
+    # a log grid of more than one point needs t_min < t_max (else its times repeat)
+    if t["t_min"] > t["t_max"] or (t["points"] > 1 and t["t_min"] >= t["t_max"]):
+        _fail(
+            f"times.t_min = {t['t_min']!r} is out of range: t_min must be in (0, t_max) "
+            "(t_min = t_max only with points = 1)"
+        )
     cfg.setdefault("method", "exact")
     cfg.setdefault("end", "force")
     for k in ("dsmc", "edmd", "dask"):
@@ -375,14 +379,14 @@ def members(config) -> list[dict]:
 
 def member_key(member: dict) -> str:
     """The content hash naming a member's part file: SHA-256 (hex, 32 digits) over the
-    member's parameters, time grid and options, the package version and the engine build
-    (:func:`granulargas.io.engine_build`; a new version or a rebuilt engine recomputes, as
-    results are bit-identical only within one build)."""
+    member's parameters, time grid and options, the package version and the code that makes
+    a member (:func:`granulargas.io.code_digest`: the compiled engines and the wrappers'
+    source; a new version or changed code recomputes)."""
     payload = {
         "format": FORMAT,
         "member": member,
         "version": io.version(),
-        "engine": io.engine_build(),
+        "code": io.code_digest((*io.SIMULATION_MODULES, "sweep")),
     }
     blob = json.dumps(payload, sort_keys=True, allow_nan=False).encode()
     return hashlib.sha256(blob).hexdigest()[:32]

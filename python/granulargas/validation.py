@@ -34,6 +34,8 @@ class Measured:
 
     value: float
     stderr: float
+    #: independent runs behind the standard error (None: not known)
+    runs: int | None = None
 
     def z(self, predicted: float) -> float:
         """(measured − predicted)/stderr."""
@@ -45,7 +47,7 @@ class Measured:
 
 def _across_members(per_member) -> Measured:
     x = np.asarray(per_member, dtype=float)
-    return Measured(float(x.mean()), float(x.std(ddof=1) / math.sqrt(x.size)))
+    return Measured(float(x.mean()), float(x.std(ddof=1) / math.sqrt(x.size)), int(x.size))
 
 
 def haff_time(epsilon: float, collisions: float) -> float:
