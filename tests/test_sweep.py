@@ -424,16 +424,20 @@ def test_failed_member_retried_recorded_and_resumed(small_reference, tmp_path):
     data_equal(xr.load_dataset(out), small_reference)
 
 
-def test_failed_member_on_dask_retried_once(cluster_client, tmp_path):
+def test_failed_member_on_dask_retried_once(cluster_client, tmp_path, caplog):
     logs = tmp_path / "calls"
     logs.mkdir()
     out = tmp_path / "d.nc"
     failing = functools.partial(recording_compute, log_dir=logs, fail_seed=2)
-    with pytest.raises(sweep.SweepError) as info:
-        sweep.run(SMALL, out, scheduler=cluster_client, compute=failing)
+    with caplog.at_level("WARNING", logger=sweep.log.name):
+        with pytest.raises(sweep.SweepError) as info:
+            sweep.run(SMALL, out, scheduler=cluster_client, compute=failing)
     check_failed_result(info.value, info.value.dataset, out)
-    # dask's retries=1: two attempts of a failing member, on whichever workers
+    # one retry: two attempts of a failing member, on whichever workers
     assert calls(logs) == {"0.05-1": 1, "0.1-1": 1, "0.05-2": 2, "0.1-2": 2}
+    # the first failure is reported too, not only the final one
+    retried = [r.getMessage() for r in caplog.records if "retrying once" in r.getMessage()]
+    assert len(retried) == 2 and all("seed=2" in m for m in retried)
 
 
 def test_cli_exits_nonzero_when_members_fail(tmp_path, monkeypatch, capsys):

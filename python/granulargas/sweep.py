@@ -31,9 +31,9 @@ Resume: each finished member is written atomically to ``OUT.parts/<key>.nc``, th
 SHA-256 over the member's parameters, the time grid, the engine options and the package
 version; a rerun skips members whose part exists and rebuilds the merged file from the parts.
 
-Failures: a member that raises is retried once (dask ``retries=1``; the serial path does the
-same); if it fails again it is logged, its entries in the merged file are NaN, the file's
-attribute ``failures`` lists it with the exception, and :func:`run` raises
+Failures: a member that raises is reported (logged) and retried once, on Dask and on the
+serial path alike; if it fails again it is logged, its entries in the merged file are NaN,
+the file's attribute ``failures`` lists it with the exception, and :func:`run` raises
 :class:`SweepError` (after writing the file) carrying the failures and the Dataset.
 """
 
@@ -438,7 +438,7 @@ def compute_member(member: dict, threads=None):
 
 
 def _attempt_twice(compute, member, threads):
-    """The serial path's retry: the same one retry dask's ``retries=1`` gives."""
+    """The serial path's retry: the same one retry as :func:`_run_dask`'s."""
     try:
         return compute(member, threads)
     except Exception as exc:
@@ -603,18 +603,33 @@ def _run_serial(pending, compute, on_done, on_failed):
 
 
 def _run_dask(pending, compute, on_done, on_failed, client):
+    """Members as Dask tasks. The one retry is resubmitted here rather than by Dask's
+    ``retries=1``, so that the first failure is reported (logged) as on the serial path; a
+    worker lost mid-task is rescheduled by Dask itself (``allowed-failures``)."""
     from distributed import as_completed
 
     futures = {}
     for index, member, key in pending:
-        f = client.submit(
-            compute, member, 1, key=f"sweep-member-{index}-{key}", retries=1, pure=False
-        )
-        futures[f] = (index, member)
-    for f in as_completed(futures):
-        index, member = futures[f]
+        f = client.submit(compute, member, 1, key=f"sweep-member-{index}-{key}", pure=False)
+        futures[f] = (index, member, key, 0)
+    done = as_completed(futures)
+    for f in done:
+        index, member, key, attempt = futures.pop(f)
         if f.status == "finished":
             on_done(index, member, f.result())
+        elif f.status == "error" and attempt == 0:
+            exc = f.exception()
+            log.warning(
+                "sweep member %s failed (%s: %s); retrying once",
+                _label(member),
+                type(exc).__name__,
+                exc,
+            )
+            g = client.submit(
+                compute, member, 1, key=f"sweep-member-{index}-{key}-retry", pure=False
+            )
+            futures[g] = (index, member, key, 1)
+            done.add(g)
         elif f.status == "error":
             on_failed(index, member, f.exception())
         else:
