@@ -70,17 +70,26 @@ def verdict(measured: Measured, predicted: float) -> str:
     return f"{word} (z = {z:+.1f}, bound {bound:.1f})"
 
 
-def _dsmc_run(ctx, delta, n, ensemble, times, seed, phi=0.1, name="dsmc"):
+def _model(model_params: dict):
+    """The restitution model of ``{"delta": δ}`` or ``{"epsilon": ε}``."""
+    if "delta" in model_params:
+        return restitution.Viscoelastic(model_params["delta"])
+    return restitution.Constant(model_params["epsilon"])
+
+
+def _dsmc_run(ctx, model_params: dict, n, ensemble, times, seed, phi=0.1, name="dsmc"):
+    """A DSMC ensemble through the cache (``model_params``: ``{"delta": δ}`` or
+    ``{"epsilon": ε}``)."""
     params = {
         "engine": "dsmc",
-        "delta": delta,
+        **model_params,
         "n": n,
         "ensemble": ensemble,
         "times": times,
         "seed": seed,
         "packing_fraction": phi,
     }
-    model = restitution.Viscoelastic(delta) if delta is not None else None
+    model = _model(model_params)
 
     def compute():
         return dsmc.simulate(
@@ -125,7 +134,7 @@ def section_dsmc(ctx) -> tuple[list[str], dict]:
     times = dsmc.log_times(t_max, 60, t_min=0.05)
     rows = []
     for k, d in enumerate(DSMC_DELTAS):
-        ds = _dsmc_run(ctx, d, n, ens, times, seed=11 + k)
+        ds = _dsmc_run(ctx, {"delta": d}, n, ens, times, seed=11 + k)
         rows.append(
             {
                 "delta": d,
@@ -240,8 +249,7 @@ def section_dsmc(ctx) -> tuple[list[str], dict]:
 
 
 def _edmd_run(ctx, model_params: dict, n, ensemble, times, seed, **options):
-    from .restitution import Constant, Viscoelastic
-
+    """An EDMD ensemble (with the shear-mode indicator) through the cache."""
     params = {
         "engine": "edmd",
         **model_params,
@@ -252,10 +260,7 @@ def _edmd_run(ctx, model_params: dict, n, ensemble, times, seed, **options):
         "seed": seed,
         **options,
     }
-    if "delta" in model_params:
-        model = Viscoelastic(model_params["delta"])
-    else:
-        model = Constant(model_params["epsilon"])
+    model = _model(model_params)
 
     def compute():
         return validation.run_edmd(
@@ -300,22 +305,15 @@ def section_edmd(ctx) -> tuple[list[str], dict]:
     for k, d in enumerate(deltas):
         times = dsmc.log_times(t_v, 48, t_min=0.05)
         ds = _edmd_run(ctx, {"delta": d}, n_v, ens_v, times, seed=71 + k)
-        ref = _dsmc_run(ctx, d, n_r, ens_r, times, seed=71 + k, phi=EDMD_PHI, name="dsmc-ref")
+        ref = _dsmc_run(
+            ctx, {"delta": d}, n_r, ens_r, times, seed=71 + k, phi=EDMD_PHI, name="dsmc-ref"
+        )
         visco.append(validation.analyse_viscoelastic(ds, ref))
     times = validation.haff_grid(HAFF_EPSILON, coll_h)
     ds = _edmd_run(ctx, {"epsilon": HAFF_EPSILON}, n_h, ens_h, times, seed=61, tc=1e-5)
-
-    def ref_compute():
-        return dsmc.simulate(
-            n_r, restitution.Constant(HAFF_EPSILON), times, seed=61, ensemble=ens_r,
-            packing_fraction=EDMD_PHI, progress=ctx.progress,
-        )  # fmt: skip
-
-    ref = ctx.dataset(
-        "dsmc-ref",
-        {"engine": "dsmc", "epsilon": HAFF_EPSILON, "n": n_r, "ensemble": ens_r, "times": times,
-         "seed": 61, "packing_fraction": EDMD_PHI},
-        ref_compute,
+    ref = _dsmc_run(
+        ctx, {"epsilon": HAFF_EPSILON}, n_r, ens_r, times, seed=61, phi=EDMD_PHI,
+        name="dsmc-ref",
     )  # fmt: skip
     haff = validation.analyse_haff(ds, ref, scaling_from=min(20.0, coll_h / 3))
     img_v = [
