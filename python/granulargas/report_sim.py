@@ -77,18 +77,18 @@ def _model(model_params: dict):
     return restitution.Constant(model_params["epsilon"])
 
 
+def _run_params(engine, model_params, n, ensemble, times, seed, phi, **options) -> dict:
+    """What a cached run is keyed by (:func:`granulargas.report.cache_key`)."""
+    return {
+        "engine": engine, **model_params, "n": n, "ensemble": ensemble, "times": times,
+        "seed": seed, "packing_fraction": phi, **options,
+    }  # fmt: skip
+
+
 def _dsmc_run(ctx, model_params: dict, n, ensemble, times, seed, phi=0.1, name="dsmc"):
     """A DSMC ensemble through the cache (``model_params``: ``{"delta": δ}`` or
     ``{"epsilon": ε}``)."""
-    params = {
-        "engine": "dsmc",
-        **model_params,
-        "n": n,
-        "ensemble": ensemble,
-        "times": times,
-        "seed": seed,
-        "packing_fraction": phi,
-    }
+    params = _run_params("dsmc", model_params, n, ensemble, times, seed, phi)
     model = _model(model_params)
 
     def compute():
@@ -250,16 +250,7 @@ def section_dsmc(ctx) -> tuple[list[str], dict]:
 
 def _edmd_run(ctx, model_params: dict, n, ensemble, times, seed, **options):
     """An EDMD ensemble (with the shear-mode indicator) through the cache."""
-    params = {
-        "engine": "edmd",
-        **model_params,
-        "n": n,
-        "ensemble": ensemble,
-        "packing_fraction": EDMD_PHI,
-        "times": times,
-        "seed": seed,
-        **options,
-    }
+    params = _run_params("edmd", model_params, n, ensemble, times, seed, EDMD_PHI, **options)
     model = _model(model_params)
 
     def compute():
