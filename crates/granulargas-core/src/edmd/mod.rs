@@ -47,6 +47,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub(crate) mod calendar;
+mod occupancy;
 
 use crate::checkpoint::{Reader, Writer};
 use crate::error::{Error, Result};
@@ -54,6 +55,7 @@ use crate::restitution::Model;
 use crate::rng::{self, purpose};
 use crate::rules::{self, Restitution};
 use calendar::Calendar;
+use occupancy::Occupancy;
 use rand_distr::{Distribution, StandardNormal};
 use std::f64::consts::PI;
 use std::path::Path;
@@ -236,7 +238,8 @@ struct Warm {
     /// partners' own searches), so no new search is needed; this spares most searches after
     /// an invalidation.
     next_t: f64,
-    /// Cell coordinates x | y << 10 | z << 20.
+    /// Cell coordinates x | y << 10 | z << 20, and in bits 30–31 the axis of the next cell
+    /// crossing (3: none), set with the event (see [`Edmd::record`]).
     cell: u32,
     /// Periodic images crossed since t = 0.
     image: [i32; 3],
@@ -343,8 +346,8 @@ pub struct Edmd {
     warm: Vec<Warm>,
     cell_head: Vec<u32>,
     /// One bit per cell: occupied. Scans skip empty cells without touching their heads
-    /// (at φ = 0.1 four cells in five are empty; the bitmask stays in cache).
-    occupied: Vec<u64>,
+    /// (at φ = 0.1 four cells in five are empty; the bits stay in cache).
+    occupied: Occupancy,
     /// Particle identity of each storage slot (slots are reordered by cell).
     id: Vec<u32>,
     /// Events since the last synchronisation.
@@ -401,6 +404,15 @@ fn unpack(c: u32) -> [usize; 3] {
 #[inline]
 fn pack(c: [usize; 3]) -> u32 {
     (c[0] | (c[1] << 10) | (c[2] << 20)) as u32
+}
+
+/// The cell-coordinate bits of [`Warm::cell`].
+const CELL_BITS: u32 = (1 << 30) - 1;
+
+/// The axis of the next crossing stored in [`Warm::cell`] (3: none).
+#[inline]
+fn crossing_axis(cell: u32) -> usize {
+    (cell >> 30) as usize
 }
 
 /// The smallest centre distance of any pair of `pos` (σ) in a periodic box of edge `l`, on a
@@ -480,7 +492,7 @@ impl Edmd {
             hot: vec![Hot::default(); n],
             warm: vec![Warm::default(); n],
             cell_head: vec![NIL; nc * nc * nc],
-            occupied: vec![0; (nc * nc * nc).div_ceil(64)],
+            occupied: Occupancy::new(nc),
             id: (0..n as u32).collect(),
             since_sync: 0,
             r0: vec![[0.0; 3]; n],
@@ -784,12 +796,13 @@ impl Edmd {
 
     fn rebuild_cell_lists(&mut self) {
         self.cell_head.iter_mut().for_each(|h| *h = NIL);
-        self.occupied.iter_mut().for_each(|w| *w = 0);
+        self.occupied.clear_all();
         for i in (0..self.cfg.n).rev() {
-            let c = self.cell_index(unpack(self.warm[i].cell));
+            let cc = unpack(self.warm[i].cell);
+            let c = self.cell_index(cc);
             self.hot[i].next = self.cell_head[c];
             self.cell_head[c] = i as u32;
-            self.occupied[c >> 6] |= 1 << (c & 63);
+            self.occupied.set(cc[2] * self.nc + cc[1], cc[0], true);
         }
     }
 
@@ -889,65 +902,94 @@ impl Edmd {
         }
     }
 
-    /// Earliest collision of i with the particles of the cells at offsets `dx × dy × dz`
-    /// from its cell, better than `best`.
+    /// Earliest collision of i with the particles of the 27 cells around its own, better
+    /// than `best`.
     #[inline]
-    fn scan(&self, i: usize, now: f64, ranges: [(i32, i32); 3], mut best: Best) -> Best {
+    fn scan_full(&self, i: usize, now: f64, best: Best) -> Best {
+        self.scan::<3, 0>(i, now, best)
+    }
+
+    /// Earliest collision of i with the particles of the 9 cells at offset `dir` (±1) along
+    /// `axis` from its cell (those that became adjacent when it entered), better than `best`.
+    #[inline]
+    fn scan_slab(&self, i: usize, now: f64, axis: usize, dir: i32, best: Best) -> Best {
+        // one instance per slab, so that each has its ranges as constants
+        match (axis, dir > 0) {
+            (0, false) => self.scan::<0, -1>(i, now, best),
+            (0, true) => self.scan::<0, 1>(i, now, best),
+            (1, false) => self.scan::<1, -1>(i, now, best),
+            (1, true) => self.scan::<1, 1>(i, now, best),
+            (_, false) => self.scan::<2, -1>(i, now, best),
+            (_, true) => self.scan::<2, 1>(i, now, best),
+        }
+    }
+
+    /// Earliest collision of i with the particles of the cells around its own, better than
+    /// `best`: all 27 for `AXIS` = 3, else the 9 at offset `DIR` along `AXIS`.
+    #[inline(always)]
+    fn scan<const AXIS: usize, const DIR: i32>(&self, i: usize, now: f64, mut best: Best) -> Best {
+        let range = |k: usize| -> (usize, usize) {
+            if AXIS == k {
+                ((DIR + 1) as usize, (DIR + 1) as usize)
+            } else {
+                (0, 2)
+            }
+        };
         let ri = self.position_at(i, now);
         let vi = self.hot[i].v;
         let c = unpack(self.warm[i].cell);
-        let nc = self.nc as i32;
+        let nc = self.nc;
         let l = self.l;
-        // The cells (and periodic shifts) of each axis's offsets in range.
-        let axis = |k: usize| -> ([(usize, f64); 3], usize) {
-            let mut out = [(0usize, 0.0); 3];
-            let mut n = 0;
-            for d in ranges[k].0..=ranges[k].1 {
-                let x = c[k] as i32 + d;
-                out[n] = if x < 0 {
-                    ((x + nc) as usize, -l)
-                } else if x >= nc {
-                    ((x - nc) as usize, l)
-                } else {
-                    (x as usize, 0.0)
-                };
-                n += 1;
-            }
-            (out, n)
+        // Per axis, the cells at offsets −1, 0, +1 and their periodic shifts (nc >= 3: no
+        // cell twice).
+        let around = |x: usize| -> [(usize, f64); 3] {
+            [
+                if x == 0 { (nc - 1, -l) } else { (x - 1, 0.0) },
+                (x, 0.0),
+                if x + 1 == nc { (0, l) } else { (x + 1, 0.0) },
+            ]
         };
-        let (ax, nx) = axis(0);
-        let (ay, ny) = axis(1);
-        let (az, nz) = axis(2);
-        // Pass 1: the occupied cells, compacted without a branch per cell (the occupancy
-        // is random: a branch on it was mispredicted about once in four).
-        let mut occ = [(0u32, 0u8); 27];
-        let mut m = 0usize;
-        for (iz, &(z, _)) in az[..nz].iter().enumerate() {
-            for (iy, &(y, _)) in ay[..ny].iter().enumerate() {
-                let row = (z * self.nc + y) * self.nc;
-                for (ix, &(x, _)) in ax[..nx].iter().enumerate() {
-                    let ci = row + x;
-                    let bit = (self.occupied[ci >> 6] >> (ci & 63)) & 1;
-                    occ[m] = (ci as u32, (ix | (iy << 2) | (iz << 4)) as u8);
-                    m += bit as usize;
-                }
+        let (ax, ay, az) = (around(c[0]), around(c[1]), around(c[2]));
+        // Pass 1: the occupied cells as a 27-bit mask, bit ix + 3 (iy + 3 iz) for the offsets
+        // (ix − 1, iy − 1, iz − 1): one load per row of up to three cells. Per row k = iy +
+        // 3 iz, its first cell's index and its shifts in y and z.
+        let (x_lo, x_hi) = range(0);
+        let width = (x_hi - x_lo + 1) as u32;
+        let x0 = c[0] as isize + x_lo as isize - 1;
+        let mut base = [0usize; 9];
+        let mut shift_yz = [(0.0, 0.0); 9];
+        let mut mask = 0u32;
+        let (y_lo, y_hi) = range(1);
+        let (z_lo, z_hi) = range(2);
+        for iz in z_lo..z_hi + 1 {
+            for iy in y_lo..y_hi + 1 {
+                let row = az[iz].0 * nc + ay[iy].0;
+                let k = iy + 3 * iz;
+                base[k] = row * nc;
+                shift_yz[k] = (ay[iy].1, az[iz].1);
+                mask |= self.occupied.run(row, x0, width) << (x_lo + 3 * k);
             }
         }
         // Pass 2: their heads (independent loads), prefetching the first particles, so that
         // the misses overlap instead of following one another.
         let mut heads = [(NIL, 0u8); 27];
-        for k in 0..m {
-            let h = self.cell_head[occ[k].0 as usize];
+        let mut m = 0usize;
+        while mask != 0 {
+            let bit = mask.trailing_zeros() as usize;
+            mask &= mask - 1;
+            let h = self.cell_head[base[bit / 3] + ax[bit % 3].0];
             if let Some(p) = self.hot.get(h as usize) {
                 prefetch(p);
             }
-            heads[k] = (h, occ[k].1);
+            heads[m] = (h, bit as u8);
+            m += 1;
         }
         // Pass 3: the lists. i itself needs no test: its relative position and velocity are
         // exactly zero, so it is never approaching.
-        for &(h, code) in &heads[..m] {
-            let code = code as usize;
-            let shift = [ax[code & 3].1, ay[(code >> 2) & 3].1, az[(code >> 4) & 3].1];
+        for &(h, bit) in &heads[..m] {
+            let bit = bit as usize;
+            let (sy, sz) = shift_yz[bit / 3];
+            let shift = [ax[bit % 3].1, sy, sz];
             let mut j = h;
             while j != NIL {
                 let ju = j as usize;
@@ -999,8 +1041,18 @@ impl Edmd {
             pcount,
         };
         w.next_t = best.next_t;
-        let cross = self.crossing(i).0;
-        t.min(cross).max(self.clock)
+        self.cross_time(i).min(t).max(self.clock)
+    }
+
+    /// Time of i's next cell crossing, its axis kept with its cell for the event (so that
+    /// the crossing and the prefetch of the event's data need not compute it again).
+    #[inline]
+    fn cross_time(&mut self, i: usize) -> f64 {
+        let (t, axis, dir) = self.crossing(i);
+        let axis = if dir == 0 { 3 } else { axis as u32 };
+        let w = &mut self.warm[i];
+        w.cell = (w.cell & CELL_BITS) | (axis << 30);
+        t
     }
 
     #[inline]
@@ -1010,7 +1062,7 @@ impl Edmd {
     }
 
     fn reschedule_full(&mut self, i: usize) {
-        let best = self.scan(i, self.clock, [(-1, 1); 3], Best::NONE);
+        let best = self.scan_full(i, self.clock, Best::NONE);
         self.schedule(i, best);
     }
 
@@ -1047,7 +1099,7 @@ impl Edmd {
         let mut times = vec![0.0; n];
         let (mut lead, mut finite) = (0.0, 0usize);
         for i in 0..n {
-            let best = self.scan(i, now, [(-1, 1); 3], Best::NONE);
+            let best = self.scan_full(i, now, Best::NONE);
             let t = self.record(i, best);
             times[i] = t;
             if t.is_finite() {
@@ -1073,7 +1125,8 @@ impl Edmd {
     }
 
     /// Hint the processor to fetch what the event of particle `k` will read: its cell's
-    /// neighbourhood (heads and occupancy) and its candidate partner.
+    /// neighbourhood (heads and occupancy) and its candidate partner (both its lines: a
+    /// collision searches the partner's neighbourhood too).
     #[inline]
     fn prefetch_neighbourhood(&self, k: usize) {
         let w = &self.warm[k];
@@ -1089,13 +1142,15 @@ impl Edmd {
         };
         for z in around(c[2]) {
             for y in around(c[1]) {
-                let ci = (z * nc + y) * nc + c[0];
-                prefetch(&self.cell_head[ci]);
-                prefetch(&self.occupied[ci >> 6]);
+                let row = z * nc + y;
+                prefetch(&self.cell_head[row * nc + c[0]]);
+                prefetch(self.occupied.byte(row, c[0]));
             }
         }
-        if let Some(p) = self.hot.get(w.cand.partner as usize) {
-            prefetch(p);
+        let p = w.cand.partner as usize;
+        if let (Some(h), Some(w)) = (self.hot.get(p), self.warm.get(p)) {
+            prefetch(h);
+            prefetch(w);
         }
     }
 
@@ -1198,15 +1253,18 @@ impl Edmd {
     }
 
     fn cross(&mut self, i: usize, t: f64) {
-        let (_, axis, dir) = self.crossing(i);
+        let axis = crossing_axis(self.warm[i].cell);
+        debug_assert_eq!(axis, self.crossing(i).1);
+        let dir = if self.hot[i].v[axis] > 0.0 { 1 } else { -1 };
         let r = self.position_at(i, t);
         let old = unpack(self.warm[i].cell);
         // unlink i from its cell (lists hold a particle or two: a walk is cheapest)
         let oc = self.cell_index(old);
+        let nc = self.nc;
         if self.cell_head[oc] == i as u32 {
             self.cell_head[oc] = self.hot[i].next;
             if self.cell_head[oc] == NIL {
-                self.occupied[oc >> 6] &= !(1 << (oc & 63));
+                self.occupied.set(old[2] * nc + old[1], old[0], false);
             }
         } else {
             let mut p = self.cell_head[oc] as usize;
@@ -1217,7 +1275,6 @@ impl Edmd {
         }
         let mut c = old;
         let mut r = r;
-        let nc = self.nc;
         if dir > 0 {
             if c[axis] + 1 == nc {
                 c[axis] = 0;
@@ -1240,15 +1297,13 @@ impl Edmd {
         h.t = t;
         h.next = self.cell_head[nci];
         self.cell_head[nci] = i as u32;
-        self.occupied[nci >> 6] |= 1 << (nci & 63);
+        self.occupied.set(c[2] * nc + c[1], c[0], true);
         let Some(best) = self.surviving(i) else {
             self.reschedule_full(i);
             return;
         };
         // only the slab of cells that just became adjacent
-        let mut ranges = [(-1, 1); 3];
-        ranges[axis] = (dir, dir);
-        let best = self.scan(i, t, ranges, best);
+        let best = self.scan_slab(i, t, axis, dir, best);
         self.schedule(i, best);
     }
 
@@ -1395,7 +1450,7 @@ impl Edmd {
         let b = self.hot.capacity() * std::mem::size_of::<Hot>()
             + self.warm.capacity() * std::mem::size_of::<Warm>()
             + (self.cell_head.capacity() + self.id.capacity()) * 4
-            + self.occupied.capacity() * 8
+            + self.occupied.bytes()
             + self.last.capacity() * 8
             + self.r0.capacity() * 24
             + self.queue.bytes();
@@ -1597,7 +1652,7 @@ impl Edmd {
         w.f64s(&self.last);
         let counts: Vec<u32> = self.hot.iter().map(|h| h.count).collect();
         w.u32s(&counts);
-        let cells: Vec<u32> = self.warm.iter().map(|w| w.cell).collect();
+        let cells: Vec<u32> = self.warm.iter().map(|w| w.cell & CELL_BITS).collect();
         w.u32s(&cells);
         let partners: Vec<u32> = self.warm.iter().map(|w| w.cand.partner).collect();
         w.u32s(&partners);
@@ -1743,7 +1798,8 @@ impl Edmd {
                 return Err(bad("a particle lies outside its cell or after the clock"));
             }
             let t = times[i];
-            if !(t >= clock && t <= e.crossing(i).0.max(clock)) {
+            // (and the crossing's axis, which the file does not hold, set with the cell)
+            if !(t >= clock && t <= e.cross_time(i).max(clock)) {
                 return Err(bad(
                     "an event time is before the clock or after a cell crossing",
                 ));
