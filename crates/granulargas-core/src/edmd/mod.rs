@@ -1196,7 +1196,18 @@ impl Edmd {
         let ri = self.position_at(i, t);
         let rj = self.position_at(j, t);
         let l = self.l;
-        let shift = [0, 1, 2].map(|k| -l * ((rj[k] - ri[k]) / l).round());
+        // the periodic image of j nearest i (partners in contact are far less than L/2
+        // apart): by comparison, not `round` (a libm call per component)
+        let shift = [0, 1, 2].map(|k| {
+            let d = rj[k] - ri[k];
+            if d > 0.5 * l {
+                -l
+            } else if d < -0.5 * l {
+                l
+            } else {
+                0.0
+            }
+        });
         let vi = self.hot[i].v;
         let (dr, dv) = self.relative(ri, vi, j, shift, t);
         let b = dot(dr, dv);
