@@ -14,6 +14,8 @@
 //! releases the events in exactly the order of the original. Hand-written because no crate
 //! offers an indexed calendar queue with that guarantee and update-in-place.
 
+use super::prefetch;
+
 const NIL: u32 = u32::MAX;
 /// `loc` values: < BUCKET a heap position, BUCKET + b bucket b, FAR the far list, OUT none.
 const BUCKET: u32 = 1 << 31;
@@ -35,6 +37,10 @@ pub(crate) struct Calendar {
     base: u64,
     in_buckets: usize,
     in_far: usize,
+    /// A node of the next bucket's list, walked one node per event ([`Calendar::look_ahead`])
+    /// so that the walk of that list when it moves into the heap finds its nodes in cache
+    /// (the walk is a chain of dependent loads, one cache miss per node otherwise).
+    ahead: u32,
 }
 
 #[inline]
@@ -61,6 +67,7 @@ impl Calendar {
             base: 0,
             in_buckets: 0,
             in_far: 0,
+            ahead: NIL,
         };
         c.base = c.key(now);
         c
@@ -101,6 +108,27 @@ impl Calendar {
             (Some(&a), Some(&b)) => Some(if less(a, b) { a.1 } else { b.1 } as usize),
             (Some(&a), None) => Some(a.1 as usize),
             _ => None,
+        }
+    }
+
+    /// One step of the walk of the next bucket's list: a particle whose event is among the
+    /// next few (the engine prefetches its data), or None. Only a hint: entries that moved
+    /// since may lead the walk astray, which costs nothing but a useless prefetch.
+    #[inline]
+    pub(crate) fn look_ahead(&mut self) -> Option<usize> {
+        let i = self.ahead as usize;
+        let n = *self.next.get(i)?;
+        self.ahead = n;
+        self.touch(n as usize);
+        Some(i)
+    }
+
+    #[inline]
+    fn touch(&self, i: usize) {
+        if let (Some(n), Some(t), Some(l)) = (self.next.get(i), self.time.get(i), self.loc.get(i)) {
+            prefetch(n);
+            prefetch(t);
+            prefetch(l);
         }
     }
 
@@ -229,6 +257,8 @@ impl Calendar {
                 self.heap_push(i as usize);
                 i = n;
             }
+            self.ahead = self.heads[(b + 1) & self.mask as usize];
+            self.touch(self.ahead as usize);
         }
     }
 
@@ -334,6 +364,10 @@ mod tests {
                     |a, b| if less(b, a) { b } else { a },
                 );
                 assert_eq!((t, i), expect, "step {step}");
+                // the walk ahead is only a hint: it must not change what is released
+                if let Some(k) = cal.look_ahead() {
+                    assert!(k < n);
+                }
                 assert!(t >= now);
                 now = t;
                 // reschedule the popped entry and a random other one
@@ -354,6 +388,39 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// Undisturbed, the walk ahead visits exactly the entries of the bucket after the
+    /// current one.
+    #[test]
+    fn look_ahead_walks_the_next_bucket() {
+        let (n, nb, width) = (2000, 256, 0.01);
+        let mut r = rng::stream(12, 0, 0, 0);
+        let mut cal = Calendar::new(n, nb, width, 0.0);
+        let mut times: Vec<f64> = (0..n).map(|_| 2.0 * rng::uniform(&mut r)).collect();
+        for (i, &t) in times.iter().enumerate() {
+            cal.set(i, t);
+        }
+        // empty the current bucket (its entries went straight to the heap), so that the
+        // next peek moves a bucket into the heap and starts the walk
+        let b0 = cal.base();
+        for i in 0..n {
+            if cal.key(times[i]) == b0 {
+                times[i] = f64::INFINITY;
+                cal.set(i, f64::INFINITY);
+            }
+        }
+        cal.peek().unwrap();
+        let next = cal.base() + 1;
+        let mut want: Vec<usize> = (0..n).filter(|&i| cal.key(times[i]) == next).collect();
+        let mut got: Vec<usize> = std::iter::from_fn(|| cal.look_ahead()).collect();
+        want.sort_unstable();
+        got.sort_unstable();
+        assert!(
+            want.len() > 2,
+            "a test with an empty next bucket tests nothing"
+        );
+        assert_eq!(got, want);
     }
 
     #[test]

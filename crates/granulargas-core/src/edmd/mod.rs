@@ -1166,6 +1166,10 @@ impl Edmd {
         if t > limit {
             return Ok(false);
         }
+        if let Some(k) = self.queue.look_ahead() {
+            prefetch(&self.hot[k]);
+            prefetch(&self.warm[k]);
+        }
         if let Some(k) = self.queue.second() {
             self.prefetch_neighbourhood(k);
         }
