@@ -861,17 +861,16 @@ impl Edmd {
     }
 
     /// Relative position r_j + shift − r_i at `now` (r_i given at `now`) and relative
-    /// velocity v_j − v_i: the one expression of both prediction and collision.
+    /// velocity v_j − v_i, for j's data `h`: the one expression of both prediction and
+    /// collision.
     #[inline]
     fn relative(
-        &self,
+        h: &Hot,
         ri: [f64; 3],
         vi: [f64; 3],
-        j: usize,
         shift: [f64; 3],
         now: f64,
     ) -> ([f64; 3], [f64; 3]) {
-        let h = &self.hot[j];
         let dt = now - h.t;
         (
             [
@@ -883,10 +882,11 @@ impl Edmd {
         )
     }
 
-    /// Collision time of i (at `ri`, `vi` at `now`) with j (image `shift`): >= now, or +inf.
+    /// Collision time of i (at `ri`, `vi` at `now`) with j (data `h`, image `shift`): >= now,
+    /// or +inf.
     #[inline]
-    fn predict(&self, ri: [f64; 3], vi: [f64; 3], j: usize, shift: [f64; 3], now: f64) -> f64 {
-        let (dr, dv) = self.relative(ri, vi, j, shift, now);
+    fn predict(h: &Hot, ri: [f64; 3], vi: [f64; 3], shift: [f64; 3], now: f64) -> f64 {
+        let (dr, dv) = Self::relative(h, ri, vi, shift, now);
         // Computed whole and selected at the end: whether a pair approaches is a coin toss
         // for the branch predictor. Approaching (b < 0) with D = b² − v² s > 0: the first
         // root s/(√D − b); overlapping by rounding (s <= 0): now.
@@ -992,9 +992,9 @@ impl Edmd {
             let shift = [ax[bit % 3].1, sy, sz];
             let mut j = h;
             while j != NIL {
-                let ju = j as usize;
-                best.offer((self.predict(ri, vi, ju, shift, now), j));
-                j = self.hot[ju].next;
+                let h = &self.hot[j as usize];
+                best.offer((Self::predict(h, ri, vi, shift, now), j));
+                j = h.next;
             }
         }
         best
@@ -1213,7 +1213,7 @@ impl Edmd {
             }
         });
         let vi = self.hot[i].v;
-        let (dr, dv) = self.relative(ri, vi, j, shift, t);
+        let (dr, dv) = Self::relative(&self.hot[j], ri, vi, shift, t);
         let b = dot(dr, dv);
         if b >= 0.0 {
             // grazing contact found separating at contact: no collision (the prediction uses

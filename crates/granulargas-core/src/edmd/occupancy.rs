@@ -66,12 +66,11 @@ impl Occupancy {
     pub(crate) fn run(&self, row: usize, x0: isize, width: u32) -> u32 {
         let p = (x0 + 1) as usize;
         let o = row * self.stride + (p >> 3);
-        let w = u32::from_le_bytes([
-            self.bytes[o],
-            self.bytes[o + 1],
-            self.bytes[o + 2],
-            self.bytes[o + 3],
-        ]);
+        let w = u32::from_le_bytes(
+            self.bytes[o..o + 4]
+                .try_into()
+                .expect("a 4-byte slice converts to [u8; 4]"),
+        );
         (w >> (p & 7)) & ((1 << width) - 1)
     }
 
