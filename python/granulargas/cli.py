@@ -195,11 +195,9 @@ def _times_and_checkpoint(args):
 
 
 def _write_run(ds, out, ckpt) -> None:
-    import os
+    from . import io
 
-    tmp = out.with_name("." + out.name + ".tmp")
-    ds.to_netcdf(tmp)
-    os.replace(tmp, out)
+    io.write_netcdf(ds, out)
     ckpt.unlink(missing_ok=True)
     last = ds.isel(t=-1)
     print(

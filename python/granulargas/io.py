@@ -1,9 +1,12 @@
-"""Provenance of results: package version and git revision, attached to every result."""
+"""Provenance of results (package version and git revision, attached to every result), and
+atomic file writes (every file the package writes: run results, sweep parts, the report)."""
 
 from __future__ import annotations
 
 import functools
+import os
 import subprocess
+from collections.abc import Callable
 from importlib import metadata
 from pathlib import Path
 
@@ -76,3 +79,40 @@ def code_digest(modules: tuple[str, ...] = SIMULATION_MODULES) -> str:
 def provenance() -> dict[str, str]:
     """Attributes every result carries: ``{'granulargas_version', 'git_revision'}``."""
     return {"granulargas_version": version(), "git_revision": git_revision()}
+
+
+def write_atomic(path, write: Callable[[Path], object]) -> None:
+    """Write the file ``path`` atomically: ``write(tmp)`` fills a temporary file in the same
+    folder, which is flushed to disk and renamed over ``path``, and the folder is flushed
+    where the platform allows. A reader, or a rerun after a crash or an interruption, sees
+    the old file or the new one, never a partial one; a failed ``write`` leaves no temporary
+    behind and ``path`` as it was. (The engines' checkpoints are written the same way in
+    Rust.)"""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        write(tmp)
+        with open(tmp, "rb") as f:
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+    try:
+        fd = os.open(path.parent, os.O_RDONLY)
+    except OSError:  # a folder cannot be opened on some platforms; the rename stands
+        return
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
+def write_netcdf(ds, path) -> None:
+    """The ``xarray.Dataset`` ``ds`` to the netCDF file ``path``, atomically
+    (:func:`write_atomic`)."""
+    write_atomic(path, ds.to_netcdf)
+
+
+def write_text(path, text: str) -> None:
+    """``text`` to ``path`` in UTF-8, atomically (:func:`write_atomic`)."""
+    write_atomic(path, lambda tmp: tmp.write_text(text, encoding="utf-8"))

@@ -160,12 +160,10 @@ def _short(params: dict) -> str:
 
 
 def _write_netcdf(ds, path: Path) -> None:
-    """Atomic: a reader never sees half a file, an interruption leaves the old one."""
-    tmp = path.with_name("." + path.name + ".tmp")
+    """``ds`` with every attribute made storable (see ``_attr``), written atomically."""
     clean = ds.copy()
     clean.attrs = {k: _attr(v) for k, v in ds.attrs.items()}
-    clean.to_netcdf(tmp)
-    os.replace(tmp, path)
+    io.write_netcdf(clean, path)
 
 
 def _attr(v):
@@ -455,12 +453,6 @@ def render_html(markdown_text: str, out: Path) -> str:
     )
 
 
-def _write_text(path: Path, text: str) -> None:
-    tmp = path.with_name("." + path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    os.replace(tmp, path)
-
-
 def reproduce(
     out="reproduction", scale: str = "default", only=None, fresh: bool = False, progress=None
 ) -> Path:
@@ -532,10 +524,10 @@ def reproduce(
         "wall_seconds": wall,
         "runs": [r.__dict__ for r in ctx.runs],
     }
-    _write_text(ctx.out / "provenance.json", json.dumps(_jsonable(meta), indent=1))
+    io.write_text(ctx.out / "provenance.json", json.dumps(_jsonable(meta), indent=1))
     text = "\n".join(lines) + "\n"
-    _write_text(ctx.out / "report.md", text)
+    io.write_text(ctx.out / "report.md", text)
     html = ctx.out / "report.html"
-    _write_text(html, render_html(text, ctx.out))
+    io.write_text(html, render_html(text, ctx.out))
     ctx.say(f"wrote {html}")
     return html

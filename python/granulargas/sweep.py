@@ -452,15 +452,15 @@ def _attempt_twice(compute, member, threads):
 
 
 def _write_part(ds, path: Path, member: dict, key: str) -> None:
-    """Write a member's Dataset to ``path`` atomically (a temporary file in the same folder,
-    then ``os.replace``), tagged with its key and parameters."""
+    """Write a member's Dataset to ``path`` atomically (:func:`granulargas.io.write_atomic`),
+    tagged with its key and parameters."""
     ds = ds.copy()
     ds.attrs.update(
         sweep_format=FORMAT,
         sweep_key=key,
         sweep_member=json.dumps(member, sort_keys=True),
     )
-    _write_atomic(ds, path)
+    io.write_netcdf(ds, path)
 
 
 def _read_part(path: Path, key: str):
@@ -531,28 +531,6 @@ def _merge(cfg, member_list, datasets, failures):
         **io.provenance(),
     )
     return merged
-
-
-def _write_atomic(ds, out: Path) -> None:
-    """``ds`` to netCDF ``out`` atomically, as the engines' checkpoints: a temporary file in the
-    same folder, flushed to disk, renamed over ``out`` (a reader, or a rerun after a crash,
-    sees the old file or the new one, never a partial one)."""
-    tmp = out.with_name(f".{out.name}.{os.getpid()}.tmp")
-    try:
-        ds.to_netcdf(tmp)
-        with open(tmp, "rb") as f:
-            os.fsync(f.fileno())
-        os.replace(tmp, out)
-    finally:
-        tmp.unlink(missing_ok=True)
-    try:
-        fd = os.open(out.parent, os.O_RDONLY)
-    except OSError:  # a folder cannot be opened on some platforms; the rename stands
-        return
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
 
 
 # -- running -----------------------------------------------------------------------------
@@ -766,7 +744,7 @@ def run(
         bar.close()
     failures.sort(key=lambda f: f["index"])
     merged = _merge(cfg, member_list, datasets, failures)
-    _write_atomic(merged, out)
+    io.write_netcdf(merged, out)
     if failures:
         lines = [f"member {f['index']} ({f['member']}): {f['error']}" for f in failures]
         raise SweepError(
