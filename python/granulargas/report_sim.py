@@ -262,13 +262,9 @@ def _edmd_run(ctx, model_params: dict, n, ensemble, times, seed, **options):
 
 
 def _figure_from(ctx, plot, stem: str, data, *args) -> str:
-    """A figure drawn by one of :mod:`granulargas.validation`'s plotting functions (which
-    save to a path), as PNG and PDF, with ``data`` as its netCDF."""
-    for ext in ("png", "pdf"):
-        plot(*args, ctx.out / "figures" / f"{stem}.{ext}")
-        ctx.files.append(f"figures/{stem}.{ext}")
-    ctx.write_data(data, stem)
-    return f"![{stem}](figures/{stem}.png)"
+    """A figure drawn by one of :mod:`granulargas.validation`'s plotting functions, saved by
+    the report (PNG, PDF) with ``data`` as its netCDF."""
+    return ctx.figure(plot(*args), stem, data)
 
 
 def _edmd_data(row, theory_msd_name="theory_msd"):

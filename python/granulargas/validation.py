@@ -184,12 +184,28 @@ def viscoelastic(deltas=(0.01, 0.05, 0.1, 0.16), n=200_000, ensemble=8, t_max=1e
     return out
 
 
-def plot_haff(rows, path):
+def _plt():
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    return plt
+
+
+def _finish(fig, path):
+    """Lay out ``fig``; save it to ``path`` and close it, or return it when ``path`` is None
+    (the report saves it in its own formats)."""
+    fig.tight_layout()
+    if path is None:
+        return fig
+    fig.savefig(path, dpi=130)
+    _plt().close(fig)
+    return None
+
+
+def plot_haff(rows, path=None):
+    plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     for r in rows:
         ds, th = r["dataset"], r["theory"]
@@ -215,17 +231,11 @@ def plot_haff(rows, path):
     axes[1].set_xscale("log")
     axes[0].set_title("DSMC (points) and kinetic theory (lines)")
     axes[1].set_title("a2: theory (line), first Sonine (dotted)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    return _finish(fig, path)
 
 
-def plot_viscoelastic(row, path):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
+def plot_viscoelastic(row, path=None):
+    plt = _plt()
     ds = row["dataset"]
     t = ds.t.values[1:]
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
@@ -253,9 +263,7 @@ def plot_viscoelastic(row, path):
         f"δ = {row['delta']}: DSMC, N = {ds.attrs['n_particles']}, "
         f"{ds.attrs['ensemble']} runs (error bars: standard errors)"
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    return _finish(fig, path)
 
 
 def report_dsmc(out_dir, scale="small"):
@@ -900,16 +908,7 @@ def local_msd_slopes(times, msd_members, log_msd: bool, step: int = 3):
     return np.sqrt(t[i] * t[j]), s.mean(axis=0), err
 
 
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
-
-def plot_edmd_elastic(rows, path):
+def plot_edmd_elastic(rows, path=None):
     plt = _plt()
     fig, axes = plt.subplots(1, 3, figsize=(14, 4))
     phi = [r["packing_fraction"] for r in rows]
@@ -939,9 +938,7 @@ def plot_edmd_elastic(rows, path):
         f"Elastic EDMD, N = {ds.attrs['n_particles']}, {ds.attrs['ensemble']} runs per φ "
         "(error bars: standard errors)"
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    return _finish(fig, path)
 
 
 def _mark_regime(ax, row, x):
@@ -950,7 +947,7 @@ def _mark_regime(ax, row, x):
         ax.axvspan(x[np.argmin(h)], x[-1], color="0.85", zorder=0, label="clustering")
 
 
-def plot_edmd_haff(row, path):
+def plot_edmd_haff(row, path=None):
     plt = _plt()
     ds, ref, th = row["dataset"], row["dsmc"], row["theory"]
     t = ds.t.values
@@ -1022,12 +1019,10 @@ def plot_edmd_haff(row, path):
         f"{ds.attrs['n_particles']} × {ds.attrs['ensemble']}, DSMC N = "
         f"{ref.attrs['n_particles']} × {ref.attrs['ensemble']} (error bars: standard errors)"
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    return _finish(fig, path)
 
 
-def plot_edmd_viscoelastic(row, path):
+def plot_edmd_viscoelastic(row, path=None):
     plt = _plt()
     ds, ref, th = row["dataset"], row["dsmc"], row["theory"]
     t = ds.t.values
@@ -1064,12 +1059,10 @@ def plot_edmd_viscoelastic(row, path):
         f"{ds.attrs['n_particles']} × {ds.attrs['ensemble']}, DSMC N = "
         f"{ref.attrs['n_particles']} × {ref.attrs['ensemble']} (error bars: standard errors)"
     )
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    return _finish(fig, path)
 
 
-def plot_edmd_msd(haff_row, visco_rows, path):
+def plot_edmd_msd(haff_row, visco_rows, path=None):
     """⟨Δr²⟩: t^{1/6} (viscoelastic, log–log) against log t (constant ε, linear in ln t)."""
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
@@ -1105,9 +1098,7 @@ def plot_edmd_msd(haff_row, visco_rows, path):
     ax.set_ylabel("⟨Δr²⟩ / (D0 τ_c(0))")
     ax.set_title("constant ε: ⟨Δr²⟩ ∝ ln t")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=130)
-    plt.close(fig)
+    return _finish(fig, path)
 
 
 _BULKY = ("dataset", "dsmc", "theory", "theory_msd", "homogeneous")
