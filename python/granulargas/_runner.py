@@ -4,8 +4,87 @@ Ctrl-C checkpoints, and a resume that continues bit-identically."""
 
 from __future__ import annotations
 
+import math
+import os
 import time as _time
 from pathlib import Path
+
+import numpy as np
+
+from . import _checks
+
+
+class ObservationJSON:
+    """The JSON form (for checkpoints) of an engine's observation dataclass, whose
+    ``histogram`` is an int64 array and ``momentum`` a tuple."""
+
+    def to_json(self) -> dict:
+        d = dict(self.__dict__)
+        d["histogram"] = [int(x) for x in self.histogram]
+        d["momentum"] = [float(x) for x in self.momentum]
+        return d
+
+    @classmethod
+    def from_json(cls, d):
+        d = dict(d)
+        d["histogram"] = np.asarray(d["histogram"], dtype=np.int64)
+        d["momentum"] = tuple(d["momentum"])
+        return cls(**d)
+
+
+class EngineRun:
+    """What the engines' ``Simulation`` classes share: the state read from the compiled
+    engine ``self._engine``, observing, advancing, checkpoints and the Dataset. A subclass
+    has ``n_particles``, ``bins``, ``c_max`` and ``records``, and defines ``_observe()``
+    (the observation first), ``_extra(payload)`` (its records as bytes), ``parameters()``
+    and ``_dataset(members, params, bins, c_max)``."""
+
+    @property
+    def t(self) -> float:
+        """Time, τ_c(0)."""
+        return self._engine.t
+
+    @property
+    def u(self) -> float:
+        """u = T/T0 now."""
+        return self._engine.u
+
+    @property
+    def collisions(self) -> int:
+        """Collisions so far (all particles; in DSMC the accepted ones)."""
+        return self._engine.collisions
+
+    @property
+    def collisions_per_particle(self) -> float:
+        """𝒩 = 2 C/N."""
+        return 2.0 * self._engine.collisions / self.n_particles
+
+    @property
+    def bytes_per_particle(self) -> float:
+        """Heap bytes of the engine's state per particle."""
+        return self._engine.bytes_per_particle
+
+    def digest(self) -> int:
+        """A CRC-32 of the particle state and time (equal states, equal digests)."""
+        return self._engine.state_digest()
+
+    def _advance(self, t, max_seconds) -> bool:
+        t = _checks.scalar("t", t, low=self.t)
+        m = 1e9 if math.isinf(max_seconds) else _checks.scalar("max_seconds", max_seconds)
+        return self._engine.advance(t, m)
+
+    def observe(self):
+        """The observables now (nothing is recorded)."""
+        return self._observe()[0]
+
+    def save_checkpoint(self, path, payload=None) -> None:
+        """Write the whole state (engine and records) to ``path`` atomically; ``payload`` is
+        any JSON-serialisable value stored with it. Format: ``docs/checkpoints.md``."""
+        self._engine.save(os.fspath(path), self._extra(payload))
+
+    def to_dataset(self):
+        """The records as an ``xarray.Dataset`` on coordinate ``t``."""
+        return self._dataset([self.records], self.parameters(), self.bins, self.c_max)
 
 
 def _show(bar, sim, total, c0, w0):

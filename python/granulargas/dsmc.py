@@ -99,7 +99,7 @@ def _threads(threads):
 
 
 @dataclass
-class Observation:
+class Observation(_runner.ObservationJSON):
     """The observables of one instant (see the module docstring for units)."""
 
     t: float
@@ -116,21 +116,8 @@ class Observation:
     histogram: np.ndarray
     histogram_overflow: int = 0
 
-    def to_json(self) -> dict:
-        d = dict(self.__dict__)
-        d["histogram"] = [int(x) for x in self.histogram]
-        d["momentum"] = [float(x) for x in self.momentum]
-        return d
 
-    @classmethod
-    def from_json(cls, d) -> Observation:
-        d = dict(d)
-        d["histogram"] = np.asarray(d["histogram"], dtype=np.int64)
-        d["momentum"] = tuple(d["momentum"])
-        return cls(**d)
-
-
-class Simulation:
+class Simulation(_runner.EngineRun):
     """One DSMC run.
 
     Parameters
@@ -205,30 +192,6 @@ class Simulation:
         )  # fmt: skip
 
     # -- state --------------------------------------------------------------------------
-    @property
-    def t(self) -> float:
-        """Time, τ_c(0)."""
-        return self._engine.t
-
-    @property
-    def u(self) -> float:
-        """u = T/T0 now."""
-        return self._engine.u
-
-    @property
-    def collisions(self) -> int:
-        """Accepted collisions so far (all particles)."""
-        return self._engine.collisions
-
-    @property
-    def collisions_per_particle(self) -> float:
-        """𝒩 = 2 C/N."""
-        return 2.0 * self._engine.collisions / self.n_particles
-
-    @property
-    def bytes_per_particle(self) -> float:
-        return self._engine.bytes_per_particle
-
     def parameters(self) -> dict:
         """The run's parameters (for attributes and checkpoints)."""
         cfg = self._engine.config()
@@ -250,26 +213,16 @@ class Simulation:
         """Displacements since t = 0, (T0/m)^{1/2} τ_c(0): float64 array (n_particles, 3)."""
         return self._engine.displacements()
 
-    def digest(self) -> int:
-        """A CRC-32 of the particle state and time (equal states, equal digests)."""
-        return self._engine.state_digest()
-
     # -- dynamics -----------------------------------------------------------------------
     def advance(self, t, *, max_seconds=math.inf) -> bool:
         """Advance to time ``t`` (τ_c(0), >= the current time); return early (False) after
         ``max_seconds`` of wall time, at a step boundary. Ctrl-C interrupts between steps and
         leaves a consistent state."""
-        t = _checks.scalar("t", t, low=self.t)
-        m = 1e9 if math.isinf(max_seconds) else _checks.scalar("max_seconds", max_seconds)
         # numpy's and scipy's OpenBLAS threads spin for a while after any BLAS call and then
         # compete with the engine's threads for the cores (measured: 10-15 % of the
         # throughput); the engine needs no BLAS, so they are held at one thread meanwhile.
         with _blas_single_thread():
-            return self._engine.advance(t, m)
-
-    def observe(self) -> Observation:
-        """The observables now (nothing is recorded)."""
-        return self._observe()[0]
+            return self._advance(t, max_seconds)
 
     def _observe(self):
         """(Observation, the engine's raw sums) now."""
@@ -316,11 +269,6 @@ class Simulation:
         }
         return json.dumps(d, allow_nan=True).encode()
 
-    def save_checkpoint(self, path, payload=None) -> None:
-        """Write the whole state (engine and records) to ``path`` atomically; ``payload`` is
-        any JSON-serialisable value stored with it. Format: ``docs/checkpoints.md``."""
-        self._engine.save(os.fspath(path), self._extra(payload))
-
     @classmethod
     def load_checkpoint(cls, path, *, threads=None, with_payload=False):
         """A simulation from a checkpoint written by :meth:`save_checkpoint`; a foreign,
@@ -337,10 +285,9 @@ class Simulation:
             raise ValueError(f"checkpoint refused: {path}: its records are unreadable") from exc
         return (sim, d["payload"]) if with_payload else sim
 
-    # -- output -------------------------------------------------------------------------
-    def to_dataset(self):
-        """The records as an ``xarray.Dataset`` on coordinate ``t``."""
-        return _records_dataset([self.records], self.parameters(), self.bins, self.c_max)
+    @staticmethod
+    def _dataset(members, params, bins, c_max):
+        return _records_dataset(members, params, bins, c_max)
 
 
 def _records_dataset(members, params, bins, c_max, extra_attrs=None):

@@ -88,7 +88,7 @@ def carnahan_starling_z(packing_fraction):
 
 
 @dataclass
-class Observation:
+class Observation(_runner.ObservationJSON):
     """The observables of one instant (see the module docstring for units)."""
 
     t: float
@@ -113,19 +113,6 @@ class Observation:
     histogram: np.ndarray
     histogram_overflow: int = 0
 
-    def to_json(self) -> dict:
-        d = dict(self.__dict__)
-        d["histogram"] = [int(x) for x in self.histogram]
-        d["momentum"] = [float(x) for x in self.momentum]
-        return d
-
-    @classmethod
-    def from_json(cls, d) -> Observation:
-        d = dict(d)
-        d["histogram"] = np.asarray(d["histogram"], dtype=np.int64)
-        d["momentum"] = tuple(d["momentum"])
-        return cls(**d)
-
 
 def _rows(name, a, n):
     if a is None:
@@ -136,7 +123,7 @@ def _rows(name, a, n):
     return a
 
 
-class Simulation:
+class Simulation(_runner.EngineRun):
     """One EDMD run.
 
     Parameters
@@ -261,30 +248,6 @@ class Simulation:
 
     # -- state --------------------------------------------------------------------------
     @property
-    def t(self) -> float:
-        """Time, τ_c(0)."""
-        return self._engine.t
-
-    @property
-    def u(self) -> float:
-        """u = T/T0 now."""
-        return self._engine.u
-
-    @property
-    def collisions(self) -> int:
-        """Collisions so far."""
-        return self._engine.collisions
-
-    @property
-    def collisions_per_particle(self) -> float:
-        """𝒩 = 2 C/N."""
-        return 2.0 * self._engine.collisions / self.n_particles
-
-    @property
-    def bytes_per_particle(self) -> float:
-        return self._engine.bytes_per_particle
-
-    @property
     def box_length(self) -> float:
         """Box edge L, σ."""
         return self._cfg["box_length"]
@@ -324,22 +287,12 @@ class Simulation:
         """The smallest centre distance of any pair now, σ (>= 1 up to rounding)."""
         return self._engine.min_distance()
 
-    def digest(self) -> int:
-        """A CRC-32 of positions, velocities and time (equal states, equal digests)."""
-        return self._engine.state_digest()
-
     # -- dynamics -----------------------------------------------------------------------
     def advance(self, t, *, max_seconds=math.inf) -> bool:
         """Advance to time ``t`` (τ_c(0), >= the current time); return early (False) after
         ``max_seconds`` of wall time. Ctrl-C interrupts between events, leaving a consistent
         state."""
-        t = _checks.scalar("t", t, low=self.t)
-        m = 1e9 if math.isinf(max_seconds) else _checks.scalar("max_seconds", max_seconds)
-        return self._engine.advance(t, m)
-
-    def observe(self) -> Observation:
-        """The observables now (nothing is recorded)."""
-        return self._observe()[0]
+        return self._advance(t, max_seconds)
 
     def _observe(self):
         o = self._engine.observe(self.bins, self.c_max)
@@ -456,11 +409,6 @@ class Simulation:
         }
         return json.dumps(d, allow_nan=True).encode()
 
-    def save_checkpoint(self, path, payload=None) -> None:
-        """Write the whole state (engine and records) to ``path`` atomically; ``payload`` is
-        any JSON-serialisable value stored with it. Format: ``docs/checkpoints.md``."""
-        self._engine.save(os.fspath(path), self._extra(payload))
-
     @classmethod
     def load_checkpoint(cls, path, *, with_payload=False):
         """A simulation from a checkpoint written by :meth:`save_checkpoint`; a foreign,
@@ -489,10 +437,9 @@ class Simulation:
             raise ValueError(f"checkpoint refused: {path}: its records are unreadable") from exc
         return (sim, payload) if with_payload else sim
 
-    # -- output -------------------------------------------------------------------------
-    def to_dataset(self):
-        """The records as an ``xarray.Dataset`` on coordinate ``t``."""
-        return _records_dataset([self.records], self.parameters(), self.bins, self.c_max)
+    @staticmethod
+    def _dataset(members, params, bins, c_max):
+        return _records_dataset(members, params, bins, c_max)
 
 
 def _records_dataset(members, params, bins, c_max, extra_attrs=None):
