@@ -531,3 +531,40 @@ def test_cli_help_and_progress_bar(tmp_path, capsys):
     captured = capsys.readouterr()
     assert "sweep: 100%" in captured.err and "2/2" in captured.err
     assert f"wrote {tmp_path / 's.nc'}: 2 members" in captured.out
+
+
+def test_second_sweep_to_the_same_output_is_refused(tmp_path):
+    """While one sweep runs to an output, another one to it is refused (it would delete the
+    first one's temporary files as stale); the lock goes with the process that held it."""
+    out = tmp_path / "locked.nc"
+    parts = sweep.parts_folder(out)
+    parts.mkdir()
+    tmp = parts / ".running.nc.tmp"
+    tmp.write_bytes(b"a write in progress")
+    with sweep._exclusive(parts, out):
+        with pytest.raises(RuntimeError, match=r"another sweep is running to this output"):
+            sweep.run(SMALL, out, scheduler="serial")
+        assert tmp.exists() and not any(parts.glob("*.nc")) and not out.exists()
+    # a lock held by a process that was killed is no lock
+    holder = subprocess.Popen(
+        [
+            sys.executable,
+            "-c",
+            "import sys, time; from pathlib import Path; from granulargas import sweep\n"
+            "with sweep._exclusive(Path(sys.argv[1]), Path(sys.argv[2])):\n"
+            "    print('held', flush=True); time.sleep(600)",
+            str(parts),
+            str(out),
+        ],
+        stdout=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        assert holder.stdout.readline().strip() == "held"
+        with pytest.raises(RuntimeError, match=r"locked\.nc"):
+            sweep.run(SMALL, out, scheduler="serial")
+    finally:
+        holder.kill()
+        holder.wait()
+    ds = sweep.run(SMALL, out, scheduler="serial")
+    assert ds.attrs["members_finished"] == 4 and out.exists() and not tmp.exists()

@@ -30,6 +30,8 @@ one ``simulate`` run with ``ensemble=1``.
 Resume: each finished member is written atomically to ``OUT.parts/<key>.nc``, the key a
 SHA-256 over the member's parameters, the time grid, the engine options and the package
 version; a rerun skips members whose part exists and rebuilds the merged file from the parts.
+One sweep at a time writes to an output: a second one started while the first runs is
+refused (``OUT.parts/.lock``, released when the first ends, even if it is killed).
 
 Failures: a member that raises is reported (logged) and retried once, on Dask and on the
 serial path alike; if it fails again it is logged, its entries in the merged file are NaN,
@@ -39,6 +41,7 @@ the file's attribute ``failures`` lists it with the exception, and :func:`run` r
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import hashlib
 import itertools
@@ -481,6 +484,33 @@ def _read_part(path: Path, key: str):
     return ds
 
 
+@contextlib.contextmanager
+def _exclusive(parts: Path, out: Path):
+    """Hold the lock ``OUT.parts/.lock`` for a sweep's whole run: a second sweep to the same
+    output would delete the first one's temporary files as stale and compute its members
+    again. ``flock`` rather than a lock file's mere existence: the kernel releases it when
+    the process ends, however it ends, so that a killed sweep leaves no stale lock behind.
+    Where ``fcntl`` does not exist (not POSIX) there is no guard."""
+    try:
+        import fcntl
+    except ImportError:  # pragma: no cover - POSIX only
+        yield
+        return
+    lock = parts / ".lock"
+    fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise RuntimeError(
+                f"out = {out}: another sweep is running to this output (it holds {lock}); "
+                "wait for it to finish or choose another out"
+            ) from None
+        yield
+    finally:
+        os.close(fd)
+
+
 def parts_folder(out) -> Path:
     """The folder of finished members' parts next to the output: ``OUT.parts``."""
     out = Path(out)
@@ -676,6 +706,8 @@ def run(
         When members failed twice; the merged file is written first (NaN for them).
     ValueError
         An invalid config or scheduler, before any work.
+    RuntimeError
+        Another sweep is running to the same ``out`` (it holds ``OUT.parts/.lock``).
     """
     from . import _checks
 
@@ -703,55 +735,56 @@ def run(
     keys = [member_key(m) for m in member_list]
     parts = parts_folder(out)
     parts.mkdir(parents=True, exist_ok=True)
-    for stale in parts.glob(".*.tmp"):  # a write cut short by a crash or kill
-        stale.unlink(missing_ok=True)
-    datasets = [_read_part(parts / f"{k}.nc", k) for k in keys]
-    pending = [
-        (i, m, k)
-        for i, (m, k) in enumerate(zip(member_list, keys, strict=True))
-        if datasets[i] is None
-    ]
-    failures: list[dict] = []
-    bar = _progress_bar(progress, len(member_list), len(member_list) - len(pending))
+    with _exclusive(parts, out):
+        for stale in parts.glob(".*.tmp"):  # a write cut short by a crash or kill
+            stale.unlink(missing_ok=True)
+        datasets = [_read_part(parts / f"{k}.nc", k) for k in keys]
+        pending = [
+            (i, m, k)
+            for i, (m, k) in enumerate(zip(member_list, keys, strict=True))
+            if datasets[i] is None
+        ]
+        failures: list[dict] = []
+        bar = _progress_bar(progress, len(member_list), len(member_list) - len(pending))
 
-    def on_done(index, member, ds):
-        _write_part(ds, parts / f"{keys[index]}.nc", member, keys[index])
-        datasets[index] = _read_part(parts / f"{keys[index]}.nc", keys[index])
-        bar.update(1)
+        def on_done(index, member, ds):
+            _write_part(ds, parts / f"{keys[index]}.nc", member, keys[index])
+            datasets[index] = _read_part(parts / f"{keys[index]}.nc", keys[index])
+            bar.update(1)
 
-    def on_failed(index, member, exc):
-        error = f"{type(exc).__name__}: {exc}"
-        log.error("sweep member %d (%s) failed after a retry: %s", index, _label(member), error)
-        failures.append({"index": index, "member": _label(member), "error": error})
-        bar.update(1)
+        def on_failed(index, member, exc):
+            error = f"{type(exc).__name__}: {exc}"
+            log.error("sweep member %d (%s) failed after a retry: %s", index, _label(member), error)
+            failures.append({"index": index, "member": _label(member), "error": error})
+            bar.update(1)
 
-    try:
-        if not pending:
-            pass
-        elif scheduler == "serial":
-            _run_serial(pending, compute, on_done, on_failed)
-        elif is_client:
-            _run_dask(pending, compute, on_done, on_failed, scheduler)
-        else:
-            client, cluster = _client(scheduler, security, n_workers)
-            try:
-                _run_dask(pending, compute, on_done, on_failed, client)
-            finally:
-                client.close()
-                if cluster is not None:
-                    cluster.close()
-    finally:
-        bar.close()
-    failures.sort(key=lambda f: f["index"])
-    merged = _merge(cfg, member_list, datasets, failures)
-    io.write_netcdf(merged, out)
-    if failures:
-        lines = [f"member {f['index']} ({f['member']}): {f['error']}" for f in failures]
-        raise SweepError(
-            f"{len(failures)} of {len(member_list)} sweep members failed after a retry; "
-            f"{out} records them (attribute 'failures', NaN entries):\n  " + "\n  ".join(lines),
-            failures,
-            merged,
-            out,
-        )
-    return merged
+        try:
+            if not pending:
+                pass
+            elif scheduler == "serial":
+                _run_serial(pending, compute, on_done, on_failed)
+            elif is_client:
+                _run_dask(pending, compute, on_done, on_failed, scheduler)
+            else:
+                client, cluster = _client(scheduler, security, n_workers)
+                try:
+                    _run_dask(pending, compute, on_done, on_failed, client)
+                finally:
+                    client.close()
+                    if cluster is not None:
+                        cluster.close()
+        finally:
+            bar.close()
+        failures.sort(key=lambda f: f["index"])
+        merged = _merge(cfg, member_list, datasets, failures)
+        io.write_netcdf(merged, out)
+        if failures:
+            lines = [f"member {f['index']} ({f['member']}): {f['error']}" for f in failures]
+            raise SweepError(
+                f"{len(failures)} of {len(member_list)} sweep members failed after a retry; "
+                f"{out} records them (attribute 'failures', NaN entries):\n  " + "\n  ".join(lines),
+                failures,
+                merged,
+                out,
+            )
+        return merged
