@@ -1125,8 +1125,10 @@ impl Edmd {
     }
 
     /// Hint the processor to fetch what the event of particle `k` will read: its cell's
-    /// neighbourhood (heads and occupancy) and its candidate partner (both its lines: a
-    /// collision searches the partner's neighbourhood too).
+    /// neighbourhood's heads and its candidate partner (both its lines: a collision searches
+    /// the partner's neighbourhood too). Not the occupancy bits: at under a byte per
+    /// particle they stay in L2 (measured: their nine prefetches cost 3 % of the instructions
+    /// and saved no time at N = 10⁴ … 10⁶).
     #[inline]
     fn prefetch_neighbourhood(&self, k: usize) {
         let w = &self.warm[k];
@@ -1144,7 +1146,6 @@ impl Edmd {
             for y in around(c[1]) {
                 let row = z * nc + y;
                 prefetch(&self.cell_head[row * nc + c[0]]);
-                prefetch(self.occupied.byte(row, c[0]));
             }
         }
         let p = w.cand.partner as usize;

@@ -73,12 +73,6 @@ impl Occupancy {
         );
         (w >> (p & 7)) & ((1 << width) - 1)
     }
-
-    /// The byte holding cell x of row `row` (for a prefetch).
-    #[inline]
-    pub(crate) fn byte(&self, row: usize, x: usize) -> &u8 {
-        &self.bytes[row * self.stride + ((x + 1) >> 3)]
-    }
 }
 
 #[cfg(test)]
