@@ -259,6 +259,10 @@ def test_advance_refuses_going_back():
         sim.advance(0.5)
     with pytest.raises(ValueError, match="max_seconds"):
         sim._engine.advance(2.0, float("nan"))
+    for bad in (-1.0, -math.inf, float("nan"), "1"):
+        with pytest.raises(ValueError, match=r"max_seconds .*\[0(\.0)?, inf\]"):
+            sim.advance(2.0, max_seconds=bad)
+    assert sim.t == 1.0
 
 
 def test_series_beyond_its_range_is_an_error_not_a_wrong_answer():

@@ -242,6 +242,10 @@ def test_bad_input_is_refused_with_the_parameter_named():
         edmd.Simulation(500, 0.1, VISCO, positions=r[:10], velocities=v[:10])
     with pytest.raises(ValueError, match="t"):
         sim.advance(-1.0)
+    for bad in (-1.0, float("nan"), "1"):
+        with pytest.raises(ValueError, match=r"max_seconds .*\[0(\.0)?, inf\]"):
+            sim.advance(1.0, max_seconds=bad)
+    assert sim.t == 0.0
     with pytest.raises(ValueError, match="increasing"):
         edmd.simulate(500, 0.1, VISCO, [0.0, 2.0, 1.0])
 

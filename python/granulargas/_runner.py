@@ -70,7 +70,10 @@ class EngineRun:
 
     def _advance(self, t, max_seconds) -> bool:
         t = _checks.scalar("t", t, low=self.t)
-        m = 1e9 if math.isinf(max_seconds) else _checks.scalar("max_seconds", max_seconds)
+        if isinstance(max_seconds, float) and max_seconds == math.inf:
+            m = 1e9  # the engine's clamp: no limit
+        else:
+            m = _checks.scalar("max_seconds", max_seconds, low=0.0)
         return self._engine.advance(t, m)
 
     def observe(self):

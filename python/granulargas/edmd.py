@@ -290,8 +290,8 @@ class Simulation(_runner.EngineRun):
     # -- dynamics -----------------------------------------------------------------------
     def advance(self, t, *, max_seconds=math.inf) -> bool:
         """Advance to time ``t`` (τ_c(0), >= the current time); return early (False) after
-        ``max_seconds`` of wall time. Ctrl-C interrupts between events, leaving a consistent
-        state."""
+        ``max_seconds`` (>= 0; 0: one slice of at most 0.2 s) of wall time. Ctrl-C interrupts
+        between events, leaving a consistent state."""
         return self._advance(t, max_seconds)
 
     def _observe(self):
