@@ -217,8 +217,7 @@ class Simulation(_runner.EngineRun):
     def advance(self, t, *, max_seconds=math.inf) -> bool:
         """Advance to time ``t`` (τ_c(0), >= the current time); return early (False) after
         ``max_seconds`` (>= 0; 0: one slice of at most 0.2 s) of wall time, at a step
-        boundary. Ctrl-C interrupts between steps and
-        leaves a consistent state."""
+        boundary. Ctrl-C interrupts between steps and leaves a consistent state."""
         # numpy's and scipy's OpenBLAS threads spin for a while after any BLAS call and then
         # compete with the engine's threads for the cores (measured: 10-15 % of the
         # throughput); the engine needs no BLAS, so they are held at one thread meanwhile.
