@@ -3,10 +3,21 @@
 //! and Smallenburg's EDMD.
 //!
 //! Time is cut into buckets of width Δ. Entries of the current bucket (and any in the past)
-//! sit in a small binary heap; entries of the next `nb` buckets in per-bucket intrusive doubly
-//! linked lists; later ones in one "far" list, swept into the buckets once per revolution.
-//! When the heap runs empty the next bucket is moved into it. Δ is chosen by the engine so
-//! that a bucket holds a few entries.
+//! sit in a small array sorted latest first, so that the earliest is the last; entries of
+//! the next `nb` buckets in per-bucket intrusive doubly linked lists; later ones in one "far"
+//! list, swept into the buckets once per revolution. When the array runs empty the next
+//! bucket is moved into it and sorted. Δ is chosen by the engine so that a bucket holds a few
+//! entries.
+//!
+//! Why a sorted array and not a binary heap: the current bucket is filled once (a handful of
+//! entries, sorted in one go) and then almost only emptied from its end, in O(1); an entry
+//! enters it later only when it is scheduled within the current bucket, and leaves from its
+//! middle only when a partner's event is rescheduled there, both rare (a new event's lead is
+//! about a bucket count of widths). A heap pays O(log k) moves, each with a position update,
+//! on every fill and every release. The price is O(k) for those rare entries, which stays
+//! small because Δ keeps k small: the largest current bucket seen was 22 entries in a gas of
+//! 10⁴ at φ = 0.2 with ε = 0.5 and 35 at φ = 0.3 with ε = 0.2, both deep into clustering
+//! (measured 2026-12-16).
 //!
 //! The order in which entries leave is the total order of (time, particle index), whatever
 //! Δ, the bucket count or the current bucket: an entry's bucket is a monotone function of its
@@ -17,7 +28,9 @@
 use super::prefetch;
 
 const NIL: u32 = u32::MAX;
-/// `loc` values: < BUCKET a heap position, BUCKET + b bucket b, FAR the far list, OUT none.
+/// `loc` values: CURRENT the current bucket's array, BUCKET + b bucket b, FAR the far list,
+/// OUT none.
+const CURRENT: u32 = 0;
 const BUCKET: u32 = 1 << 31;
 const FAR: u32 = u32::MAX;
 const OUT: u32 = u32::MAX - 1;
@@ -30,7 +43,8 @@ pub(crate) struct Calendar {
     prev: Vec<u32>,
     heads: Vec<u32>,
     far: u32,
-    heap: Vec<(f64, u32)>,
+    /// The current bucket's entries (time, particle), latest first.
+    current: Vec<(f64, u32)>,
     width: f64,
     inv_width: f64,
     mask: u64,
@@ -38,7 +52,7 @@ pub(crate) struct Calendar {
     in_buckets: usize,
     in_far: usize,
     /// A node of the next bucket's list, walked one node per event ([`Calendar::look_ahead`])
-    /// so that the walk of that list when it moves into the heap finds its nodes in cache
+    /// so that the walk of that list when it moves into the current array finds its nodes in cache
     /// (the walk is a chain of dependent loads, one cache miss per node otherwise).
     ahead: u32,
 }
@@ -60,7 +74,7 @@ impl Calendar {
             prev: vec![NIL; n],
             heads: vec![NIL; nb],
             far: NIL,
-            heap: Vec::with_capacity(64),
+            current: Vec::with_capacity(64),
             width,
             inv_width: 1.0 / width,
             mask: nb as u64 - 1,
@@ -98,17 +112,15 @@ impl Calendar {
         self.time.capacity() * 8
             + (self.loc.capacity() + self.next.capacity() + self.prev.capacity()) * 4
             + self.heads.capacity() * 4
-            + self.heap.capacity() * 16
+            + self.current.capacity() * 16
     }
 
-    /// The heap's entry after the earliest: a guess at the event after the next.
+    /// The current bucket's entry after the earliest: the event after the next unless the
+    /// next one schedules an earlier one (a guess, for prefetching).
     #[inline]
     pub(crate) fn second(&self) -> Option<usize> {
-        match (self.heap.get(1), self.heap.get(2)) {
-            (Some(&a), Some(&b)) => Some(if less(a, b) { a.1 } else { b.1 } as usize),
-            (Some(&a), None) => Some(a.1 as usize),
-            _ => None,
-        }
+        let n = self.current.len();
+        n.checked_sub(2).map(|k| self.current[k].1 as usize)
     }
 
     /// One step of the walk of the next bucket's list: a particle whose event is among the
@@ -149,7 +161,7 @@ impl Calendar {
         self.time[i] = t;
         let k = self.key(t);
         if k <= self.base {
-            self.heap_push(i);
+            self.current_insert(i, t);
         } else if k - self.base <= self.mask {
             let b = (k & self.mask) as usize;
             let h = self.heads[b];
@@ -200,17 +212,17 @@ impl Calendar {
                 Self::unlink(&mut self.next, &mut self.prev, &mut self.heads[b], i);
                 self.in_buckets -= 1;
             }
-            p => self.heap_remove(p as usize),
+            _ => self.current_remove(i),
         }
         self.loc[i] = OUT;
     }
 
     /// The earliest entry (time, particle), or None when nothing is ever scheduled.
-    /// `soon(i)` is called for each particle whose entry moves into the heap: its event is
+    /// `soon(i)` is called for each particle whose entry moves into the current array: its event is
     /// among the next few (the engine prefetches its data).
     #[inline]
     pub(crate) fn peek_with(&mut self, soon: impl Fn(usize)) -> Option<(f64, u32)> {
-        if let Some(&e) = self.heap.first() {
+        if let Some(&e) = self.current.last() {
             return Some(e);
         }
         self.refill(soon)
@@ -225,8 +237,16 @@ impl Calendar {
     #[inline(never)]
     fn refill(&mut self, soon: impl Fn(usize)) -> Option<(f64, u32)> {
         loop {
-            if let Some(&e) = self.heap.first() {
-                return Some(e);
+            if !self.current.is_empty() {
+                // a bucket's entries arrive in list order: sort them once, latest first
+                self.current.sort_unstable_by(|a, b| {
+                    if less(*b, *a) {
+                        std::cmp::Ordering::Less
+                    } else {
+                        std::cmp::Ordering::Greater
+                    }
+                });
+                return self.current.last().copied();
             }
             if self.in_buckets == 0 {
                 // nothing within the horizon: jump to the earliest far entry
@@ -254,7 +274,8 @@ impl Calendar {
                 let n = self.next[i as usize];
                 self.in_buckets -= 1;
                 soon(i as usize);
-                self.heap_push(i as usize);
+                self.current.push((self.time[i as usize], i));
+                self.loc[i as usize] = CURRENT;
                 i = n;
             }
             self.ahead = self.heads[(b + 1) & self.mask as usize];
@@ -262,7 +283,7 @@ impl Calendar {
         }
     }
 
-    /// Move far entries that are now within the horizon to their buckets (or the heap).
+    /// Move far entries that are now within the horizon to their buckets (or the current array).
     fn sweep_far(&mut self) {
         let mut i = self.far;
         while i != NIL {
@@ -279,61 +300,32 @@ impl Calendar {
         }
     }
 
-    fn heap_push(&mut self, i: usize) {
-        let p = self.heap.len();
-        self.heap.push((self.time[i], i as u32));
-        self.loc[i] = p as u32;
-        self.sift_up(p);
+    /// Put i (at `t`) into the current bucket's array at its place (latest first).
+    fn current_insert(&mut self, i: usize, t: f64) {
+        let e = (t, i as u32);
+        let c = &mut self.current;
+        let mut p = c.len();
+        c.push(e);
+        while p > 0 && less(c[p - 1], e) {
+            c[p] = c[p - 1];
+            p -= 1;
+        }
+        c[p] = e;
+        self.loc[i] = CURRENT;
     }
 
-    fn heap_remove(&mut self, p: usize) {
-        let last = self
-            .heap
-            .pop()
-            .expect("a heap position implies a heap entry");
-        if p < self.heap.len() {
-            self.heap[p] = last;
-            self.loc[last.1 as usize] = p as u32;
-            self.sift_down(p);
-            self.sift_up(p);
+    /// Take i out of the current bucket's array: at its end, unless i is not the earliest.
+    fn current_remove(&mut self, i: usize) {
+        let c = &mut self.current;
+        if c.last().is_some_and(|e| e.1 as usize == i) {
+            c.pop();
+            return;
         }
-    }
-
-    fn sift_up(&mut self, mut p: usize) {
-        let e = self.heap[p];
-        while p > 0 {
-            let q = (p - 1) / 2;
-            if !less(e, self.heap[q]) {
-                break;
-            }
-            self.heap[p] = self.heap[q];
-            self.loc[self.heap[p].1 as usize] = p as u32;
-            p = q;
-        }
-        self.heap[p] = e;
-        self.loc[e.1 as usize] = p as u32;
-    }
-
-    fn sift_down(&mut self, mut p: usize) {
-        let e = self.heap[p];
-        let n = self.heap.len();
-        loop {
-            let mut c = 2 * p + 1;
-            if c >= n {
-                break;
-            }
-            if c + 1 < n && less(self.heap[c + 1], self.heap[c]) {
-                c += 1;
-            }
-            if !less(self.heap[c], e) {
-                break;
-            }
-            self.heap[p] = self.heap[c];
-            self.loc[self.heap[p].1 as usize] = p as u32;
-            p = c;
-        }
-        self.heap[p] = e;
-        self.loc[e.1 as usize] = p as u32;
+        let p = c
+            .iter()
+            .rposition(|e| e.1 as usize == i)
+            .expect("an entry marked current is in the current bucket");
+        c.remove(p);
     }
 }
 
@@ -364,6 +356,18 @@ mod tests {
                     |a, b| if less(b, a) { b } else { a },
                 );
                 assert_eq!((t, i), expect, "step {step}");
+                // the entry after the earliest, when the current bucket holds it, is the
+                // second in the order
+                if let Some(k) = cal.second() {
+                    let second = (0..n)
+                        .filter(|&q| q != i as usize)
+                        .map(|q| (reference[q], q as u32))
+                        .fold(
+                            (f64::INFINITY, u32::MAX),
+                            |a, b| if less(b, a) { b } else { a },
+                        );
+                    assert_eq!(k as u32, second.1, "step {step}");
+                }
                 // the walk ahead is only a hint: it must not change what is released
                 if let Some(k) = cal.look_ahead() {
                     assert!(k < n);
@@ -401,8 +405,8 @@ mod tests {
         for (i, &t) in times.iter().enumerate() {
             cal.set(i, t);
         }
-        // empty the current bucket (its entries went straight to the heap), so that the
-        // next peek moves a bucket into the heap and starts the walk
+        // empty the current bucket (its entries went straight to the current array), so that the
+        // next peek moves a bucket into the current array and starts the walk
         let b0 = cal.base();
         for i in 0..n {
             if cal.key(times[i]) == b0 {
