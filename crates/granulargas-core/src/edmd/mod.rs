@@ -1014,8 +1014,9 @@ impl Edmd {
             heads[m] = (h, bit as u8);
             m += 1;
         }
-        // Pass 3: the lists. i itself needs no test: its relative position and velocity are
-        // exactly zero, so it is never approaching.
+        // Pass 3: the lists, skipping i itself in a full search (a prediction against itself
+        // would find nothing: their relative position and velocity are exactly zero; the
+        // test costs less than the prediction).
         for &(h, bit) in &heads[..m] {
             let bit = bit as usize;
             let (sy, sz) = shift_yz[bit / 3];
@@ -1023,7 +1024,9 @@ impl Edmd {
             let mut j = h;
             while j != NIL {
                 let h = &self.hot[j as usize];
-                best.offer((Self::predict(h, ri, vi, shift, now), j));
+                if AXIS != 3 || j as usize != i {
+                    best.offer((Self::predict(h, ri, vi, shift, now), j));
+                }
                 j = h.next;
             }
         }
