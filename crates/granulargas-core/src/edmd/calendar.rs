@@ -52,8 +52,8 @@ pub(crate) struct Calendar {
     in_buckets: usize,
     in_far: usize,
     /// A node of the next bucket's list, walked one node per event ([`Calendar::look_ahead`])
-    /// so that the walk of that list when it moves into the current array finds its nodes in cache
-    /// (the walk is a chain of dependent loads, one cache miss per node otherwise).
+    /// so that the walk of that list when it moves into the current array finds its nodes in
+    /// cache (the walk is a chain of dependent loads, one cache miss per node otherwise).
     ahead: u32,
 }
 
@@ -218,8 +218,8 @@ impl Calendar {
     }
 
     /// The earliest entry (time, particle), or None when nothing is ever scheduled.
-    /// `soon(i)` is called for each particle whose entry moves into the current array: its event is
-    /// among the next few (the engine prefetches its data).
+    /// `soon(i)` is called for each particle whose entry moves into the current array: its
+    /// event is among the next few (the engine prefetches its data).
     #[inline]
     pub(crate) fn peek_with(&mut self, soon: impl Fn(usize)) -> Option<(f64, u32)> {
         if let Some(&e) = self.current.last() {
@@ -238,12 +238,15 @@ impl Calendar {
     fn refill(&mut self, soon: impl Fn(usize)) -> Option<(f64, u32)> {
         loop {
             if !self.current.is_empty() {
-                // a bucket's entries arrive in list order: sort them once, latest first
+                // a bucket's entries arrive in list order: sort them once, latest first (the
+                // order of `less`, reversed; Equal only for an entry against itself)
                 self.current.sort_unstable_by(|a, b| {
                     if less(*b, *a) {
                         std::cmp::Ordering::Less
-                    } else {
+                    } else if less(*a, *b) {
                         std::cmp::Ordering::Greater
+                    } else {
+                        std::cmp::Ordering::Equal
                     }
                 });
                 return self.current.last().copied();
@@ -283,7 +286,8 @@ impl Calendar {
         }
     }
 
-    /// Move far entries that are now within the horizon to their buckets (or the current array).
+    /// Move far entries that are now within the horizon to their buckets (or the current
+    /// array).
     fn sweep_far(&mut self) {
         let mut i = self.far;
         while i != NIL {
