@@ -175,15 +175,22 @@ def run_members(
         last_save = _time.perf_counter()
         c0, w0 = sim.collisions, _time.perf_counter()
         _show(bar, sim, total, c0, w0)
+
+        def periodic_save():
+            # after every slice and every record: a run whose output intervals are short
+            # (each advance returns at once) is checkpointed as often as a long one
+            nonlocal last_save
+            _show(bar, sim, total, c0, w0)
+            if _time.perf_counter() - last_save > checkpoint_every:
+                save(sim)
+                last_save = _time.perf_counter()
+
         try:
             for tk in times[len(sim.records) :]:
                 while not sim.advance(tk, max_seconds=0.5):
-                    _show(bar, sim, total, c0, w0)
-                    if _time.perf_counter() - last_save > checkpoint_every:
-                        save(sim)
-                        last_save = _time.perf_counter()
+                    periodic_save()
                 sim.record()
-                _show(bar, sim, total, c0, w0)
+                periodic_save()
         except KeyboardInterrupt:
             save(sim)
             raise
