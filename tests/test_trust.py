@@ -4,11 +4,7 @@ Each test here failed before its fix: periodic checkpoints of runs with short ou
 intervals, GSD frames after a kill and a resume, outputs overwritten or checked only after the
 run, aborts and tracebacks instead of errors, and the statement of what determines a run."""
 
-import shutil
-
-import numpy as np
 import pytest
-import xarray as xr
 from test_dsmc import same_data
 
 import granulargas as gg

@@ -176,7 +176,7 @@ def run_members(
         c0, w0 = sim.collisions, _time.perf_counter()
         _show(bar, sim, total, c0, w0)
 
-        def periodic_save():
+        def periodic_save(sim, bar, c0, w0):
             # after every slice and every record: a run whose output intervals are short
             # (each advance returns at once) is checkpointed as often as a long one
             nonlocal last_save
@@ -188,9 +188,9 @@ def run_members(
         try:
             for tk in times[len(sim.records) :]:
                 while not sim.advance(tk, max_seconds=0.5):
-                    periodic_save()
+                    periodic_save(sim, bar, c0, w0)
                 sim.record()
-                periodic_save()
+                periodic_save(sim, bar, c0, w0)
         except KeyboardInterrupt:
             save(sim)
             raise
