@@ -4,6 +4,9 @@ Each test here failed before its fix: periodic checkpoints of runs with short ou
 intervals, GSD frames after a kill and a resume, outputs overwritten or checked only after the
 run, aborts and tracebacks instead of errors, and the statement of what determines a run."""
 
+import shutil
+
+import numpy as np
 import pytest
 from test_dsmc import same_data
 
@@ -41,3 +44,45 @@ def test_short_output_intervals_are_checkpointed(tmp_path, engine):
     assert seen[0] is False and all(seen[1:])
     resumed = run(checkpoint=ckpt, resume=True)
     assert same_data(ref, resumed)
+
+
+# -- 2. GSD snapshots after a kill and a resume ----------------------------------------------
+def test_snapshots_after_a_kill_and_resume_have_each_frame_once(tmp_path):
+    """A kill after frames were written but before the next checkpoint (emulated: the
+    checkpoint of record 3 put back after a crash at record 7) must not repeat those frames:
+    the resumed file equals the uninterrupted one, frame by frame."""
+    import gsd.hoomd
+
+    times = dsmc.log_times(3.0, 10, t_min=0.05)
+    ref_gsd, gsd_path = tmp_path / "ref.gsd", tmp_path / "run.gsd"
+    ckpt, kept = tmp_path / "run.ckpt", tmp_path / "kept.ckpt"
+    run = lambda **kw: edmd.simulate(600, 0.1, VISCO, times, seed=5, **kw)  # noqa: E731
+    ref = run(snapshots=ref_gsd)
+    seen = []
+
+    def crash(sim, obs):
+        seen.append(obs.t)
+        if len(seen) == 4:
+            shutil.copy(ckpt, kept)  # the checkpoint of the first three records
+        if len(seen) == 8:
+            raise RuntimeError("crash")
+
+    with pytest.raises(RuntimeError, match="crash"):
+        run(snapshots=gsd_path, checkpoint=ckpt, checkpoint_every=0.0, observers=[crash])
+    shutil.copy(kept, ckpt)
+    with gsd.hoomd.open(str(gsd_path), "r") as f:
+        assert len(f) == 7  # frames 4-7 are newer than the checkpoint
+    resumed = run(snapshots=gsd_path, checkpoint=ckpt, resume=True)
+    assert same_data(ref, resumed)
+    with gsd.hoomd.open(str(ref_gsd), "r") as a, gsd.hoomd.open(str(gsd_path), "r") as b:
+        ta = [float(fr.log["granulargas/t"][0]) for fr in a]
+        tb = [float(fr.log["granulargas/t"][0]) for fr in b]
+        assert tb == ta == [float(t) for t in times]
+        for fa, fb in zip(a, b, strict=True):
+            assert np.array_equal(fa.log["granulargas/position"], fb.log["granulargas/position"])
+    # a snapshots file that lacks frames the checkpoint relies on is refused, not extended
+    shutil.copy(kept, ckpt)
+    with gsd.hoomd.open(str(gsd_path), "w"):
+        pass
+    with pytest.raises(ValueError, match="holds 0 frames"):
+        run(snapshots=gsd_path, checkpoint=ckpt, resume=True)

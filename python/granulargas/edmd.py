@@ -465,6 +465,37 @@ def _records_dataset(members, params, bins, c_max, extra_attrs=None):
     return ds
 
 
+def _keep_frames(path, k: int) -> None:
+    """Cut the GSD file ``path`` to its first ``k`` frames (atomically; nothing to do for
+    ``k = 0``, where the first snapshot starts a new file). Fewer than ``k`` frames: the file
+    is not the one this checkpoint wrote to, and ``ValueError`` says so."""
+    import gsd.hoomd
+
+    if k == 0:
+        return
+    if not os.path.exists(path):
+        raise ValueError(
+            f"snapshots {path} is missing: the checkpoint continues a run that wrote {k} "
+            "frames there; restore the file or start the run anew"
+        )
+    with gsd.hoomd.open(os.fspath(path), "r") as f:
+        n = len(f)
+        if n < k:
+            raise ValueError(
+                f"snapshots {path} holds {n} frames, the checkpoint continues from {k}: it "
+                "is not the file this run wrote; restore it or start the run anew"
+            )
+        if n == k:
+            return
+
+        def write(tmp):
+            with gsd.hoomd.open(os.fspath(tmp), "w") as g:
+                for i in range(k):  # one frame at a time: a long file need not fit in memory
+                    g.append(f[i])
+
+        io.write_atomic(path, write)
+
+
 def simulate(
     n_particles,
     packing_fraction,
@@ -546,6 +577,9 @@ def simulate(
 
     def setup(sim, member):
         if snapshots is not None and member == 0:
+            # a resumed member 0 continues the trajectory file from its checkpoint: frames
+            # written after the checkpoint (a kill between the two) are dropped, not repeated
+            _keep_frames(snapshots, len(sim.records))
 
             def snap(s, _obs):
                 s.write_snapshot(snapshots, mode="w" if len(s.records) == 1 else "a")
