@@ -281,15 +281,19 @@ def test_progress_bar_only_when_asked_or_on_a_terminal(capsys):
     assert "DSMC" not in capsys.readouterr().err
 
 
-def test_cli_dsmc_and_resume_guard(tmp_path):
+def test_cli_dsmc_and_resume_guard(tmp_path, capsys):
     out = tmp_path / "r.nc"
     base = ["dsmc", "--epsilon", "0.8", "--n", "2000", "--t-max", "5", "--n-times", "4"]
     assert cli.main([*base, "--out", str(out)]) == 0
     ds = xr.load_dataset(out)
     assert ds.attrs["restitution"] == "constant" and ds.sizes["t"] == 5
     (tmp_path / "r.nc.ckpt").write_bytes(b"x")
-    assert cli.main([*base, "--out", str(out)]) == 2  # refuses to overwrite a checkpoint
-    assert cli.main([*base, "--out", str(out), "--resume"]) == 2  # foreign file refused
+    # refuses to overwrite a checkpoint, even where the result may be replaced
+    assert cli.main([*base, "--out", str(out), "--overwrite"]) == 2
+    assert "pass --resume to continue it" in capsys.readouterr().err
+    # a foreign file is refused
+    assert cli.main([*base, "--out", str(out), "--resume", "--overwrite"]) == 2
+    assert "checkpoint refused" in capsys.readouterr().err
     assert cli.main(["dsmc", "--n", "10", "--out", str(out)]) == 2  # no model
 
 

@@ -258,7 +258,7 @@ def test_cli_writes_the_run_and_refuses_a_stale_checkpoint(tmp_path, capsys):
     ds = xr.load_dataset(out)
     assert ds.attrs["epsilon"] == 0.9 and ds.sizes["t"] == 5
     (tmp_path / "r.nc.ckpt").write_bytes(b"x")
-    assert cli.main(argv) == 2
+    assert cli.main([*argv, "--overwrite"]) == 2  # the result may go, the checkpoint not
     assert "--resume" in capsys.readouterr().err
     assert cli.main(["edmd", "--n", "800", "--out", str(out)]) == 2
 

@@ -8,10 +8,11 @@ import shutil
 
 import numpy as np
 import pytest
+import xarray as xr
 from test_dsmc import same_data
 
 import granulargas as gg
-from granulargas import dsmc, edmd
+from granulargas import cli, dsmc, edmd
 
 VISCO = gg.Viscoelastic(0.1)
 
@@ -86,3 +87,82 @@ def test_snapshots_after_a_kill_and_resume_have_each_frame_once(tmp_path):
         pass
     with pytest.raises(ValueError, match="holds 0 frames"):
         run(snapshots=gsd_path, checkpoint=ckpt, resume=True)
+
+
+# -- 3, 4. outputs: never replaced unasked, checked before the run ----------------------------
+RUN = ["dsmc", "--epsilon", "0.8", "--n", "2000", "--t-max", "2", "--n-times", "3"]
+
+
+def test_existing_outputs_are_not_replaced_without_overwrite(tmp_path, capsys):
+    precious = tmp_path / "precious.txt"
+    precious.write_text("three months of notes")
+    assert cli.main([*RUN, "--out", str(precious)]) == 2
+    assert "exists; pass --overwrite" in capsys.readouterr().err
+    assert precious.read_text() == "three months of notes"
+    # --resume of a run whose result exists (another seed, no checkpoint) is refused too
+    out = tmp_path / "run.nc"
+    assert cli.main([*RUN, "--out", str(out)]) == 0
+    first = out.read_bytes()
+    assert cli.main([*RUN, "--seed", "7", "--resume", "--out", str(out)]) == 2
+    assert out.read_bytes() == first
+    assert cli.main([*RUN, "--seed", "7", "--overwrite", "--out", str(out)]) == 0
+    assert xr.load_dataset(out).attrs["seed"] == 7
+    # the snapshots of EDMD likewise
+    snap = tmp_path / "precious.gsd"
+    snap.write_text("not a trajectory")
+    md = ["edmd", "--epsilon", "0.9", "--n", "500", "--t-max", "1", "--n-times", "2"]
+    assert cli.main([*md, "--out", str(tmp_path / "md.nc"), "--snapshots", str(snap)]) == 2
+    assert "--snapshots" in capsys.readouterr().err
+    assert snap.read_text() == "not a trajectory" and not (tmp_path / "md.nc").exists()
+
+
+def test_resume_says_what_it_found(tmp_path, capsys, monkeypatch):
+    out = tmp_path / "run.nc"
+    assert cli.main([*RUN, "--resume", "--out", str(out)]) == 0
+    assert f"no checkpoint at {out}.ckpt: DSMC starts from t = 0" in capsys.readouterr().err
+    # interrupted (Ctrl-C in the third record): a checkpoint and how to go on, no traceback
+    out.unlink()
+    calls = []
+    real = dsmc.Simulation.record
+
+    def record(self):
+        calls.append(1)
+        if len(calls) == 3:
+            raise KeyboardInterrupt
+        return real(self)
+
+    monkeypatch.setattr(dsmc.Simulation, "record", record)
+    assert cli.main([*RUN, "--out", str(out)]) == 130
+    err = capsys.readouterr().err
+    assert f"checkpoint saved to {out}.ckpt; resume with: granulargas dsmc" in err
+    assert err.rstrip().endswith("--resume") and "Traceback" not in err
+    monkeypatch.setattr(dsmc.Simulation, "record", real)
+    assert cli.main([*RUN, "--out", str(out), "--resume"]) == 0
+    assert "resuming DSMC from checkpoint" in capsys.readouterr().err
+    assert cli.main([*RUN, "--out", str(tmp_path / "ref.nc")]) == 0
+    assert same_data(xr.load_dataset(tmp_path / "ref.nc"), xr.load_dataset(out))
+
+
+@pytest.mark.parametrize(
+    ("flag", "value", "message"),
+    [
+        ("--out", "{tmp}/missing/run.nc", "the folder {tmp}/missing does not exist"),
+        ("--out", "{tmp}", "is a folder"),
+        ("--checkpoint", "{tmp}/missing/run.ckpt", "the folder {tmp}/missing does not exist"),
+        ("--snapshots", "{tmp}/missing/s.gsd", "the folder {tmp}/missing does not exist"),
+    ],
+)
+def test_output_paths_are_checked_before_the_run(tmp_path, capsys, monkeypatch, flag, value,
+                                                  message):  # fmt: skip
+    def never(*args, **kwargs):
+        raise AssertionError("the run started")
+
+    monkeypatch.setattr(edmd, "simulate", never)
+    args = ["edmd", "--epsilon", "0.9", "--n", "500", "--out", str(tmp_path / "run.nc")]
+    args += [flag, value.format(tmp=tmp_path)]
+    assert cli.main(args) == 2
+    err = capsys.readouterr().err
+    assert message.format(tmp=tmp_path) in err and flag in err
+    # the Python API checks its own output paths before any work as well
+    with pytest.raises(ValueError, match=r"folder .* does not exist"):
+        dsmc.simulate(500, VISCO, [0.0, 1e9], checkpoint=tmp_path / "missing" / "c.ckpt")

@@ -105,3 +105,23 @@ def choice(name: str, value, allowed: tuple[str, ...]) -> str:
 def shaped_like(result: np.ndarray, original):
     """A float for scalar input, the array otherwise."""
     return float(result) if np.ndim(original) == 0 else result
+
+
+def output_path(name: str, path, *, overwrite: bool = True):
+    """``path`` as a ``pathlib.Path`` to a file that can be written: its folder exists and is
+    writable, it is not a folder itself, and, unless ``overwrite``, it does not exist yet.
+    Called before any work starts, so that a run never fails at its end on its output."""
+    import os
+    from pathlib import Path
+
+    p = Path(os.fspath(path))
+    folder = p.parent
+    if p.is_dir():
+        raise ValueError(f"{name} {p} is a folder; give a file name")
+    if not folder.is_dir():
+        raise ValueError(f"{name} {p}: the folder {folder} does not exist")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise ValueError(f"{name} {p}: the folder {folder} is not writable")
+    if p.exists() and not overwrite:
+        raise ValueError(f"{name} {p} exists; pass --overwrite to replace it")
+    return p

@@ -4,14 +4,17 @@ Ctrl-C checkpoints, and a resume that continues bit-identically."""
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 import time as _time
-from pathlib import Path
 
 import numpy as np
 
 from . import _checks
+
+#: Where the drivers say what a resume found (the CLI prints it on stderr).
+log = logging.getLogger("granulargas")
 
 
 class ObservationJSON:
@@ -139,8 +142,12 @@ def run_members(
     done: list = []
     sim = None
     wall = 0.0
-    path = None if checkpoint is None else Path(checkpoint)
-    if path is not None and resume and path.exists():
+    path = None if checkpoint is None else _checks.output_path("checkpoint", checkpoint)
+    if resume and path is None:
+        raise ValueError("resume=True needs the checkpoint path to continue from")
+    if resume and not path.exists():
+        log.warning("no checkpoint at %s: %s starts from t = 0", path, name)
+    elif resume:
         sim, payload = load(path)
         if not isinstance(payload, dict) or payload.get("run") != run_key:
             raise ValueError(
@@ -151,6 +158,13 @@ def run_members(
         wall = float(payload["wall_seconds"])
         if len(done) == ensemble:
             sim = None
+            log.info("checkpoint %s holds the finished %s run", path, name)
+        else:
+            log.info(
+                "resuming %s from checkpoint %s: member %d of %d at t = %.6g (%d of %d times "
+                "recorded)",
+                name, path, len(done) + 1, ensemble, sim.t, len(sim.records), len(times),
+            )  # fmt: skip
 
     def save(current):
         if path is None:

@@ -5,7 +5,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import math
+import shlex
 import sys
 
 import numpy as np
@@ -180,17 +182,23 @@ def _model_from_args(args):
 
 
 def _times_and_checkpoint(args):
-    from pathlib import Path
-
+    """The time grid and the output paths of a run, every path checked before any work:
+    ``--out`` and ``--snapshots`` are not replaced without ``--overwrite`` (a resumed run
+    continues its own snapshots file), and a checkpoint is continued only with ``--resume``."""
     from . import dsmc
 
     if not (math.isfinite(args.t_max) and args.t_max > 0):
         raise ValueError(f"--t-max = {args.t_max} is out of range; allowed: (0, inf)")
     times = dsmc.log_times(args.t_max, args.n_times, t_min=min(args.t_min, args.t_max))
-    out = Path(args.out)
-    ckpt = Path(args.checkpoint) if args.checkpoint else out.with_name(out.name + ".ckpt")
+    out = _checks.output_path("--out", args.out, overwrite=args.overwrite)
+    ckpt = out.with_name(out.name + ".ckpt") if not args.checkpoint else args.checkpoint
+    ckpt = _checks.output_path("--checkpoint", ckpt)
     if ckpt.exists() and not args.resume:
         raise ValueError(f"checkpoint {ckpt} exists: pass --resume to continue it, or remove it")
+    if getattr(args, "snapshots", None):
+        resuming = args.resume and ckpt.exists()
+        _checks.output_path("--snapshots", args.snapshots, overwrite=args.overwrite or resuming)
+    args.checkpoint_path = ckpt  # for the message on Ctrl-C
     return times, out, ckpt
 
 
@@ -373,6 +381,9 @@ def _run_arguments(p) -> None:
     p.add_argument("--ensemble", type=_count, default=1, help="independent runs (default 1)")
     p.add_argument("--out", required=True, help="output netCDF file")
     p.add_argument("--resume", action="store_true", help="continue from the checkpoint")
+    p.add_argument(
+        "--overwrite", action="store_true", help="replace an existing --out (and --snapshots)"
+    )
     p.add_argument("--checkpoint", help="checkpoint path (default OUT.ckpt)")
     p.add_argument(
         "--checkpoint-every", type=float, default=60.0, help="seconds between checkpoints (60)"
@@ -543,14 +554,40 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _interrupted(args, argv) -> str:
+    """What Ctrl-C leaves behind, and how to go on."""
+    ckpt = getattr(args, "checkpoint_path", None)
+    if ckpt is not None and ckpt.exists():
+        again = [a for a in argv if a != "--resume"] + ["--resume"]
+        return (
+            f"interrupted; checkpoint saved to {ckpt}; resume with: granulargas {shlex.join(again)}"
+        )
+    if args.command == "sweep":
+        return "interrupted; finished members are kept; rerun the same command to continue"
+    return "interrupted; nothing was saved"
+
+
 def main(argv=None) -> int:
     parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
     args = parser.parse_args(argv)
+    # what the drivers say (a resume, what it found) goes to stderr
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("granulargas: %(message)s"))
+    logger = logging.getLogger("granulargas")
+    logger.addHandler(handler)
+    if logger.level == logging.NOTSET:
+        logger.setLevel(logging.INFO)
     try:
         return args.func(args)
-    except (ValueError, RuntimeError, OSError) as exc:
+    except KeyboardInterrupt:
+        print(f"granulargas: {_interrupted(args, argv)}", file=sys.stderr)
+        return 130
+    except (ValueError, RuntimeError, OSError, MemoryError) as exc:
         print(f"granulargas: error: {exc}", file=sys.stderr)
         return 2
+    finally:
+        logger.removeHandler(handler)
 
 
 if __name__ == "__main__":

@@ -557,6 +557,8 @@ def simulate(
         if k in options:
             raise ValueError(f"simulate builds its initial states; use Simulation for {k}")
     _model_args(restitution)
+    if snapshots is not None:
+        snapshots = _checks.output_path("snapshots", snapshots)
 
     def new(member):
         return Simulation(
