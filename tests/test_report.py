@@ -19,11 +19,27 @@ from granulargas.validation import Measured
 
 
 @pytest.fixture(scope="module")
-def small(tmp_path_factory):
-    """One small reproduction of every part (about 40 s)."""
+def small_run(tmp_path_factory):
+    """One small reproduction of every part (about 40 s), each figure audited as it is saved
+    (:func:`_legend_problems`): the folder, report.html, and the audit."""
     out = tmp_path_factory.mktemp("reproduction")
-    html = report.reproduce(out, scale="small", progress=False)
-    return out, html
+    audit = {"stems": [], "problems": []}
+    original = report.Context.figure
+
+    def audited(self, fig, stem, data=None):
+        audit["stems"].append(stem)
+        audit["problems"] += _legend_problems(fig, stem)
+        return original(self, fig, stem, data)
+
+    with pytest.MonkeyPatch.context() as mp:
+        mp.setattr(report.Context, "figure", audited)
+        html = report.reproduce(out, scale="small", progress=False)
+    return out, html, audit
+
+
+@pytest.fixture(scope="module")
+def small(small_run):
+    return small_run[:2]
 
 
 def _images(markdown_text):
@@ -319,3 +335,120 @@ def test_agreement_bound_widens_with_few_runs():
     # 8 runs at z = 4: agrees (t₇), where a normal 3σ rule would say differs
     assert report_sim.verdict(Measured(1.4, 0.1, 8), 1.0).startswith("**agrees**")
     assert report_sim.verdict(Measured(1.4, 0.1, None), 1.0).startswith("**differs**")
+
+
+# ---------------------------------------------------------------------------------------------
+# issue 15: a report a reader can follow (equation numbers, rendered mathematics, legends)
+# ---------------------------------------------------------------------------------------------
+
+
+def test_equation_numbers_are_the_papers():
+    """The stored numbers are the LaTeX source's equation order (checked where the source is
+    available); the report's own references use them."""
+    from granulargas import _paper_equations as eqs
+
+    src = paper._source()
+    if src is None:
+        pytest.skip("the paper's LaTeX source is not available")
+    assert eqs.equation_numbers(src.read_text(errors="replace")) == eqs.EQUATION_NUMBERS
+    assert eqs.ref("genseteq1", "genseteq2") == "eqs. (52) and (53)"
+    assert eqs.cite("(eqs. `tauva`, `Difviatau`) and eq.\n`Diffinal`; `model`") == (
+        "(eqs. (86), (88)) and eq.\n(89); `model`"
+    )
+    with pytest.raises(ValueError, match="genseteq9"):
+        eqs.number("genseteq9")
+
+
+def test_report_cites_equation_numbers_not_latex_labels(small):
+    from granulargas import _paper_equations as eqs
+
+    out, html = small
+    md = (out / "report.md").read_text()
+    assert "genseteq" not in md and "eqs. (52) and (53)" in md
+    assert not [lab for lab in eqs.EQUATION_NUMBERS if f"`{lab}`" in md]
+    assert "(eq. (89)): 21/400 should be 171/400" in md  # errata E7, read from docs/errata.md
+    assert "genseteq" not in html.read_text()
+
+
+def test_math_html_renders_exponents_and_indices_but_not_code():
+    got = report.math_html(
+        "<p>β = A κ^{2/5} v_imp^{1/5}, 𝒩^-9.9 (x), u/u_full, F ∝ ξ^α, s^-2. "
+        "packing_fraction=0.1 <code>β^{5/2} a_b</code></p><pre><code>x^{2}</code></pre>"
+    )
+    assert got == (
+        "<p>β = A κ<sup>2/5</sup> v<sub>imp</sub><sup>1/5</sup>, 𝒩<sup>−9.9</sup> (x), "
+        "u/u<sub>full</sub>, F ∝ ξ<sup>α</sup>, s<sup>−2</sup>. packing_fraction=0.1 "
+        "<code>β^{5/2} a_b</code></p><pre><code>x^{2}</code></pre>"
+    )
+
+
+def _text_outside_code(html_text):
+    body = html_text.split("<body>", 1)[1]
+    body = re.sub(r"<(code|pre|style)[^>]*>.*?</\1>", "", body, flags=re.S)
+    return re.sub(r"<[^>]+>", "", body)
+
+
+def test_html_renders_mathematics_and_has_no_stray_links(small):
+    _, html = small
+    text = html.read_text()
+    assert "κ<sup>2/5</sup> v<sub>imp</sub><sup>1/5</sup>" in text
+    plain = _text_outside_code(text)
+    assert "^{" not in plain and "_{" not in plain and "^-" not in plain
+    # the only links are the table of contents' anchors (errata E7 once linked to "t/τ0")
+    hrefs = re.findall(r'<a [^>]*href="([^"]*)"', text)
+    assert hrefs and all(h.startswith("#") for h in hrefs), [h for h in hrefs if h[:1] != "#"]
+
+
+#: The report's page is at most this wide (CSS max-width less padding), in CSS pixels.
+_PAGE_PX = 1150
+#: The smallest legend text legible on the page, in CSS pixels.
+_LEGIBLE_PX = 9.0
+
+
+def _legend_problems(fig, stem):
+    """What a reader cannot decode in ``fig``: a drawn line or marker style that no legend of
+    its axes or of the figure shows, an error-bar series without a legend entry, and legend
+    text smaller than _LEGIBLE_PX on the report's page."""
+    from matplotlib.lines import Line2D
+
+    problems = []
+    renderer = fig.canvas.get_renderer()
+    width_px = fig.get_tightbbox(renderer).width * 150  # saved at 150 dpi, tight
+    scale = min(1.0, _PAGE_PX / width_px) * 150 / 72  # points → pixels on the page
+    fig_legends = list(fig.legends)
+    for ax in fig.axes:
+        legends = fig_legends + ([ax.get_legend()] if ax.get_legend() else [])
+        texts = {t.get_text() for leg in legends for t in leg.get_texts()}
+        styles = {
+            (h.get_linestyle(), h.get_marker())
+            for leg in legends
+            for h in leg.legend_handles
+            if isinstance(h, Line2D)
+        }
+        in_errorbar = {id(a): c for c in ax.containers for a in c.get_children()}
+        for line in ax.get_lines():
+            if len(line.get_xdata()) == 0 or not line.get_visible():
+                continue
+            container = in_errorbar.get(id(line))
+            if container is not None:
+                if container.get_label() not in texts:
+                    problems.append(f"{stem}: error bars {container.get_label()!r} unexplained")
+            elif (line.get_linestyle(), line.get_marker()) not in styles:
+                problems.append(
+                    f"{stem}: style ls={line.get_linestyle()!r} marker={line.get_marker()!r} "
+                    f"({line.get_label()!r}) is in no legend"
+                )
+    for leg in fig_legends + [ax.get_legend() for ax in fig.axes if ax.get_legend()]:
+        for t in leg.get_texts():
+            px = t.get_fontsize() * scale
+            if px < _LEGIBLE_PX:
+                problems.append(f"{stem}: legend text {t.get_text()!r} is {px:.1f} px")
+    return problems
+
+
+def test_every_style_in_every_figure_is_in_a_legend_and_legible(small_run):
+    """Each figure of the report, as it is saved: every line style and marker is explained by
+    a legend and legend text is legible on the page."""
+    _, _, audit = small_run
+    assert len(audit["stems"]) == 10
+    assert not audit["problems"], "\n".join(audit["problems"])

@@ -16,6 +16,29 @@ STYLES = {
 }
 
 
+#: Legend font size (points) of the report's figures: legible when a figure 16 inches wide is
+#: shown at the width of the report's page.
+LEGEND_FONTSIZE = 10
+
+
+def style_handle(label: str, **style):
+    """A legend entry for a line or marker style (not drawn in the axes): ``style`` as for
+    ``ax.plot`` (``color``, ``ls``, ``marker``, ``mfc``, ``lw``)."""
+    from matplotlib.lines import Line2D
+
+    return Line2D([], [], label=label, **{"color": "0.25", **style})
+
+
+def legend(ax, *extra, **options):
+    """``ax``'s legend: its labelled artists, then ``extra`` entries (:func:`style_handle`),
+    at :data:`LEGEND_FONTSIZE` without a frame unless ``options`` say otherwise."""
+    handles, _ = ax.get_legend_handles_labels()
+    return ax.legend(
+        handles=[*handles, *extra],
+        **{"frameon": False, "framealpha": 1.0, "fontsize": LEGEND_FONTSIZE, **options},
+    )
+
+
 def _axes(ax):
     if ax is None:
         import matplotlib.pyplot as plt
@@ -42,7 +65,7 @@ def plot_restitution(beta=None, ax=None):
     ax.set_xlabel(r"$\beta = A\,\kappa^{2/5} v_{\rm imp}^{1/5}$")
     ax.set_ylabel(r"$\epsilon$")
     ax.set_ylim(0.0, 1.02)
-    ax.legend(frameon=False, fontsize=8)
+    legend(ax)
     return ax
 
 
@@ -66,7 +89,7 @@ def plot_restitution_error(beta=None, ax=None):
     ax.set_ylim(1e-17, 10.0)
     ax.set_xlabel(r"$\beta$")
     ax.set_ylabel(r"$|\epsilon - \epsilon_{\rm exact,\,force}|$")
-    ax.legend(frameon=False, fontsize=8)
+    legend(ax)
     return ax
 
 
@@ -77,9 +100,10 @@ def plot_scaling(laws=None, ax=None):
     if laws is None:
         laws = [(1.5, 1.0, 0.5), (1.0, 1.0, 0.0), (1.5, 1.0, 0.25), (2.0, 1.5, 0.5)]
     v = np.logspace(-2, 2, 9)
+    params = [(1.0, 0.2, 1.0), (3.0, 0.05, 0.5)]
     for i, (a, b, g) in enumerate(laws):
         e = _contact.scaling_exponent(a, b, g)
-        for j, (k, c, m) in enumerate([(1.0, 0.2, 1.0), (3.0, 0.05, 0.5)]):
+        for j, (k, c, m) in enumerate(params):
             law = _contact.PowerLawContact(a, b, g, k=k, c=c, mass=m)
             pi = np.array([law.dimensionless_group(x) for x in v])
             eps = np.array([law.epsilon(x) for x in v])
@@ -99,7 +123,20 @@ def plot_scaling(laws=None, ax=None):
         r"$\Pi = (c/k)(m/k)^{(\gamma-\alpha)/(1+\alpha)}\,v^{2(\gamma-\alpha)/(1+\alpha)+\beta}$"
     )
     ax.set_ylabel(r"$\epsilon$")
-    ax.legend(frameon=False, fontsize=7)
+    legend(
+        ax,
+        *(
+            style_handle(
+                f"k = {k:g}, c = {c:g}, m = {m:g}", marker="os"[j], ls="", mfc="none" if j else None
+            )
+            for j, (k, c, m) in enumerate(params)
+        ),
+        title=r"colour: contact law; marker: parameters ($v = 10^{-2} \ldots 10^{2}$)",
+        title_fontsize=9,
+        fontsize=9,
+        loc="upper left",
+        bbox_to_anchor=(1.01, 1.0),
+    )
     return ax
 
 

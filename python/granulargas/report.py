@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _checks, contact, io, paper, plotting, restitution
+from . import _checks, _paper_equations, contact, io, paper, plotting, restitution
 
 TABLE_BETA = (1e-4, 1e-3, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0)
 PARTS = ("restitution", "kinetics", "dsmc", "edmd")
@@ -426,13 +426,46 @@ img{max-width:100%;height:auto}code{background:#f4f4f4;padding:0 .2em}
 """
 
 
+#: The report's plain-text mathematics (``β^{5/2}``, ``𝒩^-9.9``, ``τ_c(0)``, ``A_{kn}``) and
+#: its HTML: superscripts and subscripts as ``<sup>``/``<sub>`` (no script, nothing to fetch).
+_SUP = re.compile(r"\^(?:\{([^{}]*)\}|([−+-]?[0-9]+(?:\.[0-9]+)?(?:/[0-9]+)?|[^\W\d_]))")
+_SUB_BRACED = re.compile(r"_\{([^{}]*)\}")
+#: ``x_word`` for a one-letter base (optionally with a digit: ``a2_paper``) not inside a word,
+#: so that identifiers such as ``packing_fraction`` stay as they are.
+_SUB_WORD = re.compile(r"(?<![\w.])([^\W\d_][0-9]?)_([^\W_]+)")
+_VERBATIM = ("code", "pre", "script", "style")
+
+
+def _minus(text: str) -> str:
+    return text.replace("-", "−")
+
+
+def math_html(html: str) -> str:
+    """``html`` with the plain-text exponents and indices of its text rendered as ``<sup>`` and
+    ``<sub>``; tags, attributes and ``<code>``/``<pre>`` are left as they are."""
+    parts = re.split(r"(<[^>]*>)", html)
+    depth = 0
+    for i, part in enumerate(parts):
+        if part.startswith("<"):
+            m = re.match(r"<(/?)(\w+)", part)
+            if m and m.group(2).lower() in _VERBATIM:
+                depth += -1 if m.group(1) else 1
+            continue
+        if depth == 0 and part:
+            part = _SUP.sub(lambda m: f"<sup>{_minus(m.group(1) or m.group(2))}</sup>", part)
+            part = _SUB_BRACED.sub(r"<sub>\1</sub>", part)
+            parts[i] = _SUB_WORD.sub(r"\1<sub>\2</sub>", part)
+    return "".join(parts)
+
+
 def render_html(markdown_text: str, out: Path) -> str:
     """The report as one self-contained HTML page: Markdown rendered by Python-Markdown
-    (tables, table of contents), every figure embedded as a data URI."""
+    (tables, table of contents), exponents and indices as superscripts and subscripts
+    (:func:`math_html`), every figure embedded as a data URI."""
     import markdown
 
     text = markdown_text.replace("<!-- toc -->", "[TOC]")
-    html = markdown.markdown(text, extensions=["tables", "toc", "sane_lists"])
+    html = math_html(markdown.markdown(text, extensions=["tables", "toc", "sane_lists"]))
 
     def embed(m):
         src = m.group(2)
@@ -525,7 +558,8 @@ def reproduce(
         "runs": [r.__dict__ for r in ctx.runs],
     }
     io.write_text(ctx.out / "provenance.json", json.dumps(_jsonable(meta), indent=1))
-    text = "\n".join(lines) + "\n"
+    # references to the paper's equations by LaTeX label (the errata's `tauva`) as numbers
+    text = _paper_equations.cite("\n".join(lines) + "\n")
     io.write_text(ctx.out / "report.md", text)
     html = ctx.out / "report.html"
     io.write_text(html, render_html(text, ctx.out))

@@ -8,7 +8,7 @@ from fractions import Fraction
 
 import numpy as np
 
-from . import constants, diffusion, kinetics, moments, paper, plotting
+from . import _paper_equations, constants, diffusion, kinetics, moments, paper, plotting
 
 #: Constants compared with the printed values (read from the paper's source by
 #: :func:`granulargas.paper.printed_values`): label → attribute of :mod:`constants`.
@@ -51,6 +51,10 @@ def _lin(t_max: float, n: int = 400) -> np.ndarray:
     return np.linspace(0.0, t_max, n)
 
 
+#: A legend under its axes (no curve hidden), two columns.
+_BELOW = {"loc": "upper center", "bbox_to_anchor": (0.5, -0.2), "ncol": 2}
+
+
 def figures(ctx) -> dict[str, str]:
     """Write the paper's figures of section 3 with ``ctx.figure``
     (:class:`granulargas.report.Context`); returns stem → Markdown image reference."""
@@ -66,8 +70,11 @@ def figures(ctx) -> dict[str, str]:
             sol = kinetics.solve(d, t)
             plotting.plot_a2(sol, ax=ax, scale=1000, color=f"C{i}")
             ax.plot(t, 1000 * kinetics.a2_linear(t, d), color=f"C{i}", ls="--", lw=1)
-    axes[0].set_title("a2 × 1000, linear theory dashed")
+    axes[0].set_title(r"$a_2 \times 1000$, linear theory dashed")
     axes[1].set_title("the same, larger times")
+    solid = plotting.style_handle("numerical solution")
+    for ax in axes[:2]:
+        plotting.legend(ax, solid, plotting.style_handle("linear theory", ls="--", lw=1), **_BELOW)
     for i, d in enumerate((0.03, 0.01, 0.003, 0.001)):
         t = _grid(1e8)
         sol = kinetics.solve(d, t)
@@ -75,8 +82,12 @@ def figures(ctx) -> dict[str, str]:
         tl = t[t > kinetics.tau0(d)]
         axes[2].plot(tl, -kinetics.a2_long_time(tl, d), color=f"C{i}", ls=":", lw=1)
     axes[2].set_title(r"$-a_2$ with $-h\delta(t/\tau_0)^{-1/6}$ dotted")
-    for ax in axes:
-        ax.legend(frameon=False, fontsize=7)
+    plotting.legend(
+        axes[2],
+        solid,
+        plotting.style_handle(r"$h\delta(t/\tau_0)^{-1/6}$", ls=":", lw=1),
+        **_BELOW,
+    )
     files["fig_a2"] = ctx.figure(fig, "fig_a2")
 
     # fig:T — u(t) with zero- and first-order theory
@@ -93,8 +104,14 @@ def figures(ctx) -> dict[str, str]:
             tt = t[t > 0] if log else t
             ax.plot(tt, kinetics.u_zero_order(tt, d), color=f"C{i}", ls=":", lw=1)
             ax.plot(tt, kinetics.u_first_order(tt, d), color=f"C{i}", ls="--", lw=1)
-        ax.legend(frameon=False, fontsize=7)
-    axes[0].set_title(r"solid: numerical; dotted: $u_0$; dashed: $u_0 + \delta u_1$")
+        plotting.legend(
+            ax,
+            plotting.style_handle("numerical solution"),
+            plotting.style_handle(r"zero order $u_0$", ls=":", lw=1),
+            plotting.style_handle(r"first order $u_0 + \delta u_1$", ls="--", lw=1),
+            **_BELOW,
+        )
+    axes[0].set_title("u(t): numerical solution and its expansion in δ")
     files["fig_u"] = ctx.figure(fig, "fig_u")
 
     # fig:a2time — a2 × 100 for δ = 0.10 … 0.20: the first stage
@@ -105,7 +122,7 @@ def figures(ctx) -> dict[str, str]:
             kinetics.solve(float(d), t), ax=ax, scale=100, color=plt.cm.viridis(i / 10)
         )
     ax.set_title(r"$a_2\times 100$, $\delta = 0.10 \ldots 0.20$ (paper's equations)")
-    ax.legend(frameon=False, fontsize=6, ncol=2)
+    plotting.legend(ax, ncol=2, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     files["fig_a2_large_delta"] = ctx.figure(fig, "fig_a2_large_delta")
 
     # fig:a2evo — the stages of a2 for δ = 0.16, paper's equations and the full theory
@@ -119,14 +136,14 @@ def figures(ctx) -> dict[str, str]:
     for ax, (t, log) in zip(axes.flat, ranges, strict=True):
         for model, style in (("paper", {"color": "k"}), ("full", {"color": "C3", "ls": "--"})):
             sol = kinetics.solve(0.16, t, model)
-            plotting.plot_a2(sol, ax=ax, logx=log, label=f"{model}", **style)
+            plotting.plot_a2(sol, ax=ax, logx=log, label=f'model="{model}"', **style)
             if model == "paper":
                 feats = kinetics.a2_features(t, sol.a2)
                 for te, ae, _ in feats.extrema:
                     if t[0] <= te <= t[-1]:
                         ax.plot([te], [ae], "ko", ms=4)
         ax.axhline(0.0, color="0.7", lw=0.5)
-        ax.legend(frameon=False, fontsize=7)
+        plotting.legend(ax, plotting.style_handle("extremum (paper)", marker="o", ms=4, ls=""))
     fig.suptitle(r"Stages of $a_2(t)$ for $\delta = 0.16$ (dots: extrema)")
     files["fig_a2_stages"] = ctx.figure(fig, "fig_a2_stages")
     return files
@@ -186,7 +203,8 @@ def section(ctx) -> list[str]:
     lines = [
         "## Sections 3 and 4: kinetic theory of the homogeneous cooling state",
         "",
-        "u(t) and a2(t) from eqs. (genseteq1, genseteq2) with the collision-integral moments "
+        f"u(t) and a2(t) from {_paper_equations.ref('genseteq1', 'genseteq2')} of the paper "
+        "with the collision-integral moments "
         "computed here (`model=\"paper\"`: second order in δ' and a2, the paper's misprinted "
         'table entries corrected; `model="full"`: exact ε, no expansion). Time in τ_c(0).',
         "",

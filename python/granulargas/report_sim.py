@@ -16,7 +16,7 @@ import math
 
 import numpy as np
 
-from . import diffusion, dsmc, kinetics, restitution, validation
+from . import diffusion, dsmc, kinetics, plotting, restitution, validation
 from .validation import Measured, _across_members, _fit_slopes, _members
 
 #: Sizes per scale. dsmc: (particles, members, t_max) of the viscoelastic runs at each δ;
@@ -143,43 +143,52 @@ def section_dsmc(ctx) -> tuple[list[str], dict]:
                 "full": kinetics.solve(d, times, "full"),
             }
         )
-    fig, axes = plt.subplots(3, 4, figsize=(17, 11), sharex=True)
+    fig, axes = plt.subplots(3, 4, figsize=(15, 10.5), sharex=True)
     t = times[1:]
     for col, r in enumerate(rows):
         ds, p, f = r["dataset"], r["paper"], r["full"]
         u, ue, a2, a2e = (ds[v].values[1:] for v in ("u", "u_stderr", "a2", "a2_stderr"))
         ax = axes[0, col]
-        ax.fill_between(t, u - ue, u + ue, color="k", alpha=0.35, lw=0, label="DSMC ± s.e.")
+        ax.fill_between(t, u - ue, u + ue, color="k", alpha=0.35, lw=0)
         ax.plot(t, u, "k.", ms=3)
-        ax.plot(t, p.u[1:], "C0-", label='theory, model="paper"')
-        ax.plot(t, f.u[1:], "C1--", label='theory, model="full"')
+        ax.plot(t, p.u[1:], "C0-")
+        ax.plot(t, f.u[1:], "C1--")
         ax.set_yscale("log")
         ax.set_title(f"δ = {r['delta']}")
         ax = axes[1, col]
         ref = f.u[1:]
         ax.fill_between(t, (u - ue) / ref, (u + ue) / ref, color="k", alpha=0.35, lw=0)
-        ax.plot(t, u / ref, "k.", ms=3, label="DSMC")
-        ax.plot(t, p.u[1:] / ref, "C0-", label="paper")
-        ax.axhline(1.0, color="C1", ls="--", label="full")
+        ax.plot(t, u / ref, "k.", ms=3)
+        ax.plot(t, p.u[1:] / ref, "C0-")
+        ax.axhline(1.0, color="C1", ls="--")
         ax = axes[2, col]
         ax.fill_between(t, a2 - a2e, a2 + a2e, color="k", alpha=0.35, lw=0)
-        ax.plot(t, a2, "k.", ms=3, label="DSMC")
-        ax.plot(t, p.a2[1:], "C0-", label="paper")
-        ax.plot(t, f.a2[1:], "C1--", label="full")
+        ax.plot(t, a2, "k.", ms=3)
+        ax.plot(t, p.a2[1:], "C0-")
+        ax.plot(t, f.a2[1:], "C1--")
         ax.axhline(0.0, color="0.7", lw=0.5)
-        ax.set_xlabel("t / τ_c(0)")
+        ax.set_xlabel(r"$t\ /\ \tau_c(0)$")
         for ax in axes[:, col]:
             ax.set_xscale("log")
-    axes[0, 0].set_ylabel("u = T/T0")
-    axes[1, 0].set_ylabel('u / u_full  (model="full")')
-    axes[2, 0].set_ylabel("a2")
-    axes[0, 0].legend(fontsize=8)
-    axes[1, 0].legend(fontsize=8)
+    axes[0, 0].set_ylabel(r"$u = T/T_0$")
+    axes[1, 0].set_ylabel(r'$u\ /\ u_{\rm full}$  (model="full")')
+    axes[2, 0].set_ylabel(r"$a_2$")
     fig.suptitle(
         f"The paper's u(t) and a2(t) with DSMC on top: N = {n}, {ens} independent runs per δ "
         "(bands: ± one standard error of the mean)"
     )
-    fig.tight_layout()
+    from matplotlib.patches import Patch
+
+    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    fig.legend(
+        handles=[
+            plotting.style_handle("DSMC, mean of the runs", color="k", marker=".", ls="", ms=6),
+            Patch(color="k", alpha=0.35, lw=0, label="DSMC ± one standard error"),
+            plotting.style_handle('theory, model="paper"', color="C0"),
+            plotting.style_handle('theory, model="full"', color="C1", ls="--"),
+        ],
+        loc="upper center", bbox_to_anchor=(0.5, 0.965), ncol=4, frameon=False, fontsize=12,
+    )  # fmt: skip
     data = xr.Dataset(
         {
             **{

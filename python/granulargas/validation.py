@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _checks, diffusion, dsmc, kinetics, moments
+from . import _checks, diffusion, dsmc, kinetics, moments, plotting
 from . import restitution as _restitution
 
 #: Sizes: (particles, ensemble members). ``small`` runs in CI, ``full`` for the docs.
@@ -962,8 +962,8 @@ def plot_edmd_haff(row, path=None):
     _mark_regime(ax, row, t)
     ax.set_xscale("log")
     ax.set_xlabel("t / τ_c(0)")
-    ax.set_ylabel("u / u_theory")
-    ax.legend(fontsize=8)
+    ax.set_ylabel(r"$u\ /\ u_{\rm theory}$")
+    plotting.legend(ax, frameon=True)
     ax = axes[0, 1]
     ax.errorbar(nc[1:], ds.a2.values[1:], yerr=ds.a2_stderr.values[1:], fmt="ko", ms=3,
                 label="EDMD")  # fmt: skip
@@ -972,9 +972,9 @@ def plot_edmd_haff(row, path=None):
     ax.plot(th.collisions_per_particle, th.a2, "C1-", label="kinetic theory")
     ax.axhline(row["a2_first_sonine"], color="C1", ls=":", label="first Sonine")
     _mark_regime(ax, row, nc)
-    ax.set_xlabel("collisions per particle N")
-    ax.set_ylabel("a2")
-    ax.legend(fontsize=8)
+    ax.set_xlabel(r"collisions per particle $\mathcal{N}$")
+    ax.set_ylabel(r"$a_2$")
+    plotting.legend(ax, frameon=True)
     ax = axes[1, 0]
     s0 = s0_carnahan_starling(row["packing_fraction"])
     ax.plot(nc, ds.transverse_momentum.values, "C3-", label="transverse momentum at 2π/L")
@@ -991,13 +991,13 @@ def plot_edmd_haff(row, path=None):
         f0 = ds.transverse_momentum.values[i0]
         ax.plot(nc[i0:], f0 * np.exp(sm["growth_per_collision"] * (nc[i0:] - n0)), "C3--",
                 lw=0.8, label="linear hydrodynamics: growth rate")  # fmt: skip
-    ax.axhline(FLOW_MAX, color="C3", ls=":")
-    ax.axhline(S_K_MAX, color="C2", ls=":")
+    ax.axhline(FLOW_MAX, color="C3", ls=":", label="limit of the homogeneous regime: momentum")
+    ax.axhline(S_K_MAX, color="C2", ls=":", label="limit of the homogeneous regime: S(k)")
     ax.set_yscale("log")
     _mark_regime(ax, row, nc)
-    ax.set_xlabel("collisions per particle N")
+    ax.set_xlabel(r"collisions per particle $\mathcal{N}$")
     ax.set_ylabel("clustering indicators (ensemble means)")
-    ax.legend(fontsize=8)
+    plotting.legend(ax, frameon=True)
     ax = axes[1, 1]
     for members, fmt, label in ((_members(ds, "msd"), "ko", "EDMD"),
                                 (_members(ref, "msd"), "s", "DSMC")):  # fmt: skip
@@ -1012,8 +1012,8 @@ def plot_edmd_haff(row, path=None):
     _mark_regime(ax, row, t)
     ax.set_xscale("log")
     ax.set_xlabel("t / τ_c(0)")
-    ax.set_ylabel("d⟨Δr²⟩/d ln t  (units D0 τ_c(0))")
-    ax.legend(fontsize=8)
+    ax.set_ylabel(r"d⟨Δr²⟩/d ln t  (units $D_0\,\tau_c(0)$)")
+    plotting.legend(ax, frameon=True)
     fig.suptitle(
         f"Constant ε = {row['epsilon']}, φ = {row['packing_fraction']}: EDMD N = "
         f"{ds.attrs['n_particles']} × {ds.attrs['ensemble']}, DSMC N = "
@@ -1026,20 +1026,20 @@ def plot_edmd_viscoelastic(row, path=None):
     plt = _plt()
     ds, ref, th = row["dataset"], row["dsmc"], row["theory"]
     t = ds.t.values
-    fig, axes = plt.subplots(1, 3, figsize=(16, 4.4))
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.6))
     ax = axes[0]
     for d, fmt, label in ((ds, "ko", "EDMD"), (ref, "s", "DSMC")):
         ax.errorbar(t[1:], d.u.values[1:] / th.u[1:], yerr=d.u_stderr.values[1:] / th.u[1:],
                     fmt=fmt, ms=3, label=label)  # fmt: skip
     ax.axhline(1.0, color="C1", label='theory, model="full"')
-    ax.set_ylabel("u / u_full")
+    ax.set_ylabel(r"$u\ /\ u_{\rm full}$")
     ax = axes[1]
     for d, fmt, label in ((ds, "ko", "EDMD"), (ref, "s", "DSMC")):
         ax.errorbar(t[1:], d.a2.values[1:], yerr=d.a2_stderr.values[1:], fmt=fmt, ms=3,
                     label=label)  # fmt: skip
     ax.plot(t[1:], th.a2[1:], "C1-", label='theory, model="full"')
     ax.axhline(0, color="0.7", lw=0.5)
-    ax.set_ylabel("a2")
+    ax.set_ylabel(r"$a_2$")
     ax = axes[2]
     for members, fmt, label in ((_members(ds, "msd"), "ko", "EDMD"),
                                 (_members(ref, "msd"), "s", "DSMC")):  # fmt: skip
@@ -1051,9 +1051,9 @@ def plot_edmd_viscoelastic(row, path=None):
     ax.set_ylabel("d ln⟨Δr²⟩ / d ln t")
     for ax in axes:
         ax.set_xscale("log")
-        ax.set_xlabel("t / τ_c(0)")
+        ax.set_xlabel(r"$t\ /\ \tau_c(0)$")
         _mark_regime(ax, row, t)
-        ax.legend(fontsize=8)
+        plotting.legend(ax, frameon=True)
     fig.suptitle(
         f"δ = {row['delta']}, φ = {row['packing_fraction']}: EDMD N = "
         f"{ds.attrs['n_particles']} × {ds.attrs['ensemble']}, DSMC N = "
@@ -1073,17 +1073,22 @@ def plot_edmd_msd(haff_row, visco_rows, path=None):
         e = r["dataset"].msd_stderr.values[1:]
         c = f"C{k}"
         ax.errorbar(t, m, yerr=e, fmt="o", color=c, ms=3, label=f"EDMD δ = {r['delta']}")
-        ax.plot(t, r["theory_msd"][1:], "-", color=c, label="theory (full)")
-        ax.plot(t, r["dsmc"].msd.values[1:], ":", color=c, label="DSMC")
+        ax.plot(t, r["theory_msd"][1:], "-", color=c)
+        ax.plot(t, r["dsmc"].msd.values[1:], ":", color=c)
         t_ref = t[-1]
-        ax.plot(t, r["theory_msd"][-1] * (t / t_ref) ** (1.0 / 6.0), "--", color=c, lw=0.8,
-                label="∝ t^{1/6}")  # fmt: skip
+        ax.plot(t, r["theory_msd"][-1] * (t / t_ref) ** (1.0 / 6.0), "--", color=c, lw=0.8)
     ax.set_xscale("log")
     ax.set_yscale("log")
-    ax.set_xlabel("t / τ_c(0)")
-    ax.set_ylabel("⟨Δr²⟩ / (D0 τ_c(0))")
-    ax.set_title("viscoelastic: ⟨Δr²⟩ → t^{1/6}")
-    ax.legend(fontsize=7)
+    ax.set_xlabel(r"$t\ /\ \tau_c(0)$")
+    ax.set_ylabel(r"⟨Δr²⟩ / ($D_0\,\tau_c(0)$)")
+    ax.set_title(r"viscoelastic: ⟨Δr²⟩ → $t^{1/6}$")
+    plotting.legend(
+        ax,
+        plotting.style_handle('theory, model="full"'),
+        plotting.style_handle("DSMC", ls=":"),
+        plotting.style_handle(r"$\propto t^{1/6}$", ls="--", lw=0.8),
+        title="colour: δ", title_fontsize=plotting.LEGEND_FONTSIZE,
+    )  # fmt: skip
     ax = axes[1]
     r = haff_row
     t = r["dataset"].t.values[1:]
@@ -1094,10 +1099,10 @@ def plot_edmd_msd(haff_row, visco_rows, path=None):
     ax.plot(t, diffusion.msd_constant(t, r["epsilon"]), "C1--", label="Maxwellian ∝ ln(1 + γ0 t)")
     _mark_regime(ax, r, r["dataset"].t.values)
     ax.set_xscale("log")
-    ax.set_xlabel("t / τ_c(0)  (log scale: ln t growth is a straight line)")
-    ax.set_ylabel("⟨Δr²⟩ / (D0 τ_c(0))")
+    ax.set_xlabel(r"$t\ /\ \tau_c(0)$  (log scale: ln t growth is a straight line)")
+    ax.set_ylabel(r"⟨Δr²⟩ / ($D_0\,\tau_c(0)$)")
     ax.set_title("constant ε: ⟨Δr²⟩ ∝ ln t")
-    ax.legend(fontsize=7)
+    plotting.legend(ax)
     return _finish(fig, path)
 
 
