@@ -1,6 +1,7 @@
 """The granulargas command: every subcommand answers --help, tables agree with the API."""
 
 import json
+import re
 import subprocess
 import sys
 
@@ -139,3 +140,41 @@ def test_kinetics_cli(tmp_path):
     assert fig.stat().st_size > 1000
     bad = run("kinetics", "--delta", "0.1", "--epsilon", "0.8")
     assert bad.returncode == 2 and "not both" in bad.stderr
+
+
+def test_reproduce_prints_progress_lines_into_a_log(tmp_path):
+    """stderr a pipe (a log, CI): plain progress lines with the elapsed time, no bar."""
+    out = run("reproduce", "--out", str(tmp_path), "--only", "restitution")
+    assert out.returncode == 0, out.stderr
+    assert re.search(r"^\[\s*[0-9.]+ s\] restitution$", out.stderr, re.M), out.stderr
+    assert re.search(r"^\[\s*[0-9.]+ s\] wrote .*report\.html$", out.stderr, re.M)
+    assert "\r" not in out.stderr
+    quiet = run("reproduce", "--out", str(tmp_path), "--only", "restitution", "--no-progress")
+    assert quiet.returncode == 0 and "restitution" not in quiet.stderr
+
+
+def test_kinetics_plot_says_where_and_has_a_legend(tmp_path, capsys, monkeypatch):
+    import matplotlib.figure
+
+    legends = []
+    save = matplotlib.figure.Figure.savefig
+
+    def savefig(fig, *args, **kwargs):
+        legends.extend(
+            [t.get_text() for t in ax.get_legend().get_texts()] if ax.get_legend() else None
+            for ax in fig.axes
+        )
+        return save(fig, *args, **kwargs)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", savefig)
+    fig = tmp_path / "k.png"
+    args = ["kinetics", "--delta", "0.16", "--t-max", "1e4", "--n", "200", "--plot", str(fig)]
+    assert cli.main(args) == 0
+    assert capsys.readouterr().out.strip() == f"wrote {fig}"
+    assert fig.stat().st_size > 1000
+    assert legends[0] == ["δ = 0.16, model = paper"]
+    assert legends[1] == ["δ = 0.16, model = paper", "extremum of a2"]
+    # with --json stdout stays JSON; the message goes to stderr
+    assert cli.main([*args, "--json"]) == 0
+    got = capsys.readouterr()
+    assert json.loads(got.out)["extrema"] and f"wrote {fig}" in got.err

@@ -141,13 +141,21 @@ def cmd_kinetics(args) -> int:
         from . import plotting
 
         fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-        label = f"delta = {args.delta}" if args.epsilon is None else f"epsilon = {args.epsilon}"
+        if args.epsilon is None:
+            label = f"δ = {args.delta}, model = {args.model or 'paper'}"
+        else:
+            label = f"constant ε = {args.epsilon}"
         plotting.plot_u(sol, ax=axes[0], logx=True, label=label)
         plotting.plot_a2(sol, ax=axes[1], logx=True, label=label)
         for te, ae, _ in feats.extrema:
             axes[1].plot([te], [ae], "ko", ms=4)
+        plotting.legend(axes[0])
+        extremum = plotting.style_handle("extremum of a2", color="k", marker="o", ms=4, ls="")
+        plotting.legend(axes[1], *([extremum] if feats.extrema else []))
         fig.savefig(args.plot, dpi=150, bbox_inches="tight")
         plt.close(fig)
+        # stdout stays JSON with --json
+        print(f"wrote {args.plot}", file=sys.stderr if args.json else sys.stdout)
     if args.json:
         ds = sol.to_dataset()
         out = {

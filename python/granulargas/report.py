@@ -89,7 +89,8 @@ class Run:
 @dataclass
 class Context:
     """The state of a reproduction: the folders, the scale, the cache policy, the progress
-    display, and what has been written so far."""
+    display (``progress``: plain lines on stderr, :meth:`say`; the simulations' progress bars
+    only where stderr is a terminal, :attr:`bar`), and what has been written so far."""
 
     out: Path
     scale: str = "default"
@@ -108,6 +109,12 @@ class Context:
         """One progress line (stderr), with the elapsed time."""
         if self.progress:
             print(f"[{time.monotonic() - self.started:7.1f} s] {text}", file=sys.stderr, flush=True)
+
+    @property
+    def bar(self) -> bool | None:
+        """The simulations' ``progress`` argument: None (a bar only on a terminal) when
+        progress is shown, else False."""
+        return None if self.progress else False
 
     def figure(self, fig, stem: str, data=None) -> str:
         """Save ``fig`` as figures/STEM.png and .pdf and its data as data/STEM.nc (``data``, an
@@ -152,6 +159,7 @@ class Context:
         ds.attrs["wall"] = wall
         _write_netcdf(ds, path)
         self.runs.append(Run(name, params, key, False, wall))
+        self.say(f"{name}: done in {wall:.1f} s, stored as cache/{path.name}")
         return ds
 
 
@@ -502,7 +510,9 @@ def reproduce(
     fresh : bool
         Recompute simulations even when the cache holds them.
     progress : bool, optional
-        Progress lines on stderr (default: when stderr is a terminal).
+        Progress lines on stderr, one per part and simulation with the elapsed time (default
+        True: also in a log or CI, where a run of minutes would otherwise be silent); the
+        simulations' progress bars appear only where stderr is a terminal. False: silent.
     """
     import matplotlib
 
@@ -514,7 +524,7 @@ def reproduce(
     for p in parts:
         _checks.choice("only", p, PARTS)
     if progress is None:
-        progress = sys.stderr.isatty()
+        progress = True
     ctx = Context(Path(out), scale=scale, fresh=bool(fresh), progress=bool(progress))
     generated = _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds")
     prov = io.provenance()

@@ -94,7 +94,7 @@ def _dsmc_run(ctx, model_params: dict, n, ensemble, times, seed, phi=0.1, name="
     def compute():
         return dsmc.simulate(
             n, model, times, seed=seed, ensemble=ensemble, packing_fraction=phi,
-            progress=ctx.progress,
+            progress=ctx.bar,
         )  # fmt: skip
 
     return ctx.dataset(name, params, compute)
@@ -264,7 +264,7 @@ def _edmd_run(ctx, model_params: dict, n, ensemble, times, seed, **options):
 
     def compute():
         return validation.run_edmd(
-            n, EDMD_PHI, model, times, seed, ensemble, progress=ctx.progress, **options
+            n, EDMD_PHI, model, times, seed, ensemble, progress=ctx.bar, **options
         )
 
     return ctx.dataset("edmd", params, compute)
