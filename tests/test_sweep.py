@@ -111,7 +111,7 @@ BAD_CONFIGS = [
     (with_changes(SMALL, grid__delta=[]), "grid.delta is empty"),
     (
         with_changes(SMALL, times__t_max="50"),
-        "times.t_max = '50' has the wrong type: t_max must be a real number > 0",
+        "times.t_max = '50' has the wrong type: t_max must be a real number in (0, 1e12]",
     ),
     (
         with_changes(SMALL, times__points=0),
@@ -153,6 +153,71 @@ BAD_CONFIGS = [
     ),
     (with_changes(SMALL, edmd={"tc": -1.0}), "edmd.tc = -1.0 is out of range: tc must be"),
     (with_changes(SMALL, dask={"workers": 0}), "dask.workers = 0 is out of range"),
+    # a float where an integer is needed (TOML's 2e4 is a float) fails at run time otherwise
+    (
+        with_changes(SMALL, grid__n=[2e4]),
+        "grid.n[0] = 20000.0 has the wrong type: n must be an integer in [2, 2^31) "
+        "(20000.0 is a float: write 20000)",
+    ),
+    (with_changes(SMALL, grid__seed=[1.0]), "grid.seed[0] = 1.0 has the wrong type: seed must"),
+    (with_changes(SMALL, times__points=12.0), "times.points = 12.0 has the wrong type: points"),
+    (with_changes(SMALL, dsmc={"block_size": 2048.0}), "dsmc.block_size = 2048.0 has the wrong"),
+    (with_changes(SMALL, dask={"workers": 2.0}), "dask.workers = 2.0 has the wrong type"),
+    # the DSMC engine's limit collisions_per_step <= block_size/200
+    (
+        with_changes(SMALL, dsmc={"block_size": 512, "collisions_per_step": 4.0}),
+        "sweep config: dsmc.collisions_per_step = 4.0 is out of range for dsmc.block_size = 512: "
+        "collisions_per_step must be <= block_size/200 = 2.56",
+    ),
+    (
+        with_changes(SMALL, dsmc={"block_size": 64, "collisions_per_step": 1.0}),
+        "dsmc.collisions_per_step = 1.0 is out of range for dsmc.block_size = 64",
+    ),
+    # NaN and infinities name the key, not a JSON encoder's complaint
+    (
+        with_changes(SMALL, grid__delta=[0.05, float("nan")]),
+        "sweep config: grid.delta[1] = nan is out of range: delta must be a real number >= 0 "
+        "(not NaN or infinite)",
+    ),
+    (
+        with_changes(SMALL, grid__delta=[float("inf")]),
+        "grid.delta[0] = inf is out of range: delta must be a real number >= 0 (not NaN",
+    ),
+    (
+        with_changes(SMALL, times__t_min=float("nan")),
+        "times.t_min = nan is out of range: t_min must be a real number in (0, t_max)",
+    ),
+    (
+        with_changes(SMALL, dsmc={"collisions_per_step": float("nan")}),
+        "dsmc.collisions_per_step = nan is out of range: collisions_per_step must be",
+    ),
+    (
+        with_changes(SMALL, edmd={"tc": float("inf")}),
+        "edmd.tc = inf is out of range: tc must be a real number >= 0 (not NaN or infinite)",
+    ),
+    # t_max: finite and bounded (1e300 ran forever); the range reads as it is
+    (
+        with_changes(SMALL, times__t_max=float("inf")),
+        "times.t_max = inf is out of range: t_max must be a real number in (0, 1e12] (tau_c(0))",
+    ),
+    (
+        with_changes(SMALL, times__t_max=1e300),
+        "times.t_max = 1e+300 is out of range: t_max must be a real number in (0, 1e12]",
+    ),
+    (
+        with_changes(SMALL, times__t_max=float("nan")),
+        "times.t_max = nan is out of range: t_max must be a real number in (0, 1e12]",
+    ),
+    # the EDMD engine's own ranges
+    (
+        with_changes(SMALL, edmd={"cell": 0.5}),
+        "edmd.cell = 0.5 is out of range: cell must be a real number in [1, 1e6]",
+    ),
+    (
+        with_changes(SMALL, edmd={"equilibration": 1e7}),
+        "edmd.equilibration = 10000000.0 is out of range: equilibration must be a real number "
+        "in [0, 1e6]",
+    ),
 ]
 
 
@@ -162,6 +227,23 @@ def test_invalid_config_names_key_and_range(cfg, message):
         sweep.validate(cfg)
     assert message in str(info.value)
     assert str(info.value).startswith("sweep config: ")
+    assert len(str(info.value).splitlines()) == 1  # one problem, said once
+
+
+def test_configs_at_the_engines_limits_are_accepted_and_run(tmp_path):
+    """What validation lets through the engines accept: collisions_per_step at the block's
+    limit, t_max at its maximum (a viscoelastic gas cools, so 1e12 is a short run)."""
+    cfg = with_changes(
+        SMALL,
+        grid__delta=[0.1],
+        grid__n=[200],
+        grid__seed=[1],
+        dsmc={"block_size": 200, "collisions_per_step": 1.0},
+        times={"t_max": 1e12, "points": 2},
+    )
+    sweep.validate(cfg)
+    ds = sweep.run(cfg, tmp_path / "limits.nc", scheduler="serial")
+    assert ds.attrs["members_finished"] == 1 and np.all(np.isfinite(ds.u.values))
 
 
 def test_every_problem_reported_at_once():
@@ -189,6 +271,35 @@ def test_cli_refuses_invalid_config_before_any_work(tmp_path, capsys):
     path.write_text("engine = [dsmc\n")
     assert cli.main(["sweep", str(path), "--out", str(out)]) == 2
     assert "not valid TOML" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize(
+    ("text", "message"),
+    [
+        ("", "sweep config: missing key engine, grid, times (a sweep config table)"),
+        (
+            toml_text(SMALL).replace("[2000]", "[2e4]"),
+            "grid.n[0] = 20000.0 has the wrong type: n must be an integer",
+        ),
+        (
+            toml_text(SMALL).replace("t_max = 20.0", "t_max = inf"),
+            "times.t_max = inf is out of range: t_max must be a real number in (0, 1e12]",
+        ),
+        (
+            toml_text(SMALL).replace("[0.05, 0.1]", "[0.05, nan]"),
+            "grid.delta[1] = nan is out of range: delta must be a real number >= 0",
+        ),
+    ],
+)
+def test_cli_config_file_problem_said_once(tmp_path, capsys, text, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    out = tmp_path / "out.nc"
+    assert cli.main(["sweep", str(path), "--out", str(out), "--scheduler", "serial"]) == 2
+    err = capsys.readouterr().err
+    assert message in err
+    assert err.count("sweep config:") == 1, err
+    assert not out.exists() and not sweep.parts_folder(out).exists()
 
 
 def test_bad_scheduler_or_workers_refused_before_any_work(tmp_path):

@@ -13,7 +13,7 @@ A sweep is described by a TOML file (or the same structure as a dict)::
     phi = [0.1]                  # packing fraction in (0, 0.5); dsmc: units only
     seed = [1, 2]                # integers in [0, 2^63)
     [times]                      # the grid of granulargas.dsmc.log_times, τ_c(0)
-    t_max = 50.0                 # > 0
+    t_max = 50.0                 # in (0, 1e12]
     points = 12                  # log-spaced points after t = 0, integer >= 1 (default 60)
     t_min = 0.1                  # in (0, t_max) (default min(0.1, t_max/10))
     [dsmc]                       # optional: collisions_per_step, block_size
@@ -72,6 +72,12 @@ log = logging.getLogger(__name__)
 FORMAT = "granulargas.sweep/1"
 ENGINES = ("dsmc", "edmd")
 SEED_MAX = 2**63 - 1  # TOML integers are signed 64-bit
+#: The largest ``times.t_max``, τ_c(0): finite, and a run to it ends (``t_max = 1e300`` ran
+#: forever); a viscoelastic gas reaches it in about 10^4 collisions per particle.
+T_MAX = 1e12
+#: The DSMC engine's limit collisions_per_step <= block_size/200 (``MAX_COLLISIONS_PER_BLOCK_
+#: PARTICLE`` in the Rust engine, against finite-block correlations), with its expression.
+MAX_COLLISIONS_PER_BLOCK_PARTICLE = 0.005
 
 
 def _list(item: dict, what: str) -> dict:
@@ -85,7 +91,9 @@ def _list(item: dict, what: str) -> dict:
 
 
 def _number(desc: str, **bounds) -> dict:
-    return {"type": "number", "description": desc, **bounds}
+    # "finite": this module's keyword (NaN and infinities pass JSON Schema's bounds, and JSON
+    # itself has none; TOML and Python do)
+    return {"type": "number", "finite": True, "description": desc, **bounds}
 
 
 def _integer(desc: str, **bounds) -> dict:
@@ -144,7 +152,11 @@ SCHEMA: dict = {
             "additionalProperties": False,
             "required": ["t_max"],
             "properties": {
-                "t_max": _number("t_max must be a real number > 0", exclusiveMinimum=0),
+                "t_max": _number(
+                    "t_max must be a real number in (0, 1e12] (tau_c(0))",
+                    exclusiveMinimum=0,
+                    maximum=T_MAX,
+                ),
                 "points": _integer(
                     "points must be an integer in [1, 100000]", minimum=1, maximum=100000
                 ),
@@ -157,7 +169,7 @@ SCHEMA: dict = {
             "additionalProperties": False,
             "properties": {
                 "collisions_per_step": _number(
-                    "collisions_per_step must be a real number in (0, 10]",
+                    "collisions_per_step must be a real number in (0, 10], and <= block_size/200",
                     exclusiveMinimum=0,
                     maximum=10,
                 ),
@@ -172,8 +184,10 @@ SCHEMA: dict = {
             "additionalProperties": False,
             "properties": {
                 "tc": _number("tc must be a real number >= 0", minimum=0),
-                "cell": _number("cell must be a real number > 0", exclusiveMinimum=0),
-                "equilibration": _number("equilibration must be a real number >= 0", minimum=0),
+                "cell": _number("cell must be a real number in [1, 1e6]", minimum=1, maximum=1e6),
+                "equilibration": _number(
+                    "equilibration must be a real number in [0, 1e6]", minimum=0, maximum=1e6
+                ),
             },
         },
         "dask": {
@@ -236,7 +250,12 @@ def _describe(err) -> str:
         missing = [k for k in err.validator_value if k not in value]
         return f"missing key {', '.join(_join(path, k) for k in missing)} ({desc})"
     if kind == "type":
-        return f"{path} = {value!r} has the wrong type: {desc}"
+        hint = ""
+        if err.validator_value == "integer" and isinstance(value, float) and value.is_integer():
+            hint = f" ({value!r} is a float: write {int(value)})"
+        return f"{path} = {value!r} has the wrong type: {desc}{hint}"
+    if kind == "finite":
+        return f"{path} = {value!r} is out of range: {desc} (not NaN or infinite)"
     if kind == "minItems":
         return f"{path} is empty: {desc}"
     if kind == "uniqueItems":
@@ -252,6 +271,41 @@ def _fail(messages) -> None:
     raise ValueError("sweep config: " + "\nsweep config: ".join(messages))
 
 
+def _validator():
+    """The schema's validator: draft 2020-12 with integers that are ints (draft 2020-12 calls
+    20000.0 an integer; the engines refuse it, and TOML's ``2e4`` is one) and the keyword
+    ``finite``."""
+    import jsonschema
+
+    base = jsonschema.Draft202012Validator
+
+    def is_integer(checker, instance):
+        return isinstance(instance, int) and not isinstance(instance, bool)
+
+    def finite(validator, value, instance, schema):
+        if value and validator.is_type(instance, "number") and not math.isfinite(instance):
+            yield jsonschema.ValidationError(f"{instance!r} is not finite")
+
+    return jsonschema.validators.extend(
+        base,
+        validators={"finite": finite},
+        type_checker=base.TYPE_CHECKER.redefine("integer", is_integer),
+    )(SCHEMA)
+
+
+def _messages(errors) -> list[str]:
+    """One line per problem: a non-finite value already out of range is said once, and a
+    message repeated (jsonschema reports each missing key on its own) only once."""
+    errors = sorted(errors, key=lambda e: _path(e.absolute_path))
+    bounded = {_path(e.absolute_path) for e in errors if e.validator != "finite"}
+    lines = [
+        _describe(e)
+        for e in errors
+        if not (e.validator == "finite" and _path(e.absolute_path) in bounded)
+    ]
+    return list(dict.fromkeys(lines))
+
+
 def validate(config: dict) -> dict:
     """Check ``config`` (the TOML structure, see the module docstring) and return a normalised
     copy with the defaults filled in (``engine`` a list; ``grid.phi`` [0.1] and ``grid.seed``
@@ -260,18 +314,17 @@ def validate(config: dict) -> dict:
 
     Raises ``ValueError`` starting ``sweep config:`` with one line per problem, each naming
     the key path (``grid.delta[1]``) and the allowed range. The schema (:data:`SCHEMA`,
-    checked with jsonschema) covers keys, types and ranges; the rules between keys are checked
-    here by hand, as a schema would only say "does not match oneOf": exactly one of
-    ``grid.delta``/``grid.epsilon``, ``grid.phi`` given when an engine is edmd, t_min < t_max,
-    and EDMD's box of at least 3 σ (n >= 162 φ/π)."""
-    import jsonschema
-
+    checked with jsonschema) covers keys, types and ranges, with integers that are ints (not
+    20000.0) and numbers that are finite; the rules between keys are checked here by hand, as
+    a schema would only say "does not match oneOf": exactly one of ``grid.delta``/
+    ``grid.epsilon``, ``grid.phi`` given when an engine is edmd, t_min < t_max, the DSMC
+    engine's collisions_per_step <= block_size/200, and EDMD's box of at least 3 σ
+    (n >= 162 φ/π). A config that passes is one the engines accept."""
     if not isinstance(config, dict):
         _fail(f"the config must be a table (dict), got {type(config).__name__}")
-    validator = jsonschema.Draft202012Validator(SCHEMA)
-    errors = sorted(validator.iter_errors(config), key=lambda e: _path(e.absolute_path))
+    errors = _messages(_validator().iter_errors(config))
     if errors:
-        _fail([_describe(e) for e in errors])
+        _fail(errors)
     cfg = copy.deepcopy(config)
     grid = cfg["grid"]
     if ("delta" in grid) == ("epsilon" in grid):
@@ -303,6 +356,20 @@ def validate(config: dict) -> dict:
     cfg.setdefault("end", "force")
     for k in ("dsmc", "edmd", "dask"):
         cfg.setdefault(k, {})
+    opts = cfg["dsmc"]
+    if "collisions_per_step" in opts:
+        from .dsmc import DEFAULT_BLOCK_SIZE
+
+        cps = opts["collisions_per_step"]
+        block = opts.get("block_size", DEFAULT_BLOCK_SIZE)
+        if cps > MAX_COLLISIONS_PER_BLOCK_PARTICLE * block:  # the engine's test, as written
+            default = "" if "block_size" in opts else " (the default)"
+            _fail(
+                f"dsmc.collisions_per_step = {cps!r} is out of range for dsmc.block_size = "
+                f"{block}{default}: collisions_per_step must be <= block_size/200 = "
+                f"{block / 200:g} (the DSMC engine's limit: blocks are closed systems during a "
+                "step)"
+            )
     if "edmd" in cfg["engine"]:
         bad = []
         for i, n in enumerate(grid["n"]):
