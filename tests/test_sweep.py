@@ -66,7 +66,10 @@ def toml_text(cfg) -> str:
 
 
 def data_equal(a: xr.Dataset, b: xr.Dataset) -> None:
-    """Exact equality of every data variable and coordinate (NaN equal to NaN)."""
+    """Exact equality of every data variable and coordinate (NaN equal to NaN), except the
+    members' wall times (``wall_seconds``: how long a run took is not part of its result)."""
+    a = a.drop_vars("wall_seconds", errors="ignore")
+    b = b.drop_vars("wall_seconds", errors="ignore")
     assert set(a.data_vars) == set(b.data_vars)
     xr.testing.assert_equal(a, b)
 
@@ -399,6 +402,47 @@ def test_merged_grid_matches_single_runs(small_reference):
         np.testing.assert_array_equal(member[k].values, one[k].values)
 
 
+#: Two packing fractions: the members' g2 and length unit differ along the grid.
+PHIS = with_changes(SMALL, grid__delta=[0.1], grid__phi=[0.1, 0.2], grid__seed=[1])
+GRID = ("engine", "delta", "n", "phi", "seed")
+#: Member attributes that restate a member's coordinate on the grid.
+RESTATED = {
+    "engine": "engine",
+    "n_particles": "n",
+    "packing_fraction": "phi",
+    "seed": "seed",
+    "delta": "delta",
+}
+
+
+def test_merged_file_keeps_units_and_member_attributes(tmp_path):
+    out = tmp_path / "phis.nc"
+    sweep.run(PHIS, out, scheduler="serial")
+    ds = xr.load_dataset(out)
+    t = sweep.times(sweep.validate(PHIS))
+    one = dsmc.simulate(2000, R.Viscoelastic(0.1), t, seed=1, packing_fraction=0.2, progress=False)
+    # every variable and coordinate keeps its attributes (units, long_name)
+    assert ds.u.attrs["units"] == "T/T0" and ds.t.attrs["units"] == "tau_c(0)"
+    for name, var in one.variables.items():
+        for k, v in var.attrs.items():
+            assert ds[name].attrs.get(k) == v, (name, k)
+    # per-member numbers that differ along the grid are variables on it
+    for name in ("g2", "length_unit_sigma"):
+        assert ds[name].dims == GRID and "units" in ds[name].attrs
+        assert float(ds[name].sel(phi=0.2).squeeze()) == one.attrs[name]
+    assert float(ds.g2.sel(phi=0.1).squeeze()) == dsmc.g2_carnahan_starling(0.1)
+    assert ds.length_unit_sigma.attrs["units"] == "sigma"
+    # numbers every member shares stay attributes
+    for name in ("block_size", "collisions_per_step", "ensemble", "restitution", "method"):
+        assert ds.attrs[name] == one.attrs[name], name
+    # nothing of a member is lost: each of its attributes is in the merged file
+    for k, v in one.attrs.items():
+        if k in RESTATED:
+            assert v in ds[RESTATED[k]].values or k == "engine"
+        else:
+            assert k in ds.attrs or k in ds.data_vars, k
+
+
 def _kill_a_busy_worker(client, parts, total, report):
     """Once a member's part exists, SIGKILL a worker process that is running a member;
     ``report`` gets what was finished at that moment and what the worker held."""
@@ -630,6 +674,15 @@ def test_both_engines_and_constant_restitution_on_one_grid(tmp_path):
     # a variable only EDMD produces is NaN on the DSMC rows; DSMC's own are finite
     assert np.all(np.isnan(ds.pressure.sel(engine="dsmc").values))
     assert np.all(np.isfinite(ds.u.sel(engine="dsmc").values))
+    # units survive the merge of both engines; one engine's parameters are NaN on the other's
+    assert ds.pressure.attrs["units"] == one.pressure.attrs["units"]
+    assert ds.msd_sigma2.attrs["units"] == "sigma^2"
+    for name, engine in (("equilibration", "edmd"), ("block_size", "dsmc")):
+        assert ds[name].dims == ("engine", "epsilon", "n", "phi", "seed")
+        other = "dsmc" if engine == "edmd" else "edmd"
+        assert np.all(np.isfinite(ds[name].sel(engine=engine).values))
+        assert np.all(np.isnan(ds[name].sel(engine=other).values))
+    assert float(ds.equilibration.sel(engine="edmd").max()) == 5.0
 
 
 def test_cli_help_and_progress_bar(tmp_path, capsys):

@@ -23,8 +23,10 @@ A sweep is described by a TOML file (or the same structure as a dict)::
 Every list of ``[grid]`` (and ``engine``) is one axis of the result, always present, even
 with a single value: the merged Dataset has dims (``engine``, ``delta`` or ``epsilon``, ``n``,
 ``phi``, ``seed``, ``t``; ``c`` for the histograms), coordinates in the config's order, and
-every variable of the engines' ``simulate`` (a variable one engine does not produce, such as
-EDMD's ``pressure`` for a DSMC member, is NaN there). A *member* is one point of the grid:
+every variable of the engines' ``simulate`` with its attributes (a variable one engine does
+not produce, such as EDMD's ``pressure`` for a DSMC member, is NaN there); the members' own
+attributes are attributes of the result where all share them, else variables on the grid
+(``g2``, ``length_unit_sigma``, ``wall_seconds``, ...). A *member* is one point of the grid:
 one ``simulate`` run with ``ensemble=1``.
 
 Resume: each finished member is written atomically to ``OUT.parts/<key>.nc``, the key a
@@ -48,6 +50,7 @@ import itertools
 import json
 import logging
 import math
+import numbers
 import os
 import tomllib
 from pathlib import Path
@@ -586,11 +589,99 @@ def parts_folder(out) -> Path:
 
 # -- merging -----------------------------------------------------------------------------
 
+#: Member attributes that restate the member's coordinate on the grid (``engine`` as the
+#: engine's name): the axis holds them.
+_RESTATED = {
+    "engine": "engine",
+    "n_particles": "n",
+    "packing_fraction": "phi",
+    "seed": "seed",
+    "delta": "delta",
+    "epsilon": "epsilon",
+}
+#: A part's bookkeeping (its key and parameters), not a member's result.
+_PART_ATTRS = ("sweep_format", "sweep_key", "sweep_member")
+#: Units and names of member attributes that become variables along the grid.
+_MEMBER_ATTRS = {
+    "g2": ("1", "contact value of the pair correlation g2(sigma), Carnahan-Starling"),
+    "length_unit_sigma": ("sigma", "the length unit (T0/m)^(1/2) tau_c(0) in sigma"),
+    "z_carnahan_starling": ("1", "compressibility factor Z, Carnahan-Starling"),
+    "wall_seconds": ("s", "wall-clock time of the member's run"),
+}
+
+
+def _restates(name, member, value) -> bool:
+    axis = _RESTATED[name]
+    if axis not in member:
+        return False
+    if name == "engine":
+        return isinstance(value, str) and value.lower() == f"granulargas {member['engine']}"
+    return _same(value, member[axis])
+
+
+def _same(a, b) -> bool:
+    import numpy as np
+
+    try:
+        return bool(np.array_equal(np.asarray(a), np.asarray(b)))
+    except (TypeError, ValueError):  # pragma: no cover - attributes are numbers or strings
+        return a == b
+
+
+def _is_number(v) -> bool:
+    import numpy as np
+
+    return isinstance(v, numbers.Number | np.number) and not isinstance(v, bool | np.bool_)
+
+
+def _member_attributes(axes, member_list, datasets):
+    """The attributes of the members' Datasets, so that none is lost in the merge:
+    ``(attrs, variables)``. An attribute every finished member has with the same value is an
+    attribute of the merge; one that differs between members (g2 and the length unit along
+    phi, each run's wall time) or that some members lack (one engine's parameters) is a
+    variable on the grid axes, NaN ("" for text) where a member has none or failed. Attributes
+    that restate the member's coordinate (``n_particles``, ``seed``, ...) are left to the
+    axis."""
+    import numpy as np
+
+    done = [(m, ds.attrs) for m, ds in zip(member_list, datasets, strict=True) if ds is not None]
+    shape = tuple(len(v) for v in axes.values())
+    position = {a: {v: i for i, v in enumerate(values)} for a, values in axes.items()}
+    names = dict.fromkeys(k for _, attrs in done for k in attrs if k not in _PART_ATTRS)
+    constant, variables = {}, {}
+    for name in names:
+        present = [(m, attrs[name]) for m, attrs in done if name in attrs]
+        if name in _RESTATED and all(_restates(name, m, v) for m, v in present):
+            continue
+        first = present[0][1]
+        if len(present) == len(done) and all(_same(v, first) for _, v in present):
+            constant[name] = first
+            continue
+        numeric = all(_is_number(v) for _, v in present)
+        if numeric:
+            integral = all(isinstance(v, numbers.Integral) for _, v in present)
+            full = len(present) == math.prod(shape)
+            arr = np.full(shape, 0 if integral and full else np.nan,
+                          dtype=np.int64 if integral and full else np.float64)  # fmt: skip
+        else:
+            arr = np.full(shape, "", dtype=object)
+        for m, v in present:
+            if not (numeric or isinstance(v, str)):
+                v = json.dumps(np.asarray(v).tolist())
+            arr[tuple(position[a][m[a]] for a in axes)] = v
+        units, long_name = _MEMBER_ATTRS.get(name, (None, f"the members' attribute {name}"))
+        attrs = {"long_name": long_name} | ({"units": units} if units else {})
+        key = name if name not in axes else f"member_{name}"
+        variables[key] = (tuple(axes), arr, attrs)
+    return constant, variables
+
 
 def _merge(cfg, member_list, datasets, failures):
     """One Dataset over the grid: each member's Dataset gets its axis coordinates, they are
     concatenated along a ``member`` dim, unstacked into the grid axes (xarray fills NaN where
-    a member is missing) and reindexed onto the full grid in the config's order."""
+    a member is missing) and reindexed onto the full grid in the config's order. Variables
+    keep their attributes (units, long_name: those all members agree on); the members'
+    Dataset attributes go to :func:`_member_attributes`."""
     import xarray as xr
 
     axes = _axes(cfg)
@@ -607,7 +698,7 @@ def _merge(cfg, member_list, datasets, failures):
             coords="different",
             compat="equals",
             join="exact",
-            combine_attrs="drop",
+            combine_attrs="drop_conflicts",  # the variables' units; Dataset attrs: below
         )
         merged = stacked.set_index(member=list(axes)).unstack("member")
         merged = merged.reindex(axes).transpose(*axes, ...)
@@ -617,6 +708,9 @@ def _merge(cfg, member_list, datasets, failures):
     merged = merged.drop_encoding()
     for a in axes:
         merged[a].attrs["long_name"] = f"sweep axis {a}"
+    constant, variables = _member_attributes(axes, member_list, datasets)
+    merged = merged.assign(variables)
+    merged.attrs = constant
     merged.attrs.update(
         sweep_format=FORMAT,
         sweep_config=json.dumps(cfg, sort_keys=True),
@@ -765,7 +859,9 @@ def run(
     -------
     xarray.Dataset with dims (engine, delta or epsilon, n, phi, seed, t[, c]) and the
     attributes ``sweep_config`` (JSON), ``members``, ``members_finished``, ``members_failed``,
-    ``failures`` (JSON list), version and git revision.
+    ``failures`` (JSON list), version and git revision; the variables keep their units, and
+    the members' attributes are attributes (when all members share them) or variables on the
+    grid axes (``g2``, ``length_unit_sigma``, ``wall_seconds``, ... where they differ).
 
     Raises
     ------
