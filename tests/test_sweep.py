@@ -732,3 +732,78 @@ def test_second_sweep_to_the_same_output_is_refused(tmp_path):
         holder.wait()
     ds = sweep.run(SMALL, out, scheduler="serial")
     assert ds.attrs["members_finished"] == 4 and out.exists() and not tmp.exists()
+
+
+# -- outputs -------------------------------------------------------------------------------
+
+
+def must_not_run(member, threads):
+    pytest.fail("a member was computed although the sweep should have been refused")
+
+
+def test_existing_file_not_of_this_sweep_is_not_overwritten(tmp_path, capsys):
+    precious = tmp_path / "precious.txt"
+    precious.write_text("a week of notes")
+    with pytest.raises(FileExistsError) as info:
+        sweep.run(SMALL, precious, scheduler="serial", compute=must_not_run)
+    assert str(info.value).startswith(f"out = {precious} exists and is not a result of this sweep")
+    assert "--overwrite" in str(info.value) and "overwrite=True" in str(info.value)
+    assert precious.read_text() == "a week of notes"
+    assert not sweep.parts_folder(precious).exists()
+    conf = tmp_path / "s.toml"
+    conf.write_text(toml_text(SMALL))
+    argv = ["sweep", str(conf), "--scheduler", "serial", "--out", str(precious)]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert f"granulargas: error: out = {precious} exists and is not a result" in err
+    assert precious.read_text() == "a week of notes"
+    # the result of another sweep (another time grid) is not replaced either
+    other = tmp_path / "other.nc"
+    sweep.run(with_changes(SMALL, times__t_max=10.0), other, scheduler="serial")
+    before = other.read_bytes()
+    with pytest.raises(FileExistsError, match="is not a result of this sweep"):
+        sweep.run(SMALL, other, scheduler="serial", compute=must_not_run)
+    assert other.read_bytes() == before
+    # unless asked to
+    assert cli.main([*argv, "--overwrite"]) == 0
+    assert xr.load_dataset(precious).attrs["members_finished"] == 4
+    ds = sweep.run(SMALL, other, scheduler="serial", overwrite=True)
+    assert json.loads(ds.attrs["sweep_config"])["times"]["t_max"] == 20.0
+
+
+def test_rerun_and_extended_grid_replace_their_own_result(tmp_path):
+    out = tmp_path / "grow.nc"
+    one_seed = with_changes(SMALL, grid__seed=[1])
+    sweep.run(one_seed, out, scheduler="serial")
+    sweep.run(one_seed, out, scheduler="serial")  # a rerun (a resume) replaces its result
+    ds = sweep.run(SMALL, out, scheduler="serial")  # so does a grid extended by a seed
+    assert ds.sizes["seed"] == 2 and xr.load_dataset(out).sizes["seed"] == 2
+    # fewer members would drop finished ones from the file: not without --overwrite
+    with pytest.raises(FileExistsError, match="is not a result of this sweep"):
+        sweep.run(one_seed, out, scheduler="serial", compute=must_not_run)
+    assert xr.load_dataset(out).sizes["seed"] == 2
+
+
+def test_output_path_checked_before_any_work(tmp_path, capsys):
+    missing = tmp_path / "missing" / "o.nc"
+    with pytest.raises(FileNotFoundError) as info:
+        sweep.run(SMALL, missing, scheduler="serial", compute=must_not_run)
+    assert str(info.value) == (
+        f"out = {missing}: the folder {missing.parent} does not exist; create it first"
+    )
+    assert not missing.parent.exists()
+    folder = tmp_path / "a-folder"
+    folder.mkdir()
+    with pytest.raises(IsADirectoryError, match=f"out = {folder} is a folder"):
+        sweep.run(SMALL, folder, scheduler="serial", compute=must_not_run)
+    blocked = tmp_path / "blocked.nc"
+    sweep.parts_folder(blocked).write_text("not a folder")
+    with pytest.raises(NotADirectoryError, match=r"blocked\.nc\.parts exists and is not a folder"):
+        sweep.run(SMALL, blocked, scheduler="serial", compute=must_not_run)
+    # the config's out, relative to the config's folder: the folder is not made silently
+    conf = tmp_path / "c.toml"
+    conf.write_text(toml_text(with_changes(SMALL, out="results/s.nc")))
+    assert cli.main(["sweep", str(conf), "--scheduler", "serial"]) == 2
+    err = capsys.readouterr().err
+    assert f"the folder {tmp_path / 'results'} does not exist; create it first" in err
+    assert not (tmp_path / "results").exists()

@@ -291,6 +291,7 @@ def cmd_sweep(args) -> int:
         security=security,
         n_workers=args.workers,
         progress=args.progress,
+        overwrite=args.overwrite,
     )
     print(f"wrote {out}: {ds.attrs['members']} members, parts in {sweep.parts_folder(out)}")
     return 0
@@ -511,6 +512,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sw.add_argument("config", help="sweep config (TOML)")
     sw.add_argument("--out", help="output netCDF (default: the config's out, or CONFIG.nc)")
+    sw.add_argument(
+        "--overwrite",
+        action="store_true",
+        help="replace an existing output that is not a result of this sweep (a rerun of the "
+        "same sweep, or one with more grid values, replaces its own without it)",
+    )
     sw.add_argument(
         "--scheduler", help="'serial', or a Dask scheduler address (tcp://, tls://HOST:PORT)"
     )

@@ -6,7 +6,7 @@ A sweep is described by a TOML file (or the same structure as a dict)::
     engine = "dsmc"              # or "edmd", or a list of both
     method = "exact"             # viscoelastic ε(β): exact | pade | series (optional)
     end = "force"                # exact ε's collision end: force | overlap (optional)
-    out = "sweep.nc"             # optional; relative to the config file's folder
+    out = "sweep.nc"             # optional; relative to the config file's folder (must exist)
     [grid]
     delta = [0.05, 0.1]          # viscoelastic δ >= 0; or epsilon = [...] in (0, 1]
     n = [2000]                   # particles, integers >= 2
@@ -28,6 +28,11 @@ not produce, such as EDMD's ``pressure`` for a DSMC member, is NaN there); the m
 attributes are attributes of the result where all share them, else variables on the grid
 (``g2``, ``length_unit_sigma``, ``wall_seconds``, ...). A *member* is one point of the grid:
 one ``simulate`` run with ``ensemble=1``.
+
+Output: checked before any work (its folder exists and is writable, it is not a folder); an
+existing file is replaced only if it is a result of this sweep or of one whose members are
+all members of this one (a rerun, a resume, an extended grid), else only with
+``overwrite=True`` (``--overwrite``).
 
 Resume: each finished member is written atomically to ``OUT.parts/<key>.nc``, the key a
 SHA-256 over the member's parameters, the time grid, the engine options and the package
@@ -581,6 +586,57 @@ def _exclusive(parts: Path, out: Path):
         os.close(fd)
 
 
+def _check_out(out: Path, cfg, overwrite: bool) -> None:
+    """Refuse, before any work, an output that cannot be written or must not be replaced:
+    its folder missing (it is not made silently), not a folder or not writable; ``out`` a
+    folder; ``OUT.parts`` not a folder; or ``out`` an existing file that is not a result of
+    this sweep (:func:`_own_result`), unless ``overwrite``."""
+    folder = out.parent
+    if not folder.exists():
+        raise FileNotFoundError(f"out = {out}: the folder {folder} does not exist; create it first")
+    if not folder.is_dir():
+        raise NotADirectoryError(f"out = {out}: {folder} is not a folder")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise PermissionError(f"out = {out}: the folder {folder} is not writable")
+    if out.is_dir():
+        raise IsADirectoryError(f"out = {out} is a folder; out must name the merged netCDF file")
+    parts = parts_folder(out)
+    if parts.exists() and not parts.is_dir():
+        raise NotADirectoryError(
+            f"out = {out}: {parts} exists and is not a folder (it holds the finished members)"
+        )
+    if out.exists() and not overwrite and not _own_result(out, cfg):
+        raise FileExistsError(
+            f"out = {out} exists and is not a result of this sweep (nor of one it extends); "
+            "it is not overwritten: choose another out, or pass --overwrite "
+            "(overwrite=True in Python) to replace it"
+        )
+
+
+def _own_result(out: Path, cfg) -> bool:
+    """Whether the file ``out`` is a merged result that this sweep may replace: one of the
+    same sweep (a rerun, a resume) or of a sweep whose members are all members of this one
+    (a grid extended by more values), so that replacing it loses no member."""
+    import xarray as xr
+
+    try:
+        with xr.open_dataset(out) as old:  # reads the header only
+            attrs = dict(old.attrs)
+    except Exception:  # not netCDF at all: not ours
+        return False
+    if attrs.get("sweep_format") != FORMAT:
+        return False
+    try:
+        before = members(json.loads(attrs["sweep_config"]))
+    except (KeyError, TypeError, ValueError):
+        return False
+
+    def ids(ms):
+        return {json.dumps(m, sort_keys=True) for m in ms}
+
+    return ids(before) <= ids(members(cfg))
+
+
 def parts_folder(out) -> Path:
     """The folder of finished members' parts next to the output: ``OUT.parts``."""
     out = Path(out)
@@ -830,6 +886,7 @@ def run(
     n_workers=None,
     progress=None,
     compute=None,
+    overwrite=False,
 ):
     """Run a sweep and return the merged ``xarray.Dataset`` (also written to ``out``).
 
@@ -839,7 +896,9 @@ def run(
         The sweep config (module docstring; validated before any work starts).
     out : path
         The merged netCDF file, written atomically; finished members go to ``OUT.parts/``
-        and are not recomputed by a rerun.
+        and are not recomputed by a rerun. Its folder must exist. An existing file is
+        replaced only when it is a result of this sweep or of one whose members are all
+        members of this one (a rerun, a resume, an extended grid), or with ``overwrite``.
     scheduler : None, "serial", an address or a ``distributed.Client``
         None: the config's ``dask.scheduler`` if any, else a ``LocalCluster`` on this machine
         (``n_workers`` worker processes, default the config's ``dask.workers`` or the number of
@@ -854,6 +913,8 @@ def run(
     compute : callable ``(member, threads) -> xarray.Dataset`` or None
         What runs a member (default :func:`compute_member`); it must be importable on the
         workers. For tests and other engines.
+    overwrite : bool
+        Replace an existing ``out`` that is not a result of this sweep.
 
     Returns
     -------
@@ -869,6 +930,10 @@ def run(
         When members failed twice; the merged file is written first (NaN for them).
     ValueError
         An invalid config or scheduler, before any work.
+    OSError
+        ``out`` cannot be written or is not to be replaced (see ``out``), before any work:
+        ``FileNotFoundError`` (its folder is missing), ``FileExistsError``,
+        ``IsADirectoryError``, ``NotADirectoryError``, ``PermissionError``.
     RuntimeError
         Another sweep is running to the same ``out`` (it holds ``OUT.parts/.lock``).
     """
@@ -896,8 +961,9 @@ def run(
         n_workers = _checks.integer("n_workers", n_workers, low=1, high=4096)
     member_list = members(cfg)
     keys = [member_key(m) for m in member_list]
+    _check_out(out, cfg, overwrite)
     parts = parts_folder(out)
-    parts.mkdir(parents=True, exist_ok=True)
+    parts.mkdir(exist_ok=True)
     with _exclusive(parts, out):
         for stale in parts.glob(".*.tmp"):  # a write cut short by a crash or kill
             stale.unlink(missing_ok=True)
