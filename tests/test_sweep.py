@@ -2,6 +2,7 @@
 interrupted sweep resumed without recomputation, failed members retried once and recorded,
 and a TLS cluster."""
 
+import contextlib
 import copy
 import functools
 import json
@@ -807,3 +808,123 @@ def test_output_path_checked_before_any_work(tmp_path, capsys):
     err = capsys.readouterr().err
     assert f"the folder {tmp_path / 'results'} does not exist; create it first" in err
     assert not (tmp_path / "results").exists()
+
+
+# -- a cluster that goes away, or never has workers ----------------------------------------
+
+
+@contextlib.contextmanager
+def dask_process(kind, *args):
+    """``dask scheduler|worker ARGS`` as a process of its own, killed at the end."""
+    proc = subprocess.Popen(
+        [sys.executable, "-m", f"distributed.cli.dask_{kind}", *map(str, args)],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )
+    try:
+        yield proc
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        proc.wait()
+
+
+@contextlib.contextmanager
+def dask_scheduler(folder):
+    """A scheduler process on localhost: yields (process, address)."""
+    file = folder / "scheduler.json"
+    args = ("--scheduler-file", file, "--host", "127.0.0.1", "--port", 0, "--no-dashboard")
+    with dask_process("scheduler", *args) as proc:
+        deadline = time.time() + 60
+        while True:
+            try:
+                address = json.loads(file.read_text())["address"]
+                break
+            except (OSError, ValueError, KeyError):
+                assert proc.poll() is None, "the scheduler did not start"
+                assert time.time() < deadline, "the scheduler did not start within 60 s"
+                time.sleep(0.05)
+        yield proc, address
+
+
+def dask_worker(address):
+    return dask_process("worker", address, "--nthreads", 1, "--no-nanny", "--no-dashboard")
+
+
+def test_lost_scheduler_reported_once_and_resumable(slow_reference, tmp_path):
+    conf = tmp_path / "slow.toml"
+    conf.write_text(toml_text(SLOW))
+    out = tmp_path / "lost.nc"
+    parts = sweep.parts_folder(out)
+    with dask_scheduler(tmp_path) as (scheduler, address), dask_worker(address):
+        proc = subprocess.Popen(
+            _sweep_cli(conf, "--scheduler", address, "--out", out),
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+        )
+        try:
+            deadline = time.time() + 120
+            while proc.poll() is None and time.time() < deadline:
+                if parts.exists() and any(parts.glob("*.nc")):
+                    break
+                time.sleep(0.02)
+            assert proc.poll() is None, "the sweep finished before its scheduler was killed"
+            scheduler.kill()
+            _, err = proc.communicate(timeout=90)
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+            proc.wait()
+    assert proc.returncode == 2, err
+    finished = len(list(parts.glob("*.nc")))
+    assert 1 <= finished < 4
+    # said once, clearly, without a traceback or a "cancelled" per member
+    assert err.strip().splitlines() == [
+        f"granulargas: error: the Dask scheduler at {address} was lost; {finished} of 4 "
+        f"members finished, kept in {parts}; rerun to resume"
+    ], err
+    assert not out.exists()  # no merged file that looks like failed members
+    done = subprocess.run(
+        _sweep_cli(conf, "--scheduler", "serial", "--out", out), capture_output=True, text=True
+    )
+    assert done.returncode == 0, done.stderr
+    data_equal(xr.load_dataset(out), slow_reference)
+
+
+def test_scheduler_without_workers_warns_naming_it(small_reference, tmp_path):
+    conf = tmp_path / "s.toml"
+    conf.write_text(toml_text(SMALL))
+    out = tmp_path / "waited.nc"
+    err_file = tmp_path / "stderr.txt"
+    code = (
+        "import sys; from granulargas import cli, sweep; sweep.NO_WORKER_TIMEOUT = 0.5; "
+        "sys.exit(cli.main(sys.argv[1:]))"
+    )
+    with dask_scheduler(tmp_path) as (_, address):
+        with open(err_file, "w") as err:
+            proc = subprocess.Popen(
+                [sys.executable, "-c", code, "sweep", conf, "--scheduler", address, "--out", out],
+                stdout=subprocess.DEVNULL,
+                stderr=err,
+            )
+        try:
+            deadline = time.time() + 60
+            while "no Dask worker" not in err_file.read_text():
+                assert proc.poll() is None, err_file.read_text()
+                assert time.time() < deadline, "no warning within 60 s"
+                time.sleep(0.05)
+            # the sweep goes on waiting: a worker that connects now runs it
+            with dask_worker(address):
+                assert proc.wait(timeout=120) == 0, err_file.read_text()
+        finally:
+            if proc.poll() is None:
+                proc.kill()
+            proc.wait()
+    text = err_file.read_text()
+    assert text.count("no Dask worker") == 1, text
+    assert (
+        f"sweep: no Dask worker is connected to the scheduler at {address} after 0.5 s; "
+        "the members wait for one" in text
+    )
+    data_equal(xr.load_dataset(out), small_reference)

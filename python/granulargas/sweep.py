@@ -43,7 +43,10 @@ refused (``OUT.parts/.lock``, released when the first ends, even if it is killed
 Failures: a member that raises is reported (logged) and retried once, on Dask and on the
 serial path alike; if it fails again it is logged, its entries in the merged file are NaN,
 the file's attribute ``failures`` lists it with the exception, and :func:`run` raises
-:class:`SweepError` (after writing the file) carrying the failures and the Dataset.
+:class:`SweepError` (after writing the file) carrying the failures and the Dataset. A lost
+Dask scheduler is no failure of the members: :func:`run` raises :class:`SchedulerLost` once,
+writes no merged file and keeps the parts; a rerun resumes. A scheduler without workers is
+warned about after :data:`NO_WORKER_TIMEOUT` seconds.
 """
 
 from __future__ import annotations
@@ -57,6 +60,8 @@ import logging
 import math
 import numbers
 import os
+import threading
+import time
 import tomllib
 from pathlib import Path
 
@@ -64,6 +69,7 @@ from . import io
 
 __all__ = [
     "SCHEMA",
+    "SchedulerLost",
     "SweepError",
     "compute_member",
     "load_config",
@@ -86,6 +92,9 @@ T_MAX = 1e12
 #: The DSMC engine's limit collisions_per_step <= block_size/200 (``MAX_COLLISIONS_PER_BLOCK_
 #: PARTICLE`` in the Rust engine, against finite-block correlations), with its expression.
 MAX_COLLISIONS_PER_BLOCK_PARTICLE = 0.005
+#: Seconds without a connected Dask worker after which a sweep warns (on stderr, naming the
+#: scheduler); it goes on waiting for one.
+NO_WORKER_TIMEOUT = 30.0
 
 
 def _list(item: dict, what: str) -> dict:
@@ -215,6 +224,11 @@ SCHEMA: dict = {
         },
     },
 }
+
+
+class SchedulerLost(RuntimeError):
+    """The Dask scheduler went away during a sweep; the finished members' parts are kept and
+    a rerun resumes from them. No merged file is written."""
 
 
 class SweepError(RuntimeError):
@@ -827,16 +841,85 @@ def _run_serial(pending, compute, on_done, on_failed):
             on_done(index, member, ds)
 
 
-def _run_dask(pending, compute, on_done, on_failed, client):
+class _Lost(Exception):
+    """The client lost its scheduler (internal: :func:`run` reports it)."""
+
+
+def _connection_lost(client, future) -> bool:
+    """Whether a cancelled task was cancelled because the client lost its scheduler (Dask
+    then cancels every future, each as "cancelled")."""
+    reason = getattr(getattr(getattr(future, "_state", None), "exception", None), "reason", None)
+    return reason == "scheduler-connection-lost" or client.status != "running"
+
+
+def _watch_workers(client, address, timeout, stop) -> None:
+    """Warn (once each time it happens) when no worker has been connected to the scheduler
+    for ``timeout`` seconds: the tasks would wait for one silently."""
+    since = time.monotonic()
+    warned = False
+    while not stop.wait(min(1.0, timeout / 2)):
+        try:
+            connected = len(client.nthreads())
+        except Exception:  # the scheduler went away: the main loop reports that
+            return
+        now = time.monotonic()
+        if connected:
+            since, warned = None, False
+        elif since is None:
+            since = now
+        elif not warned and now - since >= timeout:
+            log.warning(
+                "sweep: no Dask worker is connected to the scheduler at %s after %g s; the "
+                "members wait for one (start one with: dask worker %s)",
+                address,
+                timeout,
+                address,
+            )
+            warned = True
+
+
+@contextlib.contextmanager
+def _quiet_distributed():
+    """Silence distributed's loggers while a client that lost its scheduler is closed (its
+    reconnection, cut short, logs a traceback; :class:`SchedulerLost` says what happened)."""
+    loggers = [logging.getLogger(n) for n in ("distributed", "distributed.client")]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL + 1)
+    try:
+        yield
+    finally:
+        for lg, level in zip(loggers, levels, strict=True):
+            lg.setLevel(level)
+
+
+def _run_dask(pending, compute, on_done, on_failed, client, address):
     """Members as Dask tasks. The one retry is resubmitted here rather than by Dask's
     ``retries=1``, so that the first failure is reported (logged) as on the serial path; a
-    worker lost mid-task is rescheduled by Dask itself (``allowed-failures``)."""
-    from distributed import as_completed
-
+    worker lost mid-task is rescheduled by Dask itself (``allowed-failures``). A scheduler
+    lost raises :class:`_Lost`; no worker for :data:`NO_WORKER_TIMEOUT` s is warned about."""
     futures = {}
     for index, member, key in pending:
         f = client.submit(compute, member, 1, key=f"sweep-member-{index}-{key}", pure=False)
         futures[f] = (index, member, key, 0)
+    stop = threading.Event()
+    watcher = threading.Thread(
+        target=_watch_workers,
+        args=(client, address, float(NO_WORKER_TIMEOUT), stop),
+        name="granulargas-sweep-workers",
+        daemon=True,
+    )
+    watcher.start()
+    try:
+        _collect(futures, compute, on_done, on_failed, client)
+    finally:
+        stop.set()
+        watcher.join(timeout=2.0)
+
+
+def _collect(futures, compute, on_done, on_failed, client):
+    from distributed import as_completed
+
     done = as_completed(futures)
     for f in done:
         index, member, key, attempt = futures.pop(f)
@@ -857,9 +940,16 @@ def _run_dask(pending, compute, on_done, on_failed, client):
             done.add(g)
         elif f.status == "error":
             on_failed(index, member, f.exception())
+        elif _connection_lost(client, f):
+            raise _Lost()
         else:
             on_failed(index, member, RuntimeError(f"the task was {f.status}"))
         f.release()
+
+
+def _address(client) -> str:
+    """The address of a client's scheduler, for messages."""
+    return str(getattr(getattr(client, "scheduler", None), "address", None) or client)
 
 
 def _client(scheduler, security, n_workers):
@@ -934,6 +1024,9 @@ def run(
         ``out`` cannot be written or is not to be replaced (see ``out``), before any work:
         ``FileNotFoundError`` (its folder is missing), ``FileExistsError``,
         ``IsADirectoryError``, ``NotADirectoryError``, ``PermissionError``.
+    SchedulerLost
+        The Dask scheduler went away; the finished members are kept in ``OUT.parts``, no
+        merged file is written, and a rerun resumes.
     RuntimeError
         Another sweep is running to the same ``out`` (it holds ``OUT.parts/.lock``).
     """
@@ -987,21 +1080,35 @@ def run(
             failures.append({"index": index, "member": _label(member), "error": error})
             bar.update(1)
 
+        address = scheduler
         try:
             if not pending:
                 pass
             elif scheduler == "serial":
                 _run_serial(pending, compute, on_done, on_failed)
             elif is_client:
-                _run_dask(pending, compute, on_done, on_failed, scheduler)
+                address = _address(scheduler)
+                _run_dask(pending, compute, on_done, on_failed, scheduler, address)
             else:
                 client, cluster = _client(scheduler, security, n_workers)
+                address = scheduler or _address(client)
+                lost = False
                 try:
-                    _run_dask(pending, compute, on_done, on_failed, client)
+                    _run_dask(pending, compute, on_done, on_failed, client, address)
+                except _Lost:
+                    lost = True
+                    raise
                 finally:
-                    client.close()
+                    with _quiet_distributed() if lost else contextlib.nullcontext():
+                        client.close()
                     if cluster is not None:
                         cluster.close()
+        except _Lost:
+            finished = sum(ds is not None for ds in datasets)
+            raise SchedulerLost(
+                f"the Dask scheduler at {address} was lost; {finished} of {len(member_list)} "
+                f"members finished, kept in {parts}; rerun to resume"
+            ) from None
         finally:
             bar.close()
         failures.sort(key=lambda f: f["index"])
