@@ -857,7 +857,7 @@ def _watch_workers(client, address, timeout, stop) -> None:
     for ``timeout`` seconds: the tasks would wait for one silently."""
     since = time.monotonic()
     warned = False
-    while not stop.wait(min(1.0, timeout / 2)):
+    while not stop.wait(min(1.0, max(0.05, timeout / 2))):
         try:
             connected = len(client.nthreads())
         except Exception:  # the scheduler went away: the main loop reports that
