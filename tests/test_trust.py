@@ -166,3 +166,82 @@ def test_output_paths_are_checked_before_the_run(tmp_path, capsys, monkeypatch, 
     # the Python API checks its own output paths before any work as well
     with pytest.raises(ValueError, match=r"folder .* does not exist"):
         dsmc.simulate(500, VISCO, [0.0, 1e9], checkpoint=tmp_path / "missing" / "c.ckpt")
+
+
+# -- 5. errors, not aborts, hangs or tracebacks -------------------------------------------------
+def test_a_state_larger_than_the_memory_is_refused_before_allocating(monkeypatch):
+    from granulargas import _checks
+
+    monkeypatch.setattr(_checks, "available_memory", lambda: 1e9)
+    with pytest.raises(ValueError, match=r"n_particles = 100000000 needs about 12 GB .* <= 8"):
+        dsmc.Simulation(10**8, VISCO)
+    with pytest.raises(ValueError, match=r"n_particles = 100000000 needs about .* for EDMD"):
+        edmd.Simulation(10**8, 0.1, VISCO)
+    # the estimate covers what a gas holds once built
+    assert (
+        dsmc.Simulation(5000, VISCO).bytes_per_particle <= gg._core.Dsmc.peak_bytes_per_particle()
+    )
+    md = edmd.Simulation(5000, 0.1, VISCO)
+    assert md.bytes_per_particle <= gg._core.Edmd.peak_bytes_per_particle(5000, 0.1, 0.0, 1.0)
+
+
+@pytest.mark.parametrize(
+    ("model", "t_max", "message"),
+    [
+        (gg.Constant(1.0), 1e300, r"out of range; allowed: at most 1e\+30"),
+        (gg.Constant(1.0), 1e12, r"about 1e\+12 collisions per particle; allowed: at most 1e\+09"),
+        (gg.Constant(0.5), 1e20, r"cooled to u ≈ 6.4e-39; allowed: u >= 1e-20.*t <= 7.99e\+10"),
+        (VISCO, 1e20, r"u ≈ 5.75e-32.*t <= 1.8e\+13"),
+    ],
+)
+def test_a_last_time_no_run_can_reach_is_refused_at_once(model, t_max, message):
+    """(An elastic run to 1e300 or a cold one past the rounding floor of u ran on without end:
+    the gas stops cooling near u = 1e-32.)"""
+    for run in (
+        lambda: dsmc.simulate(500, model, [0.0, t_max]),
+        lambda: edmd.simulate(500, 0.1, model, [0.0, t_max]),
+    ):
+        with pytest.raises(ValueError, match=message):
+            run()
+
+
+def test_reachable_horizons_run(tmp_path):
+    """Just inside the horizon of a cold gas: the run ends, at the temperature of the kinetic
+    theory (Haff's law with a2), not at the rounding floor near 1e-32. The scatter of u over
+    seeds at N = 1000 after 𝒩 = 182 is 2 % (seeds 1-3: -1.1, +2.9, +2.2 %): 10 % is 5σ."""
+    times = dsmc.log_times(7.99e10, 20)
+    ds = dsmc.simulate(1000, gg.Constant(0.5), times, seed=1)
+    theory = gg.kinetics.solve(t=times, model="constant", epsilon=0.5).u[-1]
+    assert float(ds.u[-1]) == pytest.approx(theory, rel=0.1)
+
+
+def test_kinetics_t_max_beyond_its_range_is_an_error(capsys):
+    assert cli.main(["kinetics", "--delta", "0.1", "--t-max", "1e300"]) == 2
+    assert "--t-max = 1e+300 is out of range; allowed: (0.01, 1e+30]" in capsys.readouterr().err
+    assert cli.main(["kinetics", "--delta", "0.1", "--t-max", "1e30", "--n", "20"]) == 0
+
+
+# -- 8. what determines a run ----------------------------------------------------------------
+def test_edmd_observing_is_passive():
+    """EDMD: the observation grid leaves the trajectory unchanged, bit for bit."""
+    coarse = edmd.simulate(1500, 0.15, VISCO, [0.0, 5.0, 20.0], seed=8)
+    fine = edmd.simulate(1500, 0.15, VISCO, np.linspace(0.0, 20.0, 41), seed=8)
+    for k in ("u", "a2", "a3", "msd", "collisions_per_particle", "histogram"):
+        assert np.array_equal(coarse[k].values, fine[k].sel(t=coarse.t).values), k
+    assert "not the observation times" in coarse.attrs["determined_by"]
+    # what the statement names does change the bits
+    other = edmd.simulate(1500, 0.15, VISCO, [0.0, 5.0, 20.0], seed=8, cell=2.0)
+    assert not np.array_equal(coarse.u.values, other.u.values)
+
+
+def test_dsmc_is_determined_by_what_its_attribute_says():
+    """DSMC: seed, parameters and the observation times fix the run, whatever the threads; a
+    step ends on each observation time, so another grid is another trajectory (stated)."""
+    grid = dsmc.log_times(20.0, 10)
+    a = dsmc.simulate(5000, VISCO, grid, seed=8, threads=1, block_size=512)
+    b = dsmc.simulate(5000, VISCO, grid, seed=8, threads=2, block_size=512)
+    assert same_data(a, b)
+    assert "observation times" in a.attrs["determined_by"]
+    assert "not the number of threads" in a.attrs["determined_by"]
+    c = dsmc.simulate(5000, VISCO, np.union1d(grid, [5.0]), seed=8, threads=1, block_size=512)
+    assert float(c.u.sel(t=grid[-1])) != float(a.u[-1])

@@ -125,3 +125,35 @@ def output_path(name: str, path, *, overwrite: bool = True):
     if p.exists() and not overwrite:
         raise ValueError(f"{name} {p} exists; pass --overwrite to replace it")
     return p
+
+
+def available_memory() -> float | None:
+    """Bytes of memory this machine can give a new allocation now: ``MemAvailable`` of
+    /proc/meminfo, else the free physical pages; None where neither is known."""
+    import os
+
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return float(line.split()[1]) * 1024.0
+    except OSError:
+        pass
+    try:
+        return float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def memory(name: str, n: int, bytes_per_item: float, what: str) -> None:
+    """Refuse, before anything is allocated, ``n`` items of ``bytes_per_item`` bytes each
+    where they exceed the memory available now (a Rust allocation failure would abort the
+    process, and a Jupyter kernel with it; an over-committed one would be killed later)."""
+    avail = available_memory()
+    need = n * bytes_per_item
+    if avail is not None and need > avail:
+        most = int(avail // bytes_per_item)
+        raise ValueError(
+            f"{name} = {n} needs about {need / 1e9:.3g} GB for {what}, more than the "
+            f"{avail / 1e9:.3g} GB available on this machine; allowed here: {name} <= {most}"
+        )

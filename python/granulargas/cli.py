@@ -117,8 +117,10 @@ def cmd_restitution(args) -> int:
 def cmd_kinetics(args) -> int:
     from . import kinetics
 
-    if not (math.isfinite(args.t_max) and args.t_max > 0.01):
-        raise ValueError(f"--t-max = {args.t_max} is out of range; allowed: (0.01, inf)")
+    if not (0.01 < args.t_max <= kinetics.T_MAX):
+        raise ValueError(
+            f"--t-max = {args.t_max} is out of range; allowed: (0.01, {kinetics.T_MAX:g}]"
+        )
     if args.epsilon is not None and args.model is not None:
         raise ValueError("--model applies to --delta; --epsilon means constant restitution")
 

@@ -29,6 +29,13 @@ import numpy as np
 from . import _checks, _core, _runner, io, sonine
 from . import restitution as _restitution
 
+#: What fixes a DSMC trajectory bit for bit (the attribute ``determined_by`` of every result;
+#: tested in tests/test_trust.py). Each step ends on an observation time, so the time grid is
+#: part of the run: another grid gives another trajectory of the same statistics.
+DETERMINED_BY = (
+    "seed, n_particles, the restitution law, collisions_per_step, block_size and the "
+    "observation times t (each step ends on one); not the number of threads"
+)
 #: Checkpoint payload tag of :func:`simulate` (stored in the engine checkpoint's extra bytes).
 SIMULATE_FORMAT = "granulargas.dsmc.simulate/1"
 #: Defaults of the algorithmic parameters (results do not depend on them within statistics:
@@ -171,6 +178,9 @@ class Simulation(_runner.EngineRun):
             self.n_particles, self.seed = cfg["n"], cfg["seed"]
             return
         self.n_particles = _checks.integer("n_particles", n_particles, low=2, high=2**32 - 1)
+        _checks.memory(
+            "n_particles", self.n_particles, _core.Dsmc.peak_bytes_per_particle(), "DSMC"
+        )
         self.seed = _checks.integer("seed", seed, low=0, high=2**64 - 1)
         self.restitution = restitution
         kind, param, method, end = _model_args(restitution)
@@ -309,6 +319,7 @@ def _records_dataset(members, params, bins, c_max, extra_attrs=None):
         "collisions_per_step": params["collisions_per_step"],
         "block_size": params["block_size"],
         **_model_attrs(model),
+        "determined_by": DETERMINED_BY,
         **io.provenance(),
     }
     attrs.update(extra_attrs or {})
@@ -395,6 +406,60 @@ def expected_collisions(restitution, t) -> float:
     return t
 
 
+#: The most collisions per particle a run may be asked for (an elastic gas to t = 1e300 would
+#: never end; 1e9 is hours for a hundred particles).
+MAX_COLLISIONS_PER_PARTICLE = 1e9
+#: The lowest u = T/T0 a run may be asked to reach. Rounding leaves a centre-of-mass velocity
+#: of about 1e-16 (T0/m)^{1/2}, which collisions conserve while the thermal velocities decay:
+#: near u ≈ 1e-32 the gas stops cooling and the run crawls on without end (seen: constant
+#: ε = 0.5 stuck at u = 9e-34). 1e-20 keeps the thermal velocities 10⁶ above that floor.
+MIN_U = 1e-20
+
+
+def expected_u(restitution, t) -> float:
+    """A prior estimate of u(t) = T/T0: Haff's law (1 + t/τ)^{-2}, τ = 6/(1 − ε²), for
+    constant ε; the zero order (1 + t/τ0)^{-5/3} (eq. ``T(t)del1``) for viscoelastic spheres;
+    1 for elastic ones."""
+    from . import kinetics
+
+    t = float(t)
+    if isinstance(restitution, _restitution.Constant) and restitution.epsilon < 1.0:
+        return (1.0 + t * (1.0 - restitution.epsilon**2) / 6.0) ** -2.0
+    if isinstance(restitution, _restitution.Viscoelastic) and restitution.delta > 0.0:
+        return float(np.ravel(kinetics.u_zero_order([t], restitution.delta))[0])
+    return 1.0
+
+
+def check_horizon(restitution, t_max) -> None:
+    """Refuse, before any work, a last time ``t_max`` (τ_c(0)) that a run cannot reach: more
+    than :data:`MAX_COLLISIONS_PER_PARTICLE` collisions per particle, or a gas cooled below
+    :data:`MIN_U` (the prior estimates :func:`expected_collisions`, :func:`expected_u`)."""
+    from . import kinetics
+
+    if not t_max <= kinetics.T_MAX:
+        raise ValueError(
+            f"times: the last time t = {t_max:g} is out of range; allowed: at most "
+            f"{kinetics.T_MAX:g}"
+        )
+    coll = expected_collisions(restitution, t_max)
+    if not coll <= MAX_COLLISIONS_PER_PARTICLE:
+        raise ValueError(
+            f"times: the last time t = {t_max:g} would take about {coll:.3g} collisions per "
+            f"particle; allowed: at most {MAX_COLLISIONS_PER_PARTICLE:g}"
+        )
+    u = expected_u(restitution, t_max)
+    if not u >= MIN_U:
+        if isinstance(restitution, _restitution.Constant):
+            reach = (MIN_U**-0.5 - 1.0) * 6.0 / (1.0 - restitution.epsilon**2)
+        else:
+            reach = kinetics.tau0(restitution.delta) * (MIN_U ** (-0.6) - 1.0)
+        raise ValueError(
+            f"times: at the last time t = {t_max:g} the gas would have cooled to u ≈ {u:.3g}; "
+            f"allowed: u >= {MIN_U:g}, below which rounding stops the cooling, i.e. "
+            f"t <= {float(f'{0.999 * reach:.3g}'):g} for this restitution law"
+        )
+
+
 def simulate(
     n_particles,
     restitution,
@@ -458,6 +523,7 @@ def simulate(
     if "velocities" in options:
         raise ValueError("simulate draws Maxwellian initial states; use Simulation for velocities")
     _model_args(restitution)
+    check_horizon(restitution, times[-1])
     run_key = {
         "format": SIMULATE_FORMAT,
         "n_particles": n_particles,

@@ -45,11 +45,20 @@ from .dsmc import (
     _model_args,
     _model_attrs,
     _model_from_dict,
+    check_horizon,
     expected_collisions,
     g2_carnahan_starling,
     length_unit,
 )
 
+#: What fixes an EDMD trajectory bit for bit (the attribute ``determined_by`` of every result;
+#: tested in tests/test_trust.py). Observing is passive: advancing to an observation time
+#: moves no particle and schedules no event, so the time grid does not change the run. The
+#: cell size changes the order in which rounding happens, and with it the bits.
+DETERMINED_BY = (
+    "seed, n_particles, packing_fraction, the restitution law, tc, cell and equilibration; "
+    "not the observation times (observing is passive)"
+)
 #: Checkpoint payload tag of :func:`simulate`.
 SIMULATE_FORMAT = "granulargas.edmd.simulate/1"
 _RECORD_FORMAT = "granulargas.edmd.Simulation/1"
@@ -194,6 +203,8 @@ class Simulation(_runner.EngineRun):
         tc = _checks.scalar("tc", tc, low=0.0)
         cell = _checks.scalar("cell", cell, low=1.0, high=1e6)
         equilibration = _checks.scalar("equilibration", equilibration, low=0.0, high=1e6)
+        peak = _core.Edmd.peak_bytes_per_particle(n, phi, tc, cell)
+        _checks.memory("n_particles", n, peak, "EDMD")
         kind, param, method, end = _model_args(restitution)
         pos = _rows("positions", positions, n)
         vel = _rows("velocities", velocities, n)
@@ -458,6 +469,7 @@ def _records_dataset(members, params, bins, c_max, extra_attrs=None):
         "z_carnahan_starling": carnahan_starling_z(phi),
         "length_unit_sigma": length_unit(phi),
         **_model_attrs(params["model"]),
+        "determined_by": DETERMINED_BY,
         **io.provenance(),
     }
     attrs.update(extra_attrs or {})
@@ -557,6 +569,7 @@ def simulate(
         if k in options:
             raise ValueError(f"simulate builds its initial states; use Simulation for {k}")
     _model_args(restitution)
+    check_horizon(restitution, times[-1])
     if snapshots is not None:
         snapshots = _checks.output_path("snapshots", snapshots)
 

@@ -48,8 +48,15 @@ def tau0(delta) -> float:
     return 1.0 / (16.0 / 5.0 * constants.Q0 * delta)
 
 
+#: The latest time the equations are solved to, τ_c(0): far beyond the end of any
+#: homogeneous cooling state (u ≈ 1e-50 for viscoelastic spheres), short of the range where
+#: e^s (t = e^s − 1) overflows (t = 1e300 did) and where the full model's moments at the tiny
+#: δ′ of late times slow the integration down (seconds at 1e30, 30 s at 1e60, δ = 0.3).
+T_MAX = 1e30
+
+
 def _times(t) -> np.ndarray:
-    arr = np.atleast_1d(_checks.array("t", t, ndim=None))
+    arr = np.atleast_1d(_checks.array("t", t, ndim=None, max_value=T_MAX))
     if arr.ndim != 1 or arr.size == 0:
         raise ValueError(f"t must be a non-empty 1-D array of times, got shape {arr.shape}")
     if arr.size > 1 and np.any(np.diff(arr) <= 0):

@@ -59,7 +59,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use crate::checkpoint::{Reader, Writer};
-use crate::error::{Error, Result};
+use crate::error::{try_filled, Error, Result};
 use crate::restitution::Model;
 use crate::rng::{self, purpose};
 use crate::rules::{self, Restitution};
@@ -251,7 +251,7 @@ impl Dsmc {
     /// mean is removed and the temperature set to exactly T0 (up to rounding).
     pub fn new(cfg: Config) -> Result<Dsmc> {
         cfg.validate()?;
-        let mut parts = vec![Particle::default(); cfg.n];
+        let mut parts = try_filled("the DSMC particles", cfg.n, Particle::default())?;
         parts
             .par_chunks_mut(CHUNK)
             .enumerate()
@@ -263,7 +263,11 @@ impl Dsmc {
                     }
                 }
             });
-        let vel: Vec<[f64; 3]> = parts.iter().map(|p| p.v).collect();
+        let mut vel = try_filled("the DSMC initial velocities", cfg.n, [0.0; 3])?;
+        for (v, p) in vel.iter_mut().zip(&parts) {
+            *v = p.v;
+        }
+        drop(parts);
         Dsmc::from_velocities(cfg, &vel, true)
     }
 
@@ -285,10 +289,15 @@ impl Dsmc {
                 allowed: "finite numbers",
             });
         }
-        let mut parts: Vec<Particle> = velocities
-            .iter()
-            .map(|&v| Particle { v, r: [0.0; 3] })
-            .collect();
+        let mut parts = try_filled("the DSMC particles", cfg.n, Particle::default())?;
+        for (p, &v) in parts.iter_mut().zip(velocities) {
+            p.v = v;
+        }
+        let spare = try_filled(
+            "the DSMC particles' second buffer",
+            cfg.n,
+            Particle::default(),
+        )?;
         let nf = cfg.n as f64;
         let sum_sq = |parts: &[Particle]| -> f64 {
             ordered_sum(parts, |s| s.iter().map(|p| dot(p.v, p.v)).sum())
@@ -338,7 +347,7 @@ impl Dsmc {
         let n_chunks = cfg.n.div_ceil(CHUNK);
         Ok(Dsmc {
             cfg,
-            spare: vec![Particle::default(); cfg.n],
+            spare,
             perm: (0..n_chunks as u32).collect(),
             parts,
             t: 0.0,
@@ -385,6 +394,14 @@ impl Dsmc {
     pub fn velocity_scale(&self) -> f64 {
         self.vscale
     }
+    /// Heap bytes per particle while a gas is built (the most a run holds at once): the initial
+    /// velocities and the two particle buffers, plus the steady state's block permutation.
+    /// What a caller checks against the machine's memory before it builds a large gas.
+    pub fn peak_bytes_per_particle() -> f64 {
+        (std::mem::size_of::<[f64; 3]>() + 2 * std::mem::size_of::<Particle>()) as f64
+            + 4.0 / CHUNK as f64
+    }
+
     /// Heap bytes of the state, per particle.
     pub fn bytes_per_particle(&self) -> f64 {
         let b = (self.parts.capacity() + self.spare.capacity()) * std::mem::size_of::<Particle>()
@@ -639,9 +656,14 @@ impl Dsmc {
             return Err(Error::Checkpoint("inconsistent collision counters".into()));
         }
         let n_chunks = cfg.n.div_ceil(CHUNK);
+        let spare = try_filled(
+            "the DSMC particles' second buffer",
+            cfg.n,
+            Particle::default(),
+        )?;
         let d = Dsmc {
             cfg,
-            spare: vec![Particle::default(); cfg.n],
+            spare,
             perm: (0..n_chunks as u32).collect(),
             parts,
             t,

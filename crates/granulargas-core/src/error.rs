@@ -22,6 +22,8 @@ pub enum Error {
     Checkpoint(String),
     /// Reading or writing a file failed.
     Io(String),
+    /// The allocator refused the memory of a state (instead of aborting the process).
+    OutOfMemory(String),
 }
 
 impl fmt::Display for Error {
@@ -42,7 +44,7 @@ impl fmt::Display for Error {
             }
             Error::NoConvergence(msg) => write!(f, "no convergence: {msg}"),
             Error::Checkpoint(msg) => write!(f, "checkpoint refused: {msg}"),
-            Error::Io(msg) => write!(f, "{msg}"),
+            Error::Io(msg) | Error::OutOfMemory(msg) => write!(f, "{msg}"),
         }
     }
 }
@@ -51,6 +53,21 @@ impl std::error::Error for Error {}
 
 /// Result alias of the core.
 pub type Result<T> = std::result::Result<T, Error>;
+
+/// `n` copies of `value`, or [`Error::OutOfMemory`] naming `what` where the allocator refuses
+/// (`vec![value; n]` would abort the process, and a Python session with it).
+pub fn try_filled<T: Clone>(what: &str, n: usize, value: T) -> Result<Vec<T>> {
+    let mut v = Vec::new();
+    v.try_reserve_exact(n).map_err(|_| {
+        let bytes = n as f64 * std::mem::size_of::<T>() as f64;
+        Error::OutOfMemory(format!(
+            "{what}: {:.3} GB for {n} entries could not be allocated",
+            bytes / 1e9
+        ))
+    })?;
+    v.resize(n, value);
+    Ok(v)
+}
 
 /// Check that `value` is finite and `>= 0`.
 pub fn check_nonnegative(name: &'static str, value: f64) -> Result<f64> {
@@ -62,5 +79,19 @@ pub fn check_nonnegative(name: &'static str, value: f64) -> Result<f64> {
             value,
             allowed: "finite and >= 0",
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn an_allocation_the_machine_cannot_give_is_an_error_not_an_abort() {
+        // more bytes than any address space: refused by the allocator (no abort, no panic)
+        let e = try_filled("the test state", usize::MAX / 64, [0.0f64; 3]).unwrap_err();
+        assert!(matches!(&e, Error::OutOfMemory(m) if m.starts_with("the test state: ")));
+        let v = try_filled("a small state", 5, 7u32).unwrap();
+        assert_eq!(v, vec![7; 5]);
     }
 }

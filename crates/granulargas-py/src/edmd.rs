@@ -81,6 +81,21 @@ impl Edmd {
 
     /// Advance towards time `t`, returning after at most `max_seconds` of wall time; returns
     /// whether `t` was reached. Interruptible (Ctrl-C) every ~0.2 s.
+    /// Heap bytes per particle while a gas of these parameters is built (an estimate).
+    #[staticmethod]
+    fn peak_bytes_per_particle(
+        n: usize,
+        packing_fraction: f64,
+        tc: f64,
+        cell: f64,
+    ) -> PyResult<f64> {
+        let elastic = granulargas_core::restitution::Model::Constant { epsilon: 1.0 };
+        let mut cfg = Config::new(n, packing_fraction, elastic, 0);
+        cfg.tc = tc;
+        cfg.cell = cell;
+        Ok(cfg.peak_bytes_per_particle())
+    }
+
     fn advance(&mut self, py: Python<'_>, t: f64, max_seconds: f64) -> PyResult<bool> {
         let inner = &mut self.inner;
         advance_in_slices(py, max_seconds, |deadline| loop {

@@ -50,7 +50,7 @@ pub(crate) mod calendar;
 mod occupancy;
 
 use crate::checkpoint::{Reader, Writer};
-use crate::error::{Error, Result};
+use crate::error::{try_filled, Error, Result};
 use crate::restitution::Model;
 use crate::rng::{self, purpose};
 use crate::rules::{self, Restitution};
@@ -182,6 +182,24 @@ impl Config {
             }
         }
         Ok(())
+    }
+
+    /// Heap bytes per particle while the gas is built (an estimate of the most a run holds at
+    /// once, for a check against the machine's memory before a large gas is built): the
+    /// per-particle arrays and the calendar's, the cells and their occupancy bits, and the
+    /// lattice sites and positions of the set-up.
+    pub fn peak_bytes_per_particle(&self) -> f64 {
+        use std::mem::size_of;
+        let per_particle = size_of::<Hot>()
+            + size_of::<Warm>()
+            + size_of::<[i32; 3]>() // images
+            + size_of::<[f64; 3]>() // r0
+            + 4 // id
+            + if self.tc > 0.0 { 8 } else { 0 } // last collision times
+            + 8 + 3 * 4 // calendar: time, loc, next, prev
+            + size_of::<[f64; 3]>() + 2 * 4; // set-up: positions, lattice sites (<= 2 N)
+        let nc = self.cells_per_axis() as f64;
+        per_particle as f64 + nc * nc * nc * (4.0 + 0.125) / self.n.max(1) as f64
     }
 
     /// Cells per axis: the most with an edge >= max(σ, `cell`), at least 3, at most 1023.
@@ -517,14 +535,14 @@ impl Edmd {
             l,
             nc,
             cs: l / nc as f64,
-            hot: vec![Hot::default(); n],
-            warm: vec![Warm::default(); n],
-            image: vec![[0; 3]; n],
+            hot: try_filled("the EDMD particles", n, Hot::default())?,
+            warm: try_filled("the EDMD particles' event data", n, Warm::default())?,
+            image: try_filled("the EDMD periodic images", n, [0; 3])?,
             cell_head: vec![NIL; nc * nc * nc],
             occupied: Occupancy::new(nc),
             id: (0..n as u32).collect(),
             since_sync: 0,
-            r0: vec![[0.0; 3]; n],
+            r0: try_filled("the EDMD initial positions", n, [0.0; 3])?,
             last: if cfg.tc > 0.0 {
                 vec![f64::NEG_INFINITY; n]
             } else {
