@@ -22,7 +22,7 @@ def small(seed=1, n=4000, t_max=20.0, **kw):
 
 def same_data(a: xr.Dataset, b: xr.Dataset) -> bool:
     """Bitwise equality of all variables and of the attributes other than wall time."""
-    drop = {"wall_seconds"}
+    drop = {"wall_seconds", "history"}  # the run time and the command line (an audit trail)
     if {k: v for k, v in a.attrs.items() if k not in drop} != {
         k: v for k, v in b.attrs.items() if k not in drop
     }:
@@ -54,7 +54,8 @@ def test_dataset_has_the_documented_variables_and_attributes(tmp_path):
     assert (ds.histogram.sum("c") + ds.histogram_overflow == 3 * 4000).all()
     assert ds.histogram_overflow.values[0] == 0
     # f~ integrates to 1 over d^3c
-    shell = 4 / 3 * np.pi * np.diff(ds.c_edges.values**3)
+    lo, hi = ds.c_bounds.values.T  # the CF bounds of the bins
+    shell = 4 / 3 * np.pi * (hi**3 - lo**3)
     assert (ds.f_tilde.values[-1] * shell).sum() == pytest.approx(1.0, abs=1e-12)
     path = tmp_path / "run.nc"
     ds.to_netcdf(path)

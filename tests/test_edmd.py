@@ -10,6 +10,7 @@ import math
 import numpy as np
 import pytest
 import xarray as xr
+from test_dsmc import same_data
 from tests_support import assert_damaged_checkpoints_refused, kill_and_resume
 
 import granulargas as gg
@@ -21,18 +22,6 @@ VISCO = gg.Viscoelastic(0.1)
 
 def small(seed=1, n=1500, phi=0.1, t_max=20.0, restitution=VISCO, **kw):
     return edmd.simulate(n, phi, restitution, log_times(t_max, 6), seed=seed, **kw)
-
-
-def same_data(a: xr.Dataset, b: xr.Dataset) -> bool:
-    """Bitwise equality of all variables and of the attributes other than wall time."""
-    drop = {"wall_seconds"}
-    if {k: v for k, v in a.attrs.items() if k not in drop} != {
-        k: v for k, v in b.attrs.items() if k not in drop
-    }:
-        return False
-    return set(a.data_vars) == set(b.data_vars) and all(
-        np.array_equal(a[k].values, b[k].values, equal_nan=True) for k in a.data_vars
-    )
 
 
 def test_dataset_has_the_documented_variables_and_attributes(tmp_path):

@@ -389,7 +389,7 @@ def test_merged_grid_matches_single_runs(small_reference):
         "seed": 2,
         "t": 13,
         "c": 200,
-        "c_edge": 201,
+        "nv": 2,
     }
     assert ds.u.dims == ("engine", "delta", "n", "phi", "seed", "t")
     assert ds.attrs["members"] == 4 and ds.attrs["members_finished"] == 4

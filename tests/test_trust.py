@@ -245,3 +245,32 @@ def test_dsmc_is_determined_by_what_its_attribute_says():
     assert "not the number of threads" in a.attrs["determined_by"]
     c = dsmc.simulate(5000, VISCO, np.union1d(grid, [5.0]), seed=8, threads=1, block_size=512)
     assert float(c.u.sel(t=grid[-1])) != float(a.u[-1])
+
+
+# -- netCDF files as CF tools expect them -------------------------------------------------------
+@pytest.mark.parametrize("engine", ["dsmc", "edmd"])
+def test_results_follow_the_cf_conventions(tmp_path, engine):
+    out = tmp_path / "run.nc"
+    args = [engine, "--epsilon", "0.9", "--n", "600", "--t-max", "1", "--n-times", "3"]
+    assert cli.main([*args, "--ensemble", "2", "--out", str(out)]) == 0
+    ds = xr.load_dataset(out)
+    assert ds.attrs["Conventions"].startswith("CF-")
+    assert engine.upper() in ds.attrs["title"] or "molecular dynamics" in ds.attrs["title"]
+    assert ds.attrs["history"].endswith(f"granulargas {' '.join(args)} --ensemble 2 --out {out}")
+    bounds = {v.attrs["bounds"] for v in ds.coords.values() if "bounds" in v.attrs}
+    for name, var in {**ds.data_vars, **ds.coords}.items():
+        assert var.attrs.get("long_name"), f"{name} has no long_name"
+        # (CF: a bounds variable takes the units of its coordinate; xarray writes none)
+        assert "units" in var.attrs or name in bounds, f"{name} has no units"
+    # the histogram's bins: centres with their edges as CF bounds
+    assert ds.c.attrs["bounds"] == "c_bounds" and ds.c_bounds.dims == ("c", "nv")
+    lo, hi = ds.c_bounds.values.T
+    assert np.allclose(0.5 * (lo + hi), ds.c.values) and np.array_equal(lo[1:], hi[:-1])
+    assert "standard error" in ds.u_stderr.attrs["long_name"]
+
+
+def test_kinetic_solution_dataset_follows_the_cf_conventions():
+    ds = gg.kinetics.solve(0.1, [0.0, 1.0, 10.0]).to_dataset()
+    assert ds.attrs["Conventions"].startswith("CF-")
+    for name, var in {**ds.data_vars, **ds.coords}.items():
+        assert var.attrs.get("long_name") and "units" in var.attrs, name

@@ -212,9 +212,14 @@ def _times_and_checkpoint(args):
     return times, out, ckpt
 
 
-def _write_run(ds, out, ckpt) -> None:
+def _write_run(ds, out, ckpt, argv) -> None:
+    import datetime
+
     from . import io
 
+    # CF history: when, and the command line that made the file
+    now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
+    ds.attrs["history"] = f"{now}: granulargas {shlex.join(argv)}"
     io.write_netcdf(ds, out)
     ckpt.unlink(missing_ok=True)
     last = ds.isel(t=-1)
@@ -243,7 +248,7 @@ def cmd_dsmc(args) -> int:
         progress=args.progress,
         threads=args.threads,
     )
-    _write_run(ds, out, ckpt)
+    _write_run(ds, out, ckpt, args.argv)
     return 0
 
 
@@ -266,7 +271,7 @@ def cmd_edmd(args) -> int:
         progress=args.progress,
         tc=args.tc,
     )
-    _write_run(ds, out, ckpt)
+    _write_run(ds, out, ckpt, args.argv)
     return 0
 
 
@@ -588,6 +593,7 @@ def main(argv=None) -> int:
     parser = build_parser()
     argv = sys.argv[1:] if argv is None else list(argv)
     args = parser.parse_args(argv)
+    args.argv = argv
     # what the drivers say (a resume, what it found) goes to stderr
     handler = logging.StreamHandler(sys.stderr)
     handler.setFormatter(logging.Formatter("granulargas: %(message)s"))

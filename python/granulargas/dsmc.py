@@ -300,6 +300,24 @@ class Simulation(_runner.EngineRun):
         return _records_dataset(members, params, bins, c_max)
 
 
+#: CF ``long_name`` of the observables the engines share (EDMD adds its own).
+LONG_NAMES = {
+    "u": "reduced temperature u = T/T0",
+    "a2": "second Sonine coefficient a2 (from <c^4>)",
+    "a3": "third Sonine coefficient a3 (from <c^6>)",
+    "collisions_per_particle": "collisions per particle N(t) = 2 C/N",
+    "mean_epsilon": "mean coefficient of restitution of the collisions since the previous time",
+    "msd": "mean-square displacement <dr^2>",
+}
+
+#: CF global attributes of every simulation result (``history`` is added by the command line).
+CF_ATTRS = {
+    "Conventions": "CF-1.10",
+    "references": "N. V. Brilliantov and T. Pöschel, Granular gases with impact-velocity "
+    "dependent restitution coefficient, Lecture Notes in Physics 564, 100 (2000)",
+}
+
+
 def _records_dataset(members, params, bins, c_max, extra_attrs=None):
     units = {
         "u": "T/T0",
@@ -309,9 +327,11 @@ def _records_dataset(members, params, bins, c_max, extra_attrs=None):
         "mean_epsilon": "1",
         "msd": "D0 tau_c(0), D0 = T0 tau_E(0) = 1.5 T0 tau_c(0)/m",
     }
-    ds = _ensemble_dataset(members, units, params["n_particles"], bins, c_max)
+    ds = _ensemble_dataset(members, units, LONG_NAMES, params["n_particles"], bins, c_max)
     model = params["model"]
     attrs = {
+        **CF_ATTRS,
+        "title": "granulargas: DSMC of the homogeneous cooling state",
         "engine": "granulargas DSMC",
         "n_particles": params["n_particles"],
         "seed": params["seed"],
@@ -336,11 +356,14 @@ def _model_attrs(model: dict) -> dict:
     }
 
 
-def _ensemble_dataset(members, units: dict, n_particles: int, bins: int, c_max: float):
+def _ensemble_dataset(
+    members, units: dict, long_names: dict, n_particles: int, bins: int, c_max: float
+):
     """An ``xarray.Dataset`` on ``t`` from ensemble members (lists of observations with the
     attributes named in ``units``, plus ``t``, ``histogram`` and ``histogram_overflow``):
     means, and with more than one member ``<name>_stderr`` and ``<name>_member``; the
-    histograms summed, and f̃(c)."""
+    histograms summed, and f̃(c). Every variable has ``units`` and a CF ``long_name`` (from
+    ``long_names``); the bins of c have their edges as CF bounds ``c_bounds``."""
     import warnings
 
     import xarray as xr
@@ -364,25 +387,58 @@ def _ensemble_dataset(members, units: dict, n_particles: int, bins: int, c_max: 
             warnings.simplefilter("ignore", RuntimeWarning)
             mean = np.nanmean(arr, axis=0) if ens > 1 else arr[0]
             err = np.nanstd(arr, axis=0, ddof=1) / math.sqrt(ens) if ens > 1 else None
-        out[k] = (("t",), mean, {"units": units[k]})
+        name = long_names[k]
+        mean_name = f"{name}, mean over {ens} ensemble members" if ens > 1 else name
+        out[k] = (("t",), mean, {"units": units[k], "long_name": mean_name})
         if ens > 1:
-            out[f"{k}_stderr"] = (("t",), err, {"units": units[k], "ensemble": ens})
-            out[f"{k}_member"] = (("member", "t"), arr, {"units": units[k]})
-    out["histogram"] = (("t", "c"), hist, {"long_name": "particles per bin of c = v/v0"})
-    out["histogram_overflow"] = (("t",), overflow, {"long_name": "particles with c >= c_max"})
+            out[f"{k}_stderr"] = (
+                ("t",),
+                err,
+                {
+                    "units": units[k],
+                    "ensemble": ens,
+                    "long_name": f"standard error of the mean of: {name}",
+                },
+            )
+            out[f"{k}_member"] = (
+                ("member", "t"),
+                arr,
+                {"units": units[k], "long_name": f"{name}, each ensemble member"},
+            )
+    out["histogram"] = (
+        ("t", "c"),
+        hist,
+        {"units": "1", "long_name": "particles per bin of c = v/v0, all members"},
+    )
+    out["histogram_overflow"] = (
+        ("t",),
+        overflow,
+        {"units": "1", "long_name": "particles with c >= c_max, all members"},
+    )
     out["f_tilde"] = (
         ("t", "c"),
         hist / (n_total * shell),
-        {"long_name": "velocity distribution f~(c), integral over d^3c = 1"},
+        {"units": "1", "long_name": "velocity distribution f~(c), integral over d^3c = 1"},
     )
-    return xr.Dataset(
-        out,
-        coords={
-            "t": ("t", t, {"units": "tau_c(0)"}),
-            "c": ("c", centres, {"units": "v/v0, v0 = (2T/m)^(1/2)"}),
-            "c_edges": ("c_edge", edges),
-        },
-    )
+    coords = {
+        "t": ("t", t, {"units": "tau_c(0)", "long_name": "time", "axis": "T"}),
+        "c": (
+            "c",
+            centres,
+            {
+                "units": "v/v0, v0 = (2T/m)^(1/2)",
+                "long_name": "reduced speed c = v/v0, bin centre",
+                "bounds": "c_bounds",
+            },
+        ),
+        "c_bounds": (
+            ("c", "nv"),
+            np.stack([edges[:-1], edges[1:]], axis=1),
+            # (CF: a bounds variable has the units of its coordinate, and no units of its own)
+            {"long_name": "edges of the bins of c"},
+        ),
+    }
+    return xr.Dataset(out, coords=coords)
 
 
 def _member_seed(seed: int, member: int) -> int:

@@ -38,8 +38,10 @@ import numpy as np
 
 from . import _checks, _core, _runner, io, sonine
 from .dsmc import (
+    CF_ATTRS,
     DEFAULT_BINS,
     DEFAULT_C_MAX,
+    LONG_NAMES,
     _ensemble_dataset,
     _member_seed,
     _model_args,
@@ -87,6 +89,19 @@ _UNITS = {
     "density_variance": "1",
     "s_k_min": "1",
     "tc_elastic_fraction": "1",
+}
+
+
+_LONG_NAMES = {
+    **LONG_NAMES,
+    "msd_sigma2": "mean-square displacement <dr^2> in sigma^2",
+    "vacf": "velocity autocorrelation <v(t).v(t0)>/<v(t0)^2>, t0 the first time",
+    "collision_frequency": "collisions per particle and time over the interval, in Enskog units",
+    "compressibility": "compressibility factor Z = PV/(N<T>) from the collisional virial",
+    "pressure": "pressure n<T>Z over the interval",
+    "density_variance": "variance/mean of the particle counts on a coarse grid of ~4 sigma",
+    "s_k_min": "static structure factor S(k) at k = 2 pi/L",
+    "tc_elastic_fraction": "fraction of the collisions made elastic by the TC model",
 }
 
 
@@ -454,9 +469,11 @@ class Simulation(_runner.EngineRun):
 
 
 def _records_dataset(members, params, bins, c_max, extra_attrs=None):
-    ds = _ensemble_dataset(members, _UNITS, params["n_particles"], bins, c_max)
+    ds = _ensemble_dataset(members, _UNITS, _LONG_NAMES, params["n_particles"], bins, c_max)
     phi = params["packing_fraction"]
     attrs = {
+        **CF_ATTRS,
+        "title": "granulargas: event-driven molecular dynamics of viscoelastic hard spheres",
         "engine": "granulargas EDMD",
         "n_particles": params["n_particles"],
         "packing_fraction": phi,

@@ -197,13 +197,27 @@ class KineticSolution:
         import xarray as xr
 
         data = {
-            "u": ("t", self.u, {"long_name": "reduced temperature T/T0"}),
-            "a2": ("t", self.a2, {"long_name": "second Sonine coefficient"}),
-            "collisions_per_particle": ("t", self.collisions_per_particle),
-            "mu2": ("t", self.mu2),
-            "mu4": ("t", self.mu4),
+            "u": ("t", self.u, {"units": "T/T0", "long_name": "reduced temperature T/T0"}),
+            "a2": ("t", self.a2, {"units": "1", "long_name": "second Sonine coefficient"}),
+            "collisions_per_particle": (
+                "t",
+                self.collisions_per_particle,
+                {"units": "1", "long_name": "collisions per particle N(t)"},
+            ),
+            "mu2": (
+                "t",
+                self.mu2,
+                {"units": "1", "long_name": "moment mu_2 of the collision integral"},
+            ),
+            "mu4": (
+                "t",
+                self.mu4,
+                {"units": "1", "long_name": "moment mu_4 of the collision integral"},
+            ),
         }
         attrs = {
+            "Conventions": "CF-1.10",
+            "title": f"granulargas: kinetic theory of the homogeneous cooling state ({self.model})",
             "model": self.model,
             "end": self.end,
             **({"delta": self.delta} if self.delta is not None else {}),
@@ -211,7 +225,8 @@ class KineticSolution:
             **self.attrs,
             **io.provenance(),
         }
-        return xr.Dataset(data, coords={"t": ("t", self.t, {"units": "tau_c(0)"})}, attrs=attrs)
+        t = ("t", self.t, {"units": "tau_c(0)", "long_name": "time", "axis": "T"})
+        return xr.Dataset(data, coords={"t": t}, attrs=attrs)
 
 
 def solve(
