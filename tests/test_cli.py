@@ -178,3 +178,20 @@ def test_kinetics_plot_says_where_and_has_a_legend(tmp_path, capsys, monkeypatch
     assert cli.main([*args, "--json"]) == 0
     got = capsys.readouterr()
     assert json.loads(got.out)["extrema"] and f"wrote {fig}" in got.err
+
+
+def test_restitution_plot_says_where_and_explains_its_markers(tmp_path, capsys, monkeypatch):
+    import matplotlib.figure
+
+    legends = []
+    save = matplotlib.figure.Figure.savefig
+
+    def savefig(fig, *args, **kwargs):
+        legends.extend([t.get_text() for t in ax.get_legend().get_texts()] for ax in fig.axes)
+        return save(fig, *args, **kwargs)
+
+    monkeypatch.setattr(matplotlib.figure.Figure, "savefig", savefig)
+    fig = tmp_path / "eps.png"
+    assert cli.main(["restitution", "--beta", "0.1,1", "--plot", str(fig)]) == 0
+    assert capsys.readouterr().out.rstrip().endswith(f"wrote {fig}")
+    assert fig.stat().st_size > 1000 and "the given β (exact)" in legends[0]

@@ -99,7 +99,8 @@ def cmd_restitution(args) -> int:
         b = np.array([r["beta"] for r in rows])
         lo, hi = max(min(b.min(), 1e-4), 1e-8), max(b.max(), 1.0)
         plotting.plot_restitution(beta=np.logspace(np.log10(lo), np.log10(hi), 300), ax=ax)
-        ax.plot(b, [r["exact_force"] for r in rows], "ko", ms=4)
+        ax.plot(b, [r["exact_force"] for r in rows], "ko", ms=4, label="the given β (exact)")
+        plotting.legend(ax)  # the curves' labels and the markers' entry
         fig.savefig(args.plot, dpi=150, bbox_inches="tight")
         plt.close(fig)
     if args.json:
@@ -111,6 +112,8 @@ def cmd_restitution(args) -> int:
         print("  ".join(f"{k:>14}" for k in keys))
         for r in rows:
             print("  ".join(f"{r[k]:>14.10g}" for k in keys))
+    if args.plot:  # last, after the table; stdout stays JSON with --json
+        print(f"wrote {args.plot}", file=sys.stderr if args.json else sys.stdout)
     return 0
 
 
@@ -571,7 +574,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="comma-separated parts: restitution, kinetics, dsmc, edmd (default all)",
     )
     rep.add_argument("--fresh", action="store_true", help="recompute cached simulations")
-    _progress_argument(rep, "progress lines on stderr (default: on a terminal only)")
+    _progress_argument(rep, "progress lines on stderr (default: on, also into a log)")
     rep.set_defaults(func=cmd_reproduce)
     return p
 
