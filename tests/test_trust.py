@@ -274,3 +274,35 @@ def test_kinetic_solution_dataset_follows_the_cf_conventions():
     assert ds.attrs["Conventions"].startswith("CF-")
     for name, var in {**ds.data_vars, **ds.coords}.items():
         assert var.attrs.get("long_name") and "units" in var.attrs, name
+
+
+def test_ctrl_c_of_a_real_process_says_how_to_resume(tmp_path):
+    """SIGINT (Ctrl-C, as the README suggests) while the engine runs: exit 130, one line with
+    the checkpoint and the command that resumes it, no traceback; that command finishes."""
+    import shlex
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "run.nc"
+    cmd = [sys.executable, "-m", "granulargas", "dsmc", "--delta", "0.1", "--n", "200000"]
+    cmd += ["--t-max", "1e5", "--n-times", "8", "--checkpoint-every", "0", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    ckpt = tmp_path / "run.nc.ckpt"
+    deadline = time.time() + 60
+    while not ckpt.exists() and proc.poll() is None and time.time() < deadline:
+        time.sleep(0.05)
+    if proc.poll() is not None:
+        pytest.skip("the run finished before it could be interrupted (machine too fast)")
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    line = err.strip().splitlines()[-1]
+    assert line.startswith(f"granulargas: interrupted; checkpoint saved to {ckpt}; resume with: ")
+    again = shlex.split(line.split("resume with: ", 1)[1])
+    assert again[0] == "granulargas" and again[-1] == "--resume"
+    done = subprocess.run([sys.executable, "-m", *again], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert "resuming DSMC from checkpoint" in done.stderr and out.exists() and not ckpt.exists()
