@@ -212,6 +212,18 @@ BAD_CONFIGS = [
         with_changes(SMALL, times__t_max=float("nan")),
         "times.t_max = nan is out of range: t_max must be a real number in (0, 1e12]",
     ),
+    # a last time no member reaches: a gas cooled past the rounding floor of u, too many
+    # collisions for a nearly elastic one
+    (
+        with_changes(SMALL, grid={"epsilon": [0.99, 0.5], "n": [2000]}, times__t_max=1e12),
+        "grid.epsilon[1] = 0.5 with times.t_max = 1000000000000.0: times: at the last time "
+        "t = 1e+12 the gas would have cooled to u ≈ 6.4e-23; allowed: u >= 1e-20",
+    ),
+    (
+        with_changes(SMALL, grid__delta=[0.0], times__t_max=1e12),
+        "grid.delta[0] = 0.0 with times.t_max = 1000000000000.0: times: the last time t = 1e+12 "
+        "would take about 1e+12 collisions per particle; allowed: at most 1e+09",
+    ),
     # the EDMD engine's own ranges
     (
         with_changes(SMALL, edmd={"cell": 0.5}),

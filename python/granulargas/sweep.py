@@ -404,6 +404,23 @@ def validate(config: dict) -> dict:
                     )
         if bad:
             _fail(bad)
+    # a last time no member can reach (too many collisions, a gas cooled past the rounding
+    # floor of u) is refused here, not in every member at run time
+    from . import dsmc, restitution
+
+    axis = _restitution_axis(cfg)
+    bad = []
+    for i, value in enumerate(grid[axis]):
+        if axis == "delta":
+            model = restitution.Viscoelastic(value, cfg["method"], cfg["end"])
+        else:
+            model = restitution.Constant(value)
+        try:
+            dsmc.check_horizon(model, t["t_max"])
+        except ValueError as exc:
+            bad.append(f"grid.{axis}[{i}] = {value!r} with times.t_max = {t['t_max']!r}: {exc}")
+    if bad:
+        _fail(bad)
     return cfg
 
 
