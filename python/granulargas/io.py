@@ -19,25 +19,60 @@ def version() -> str:
         return "0+unknown"
 
 
-@functools.cache
-def git_revision() -> str:
-    """The git revision of the source tree the package was imported from ('unknown' outside a
-    checkout); '-dirty' is appended when the tree has uncommitted changes."""
-    here = Path(__file__).resolve().parent
+def _git(cwd: Path, *args: str) -> str | None:
+    """``git args`` in ``cwd``, its stripped output (None when git fails or is missing); read
+    only (``GIT_OPTIONAL_LOCKS=0``: no index refresh, no lock taken)."""
     try:
-        rev = subprocess.run(
-            ["git", "rev-parse", "HEAD"], cwd=here, capture_output=True, text=True, check=True
-        ).stdout.strip()
-        dirty = subprocess.run(
-            ["git", "status", "--porcelain", "--untracked-files=no"],
-            cwd=here,
+        return subprocess.run(
+            ["git", *args],
+            cwd=cwd,
             capture_output=True,
             text=True,
             check=True,
+            env={**os.environ, "GIT_OPTIONAL_LOCKS": "0"},
         ).stdout.strip()
     except (OSError, subprocess.CalledProcessError):
-        return "unknown"
-    return rev + ("-dirty" if dirty else "")
+        return None
+
+
+def source_checkout() -> Path | None:
+    """The root of this project's git checkout when the package is imported from it (an
+    editable install, ``maturin develop``: ``python/granulargas`` of the checkout is this
+    package's folder, next to ``crates/granulargas-py``), else None: an installed wheel, or a
+    copy of the package, whatever repository it happens to lie in."""
+    here = Path(__file__).resolve().parent
+    root = here.parent.parent
+    if here.parent.name != "python" or not (
+        (root / "crates" / "granulargas-py" / "Cargo.toml").is_file()
+        and (root / "pyproject.toml").is_file()
+    ):
+        return None
+    top = _git(root, "rev-parse", "--show-toplevel")
+    return root if top is not None and Path(top).resolve() == root else None
+
+
+def build_git_revision() -> str:
+    """The git revision the compiled extension was built from (``_core.BUILD_GIT_REVISION``,
+    recorded by ``crates/granulargas-py/build.rs``; 'unknown' when built outside a checkout)."""
+    from . import _core
+
+    return getattr(_core, "BUILD_GIT_REVISION", "unknown")
+
+
+@functools.cache
+def git_revision() -> str:
+    """The git revision of the package: of the source tree when the package is imported from
+    this project's checkout (:func:`source_checkout`; '-dirty' appended when tracked files
+    have uncommitted changes), otherwise the one recorded when the extension was built
+    (:func:`build_git_revision`). Git is never run in the folder of an installed package,
+    which may lie inside a user's own repository."""
+    root = source_checkout()
+    if root is not None:
+        rev = _git(root, "rev-parse", "HEAD")
+        dirty = _git(root, "status", "--porcelain", "--untracked-files=no")
+        if rev is not None and dirty is not None:
+            return rev + ("-dirty" if dirty else "")
+    return build_git_revision()
 
 
 @functools.cache

@@ -380,18 +380,30 @@ def section_restitution(ctx: Context) -> list[str]:
 # ---------------------------------------------------------------------------------------------
 
 
-def _errata_path() -> Path | None:
-    """docs/errata.md of the source tree (None when the package runs outside a checkout)."""
-    path = Path(__file__).resolve().parents[2] / "docs" / "errata.md"
-    return path if path.exists() else None
+def _errata_path():
+    """The errata of the paper, ``docs/errata.md``, as shipped inside the package
+    (``granulargas/data/errata.md``, a link to it in the source tree, the file itself in a
+    wheel or an sdist), read through importlib.resources so that a wheel's report has them
+    too; None when missing. (Where git checks the link out as a plain file holding the
+    target's path, that path is followed.)"""
+    from importlib import resources
+
+    path = resources.files("granulargas").joinpath("data").joinpath("errata.md")
+    if not path.is_file():
+        return None
+    target = path.read_text(encoding="utf-8").strip()
+    if "\n" not in target and target.endswith("errata.md"):  # a link checked out as text
+        linked = Path(str(path)).parent / target
+        return linked if linked.is_file() else None
+    return path
 
 
 def section_errata() -> list[str]:
     """The misprints found in the paper (docs/errata.md), one heading level down."""
     path = _errata_path()
     if path is None:
-        return ["## Errata", "", "docs/errata.md is not available outside a source checkout."]
-    text = path.read_text()
+        return ["## Errata", "", "docs/errata.md is missing from this installation."]
+    text = path.read_text(encoding="utf-8")
     body = re.sub(r"^(#+) ", lambda m: "#" + m.group(1) + " ", text, flags=re.M)
     body = re.sub(r"^## .*\n", "", body, count=1)  # its own title
     return ["## Errata: misprints of the paper found by recomputation", "", body.strip()]

@@ -305,5 +305,8 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<dsmc::Dsmc>()?;
     m.add_class::<edmd::Edmd>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    // the git revision the extension was compiled from (build.rs): the provenance of results
+    // computed with an installed wheel
+    m.add("BUILD_GIT_REVISION", env!("GRANULARGAS_BUILD_GIT_REVISION"))?;
     Ok(())
 }
