@@ -9,6 +9,25 @@ DEPS   := $(VENV)/.deps-installed
 BUILT  := $(VENV)/.extension-built
 RUST_SOURCES := $(shell find crates -name '*.rs' -o -name Cargo.toml) Cargo.toml Cargo.lock
 
+# maturin, clippy and cargo test share one target dir and the release profile, and run under
+# one PyO3 environment: maturin runs cargo with its own (PYO3_PYTHON, PYO3_CONFIG_FILE, ...), and
+# a cargo call under another one reruns PyO3's build scripts, so that clippy and the next maturin
+# call each rebuilt PyO3, numpy and the extension. So the extension is built first, with CARGO
+# pointing maturin to a recorder that writes the environment of its cargo call to PYO3_ENV and
+# runs cargo, and clippy and cargo test run under that environment.
+PYO3_ENV := $(VENV)/.pyo3-env
+RECORDER := $(VENV)/bin/cargo-record-env
+CARGO_ENV := . $(abspath $(PYO3_ENV)) &&
+define RECORD_CARGO_ENV
+import os, shlex, sys
+keep = ("PYO3_", "PYTHON_SYS_EXECUTABLE", "VIRTUAL_ENV")
+env = sorted((k, v) for k, v in os.environ.items() if k.startswith(keep))
+with open(os.environ["GG_PYO3_ENV"], "w") as f:
+    f.writelines(f"export {k}={shlex.quote(v)}\n" for k, v in env)
+os.execvp("cargo", ["cargo", *sys.argv[1:]])
+endef
+export RECORD_CARGO_ENV
+
 .PHONY: all reproduce test lint rust-test py-test browser validation validation-report bench clean
 
 all: $(BUILT)
@@ -22,20 +41,28 @@ $(DEPS): $(BIN)/python requirements-dev.txt
 	touch $@
 
 $(BUILT): $(DEPS) $(RUST_SOURCES) pyproject.toml
-	VIRTUAL_ENV=$(abspath $(VENV)) $(BIN)/maturin develop --release --quiet
-	touch $@
+	@printf '#!%s\n%s\n' "$(abspath $(BIN))/python" "$$RECORD_CARGO_ENV" > $(RECORDER)
+	@chmod +x $(RECORDER) && rm -f $(PYO3_ENV)
+	VIRTUAL_ENV=$(abspath $(VENV)) CARGO=$(abspath $(RECORDER)) GG_PYO3_ENV=$(abspath $(PYO3_ENV)) \
+	  $(BIN)/maturin develop --release --quiet
+	touch $(PYO3_ENV) $@
 
 reproduce: $(BUILT)
 	$(BIN)/granulargas reproduce --out reproduction
 
-lint: $(DEPS)
+lint: $(BUILT)
 	cargo fmt --all --check
-	cargo clippy --workspace --all-targets --release -- -D warnings
+	$(CARGO_ENV) cargo clippy --workspace --all-targets --release -- -D warnings
 	$(BIN)/ruff check python tests
 	$(BIN)/ruff format --check python tests
 
-rust-test:
-	cargo test --release -p granulargas-core
+# The examples are only checked (clippy --all-targets), not built again with LTO; the
+# extension crate has no Rust tests. (Testing both packages at once would share the core with
+# maturin's build, whose numpy needs more num-traits features, but build the extension a second
+# time as a test harness: slower.)
+rust-test: $(BUILT)
+	$(CARGO_ENV) cargo test --release -p granulargas-core --lib --tests
+	$(CARGO_ENV) cargo test --release -p granulargas-core --doc
 
 # The browser of the report's rendering test (Debian's chromium), installed where this user
 # may (root with apt-get); otherwise that one test is skipped with its reason.
