@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 import xarray as xr
+from test_dsmc import same_data
+from tests_support import kill_and_resume
 
 import granulargas
 from granulargas import _core, io
@@ -209,3 +211,12 @@ def test_an_installed_wheel_reports_its_own_revision_and_errata(tmp_path):
     _check_installed(out, site, user_commit)
     # built from this checkout (HEAD, perhaps newer than the extension imported here)
     _git(root, "cat-file", "-e", out["build"].removesuffix("-dirty") + "^{commit}")
+    # the README's promises hold for the wheel too: killed (SIGKILL) and resumed, the run ends
+    # bit-identical to an uninterrupted one, and carries the wheel's revision
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "GIT_DIR")}
+    args = ["dsmc", "--delta", "0.1", "--n", "300000", "--t-max", "1e5", "--n-times", "10"]
+    ref, resumed = kill_and_resume(
+        args, tmp_path, settle=0.3, env={**env, "PYTHONPATH": str(site)}, cwd=repo
+    )
+    assert same_data(ref, resumed)
+    assert resumed.attrs["git_revision"] == out["build"]

@@ -15,11 +15,12 @@ def z_limit(ensemble, points=1, p=1e-3):
     return float(t.ppf(1.0 - p / (2.0 * points), ensemble - 1))
 
 
-def kill_and_resume(args, tmp_path, settle=0.2):
+def kill_and_resume(args, tmp_path, settle=0.2, env=None, cwd=None):
     """Run ``granulargas ARGS --out ref.nc`` uninterrupted; run it again with a checkpoint
     every slice, SIGKILL it (no chance to clean up) once its checkpoint exists, and finish it
     with ``--resume``. Returns the two datasets (reference, resumed); skips the test when the
-    run finished before it could be killed."""
+    run finished before it could be killed. ``env``, ``cwd``: of the processes (for example
+    a PYTHONPATH that makes them import an installed wheel)."""
     import os
     import signal
     import subprocess
@@ -31,11 +32,13 @@ def kill_and_resume(args, tmp_path, settle=0.2):
 
     out, ref = tmp_path / "run.nc", tmp_path / "ref.nc"
     cmd = [sys.executable, "-m", "granulargas", *args]
-    subprocess.run([*cmd, "--out", str(ref)], check=True, capture_output=True)
+    subprocess.run([*cmd, "--out", str(ref)], check=True, capture_output=True, env=env, cwd=cwd)
     proc = subprocess.Popen(
         [*cmd, "--out", str(out), "--checkpoint-every", "0"],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
+        env=env,
+        cwd=cwd,
     )
     ckpt = tmp_path / "run.nc.ckpt"
     deadline = time.time() + 60
@@ -50,7 +53,9 @@ def kill_and_resume(args, tmp_path, settle=0.2):
         pytest.skip("the run finished just before the kill (machine too fast)")
     assert ckpt.exists()
     # no half-written temporary file is taken for a checkpoint
-    done = subprocess.run([*cmd, "--out", str(out), "--resume"], capture_output=True, text=True)
+    done = subprocess.run(
+        [*cmd, "--out", str(out), "--resume"], capture_output=True, text=True, env=env, cwd=cwd
+    )
     assert done.returncode == 0, done.stderr
     assert not ckpt.exists()
     return xr.load_dataset(ref), xr.load_dataset(out)
