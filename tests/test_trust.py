@@ -306,3 +306,21 @@ def test_ctrl_c_of_a_real_process_says_how_to_resume(tmp_path):
     done = subprocess.run([sys.executable, "-m", *again], capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert "resuming DSMC from checkpoint" in done.stderr and out.exists() and not ckpt.exists()
+
+
+def test_ctrl_c_elsewhere_says_what_is_kept(capsys, monkeypatch, tmp_path):
+    from granulargas import report, sweep
+
+    def interrupt(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(report, "reproduce", interrupt)
+    assert cli.main(["reproduce", "--out", str(tmp_path / "rep")]) == 130
+    assert f"finished simulations are kept in {tmp_path / 'rep'}/cache" in capsys.readouterr().err
+    monkeypatch.setattr(sweep, "load_config", interrupt)
+    assert cli.main(["sweep", str(tmp_path / "s.toml")]) == 130
+    assert "finished members are kept" in capsys.readouterr().err
+    monkeypatch.setattr(gg.kinetics, "solve", interrupt)
+    assert cli.main(["kinetics", "--delta", "0.1"]) == 130
+    err = capsys.readouterr().err
+    assert "interrupted; nothing was saved" in err and "Traceback" not in err

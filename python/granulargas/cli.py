@@ -589,6 +589,11 @@ def _interrupted(args, argv) -> str:
         )
     if args.command == "sweep":
         return "interrupted; finished members are kept; rerun the same command to continue"
+    if args.command == "reproduce":
+        return (
+            f"interrupted; finished simulations are kept in {args.out}/cache; rerun the same "
+            "command to continue"
+        )
     return "interrupted; nothing was saved"
 
 
