@@ -288,7 +288,15 @@ def test_ctrl_c_of_a_real_process_says_how_to_resume(tmp_path):
     out = tmp_path / "run.nc"
     cmd = [sys.executable, "-m", "granulargas", "dsmc", "--delta", "0.1", "--n", "200000"]
     cmd += ["--t-max", "1e5", "--n-times", "8", "--checkpoint-every", "0", "--out", str(out)]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    # SIGINT as a terminal gives it: a shell without job control starts background commands
+    # with SIGINT ignored (CI may), and Python then installs no KeyboardInterrupt for it
+    proc = subprocess.Popen(
+        cmd,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
     ckpt = tmp_path / "run.nc.ckpt"
     deadline = time.time() + 60
     while not ckpt.exists() and proc.poll() is None and time.time() < deadline:
