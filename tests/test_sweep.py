@@ -35,6 +35,17 @@ SLOW = {
 }
 
 
+def _wait_for_a_part(proc, parts, too_late: str) -> None:
+    """Wait (at most 120 s) until the sweep process ``proc`` has written a member's part to
+    ``parts``; it must still be running then."""
+    deadline = time.time() + 120
+    while proc.poll() is None and time.time() < deadline:
+        if parts.exists() and any(parts.glob("*.nc")):
+            break
+        time.sleep(0.02)
+    assert proc.poll() is None, too_late
+
+
 def with_changes(base, **changes):
     """A deep copy of ``base`` with ``changes`` applied; keys 'a.b' reach into tables, a value
     None removes the key."""
@@ -510,12 +521,7 @@ def test_interrupted_sweep_resumes_without_recomputing(slow_reference, tmp_path)
         stderr=subprocess.DEVNULL,
     )
     try:
-        deadline = time.time() + 120
-        while proc.poll() is None and time.time() < deadline:
-            if parts.exists() and any(parts.glob("*.nc")):
-                break
-            time.sleep(0.02)
-        assert proc.poll() is None, "the sweep finished before it could be interrupted"
+        _wait_for_a_part(proc, parts, "the sweep finished before it could be interrupted")
         os.kill(proc.pid, signal.SIGKILL)
     finally:
         proc.wait()
@@ -876,12 +882,7 @@ def test_lost_scheduler_reported_once_and_resumable(slow_reference, tmp_path):
             text=True,
         )
         try:
-            deadline = time.time() + 120
-            while proc.poll() is None and time.time() < deadline:
-                if parts.exists() and any(parts.glob("*.nc")):
-                    break
-                time.sleep(0.02)
-            assert proc.poll() is None, "the sweep finished before its scheduler was killed"
+            _wait_for_a_part(proc, parts, "the sweep finished before its scheduler was killed")
             scheduler.kill()
             _, err = proc.communicate(timeout=90)
         finally:
