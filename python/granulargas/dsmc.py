@@ -480,7 +480,7 @@ def expected_u(restitution, t) -> float:
 
     t = float(t)
     if isinstance(restitution, _restitution.Constant) and restitution.epsilon < 1.0:
-        return (1.0 + t * (1.0 - restitution.epsilon**2) / 6.0) ** -2.0
+        return float(kinetics.haff_u([t], restitution.epsilon, a2=0.0)[0])
     if isinstance(restitution, _restitution.Viscoelastic) and restitution.delta > 0.0:
         return float(np.ravel(kinetics.u_zero_order([t], restitution.delta))[0])
     return 1.0
