@@ -60,6 +60,7 @@
 
 use crate::checkpoint::{Reader, Writer};
 use crate::error::{try_filled, Error, Result};
+use crate::mem::prefetch;
 use crate::restitution::Model;
 use crate::rng::{self, purpose};
 use crate::rules::{self, Restitution};
@@ -757,7 +758,8 @@ fn gather_transposed(
         // The chunks are scattered over the whole array: ask for the one 4 ahead now, so that
         // its cache misses overlap this copy (measured: the gather was the hottest line).
         if let Some(&ahead) = chunks.get(q + 4) {
-            prefetch(&src[ahead as usize * CHUNK..]);
+            let s = ahead as usize * CHUNK;
+            prefetch(&src[s..(s + CHUNK).min(src.len())]);
         }
         if is_partial(c) {
             tail = Some(c);
@@ -773,26 +775,6 @@ fn gather_transposed(
         let s = c as usize * CHUNK;
         out[kf * CHUNK..].copy_from_slice(&src[s..n]);
     }
-}
-
-/// Hint the processor to fetch the first cache lines of `data` (no effect on results).
-#[inline]
-fn prefetch<T>(data: &[T]) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        let bytes = std::mem::size_of_val(data).min(CHUNK * std::mem::size_of::<Particle>());
-        let p = data.as_ptr() as *const i8;
-        let mut off = 0;
-        while off < bytes {
-            // SAFETY: a prefetch is only a hint; the address lies within `data` (it is never
-            // dereferenced by the instruction, which cannot fault).
-            unsafe { _mm_prefetch::<_MM_HINT_T0>(p.wrapping_add(off)) };
-            off += 64;
-        }
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = data;
 }
 
 /// Insert squared speed `s` into the top two `(a1 >= a2)`; returns whether they changed.

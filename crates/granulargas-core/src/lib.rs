@@ -12,6 +12,7 @@ pub mod checkpoint;
 pub mod dsmc;
 pub mod edmd;
 pub mod error;
+mod mem;
 pub mod restitution;
 pub mod rng;
 pub mod rules;

@@ -25,7 +25,7 @@
 //! releases the events in exactly the order of the original. Hand-written because no crate
 //! offers an indexed calendar queue with that guarantee and update-in-place.
 
-use super::prefetch;
+use crate::mem::prefetch;
 
 const NIL: u32 = u32::MAX;
 /// `loc` values: CURRENT the current bucket's array, BUCKET + b bucket b, FAR the far list,

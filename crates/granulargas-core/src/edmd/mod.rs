@@ -51,6 +51,7 @@ mod occupancy;
 
 use crate::checkpoint::{Reader, Writer};
 use crate::error::{try_filled, Error, Result};
+use crate::mem::prefetch;
 use crate::restitution::Model;
 use crate::rng::{self, purpose};
 use crate::rules::{self, Restitution};
@@ -502,19 +503,6 @@ fn min_distance_of(pos: &[[f64; 3]], l: f64, nc: usize) -> f64 {
         }
     }
     best.sqrt()
-}
-
-/// Hint the processor to fetch the cache line of `x` (no effect on results).
-#[inline(always)]
-fn prefetch<T>(x: &T) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
-        // SAFETY: a prefetch is only a hint and cannot fault; the address is that of `x`.
-        unsafe { _mm_prefetch::<_MM_HINT_T0>((x as *const T).cast::<i8>()) };
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = x;
 }
 
 /// Lexicographic minimum of (time, partner): independent of the order of the search.
