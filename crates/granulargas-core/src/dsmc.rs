@@ -61,6 +61,7 @@
 use crate::checkpoint::{Reader, Writer};
 use crate::error::{try_filled, Error, Result};
 use crate::mem::prefetch;
+use crate::observables::{self, Sums, Totals};
 use crate::restitution::Model;
 use crate::rng::{self, purpose};
 use crate::rules::{self, Restitution};
@@ -170,34 +171,15 @@ impl Config {
     }
 }
 
-/// Sums over particles at one instant, for the observables.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Observation {
-    /// Time, τ_c(0).
-    pub t: f64,
-    /// Temperature u = T/T0.
-    pub u: f64,
-    /// ⟨c^2⟩, ⟨c^4⟩, ⟨c^6⟩, ⟨c^8⟩ with c = v/v0, v0 = (2T/m)^{1/2}.
-    pub c_moments: [f64; 4],
-    /// Mean-square displacement ⟨Δr²⟩, in T0 τ_c(0)²/m.
-    pub msd: f64,
-    /// Total momentum per particle, (T0 m)^{1/2}.
-    pub momentum: [f64; 3],
-    /// Histogram of c on [0, c_max) in equal bins.
-    pub histogram: Vec<u64>,
-    /// Particles with c >= c_max.
-    pub overflow: u64,
-    /// Accepted collisions since t = 0 (all particles; 𝒩 = 2 · collisions / N).
-    pub collisions: u64,
-    /// Candidate pairs since t = 0.
+/// What only the DSMC engine observes (in [`Observation::engine`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Extras {
+    /// Candidate pairs since t = 0 (acceptance rate = collisions / candidates).
     pub candidates: u64,
-    /// Sum of ε over all collisions since t = 0.
-    pub epsilon_sum: f64,
-    /// Kinetic energy lost in collisions since t = 0, summed collision by collision, T0.
-    pub energy_lost: f64,
-    /// Kinetic energy now, T0 (Σ v²/2, m = 1).
-    pub energy: f64,
 }
+
+/// An observation of the DSMC gas (see [`crate::observables`]).
+pub type Observation = observables::Observation<Extras>;
 
 #[derive(Default, Clone, Copy)]
 struct BlockStats {
@@ -532,60 +514,27 @@ impl Dsmc {
 
     /// The observables now; the histogram has `bins` equal bins of c = v/v0 on [0, `c_max`).
     pub fn observe(&self, bins: usize, c_max: f64) -> Result<Observation> {
-        if bins == 0 || bins > 1 << 20 {
-            return Err(Error::InvalidParameter {
-                name: "bins",
-                value: bins as f64,
-                allowed: "integer in [1, 2^20]",
-            });
-        }
-        if !(c_max.is_finite() && c_max > 0.0) {
-            return Err(Error::InvalidParameter {
-                name: "c_max",
-                value: c_max,
-                allowed: "finite and > 0",
-            });
-        }
-        let nf = self.cfg.n as f64;
-        // c² = v²/v0² with v0² = 2T: in stored units 2 T_s, T_s = Σv²/(3N).
-        let inv_v0sq = 1.5 * nf / self.sum_v2;
-        let width = c_max / bins as f64;
-        let acc = ordered_sum(&self.parts, |s| {
-            let mut a = Acc::new(bins);
+        let totals = Totals {
+            t: self.t,
+            n: self.cfg.n,
+            vscale: self.vscale,
+            sum_v2: self.sum_v2,
+            collisions: self.collisions,
+            epsilon_sum: self.epsilon_sum,
+            energy_lost: self.energy_lost,
+        };
+        let speeds = totals.speeds(bins, c_max)?;
+        let sums = ordered_sum(&self.parts, |s| {
+            let mut a = Sums::new(&speeds);
             for p in s {
-                let c2 = dot(p.v, p.v) * inv_v0sq;
-                let c4 = c2 * c2;
-                a.m[0] += c2;
-                a.m[1] += c4;
-                a.m[2] += c4 * c2;
-                a.m[3] += c4 * c4;
-                a.r2 += dot(p.r, p.r);
-                for k in 0..3 {
-                    a.p[k] += p.v[k];
-                }
-                let bin = (c2.sqrt() / width) as usize;
-                if bin < bins {
-                    a.hist[bin] += 1;
-                } else {
-                    a.over += 1;
-                }
+                a.add(p.v, dot(p.r, p.r), &speeds);
             }
             a
         });
-        Ok(Observation {
-            t: self.t,
-            u: self.u(),
-            c_moments: acc.m.map(|x| x / nf),
-            msd: acc.r2 / nf,
-            momentum: acc.p.map(|x| self.vscale * x / nf),
-            histogram: acc.hist,
-            overflow: acc.over,
-            collisions: self.collisions,
+        let engine = Extras {
             candidates: self.candidates,
-            epsilon_sum: self.epsilon_sum,
-            energy_lost: self.energy_lost,
-            energy: 0.5 * self.vscale * self.vscale * self.sum_v2,
-        })
+        };
+        Ok(totals.observation(sums, engine))
     }
 
     /// Write the whole state to `path` atomically (format: [`crate::checkpoint`], payload
@@ -699,42 +648,6 @@ fn sum_v(s: &[Particle]) -> [f64; 3] {
         }
     }
     m
-}
-
-#[derive(Default)]
-struct Acc {
-    m: [f64; 4],
-    r2: f64,
-    p: [f64; 3],
-    hist: Vec<u64>,
-    over: u64,
-}
-impl Acc {
-    fn new(bins: usize) -> Acc {
-        Acc {
-            hist: vec![0; bins],
-            ..Acc::default()
-        }
-    }
-}
-impl std::ops::AddAssign for Acc {
-    fn add_assign(&mut self, o: Acc) {
-        for k in 0..4 {
-            self.m[k] += o.m[k];
-        }
-        self.r2 += o.r2;
-        self.over += o.over;
-        for k in 0..3 {
-            self.p[k] += o.p[k];
-        }
-        if self.hist.is_empty() {
-            self.hist = o.hist;
-        } else {
-            for (a, b) in self.hist.iter_mut().zip(o.hist) {
-                *a += b;
-            }
-        }
-    }
 }
 
 /// Gather a block's chunks from `src` into `out`, transposed: particle k of the c-th full

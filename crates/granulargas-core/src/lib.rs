@@ -13,6 +13,7 @@ pub mod dsmc;
 pub mod edmd;
 pub mod error;
 mod mem;
+pub mod observables;
 pub mod restitution;
 pub mod rng;
 pub mod rules;

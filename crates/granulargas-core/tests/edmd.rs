@@ -218,10 +218,10 @@ fn tc_model_makes_close_collisions_elastic() {
     assert!(plain.advance(20.0, u64::MAX).unwrap());
     assert!(tc.advance(20.0, u64::MAX).unwrap());
     let (op, ot) = (plain.observe(5, 5.0).unwrap(), tc.observe(5, 5.0).unwrap());
-    assert_eq!(op.tc_elastic, 0);
-    assert!(ot.tc_elastic > ot.collisions / 2, "{ot:?}");
+    assert_eq!(op.engine.tc_elastic, 0);
+    assert!(ot.engine.tc_elastic > ot.collisions / 2, "{ot:?}");
     // at most one inelastic collision per particle pair... per particle: N of them
-    assert!(ot.collisions - ot.tc_elastic <= 1000);
+    assert!(ot.collisions - ot.engine.tc_elastic <= 1000);
     assert!(ot.u > 0.5 && op.u < 0.1, "{} {}", ot.u, op.u);
 }
 

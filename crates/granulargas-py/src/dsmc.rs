@@ -1,7 +1,7 @@
 //! `granulargas._core.Dsmc`: a thin wrapper of `granulargas_core::dsmc::Dsmc`. The Python
 //! layer (`granulargas.dsmc`) validates and documents; this only converts.
 
-use crate::{advance_in_slices, model_dict, parse_model, to_py};
+use crate::{advance_in_slices, model_dict, observation_dict, parse_model, to_py, EngineItems};
 use granulargas_core::dsmc::{self, Config};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2};
@@ -128,20 +128,7 @@ impl Dsmc {
         let o = py
             .detach(|| self.run(|d| d.observe(bins, c_max)))
             .map_err(to_py)?;
-        let d = PyDict::new(py);
-        d.set_item("t", o.t)?;
-        d.set_item("u", o.u)?;
-        d.set_item("c_moments", o.c_moments.to_vec())?;
-        d.set_item("msd", o.msd)?;
-        d.set_item("momentum", o.momentum.to_vec())?;
-        d.set_item("histogram", o.histogram.into_pyarray(py))?;
-        d.set_item("overflow", o.overflow)?;
-        d.set_item("collisions", o.collisions)?;
-        d.set_item("candidates", o.candidates)?;
-        d.set_item("epsilon_sum", o.epsilon_sum)?;
-        d.set_item("energy_lost", o.energy_lost)?;
-        d.set_item("energy", o.energy)?;
-        Ok(d)
+        observation_dict(py, o)
     }
 
     /// Write a checkpoint atomically, with `extra` bytes stored verbatim.
@@ -228,5 +215,11 @@ impl Dsmc {
         }
         h.update(&self.inner.time().to_le_bytes());
         h.finalize()
+    }
+}
+
+impl EngineItems for dsmc::Extras {
+    fn set_items(&self, d: &Bound<'_, PyDict>) -> PyResult<()> {
+        d.set_item("candidates", self.candidates)
     }
 }

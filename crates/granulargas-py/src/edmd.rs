@@ -1,7 +1,7 @@
 //! `granulargas._core.Edmd`: a thin wrapper of `granulargas_core::edmd::Edmd`. The Python
 //! layer (`granulargas.edmd`) validates and documents; this only converts.
 
-use crate::{advance_in_slices, model_dict, parse_model, to_py};
+use crate::{advance_in_slices, model_dict, observation_dict, parse_model, to_py, EngineItems};
 use granulargas_core::edmd::{self, Config};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2};
@@ -118,28 +118,7 @@ impl Edmd {
     ) -> PyResult<Bound<'py, PyDict>> {
         let inner = &self.inner;
         let o = py.detach(|| inner.observe(bins, c_max)).map_err(to_py)?;
-        let d = PyDict::new(py);
-        d.set_item("t", o.t)?;
-        d.set_item("u", o.u)?;
-        d.set_item("c_moments", o.c_moments.to_vec())?;
-        d.set_item("msd", o.msd)?;
-        d.set_item("momentum", o.momentum.to_vec())?;
-        d.set_item("histogram", o.histogram.into_pyarray(py))?;
-        d.set_item("overflow", o.overflow)?;
-        d.set_item("collisions", o.collisions)?;
-        d.set_item("tc_elastic", o.tc_elastic)?;
-        d.set_item("events", o.events)?;
-        d.set_item("crossings", o.crossings)?;
-        d.set_item("stale", o.stale)?;
-        d.set_item("epsilon_sum", o.epsilon_sum)?;
-        d.set_item("energy_lost", o.energy_lost)?;
-        d.set_item("energy", o.energy)?;
-        d.set_item("virial", o.virial)?;
-        d.set_item("energy_time", o.energy_time)?;
-        d.set_item("sqrt_u_time", o.sqrt_u_time)?;
-        d.set_item("density_variance", o.density_variance)?;
-        d.set_item("s_k_min", o.s_k_min)?;
-        Ok(d)
+        observation_dict(py, o)
     }
 
     /// Write a checkpoint atomically, with `extra` bytes stored verbatim.
@@ -236,5 +215,19 @@ impl Edmd {
         }
         h.update(&self.inner.time().to_le_bytes());
         h.finalize()
+    }
+}
+
+impl EngineItems for edmd::Extras {
+    fn set_items(&self, d: &Bound<'_, PyDict>) -> PyResult<()> {
+        d.set_item("tc_elastic", self.tc_elastic)?;
+        d.set_item("events", self.events)?;
+        d.set_item("crossings", self.crossings)?;
+        d.set_item("stale", self.stale)?;
+        d.set_item("virial", self.virial)?;
+        d.set_item("energy_time", self.energy_time)?;
+        d.set_item("sqrt_u_time", self.sqrt_u_time)?;
+        d.set_item("density_variance", self.density_variance)?;
+        d.set_item("s_k_min", self.s_k_min)
     }
 }

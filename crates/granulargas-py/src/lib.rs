@@ -1,6 +1,7 @@
 //! `granulargas._core`: thin PyO3 wrappers around granulargas-core. Numpy in, numpy out;
 //! every core error becomes a Python `ValueError` (invalid input) or `RuntimeError`.
 
+use granulargas_core::observables::Observation;
 use granulargas_core::restitution::{self, End, Method, Model, Table};
 use granulargas_core::Error;
 use numpy::{IntoPyArray, PyArrayDyn, PyReadonlyArrayDyn};
@@ -231,6 +232,34 @@ pub(crate) fn model_dict<'py>(py: Python<'py>, m: &Model) -> PyResult<Bound<'py,
             )?;
         }
     }
+    Ok(d)
+}
+
+/// What only one engine observes, as items of its observations' dicts.
+pub(crate) trait EngineItems {
+    /// Set the items of these observables in `d`.
+    fn set_items(&self, d: &Bound<'_, PyDict>) -> PyResult<()>;
+}
+
+/// An observation as the dict the Python layer reads: one item per field, named as the
+/// field, the engine's own ([`EngineItems`]) last; the histogram as a numpy array.
+pub(crate) fn observation_dict<'py, E: EngineItems>(
+    py: Python<'py>,
+    o: Observation<E>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    d.set_item("t", o.t)?;
+    d.set_item("u", o.u)?;
+    d.set_item("c_moments", o.c_moments.to_vec())?;
+    d.set_item("msd", o.msd)?;
+    d.set_item("momentum", o.momentum.to_vec())?;
+    d.set_item("histogram", o.histogram.into_pyarray(py))?;
+    d.set_item("overflow", o.overflow)?;
+    d.set_item("collisions", o.collisions)?;
+    d.set_item("epsilon_sum", o.epsilon_sum)?;
+    d.set_item("energy_lost", o.energy_lost)?;
+    d.set_item("energy", o.energy)?;
+    o.engine.set_items(&d)?;
     Ok(d)
 }
 

@@ -52,6 +52,7 @@ mod occupancy;
 use crate::checkpoint::{Reader, Writer};
 use crate::error::{try_filled, Error, Result};
 use crate::mem::prefetch;
+use crate::observables::{self, Sums, Totals};
 use crate::restitution::Model;
 use crate::rng::{self, purpose};
 use crate::rules::{self, Restitution};
@@ -328,25 +329,9 @@ impl Best {
     }
 }
 
-/// Sums over particles at one instant, and counters, for the observables.
-#[derive(Clone, Debug, Default, PartialEq)]
-pub struct Observation {
-    /// Time, τ_c(0).
-    pub t: f64,
-    /// Temperature u = T/T0 (of the velocities about their mean, which is zero to rounding).
-    pub u: f64,
-    /// ⟨c^2⟩, ⟨c^4⟩, ⟨c^6⟩, ⟨c^8⟩ with c = v/v0, v0 = (2T/m)^{1/2}.
-    pub c_moments: [f64; 4],
-    /// Mean-square displacement of the unwrapped positions since t = 0, σ².
-    pub msd: f64,
-    /// Total momentum per particle, (T0 m)^{1/2}.
-    pub momentum: [f64; 3],
-    /// Histogram of c on [0, c_max) in equal bins.
-    pub histogram: Vec<u64>,
-    /// Particles with c >= c_max.
-    pub overflow: u64,
-    /// Collisions since t = 0 (𝒩 = 2 · collisions / N).
-    pub collisions: u64,
+/// What only the EDMD engine observes (in [`Observation::engine`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Extras {
     /// Collisions made elastic by the TC rule since t = 0.
     pub tc_elastic: u64,
     /// Events processed since t = 0: collisions, cell crossings, stale events, and
@@ -356,12 +341,6 @@ pub struct Observation {
     pub crossings: u64,
     /// Stale events since t = 0.
     pub stale: u64,
-    /// Sum of ε over the collisions since t = 0.
-    pub epsilon_sum: f64,
-    /// Kinetic energy lost in collisions since t = 0, T0.
-    pub energy_lost: f64,
-    /// Kinetic energy now, T0.
-    pub energy: f64,
     /// Collisional virial Σ σ |Δp| since t = 0, σ (m T0)^{1/2}.
     pub virial: f64,
     /// ∫ E dt since t = 0, T0 σ (m/T0)^{1/2}: with `virial`, the compressibility factor
@@ -376,6 +355,9 @@ pub struct Observation {
     /// Clustering: S(k) at the smallest wave vectors 2π/L along x, y, z, averaged.
     pub s_k_min: f64,
 }
+
+/// An observation of the EDMD gas (see [`crate::observables`]).
+pub type Observation = observables::Observation<Extras>;
 
 /// An EDMD run: its parameters and its whole state.
 #[derive(Clone, Debug)]
@@ -1540,49 +1522,26 @@ impl Edmd {
 
     /// The observables now; the histogram has `bins` equal bins of c = v/v0 on [0, `c_max`).
     pub fn observe(&self, bins: usize, c_max: f64) -> Result<Observation> {
-        if bins == 0 || bins > 1 << 20 {
-            return Err(Error::InvalidParameter {
-                name: "bins",
-                value: bins as f64,
-                allowed: "integer in [1, 2^20]",
-            });
-        }
-        if !(c_max.is_finite() && c_max > 0.0) {
-            return Err(Error::InvalidParameter {
-                name: "c_max",
-                value: c_max,
-                allowed: "finite and > 0",
-            });
-        }
+        let totals = Totals {
+            t: self.t_state,
+            n: self.cfg.n,
+            vscale: self.vs,
+            sum_v2: self.sum_v2,
+            collisions: self.collisions,
+            epsilon_sum: self.epsilon_sum,
+            energy_lost: self.energy_lost,
+        };
+        let speeds = totals.speeds(bins, c_max)?;
         let n = self.cfg.n;
         let nf = n as f64;
         let now = self.internal(self.t_state).max(self.clock);
-        let inv_v0sq = 1.5 * nf / self.sum_v2;
-        let width = c_max / bins as f64;
         let l = self.l;
         let mg = (l / DENSITY_GRID_EDGE).floor() as usize;
         let mut grid = vec![0u32; if mg >= 2 { mg * mg * mg } else { 0 }];
-        let mut hist = vec![0u64; bins];
-        let (mut m, mut over, mut r2, mut p) = ([0.0; 4], 0u64, 0.0, [0.0; 3]);
+        let mut sums = Sums::new(&speeds);
         let mut sk = [[0.0f64; 2]; 3];
         let kk = 2.0 * PI / l;
         for i in 0..n {
-            let h = &self.hot[i];
-            let c2 = dot(h.v, h.v) * inv_v0sq;
-            let c4 = c2 * c2;
-            m[0] += c2;
-            m[1] += c4;
-            m[2] += c4 * c2;
-            m[3] += c4 * c4;
-            for k in 0..3 {
-                p[k] += h.v[k];
-            }
-            let bin = (c2.sqrt() / width) as usize;
-            if bin < bins {
-                hist[bin] += 1;
-            } else {
-                over += 1;
-            }
             let x = self.position_at(i, now);
             let mut d2 = 0.0;
             for k in 0..3 {
@@ -1592,7 +1551,7 @@ impl Edmd {
                 sk[k][0] += c;
                 sk[k][1] += s;
             }
-            r2 += d2;
+            sums.add(self.hot[i].v, d2, &speeds);
             if mg >= 2 {
                 let g = x.map(|y| {
                     let w = y.rem_euclid(l);
@@ -1615,28 +1574,18 @@ impl Edmd {
             .map(|a| (a[0] * a[0] + a[1] * a[1]) / nf)
             .sum::<f64>()
             / 3.0;
-        Ok(Observation {
-            t: self.t_state,
-            u: self.u(),
-            c_moments: m.map(|x| x / nf),
-            msd: r2 / nf,
-            momentum: p.map(|x| self.vs * x / nf),
-            histogram: hist,
-            overflow: over,
-            collisions: self.collisions,
+        let engine = Extras {
             tc_elastic: self.tc_elastic,
             events: self.events,
             crossings: self.crossings,
             stale: self.stale,
-            epsilon_sum: self.epsilon_sum,
-            energy_lost: self.energy_lost,
-            energy: 0.5 * self.vs * self.vs * self.sum_v2,
             virial: self.virial,
             energy_time: integrals.0,
             sqrt_u_time: integrals.1 * self.omega0,
             density_variance,
             s_k_min,
-        })
+        };
+        Ok(totals.observation(sums, engine))
     }
 
     /// Write the whole state to `path` atomically (format: [`crate::checkpoint`], payload
