@@ -4,7 +4,7 @@
 //! reduced speed c = v/v0, the momentum, the mean-square displacement and the speed
 //! histogram).
 //!
-//! The engines feed [`Sums`] particle by particle in their own order (DSMC in fixed segments,
+//! The engines feed the sums particle by particle in their own order (DSMC in fixed segments,
 //! added in order; EDMD in one pass over its storage), so each engine's floating-point sums
 //! are its own and do not depend on the number of threads.
 

@@ -202,19 +202,7 @@ impl Edmd {
     }
     /// Identity of the state: a CRC-32 of positions, velocities and time (bit-identity tests).
     fn state_digest(&self) -> u32 {
-        let mut h = crc32fast::Hasher::new();
-        for p in self
-            .inner
-            .positions()
-            .iter()
-            .chain(self.inner.velocities().iter())
-        {
-            for x in p {
-                h.update(&x.to_le_bytes());
-            }
-        }
-        h.update(&self.inner.time().to_le_bytes());
-        h.finalize()
+        self.inner.state_digest()
     }
 }
 

@@ -1,0 +1,516 @@
+//! The set-up of an EDMD run: its parameters ([`Config`]: their checks and what they derive,
+//! the box, the cells, ω0, the memory a gas needs), the allocation of a state, the initial
+//! configuration (the spheres on a lattice with vacancies, melted by elastic collisions, then
+//! given Maxwellian velocities) or a given one checked (finite, no overlaps, zero momentum),
+//! and the start at t = 0.
+
+// Three-vector arithmetic reads best with an index over the components.
+#![allow(clippy::needless_range_loop)]
+
+use super::calendar::Calendar;
+use super::occupancy::Occupancy;
+use super::{
+    dot, Edmd, Hot, Warm, CONTACT_TOLERANCE, DEFAULT_CELL, DEFAULT_EQUILIBRATION,
+    MAX_CELLS_PER_AXIS, NIL,
+};
+use crate::error::{try_filled, Error, Result};
+use crate::restitution::Model;
+use crate::rng::{self, purpose};
+use crate::rules::Restitution;
+use rand_distr::{Distribution, StandardNormal};
+use std::f64::consts::PI;
+
+/// Parameters of a run.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Config {
+    /// Number of particles, >= 2 (and enough for a box edge of 3 σ).
+    pub n: usize,
+    /// Packing fraction φ = N π σ³ / (6 L³), in (0, 0.5).
+    pub packing_fraction: f64,
+    /// The restitution law.
+    pub model: Model,
+    /// Seed of the initial state.
+    pub seed: u64,
+    /// TC time, τ_c(0): collisions within `tc` of a partner's previous one are elastic
+    /// (0: off).
+    pub tc: f64,
+    /// Target cell edge, σ, >= 1.
+    pub cell: f64,
+    /// Elastic collisions per particle melting the initial lattice (ignored for a given
+    /// initial state).
+    pub equilibration: f64,
+}
+
+impl Config {
+    /// A configuration with the defaults: no TC, default cells and equilibration.
+    pub fn new(n: usize, packing_fraction: f64, model: Model, seed: u64) -> Config {
+        Config {
+            n,
+            packing_fraction,
+            model,
+            seed,
+            tc: 0.0,
+            cell: DEFAULT_CELL,
+            equilibration: DEFAULT_EQUILIBRATION,
+        }
+    }
+
+    /// Box edge L, σ: (N π / (6 φ))^{1/3}.
+    pub fn box_length(&self) -> f64 {
+        (self.n as f64 * PI / (6.0 * self.packing_fraction)).cbrt()
+    }
+
+    /// Number density n σ³ = 6 φ / π.
+    pub fn density(&self) -> f64 {
+        6.0 * self.packing_fraction / PI
+    }
+
+    /// Carnahan–Starling contact value g2(σ) = (1 − φ/2)/(1 − φ)³.
+    pub fn g2(&self) -> f64 {
+        let p = self.packing_fraction;
+        (1.0 - 0.5 * p) / (1.0 - p).powi(3)
+    }
+
+    /// ω0 = 1/τ_c(0) = 4 π^{1/2} g2 n σ², in (T0/m)^{1/2}/σ.
+    pub fn omega0(&self) -> f64 {
+        4.0 * PI.sqrt() * self.g2() * self.density()
+    }
+
+    /// Check every parameter: the errors name the parameter and its allowed range.
+    pub(super) fn validate(&self) -> Result<()> {
+        if self.n < 2 || self.n > (i32::MAX as usize) {
+            return Err(Error::InvalidParameter {
+                name: "n_particles",
+                value: self.n as f64,
+                allowed: "integer in [2, 2^31 − 1]",
+            });
+        }
+        let p = self.packing_fraction;
+        if !(p.is_finite() && p > 0.0 && p < 0.5) {
+            return Err(Error::InvalidParameter {
+                name: "packing_fraction",
+                value: p,
+                allowed: "(0, 0.5)",
+            });
+        }
+        if self.box_length() < 3.0 {
+            return Err(Error::InvalidParameter {
+                name: "n_particles",
+                value: self.n as f64,
+                allowed: "at least 162 φ/π particles (a box edge of 3 σ or more)",
+            });
+        }
+        crate::error::check_nonnegative("tc", self.tc)?;
+        if !(self.cell.is_finite() && (1.0..=1e6).contains(&self.cell)) {
+            return Err(Error::InvalidParameter {
+                name: "cell",
+                value: self.cell,
+                allowed: "[1, 1e6] (σ)",
+            });
+        }
+        if !(self.equilibration.is_finite() && (0.0..=1e6).contains(&self.equilibration)) {
+            return Err(Error::InvalidParameter {
+                name: "equilibration",
+                value: self.equilibration,
+                allowed: "[0, 1e6] collisions per particle",
+            });
+        }
+        match self.model {
+            Model::Constant { epsilon } => {
+                Model::constant(epsilon)?;
+            }
+            Model::Viscoelastic { delta, .. } => {
+                crate::error::check_nonnegative("delta", delta)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Heap bytes per particle while the gas is built (an estimate of the most a run holds at
+    /// once, for a check against the machine's memory before a large gas is built): the
+    /// per-particle arrays and the calendar's, the cells and their occupancy bits, and the
+    /// lattice sites and positions of the set-up.
+    pub fn peak_bytes_per_particle(&self) -> f64 {
+        use std::mem::size_of;
+        let per_particle = size_of::<Hot>()
+            + size_of::<Warm>()
+            + size_of::<[i32; 3]>() // images
+            + size_of::<[f64; 3]>() // r0
+            + 4 // id
+            + if self.tc > 0.0 { 8 } else { 0 } // last collision times
+            + 8 + 3 * 4 // calendar: time, loc, next, prev
+            + size_of::<[f64; 3]>() + 2 * 4; // set-up: positions, lattice sites (<= 2 N)
+        let nc = self.cells_per_axis() as f64;
+        per_particle as f64 + nc * nc * nc * (4.0 + 0.125) / self.n.max(1) as f64
+    }
+
+    /// Cells per axis: the most with an edge >= max(σ, `cell`), at least 3, at most 1023.
+    pub(super) fn cells_per_axis(&self) -> usize {
+        let l = self.box_length();
+        let mut nc = ((l / self.cell).floor() as usize).clamp(3, MAX_CELLS_PER_AXIS);
+        while nc > 3 && l / (nc as f64) < 1.0 {
+            nc -= 1;
+        }
+        nc
+    }
+}
+
+/// The smallest centre distance of any pair of `pos` (σ) in a periodic box of edge `l`, on a
+/// grid of `nc`³ cells of its own (so that it checks the engine's cell bookkeeping rather
+/// than relying on it); +inf when no two particles are in neighbouring cells.
+pub(super) fn min_distance_of(pos: &[[f64; 3]], l: f64, nc: usize) -> f64 {
+    let cell = |x: [f64; 3]| -> [usize; 3] {
+        x.map(|y| ((y.rem_euclid(l) / l * nc as f64) as usize).min(nc - 1))
+    };
+    let index = |c: [usize; 3]| (c[2] * nc + c[1]) * nc + c[0];
+    let mut head = vec![NIL; nc * nc * nc];
+    let mut next = vec![NIL; pos.len()];
+    for (i, &x) in pos.iter().enumerate() {
+        let c = index(cell(x));
+        next[i] = head[c];
+        head[c] = i as u32;
+    }
+    let mut best = f64::INFINITY;
+    for (i, &x) in pos.iter().enumerate() {
+        let c = cell(x);
+        for dz in [nc - 1, 0, 1] {
+            for dy in [nc - 1, 0, 1] {
+                for dx in [nc - 1, 0, 1] {
+                    let cc = [(c[0] + dx) % nc, (c[1] + dy) % nc, (c[2] + dz) % nc];
+                    let mut j = head[index(cc)];
+                    while j != NIL {
+                        let ju = j as usize;
+                        if ju > i {
+                            let mut d2 = 0.0;
+                            for k in 0..3 {
+                                let mut d = pos[ju][k] - x[k];
+                                d -= l * (d / l).round();
+                                d2 += d * d;
+                            }
+                            best = best.min(d2);
+                        }
+                        j = next[ju];
+                    }
+                }
+            }
+        }
+    }
+    best.sqrt()
+}
+
+impl Edmd {
+    /// The state of `cfg` with every array allocated and nothing placed or scheduled (the
+    /// start of [`Edmd::new`], [`Edmd::from_state`] and [`Edmd::load`]).
+    pub(super) fn empty(cfg: Config) -> Result<Edmd> {
+        cfg.validate()?;
+        let n = cfg.n;
+        let l = cfg.box_length();
+        let nc = cfg.cells_per_axis();
+        Ok(Edmd {
+            cfg,
+            omega0: cfg.omega0(),
+            l,
+            nc,
+            cs: l / nc as f64,
+            hot: try_filled("the EDMD particles", n, Hot::default())?,
+            warm: try_filled("the EDMD particles' event data", n, Warm::default())?,
+            image: try_filled("the EDMD periodic images", n, [0; 3])?,
+            cell_head: vec![NIL; nc * nc * nc],
+            occupied: Occupancy::new(nc),
+            id: (0..n as u32).collect(),
+            since_sync: 0,
+            r0: try_filled("the EDMD initial positions", n, [0.0; 3])?,
+            last: if cfg.tc > 0.0 {
+                vec![f64::NEG_INFINITY; n]
+            } else {
+                Vec::new()
+            },
+            queue: Calendar::new(n, 64, 1.0, 0.0),
+            clock: 0.0,
+            vs: 1.0,
+            t_base: 0.0,
+            t_state: 0.0,
+            sum_v2: 0.0,
+            et_mark: 0.0,
+            collisions: 0,
+            tc_elastic: 0,
+            events: 0,
+            crossings: 0,
+            stale: 0,
+            syncs: 0,
+            epsilon_sum: 0.0,
+            energy_lost: 0.0,
+            virial: 0.0,
+            energy_time: 0.0,
+            sqrt_u_time: 0.0,
+            melting: false,
+            rest: Restitution::new(&cfg.model, 1.0),
+        })
+    }
+
+    /// A gas in equilibrium at packing fraction φ: the spheres are put on the lattice (simple
+    /// cubic, bcc or fcc, whichever leaves the widest gaps) with vacancies at random sites,
+    /// melted by `cfg.equilibration` elastic collisions per particle, and then given fresh
+    /// Maxwellian velocities with zero momentum and T = T0; t = 0 from there.
+    pub fn new(cfg: Config) -> Result<Edmd> {
+        let mut e = Edmd::empty(cfg)?;
+        let pos = e.lattice()?;
+        for (h, p) in e.hot.iter_mut().zip(&pos) {
+            h.r = *p;
+        }
+        e.maxwellian(purpose::MELT);
+        e.assign_cells();
+        e.melting = true;
+        e.rest = Restitution::Constant(1.0);
+        e.rebuild_events();
+        let target = (cfg.equilibration * cfg.n as f64 / 2.0).ceil() as u64;
+        while e.collisions < target {
+            if !e.process(f64::INFINITY)? {
+                break;
+            }
+            e.maybe_sync();
+        }
+        e.melting = false;
+        e.start_from_here(purpose::INIT);
+        Ok(e)
+    }
+
+    /// A gas with the given positions (σ; wrapped into the box) and velocities
+    /// ((T0/m)^{1/2}), non-overlapping to [`CONTACT_TOLERANCE`]. With `normalise` the mean
+    /// velocity is removed and T set to T0; otherwise it must be zero.
+    pub fn from_state(
+        cfg: Config,
+        positions: &[[f64; 3]],
+        velocities: &[[f64; 3]],
+        normalise: bool,
+    ) -> Result<Edmd> {
+        let mut e = Edmd::empty(cfg)?;
+        let n = cfg.n;
+        if positions.len() != n || velocities.len() != n {
+            return Err(Error::InvalidParameter {
+                name: "positions",
+                value: positions.len().min(velocities.len()) as f64,
+                allowed: "one row (x, y, z) and one (vx, vy, vz) per particle",
+            });
+        }
+        if let Some(bad) = positions.iter().flatten().find(|x| !x.is_finite()) {
+            return Err(Error::InvalidParameter {
+                name: "positions",
+                value: *bad,
+                allowed: "finite numbers",
+            });
+        }
+        if let Some(bad) = velocities.iter().flatten().find(|x| !x.is_finite()) {
+            return Err(Error::InvalidParameter {
+                name: "velocities",
+                value: *bad,
+                allowed: "finite numbers",
+            });
+        }
+        let l = e.l;
+        for (h, (p, v)) in e.hot.iter_mut().zip(positions.iter().zip(velocities)) {
+            h.r = p.map(|x| {
+                let w = x.rem_euclid(l);
+                if w >= l {
+                    0.0
+                } else {
+                    w
+                }
+            });
+            h.v = *v;
+        }
+        e.assign_cells();
+        let d = e.min_distance();
+        if d < 1.0 - CONTACT_TOLERANCE {
+            return Err(Error::InvalidParameter {
+                name: "positions",
+                value: d,
+                allowed: "non-overlapping spheres: every centre distance >= σ (1 − 1e-9)",
+            });
+        }
+        let nf = n as f64;
+        let sum_v2: f64 = e.hot.iter().map(|h| dot(h.v, h.v)).sum();
+        if !(sum_v2.is_finite() && sum_v2 / nf >= 1e-200 && sum_v2 / nf <= 1e200) {
+            return Err(Error::InvalidParameter {
+                name: "velocities",
+                value: sum_v2 / nf,
+                allowed: "a mean v² (3T/m) in [1e-200, 1e200]",
+            });
+        }
+        if normalise {
+            e.normalise_velocities()?;
+        } else {
+            let p = e.momentum_sum();
+            if dot(p, p).sqrt() / nf > 1e-9 * (sum_v2 / nf).sqrt() {
+                return Err(Error::InvalidParameter {
+                    name: "velocities",
+                    value: dot(p, p).sqrt() / nf,
+                    allowed: "zero mean velocity (|mean| <= 1e-9 rms; normalise=true shifts it)",
+                });
+            }
+        }
+        e.start_from_here(u64::MAX);
+        Ok(e)
+    }
+
+    /// Sites of the widest-gap lattice with at least N sites, N of them chosen at random
+    /// (sorted, for memory locality).
+    fn lattice(&self) -> Result<Vec<[f64; 3]>> {
+        let n = self.cfg.n;
+        let l = self.l;
+        let bases: [&[[f64; 3]]; 3] = [
+            &[[0.0, 0.0, 0.0]],
+            &[[0.0, 0.0, 0.0], [0.5, 0.5, 0.5]],
+            &[
+                [0.0, 0.0, 0.0],
+                [0.0, 0.5, 0.5],
+                [0.5, 0.0, 0.5],
+                [0.5, 0.5, 0.0],
+            ],
+        ];
+        let nn_factor = [1.0, 3f64.sqrt() / 2.0, 0.5f64.sqrt()];
+        let mut best: Option<(f64, usize, usize)> = None;
+        for (k, basis) in bases.iter().enumerate() {
+            let b = basis.len();
+            let mut m = 1usize;
+            while b * m * m * m < n {
+                m += 1;
+            }
+            let gap = l / m as f64 * nn_factor[k];
+            if best.map_or(true, |(g, _, _)| gap > g) {
+                best = Some((gap, k, m));
+            }
+        }
+        let (gap, k, m) = best.expect("three lattices were tried");
+        if gap < 1.0 + 1e-6 {
+            return Err(Error::InvalidParameter {
+                name: "packing_fraction",
+                value: self.cfg.packing_fraction,
+                allowed: "low enough that n_particles spheres fit on a lattice in the box \
+                          (use more particles or a lower φ, or give an initial state)",
+            });
+        }
+        let basis = bases[k];
+        let sites = basis.len() * m * m * m;
+        // choose N of the sites: a partial Fisher–Yates shuffle of the site indices
+        let mut idx: Vec<u32> = (0..sites as u32).collect();
+        let mut r = rng::stream(self.cfg.seed, purpose::LATTICE, 0, 0);
+        for i in 0..n {
+            let j = i + rng::below(&mut r, (sites - i) as u32) as usize;
+            idx.swap(i, j);
+        }
+        idx.truncate(n);
+        idx.sort_unstable();
+        let a = l / m as f64;
+        Ok(idx
+            .iter()
+            .map(|&s| {
+                let s = s as usize;
+                let (c, b) = (s / basis.len(), s % basis.len());
+                let cell = [c % m, (c / m) % m, c / (m * m)];
+                // a quarter spacing off the origin: no site on the box faces
+                [0, 1, 2].map(|d| (cell[d] as f64 + basis[b][d] + 0.25) * a)
+            })
+            .collect())
+    }
+
+    /// Maxwellian velocities at T0 with zero momentum, from stream `purpose` of the seed
+    /// (per chunk of 16 particles, as in DSMC).
+    fn maxwellian(&mut self, purpose: u64) {
+        for (c, chunk) in self.hot.chunks_mut(16).enumerate() {
+            let mut r = rng::stream(self.cfg.seed, purpose, 0, c as u64);
+            for h in chunk {
+                for k in 0..3 {
+                    h.v[k] = StandardNormal.sample(&mut r);
+                }
+            }
+        }
+        self.normalise_velocities()
+            .expect("Gaussian velocities have a positive temperature");
+    }
+
+    fn momentum_sum(&self) -> [f64; 3] {
+        let mut p = [0.0; 3];
+        for h in &self.hot {
+            for k in 0..3 {
+                p[k] += h.v[k];
+            }
+        }
+        p
+    }
+
+    fn normalise_velocities(&mut self) -> Result<()> {
+        let nf = self.cfg.n as f64;
+        let p = self.momentum_sum().map(|x| x / nf);
+        for h in &mut self.hot {
+            for k in 0..3 {
+                h.v[k] -= p[k];
+            }
+        }
+        let s2: f64 = self.hot.iter().map(|h| dot(h.v, h.v)).sum();
+        if !(s2.is_finite() && s2 / nf >= 1e-200) {
+            return Err(Error::InvalidParameter {
+                name: "velocities",
+                value: s2 / nf,
+                allowed: "not all equal (a positive temperature about the mean)",
+            });
+        }
+        let f = (3.0 * nf / s2).sqrt();
+        for h in &mut self.hot {
+            h.v = h.v.map(|x| x * f);
+        }
+        Ok(())
+    }
+
+    /// Make the current configuration the state at t = 0: particles advanced to the clock,
+    /// new velocities from stream `purpose` (u64::MAX: keep them), counters cleared.
+    fn start_from_here(&mut self, purpose: u64) {
+        let c = self.clock;
+        for h in &mut self.hot {
+            for k in 0..3 {
+                h.r[k] += h.v[k] * (c - h.t);
+            }
+            h.t = 0.0;
+        }
+        // velocities in the stored unit 1: undo a rescaling of the melt
+        if purpose != u64::MAX {
+            self.maxwellian(purpose);
+        }
+        for i in 0..self.cfg.n {
+            self.r0[i] = self.hot[i].r;
+            self.image[i] = [0; 3];
+        }
+        self.vs = 1.0;
+        self.clock = 0.0;
+        self.t_base = 0.0;
+        self.t_state = 0.0;
+        self.et_mark = 0.0;
+        self.sum_v2 = self.hot.iter().map(|h| dot(h.v, h.v)).sum();
+        self.collisions = 0;
+        self.tc_elastic = 0;
+        self.events = 0;
+        self.crossings = 0;
+        self.stale = 0;
+        self.syncs = 0;
+        self.epsilon_sum = 0.0;
+        self.energy_lost = 0.0;
+        self.virial = 0.0;
+        self.energy_time = 0.0;
+        self.sqrt_u_time = 0.0;
+        for x in &mut self.last {
+            *x = f64::NEG_INFINITY;
+        }
+        self.rest = Restitution::new(&self.cfg.model, 1.0);
+        self.since_sync = 0;
+        self.sort_by_cell();
+        self.rebuild_events();
+    }
+
+    /// The smallest centre distance of any pair at the state's time, σ (>= 1 up to rounding
+    /// in a valid state; +inf when no two particles are in neighbouring cells).
+    pub fn min_distance(&self) -> f64 {
+        let now = self.internal(self.t_state).max(self.clock);
+        let pos: Vec<[f64; 3]> = (0..self.cfg.n).map(|i| self.position_at(i, now)).collect();
+        min_distance_of(&pos, self.l, self.nc)
+    }
+}
