@@ -537,6 +537,19 @@ impl Dsmc {
         Ok(totals.observation(sums, engine))
     }
 
+    /// Identity of the state: a CRC-32 of the particle data (velocities in stored units and
+    /// displacements) and the time, for bit-identity tests.
+    pub fn state_digest(&self) -> u32 {
+        let mut h = crc32fast::Hasher::new();
+        for p in &self.parts {
+            for x in p.v.iter().chain(p.r.iter()) {
+                h.update(&x.to_le_bytes());
+            }
+        }
+        h.update(&self.t.to_le_bytes());
+        h.finalize()
+    }
+
     /// Write the whole state to `path` atomically (format: [`crate::checkpoint`], payload
     /// documented in `docs/checkpoints.md`); `extra` is stored alongside, verbatim (the Python
     /// layer keeps its records of observations there).

@@ -207,14 +207,7 @@ impl Dsmc {
     }
     /// Identity of the state: a CRC-32 of the particle data (for bit-identity tests).
     fn state_digest(&self) -> u32 {
-        let mut h = crc32fast::Hasher::new();
-        for p in self.inner.particles() {
-            for x in p.v.iter().chain(p.r.iter()) {
-                h.update(&x.to_le_bytes());
-            }
-        }
-        h.update(&self.inner.time().to_le_bytes());
-        h.finalize()
+        self.inner.state_digest()
     }
 }
 
