@@ -155,15 +155,7 @@ impl Config {
                 allowed: "<= block_size / 200 (blocks are closed systems during a step)",
             });
         }
-        match self.model {
-            Model::Constant { epsilon } => {
-                Model::constant(epsilon)?;
-            }
-            Model::Viscoelastic { delta, .. } => {
-                crate::error::check_nonnegative("delta", delta)?;
-            }
-        }
-        Ok(())
+        self.model.validate()
     }
 
     fn n_blocks(&self) -> usize {
@@ -265,13 +257,7 @@ impl Dsmc {
                 allowed: "one row (vx, vy, vz) per particle",
             });
         }
-        if let Some(bad) = velocities.iter().flatten().find(|x| !x.is_finite()) {
-            return Err(Error::InvalidParameter {
-                name: "velocities",
-                value: *bad,
-                allowed: "finite numbers",
-            });
-        }
+        crate::error::check_finite("velocities", velocities)?;
         let mut parts = try_filled("the DSMC particles", cfg.n, Particle::default())?;
         for (p, &v) in parts.iter_mut().zip(velocities) {
             p.v = v;
@@ -314,18 +300,8 @@ impl Dsmc {
             sum_v2 = sum_sq(&parts);
         }
         if !normalise {
-            // u and the Sonine coefficients are those of the peculiar velocity: the
-            // homogeneous state is simulated in its centre-of-mass frame.
             let p = ordered_sum(&parts, |s| Vec3(sum_v(s))).0;
-            let bulk = dot(p, p).sqrt() / nf;
-            let rms = (sum_v2 / nf).sqrt();
-            if bulk > 1e-9 * rms {
-                return Err(Error::InvalidParameter {
-                    name: "velocities",
-                    value: bulk,
-                    allowed: "zero mean velocity (|mean| <= 1e-9 rms; normalise=true shifts it)",
-                });
-            }
+            crate::error::check_zero_mean(p, sum_v2, cfg.n)?;
         }
         let n_chunks = cfg.n.div_ceil(CHUNK);
         Ok(Dsmc {
@@ -397,13 +373,7 @@ impl Dsmc {
     /// observations at a grid of times see the state at those times. On error (a collision
     /// outside the restitution law's range) the state is that before the failed step.
     pub fn advance(&mut self, t_target: f64, max_steps: u64) -> Result<bool> {
-        if !(t_target.is_finite() && t_target >= self.t) {
-            return Err(Error::InvalidParameter {
-                name: "t",
-                value: t_target,
-                allowed: "finite and >= the current time",
-            });
-        }
+        crate::error::check_target_time(t_target, self.t)?;
         let mut taken = 0;
         while self.t < t_target {
             if taken == max_steps {

@@ -82,6 +82,49 @@ pub fn check_nonnegative(name: &'static str, value: f64) -> Result<f64> {
     }
 }
 
+/// Check that every coordinate of the per-particle vectors `rows` (the parameter `name`) is
+/// finite.
+pub(crate) fn check_finite(name: &'static str, rows: &[[f64; 3]]) -> Result<()> {
+    match rows.iter().flatten().find(|x| !x.is_finite()) {
+        Some(&value) => Err(Error::InvalidParameter {
+            name,
+            value,
+            allowed: "finite numbers",
+        }),
+        None => Ok(()),
+    }
+}
+
+/// Check that the given velocities of `n` particles, with sum `p` and Σ v² `sum_v2`, have zero
+/// mean to |mean| <= 1e-9 rms: u and the Sonine coefficients are those of the peculiar
+/// velocity, the gas is simulated in its centre-of-mass frame.
+pub(crate) fn check_zero_mean(p: [f64; 3], sum_v2: f64, n: usize) -> Result<()> {
+    let nf = n as f64;
+    let bulk = (p[0] * p[0] + p[1] * p[1] + p[2] * p[2]).sqrt() / nf;
+    if bulk > 1e-9 * (sum_v2 / nf).sqrt() {
+        return Err(Error::InvalidParameter {
+            name: "velocities",
+            value: bulk,
+            allowed: "zero mean velocity (|mean| <= 1e-9 rms; normalise=true shifts it)",
+        });
+    }
+    Ok(())
+}
+
+/// Check the target time `t` of an engine's `advance` from time `now`: finite and not in the
+/// past.
+pub(crate) fn check_target_time(t: f64, now: f64) -> Result<()> {
+    if t.is_finite() && t >= now {
+        Ok(())
+    } else {
+        Err(Error::InvalidParameter {
+            name: "t",
+            value: t,
+            allowed: "finite and >= the current time",
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -93,5 +136,27 @@ mod tests {
         assert!(matches!(&e, Error::OutOfMemory(m) if m.starts_with("the test state: ")));
         let v = try_filled("a small state", 5, 7u32).unwrap();
         assert_eq!(v, vec![7; 5]);
+    }
+
+    #[test]
+    fn shared_checks_name_the_parameter() {
+        let name = |r: Result<()>| match r {
+            Err(Error::InvalidParameter { name, .. }) => name,
+            other => panic!("{other:?}"),
+        };
+        assert!(check_finite("velocities", &[[1.0, -2.0, 0.0]]).is_ok());
+        assert_eq!(
+            name(check_finite("positions", &[[0.0, f64::NAN, 1.0]])),
+            "positions"
+        );
+        assert!(check_zero_mean([0.0; 3], 3.0, 1).is_ok());
+        assert_eq!(
+            name(check_zero_mean([1e-3, 0.0, 0.0], 3.0, 1)),
+            "velocities"
+        );
+        assert!(check_target_time(1.0, 1.0).is_ok());
+        for t in [0.5, f64::NAN, f64::INFINITY] {
+            assert_eq!(name(check_target_time(t, 1.0)), "t");
+        }
     }
 }

@@ -57,7 +57,7 @@ mod occupancy;
 mod setup;
 mod state;
 
-use crate::error::{Error, Result};
+use crate::error::Result;
 use crate::mem::prefetch;
 use crate::observables::{self, Sums, Totals};
 use crate::rules::{self, Restitution};
@@ -939,13 +939,7 @@ impl Edmd {
     /// `max_events` events; returns whether `t_target` was reached. On error (a collision
     /// outside the restitution law's range) the state is that before the failed event.
     pub fn advance(&mut self, t_target: f64, max_events: u64) -> Result<bool> {
-        if !(t_target.is_finite() && t_target >= self.t_state) {
-            return Err(Error::InvalidParameter {
-                name: "t",
-                value: t_target,
-                allowed: "finite and >= the current time",
-            });
-        }
+        crate::error::check_target_time(t_target, self.t_state)?;
         let mut done = 0u64;
         loop {
             if done >= max_events {

@@ -115,15 +115,7 @@ impl Config {
                 allowed: "[0, 1e6] collisions per particle",
             });
         }
-        match self.model {
-            Model::Constant { epsilon } => {
-                Model::constant(epsilon)?;
-            }
-            Model::Viscoelastic { delta, .. } => {
-                crate::error::check_nonnegative("delta", delta)?;
-            }
-        }
-        Ok(())
+        self.model.validate()
     }
 
     /// Heap bytes per particle while the gas is built (an estimate of the most a run holds at
@@ -293,20 +285,8 @@ impl Edmd {
                 allowed: "one row (x, y, z) and one (vx, vy, vz) per particle",
             });
         }
-        if let Some(bad) = positions.iter().flatten().find(|x| !x.is_finite()) {
-            return Err(Error::InvalidParameter {
-                name: "positions",
-                value: *bad,
-                allowed: "finite numbers",
-            });
-        }
-        if let Some(bad) = velocities.iter().flatten().find(|x| !x.is_finite()) {
-            return Err(Error::InvalidParameter {
-                name: "velocities",
-                value: *bad,
-                allowed: "finite numbers",
-            });
-        }
+        crate::error::check_finite("positions", positions)?;
+        crate::error::check_finite("velocities", velocities)?;
         let l = e.l;
         for (h, (p, v)) in e.hot.iter_mut().zip(positions.iter().zip(velocities)) {
             h.r = p.map(|x| {
@@ -340,14 +320,7 @@ impl Edmd {
         if normalise {
             e.normalise_velocities()?;
         } else {
-            let p = e.momentum_sum();
-            if dot(p, p).sqrt() / nf > 1e-9 * (sum_v2 / nf).sqrt() {
-                return Err(Error::InvalidParameter {
-                    name: "velocities",
-                    value: dot(p, p).sqrt() / nf,
-                    allowed: "zero mean velocity (|mean| <= 1e-9 rms; normalise=true shifts it)",
-                });
-            }
+            crate::error::check_zero_mean(e.momentum_sum(), sum_v2, n)?;
         }
         e.start_from_here(u64::MAX);
         Ok(e)

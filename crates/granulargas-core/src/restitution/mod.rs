@@ -139,6 +139,20 @@ impl Model {
         Ok(Model::Viscoelastic { delta, method, end })
     }
 
+    /// Check a model whose fields were set directly (not by [`Model::constant`] or
+    /// [`Model::viscoelastic`]), as an engine's parameters: the same ranges.
+    pub fn validate(&self) -> Result<()> {
+        match *self {
+            Model::Constant { epsilon } => {
+                Model::constant(epsilon)?;
+            }
+            Model::Viscoelastic { delta, .. } => {
+                crate::error::check_nonnegative("delta", delta)?;
+            }
+        }
+        Ok(())
+    }
+
     /// ε at impact velocity `v_imp` (reduced units, `>= 0`). A viscoelastic model refuses
     /// impacts with β = δ v^{1/5} > [`BETA_LIMIT`], and, with [`Method::Series`], beyond
     /// [`series_beta_max`], where the series would not dissipate energy correctly.
@@ -187,5 +201,14 @@ mod tests {
         assert!(series.epsilon(1.0).is_ok());
         assert!(series.epsilon(10.0).is_err()); // β = 0.79 > 5/(6 C1)
         assert_eq!(Model::constant(0.8).unwrap().epsilon(3.0).unwrap(), 0.8);
+        // a model set field by field is checked as its constructor checks it
+        assert!(m.validate().is_ok() && Model::Constant { epsilon: 1.0 }.validate().is_ok());
+        assert!(Model::Constant { epsilon: 0.0 }.validate().is_err());
+        let bad = Model::Viscoelastic {
+            delta: f64::NAN,
+            method: Method::Exact,
+            end: End::Force,
+        };
+        assert!(bad.validate().is_err());
     }
 }
