@@ -1,7 +1,9 @@
 //! `granulargas._core.Dsmc`: a thin wrapper of `granulargas_core::dsmc::Dsmc`. The Python
 //! layer (`granulargas.dsmc`) validates and documents; this only converts.
 
-use crate::{advance_in_slices, model_dict, observation_dict, parse_model, to_py, EngineItems};
+use crate::{
+    advance_in_slices, model_dict, observation_dict, parse_model, rows, to_py, EngineItems,
+};
 use granulargas_core::dsmc::{self, Config};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2};
@@ -69,19 +71,7 @@ impl Dsmc {
             block_size,
         };
         let pool = make_pool(threads)?;
-        let vel: Option<Vec<[f64; 3]>> = match velocities {
-            None => None,
-            Some(v) => {
-                let a = v.as_array();
-                if a.ncols() != 3 {
-                    return Err(PyValueError::new_err(format!(
-                        "velocities must have shape (n, 3), got {:?}",
-                        a.shape()
-                    )));
-                }
-                Some(a.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect())
-            }
-        };
+        let vel = rows("velocities", velocities)?;
         let build = || match &vel {
             None => dsmc::Dsmc::new(cfg),
             Some(v) => dsmc::Dsmc::from_velocities(cfg, v, normalise),

@@ -1,11 +1,12 @@
 //! `granulargas._core.Edmd`: a thin wrapper of `granulargas_core::edmd::Edmd`. The Python
 //! layer (`granulargas.edmd`) validates and documents; this only converts.
 
-use crate::{advance_in_slices, model_dict, observation_dict, parse_model, to_py, EngineItems};
+use crate::{
+    advance_in_slices, model_dict, observation_dict, parse_model, rows, to_py, EngineItems,
+};
 use granulargas_core::edmd::{self, Config};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2};
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 use std::path::PathBuf;
@@ -15,20 +16,6 @@ use std::time::Instant;
 #[pyclass(module = "granulargas._core")]
 pub struct Edmd {
     inner: edmd::Edmd,
-}
-
-fn rows(name: &str, a: Option<PyReadonlyArray2<'_, f64>>) -> PyResult<Option<Vec<[f64; 3]>>> {
-    let Some(a) = a else { return Ok(None) };
-    let a = a.as_array();
-    if a.ncols() != 3 {
-        return Err(PyValueError::new_err(format!(
-            "{name} must have shape (n, 3), got {:?}",
-            a.shape()
-        )));
-    }
-    Ok(Some(
-        a.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect(),
-    ))
 }
 
 fn to_array<'py>(py: Python<'py>, v: &[[f64; 3]]) -> Bound<'py, PyArray2<f64>> {

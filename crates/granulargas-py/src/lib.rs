@@ -4,7 +4,7 @@
 use granulargas_core::observables::Observation;
 use granulargas_core::restitution::{self, End, Method, Model, Table};
 use granulargas_core::Error;
-use numpy::{IntoPyArray, PyArrayDyn, PyReadonlyArrayDyn};
+use numpy::{IntoPyArray, PyArrayDyn, PyReadonlyArray2, PyReadonlyArrayDyn};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -233,6 +233,24 @@ pub(crate) fn model_dict<'py>(py: Python<'py>, m: &Model) -> PyResult<Bound<'py,
         }
     }
     Ok(d)
+}
+
+/// The rows of an (n, 3) array `a` (the parameter `name`), or None.
+pub(crate) fn rows(
+    name: &str,
+    a: Option<PyReadonlyArray2<'_, f64>>,
+) -> PyResult<Option<Vec<[f64; 3]>>> {
+    let Some(a) = a else { return Ok(None) };
+    let a = a.as_array();
+    if a.ncols() != 3 {
+        return Err(PyValueError::new_err(format!(
+            "{name} must have shape (n, 3), got {:?}",
+            a.shape()
+        )));
+    }
+    Ok(Some(
+        a.rows().into_iter().map(|r| [r[0], r[1], r[2]]).collect(),
+    ))
 }
 
 /// What only one engine observes, as items of its observations' dicts.
