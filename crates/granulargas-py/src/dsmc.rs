@@ -85,14 +85,14 @@ impl Dsmc {
         Ok(Dsmc { inner, pool })
     }
 
-    /// Advance towards time `t`, returning after at most `max_seconds` of wall time (at a
-    /// step boundary); returns whether `t` was reached. Interruptible (Ctrl-C) between steps.
     /// Heap bytes per particle while a gas is built (the most a run holds at once).
     #[staticmethod]
     fn peak_bytes_per_particle() -> f64 {
         dsmc::Dsmc::peak_bytes_per_particle()
     }
 
+    /// Advance towards time `t`, returning after at most `max_seconds` of wall time (at a
+    /// step boundary); returns whether `t` was reached. Interruptible (Ctrl-C) between steps.
     fn advance(&mut self, py: Python<'_>, t: f64, max_seconds: f64) -> PyResult<bool> {
         advance_in_slices(py, max_seconds, |deadline| {
             self.run(|d| -> granulargas_core::Result<bool> {

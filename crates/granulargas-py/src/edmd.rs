@@ -66,8 +66,6 @@ impl Edmd {
         Ok(Edmd { inner })
     }
 
-    /// Advance towards time `t`, returning after at most `max_seconds` of wall time; returns
-    /// whether `t` was reached. Interruptible (Ctrl-C) every ~0.2 s.
     /// Heap bytes per particle while a gas of these parameters is built (an estimate).
     #[staticmethod]
     fn peak_bytes_per_particle(
@@ -83,6 +81,8 @@ impl Edmd {
         Ok(cfg.peak_bytes_per_particle())
     }
 
+    /// Advance towards time `t`, returning after at most `max_seconds` of wall time; returns
+    /// whether `t` was reached. Interruptible (Ctrl-C) every ~0.2 s.
     fn advance(&mut self, py: Python<'_>, t: f64, max_seconds: f64) -> PyResult<bool> {
         let inner = &mut self.inner;
         advance_in_slices(py, max_seconds, |deadline| loop {
