@@ -16,8 +16,7 @@
 //! about a bucket count of widths). A heap pays O(log k) moves, each with a position update,
 //! on every fill and every release. The price is O(k) for those rare entries, which stays
 //! small because Δ keeps k small: the largest current bucket seen was 22 entries in a gas of
-//! 10⁴ at φ = 0.2 with ε = 0.5 and 35 at φ = 0.3 with ε = 0.2, both deep into clustering
-//! (measured 2026-12-16).
+//! 10⁴ at φ = 0.2 with ε = 0.5 and 35 at φ = 0.3 with ε = 0.2, both deep into clustering.
 //!
 //! The order in which entries leave is the total order of (time, particle index), whatever
 //! Δ, the bucket count or the current bucket: an entry's bucket is a monotone function of its
