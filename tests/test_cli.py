@@ -96,7 +96,7 @@ def test_reproduce_writes_report(tmp_path):
     ):
         assert (tmp_path / name).stat().st_size > 100, name
     report = (tmp_path / "report.md").read_text()
-    from granulargas import paper
+    from granulargas.report import paper
 
     printed = paper.printed_values()["C3"]
     assert "| β³ (C3) |" in report and (printed is None or printed in report)

@@ -12,6 +12,8 @@ from tests_support import assert_damaged_checkpoints_refused, kill_and_resume
 
 import granulargas as gg
 from granulargas import cli, dsmc
+from granulargas.engines import driver
+from granulargas.theory import dense
 
 VISCO = gg.Viscoelastic(0.1)
 
@@ -306,11 +308,11 @@ def test_bench_dsmc_json(capsys):
 
 
 def test_units_helpers():
-    assert dsmc.g2_carnahan_starling(0.0) == 1.0
+    assert dense.g2_carnahan_starling(0.0) == 1.0
     phi = 0.2
     # n σ³ = 6φ/π; τ_c(0)^{-1} = 4√π g2 σ² n T0^{1/2}: length unit = 1/(4√π g2 σ² n) in σ
     n_sigma3 = 6 * phi / math.pi
-    g2 = dsmc.g2_carnahan_starling(phi)
-    assert dsmc.length_unit(phi) == pytest.approx(1 / (4 * math.sqrt(math.pi) * g2 * n_sigma3))
+    g2 = dense.g2_carnahan_starling(phi)
+    assert driver.length_unit(phi) == pytest.approx(1 / (4 * math.sqrt(math.pi) * g2 * n_sigma3))
     t = dsmc.log_times(100, 5, t_min=1)
     assert t[0] == 0 and t[1] == 1 and t[-1] == pytest.approx(100)

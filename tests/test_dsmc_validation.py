@@ -11,11 +11,13 @@ import pytest
 from tests_support import FULL, z_limit
 
 import granulargas as gg
-from granulargas import dsmc, validation
+from granulargas import dsmc
+from granulargas.analysis import common
+from granulargas.analysis import dsmc as dsmc_analysis
 
 pytestmark = pytest.mark.validation
 
-SCALE = validation.SCALES["full" if FULL else "small"]
+SCALE = dsmc_analysis.SCALES["full" if FULL else "small"]
 
 
 #: Relative sensitivity of the cooling rate to a2: constant ε, μ2 ∝ 1 + 3a2/16; viscoelastic
@@ -34,13 +36,13 @@ def truncation_bound_u(a2_dsmc, a2_theory, u_theory, kind):
 @pytest.fixture(scope="module")
 def haff_rows():
     n, ens = SCALE["haff"]
-    return {r["epsilon"]: r for r in validation.haff(n=n, ensemble=ens)}
+    return {r["epsilon"]: r for r in dsmc_analysis.haff(n=n, ensemble=ens)}
 
 
 @pytest.fixture(scope="module")
 def visco_rows():
     n, ens = SCALE["visco"]
-    rows = validation.viscoelastic(deltas=(0.05, 0.16), n=n, ensemble=ens, t_max=SCALE["t_max"])
+    rows = dsmc_analysis.viscoelastic(deltas=(0.05, 0.16), n=n, ensemble=ens, t_max=SCALE["t_max"])
     return {r["delta"]: r for r in rows}
 
 
@@ -132,7 +134,7 @@ def test_a2_does_not_depend_on_block_size_or_step():
     process), the default, and the largest collisions_per_step/block_size allowed. (Beyond
     the limit it does not: 10 collisions per step in blocks of 64 give a2 7 % low.)"""
     n, ens = (200_000, 8) if FULL else (20_000, 6)
-    t = dsmc.log_times(validation.haff_time(0.5, 40), 20, t_min=0.1)
+    t = dsmc.log_times(common.haff_time(0.5, 40), 20, t_min=0.1)
     vals = []
     for kw in (
         {"block_size": 1 << 24, "collisions_per_step": 0.5},
@@ -140,7 +142,7 @@ def test_a2_does_not_depend_on_block_size_or_step():
         {"block_size": 512, "collisions_per_step": 2.5},  # the largest ratio allowed
     ):
         ds = dsmc.simulate(n, gg.Constant(0.5), t, seed=21, ensemble=ens, **kw)
-        vals.append(validation.scaling_a2(ds, 10))
+        vals.append(dsmc_analysis.scaling_a2(ds, 10))
     z = z_limit(ens, 2)
     for a in vals[1:]:
         assert abs(a.value - vals[0].value) <= z * math.hypot(a.stderr, vals[0].stderr), vals
@@ -171,7 +173,7 @@ def test_self_diffusion_of_the_elastic_gas():
     first Chapman–Enskog D0 by the known correction of the next approximation for hard spheres
     (about 2 %, Chapman & Cowling), so D/D0 is asserted in [1, 1.03] within statistics."""
     n, ens = (100_000, 8) if FULL else (5_000, 16)
-    r = validation.self_diffusion_elastic(n=n, ensemble=ens)
+    r = dsmc_analysis.self_diffusion_elastic(n=n, ensemble=ens)
     z = z_limit(ens, 3)
     t = 0.01
     assert abs(r["ballistic"].value - (1 - t / 4.5)) <= z * r["ballistic"].stderr + 1e-4

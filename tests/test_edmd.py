@@ -15,7 +15,7 @@ from tests_support import assert_damaged_checkpoints_refused, kill_and_resume
 
 import granulargas as gg
 from granulargas import bench, cli, edmd
-from granulargas.dsmc import log_times
+from granulargas.engines.dsmc import log_times
 
 VISCO = gg.Viscoelastic(0.1)
 

@@ -11,6 +11,7 @@ from tests_support import FULL
 
 import granulargas as gg
 from granulargas import edmd
+from granulargas.theory import dense
 
 pytestmark = pytest.mark.validation
 
@@ -39,7 +40,7 @@ def test_no_overlaps_and_no_lost_collisions_over_a_long_elastic_run():
     z = np.array(z)
     mean, err = z.mean(), z.std(ddof=1) / math.sqrt(z.size)
     assert err < 0.003 * mean
-    assert abs(mean / edmd.carnahan_starling_z(0.3) - 1.0) < 0.01, (mean, err)
+    assert abs(mean / dense.carnahan_starling_z(0.3) - 1.0) < 0.01, (mean, err)
 
 
 def test_viscoelastic_gas_cools_far_without_underflow_collapse_or_overlaps():

@@ -15,12 +15,16 @@ import xarray as xr
 from tests_support import FULL, z_limit
 
 import granulargas as gg
-from granulargas import cli, dsmc, edmd, validation
+from granulargas import cli, edmd
+from granulargas.analysis import edmd as edmd_analysis
+from granulargas.engines import driver
+from granulargas.report import validation_doc
+from granulargas.theory import dense
 
 pytestmark = pytest.mark.validation
 
 SCALE_NAME = "full" if FULL else "small"
-SCALE = validation.EDMD_SCALES[SCALE_NAME]
+SCALE = edmd_analysis.EDMD_SCALES[SCALE_NAME]
 PHIS = (0.05, 0.1, 0.2, 0.3)
 
 
@@ -28,7 +32,7 @@ PHIS = (0.05, 0.1, 0.2, 0.3)
 def runs():
     """All runs of ``granulargas validate edmd`` at this scale: (elastic rows, constant-ε rows,
     viscoelastic rows)."""
-    return validation._edmd_runs(SCALE_NAME)
+    return validation_doc.edmd_runs(SCALE_NAME)
 
 
 @pytest.fixture(scope="module")
@@ -91,7 +95,7 @@ def test_shear_mode_indicator_and_the_homogeneous_regime():
     rng = np.random.default_rng(5)
     n, box = 20_000, 30.0
     vals = [
-        validation.transverse_momentum(rng.uniform(0, box, (n, 3)), rng.normal(size=(n, 3)), box)
+        edmd_analysis.transverse_momentum(rng.uniform(0, box, (n, 3)), rng.normal(size=(n, 3)), box)
         for _ in range(50)
     ]
     # a mean of 6 × 50 exponential variables of mean 1
@@ -102,7 +106,7 @@ def test_shear_mode_indicator_and_the_homogeneous_regime():
     v[:, 1] += amp * np.sin(2 * np.pi * x[:, 0] / box)
     # |Σ v_y e^{ikx}|² ≈ (N amp/2)² for the pair (x, y); about 1 for each of the other five
     expect = ((n * amp / 2) ** 2 / (n * np.mean(v[:, 1] ** 2)) + 5) / 6
-    assert validation.transverse_momentum(x, v, box) == pytest.approx(expect, rel=0.15)
+    assert edmd_analysis.transverse_momentum(x, v, box) == pytest.approx(expect, rel=0.15)
     t = np.arange(6.0)
     ds = xr.Dataset(
         {
@@ -113,11 +117,11 @@ def test_shear_mode_indicator_and_the_homogeneous_regime():
         attrs={"packing_fraction": 0.05},
     )
     flow = np.ones((2, 6))
-    assert validation.homogeneous_regime(ds, flow).tolist() == [True] * 4 + [False] * 2
+    assert edmd_analysis.homogeneous_regime(ds, flow).tolist() == [True] * 4 + [False] * 2
     flow[:, 2] = 11.0
-    assert validation.homogeneous_regime(ds, flow).tolist() == [True] * 2 + [False] * 4
-    ds["s_k_min"].values[1] = 3.1 * validation.s0_carnahan_starling(0.05)
-    assert validation.homogeneous_regime(ds, flow).tolist() == [True] + [False] * 5
+    assert edmd_analysis.homogeneous_regime(ds, flow).tolist() == [True] * 2 + [False] * 4
+    ds["s_k_min"].values[1] = 3.1 * dense.s0_carnahan_starling(0.05)
+    assert edmd_analysis.homogeneous_regime(ds, flow).tolist() == [True] + [False] * 5
 
 
 def test_the_first_collisions_cool_as_the_kinetic_theory_says(runs, elastic):
@@ -281,7 +285,7 @@ def test_validate_edmd_writes_the_report(runs, tmp_path, monkeypatch, capsys):
     the fixture's, so nothing is simulated twice)."""
     import json
 
-    monkeypatch.setattr(validation, "_edmd_runs", lambda scale: runs)
+    monkeypatch.setattr(validation_doc, "edmd_runs", lambda scale: runs)
     assert cli.main(["validate", "edmd", "--scale", SCALE_NAME, "--out", str(tmp_path)]) == 0
     names = {p.name for p in tmp_path.iterdir()}
     assert {"edmd.json", "edmd.md", "edmd_elastic.png", "edmd_msd.png"} <= names
@@ -309,7 +313,7 @@ def test_moments_and_msd_agree_with_a_recomputation_from_the_particles():
     d2 = np.sum((sim.unwrapped_positions() - r0) ** 2, axis=1).mean()
     assert o.msd_sigma2 == pytest.approx(d2, rel=1e-9)
     # msd in units of D0 τ_c(0) = 1.5 (T0/m) τ_c(0)², and (T0/m)^{1/2} τ_c(0) = length_unit σ
-    assert o.msd == pytest.approx(d2 / dsmc.length_unit(0.1) ** 2 / 1.5, rel=1e-9)
+    assert o.msd == pytest.approx(d2 / driver.length_unit(0.1) ** 2 / 1.5, rel=1e-9)
 
 
 def test_elastic_equation_of_state_is_the_virial_series(elastic):
@@ -330,5 +334,5 @@ def test_elastic_equation_of_state_is_the_virial_series(elastic):
 def test_b4_from_its_closed_form_matches_the_published_value():
     # 0.2869495 (Boltzmann; van Laar; tabulated e.g. by Clisby & McCoy 2006): the closed form
     # (2707π + 438√2 − 4131 arccos(1/3))/(4480π) against the printed decimal
-    assert validation.B4_REDUCED == pytest.approx(0.2869495, abs=6e-8)
-    assert validation.VIRIAL_REDUCED[1] == 5.0 / 8.0
+    assert dense.B4_REDUCED == pytest.approx(0.2869495, abs=6e-8)
+    assert dense.VIRIAL_REDUCED[1] == 5.0 / 8.0

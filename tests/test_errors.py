@@ -194,7 +194,7 @@ def test_power_law_contact_validation():
 
 
 def test_printed_values_are_read_from_the_paper():
-    from granulargas import paper
+    from granulargas.report import paper
 
     values = paper.printed_values()
     if values["C1"] is None:

@@ -60,7 +60,8 @@ def test_a_rewrite_replaces_the_file(tmp_path):
 
 _PROBE = """
 import json, granulargas
-from granulargas import _core, io, report
+from granulargas import _core, io
+from granulargas.report import reproduction as report
 errata = report.section_errata()
 print(json.dumps({
     "file": granulargas.__file__,
@@ -157,7 +158,7 @@ def test_from_the_checkout_the_live_revision_is_used():
 
 def test_the_errata_in_the_package_are_docs_errata_md():
     """One file: the package's data/errata.md is docs/errata.md (a link in the checkout)."""
-    from granulargas import report
+    from granulargas.report import reproduction as report
 
     root = io.source_checkout()
     if root is None:

@@ -295,7 +295,7 @@ def test_stages_of_the_paper_equations():
 
 
 def test_comparison_table_exponents():
-    from granulargas import report_kinetics as R
+    from granulargas.report import kinetics as R
 
     tab = R.comparison_tables()
     assert tab["const_lnT_per_N"] == pytest.approx(tab["const_lnT_per_N_theory_a2"], rel=1e-6)

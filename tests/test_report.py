@@ -14,8 +14,11 @@ import pytest
 import xarray as xr
 from scipy import stats
 
-from granulargas import io, paper, report, report_sim
-from granulargas.validation import Measured
+from granulargas import io
+from granulargas.analysis.common import Measured
+from granulargas.report import paper
+from granulargas.report import reproduction as report
+from granulargas.report import sim as report_sim
 
 
 @pytest.fixture(scope="module")
@@ -286,7 +289,8 @@ def test_conclusion_measures_the_theory_when_fed_the_theory():
     """Every measured entry of the conclusion table, computed from runs that are the theory
     itself, equals the theory column: the fits, windows, abscissae and signs of measured and
     predicted are the same. And the cooling correction of D is 2/(1+ε) for a Maxwellian."""
-    from granulargas import diffusion, dsmc, kinetics, validation
+    from granulargas import diffusion, dsmc, kinetics
+    from granulargas.analysis import edmd as edmd_analysis
 
     times = dsmc.log_times(1e3, 60, t_min=0.05)
     rows = []
@@ -294,7 +298,7 @@ def test_conclusion_measures_the_theory_when_fed_the_theory():
         full = kinetics.solve(d, times, "full")
         rows.append({"delta": d, "dataset": _fake_run(full, diffusion.msd(full)), "full": full})
     eps = 0.9
-    t_c = validation.haff_grid(eps, 60.0)
+    t_c = edmd_analysis.haff_grid(eps, 60.0)
     th = kinetics.solve(t=t_c, model="constant", epsilon=eps)
     th_msd = diffusion.msd(th)
     fake = _fake_run(th, th_msd)
@@ -345,7 +349,7 @@ def test_agreement_bound_widens_with_few_runs():
 def test_equation_numbers_are_the_papers():
     """The stored numbers are the LaTeX source's equation order (checked where the source is
     available); the report's own references use them."""
-    from granulargas import _paper_equations as eqs
+    from granulargas.report import equations as eqs
 
     src = paper._source()
     if src is None:
@@ -360,7 +364,7 @@ def test_equation_numbers_are_the_papers():
 
 
 def test_report_cites_equation_numbers_not_latex_labels(small):
-    from granulargas import _paper_equations as eqs
+    from granulargas.report import equations as eqs
 
     out, html = small
     md = (out / "report.md").read_text()

@@ -18,8 +18,9 @@ import numpy as np
 import pytest
 import xarray as xr
 
+import granulargas as gg
 from granulargas import cli, dsmc, sweep
-from granulargas import restitution as R
+from granulargas.theory import dense
 
 #: Fast members (~0.05 s each): validation, failures, resume, TLS.
 SMALL = {
@@ -420,7 +421,7 @@ def test_merged_grid_matches_single_runs(small_reference):
     assert json.loads(ds.attrs["sweep_config"])["grid"]["delta"] == [0.05, 0.1]
     assert "git_revision" in ds.attrs and "granulargas_version" in ds.attrs
     t = dsmc.log_times(20.0, 12, t_min=0.1)
-    one = dsmc.simulate(2000, R.Viscoelastic(0.1), t, seed=2, progress=False)
+    one = dsmc.simulate(2000, gg.Viscoelastic(0.1), t, seed=2, progress=False)
     member = ds.sel(engine="dsmc", delta=0.1, n=2000, phi=0.1, seed=2)
     for k in ("u", "a2", "a3", "msd", "collisions_per_particle", "histogram"):
         np.testing.assert_array_equal(member[k].values, one[k].values)
@@ -444,7 +445,7 @@ def test_merged_file_keeps_units_and_member_attributes(tmp_path):
     sweep.run(PHIS, out, scheduler="serial")
     ds = xr.load_dataset(out)
     t = sweep.times(sweep.validate(PHIS))
-    one = dsmc.simulate(2000, R.Viscoelastic(0.1), t, seed=1, packing_fraction=0.2, progress=False)
+    one = dsmc.simulate(2000, gg.Viscoelastic(0.1), t, seed=1, packing_fraction=0.2, progress=False)
     # every variable and coordinate keeps its attributes (units, long_name)
     assert ds.u.attrs["units"] == "T/T0" and ds.t.attrs["units"] == "tau_c(0)"
     for name, var in one.variables.items():
@@ -454,7 +455,7 @@ def test_merged_file_keeps_units_and_member_attributes(tmp_path):
     for name in ("g2", "length_unit_sigma"):
         assert ds[name].dims == GRID and "units" in ds[name].attrs
         assert float(ds[name].sel(phi=0.2).squeeze()) == one.attrs[name]
-    assert float(ds.g2.sel(phi=0.1).squeeze()) == dsmc.g2_carnahan_starling(0.1)
+    assert float(ds.g2.sel(phi=0.1).squeeze()) == dense.g2_carnahan_starling(0.1)
     assert ds.length_unit_sigma.attrs["units"] == "sigma"
     # numbers every member shares stay attributes
     for name in ("block_size", "collisions_per_step", "ensemble", "restitution", "method"):
@@ -686,7 +687,7 @@ def test_both_engines_and_constant_restitution_on_one_grid(tmp_path):
     t = dsmc.log_times(5.0, 4, t_min=0.1)
     from granulargas import edmd
 
-    one = edmd.simulate(500, 0.05, R.Constant(0.9), t, seed=3, progress=False, equilibration=5.0)
+    one = edmd.simulate(500, 0.05, gg.Constant(0.9), t, seed=3, progress=False, equilibration=5.0)
     got = ds.sel(engine="edmd", epsilon=0.9, n=500, phi=0.05, seed=3)
     np.testing.assert_array_equal(got.pressure.values, one.pressure.values)
     np.testing.assert_array_equal(got.u.values, one.u.values)

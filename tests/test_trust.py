@@ -170,9 +170,9 @@ def test_output_paths_are_checked_before_the_run(tmp_path, capsys, monkeypatch, 
 
 # -- 5. errors, not aborts, hangs or tracebacks -------------------------------------------------
 def test_a_state_larger_than_the_memory_is_refused_before_allocating(monkeypatch):
-    from granulargas import _checks
+    from granulargas import checks
 
-    monkeypatch.setattr(_checks, "available_memory", lambda: 1e9)
+    monkeypatch.setattr(checks, "available_memory", lambda: 1e9)
     with pytest.raises(ValueError, match=r"n_particles = 100000000 needs about 12 GB .* <= 8"):
         dsmc.Simulation(10**8, VISCO)
     with pytest.raises(ValueError, match=r"n_particles = 100000000 needs about .* for EDMD"):

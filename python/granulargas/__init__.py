@@ -12,22 +12,12 @@ sweeps on Dask), :mod:`~granulargas.io` (provenance),
 :mod:`~granulargas.cli` (the ``granulargas`` command).
 """
 
-from . import (
-    constants,
-    contact,
-    diffusion,
-    dsmc,
-    edmd,
-    io,
-    kinetics,
-    moments,
-    restitution,
-    sonine,
-    sweep,
-)
-from .contact import Contact, Material
-from .io import version as _version
-from .restitution import Constant, Viscoelastic
+from granulargas import contact, io, models, restitution, sweep
+from granulargas.contact import Contact, Material
+from granulargas.engines import dsmc, edmd
+from granulargas.io import version as _version
+from granulargas.models import Constant, Viscoelastic
+from granulargas.theory import constants, diffusion, kinetics, moments, sonine
 
 __version__ = _version()
 
@@ -44,6 +34,7 @@ __all__ = [
     "edmd",
     "io",
     "kinetics",
+    "models",
     "moments",
     "restitution",
     "sonine",

@@ -5,7 +5,7 @@ from __future__ import annotations
 import os
 import platform
 
-from . import _checks, _core, io
+from granulargas import _core, checks, io, models
 
 
 def machine() -> dict:
@@ -25,9 +25,9 @@ def restitution(n: int = 10_000_000, n_integrator: int = 20_000, end: str = "for
     cost per collision in an engine). Keys: ``evaluations_per_second`` (table),
     ``model_evaluations_per_second``,
     ``integrator_evaluations_per_second``, counts, machine and provenance."""
-    n = int(_checks.scalar("n", n, low=1))
-    n_integrator = int(_checks.scalar("n_integrator", n_integrator, low=1))
-    _checks.choice("end", end, _checks.ALLOWED_ENDS)
+    n = int(checks.scalar("n", n, low=1))
+    n_integrator = int(checks.scalar("n_integrator", n_integrator, low=1))
+    checks.choice("end", end, checks.ALLOWED_ENDS)
     _core.table_info(end)  # build the table outside the timed loop
     n_tab, t_tab, _ = _core.bench_restitution("table", n, end, 1.0)
     n_mod, t_mod, _ = _core.bench_restitution("model", n, end, 1.0)
@@ -52,7 +52,7 @@ def kinetics(deltas=(1e-4, 1e-2, 0.1, 0.3), n_times: int = 400, repeat: int = 3)
 
     import numpy as np
 
-    from . import kinetics as _kinetics
+    from granulargas.theory import kinetics as _kinetics
 
     t = np.concatenate([[0.0], np.logspace(-3, 8, n_times)])
     rows = []
@@ -90,14 +90,13 @@ def dsmc(
     (heap of the state), ``acceptance``, ``ns_per_collision_core``."""
     import time
 
-    from . import dsmc as _dsmc
-    from . import restitution as _restitution
+    from granulargas.engines import dsmc as _dsmc
 
-    n = _checks.integer("n", n, low=2, high=2**32 - 1)
-    cpp = _checks.scalar("collisions_per_particle", collisions_per_particle, low=0.1, high=1e4)
-    repeat = _checks.integer("repeat", repeat, low=1, high=100)
+    n = checks.integer("n", n, low=2, high=2**32 - 1)
+    cpp = checks.scalar("collisions_per_particle", collisions_per_particle, low=0.1, high=1e4)
+    repeat = checks.integer("repeat", repeat, low=1, high=100)
     cpp = max(cpp, 2e7 / n / repeat)
-    sim = _dsmc.Simulation(n, _restitution.Viscoelastic(delta), seed, threads=threads)
+    sim = _dsmc.Simulation(n, models.Viscoelastic(delta), seed, threads=threads)
     sim.advance(1.0)
     c_start, k_start = sim.collisions, sim._engine.candidates
     runs = []
@@ -151,17 +150,16 @@ def edmd(
     state), ``events_per_collision``, ``ns_per_collision``, ``init_seconds``."""
     import time
 
-    from . import edmd as _edmd
-    from . import restitution as _restitution
+    from granulargas.engines import edmd as _edmd
 
-    case = _checks.choice("case", case, EDMD_CASES)
+    case = checks.choice("case", case, EDMD_CASES)
     model = {
-        "elastic": _restitution.Constant(1.0),
-        "constant": _restitution.Constant(0.9),
-        "viscoelastic": _restitution.Viscoelastic(0.1),
+        "elastic": models.Constant(1.0),
+        "constant": models.Constant(0.9),
+        "viscoelastic": models.Viscoelastic(0.1),
     }[case]
-    n = _checks.integer("n", n, low=2, high=2**31 - 1)
-    cpp = _checks.scalar("collisions_per_particle", collisions_per_particle, low=0.1, high=1e4)
+    n = checks.integer("n", n, low=2, high=2**31 - 1)
+    cpp = checks.scalar("collisions_per_particle", collisions_per_particle, low=0.1, high=1e4)
     start = time.perf_counter()
     sim = _edmd.Simulation(n, packing_fraction, model, seed)
     init = time.perf_counter() - start

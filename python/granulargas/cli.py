@@ -12,7 +12,7 @@ import sys
 
 import numpy as np
 
-from . import _checks, bench, contact, io, restitution
+from granulargas import bench, checks, contact, io, models, restitution
 
 
 def _floats(text: str) -> list[float]:
@@ -69,7 +69,7 @@ def _restitution_rows(args) -> tuple[list[dict], dict]:
         beta = np.asarray(args.beta if args.beta else [1e-3, 0.01, 0.1, 0.3, 1.0, 3.0, 10.0])
         v = None
         meta = {}
-    beta = np.atleast_1d(_checks.array("beta", beta))
+    beta = np.atleast_1d(checks.array("beta", beta))
     cols = {
         "series": restitution.epsilon(beta, "series"),
         "pade": restitution.epsilon(beta, "pade"),
@@ -93,7 +93,7 @@ def cmd_restitution(args) -> int:
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        from . import plotting
+        from granulargas.analysis import plotting
 
         fig, ax = plt.subplots(figsize=(5.5, 4))
         b = np.array([r["beta"] for r in rows])
@@ -118,7 +118,7 @@ def cmd_restitution(args) -> int:
 
 
 def cmd_kinetics(args) -> int:
-    from . import kinetics
+    from granulargas.theory import kinetics
 
     if not (0.01 < args.t_max <= kinetics.T_MAX):
         raise ValueError(
@@ -143,7 +143,7 @@ def cmd_kinetics(args) -> int:
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        from . import plotting
+        from granulargas.analysis import plotting
 
         fig, axes = plt.subplots(1, 2, figsize=(10, 4))
         if args.epsilon is None:
@@ -190,27 +190,27 @@ def _model_from_args(args):
     if (args.delta is None) == (args.epsilon is None):
         raise ValueError("give exactly one of --delta (viscoelastic) or --epsilon (constant)")
     if args.epsilon is not None:
-        return restitution.Constant(args.epsilon)
-    return restitution.Viscoelastic(args.delta, args.method, args.end)
+        return models.Constant(args.epsilon)
+    return models.Viscoelastic(args.delta, args.method, args.end)
 
 
 def _times_and_checkpoint(args):
     """The time grid and the output paths of a run, every path checked before any work:
     ``--out`` and ``--snapshots`` are not replaced without ``--overwrite`` (a resumed run
     continues its own snapshots file), and a checkpoint is continued only with ``--resume``."""
-    from . import dsmc
+    from granulargas.engines import dsmc
 
     if not (math.isfinite(args.t_max) and args.t_max > 0):
         raise ValueError(f"--t-max = {args.t_max} is out of range; allowed: (0, inf)")
     times = dsmc.log_times(args.t_max, args.n_times, t_min=min(args.t_min, args.t_max))
-    out = _checks.output_path("--out", args.out, overwrite=args.overwrite)
+    out = checks.output_path("--out", args.out, overwrite=args.overwrite)
     ckpt = out.with_name(out.name + ".ckpt") if not args.checkpoint else args.checkpoint
-    ckpt = _checks.output_path("--checkpoint", ckpt)
+    ckpt = checks.output_path("--checkpoint", ckpt)
     if ckpt.exists() and not args.resume:
         raise ValueError(f"checkpoint {ckpt} exists: pass --resume to continue it, or remove it")
     if getattr(args, "snapshots", None):
         resuming = args.resume and ckpt.exists()
-        _checks.output_path("--snapshots", args.snapshots, overwrite=args.overwrite or resuming)
+        checks.output_path("--snapshots", args.snapshots, overwrite=args.overwrite or resuming)
     args.checkpoint_path = ckpt  # for the message on Ctrl-C
     return times, out, ckpt
 
@@ -218,7 +218,7 @@ def _times_and_checkpoint(args):
 def _write_run(ds, out, ckpt, argv) -> None:
     import datetime
 
-    from . import io
+    from granulargas import io
 
     # CF history: when, and the command line that made the file
     now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
@@ -234,7 +234,7 @@ def _write_run(ds, out, ckpt, argv) -> None:
 
 
 def cmd_dsmc(args) -> int:
-    from . import dsmc
+    from granulargas.engines import dsmc
 
     model = _model_from_args(args)
     times, out, ckpt = _times_and_checkpoint(args)
@@ -256,7 +256,7 @@ def cmd_dsmc(args) -> int:
 
 
 def cmd_edmd(args) -> int:
-    from . import edmd
+    from granulargas.engines import edmd
 
     model = _model_from_args(args)
     times, out, ckpt = _times_and_checkpoint(args)
@@ -281,7 +281,7 @@ def cmd_edmd(args) -> int:
 def cmd_sweep(args) -> int:
     from pathlib import Path
 
-    from . import sweep
+    from granulargas import sweep
 
     cfg = sweep.load_config(args.config)
     out = Path(args.out or cfg.get("out") or Path(args.config).with_suffix(".nc"))
@@ -359,9 +359,9 @@ def cmd_bench(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from . import validation
+    from granulargas.report import validation_doc
 
-    report = {"dsmc": validation.report_dsmc, "edmd": validation.report_edmd}[args.what]
+    report = {"dsmc": validation_doc.report_dsmc, "edmd": validation_doc.report_edmd}[args.what]
     path = report(args.out, args.scale)
     print(path.read_text())
     print(f"wrote {path} and the figures beside it")
@@ -369,12 +369,12 @@ def cmd_validate(args) -> int:
 
 
 def cmd_reproduce(args) -> int:
-    from . import report
+    from granulargas.report import reproduce
 
     only = None
     if args.only:
         only = [p.strip() for chunk in args.only for p in chunk.split(",") if p.strip()]
-    path = report.reproduce(
+    path = reproduce(
         args.out, scale=args.scale, only=only, fresh=args.fresh, progress=args.progress
     )
     print(f"wrote {path} and report.md, figures/, data/ beside it")

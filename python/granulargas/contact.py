@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 from scipy.integrate import solve_ivp
 
-from . import _checks, restitution
+from granulargas import checks, restitution
 
 
 @dataclass(frozen=True)
@@ -44,13 +44,13 @@ class Material:
 
     def __post_init__(self):
         checked = {
-            "young": _checks.scalar("young", self.young, low=0.0, low_open=True),
-            "poisson": _checks.scalar(
+            "young": checks.scalar("young", self.young, low=0.0, low_open=True),
+            "poisson": checks.scalar(
                 "poisson", self.poisson, low=-1.0, high=0.5, low_open=True, high_open=True
             ),
-            "eta1": _checks.scalar("eta1", self.eta1, low=0.0),
-            "eta2": _checks.scalar("eta2", self.eta2, low=0.0),
-            "density": _checks.scalar("density", self.density, low=0.0, low_open=True),
+            "eta1": checks.scalar("eta1", self.eta1, low=0.0),
+            "eta2": checks.scalar("eta2", self.eta2, low=0.0),
+            "density": checks.scalar("density", self.density, low=0.0, low_open=True),
         }
         if checked["poisson"] == 0.0:
             raise ValueError(
@@ -59,7 +59,7 @@ class Material:
             )
         for key, value in checked.items():
             object.__setattr__(self, key, value)
-        _checks.finite("A", self._dissipative_constant(), "young, poisson or eta", positive=False)
+        checks.finite("A", self._dissipative_constant(), "young, poisson or eta", positive=False)
 
     def _dissipative_constant(self) -> float:
         e1, e2, nu = self.eta1, self.eta2, self.poisson
@@ -90,9 +90,9 @@ class Contact:
     def __post_init__(self):
         if not isinstance(self.material, Material):
             raise ValueError("material must be a granulargas.contact.Material")
-        r1 = _checks.scalar("radius1", self.radius1, low=0.0, low_open=True)
+        r1 = checks.scalar("radius1", self.radius1, low=0.0, low_open=True)
         r2 = r1 if self.radius2 is None else self.radius2
-        r2 = _checks.scalar("radius2", r2, low=0.0, low_open=True)
+        r2 = checks.scalar("radius2", r2, low=0.0, low_open=True)
         object.__setattr__(self, "radius1", r1)
         object.__setattr__(self, "radius2", r2)
         # Derived quantities must be representable (radii of 1e-200 m are not).
@@ -101,7 +101,7 @@ class Contact:
         except (OverflowError, ZeroDivisionError):
             values = {"m_eff": math.inf}
         for key, value in values.items():
-            _checks.finite(key, value, "radius1, radius2 or the material")
+            checks.finite(key, value, "radius1, radius2 or the material")
 
     @property
     def mass1(self) -> float:
@@ -143,8 +143,8 @@ class Contact:
     def beta(self, v_imp):
         """β = A κ^{2/5} v_imp^{1/5} (dimensionless) at impact velocities ``v_imp`` [m/s]
         (>= 0, any shape)."""
-        v = _checks.array("v_imp", v_imp)
-        return _checks.shaped_like(self.A * self.kappa**0.4 * v**0.2, v_imp)
+        v = checks.array("v_imp", v_imp)
+        return checks.shaped_like(self.A * self.kappa**0.4 * v**0.2, v_imp)
 
     def epsilon(self, v_imp, method: str = "exact", end: str = "force"):
         """Coefficient of normal restitution at impact velocities ``v_imp`` [m/s] (any shape)."""
@@ -152,7 +152,7 @@ class Contact:
 
     def length_scale(self, v_imp: float) -> float:
         """X = (m_eff v_imp² / ρ)^{2/5} [m], the unit of compression of the scaled collision."""
-        v = _checks.scalar("v_imp", v_imp, low=0.0, low_open=True)
+        v = checks.scalar("v_imp", v_imp, low=0.0, low_open=True)
         return (self.m_eff * v * v / self.rho) ** 0.4
 
     def duration(self, v_imp: float, end: str = "force") -> float:
@@ -209,7 +209,7 @@ class PowerLawContact:
             ("c", 0.0, False),
             ("mass", 0.0, True),
         ]:
-            value = _checks.scalar(key, getattr(self, key), low=low, low_open=low_open)
+            value = checks.scalar(key, getattr(self, key), low=low, low_open=low_open)
             object.__setattr__(self, key, value)
 
     @property
@@ -220,19 +220,19 @@ class PowerLawContact:
     def dimensionless_group(self, v_imp: float) -> float:
         """Π = (c/k) (m/k)^{(γ−α)/(1+α)} v^{2(γ−α)/(1+α)+β}: the only combination of the
         parameters and the impact velocity on which ε can depend."""
-        v = _checks.scalar("v_imp", v_imp, low=0.0, low_open=True)
+        v = checks.scalar("v_imp", v_imp, low=0.0, low_open=True)
         p = (self.gamma - self.alpha) / (1.0 + self.alpha)
         return self.c / self.k * (self.mass / self.k) ** p * v**self.exponent
 
     def time_scale(self, v_imp: float) -> float:
         """T = (m v^{1−α}/k)^{1/(1+α)}, the time unit in which the elastic collision is O(1);
         ``v_imp`` > 0."""
-        v = _checks.scalar("v_imp", v_imp, low=0.0, low_open=True)
+        v = checks.scalar("v_imp", v_imp, low=0.0, low_open=True)
         try:
             t = (self.mass * v ** (1.0 - self.alpha) / self.k) ** (1.0 / (1.0 + self.alpha))
         except (OverflowError, ZeroDivisionError):
             t = math.inf
-        return _checks.finite("time_scale", t, "v_imp, mass or k")
+        return checks.finite("time_scale", t, "v_imp, mass or k")
 
     def collide(self, v_imp: float, end: str = "overlap", rtol: float = 1e-11) -> dict:
         """One collision by direct numerical integration (scipy DOP853) of the equation of
@@ -247,9 +247,9 @@ class PowerLawContact:
         Raises ``RuntimeError`` if the collision does not end within 200 T, or ends with
         ε below the accuracy 100 rtol (overdamped contacts creep back to ξ = 0).
         """
-        _checks.choice("end", end, _checks.ALLOWED_ENDS)
-        v = _checks.scalar("v_imp", v_imp, low=0.0, low_open=True)
-        rtol = _checks.scalar("rtol", rtol, low=1e-13, high=1e-3)
+        checks.choice("end", end, checks.ALLOWED_ENDS)
+        v = checks.scalar("v_imp", v_imp, low=0.0, low_open=True)
+        rtol = checks.scalar("rtol", rtol, low=1e-13, high=1e-3)
         a, b, g, k, c, m = self.alpha, self.beta, self.gamma, self.k, self.c, self.mass
         t_unit = self.time_scale(v)
         x_unit = v * t_unit

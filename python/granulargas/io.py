@@ -54,7 +54,7 @@ def source_checkout() -> Path | None:
 def build_git_revision() -> str:
     """The git revision the compiled extension was built from (``_core.BUILD_GIT_REVISION``,
     recorded by ``crates/granulargas-py/build.rs``; 'unknown' when built outside a checkout)."""
-    from . import _core
+    from granulargas import _core
 
     return getattr(_core, "BUILD_GIT_REVISION", "unknown")
 
@@ -82,7 +82,7 @@ def engine_build() -> str:
     are keyed by the code that made them, not only by the version number."""
     import hashlib
 
-    from . import _core
+    from granulargas import _core
 
     path = Path(_core.__file__)
     h = hashlib.sha256()
@@ -93,7 +93,7 @@ def engine_build() -> str:
 
 
 #: The modules whose code makes a simulation dataset (engine wrappers, models, checks).
-SIMULATION_MODULES = ("dsmc", "edmd", "_runner", "restitution", "_checks")
+SIMULATION_MODULES = ("engines/dsmc", "engines/edmd", "engines/driver", "restitution", "checks")
 
 
 @functools.cache

@@ -24,11 +24,11 @@ and two end conditions: ``end="force"`` (the spheres separate when the total for
 as clamped DEM codes compute it) and ``end="overlap"`` (when ξ returns to 0). The two differ
 by (4/15) β^{5/2} + O(β^{7/2}).
 
-Restitution models
-------------------
-:class:`Viscoelastic` and :class:`Constant` are the laws that the kinetic theory and the
-engines share, in the paper's reduced units (m = 1, T0 = 1: a velocity is measured in units
-of (T0/m)^{1/2}), so that for viscoelastic spheres β = δ v_imp^{1/5}.
+The restitution models that the theory and the engines take (:class:`granulargas.Viscoelastic`,
+:class:`granulargas.Constant`) are in :mod:`granulargas.models`.
+
+Layer 1 (mechanics), the lowest above the foundation: imports only :mod:`granulargas.checks`
+and ``granulargas._core``.
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ import numpy as np
 from numpy.polynomial import chebyshev
 from scipy import optimize, special
 
-from . import _checks, _core
+from granulargas import _core, checks
 
 METHODS = ("series", "pade", "exact", "table")
 MODEL_METHODS = ("series", "pade", "exact")
@@ -90,11 +90,11 @@ def epsilon(beta, method: str = "exact", end: str = "force"):
     -------
     float or numpy.ndarray of float64, same shape as ``beta``
     """
-    _checks.choice("method", method, METHODS)
-    _checks.choice("end", end, _checks.ALLOWED_ENDS)
-    b = _checks.array("beta", beta, max_value=BETA_LIMIT)
+    checks.choice("method", method, METHODS)
+    checks.choice("end", end, checks.ALLOWED_ENDS)
+    b = checks.array("beta", beta, max_value=BETA_LIMIT)
     out = _core.epsilon(np.asarray(b, dtype=np.float64, order="C"), method, end)
-    return _checks.shaped_like(out, beta)
+    return checks.shaped_like(out, beta)
 
 
 def collision(beta: float, end: str = "force") -> dict:
@@ -105,22 +105,22 @@ def collision(beta: float, end: str = "force") -> dict:
     ``dissipated_energy`` (units of m_eff v_imp²; 1/2 = ε²/2 + (2/5) x_end^{5/2} + it) and
     ``steps``.
     """
-    _checks.choice("end", end, _checks.ALLOWED_ENDS)
-    b = _checks.scalar("beta", beta, low=0.0, high=BETA_LIMIT)
+    checks.choice("end", end, checks.ALLOWED_ENDS)
+    b = checks.scalar("beta", beta, low=0.0, high=BETA_LIMIT)
     return _core.collision(b, end)
 
 
 def table_info(end: str = "force") -> dict:
     """The fast table of ``end``: ``error_bound`` (a bound on |table − exact|), ``beta_max``
     (beyond it the integrator is used), ``panels`` and ``degree``."""
-    _checks.choice("end", end, _checks.ALLOWED_ENDS)
+    checks.choice("end", end, checks.ALLOWED_ENDS)
     return _core.table_info(end)
 
 
 def pade_series_coefficients(order: int = 8) -> np.ndarray:
     """Taylor coefficients in s = √β of the Padé approximant (exact rational arithmetic in
     floats: P/Q expanded by the recurrence h_k = p_k − Σ_{j≥1} q_j h_{k−j})."""
-    order = _checks.integer("order", order, low=0, high=64)
+    order = checks.integer("order", order, low=0, high=64)
     p = np.zeros(order + 1)
     p[: len(PADE_NUMERATOR)] = PADE_NUMERATOR[: order + 1]
     q = np.zeros(order + 1)
@@ -161,8 +161,8 @@ def series_coefficients(end: str = "overlap", order: int = 4) -> np.ndarray:
     g[5] = 4/15, g[7] = (2/5) h1 = −(2/5) C1, g[9] = (4/15)((3/2) h2 + (3/8) h1²)
     (the expansion of (4/15) ε^{3/2}); s^10 would need the O(β^{5/2}) correction.
     """
-    _checks.choice("end", end, _checks.ALLOWED_ENDS)
-    order = _checks.integer("order", order, low=0, high=8)
+    checks.choice("end", end, checks.ALLOWED_ENDS)
+    order = checks.integer("order", order, low=0, high=8)
     h = _cheb_fit(lambda b: _core.epsilon_continued(np.asarray(b, dtype=np.float64)), -0.2, 0.2, 20)
     if end == "overlap":
         return h[: order + 1]
@@ -180,8 +180,8 @@ def beta_from_epsilon(eps, method: str = "exact", end: str = "force"):
     ``eps`` in [ε(100), 1]; for ``method="series"`` in [1 − C1²/(4 C2), 1], the decreasing
     branch of the series. Scalar or array (same shape back).
     """
-    _checks.choice("method", method, METHODS)
-    e = _checks.array("epsilon", eps, max_value=1.0)
+    checks.choice("method", method, METHODS)
+    e = checks.array("epsilon", eps, max_value=1.0)
     if e.size and e.min() <= 0.0:
         raise ValueError(f"epsilon = {float(e.min())!r} is out of range; allowed: (0, 1]")
     hi = SERIES_BETA_MAX if method == "series" else BETA_LIMIT
@@ -204,7 +204,7 @@ def beta_from_epsilon(eps, method: str = "exact", end: str = "force"):
         )
 
     out = np.vectorize(one, otypes=[float])(e) if e.ndim else np.asarray(one(float(e)))
-    return _checks.shaped_like(out, eps)
+    return checks.shaped_like(out, eps)
 
 
 @dataclass(frozen=True)
@@ -235,10 +235,10 @@ def fit_dissipation(v_imp, eps, kappa: float, method: str = "exact", end: str = 
     points are fitted by nonlinear least squares in ε, started from the median of the
     single-point inversions. Returns a :class:`DissipationFit`.
     """
-    _checks.choice("method", method, METHODS)
-    kappa = _checks.scalar("kappa", kappa, low=0.0, low_open=True)
-    v = np.atleast_1d(_checks.array("v_imp", v_imp))
-    e = np.atleast_1d(_checks.array("epsilon", eps))
+    checks.choice("method", method, METHODS)
+    kappa = checks.scalar("kappa", kappa, low=0.0, low_open=True)
+    v = np.atleast_1d(checks.array("v_imp", v_imp))
+    e = np.atleast_1d(checks.array("epsilon", eps))
     if v.ndim != 1 or e.shape != v.shape:
         raise ValueError(
             f"v_imp and epsilon must be 1-D arrays of equal length, got shapes "
@@ -263,94 +263,3 @@ def fit_dissipation(v_imp, eps, kappa: float, method: str = "exact", end: str = 
     jac = res.jac[:, 0] / unit
     stderr = math.sqrt(s2 / float(jac @ jac)) if float(jac @ jac) > 0 else math.nan
     return DissipationFit(a_hat, stderr, math.sqrt(float(res.fun @ res.fun) / v.size), v.size)
-
-
-@dataclass(frozen=True)
-class Constant:
-    """Constant restitution coefficient ``epsilon`` in (0, 1]."""
-
-    epsilon: float
-
-    def __post_init__(self):
-        eps = _checks.scalar("epsilon", self.epsilon, low=0.0, high=1.0, low_open=True)
-        object.__setattr__(self, "epsilon", eps)
-
-    def __call__(self, v_imp):
-        """ε at impact velocities ``v_imp`` (reduced units, >= 0; any shape)."""
-        v = _checks.array("v_imp", v_imp)
-        return _checks.shaped_like(
-            _core.model_epsilon("constant", float(self.epsilon), np.asarray(v, order="C")),
-            v_imp,
-        )
-
-    def to_dict(self) -> dict:
-        """The model's parameters, for result attributes."""
-        return {"restitution": "constant", "epsilon": float(self.epsilon)}
-
-
-@dataclass(frozen=True)
-class Viscoelastic:
-    """Viscoelastic spheres in reduced units: ε(v_imp) = ε(β = δ v_imp^{1/5}).
-
-    Calling the model refuses impacts with β > 100 (:data:`BETA_LIMIT`), and with the series
-    beyond β = 5/(6 C1) ≈ 0.72 (:data:`SERIES_BETA_MAX`), where the series is no restitution
-    coefficient.
-
-    Parameters
-    ----------
-    delta : float
-        δ = A κ^{2/5} (T0/m)^{1/10} >= 0 (dimensionless; the paper's δ with m = 1).
-    method : {"series", "pade", "exact"}
-        "exact" evaluates the fast table of the exact ε (bound :func:`table_info`), as the
-        engines do.
-    end : {"force", "overlap"}
-    """
-
-    delta: float
-    method: str = "exact"
-    end: str = "force"
-
-    def __post_init__(self):
-        object.__setattr__(self, "delta", _checks.scalar("delta", self.delta, low=0.0))
-        _checks.choice("method", self.method, MODEL_METHODS)
-        _checks.choice("end", self.end, _checks.ALLOWED_ENDS)
-
-    @classmethod
-    def from_contact(cls, contact, T0: float, method: str = "exact", end: str = "force"):
-        """The model of a monodisperse gas of ``contact``'s spheres at initial temperature
-        ``T0`` [J]: δ = A κ^{2/5} (T0/m)^{1/10} with m the particle mass [kg]."""
-        from .contact import Contact
-
-        if not isinstance(contact, Contact):
-            raise ValueError("contact must be a granulargas.contact.Contact")
-        T0 = _checks.scalar("T0", T0, low=0.0, low_open=True)
-        if contact.radius1 != contact.radius2:
-            raise ValueError(
-                "radius1 and radius2 must be equal: a viscoelastic gas model is monodisperse"
-            )
-        delta = contact.A * contact.kappa**0.4 * (T0 / contact.mass1) ** 0.1
-        return cls(
-            _checks.finite("delta", float(delta), "T0 or the contact", positive=False), method, end
-        )
-
-    def beta(self, v_imp):
-        """β = δ v_imp^{1/5} (v_imp in reduced units, >= 0)."""
-        v = _checks.array("v_imp", v_imp)
-        return _checks.shaped_like(self.delta * v**0.2, v_imp)
-
-    def __call__(self, v_imp):
-        """ε at impact velocities ``v_imp`` (reduced units, >= 0; any shape)."""
-        v = _checks.array("v_imp", v_imp)
-        out = _core.model_epsilon(
-            "viscoelastic", float(self.delta), np.asarray(v, order="C"), self.method, self.end
-        )
-        return _checks.shaped_like(out, v_imp)
-
-    def to_dict(self) -> dict:
-        """The model's parameters, for result attributes."""
-        return {
-            "restitution": "viscoelastic",
-            "delta": float(self.delta),
-            "method": self.method,
-            "end": self.end,
-        }

@@ -65,7 +65,8 @@ import time
 import tomllib
 from pathlib import Path
 
-from . import io
+from granulargas import io, models
+from granulargas.engines import driver
 
 __all__ = [
     "SCHEMA",
@@ -380,7 +381,7 @@ def validate(config: dict) -> dict:
         cfg.setdefault(k, {})
     opts = cfg["dsmc"]
     if "collisions_per_step" in opts:
-        from .dsmc import DEFAULT_BLOCK_SIZE
+        from granulargas.engines.dsmc import DEFAULT_BLOCK_SIZE
 
         cps = opts["collisions_per_step"]
         block = opts.get("block_size", DEFAULT_BLOCK_SIZE)
@@ -406,17 +407,16 @@ def validate(config: dict) -> dict:
             _fail(bad)
     # a last time no member can reach (too many collisions, a gas cooled past the rounding
     # floor of u) is refused here, not in every member at run time
-    from . import dsmc, restitution
 
     axis = _restitution_axis(cfg)
     bad = []
     for i, value in enumerate(grid[axis]):
         if axis == "delta":
-            model = restitution.Viscoelastic(value, cfg["method"], cfg["end"])
+            model = models.Viscoelastic(value, cfg["method"], cfg["end"])
         else:
-            model = restitution.Constant(value)
+            model = models.Constant(value)
         try:
-            dsmc.check_horizon(model, t["t_max"])
+            driver.check_horizon(model, t["t_max"])
         except ValueError as exc:
             bad.append(f"grid.{axis}[{i}] = {value!r} with times.t_max = {t['t_max']!r}: {exc}")
     if bad:
@@ -452,7 +452,7 @@ def _config(config_or_path) -> dict:
 def times(config) -> list[float]:
     """The time grid of a (validated) config, τ_c(0): t = 0 and ``points`` log-spaced times
     from t_min to t_max (:func:`granulargas.dsmc.log_times`)."""
-    from . import dsmc
+    from granulargas.engines import dsmc
 
     t = _config(config)["times"]
     return [float(x) for x in dsmc.log_times(t["t_max"], t["points"], t_min=t["t_min"])]
@@ -517,12 +517,12 @@ def compute_member(member: dict, threads=None):
     :func:`granulargas.dsmc.simulate` or :func:`granulargas.edmd.simulate`, ensemble 1, on
     coordinate ``t`` in τ_c(0)). ``threads``: DSMC worker threads (None: all cores; results
     do not depend on it)."""
-    from . import dsmc, edmd, restitution
+    from granulargas.engines import dsmc, edmd
 
     if "delta" in member:
-        model = restitution.Viscoelastic(member["delta"], member["method"], member["end"])
+        model = models.Viscoelastic(member["delta"], member["method"], member["end"])
     else:
-        model = restitution.Constant(member["epsilon"])
+        model = models.Constant(member["epsilon"])
     opts = dict(member["options"])
     if member["engine"] == "dsmc":
         return dsmc.simulate(
@@ -1047,7 +1047,7 @@ def run(
     RuntimeError
         Another sweep is running to the same ``out`` (it holds ``OUT.parts/.lock``).
     """
-    from . import _checks
+    from granulargas import checks
 
     cfg = _config(config_or_path)
     compute = compute_member if compute is None else compute
@@ -1068,7 +1068,7 @@ def run(
         )
     n_workers = n_workers if n_workers is not None else dask_cfg.get("workers")
     if n_workers is not None:
-        n_workers = _checks.integer("n_workers", n_workers, low=1, high=4096)
+        n_workers = checks.integer("n_workers", n_workers, low=1, high=4096)
     member_list = members(cfg)
     keys = [member_key(m) for m in member_list]
     _check_out(out, cfg, overwrite)

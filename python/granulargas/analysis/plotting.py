@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import contact as _contact
-from . import restitution
+from granulargas import contact as _contact
+from granulargas import restitution
 
 #: Line styles shared by the figures: method → (label, matplotlib style kwargs).
 STYLES = {

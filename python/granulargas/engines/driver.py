@@ -1,6 +1,17 @@
-"""The driver shared by :func:`granulargas.dsmc.simulate` and :func:`granulargas.edmd.simulate`:
-ensemble members run one after another on a time grid, with a progress bar, periodic and
-Ctrl-C checkpoints, and a resume that continues bit-identically."""
+"""What the two engines share: :func:`granulargas.dsmc.simulate` and
+:func:`granulargas.edmd.simulate` are this driver around a Rust engine.
+
+* The run: :class:`EngineRun` (advance, observe, record, checkpoint) and :func:`run_members`
+  (ensemble members one after another on a time grid, with a progress bar, periodic and
+  Ctrl-C checkpoints, and a resume that continues bit-identically); :func:`member_seed`.
+* The time grid and its limits: :func:`log_times`, :func:`expected_collisions`,
+  :func:`expected_u` and :func:`check_horizon` (a last time that no run can reach is refused).
+* The result: :func:`ensemble_dataset` (means, standard errors, members, the histogram and
+  f̃(c) as an ``xarray.Dataset`` with CF attributes: :data:`LONG_NAMES`, :data:`CF_ATTRS`);
+  :func:`length_unit` (the unit of length in σ).
+
+Layer 3 (engines): imports the foundation, the models and the theory, nothing above.
+"""
 
 from __future__ import annotations
 
@@ -11,7 +22,8 @@ import time as _time
 
 import numpy as np
 
-from . import _checks
+from granulargas import checks, models
+from granulargas.theory.dense import g2_carnahan_starling
 
 #: Where the drivers say what a resume found (the CLI prints it on stderr).
 log = logging.getLogger("granulargas")
@@ -72,11 +84,11 @@ class EngineRun:
         return self._engine.state_digest()
 
     def _advance(self, t, max_seconds) -> bool:
-        t = _checks.scalar("t", t, low=self.t)
+        t = checks.scalar("t", t, low=self.t)
         if isinstance(max_seconds, float) and max_seconds == math.inf:
             m = math.inf  # no limit (the engine takes inf)
         else:
-            m = _checks.scalar("max_seconds", max_seconds, low=0.0)
+            m = checks.scalar("max_seconds", max_seconds, low=0.0)
         return self._engine.advance(t, m)
 
     def observe(self):
@@ -142,7 +154,7 @@ def run_members(
     done: list = []
     sim = None
     wall = 0.0
-    path = None if checkpoint is None else _checks.output_path("checkpoint", checkpoint)
+    path = None if checkpoint is None else checks.output_path("checkpoint", checkpoint)
     if resume and path is None:
         raise ValueError("resume=True needs the checkpoint path to continue from")
     if resume and not path.exists():
@@ -218,3 +230,207 @@ def run_members(
             save(nxt)
             sim = nxt
     return done, wall + (_time.perf_counter() - t_start)
+
+
+DEFAULT_BINS = 200
+
+
+DEFAULT_C_MAX = 10.0
+
+
+def length_unit(packing_fraction) -> float:
+    """(T0/m)^{1/2} τ_c(0) in units of σ: √π / (24 φ g2(σ)) (from n σ³ = 6 φ/π); φ in (0, 0.5)."""
+    phi = checks.scalar(
+        "packing_fraction", packing_fraction, low=0.0, high=0.5, low_open=True, high_open=True
+    )
+    return math.sqrt(math.pi) / (24.0 * phi * g2_carnahan_starling(phi))
+
+
+def log_times(t_max, n=60, t_min=0.1, include_zero=True) -> np.ndarray:
+    """A log-spaced grid from ``t_min`` to ``t_max`` (τ_c(0)), ``n`` points, with t = 0 first."""
+    t_max = checks.scalar("t_max", t_max, low=0.0, low_open=True)
+    t_min = checks.scalar("t_min", t_min, low=0.0, high=t_max, low_open=True)
+    n = checks.integer("n", n, low=1, high=10**6)
+    grid = np.geomspace(t_min, t_max, n)
+    return np.concatenate([[0.0], grid]) if include_zero else grid
+
+
+#: CF ``long_name`` of the observables the engines share (EDMD adds its own).
+LONG_NAMES = {
+    "u": "reduced temperature u = T/T0",
+    "a2": "second Sonine coefficient a2 (from <c^4>)",
+    "a3": "third Sonine coefficient a3 (from <c^6>)",
+    "collisions_per_particle": "collisions per particle N(t) = 2 C/N",
+    "mean_epsilon": "mean coefficient of restitution of the collisions since the previous time",
+    "msd": "mean-square displacement <dr^2>",
+}
+
+
+#: CF global attributes of every simulation result (``history`` is added by the command line).
+CF_ATTRS = {
+    "Conventions": "CF-1.10",
+    "references": "N. V. Brilliantov and T. Pöschel, Granular gases with impact-velocity "
+    "dependent restitution coefficient, Lecture Notes in Physics 564, 100 (2000)",
+}
+
+
+def ensemble_dataset(
+    members, units: dict, long_names: dict, n_particles: int, bins: int, c_max: float
+):
+    """An ``xarray.Dataset`` on ``t`` from ensemble members (lists of observations with the
+    attributes named in ``units``, plus ``t``, ``histogram`` and ``histogram_overflow``):
+    means, and with more than one member ``<name>_stderr`` and ``<name>_member``; the
+    histograms summed, and f̃(c). Every variable has ``units`` and a CF ``long_name`` (from
+    ``long_names``); the bins of c have their edges as CF bounds ``c_bounds``."""
+    import warnings
+
+    import xarray as xr
+
+    names = tuple(units)
+    t = np.array([r.t for r in members[0]])
+    data = {k: np.array([[getattr(r, k) for r in m] for m in members]) for k in names}
+    hist = np.array([[r.histogram for r in m] for m in members]).sum(axis=0)
+    overflow = np.array([[r.histogram_overflow for r in m] for m in members]).sum(axis=0)
+    edges = np.linspace(0.0, c_max, bins + 1)
+    centres = 0.5 * (edges[1:] + edges[:-1])
+    n_total = n_particles * len(members)
+    # f̃(c) = counts / (N 4π c² Δc): the isotropic density of eq. `ftilde`, ∫ f̃ d³c = 1
+    shell = 4.0 * np.pi / 3.0 * (edges[1:] ** 3 - edges[:-1] ** 3)
+    out = {}
+    ens = len(members)
+    for k in names:
+        arr = data[k]
+        with warnings.catch_warnings():
+            # interval quantities are NaN at the first time (no interval yet)
+            warnings.simplefilter("ignore", RuntimeWarning)
+            mean = np.nanmean(arr, axis=0) if ens > 1 else arr[0]
+            err = np.nanstd(arr, axis=0, ddof=1) / math.sqrt(ens) if ens > 1 else None
+        name = long_names[k]
+        mean_name = f"{name}, mean over {ens} ensemble members" if ens > 1 else name
+        out[k] = (("t",), mean, {"units": units[k], "long_name": mean_name})
+        if ens > 1:
+            out[f"{k}_stderr"] = (
+                ("t",),
+                err,
+                {
+                    "units": units[k],
+                    "ensemble": ens,
+                    "long_name": f"standard error of the mean of: {name}",
+                },
+            )
+            out[f"{k}_member"] = (
+                ("member", "t"),
+                arr,
+                {"units": units[k], "long_name": f"{name}, each ensemble member"},
+            )
+    out["histogram"] = (
+        ("t", "c"),
+        hist,
+        {"units": "1", "long_name": "particles per bin of c = v/v0, all members"},
+    )
+    out["histogram_overflow"] = (
+        ("t",),
+        overflow,
+        {"units": "1", "long_name": "particles with c >= c_max, all members"},
+    )
+    out["f_tilde"] = (
+        ("t", "c"),
+        hist / (n_total * shell),
+        {"units": "1", "long_name": "velocity distribution f~(c), integral over d^3c = 1"},
+    )
+    coords = {
+        "t": ("t", t, {"units": "tau_c(0)", "long_name": "time", "axis": "T"}),
+        "c": (
+            "c",
+            centres,
+            {
+                "units": "v/v0, v0 = (2T/m)^(1/2)",
+                "long_name": "reduced speed c = v/v0, bin centre",
+                "bounds": "c_bounds",
+            },
+        ),
+        "c_bounds": (
+            ("c", "nv"),
+            np.stack([edges[:-1], edges[1:]], axis=1),
+            # (CF: a bounds variable has the units of its coordinate, and no units of its own)
+            {"long_name": "edges of the bins of c"},
+        ),
+    }
+    return xr.Dataset(out, coords=coords)
+
+
+def member_seed(seed: int, member: int) -> int:
+    if member == 0:
+        return seed
+    return int(np.random.SeedSequence([seed, member]).generate_state(1, dtype=np.uint64)[0])
+
+
+def expected_collisions(restitution, t) -> float:
+    """A prior estimate of 𝒩(t) for the progress bar's total (the work is ∝ 𝒩, not ∝ t):
+    Haff's law for constant ε, the zero-order 6 τ0 [(1 + t/τ0)^{1/6} − 1] for viscoelastic
+    spheres, t for elastic ones."""
+    from granulargas.theory import kinetics
+
+    t = float(t)
+    if isinstance(restitution, models.Constant) and restitution.epsilon < 1.0:
+        tau = 6.0 / (1.0 - restitution.epsilon**2)
+        return tau * math.log1p(t / tau)
+    if isinstance(restitution, models.Viscoelastic) and restitution.delta > 0.0:
+        return float(np.ravel(kinetics.collisions_zero_order([t], restitution.delta))[0])
+    return t
+
+
+#: The most collisions per particle a run may be asked for (an elastic gas to t = 1e300 would
+#: never end; 1e9 is hours for a hundred particles).
+MAX_COLLISIONS_PER_PARTICLE = 1e9
+
+
+#: The lowest u = T/T0 a run may be asked to reach. Rounding leaves a centre-of-mass velocity
+#: of about 1e-16 (T0/m)^{1/2}, which collisions conserve while the thermal velocities decay:
+#: near u ≈ 1e-32 the gas stops cooling and the run crawls on without end (seen: constant
+#: ε = 0.5 stuck at u = 9e-34). 1e-20 keeps the thermal velocities 10⁶ above that floor.
+MIN_U = 1e-20
+
+
+def expected_u(restitution, t) -> float:
+    """A prior estimate of u(t) = T/T0: Haff's law (1 + t/τ)^{-2}, τ = 6/(1 − ε²), for
+    constant ε; the zero order (1 + t/τ0)^{-5/3} (eq. ``T(t)del1``) for viscoelastic spheres;
+    1 for elastic ones."""
+    from granulargas.theory import kinetics
+
+    t = float(t)
+    if isinstance(restitution, models.Constant) and restitution.epsilon < 1.0:
+        return float(kinetics.haff_u([t], restitution.epsilon, a2=0.0)[0])
+    if isinstance(restitution, models.Viscoelastic) and restitution.delta > 0.0:
+        return float(np.ravel(kinetics.u_zero_order([t], restitution.delta))[0])
+    return 1.0
+
+
+def check_horizon(restitution, t_max) -> None:
+    """Refuse, before any work, a last time ``t_max`` (τ_c(0)) that a run cannot reach: more
+    than :data:`MAX_COLLISIONS_PER_PARTICLE` collisions per particle, or a gas cooled below
+    :data:`MIN_U` (the prior estimates :func:`expected_collisions`, :func:`expected_u`)."""
+    from granulargas.theory import kinetics
+
+    if not t_max <= kinetics.T_MAX:
+        raise ValueError(
+            f"times: the last time t = {t_max:g} is out of range; allowed: at most "
+            f"{kinetics.T_MAX:g}"
+        )
+    coll = expected_collisions(restitution, t_max)
+    if not coll <= MAX_COLLISIONS_PER_PARTICLE:
+        raise ValueError(
+            f"times: the last time t = {t_max:g} would take about {coll:.3g} collisions per "
+            f"particle; allowed: at most {MAX_COLLISIONS_PER_PARTICLE:g}"
+        )
+    u = expected_u(restitution, t_max)
+    if not u >= MIN_U:
+        if isinstance(restitution, models.Constant):
+            reach = (MIN_U**-0.5 - 1.0) * 6.0 / (1.0 - restitution.epsilon**2)
+        else:
+            reach = kinetics.tau0(restitution.delta) * (MIN_U ** (-0.6) - 1.0)
+        raise ValueError(
+            f"times: at the last time t = {t_max:g} the gas would have cooled to u ≈ {u:.3g}; "
+            f"allowed: u >= {MIN_U:g}, below which rounding stops the cooling, i.e. "
+            f"t <= {float(f'{0.999 * reach:.3g}'):g} for this restitution law"
+        )

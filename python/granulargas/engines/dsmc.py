@@ -26,8 +26,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _checks, _core, _runner, io, sonine
-from . import restitution as _restitution
+from granulargas import _core, checks, io, models
+from granulargas.engines import driver
+from granulargas.engines.driver import (
+    CF_ATTRS,
+    DEFAULT_BINS,
+    DEFAULT_C_MAX,
+    LONG_NAMES,
+    check_horizon,
+    ensemble_dataset,
+    expected_collisions,
+    length_unit,
+    log_times,
+    member_seed,
+)
+from granulargas.models import core_args, from_core, to_core
+from granulargas.theory import sonine
+from granulargas.theory.dense import g2_carnahan_starling
 
 #: What fixes a DSMC trajectory bit for bit (the attribute ``determined_by`` of every result;
 #: tested in tests/test_trust.py). Each step ends on an observation time, so the time grid is
@@ -37,37 +52,23 @@ DETERMINED_BY = (
     "observation times t (each step ends on one); not the number of threads"
 )
 #: Checkpoint payload tag of :func:`simulate` (stored in the engine checkpoint's extra bytes).
+#: The public names; :func:`log_times` (the time grid both engines take) is the driver's.
+__all__ = [
+    "DEFAULT_BLOCK_SIZE",
+    "DEFAULT_COLLISIONS_PER_STEP",
+    "DETERMINED_BY",
+    "Observation",
+    "Simulation",
+    "default_collisions_per_step",
+    "log_times",
+    "simulate",
+]
+
 SIMULATE_FORMAT = "granulargas.dsmc.simulate/1"
 #: Defaults of the algorithmic parameters (results do not depend on them within statistics:
 #: ``tests/test_dsmc_validation.py``); chosen for speed on a 2-core machine.
 DEFAULT_COLLISIONS_PER_STEP = 4.0
 DEFAULT_BLOCK_SIZE = 2048
-DEFAULT_BINS = 200
-DEFAULT_C_MAX = 10.0
-
-
-def g2_carnahan_starling(packing_fraction):
-    """Contact value of the pair correlation, g2(σ) = (2 − φ)/(2 (1 − φ)³) (eq. ``g2``);
-    φ in [0, 0.5)."""
-    phi = _checks.scalar("packing_fraction", packing_fraction, low=0.0, high=0.5, high_open=True)
-    return (2.0 - phi) / (2.0 * (1.0 - phi) ** 3)
-
-
-def length_unit(packing_fraction) -> float:
-    """(T0/m)^{1/2} τ_c(0) in units of σ: √π / (24 φ g2(σ)) (from n σ³ = 6 φ/π); φ in (0, 0.5)."""
-    phi = _checks.scalar(
-        "packing_fraction", packing_fraction, low=0.0, high=0.5, low_open=True, high_open=True
-    )
-    return math.sqrt(math.pi) / (24.0 * phi * g2_carnahan_starling(phi))
-
-
-def log_times(t_max, n=60, t_min=0.1, include_zero=True) -> np.ndarray:
-    """A log-spaced grid from ``t_min`` to ``t_max`` (τ_c(0)), ``n`` points, with t = 0 first."""
-    t_max = _checks.scalar("t_max", t_max, low=0.0, low_open=True)
-    t_min = _checks.scalar("t_min", t_min, low=0.0, high=t_max, low_open=True)
-    n = _checks.integer("n", n, low=1, high=10**6)
-    grid = np.geomspace(t_min, t_max, n)
-    return np.concatenate([[0.0], grid]) if include_zero else grid
 
 
 def default_collisions_per_step(block_size: int) -> float:
@@ -82,31 +83,14 @@ def _blas_single_thread():
     return threadpool_limits(limits=1, user_api="blas")
 
 
-def _model_args(restitution):
-    if isinstance(restitution, _restitution.Constant):
-        return ("constant", float(restitution.epsilon), "exact", "force")
-    if isinstance(restitution, _restitution.Viscoelastic):
-        return ("viscoelastic", float(restitution.delta), restitution.method, restitution.end)
-    raise ValueError(
-        "restitution must be a granulargas.restitution.Constant or Viscoelastic, "
-        f"got {type(restitution).__name__}"
-    )
-
-
-def _model_from_dict(d):
-    if d["kind"] == "constant":
-        return _restitution.Constant(d["param"])
-    return _restitution.Viscoelastic(d["param"], d["method"], d["end"])
-
-
 def _threads(threads):
     if threads is None:
         return 0
-    return _checks.integer("threads", threads, low=1, high=1024)
+    return checks.integer("threads", threads, low=1, high=1024)
 
 
 @dataclass
-class Observation(_runner.ObservationJSON):
+class Observation(driver.ObservationJSON):
     """The observables of one instant (see the module docstring for units)."""
 
     t: float
@@ -124,13 +108,13 @@ class Observation(_runner.ObservationJSON):
     histogram_overflow: int = 0
 
 
-class Simulation(_runner.EngineRun):
+class Simulation(driver.EngineRun):
     """One DSMC run.
 
     Parameters
     ----------
     n_particles : int >= 2
-    restitution : granulargas.restitution.Constant or Viscoelastic
+    restitution : granulargas.models.Constant or Viscoelastic
         ``Viscoelastic(delta, method="exact")`` uses the fast table of the exact ε.
     seed : int in [0, 2^64)
         Determines the run completely, whatever ``threads``.
@@ -166,32 +150,30 @@ class Simulation(_runner.EngineRun):
         c_max=DEFAULT_C_MAX,
         _engine=None,
     ):
-        self.bins = _checks.integer("bins", bins, low=1, high=1 << 20)
-        self.c_max = _checks.scalar("c_max", c_max, low=0.0, low_open=True)
+        self.bins = checks.integer("bins", bins, low=1, high=1 << 20)
+        self.c_max = checks.scalar("c_max", c_max, low=0.0, low_open=True)
         self.observers: list = []
         self.records: list[Observation] = []
         self._last = (0, 0.0)  # (collisions, epsilon_sum) at the previous observation
         if _engine is not None:
             self._engine = _engine
             cfg = _engine.config()
-            self.restitution = _model_from_dict(cfg["model"])
+            self.restitution = from_core(cfg["model"])
             self.n_particles, self.seed = cfg["n"], cfg["seed"]
             return
-        self.n_particles = _checks.integer("n_particles", n_particles, low=2, high=2**32 - 1)
-        _checks.memory(
-            "n_particles", self.n_particles, _core.Dsmc.peak_bytes_per_particle(), "DSMC"
-        )
-        self.seed = _checks.integer("seed", seed, low=0, high=2**64 - 1)
+        self.n_particles = checks.integer("n_particles", n_particles, low=2, high=2**32 - 1)
+        checks.memory("n_particles", self.n_particles, _core.Dsmc.peak_bytes_per_particle(), "DSMC")
+        self.seed = checks.integer("seed", seed, low=0, high=2**64 - 1)
         self.restitution = restitution
-        kind, param, method, end = _model_args(restitution)
-        block = _checks.integer("block_size", block_size, low=64, high=2**32 - 1)
+        kind, param, method, end = core_args(restitution)
+        block = checks.integer("block_size", block_size, low=64, high=2**32 - 1)
         if collisions_per_step is None:
             collisions_per_step = default_collisions_per_step(block)
-        cps = _checks.scalar("collisions_per_step", collisions_per_step, low=0.0, high=10.0,
+        cps = checks.scalar("collisions_per_step", collisions_per_step, low=0.0, high=10.0,
                              low_open=True)  # fmt: skip
         vel = None
         if velocities is not None:
-            vel = np.ascontiguousarray(_checks.array("velocities", velocities, min_value=None))
+            vel = np.ascontiguousarray(checks.array("velocities", velocities, min_value=None))
             if vel.shape != (self.n_particles, 3):
                 raise ValueError(
                     f"velocities must have shape ({self.n_particles}, 3), got {vel.shape}"
@@ -300,24 +282,6 @@ class Simulation(_runner.EngineRun):
         return _records_dataset(members, params, bins, c_max)
 
 
-#: CF ``long_name`` of the observables the engines share (EDMD adds its own).
-LONG_NAMES = {
-    "u": "reduced temperature u = T/T0",
-    "a2": "second Sonine coefficient a2 (from <c^4>)",
-    "a3": "third Sonine coefficient a3 (from <c^6>)",
-    "collisions_per_particle": "collisions per particle N(t) = 2 C/N",
-    "mean_epsilon": "mean coefficient of restitution of the collisions since the previous time",
-    "msd": "mean-square displacement <dr^2>",
-}
-
-#: CF global attributes of every simulation result (``history`` is added by the command line).
-CF_ATTRS = {
-    "Conventions": "CF-1.10",
-    "references": "N. V. Brilliantov and T. Pöschel, Granular gases with impact-velocity "
-    "dependent restitution coefficient, Lecture Notes in Physics 564, 100 (2000)",
-}
-
-
 def _records_dataset(members, params, bins, c_max, extra_attrs=None):
     units = {
         "u": "T/T0",
@@ -327,7 +291,7 @@ def _records_dataset(members, params, bins, c_max, extra_attrs=None):
         "mean_epsilon": "1",
         "msd": "D0 tau_c(0), D0 = T0 tau_E(0) = 1.5 T0 tau_c(0)/m",
     }
-    ds = _ensemble_dataset(members, units, LONG_NAMES, params["n_particles"], bins, c_max)
+    ds = ensemble_dataset(members, units, LONG_NAMES, params["n_particles"], bins, c_max)
     model = params["model"]
     attrs = {
         **CF_ATTRS,
@@ -338,182 +302,13 @@ def _records_dataset(members, params, bins, c_max, extra_attrs=None):
         "ensemble": len(members),
         "collisions_per_step": params["collisions_per_step"],
         "block_size": params["block_size"],
-        **_model_attrs(model),
+        **models.from_core(model).to_dict(),
         "determined_by": DETERMINED_BY,
         **io.provenance(),
     }
     attrs.update(extra_attrs or {})
     ds.attrs.update(attrs)
     return ds
-
-
-def _model_attrs(model: dict) -> dict:
-    """The restitution law as Dataset attributes."""
-    return {
-        "restitution": model["kind"],
-        ("epsilon" if model["kind"] == "constant" else "delta"): model["param"],
-        **({"method": model["method"], "end": model["end"]} if "method" in model else {}),
-    }
-
-
-def _ensemble_dataset(
-    members, units: dict, long_names: dict, n_particles: int, bins: int, c_max: float
-):
-    """An ``xarray.Dataset`` on ``t`` from ensemble members (lists of observations with the
-    attributes named in ``units``, plus ``t``, ``histogram`` and ``histogram_overflow``):
-    means, and with more than one member ``<name>_stderr`` and ``<name>_member``; the
-    histograms summed, and f̃(c). Every variable has ``units`` and a CF ``long_name`` (from
-    ``long_names``); the bins of c have their edges as CF bounds ``c_bounds``."""
-    import warnings
-
-    import xarray as xr
-
-    names = tuple(units)
-    t = np.array([r.t for r in members[0]])
-    data = {k: np.array([[getattr(r, k) for r in m] for m in members]) for k in names}
-    hist = np.array([[r.histogram for r in m] for m in members]).sum(axis=0)
-    overflow = np.array([[r.histogram_overflow for r in m] for m in members]).sum(axis=0)
-    edges = np.linspace(0.0, c_max, bins + 1)
-    centres = 0.5 * (edges[1:] + edges[:-1])
-    n_total = n_particles * len(members)
-    # f̃(c) = counts / (N 4π c² Δc): the isotropic density of eq. `ftilde`, ∫ f̃ d³c = 1
-    shell = 4.0 * np.pi / 3.0 * (edges[1:] ** 3 - edges[:-1] ** 3)
-    out = {}
-    ens = len(members)
-    for k in names:
-        arr = data[k]
-        with warnings.catch_warnings():
-            # interval quantities are NaN at the first time (no interval yet)
-            warnings.simplefilter("ignore", RuntimeWarning)
-            mean = np.nanmean(arr, axis=0) if ens > 1 else arr[0]
-            err = np.nanstd(arr, axis=0, ddof=1) / math.sqrt(ens) if ens > 1 else None
-        name = long_names[k]
-        mean_name = f"{name}, mean over {ens} ensemble members" if ens > 1 else name
-        out[k] = (("t",), mean, {"units": units[k], "long_name": mean_name})
-        if ens > 1:
-            out[f"{k}_stderr"] = (
-                ("t",),
-                err,
-                {
-                    "units": units[k],
-                    "ensemble": ens,
-                    "long_name": f"standard error of the mean of: {name}",
-                },
-            )
-            out[f"{k}_member"] = (
-                ("member", "t"),
-                arr,
-                {"units": units[k], "long_name": f"{name}, each ensemble member"},
-            )
-    out["histogram"] = (
-        ("t", "c"),
-        hist,
-        {"units": "1", "long_name": "particles per bin of c = v/v0, all members"},
-    )
-    out["histogram_overflow"] = (
-        ("t",),
-        overflow,
-        {"units": "1", "long_name": "particles with c >= c_max, all members"},
-    )
-    out["f_tilde"] = (
-        ("t", "c"),
-        hist / (n_total * shell),
-        {"units": "1", "long_name": "velocity distribution f~(c), integral over d^3c = 1"},
-    )
-    coords = {
-        "t": ("t", t, {"units": "tau_c(0)", "long_name": "time", "axis": "T"}),
-        "c": (
-            "c",
-            centres,
-            {
-                "units": "v/v0, v0 = (2T/m)^(1/2)",
-                "long_name": "reduced speed c = v/v0, bin centre",
-                "bounds": "c_bounds",
-            },
-        ),
-        "c_bounds": (
-            ("c", "nv"),
-            np.stack([edges[:-1], edges[1:]], axis=1),
-            # (CF: a bounds variable has the units of its coordinate, and no units of its own)
-            {"long_name": "edges of the bins of c"},
-        ),
-    }
-    return xr.Dataset(out, coords=coords)
-
-
-def _member_seed(seed: int, member: int) -> int:
-    if member == 0:
-        return seed
-    return int(np.random.SeedSequence([seed, member]).generate_state(1, dtype=np.uint64)[0])
-
-
-def expected_collisions(restitution, t) -> float:
-    """A prior estimate of 𝒩(t) for the progress bar's total (the work is ∝ 𝒩, not ∝ t):
-    Haff's law for constant ε, the zero-order 6 τ0 [(1 + t/τ0)^{1/6} − 1] for viscoelastic
-    spheres, t for elastic ones."""
-    from . import kinetics
-
-    t = float(t)
-    if isinstance(restitution, _restitution.Constant) and restitution.epsilon < 1.0:
-        tau = 6.0 / (1.0 - restitution.epsilon**2)
-        return tau * math.log1p(t / tau)
-    if isinstance(restitution, _restitution.Viscoelastic) and restitution.delta > 0.0:
-        return float(np.ravel(kinetics.collisions_zero_order([t], restitution.delta))[0])
-    return t
-
-
-#: The most collisions per particle a run may be asked for (an elastic gas to t = 1e300 would
-#: never end; 1e9 is hours for a hundred particles).
-MAX_COLLISIONS_PER_PARTICLE = 1e9
-#: The lowest u = T/T0 a run may be asked to reach. Rounding leaves a centre-of-mass velocity
-#: of about 1e-16 (T0/m)^{1/2}, which collisions conserve while the thermal velocities decay:
-#: near u ≈ 1e-32 the gas stops cooling and the run crawls on without end (seen: constant
-#: ε = 0.5 stuck at u = 9e-34). 1e-20 keeps the thermal velocities 10⁶ above that floor.
-MIN_U = 1e-20
-
-
-def expected_u(restitution, t) -> float:
-    """A prior estimate of u(t) = T/T0: Haff's law (1 + t/τ)^{-2}, τ = 6/(1 − ε²), for
-    constant ε; the zero order (1 + t/τ0)^{-5/3} (eq. ``T(t)del1``) for viscoelastic spheres;
-    1 for elastic ones."""
-    from . import kinetics
-
-    t = float(t)
-    if isinstance(restitution, _restitution.Constant) and restitution.epsilon < 1.0:
-        return float(kinetics.haff_u([t], restitution.epsilon, a2=0.0)[0])
-    if isinstance(restitution, _restitution.Viscoelastic) and restitution.delta > 0.0:
-        return float(np.ravel(kinetics.u_zero_order([t], restitution.delta))[0])
-    return 1.0
-
-
-def check_horizon(restitution, t_max) -> None:
-    """Refuse, before any work, a last time ``t_max`` (τ_c(0)) that a run cannot reach: more
-    than :data:`MAX_COLLISIONS_PER_PARTICLE` collisions per particle, or a gas cooled below
-    :data:`MIN_U` (the prior estimates :func:`expected_collisions`, :func:`expected_u`)."""
-    from . import kinetics
-
-    if not t_max <= kinetics.T_MAX:
-        raise ValueError(
-            f"times: the last time t = {t_max:g} is out of range; allowed: at most "
-            f"{kinetics.T_MAX:g}"
-        )
-    coll = expected_collisions(restitution, t_max)
-    if not coll <= MAX_COLLISIONS_PER_PARTICLE:
-        raise ValueError(
-            f"times: the last time t = {t_max:g} would take about {coll:.3g} collisions per "
-            f"particle; allowed: at most {MAX_COLLISIONS_PER_PARTICLE:g}"
-        )
-    u = expected_u(restitution, t_max)
-    if not u >= MIN_U:
-        if isinstance(restitution, _restitution.Constant):
-            reach = (MIN_U**-0.5 - 1.0) * 6.0 / (1.0 - restitution.epsilon**2)
-        else:
-            reach = kinetics.tau0(restitution.delta) * (MIN_U ** (-0.6) - 1.0)
-        raise ValueError(
-            f"times: at the last time t = {t_max:g} the gas would have cooled to u ≈ {u:.3g}; "
-            f"allowed: u >= {MIN_U:g}, below which rounding stops the cooling, i.e. "
-            f"t <= {float(f'{0.999 * reach:.3g}'):g} for this restitution law"
-        )
 
 
 def simulate(
@@ -537,7 +332,7 @@ def simulate(
     Parameters
     ----------
     n_particles : int >= 2
-    restitution : granulargas.restitution.Constant or Viscoelastic
+    restitution : granulargas.models.Constant or Viscoelastic
     times : 1-D array, τ_c(0)
         Observation times, >= 0 and strictly increasing (see :func:`log_times`).
     seed : int
@@ -564,26 +359,26 @@ def simulate(
     ``msd`` on ``t``, ``histogram`` and ``f_tilde`` on (``t``, ``c``); attributes hold the
     parameters, seeds, version, git revision and wall time.
     """
-    times = _checks.array("times", times, min_value=0.0, ndim=1)
+    times = checks.array("times", times, min_value=0.0, ndim=1)
     if times.size == 0:
         raise ValueError("times must hold at least one time")
     if np.any(np.diff(times) <= 0):
         raise ValueError("times must be strictly increasing")
-    ensemble = _checks.integer("ensemble", ensemble, low=1, high=10**6)
-    seed = _checks.integer("seed", seed, low=0, high=2**64 - 1)
-    n_particles = _checks.integer("n_particles", n_particles, low=2, high=2**32 - 1)
-    phi = _checks.scalar(
+    ensemble = checks.integer("ensemble", ensemble, low=1, high=10**6)
+    seed = checks.integer("seed", seed, low=0, high=2**64 - 1)
+    n_particles = checks.integer("n_particles", n_particles, low=2, high=2**32 - 1)
+    phi = checks.scalar(
         "packing_fraction", packing_fraction, low=0.0, high=0.5, low_open=True, high_open=True
     )
-    checkpoint_every = _checks.scalar("checkpoint_every", checkpoint_every, low=0.0)
+    checkpoint_every = checks.scalar("checkpoint_every", checkpoint_every, low=0.0)
     if "velocities" in options:
         raise ValueError("simulate draws Maxwellian initial states; use Simulation for velocities")
-    _model_args(restitution)
+    core_args(restitution)
     check_horizon(restitution, times[-1])
     run_key = {
         "format": SIMULATE_FORMAT,
         "n_particles": n_particles,
-        "restitution": list(_model_args(restitution)),
+        "restitution": list(core_args(restitution)),
         "times": [float(x) for x in times],
         "seed": seed,
         "ensemble": ensemble,
@@ -591,9 +386,9 @@ def simulate(
         # bit-identical resume is promised within one version of the engine
         "version": io.version(),
     }
-    done, wall_total = _runner.run_members(
+    done, wall_total = driver.run_members(
         new=lambda m: Simulation(
-            n_particles, restitution, _member_seed(seed, m), threads=threads, **options
+            n_particles, restitution, member_seed(seed, m), threads=threads, **options
         ),
         load=lambda p: Simulation.load_checkpoint(p, threads=threads, with_payload=True),
         observation=Observation,
@@ -616,24 +411,16 @@ def simulate(
             or default_collisions_per_step(options.get("block_size", DEFAULT_BLOCK_SIZE))
         ),
         "block_size": int(options.get("block_size", DEFAULT_BLOCK_SIZE)),
-        "model": _core_model_dict(restitution),
+        "model": to_core(restitution),
     }
     bins = options.get("bins", DEFAULT_BINS)
     c_max = options.get("c_max", DEFAULT_C_MAX)
     g2 = g2_carnahan_starling(phi)
     attrs = {
-        "member_seeds": json.dumps([_member_seed(seed, m) for m in range(ensemble)]),
+        "member_seeds": json.dumps([member_seed(seed, m) for m in range(ensemble)]),
         "packing_fraction": phi,
         "g2": g2,
         "length_unit_sigma": length_unit(phi),
         "wall_seconds": wall_total,
     }
     return _records_dataset(done, params, bins, c_max, attrs)
-
-
-def _core_model_dict(restitution):
-    kind, param, method, end = _model_args(restitution)
-    d = {"kind": kind, "param": param}
-    if kind == "viscoelastic":
-        d.update(method=method, end=end)
-    return d

@@ -36,22 +36,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import _checks, _core, _runner, io, sonine
-from .dsmc import (
+from granulargas import _core, checks, io, models
+from granulargas.engines import driver
+from granulargas.engines.driver import (
     CF_ATTRS,
     DEFAULT_BINS,
     DEFAULT_C_MAX,
     LONG_NAMES,
-    _ensemble_dataset,
-    _member_seed,
-    _model_args,
-    _model_attrs,
-    _model_from_dict,
     check_horizon,
+    ensemble_dataset,
     expected_collisions,
-    g2_carnahan_starling,
     length_unit,
+    member_seed,
 )
+from granulargas.models import core_args, from_core
+from granulargas.theory import sonine
+from granulargas.theory.dense import carnahan_starling_z, g2_carnahan_starling
 
 #: What fixes an EDMD trajectory bit for bit (the attribute ``determined_by`` of every result;
 #: tested in tests/test_trust.py). Observing is passive: advancing to an observation time
@@ -105,14 +105,8 @@ _LONG_NAMES = {
 }
 
 
-def carnahan_starling_z(packing_fraction):
-    """Carnahan–Starling compressibility factor Z = (1 + φ + φ² − φ³)/(1 − φ)³, φ in [0, 0.5)."""
-    phi = _checks.scalar("packing_fraction", packing_fraction, low=0.0, high=0.5, high_open=True)
-    return (1.0 + phi + phi**2 - phi**3) / (1.0 - phi) ** 3
-
-
 @dataclass
-class Observation(_runner.ObservationJSON):
+class Observation(driver.ObservationJSON):
     """The observables of one instant (see the module docstring for units)."""
 
     t: float
@@ -141,13 +135,13 @@ class Observation(_runner.ObservationJSON):
 def _rows(name, a, n):
     if a is None:
         return None
-    a = np.ascontiguousarray(_checks.array(name, a, min_value=None), dtype=np.float64)
+    a = np.ascontiguousarray(checks.array(name, a, min_value=None), dtype=np.float64)
     if a.shape != (n, 3):
         raise ValueError(f"{name} must have shape ({n}, 3), got {a.shape}")
     return a
 
 
-class Simulation(_runner.EngineRun):
+class Simulation(driver.EngineRun):
     """One EDMD run.
 
     Parameters
@@ -156,7 +150,7 @@ class Simulation(_runner.EngineRun):
         At least 162 φ/π, so that the box edge is 3 σ or more.
     packing_fraction : float in (0, 0.5)
         φ = N π σ³/(6 L³).
-    restitution : granulargas.restitution.Constant or Viscoelastic
+    restitution : granulargas.models.Constant or Viscoelastic
     seed : int in [0, 2^64)
         Determines the initial state and so the whole run.
     tc : float >= 0, τ_c(0)
@@ -193,8 +187,8 @@ class Simulation(_runner.EngineRun):
         c_max=DEFAULT_C_MAX,
         _engine=None,
     ):
-        self.bins = _checks.integer("bins", bins, low=1, high=1 << 20)
-        self.c_max = _checks.scalar("c_max", c_max, low=0.0, low_open=True)
+        self.bins = checks.integer("bins", bins, low=1, high=1 << 20)
+        self.c_max = checks.scalar("c_max", c_max, low=0.0, low_open=True)
         self.observers: list = []
         self.records: list[Observation] = []
         self._last = None  # raw sums at the previous record
@@ -203,8 +197,8 @@ class Simulation(_runner.EngineRun):
             self._engine = _engine
             self._cache_config()
             return
-        n = _checks.integer("n_particles", n_particles, low=2, high=2**31 - 1)
-        phi = _checks.scalar(
+        n = checks.integer("n_particles", n_particles, low=2, high=2**31 - 1)
+        phi = checks.scalar(
             "packing_fraction", packing_fraction, low=0.0, high=0.5, low_open=True,
             high_open=True,
         )  # fmt: skip
@@ -214,13 +208,13 @@ class Simulation(_runner.EngineRun):
                 f"n_particles = {n} is out of range; allowed: >= 162 φ/π = {min_n} at "
                 f"packing_fraction = {phi} (a box edge of at least 3 σ)"
             )
-        seed = _checks.integer("seed", seed, low=0, high=2**64 - 1)
-        tc = _checks.scalar("tc", tc, low=0.0)
-        cell = _checks.scalar("cell", cell, low=1.0, high=1e6)
-        equilibration = _checks.scalar("equilibration", equilibration, low=0.0, high=1e6)
+        seed = checks.integer("seed", seed, low=0, high=2**64 - 1)
+        tc = checks.scalar("tc", tc, low=0.0)
+        cell = checks.scalar("cell", cell, low=1.0, high=1e6)
+        equilibration = checks.scalar("equilibration", equilibration, low=0.0, high=1e6)
         peak = _core.Edmd.peak_bytes_per_particle(n, phi, tc, cell)
-        _checks.memory("n_particles", n, peak, "EDMD")
-        kind, param, method, end = _model_args(restitution)
+        checks.memory("n_particles", n, peak, "EDMD")
+        kind, param, method, end = core_args(restitution)
         pos = _rows("positions", positions, n)
         vel = _rows("velocities", velocities, n)
         if (pos is None) != (vel is None):
@@ -234,7 +228,7 @@ class Simulation(_runner.EngineRun):
     def _cache_config(self):
         cfg = self._engine.config()
         self._cfg = cfg
-        self.restitution = _model_from_dict(cfg["model"])
+        self.restitution = from_core(cfg["model"])
         self.n_particles, self.seed = cfg["n"], cfg["seed"]
         self.packing_fraction = cfg["packing_fraction"]
 
@@ -398,7 +392,7 @@ class Simulation(_runner.EngineRun):
         ``mode='w'`` starts a new file."""
         import gsd.hoomd
 
-        mode = _checks.choice("mode", mode, ("a", "w"))
+        mode = checks.choice("mode", mode, ("a", "w"))
         if mode == "a" and not os.path.exists(path):
             mode = "w"
         L = self.box_length
@@ -469,7 +463,7 @@ class Simulation(_runner.EngineRun):
 
 
 def _records_dataset(members, params, bins, c_max, extra_attrs=None):
-    ds = _ensemble_dataset(members, _UNITS, _LONG_NAMES, params["n_particles"], bins, c_max)
+    ds = ensemble_dataset(members, _UNITS, _LONG_NAMES, params["n_particles"], bins, c_max)
     phi = params["packing_fraction"]
     attrs = {
         **CF_ATTRS,
@@ -485,7 +479,7 @@ def _records_dataset(members, params, bins, c_max, extra_attrs=None):
         "g2": g2_carnahan_starling(phi),
         "z_carnahan_starling": carnahan_starling_z(phi),
         "length_unit_sigma": length_unit(phi),
-        **_model_attrs(params["model"]),
+        **models.from_core(params["model"]).to_dict(),
         "determined_by": DETERMINED_BY,
         **io.provenance(),
     }
@@ -547,10 +541,10 @@ def simulate(
     ----------
     n_particles : int
     packing_fraction : float in (0, 0.5)
-    restitution : granulargas.restitution.Constant or Viscoelastic
+    restitution : granulargas.models.Constant or Viscoelastic
     times : 1-D array, τ_c(0)
         Observation times, >= 0 and strictly increasing (see
-        :func:`granulargas.dsmc.log_times`).
+        :func:`granulargas.engines.driver.log_times`).
     seed : int
         Member m of the ensemble uses a seed derived from (seed, m); member 0 uses ``seed``.
     ensemble : int >= 1
@@ -574,32 +568,32 @@ def simulate(
     indicators, ... on ``t``, ``histogram`` and ``f_tilde`` on (``t``, ``c``); attributes hold
     the parameters, seeds, version, git revision and wall time.
     """
-    times = _checks.array("times", times, min_value=0.0, ndim=1)
+    times = checks.array("times", times, min_value=0.0, ndim=1)
     if times.size == 0:
         raise ValueError("times must hold at least one time")
     if np.any(np.diff(times) <= 0):
         raise ValueError("times must be strictly increasing")
-    ensemble = _checks.integer("ensemble", ensemble, low=1, high=10**6)
-    seed = _checks.integer("seed", seed, low=0, high=2**64 - 1)
-    checkpoint_every = _checks.scalar("checkpoint_every", checkpoint_every, low=0.0)
+    ensemble = checks.integer("ensemble", ensemble, low=1, high=10**6)
+    seed = checks.integer("seed", seed, low=0, high=2**64 - 1)
+    checkpoint_every = checks.scalar("checkpoint_every", checkpoint_every, low=0.0)
     for k in ("positions", "velocities"):
         if k in options:
             raise ValueError(f"simulate builds its initial states; use Simulation for {k}")
-    _model_args(restitution)
+    core_args(restitution)
     check_horizon(restitution, times[-1])
     if snapshots is not None:
-        snapshots = _checks.output_path("snapshots", snapshots)
+        snapshots = checks.output_path("snapshots", snapshots)
 
     def new(member):
         return Simulation(
-            n_particles, packing_fraction, restitution, _member_seed(seed, member), **options
+            n_particles, packing_fraction, restitution, member_seed(seed, member), **options
         )
 
     run_key = {
         "format": SIMULATE_FORMAT,
         "n_particles": int(n_particles),
         "packing_fraction": float(packing_fraction),
-        "restitution": list(_model_args(restitution)),
+        "restitution": list(core_args(restitution)),
         "times": [float(x) for x in times],
         "seed": seed,
         "ensemble": ensemble,
@@ -618,7 +612,7 @@ def simulate(
 
             sim.observers.append(snap)
 
-    done, wall = _runner.run_members(
+    done, wall = driver.run_members(
         new=new,
         load=lambda p: Simulation.load_checkpoint(p, with_payload=True),
         observation=Observation,
@@ -634,7 +628,7 @@ def simulate(
         name="EDMD",
         setup=setup,
     )
-    kind, param, method, end = _model_args(restitution)
+    kind, param, method, end = core_args(restitution)
     params = {
         "n_particles": int(n_particles),
         "packing_fraction": float(packing_fraction),
@@ -648,7 +642,7 @@ def simulate(
         "c_max": options.get("c_max", DEFAULT_C_MAX),
     }
     attrs = {
-        "member_seeds": json.dumps([_member_seed(seed, m) for m in range(ensemble)]),
+        "member_seeds": json.dumps([member_seed(seed, m) for m in range(ensemble)]),
         "wall_seconds": wall,
     }
     return _records_dataset(done, params, params["bins"], params["c_max"], attrs)

@@ -8,7 +8,9 @@ from fractions import Fraction
 
 import numpy as np
 
-from . import _paper_equations, constants, diffusion, kinetics, moments, paper, plotting
+from granulargas.analysis import plotting
+from granulargas.report import equations, paper
+from granulargas.theory import constants, diffusion, kinetics, moments
 
 #: Constants compared with the printed values (read from the paper's source by
 #: :func:`granulargas.paper.printed_values`): label → attribute of :mod:`constants`.
@@ -203,7 +205,7 @@ def section(ctx) -> list[str]:
     lines = [
         "## Sections 3 and 4: kinetic theory of the homogeneous cooling state",
         "",
-        f"u(t) and a2(t) from {_paper_equations.ref('genseteq1', 'genseteq2')} of the paper "
+        f"u(t) and a2(t) from {equations.ref('genseteq1', 'genseteq2')} of the paper "
         "with the collision-integral moments "
         "computed here (`model=\"paper\"`: second order in δ' and a2, the paper's misprinted "
         'table entries corrected; `model="full"`: exact ε, no expansion). Time in τ_c(0).',

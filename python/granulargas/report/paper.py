@@ -30,7 +30,7 @@ PATTERNS = {
 def _source() -> Path | None:
     env = os.environ.get("GRANULARGAS_PAPER")
     candidates = [Path(env)] if env else []
-    root = Path(__file__).resolve().parents[2]
+    root = Path(__file__).resolve().parents[3]
     candidates += [root.parent / "shared" / "paper", root / "shared" / "paper"]
     for c in candidates:
         if c.is_file():

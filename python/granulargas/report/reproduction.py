@@ -35,7 +35,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import _checks, _paper_equations, contact, io, paper, plotting, restitution
+from granulargas import checks, contact, io, restitution
+from granulargas.analysis import plotting
+from granulargas.report import equations, paper
 
 TABLE_BETA = (1e-4, 1e-3, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0)
 PARTS = ("restitution", "kinetics", "dsmc", "edmd")
@@ -66,7 +68,7 @@ def cache_key(kind: str, params: dict) -> str:
             "kind": kind,
             "params": _jsonable(params),
             "version": io.version(),
-            "code": io.code_digest((*io.SIMULATION_MODULES, "validation")),
+            "code": io.code_digest((*io.SIMULATION_MODULES, "analysis/dsmc")),
             "schema": CACHE_SCHEMA,
         },
         sort_keys=True,
@@ -529,12 +531,13 @@ def reproduce(
     import matplotlib
 
     matplotlib.use("Agg")
-    from . import report_kinetics, report_sim
+    from granulargas.report import kinetics as report_kinetics
+    from granulargas.report import sim as report_sim
 
-    _checks.choice("scale", scale, SCALES)
+    checks.choice("scale", scale, SCALES)
     parts = tuple(PARTS if only is None else only)
     for p in parts:
-        _checks.choice("only", p, PARTS)
+        checks.choice("only", p, PARTS)
     if progress is None:
         progress = True
     ctx = Context(Path(out), scale=scale, fresh=bool(fresh), progress=bool(progress))
@@ -581,7 +584,7 @@ def reproduce(
     }
     io.write_text(ctx.out / "provenance.json", json.dumps(_jsonable(meta), indent=1))
     # references to the paper's equations by LaTeX label (the errata's `tauva`) as numbers
-    text = _paper_equations.cite("\n".join(lines) + "\n")
+    text = equations.cite("\n".join(lines) + "\n")
     io.write_text(ctx.out / "report.md", text)
     html = ctx.out / "report.html"
     io.write_text(html, render_html(text, ctx.out))

@@ -3,11 +3,11 @@ paper's figures with DSMC ensembles on top, EDMD against DSMC and the kinetic th
 paper's conclusion table with every entry measured.
 
 Every measured number is a mean over independent ensemble members with its standard error
-(:class:`granulargas.validation.Measured`). A verdict compares it with the kinetic theory's
-value of the *same* fit on the *same* times (the theory's local exponent at finite t, not only
-its asymptote): **agrees** when |z| is within :func:`agreement_bound` (3σ, widened by
-Student's t for the number of runs), **differs** otherwise. The paper's asymptotic values
-are shown beside them.
+(:class:`granulargas.analysis.common.Measured`). A verdict compares it with the
+kinetic theory's value of the *same* fit on the *same* times (the theory's local exponent at
+finite t, not only its asymptote): **agrees** when |z| is within :func:`agreement_bound`
+(3σ, widened by Student's t for the number of runs), **differs** otherwise. The paper's
+asymptotic values are shown beside them.
 """
 
 from __future__ import annotations
@@ -16,8 +16,12 @@ import math
 
 import numpy as np
 
-from . import diffusion, dsmc, kinetics, plotting, restitution, validation
-from .validation import Measured, _across_members, _fit_slopes, _members
+from granulargas import models, restitution
+from granulargas.analysis import edmd as edmd_analysis
+from granulargas.analysis import plotting
+from granulargas.analysis.common import Measured, across_members, fit_slopes, member_values
+from granulargas.engines import dsmc
+from granulargas.theory import diffusion, kinetics
 
 #: Sizes per scale. dsmc: (particles, members, t_max) of the viscoelastic runs at each δ;
 #: edmd_visco: (particles, members, t_max, deltas); edmd_haff: (particles, members,
@@ -73,8 +77,8 @@ def verdict(measured: Measured, predicted: float) -> str:
 def _model(model_params: dict):
     """The restitution model of ``{"delta": δ}`` or ``{"epsilon": ε}``."""
     if "delta" in model_params:
-        return restitution.Viscoelastic(model_params["delta"])
-    return restitution.Constant(model_params["epsilon"])
+        return models.Viscoelastic(model_params["delta"])
+    return models.Constant(model_params["epsilon"])
 
 
 def _run_params(engine, model_params, n, ensemble, times, seed, phi, **options) -> dict:
@@ -263,7 +267,7 @@ def _edmd_run(ctx, model_params: dict, n, ensemble, times, seed, **options):
     model = _model(model_params)
 
     def compute():
-        return validation.run_edmd(
+        return edmd_analysis.run_edmd(
             n, EDMD_PHI, model, times, seed, ensemble, progress=ctx.bar, **options
         )
 
@@ -304,18 +308,18 @@ def section_edmd(ctx) -> tuple[list[str], dict]:
         ref = _dsmc_run(
             ctx, {"delta": d}, n_r, ens_r, times, seed=71 + k, phi=EDMD_PHI, name="dsmc-ref"
         )
-        visco.append(validation.analyse_viscoelastic(ds, ref))
-    times = validation.haff_grid(HAFF_EPSILON, coll_h)
+        visco.append(edmd_analysis.analyse_viscoelastic(ds, ref))
+    times = edmd_analysis.haff_grid(HAFF_EPSILON, coll_h)
     ds = _edmd_run(ctx, {"epsilon": HAFF_EPSILON}, n_h, ens_h, times, seed=61, tc=1e-5)
     ref = _dsmc_run(
         ctx, {"epsilon": HAFF_EPSILON}, n_r, ens_r, times, seed=61, phi=EDMD_PHI,
         name="dsmc-ref",
     )  # fmt: skip
-    haff = validation.analyse_haff(ds, ref, scaling_from=min(20.0, coll_h / 3))
+    haff = edmd_analysis.analyse_haff(ds, ref, scaling_from=min(20.0, coll_h / 3))
     img_v = [
         _figure_from(
             ctx,
-            validation.plot_edmd_viscoelastic,
+            edmd_analysis.plot_edmd_viscoelastic,
             f"edmd_viscoelastic_delta_{r['delta']}",
             _edmd_data(r),
             r,
@@ -323,7 +327,11 @@ def section_edmd(ctx) -> tuple[list[str], dict]:
         for r in visco
     ]
     img_h = _figure_from(
-        ctx, validation.plot_edmd_haff, f"edmd_constant_eps_{HAFF_EPSILON}", _edmd_data(haff), haff
+        ctx,
+        edmd_analysis.plot_edmd_haff,
+        f"edmd_constant_eps_{HAFF_EPSILON}",
+        _edmd_data(haff),
+        haff,
     )
     import xarray as xr
 
@@ -346,7 +354,7 @@ def section_edmd(ctx) -> tuple[list[str], dict]:
         },
         coords={"t_visco": visco[0]["dataset"].t.values, "t_const": times},
     )
-    img_msd = _figure_from(ctx, validation.plot_edmd_msd, "edmd_msd", msd_data, haff, visco)
+    img_msd = _figure_from(ctx, edmd_analysis.plot_edmd_msd, "edmd_msd", msd_data, haff, visco)
     lines = [
         "## Event-driven molecular dynamics against DSMC and the theory",
         "",
@@ -410,9 +418,9 @@ def _member_slopes(x, y, keep) -> Measured:
     y = np.atleast_2d(y)[:, keep]
     x = np.asarray(x)
     if x.ndim == 1:
-        return _across_members(_fit_slopes(x[keep], y))
+        return across_members(fit_slopes(x[keep], y))
     x = x[:, keep]
-    return _across_members([_fit_slopes(x[m], y[m])[0] for m in range(y.shape[0])])
+    return across_members([fit_slopes(x[m], y[m])[0] for m in range(y.shape[0])])
 
 
 def _halves(keep):
@@ -432,10 +440,10 @@ def _linearity(x, y, keep) -> Measured:
     x = np.asarray(x)
     xs = x if x.ndim == 2 else np.broadcast_to(x, y.shape)
     per = [
-        _fit_slopes(xs[m][b], y[m][b])[0] / _fit_slopes(xs[m][a], y[m][a])[0]
+        fit_slopes(xs[m][b], y[m][b])[0] / fit_slopes(xs[m][a], y[m][a])[0]
         for m in range(y.shape[0])
     ]
-    return _across_members(per)
+    return across_members(per)
 
 
 def _theory_linearity(x, y, keep) -> float:
@@ -444,7 +452,7 @@ def _theory_linearity(x, y, keep) -> float:
 
 
 def _theory_slope(x, y, keep) -> float:
-    return float(_fit_slopes(np.asarray(x)[keep], np.asarray(y)[keep])[0])
+    return float(fit_slopes(np.asarray(x)[keep], np.asarray(y)[keep])[0])
 
 
 def conclusion_measurements(dsmc_res: dict, edmd_res: dict) -> dict:
@@ -470,9 +478,9 @@ def _conclusion_measurements(dsmc_res: dict, edmd_res: dict) -> dict:
     t = ds.t.values
     late = (t >= t[-1] / 10) & (t > 0)
     lt = np.log(t)
-    u_m = _members(ds, "u")
-    nc_m = _members(ds, "collisions_per_particle")
-    msd_m = _members(ds, "msd")
+    u_m = member_values(ds, "u")
+    nc_m = member_values(ds, "collisions_per_particle")
+    msd_m = member_values(ds, "msd")
     th_msd = diffusion.msd(th)
     out["visco_T_t"] = (
         _member_slopes(lt, np.log(u_m), late), _theory_slope(lt, np.log(th.u), late), -5 / 3,
@@ -513,11 +521,11 @@ def _conclusion_measurements(dsmc_res: dict, edmd_res: dict) -> dict:
     # small parameter: 1 − u at t ≈ 1 τ_c(0) scales as δ (first order), δ = 0.01 → 0.05
     r1, r5 = (next(r for r in dsmc_res["rows"] if r["delta"] == d) for d in (0.01, 0.05))
     i = int(np.argmin(np.abs(t - 1.0)))
-    loss1 = 1 - _members(r1["dataset"], "u")[:, i]
-    loss5 = 1 - _members(r5["dataset"], "u")[:, i]
+    loss1 = 1 - member_values(r1["dataset"], "u")[:, i]
+    loss5 = 1 - member_values(r5["dataset"], "u")[:, i]
     k = min(loss1.size, loss5.size)
     out["delta_scaling"] = (
-        _across_members(np.log(loss5[:k] / loss1[:k]) / math.log(5.0)),
+        across_members(np.log(loss5[:k] / loss1[:k]) / math.log(5.0)),
         math.log((1 - r5["full"].u[i]) / (1 - r1["full"].u[i])) / math.log(5.0),
         1.0,
     )
@@ -534,9 +542,9 @@ def _conclusion_measurements(dsmc_res: dict, edmd_res: dict) -> dict:
         nc = d.collisions_per_particle.values
         scal = (nc >= h["scaling_from"]) & h["homogeneous"] & (tt > 0)
         lt = np.log(tt)
-        u_m = _members(d, "u")
-        nc_m = _members(d, "collisions_per_particle")
-        msd_m = _members(d, "msd")
+        u_m = member_values(d, "u")
+        nc_m = member_values(d, "collisions_per_particle")
+        msd_m = member_values(d, "msd")
         th = h["theory"]
         out[f"const_T_t_{eng}"] = (
             _member_slopes(lt, np.log(u_m), scal), _theory_slope(lt, np.log(th.u), scal), -2.0,
@@ -557,7 +565,7 @@ def _conclusion_measurements(dsmc_res: dict, edmd_res: dict) -> dict:
             h["a2_dsmc"] if eng == "dsmc" else h["a2"], h["a2_theory"], "constant",
         )  # fmt: skip
         out[f"const_a2_drift_{eng}"] = (
-            _member_slopes(nc_m, _members(d, "a2"), scal),
+            _member_slopes(nc_m, member_values(d, "a2"), scal),
             _theory_slope(th.collisions_per_particle, th.a2, scal),
             0.0,
         )
@@ -603,7 +611,7 @@ def _m(x, spec=".4f") -> str:
 def section_conclusion(ctx, dsmc_res: dict, edmd_res: dict) -> list[str]:
     """The paper's conclusion table (and its tables in 𝒩 and 𝒯), each entry measured."""
     m = conclusion_measurements(dsmc_res, edmd_res)
-    from . import paper
+    from granulargas.report import paper
 
     printed = paper.printed_values()
     c1_printed = printed["C1_conclusion"]

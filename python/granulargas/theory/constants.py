@@ -36,7 +36,7 @@ import math
 
 import sympy as sp
 
-from .restitution import c1 as _c1
+from granulargas.restitution import c1 as _c1
 
 #: C1 as a sympy expression (exact).
 C1_SYMBOLIC = (

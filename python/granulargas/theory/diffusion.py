@@ -19,8 +19,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import cumulative_simpson
 
-from . import _checks, constants, kinetics, moments
-from . import restitution as _restitution
+from granulargas import checks, models
+from granulargas.theory import constants, kinetics, moments
 
 #: K_D of D/D0 ≈ (t/τ0)^{-5/6} + δ K_D (t/τ0)^{-1} from our expansion.
 K_D = constants.D_PREFACTOR
@@ -29,9 +29,9 @@ K_D = constants.D_PREFACTOR
 def tau_v(u, a2, delta):
     """τ_v in units of τ_c(0): (3/2) u^{-1/2} / [1 + (3/16) a2 − 4 q0 δ u^{1/10}] (first order
     in a2 and δ; u > 0, |a2| <= 1, δ in [0, 0.5]; u and a2 broadcast together)."""
-    u = _checks.array("u", u, min_value=1e-300)
-    a2 = _checks.array("a2", a2, min_value=-1.0, max_value=1.0)
-    d = _checks.scalar("delta", delta, low=0.0, high=0.5)
+    u = checks.array("u", u, min_value=1e-300)
+    a2 = checks.array("a2", a2, min_value=-1.0, max_value=1.0)
+    d = checks.scalar("delta", delta, low=0.0, high=0.5)
     try:
         np.broadcast_shapes(u.shape, a2.shape)
     except ValueError as exc:
@@ -52,7 +52,7 @@ def diffusion_coefficient(solution: kinetics.KineticSolution):
         return u * tau_v(u, a2, solution.delta) / 1.5
     if solution.model == "constant":
         # τ_E/τ_v is a quadratic in a2 for constant ε: three evaluations fix it
-        model = _restitution.Constant(solution.epsilon)
+        model = models.Constant(solution.epsilon)
         r = [moments.tau_v_ratio(a, model) for a in (-1.0, 0.0, 1.0)]
         ratio = r[1] + 0.5 * (r[2] - r[0]) * a2 + (0.5 * (r[2] + r[0]) - r[1]) * a2**2
     else:
@@ -68,7 +68,7 @@ def msd(solution: kinetics.KineticSolution, n_grid: int = 20001):
     there (same model and parameters)."""
     if not isinstance(solution, kinetics.KineticSolution):
         raise ValueError("solution must be a granulargas.kinetics.KineticSolution")
-    n_grid = _checks.integer("n_grid", n_grid, low=101, high=10**7)
+    n_grid = checks.integer("n_grid", n_grid, low=101, high=10**7)
     # the requested times are grid points, so nothing is interpolated
     s = np.union1d(np.linspace(0.0, np.log1p(solution.t[-1]), n_grid), np.log1p(solution.t))
     fine = kinetics.solve(
@@ -88,9 +88,9 @@ def msd(solution: kinetics.KineticSolution, n_grid: int = 20001):
 def D_long_time(t, delta, prefactor: float = K_D):
     """D/D0 ≈ (t/τ0)^{-5/6} + δ K_D (t/τ0)^{-1} for t ≫ τ0 (eq. ``Diffinal`` with our K_D;
     pass ``prefactor=constants.D_PREFACTOR_PAPER`` for the printed one)."""
-    times = kinetics._times(t)
+    times = kinetics.time_grid(t)
     x = times / kinetics.tau0(delta)
-    d = _checks.scalar("delta", delta, low=0.0, low_open=True)
+    d = checks.scalar("delta", delta, low=0.0, low_open=True)
     return x ** (-5.0 / 6.0) + d * prefactor / x
 
 
@@ -98,7 +98,7 @@ def msd_long_time(t, delta, prefactor: float = K_D):
     """⟨Δr²⟩ ≈ 6 τ0 [6 ((1 + x)^{1/6} − 1) + δ K_D ln(1 + x)], x = t/τ0: the integral of
     :func:`D_long_time` with (1 + x) for x (eq. ``dRasym``: t^{1/6} + b δ log t, whose
     unnamed b is thus K_D/6 relative to the t^{1/6} amplitude 36 τ0). For t ≫ τ0."""
-    times = kinetics._times(t)
+    times = kinetics.time_grid(t)
     tau = kinetics.tau0(delta)
     x = times / tau
     return 6.0 * tau * (6.0 * ((1.0 + x) ** (1.0 / 6.0) - 1.0) + delta * prefactor * np.log1p(x))
@@ -107,8 +107,8 @@ def msd_long_time(t, delta, prefactor: float = K_D):
 def msd_constant(t, epsilon):
     """⟨Δr²⟩ for constant ε with a Maxwellian (paper): D/D0 = u^{1/2} · 2/(1 + ε),
     u^{1/2} = 1/(1 + γ0 t), so ⟨Δr²⟩ = 6 · 2/(1 + ε) · ln(1 + γ0 t)/γ0 ∝ log t."""
-    times = kinetics._times(t)
-    eps = _checks.scalar("epsilon", epsilon, low=0.0, high=1.0, low_open=True)
+    times = kinetics.time_grid(t)
+    eps = checks.scalar("epsilon", epsilon, low=0.0, high=1.0, low_open=True)
     gamma0 = (1.0 - eps * eps) / 6.0
     if gamma0 == 0.0:
         return 6.0 * times
@@ -117,6 +117,6 @@ def msd_constant(t, epsilon):
 
 def tau_v_constant(u, epsilon):
     """τ_v = 2 τ_E/(1 + ε) (eq. ``tEt``), in units of τ_c(0): 3 u^{-1/2}/(1 + ε)."""
-    u = _checks.array("u", u, min_value=0.0)
-    eps = _checks.scalar("epsilon", epsilon, low=0.0, high=1.0, low_open=True)
+    u = checks.array("u", u, min_value=0.0)
+    eps = checks.scalar("epsilon", epsilon, low=0.0, high=1.0, low_open=True)
     return 3.0 / np.sqrt(u) / (1.0 + eps)

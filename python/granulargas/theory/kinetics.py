@@ -13,7 +13,7 @@ with μ2, μ4 from :mod:`granulargas.moments`:
 * ``model="paper"``: the second-order tables A_kn, B_kn (as computed, i.e. with the paper's
   misprints corrected); this reproduces eqs. ``genseteq1``, ``genseteq2``;
 * ``model="full"``: μ2, μ4 of the truncated Sonine distribution with the exact ε(v) of a
-  :class:`~granulargas.restitution.Viscoelastic` model, not expanded in δ';
+  :class:`~granulargas.models.Viscoelastic` model, not expanded in δ';
 * ``model="constant"``: constant ``epsilon``.
 
 Besides, 𝒩(t), the collisions per particle, is integrated along: d𝒩/dt = u^{1/2} R(a2), with
@@ -32,9 +32,9 @@ from numpy.polynomial import chebyshev
 from scipy import special
 from scipy.integrate import cumulative_simpson, solve_ivp
 
-from . import _checks, constants, io, moments
-from . import restitution as _restitution
-from .moments import haff_a2, moment_coefficients
+from granulargas import checks, io, models
+from granulargas.theory import constants, moments
+from granulargas.theory.moments import haff_a2, moment_coefficients
 
 #: (8π)^{-1/2}: B(t) = (8π)^{-1/2} τ_c(0)^{-1} u^{1/2}.
 _B0 = 1.0 / math.sqrt(8.0 * math.pi)
@@ -44,7 +44,7 @@ MODELS = ("paper", "full", "constant")
 
 def tau0(delta) -> float:
     """τ0 = [(16/5) q0 δ]^{-1} in units of τ_c(0) (eq. ``tau0``)."""
-    delta = _checks.scalar("delta", delta, low=0.0, low_open=True)
+    delta = checks.scalar("delta", delta, low=0.0, low_open=True)
     return 1.0 / (16.0 / 5.0 * constants.Q0 * delta)
 
 
@@ -55,8 +55,10 @@ def tau0(delta) -> float:
 T_MAX = 1e30
 
 
-def _times(t) -> np.ndarray:
-    arr = np.atleast_1d(_checks.array("t", t, ndim=None, max_value=T_MAX))
+def time_grid(t) -> np.ndarray:
+    """``t`` checked as the kinetic equations take it: a non-empty, strictly increasing 1-D
+    array of times in [0, :data:`T_MAX`] (τ_c(0); float64)."""
+    arr = np.atleast_1d(checks.array("t", t, ndim=None, max_value=T_MAX))
     if arr.ndim != 1 or arr.size == 0:
         raise ValueError(f"t must be a non-empty 1-D array of times, got shape {arr.shape}")
     if arr.size > 1 and np.any(np.diff(arr) <= 0):
@@ -104,17 +106,17 @@ class _FullMoments:
         tnodes = np.cos(np.pi * (np.arange(n) + 0.5) / n)
         s = 0.5 * self.s_max * (tnodes + 1.0)
         kernels = {
-            2: moments._kernel_float(2),
-            4: moments._kernel_float(4),
-            "v": moments._arrays(moments.velocity_kernel()),
+            2: moments.collision_kernel_arrays(2),
+            4: moments.collision_kernel_arrays(4),
+            "v": moments.kernel_arrays(moments.velocity_kernel()),
         }
         self.kernels = kernels
         pairs = sorted({(j, m) for k in kernels.values() for j, m in zip(k[1], k[2], strict=True)})
         self.index = {pq: i for i, pq in enumerate(pairs)}
         values = np.empty((len(pairs), n))
         for i, dp in enumerate(s * s):
-            model = _restitution.Viscoelastic(float(dp), method="exact", end=end)
-            ints = moments._integrals(model, pairs, minus_one=True)
+            model = models.Viscoelastic(float(dp), method="exact", end=end)
+            ints = moments.quadrature_integrals(model, pairs, minus_one=True)
             values[:, i] = [ints[pq] for pq in pairs]
         self.coef = chebyshev.chebfit(tnodes, values.T, self.DEGREE).T
         units = moments.table_units()[0]
@@ -260,17 +262,17 @@ def solve(
     1e-12): a2 relaxes on the collision time while u evolves on τ0, so the system is stiff at
     late times, where LSODA switches to its implicit method.
     """
-    _checks.choice("model", model, MODELS)
-    times = _times(t)
-    u0 = _checks.scalar("u0", u0, low=0.0, low_open=True)
-    a2_0 = _checks.scalar("a2_0", a2_0, low=-1.0, high=1.0)
-    rtol = _checks.scalar("rtol", rtol, low=1e-14, high=1e-3)
+    checks.choice("model", model, MODELS)
+    times = time_grid(t)
+    u0 = checks.scalar("u0", u0, low=0.0, low_open=True)
+    a2_0 = checks.scalar("a2_0", a2_0, low=-1.0, high=1.0)
+    rtol = checks.scalar("rtol", rtol, low=1e-14, high=1e-3)
     if model == "constant":
         if epsilon is None:
             raise ValueError("epsilon must be given for model='constant'")
         if delta is not None:
             raise ValueError("delta is not used by model='constant'; give epsilon only")
-        epsilon = _checks.scalar("epsilon", epsilon, low=0.0, high=1.0, low_open=True)
+        epsilon = checks.scalar("epsilon", epsilon, low=0.0, high=1.0, low_open=True)
         mu = _mu_constant_factory(epsilon)
         delta_value = 0.0
     else:
@@ -280,8 +282,8 @@ def solve(
             raise ValueError(f"epsilon is not used by model={model!r}; give delta only")
         # the second-order tables stop describing a gas well before δ = 0.5 (at δ ≈ 0.7 the
         # truncated μ2 turns negative early on and the equations blow up)
-        delta_value = _checks.scalar("delta", delta, low=0.0, high=0.5)
-        _checks.choice("end", end, _checks.ALLOWED_ENDS)
+        delta_value = checks.scalar("delta", delta, low=0.0, high=0.5)
+        checks.choice("end", end, checks.ALLOWED_ENDS)
         if model == "paper":
             mu = _mu_paper
         else:
@@ -341,14 +343,14 @@ def solve(
 
 def u_zero_order(t, delta):
     """u0(t) = (1 + t/τ0)^{-5/3} (eq. ``T(t)del1``)."""
-    times = _times(t)
+    times = time_grid(t)
     return (1.0 + times / tau0(delta)) ** (-5.0 / 3.0)
 
 
 def u1_long_time(t, delta):
     """The paper's long-time first-order correction u1 = ((12/25) h + 2 q1)(t/τ0)^{-11/6}
     (eq. ``u1asympsol``), for t ≫ τ0. u ≈ u0 + δ u1."""
-    times = _times(t)
+    times = time_grid(t)
     return constants.U1_PREFACTOR * (times / tau0(delta)) ** (-11.0 / 6.0)
 
 
@@ -374,8 +376,8 @@ def a2_linear(t, delta):
     w = exp(z), z = (q0 δ)^{-1}(1 + t/τ0)^{1/6}, Li(e^z) = Ei(z). Evaluated as
     −(12/5)[G(z) − e^{−(z − z0)} G(z0)], G(x) = e^{−x} Ei(x), which does not overflow for any
     δ > 0 (w itself overflows double precision for δ below about 0.008)."""
-    times = _times(t)
-    d = _checks.scalar("delta", delta, low=0.0, low_open=True)
+    times = time_grid(t)
+    d = checks.scalar("delta", delta, low=0.0, low_open=True)
     z0 = 1.0 / (constants.Q0 * d)
     z = z0 * (1.0 + times / tau0(d)) ** (1.0 / 6.0)
     g0 = _scaled_expi(np.array([z0]))[0]
@@ -384,15 +386,15 @@ def a2_linear(t, delta):
 
 def a2_short_time(t, delta):
     """a2 ≈ −h δ (1 − exp(−4t/(5 τ_E(0)))), τ_E = (3/2) τ_c (eq. ``a21tsmallsol``), t ≪ τ0."""
-    times = _times(t)
-    d = _checks.scalar("delta", delta, low=0.0)
+    times = time_grid(t)
+    d = checks.scalar("delta", delta, low=0.0)
     return -constants.H * d * (1.0 - np.exp(-4.0 * times / (5.0 * 1.5)))
 
 
 def a2_long_time(t, delta):
     """a2 ≈ −h δ (t/τ0)^{-1/6} (eq. ``a21tlargesol``), t ≫ τ0."""
-    times = _times(t)
-    d = _checks.scalar("delta", delta, low=0.0, low_open=True)
+    times = time_grid(t)
+    d = checks.scalar("delta", delta, low=0.0, low_open=True)
     return -constants.H * d * (times / tau0(d)) ** (-1.0 / 6.0)
 
 
@@ -403,9 +405,9 @@ def u_first_order(t, delta, n_grid: int = 20001):
     with a21 = :func:`a2_linear`/δ; for θ ≫ 1 it tends to the paper's u1 (eq. ``u1asympsol``).
     The integral of a21 is done by Simpson's rule on a grid uniform in ln(1 + θ) of
     ``n_grid`` points."""
-    n_grid = _checks.integer("n_grid", n_grid, low=101, high=10**7)
-    times = _times(t)
-    d = _checks.scalar("delta", delta, low=0.0, low_open=True)
+    n_grid = checks.integer("n_grid", n_grid, low=101, high=10**7)
+    times = time_grid(t)
+    d = checks.scalar("delta", delta, low=0.0, low_open=True)
     tau = tau0(d)
     theta = times / tau
     s_max = math.log1p(theta[-1]) if theta[-1] > 0 else 1e-12
@@ -433,9 +435,9 @@ def tail_exponent(t, delta, form: str = "paper"):
     known 3π/μ2 for constant ε). Which one the gas follows is for the simulations to decide
     (``docs/errata.md``, N2).
     """
-    times = _times(t)
-    d = _checks.scalar("delta", delta, low=0.0, low_open=True)
-    _checks.choice("form", form, ("paper", "derived"))
+    times = time_grid(t)
+    d = checks.scalar("delta", delta, low=0.0, low_open=True)
+    checks.choice("form", form, ("paper", "derived"))
     b = constants.B_TAIL if form == "paper" else constants.B_TAIL_DERIVED
     return b / d * (1.0 + times / tau0(d)) ** (1.0 / 6.0)
 
@@ -443,20 +445,20 @@ def tail_exponent(t, delta, form: str = "paper"):
 def tail_exponent_constant(epsilon, a2: float = 0.0) -> float:
     """A = 3π/μ2 of the tail f̃ ~ e^{−A c} for constant ε (van Noije & Ernst), with μ2 of the
     Sonine distribution with ``a2``: 3√(π/2)/(1 − ε²) for a2 = 0."""
-    eps = _checks.scalar("epsilon", epsilon, low=0.0, high=1.0, low_open=True, high_open=True)
-    return 3.0 * math.pi / moments.mu_constant(2, eps, _checks.scalar("a2", a2))
+    eps = checks.scalar("epsilon", epsilon, low=0.0, high=1.0, low_open=True, high_open=True)
+    return 3.0 * math.pi / moments.mu_constant(2, eps, checks.scalar("a2", a2))
 
 
 def collisions_zero_order(t, delta):
     """𝒩(t) = ∫ τ_c(t)^{-1} dt = 6 τ0 [(1 + t/τ0)^{1/6} − 1] for u = u0 (∝ t^{1/6})."""
-    times = _times(t)
+    times = time_grid(t)
     tau = tau0(delta)
     return 6.0 * tau * ((1.0 + times / tau) ** (1.0 / 6.0) - 1.0)
 
 
 def temperature_time(u):
     """The temperature-based time 𝒯 = T0/T(t) = 1/u."""
-    return 1.0 / _checks.array("u", u, min_value=0.0)
+    return 1.0 / checks.array("u", u, min_value=0.0)
 
 
 # constant ε ------------------------------------------------------------------------------------
@@ -465,9 +467,9 @@ def temperature_time(u):
 def haff_u(t, epsilon, a2: float | None = None):
     """Haff's law u = (1 + γ0 t)^{-2}, γ0 = (1 − ε²)/6 (1 + 3a2/16 + 9a2²/1024) in units of
     τ_c(0) (with a2 = 0 the paper's γ0; ``a2=None`` uses the first-Sonine value)."""
-    times = _times(t)
-    eps = _checks.scalar("epsilon", epsilon, low=0.0, high=1.0, low_open=True)
-    a = haff_a2(eps) if a2 is None else _checks.scalar("a2", a2)
+    times = time_grid(t)
+    eps = checks.scalar("epsilon", epsilon, low=0.0, high=1.0, low_open=True)
+    a = haff_a2(eps) if a2 is None else checks.scalar("a2", a2)
     gamma0 = moments.mu_constant(2, eps, a) / (2.0 * math.sqrt(2.0 * math.pi)) / 3.0
     return (1.0 + gamma0 * times) ** -2.0
 
@@ -522,11 +524,11 @@ def a2_features(t, a2, rtol: float = 1e-9) -> A2Features:
     best log-spaced; 1-D arrays of equal length). Changes of a2 smaller than
     ``rtol`` · max|a2| between grid points count as flat (no extremum in the plateau of a
     constant-ε gas); a sign change through an exact zero is counted once."""
-    times = _times(t)
-    a = _checks.array("a2", a2, min_value=None, ndim=1)
+    times = time_grid(t)
+    a = checks.array("a2", a2, min_value=None, ndim=1)
     if a.shape != times.shape:
         raise ValueError(f"t and a2 must have equal shapes, got {times.shape} and {a.shape}")
-    rtol = _checks.scalar("rtol", rtol, low=0.0, high=1e-2)
+    rtol = checks.scalar("rtol", rtol, low=0.0, high=1e-2)
     tol = rtol * float(np.max(np.abs(a))) if a.size else 0.0
     da = np.diff(a)
     trend = np.where(da > tol, 1, np.where(da < -tol, -1, 0))

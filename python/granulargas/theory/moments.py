@@ -32,8 +32,9 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
-from . import _checks, constants
-from .sonine import _double_factorial
+from granulargas import checks
+from granulargas.theory import constants
+from granulargas.theory.sonine import double_factorial
 
 _X, _Y, _Z, _U, _V, _G, _E, _A2 = sp.symbols("X Y Z u v g epsilon a2", real=True)
 _GENS = (_X, _Y, _Z, _U, _V, _G, _E, _A2)
@@ -47,7 +48,7 @@ def _gauss_rational(power: int, a_is_two: bool) -> Fraction:
     """∫ x^power exp(−a x²) dx / (√π · a^{-1/2}) for a = 2 or a = 1/2, power even:
     Γ(n + 1/2)/a^{n+1/2} = √π a^{-1/2} (2n−1)!!/(2a)^n."""
     n = power // 2
-    return Fraction(_double_factorial(2 * n - 1), 4**n if a_is_two else 1)
+    return Fraction(double_factorial(2 * n - 1), 4**n if a_is_two else 1)
 
 
 def _velocities():
@@ -98,7 +99,7 @@ def kernel(p: int) -> dict[tuple[int, int, int], Fraction]:
     The √(2π) collects the Gaussian integrals: three over C with weight e^{−2X²} give
     (π/2)^{3/2}·rational, two over (u, v) with weight e^{−u²/2} give 2π·rational, and the
     prefactor −(1/2)·4π·π^{-3} of eq. ``mupa2`` turns π^{5/2} 2^{-1/2} into −√(2π)."""
-    p = _checks.integer("p", p, low=2, high=8)
+    p = checks.integer("p", p, low=2, high=8)
     if p % 2:
         raise ValueError(f"p = {p} must be even")
     c1, c2, c1s, c2s = _velocities()
@@ -117,7 +118,7 @@ def frequency_kernel() -> dict[tuple[int, int, int], Fraction]:
 def frequency_ratio(a2) -> float:
     """Collision frequency of φ(1 + a2 S2) relative to the Maxwellian at the same temperature:
     1 − a2/16 + … (exact polynomial in a2 from :func:`frequency_kernel`)."""
-    a2 = _checks.scalar("a2", a2)
+    a2 = checks.scalar("a2", a2)
     terms = frequency_kernel()
     total = {0: 0.0, 1: 0.0, 2: 0.0}
     for (n, _j, m), kappa in terms.items():
@@ -145,8 +146,8 @@ def tau_v_ratio(a2, restitution=None, v0: float = 1.0, n_nodes: int = 200) -> fl
     τ_v^{-1} = −(2/3) g2 σ² n v0 J with J = ∫∫∫ Θ |c·e| f̃ f̃ c1·Δc1, and
     τ_E^{-1} = (2/3) 2√(2π) g2 σ² n v0; the prefactors of :func:`_reduce` make
     τ_E/τ_v = −Σ κ a2^n I_{jm} / 2."""
-    a2 = _checks.scalar("a2", a2)
-    v0 = _checks.scalar("v0", v0, low=0.0, low_open=True)
+    a2 = checks.scalar("a2", a2)
+    v0 = checks.scalar("v0", v0, low=0.0, low_open=True)
     if restitution is None:
 
         def eps(g):
@@ -160,12 +161,12 @@ def tau_v_ratio(a2, restitution=None, v0: float = 1.0, n_nodes: int = 200) -> fl
     else:
         raise ValueError("restitution must be None, a restitution model or a callable")
     kern = velocity_kernel()
-    ints = _integrals(eps, {(j, m) for _, j, m in kern}, n_nodes)
+    ints = quadrature_integrals(eps, {(j, m) for _, j, m in kern}, n_nodes)
     total = sum(float(k) * a2**n * ints[(j, m)] for (n, j, m), k in kern.items())
     return -total / 2.0
 
 
-def _arrays(kern: dict, scale: float = 1.0):
+def kernel_arrays(kern: dict, scale: float = 1.0):
     """(n, j, m, coefficient·scale) of a kernel as four aligned arrays."""
     items = sorted(kern.items())
     return (
@@ -177,15 +178,17 @@ def _arrays(kern: dict, scale: float = 1.0):
 
 
 @cache
-def _kernel_float(p: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    return _arrays(kernel(p), math.sqrt(2.0 * math.pi))
+def collision_kernel_arrays(p: int) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`kernel_arrays` of :func:`kernel` ``(p)`` with the coefficients times √(2π), the
+    form the quadratures of μ_p take (float64; cached)."""
+    return kernel_arrays(kernel(p), math.sqrt(2.0 * math.pi))
 
 
 def mu_constant_polynomial(p: int, epsilon) -> np.ndarray:
     """Coefficients (c0, c1, c2) of μ_p = c0 + c1 a2 + c2 a2² for constant ε
     (the g integrals are ∫ g^{m+1} e^{−g²/2} dg = 2^{m/2} Γ(m/2 + 1))."""
-    eps = _checks.scalar("epsilon", epsilon, low=0.0, high=1.0)
-    n, j, m, c = _kernel_float(p)
+    eps = checks.scalar("epsilon", epsilon, low=0.0, high=1.0)
+    n, j, m, c = collision_kernel_arrays(p)
     g_int = 2.0 ** (m / 2.0) * np.array([math.gamma(mi / 2.0 + 1.0) for mi in m])
     terms = c * eps**j * g_int
     return np.array([terms[n == k].sum() for k in range(3)])
@@ -193,7 +196,7 @@ def mu_constant_polynomial(p: int, epsilon) -> np.ndarray:
 
 def mu_constant(p: int, epsilon, a2=0.0) -> float:
     """μ_p for constant ε and a truncated Sonine distribution φ(1 + a2 S2)."""
-    a2 = _checks.scalar("a2", a2)
+    a2 = checks.scalar("a2", a2)
     c = mu_constant_polynomial(p, epsilon)
     return float(c[0] + c[1] * a2 + c[2] * a2 * a2)
 
@@ -206,11 +209,11 @@ def _legendre(n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
     return 0.5 * t_max * (x + 1.0), 0.5 * t_max * w
 
 
-def _integrals(eps_of_g, pairs, n_nodes: int = 200, minus_one: bool = False) -> dict:
+def quadrature_integrals(eps_of_g, pairs, n_nodes: int = 200, minus_one: bool = False) -> dict:
     """∫_0^∞ g^{m+1} e^{−g²/2} ε(g)^j dg (or of ε^j − 1 with ``minus_one``) for the (j, m) in
     ``pairs``, by Gauss–Legendre quadrature in t = g^{1/5} (dg = 5 t⁴ dt; the integrand is then
     smooth even for ε depending on g^{1/5})."""
-    n_nodes = _checks.integer("n_nodes", n_nodes, low=20, high=5000)
+    n_nodes = checks.integer("n_nodes", n_nodes, low=20, high=5000)
     t, w = _legendre(n_nodes)
     g = t**5
     eps = np.asarray(eps_of_g(g), dtype=float)
@@ -223,9 +226,9 @@ def _integrals(eps_of_g, pairs, n_nodes: int = 200, minus_one: bool = False) -> 
 
 def g_integrals(eps_of_g, p: int, n_nodes: int = 200) -> dict[tuple[int, int], float]:
     """I_{jm} = ∫_0^∞ g^{m+1} e^{−g²/2} ε(g)^j dg for the (j, m) of :func:`kernel` ``(p)``
-    (:func:`_integrals`). ``eps_of_g``: vectorised ε(g), g in thermal units."""
-    _, j, m, _ = _kernel_float(p)
-    return _integrals(eps_of_g, set(zip(j.tolist(), m.tolist(), strict=True)), n_nodes)
+    (:func:`quadrature_integrals`). ``eps_of_g``: vectorised ε(g), g in thermal units."""
+    _, j, m, _ = collision_kernel_arrays(p)
+    return quadrature_integrals(eps_of_g, set(zip(j.tolist(), m.tolist(), strict=True)), n_nodes)
 
 
 def mu(p: int, a2, restitution, v0: float = 1.0, n_nodes: int = 200) -> float:
@@ -243,12 +246,12 @@ def mu(p: int, a2, restitution, v0: float = 1.0, n_nodes: int = 200) -> float:
         pair with normal relative velocity g (thermal units) is g v0. For a viscoelastic gas
         in reduced units v0 = (2u)^{1/2}.
     """
-    a2 = _checks.scalar("a2", a2)
-    v0 = _checks.scalar("v0", v0, low=0.0, low_open=True)
+    a2 = checks.scalar("a2", a2)
+    v0 = checks.scalar("v0", v0, low=0.0, low_open=True)
     if not callable(restitution):
         raise ValueError("restitution must be a restitution model or a callable eps(v_imp)")
     ints = g_integrals(lambda g: restitution(g * v0), p, n_nodes)
-    n, j, m, c = _kernel_float(p)
+    n, j, m, c = collision_kernel_arrays(p)
     return float(
         sum(ci * a2**ni * ints[(ji, mi)] for ni, ji, mi, ci in zip(n, j, m, c, strict=True))
     )
@@ -323,7 +326,7 @@ def moment_coefficients() -> tuple[dict[tuple[int, int], float], dict[tuple[int,
 def haff_a2(epsilon) -> float:
     """Scaling-state a2 of a gas with constant ε in the first Sonine approximation, with μ2, μ4
     linearised in a2: 5 μ2 (1 + a2) = μ4 (from ȧ2 = 0 in eq. ``eqa2``)."""
-    eps = _checks.scalar("epsilon", epsilon, low=0.0, high=1.0, low_open=True)
+    eps = checks.scalar("epsilon", epsilon, low=0.0, high=1.0, low_open=True)
     a0, a1, _ = mu_constant_polynomial(2, eps)
     b0, b1, _ = mu_constant_polynomial(4, eps)
     return float((b0 - 5.0 * a0) / (5.0 * a0 + 5.0 * a1 - b1))

@@ -19,14 +19,14 @@ from functools import cache
 import numpy as np
 from scipy import special
 
-from . import _checks
+from granulargas import checks
 
 
 @cache
 def sonine_coefficients(p: int) -> tuple[Fraction, ...]:
     """Coefficients of S_p(x) = Σ_j s_j x^j, exact:
     s_j = (−1)^j binom(p + 1/2, p − j) / j!  (generalised Laguerre L_p^{(1/2)})."""
-    p = _checks.integer("p", p, low=0, high=200)
+    p = checks.integer("p", p, low=0, high=200)
     out = []
     for j in range(p + 1):
         # binom(p + 1/2, p − j) = Π_{i=1}^{p−j} (j + 1/2 + i) / (p − j)!
@@ -39,9 +39,9 @@ def sonine_coefficients(p: int) -> tuple[Fraction, ...]:
 
 def sonine(p: int, x):
     """S_p(x) = L_p^{(1/2)}(x), vectorised over ``x`` (float64 array of any shape)."""
-    p = _checks.integer("p", p, low=0, high=200)
-    x = _checks.array("x", x, min_value=None)
-    return _checks.shaped_like(special.eval_genlaguerre(p, 0.5, x), x)
+    p = checks.integer("p", p, low=0, high=200)
+    x = checks.array("x", x, min_value=None)
+    return checks.shaped_like(special.eval_genlaguerre(p, 0.5, x), x)
 
 
 def _gaussian_moment(q: Fraction) -> float:
@@ -54,8 +54,8 @@ def nu(k: int, p: float) -> float:
 
     = (2/√π) Σ_j s_j Γ(j + (p + 3)/2); e.g. ν_22 = 0, ν_24 = 15/4, and ν_kp = 0 for even
     p < 2k (orthogonality)."""
-    k = _checks.integer("k", k, low=0, high=200)
-    p = _checks.scalar("p", p, low=-3.0, low_open=True)
+    k = checks.integer("k", k, low=0, high=200)
+    p = checks.scalar("p", p, low=-3.0, low_open=True)
     return sum(
         float(s) * 2.0 / math.sqrt(math.pi) * math.gamma(j + (p + 3.0) / 2.0)
         for j, s in enumerate(sonine_coefficients(k))
@@ -64,8 +64,8 @@ def nu(k: int, p: float) -> float:
 
 def nu_exact(k: int, p: int) -> Fraction:
     """ν_kp for even p = 2n, as an exact rational (the √π of Γ(half-integer) cancels)."""
-    k = _checks.integer("k", k, low=0, high=200)
-    p = _checks.integer("p", p, low=0, high=400)
+    k = checks.integer("k", k, low=0, high=200)
+    p = checks.integer("p", p, low=0, high=400)
     if p % 2:
         raise ValueError(f"p = {p} must be even for an exact rational nu")
     n = p // 2
@@ -73,11 +73,12 @@ def nu_exact(k: int, p: int) -> Fraction:
     for j, s in enumerate(sonine_coefficients(k)):
         # (2/√π) Γ(j + n + 3/2) = 2 (2(j+n)+1)!! / 2^{j+n+1}
         m = j + n
-        total += s * Fraction(_double_factorial(2 * m + 1), 2**m)
+        total += s * Fraction(double_factorial(2 * m + 1), 2**m)
     return total
 
 
-def _double_factorial(n: int) -> int:
+def double_factorial(n: int) -> int:
+    """n!! = n (n − 2) (n − 4) … for an integer n (1 for n <= 0, as for (−1)!! = 0!! = 1)."""
     out = 1
     while n > 1:
         out *= n
@@ -89,8 +90,8 @@ def moment(p: int, a) -> float:
     """⟨c^p⟩ = ∫ c^p f̃(c) d³c = ν_0p + Σ_k a_k ν_kp for the Sonine coefficients
     ``a`` = (a_1, a_2, …) (eq. ``cpdef``); e.g. ⟨c²⟩ = 3/2 (1 − a_1), ⟨c⁴⟩ = 15/4 (1 + a_2)
     with a_1 = 0."""
-    p = _checks.integer("p", p, low=0, high=400)
-    a = np.atleast_1d(_checks.array("a", a, min_value=None, ndim=None))
+    p = checks.integer("p", p, low=0, high=400)
+    a = np.atleast_1d(checks.array("a", a, min_value=None, ndim=None))
     if a.ndim != 1:
         raise ValueError(f"a must be a 1-D sequence (a_1, a_2, ...), got shape {a.shape}")
     return nu(0, p) + sum(float(ak) * nu(k, p) for k, ak in enumerate(a, start=1))
@@ -101,7 +102,7 @@ def coefficients_from_moments(moments) -> np.ndarray:
 
     ``moments``: 1-D array of the even moments ⟨c^{2j}⟩, j = 1 … K. Used to measure a2, a3 in
     simulations: a_2 = (4/15)⟨c⁴⟩ − 1 (for ⟨c²⟩ = 3/2), a_3 = −(8/105)⟨c⁶⟩ + ... ."""
-    m = _checks.array("moments", moments, min_value=None, ndim=1)
+    m = checks.array("moments", moments, min_value=None, ndim=1)
     k = m.size
     if k == 0:
         raise ValueError("moments must hold at least <c^2>")

@@ -1,0 +1,10 @@
+"""Layer 4, simulation against theory.
+
+:mod:`.common` (statistics across the members of an ensemble: means with standard errors,
+fits, windows), :mod:`.dsmc` and :mod:`.edmd` (the validation runs of each engine and their
+analyses against the kinetic theory, each with its figures), :mod:`.plotting` (the styles and
+legends every figure shares, and the figures of the mechanics and the theory).
+
+May import every layer below: the foundation, the mechanics, the theory and the engines.
+Never the report, the sweep or the CLI.
+"""

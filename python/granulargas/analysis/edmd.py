@@ -1,0 +1,661 @@
+"""EDMD against the equation of state, DSMC and the kinetic theory: the validation runs behind
+the EDMD part of ``docs/validation.md`` and of the report.
+
+* :func:`edmd_elastic` / :func:`analyse_elastic`: an elastic gas (Z against the virial series
+  and Carnahan–Starling, the collision frequency against Enskog, S(0), self-diffusion);
+* :func:`edmd_haff` / :func:`analyse_haff`: constant ε against Haff's law and DSMC, with the
+  homogeneous regime (:func:`homogeneous_regime`) ended by the shear mode
+  (:class:`ShearModeRecorder`, :func:`transverse_momentum`; linear theory in
+  :func:`granulargas.theory.dense.shear_mode`);
+* :func:`edmd_viscoelastic` / :func:`analyse_viscoelastic`: u(t), a2(t) and ⟨Δr²⟩ against
+  ``kinetics.solve`` and DSMC at the same δ;
+* the figures: :func:`plot_edmd_elastic`, :func:`plot_edmd_haff`,
+  :func:`plot_edmd_viscoelastic`, :func:`plot_edmd_msd`.
+
+Layer 4 (analysis): imports the layers below (foundation, models, theory, engines).
+"""
+
+import math
+
+import numpy as np
+
+from granulargas import checks, models
+from granulargas.analysis import plotting
+from granulargas.analysis.common import (
+    Measured,
+    across_members,
+    finish_figure,
+    fit_slopes,
+    haff_time,
+    member_values,
+    pyplot,
+    ratio_of_means,
+    ratio_series,
+    window,
+)
+from granulargas.engines import dsmc
+from granulargas.theory import dense, diffusion, kinetics, moments
+from granulargas.theory.dense import s0_carnahan_starling, shear_mode, virial_series_z
+
+#: EDMD sizes. ``elastic``: (particles, members, collisions per particle measured);
+#: ``haff``: runs of (particles, members, collisions per particle) at ε = 0.9, a box below and
+#: (full) one above the shear instability's L_c ≈ 57 σ (:func:`shear_mode`); ``visco``:
+#: (particles, members, t_max) for each δ of ``visco_deltas``; ``dsmc``: the DSMC references
+#: (particles, members). ``small`` runs in CI (about two minutes on one core).
+EDMD_SCALES = {
+    "small": {
+        "elastic": (2_000, 16, 200.0),
+        "haff": ((10_000, 16, 200.0),),
+        "visco": (5_000, 16, 1e4),
+        "visco_deltas": (0.1,),
+        "dsmc": (50_000, 8),
+    },
+    "full": {
+        "elastic": (10_000, 16, 200.0),
+        "haff": ((10_000, 64, 200.0), (50_000, 8, 150.0)),
+        "visco": (20_000, 16, 1e5),
+        "visco_deltas": (0.1, 0.05),
+        "dsmc": (200_000, 8),
+    },
+}
+
+
+#: The homogeneous regime (:func:`homogeneous_regime`) ends at the first time where an
+#: ensemble-mean indicator passes its limit: the transverse momentum at k = 2π/L (the shear
+#: mode, the first to become unstable) at FLOW_MAX times equipartition; S(2π/L) at S_K_MAX times
+#: the fluid's S(0); the count variance on the 4 σ grid at DENSITY_VARIANCE_MAX times its
+#: initial value.
+FLOW_MAX = 10.0
+
+
+S_K_MAX = 3.0
+
+
+DENSITY_VARIANCE_MAX = 1.1
+
+
+def transverse_momentum(positions, velocities, box_length) -> float:
+    """Shear-mode indicator: |Σ_j v_{j,b} exp(i k x_{j,a})|² / (N ⟨v_b²⟩) at k = 2π/L, averaged
+    over the six pairs a ≠ b; 1 for velocities uncorrelated with positions, ∝ the kinetic
+    energy of the longest transverse flow (vortices) once the shear mode grows."""
+    x = np.asarray(positions, dtype=float)
+    v = np.asarray(velocities, dtype=float)
+    k = 2.0 * math.pi / float(box_length)
+    t_b = np.mean(v * v, axis=0)
+    vals = []
+    for a in range(3):
+        phase = np.exp(1j * k * x[:, a])
+        for b in range(3):
+            if b != a:
+                vals.append(abs(np.dot(v[:, b], phase)) ** 2 / (x.shape[0] * t_b[b]))
+    return float(np.mean(vals))
+
+
+class ShearModeRecorder:
+    """An observer for :func:`granulargas.edmd.simulate`: :func:`transverse_momentum` at every
+    recorded time, one row per ensemble member (``values()``: array (members, times))."""
+
+    def __init__(self):
+        self.members: list[list[float]] = []
+
+    def __call__(self, sim, _observation):
+        if len(sim.records) == 1:
+            self.members.append([])
+        self.members[-1].append(
+            transverse_momentum(sim.positions(), sim.velocities(), sim.box_length)
+        )
+
+    def values(self) -> np.ndarray:
+        return np.array(self.members, dtype=float)
+
+
+def homogeneous_regime(ds, flow) -> np.ndarray:
+    """Mask of the times before clustering sets in: True up to (excluding) the first time where
+    the ensemble mean of ``flow`` (:class:`ShearModeRecorder` values, array (members, times))
+    exceeds FLOW_MAX, that of ``s_k_min`` exceeds S_K_MAX · S_CS(0), or that of
+    ``density_variance`` exceeds DENSITY_VARIANCE_MAX times its value at t = 0. For an
+    equilibrium fluid the three are 1,
+    S(0) and constant; the limits lie far beyond the scatter of the ensemble means (s_k_min of
+    one run is a mean of three exponential variables)."""
+    s0 = s0_carnahan_starling(ds.attrs["packing_fraction"])
+    dv = ds.density_variance.values
+    bad = (
+        (np.asarray(flow).mean(axis=0) > FLOW_MAX)
+        | (ds.s_k_min.values > S_K_MAX * s0)
+        | (dv > DENSITY_VARIANCE_MAX * dv[0])
+    )
+    end = int(np.argmax(bad)) if bad.any() else bad.size
+    return np.arange(bad.size) < end
+
+
+def edmd_elastic(
+    packing_fractions=(0.05, 0.1, 0.2, 0.3), n=2_000, ensemble=8, collisions=100.0, skip=5.0,
+    seed=51,
+):  # fmt: skip
+    """Elastic gas at each φ: ``ensemble`` runs observed at t = 0, ``skip``, ``skip`` +
+    collisions/3 and ``skip`` + collisions (τ_c(0); elastic: 𝒩 = t); analysed by
+    :func:`analyse_elastic`."""
+    from granulargas.engines import edmd
+
+    out = []
+    for k, phi in enumerate(packing_fractions):
+        times = np.array([0.0, skip, skip + collisions / 3.0, skip + collisions])
+        ds = edmd.simulate(
+            n, phi, models.Constant(1.0), times, seed=seed + k, ensemble=ensemble,
+            progress=False,
+        )  # fmt: skip
+        out.append(analyse_elastic(ds))
+    return out
+
+
+def analyse_elastic(ds):
+    """An elastic run of :func:`edmd_elastic`: the collision frequency over the window from
+    its second time to its last, in units of Enskog's with the Carnahan–Starling g2 (1 if CS's
+    g2 is the fluid's), Z over the same window against CS's Z, the exact equilibrium identity
+    Z − 1 = 4φ g2(σ) ν/ν_E between them, and D/D0 from the slope of ⟨Δr²⟩ between the last
+    two times. u = 1, so interval averages combine with weights Δt (exact)."""
+
+    phi = float(ds.attrs["packing_fraction"])
+    times = ds.t.values
+    keep = np.arange(times.size) >= 2
+    dt = np.diff(times, prepend=0.0)[keep]
+    g2 = dense.g2_carnahan_starling(phi)
+    z_cs = dense.carnahan_starling_z(phi)
+    z_vir, tail = virial_series_z(phi)
+    freq = member_values(ds, "collision_frequency")[:, keep] @ dt / dt.sum()
+    z = member_values(ds, "compressibility")[:, keep] @ dt / dt.sum()
+    msd = member_values(ds, "msd")
+    return {
+        "packing_fraction": phi,
+        "dataset": ds,
+        "g2_carnahan_starling": g2,
+        "z_carnahan_starling": z_cs,
+        "frequency_ratio": across_members(freq),
+        "z": across_members(z),
+        "z_ratio": across_members(z / z_cs),
+        # (Z − 1)/(4 φ g2 ν/ν_E): 1 in equilibrium whatever g(σ) is
+        "virial_identity": across_members((z - 1.0) / (4.0 * phi * g2 * freq)),
+        # the exact equation of state (virial series through B10) and what it implies for ν
+        "z_virial": z_vir,
+        "z_virial_tail": tail,
+        "z_minus_virial": across_members(z - z_vir),
+        "frequency_ratio_virial": (z_vir - 1.0) / (z_cs - 1.0),
+        "D_over_D0": across_members((msd[:, -1] - msd[:, -2]) / (6.0 * (times[-1] - times[-2]))),
+        "collisions_per_particle": float(ds.collisions_per_particle.values[-1]),
+    }
+
+
+def haff_grid(epsilon, collisions, n_early=12, n_late=50) -> np.ndarray:
+    """Times for a constant-ε run: ``n_early`` log-spaced to 𝒩 = 8 (the relaxation of a2),
+    then ``n_late`` at equal steps of 𝒩 to ``collisions`` (Haff's 𝒩(t), :func:`haff_time`),
+    so that the scaling state is sampled about evenly per collision."""
+    early = np.geomspace(0.05, 8.0, n_early)
+    late = np.linspace(8.0, collisions, n_late + 1)[1:]
+    return np.concatenate([[0.0], [haff_time(epsilon, c) for c in np.concatenate([early, late])]])
+
+
+def _msd_fits(ds_like_members, times, keep, theory_msd, log_slope: bool):
+    """Per member the least-squares slope of ln MSD (``log_slope``) or of MSD against ln t over
+    the times ``keep``; and the same fit of the theory's MSD on the same times."""
+    lt = np.log(times[keep])
+    m = ds_like_members[:, keep]
+    y = np.log(m) if log_slope else m
+    th = np.log(theory_msd[keep]) if log_slope else theory_msd[keep]
+    return across_members(fit_slopes(lt, y)), float(fit_slopes(lt, th)[0])
+
+
+def initial_cooling(ds, theory_u, collisions=1.0) -> Measured:
+    """(1 − u)/(1 − u_theory) per member at the time where 𝒩 is closest to ``collisions``: the
+    energy lost in the first collisions of the equilibrium initial state, where molecular
+    chaos holds, relative to the kinetic theory's."""
+    i = int(np.argmin(np.abs(ds.collisions_per_particle.values - collisions)))
+    return across_members((1.0 - member_values(ds, "u")[:, i]) / (1.0 - theory_u[i]))
+
+
+def _shear_mode_measured(ds, pred, homog) -> dict:
+    """The shear-mode indicator against :func:`shear_mode`: in a stable box its mean per
+    member after three relaxation times (𝒩 >= 3/|rate|), in an unstable one the growth rate per
+    collision fitted to ln(indicator) per member where the ensemble mean lies in [5, 200]
+    (past the initial transient, before the flow saturates)."""
+    nc = ds.collisions_per_particle.values
+    fl = member_values(ds, "transverse_momentum")
+    out = dict(pred)
+    if pred["stable"]:
+        keep = homog & (nc >= 3.0 / abs(pred["growth_per_collision"]))
+        out["window_collisions"] = (float(nc[keep][0]), float(nc[keep][-1])) if keep.any() else None
+        out["measured_enhancement"] = (
+            across_members(fl[:, keep].mean(axis=1)) if keep.sum() else None
+        )
+    else:
+        mean = fl.mean(axis=0)
+        keep = (mean >= 5.0) & (mean <= 200.0) & (np.arange(nc.size) > 0)
+        if keep.sum() >= 3:
+            nm = member_values(ds, "collisions_per_particle")
+            out["window_collisions"] = (float(nc[keep][0]), float(nc[keep][-1]))
+            out["measured_growth_per_collision"] = across_members(
+                [fit_slopes(nm[m, keep], np.log(fl[m, keep]))[0] for m in range(fl.shape[0])]
+            )
+    return out
+
+
+def run_edmd(n, packing_fraction, restitution, times, seed, ensemble, progress=False, **options):
+    """:func:`granulargas.edmd.simulate` with the shear-mode indicator
+    (:func:`transverse_momentum`, recorded by a :class:`ShearModeRecorder`) added to the
+    dataset as ``transverse_momentum`` (ensemble mean) and ``transverse_momentum_member``, so
+    that the dataset alone can be analysed (and stored)."""
+    from granulargas.engines import edmd
+
+    flow = ShearModeRecorder()
+    ds = edmd.simulate(
+        n, packing_fraction, restitution, times, seed=seed, ensemble=ensemble, observers=[flow],
+        progress=progress, **options,
+    )  # fmt: skip
+    fl = flow.values()
+    ds["transverse_momentum"] = ("t", fl.mean(axis=0), {"units": "1 (equipartition)"})
+    ds["transverse_momentum_member"] = (("member", "t"), fl)
+    return ds
+
+
+def _regime_info(ds):
+    homog = homogeneous_regime(ds, member_values(ds, "transverse_momentum"))
+    h = homog & (np.arange(ds.sizes["t"]) > 0)
+    last = int(np.flatnonzero(h)[-1])
+    until = {
+        "t": float(ds.t.values[last]),
+        "collisions_per_particle": float(ds.collisions_per_particle.values[last]),
+    }
+    return homog, h, last, until
+
+
+def edmd_haff(
+    epsilon=0.9, packing_fraction=0.05, n=5_000, ensemble=8, collisions=100.0, tc=1e-5,
+    dsmc_n=50_000, dsmc_ensemble=8, seed=61, scaling_from=20.0,
+):  # fmt: skip
+    """Constant ε with EDMD to ``collisions`` per particle (:func:`haff_grid`), and DSMC at the
+    same ε and times as the reference for a2; analysed by :func:`analyse_haff`."""
+    eps = checks.scalar("epsilon", epsilon, low=0.0, high=1.0, low_open=True, high_open=True)
+    model = models.Constant(eps)
+    times = haff_grid(eps, collisions)
+    ds = run_edmd(n, packing_fraction, model, times, seed, ensemble, tc=tc)
+    ref = dsmc.simulate(
+        dsmc_n, model, times, seed=seed, ensemble=dsmc_ensemble, packing_fraction=packing_fraction,
+        progress=False,
+    )  # fmt: skip
+    return analyse_haff(ds, ref, scaling_from)
+
+
+def analyse_haff(ds, ref, scaling_from=20.0):
+    """Constant ε: EDMD ``ds`` (from :func:`run_edmd`) against DSMC ``ref`` (same times) and the
+    kinetic theory (constant model). Every comparison uses only the homogeneous regime
+    (:func:`homogeneous_regime`); the scaling state is its part with 𝒩 >= ``scaling_from``.
+    Returns a dict: the datasets, the theory and its MSD, the end of the regime, u/u_theory − 1
+    (largest deviation, relative and in standard errors, and at the last homogeneous time), a2
+    and a3 of the scaling state from EDMD and DSMC, the collision frequency (units of Enskog's
+    for a Maxwellian) against the theory's R(a2) = 1 − a2/16 + …, the cooling per collision
+    −d ln u/d𝒩 (per member, the slope of ln u against 𝒩) against the theory's
+    (2/3)(8π)^{-1/2} μ2/R, the largest fraction of collisions the TC model made elastic, and
+    the MSD growth dMSD/d ln t over the last half (in 𝒩) of the scaling state against DSMC's
+    and the theory's (the same fit on the same times)."""
+    eps = float(ds.attrs["epsilon"])
+    times = ds.t.values
+    th = kinetics.solve(t=times, model="constant", epsilon=eps)
+    homog, h, last, until = _regime_info(ds)
+    nc = ds.collisions_per_particle.values
+    scaling = h & (nc >= scaling_from)
+    if scaling.sum() < 3:
+        raise ValueError(
+            f"the homogeneous regime ends at 𝒩 = {until['collisions_per_particle']:.1f}, before "
+            f"a scaling state from 𝒩 = {scaling_from} could be sampled"
+        )
+    ru, eu = ratio_series(ds.u.values, ds.u_stderr.values, th.u)
+    nm = member_values(ds, "collisions_per_particle")[:, scaling]
+    lu = np.log(member_values(ds, "u")[:, scaling])
+    per = [-fit_slopes(nm[m], lu[m])[0] for m in range(nm.shape[0])]
+    a2_th = float(th.a2[-1])
+    rate_th = 2.0 / 3.0 * th.mu2[-1] / math.sqrt(8.0 * math.pi) / moments.frequency_ratio(a2_th)
+    late = scaling & (nc >= 0.5 * (scaling_from + nc[last]))
+    th_msd = diffusion.msd(th)
+    msd = member_values(ds, "msd")
+    slope, slope_th = _msd_fits(msd, times, late, th_msd, log_slope=False)
+    _, slope_paper = _msd_fits(msd, times, late, diffusion.msd_constant(times, eps), False)
+    slope_dsmc, _ = _msd_fits(member_values(ref, "msd"), times, late, th_msd, log_slope=False)
+    gamma0 = (1.0 - eps * eps) / 6.0
+    phi = float(ds.attrs["packing_fraction"])
+    box = (ds.attrs["n_particles"] * math.pi / (6.0 * phi)) ** (1.0 / 3.0)
+    return {
+        "epsilon": eps,
+        "packing_fraction": phi,
+        "n_particles": int(ds.attrs["n_particles"]),
+        "ensemble": int(ds.attrs["ensemble"]),
+        "dataset": ds,
+        "dsmc": ref,
+        "theory": th,
+        "theory_msd": th_msd,
+        "homogeneous": homog,
+        "homogeneous_until": until,
+        "clustering_seen": bool(not homog.all()),
+        "scaling_from": scaling_from,
+        "u_rel_max": float(np.max(np.abs(ru[h]))),
+        "u_z_max": float(np.max(np.abs(ru[h] / eu[h]))),
+        "u_ratio_last": Measured(float(ru[last] + 1.0), float(eu[last])),
+        "u_last": float(ds.u.values[last]),
+        "a2": window(ds, "a2", scaling),
+        "a3": window(ds, "a3", scaling),
+        "a2_dsmc": window(ref, "a2", scaling),
+        "a3_dsmc": window(ref, "a3", scaling),
+        "a2_first_sonine": float(moments.haff_a2(eps)),
+        "a2_theory": a2_th,
+        "collision_frequency": window(ds, "collision_frequency", scaling),
+        "collision_frequency_theory": float(moments.frequency_ratio(a2_th)),
+        "cooling_per_collision": across_members(per),
+        "cooling_per_collision_theory": float(rate_th),
+        "tc_elastic_fraction": float(np.nanmax(ds.tc_elastic_fraction.values)),
+        "initial_cooling": initial_cooling(ds, th.u),
+        "shear_mode": _shear_mode_measured(ds, shear_mode(rate_th, phi, box), homog),
+        "msd_window": (float(times[late][0]), float(times[late][-1])),
+        "msd_log_slope": slope,
+        "msd_log_slope_dsmc": slope_dsmc,
+        "msd_log_slope_theory": slope_th,
+        "msd_log_slope_paper": slope_paper,
+        # t → ∞: dMSD/d ln t → 6 t D = 12/((1 + ε) γ0) for a Maxwellian (msd_constant)
+        "msd_log_slope_asymptotic_paper": 12.0 / ((1.0 + eps) * gamma0),
+    }
+
+
+def edmd_viscoelastic(
+    delta=0.1, packing_fraction=0.05, n=5_000, ensemble=8, t_max=1e4, dsmc_n=50_000,
+    dsmc_ensemble=8, seed=71,
+):  # fmt: skip
+    """Viscoelastic spheres (exact ε) with EDMD and DSMC on one log grid to ``t_max``; analysed
+    by :func:`analyse_viscoelastic`."""
+    model = models.Viscoelastic(delta)
+    times = dsmc.log_times(t_max, 48, t_min=0.05)
+    ds = run_edmd(n, packing_fraction, model, times, seed, ensemble)
+    ref = dsmc.simulate(
+        dsmc_n, model, times, seed=seed, ensemble=dsmc_ensemble, packing_fraction=packing_fraction,
+        progress=False,
+    )  # fmt: skip
+    return analyse_viscoelastic(ds, ref)
+
+
+def analyse_viscoelastic(ds, ref):
+    """Viscoelastic: EDMD ``ds`` against DSMC ``ref`` (same times) and
+    ``kinetics.solve(model="full")``, in the homogeneous regime (:func:`homogeneous_regime`).
+    Returns a dict: the datasets, the theory and its MSD, the end of the regime; u and a2
+    against DSMC and the theory (largest deviation, relative or absolute and in standard
+    errors; u at the end of the regime); the collision frequency (units of Enskog's) over the
+    last decade of the regime; ⟨Δr²⟩ against the theory's and DSMC's (increments from
+    t = 100 τ_c(0) to the end of the regime, so that the ballistic offset cancels); and the
+    local exponent d ln MSD/d ln t fitted over the last decade of the regime, per member,
+    against the same fit of the theory's and of DSMC's MSD (t → ∞: 1/6)."""
+    delta = float(ds.attrs["delta"])
+    times = ds.t.values
+    th = kinetics.solve(delta, times, "full")
+    th_msd = diffusion.msd(th)
+    homog, h, last, until = _regime_info(ds)
+    t_last = times[last]
+    row = {
+        "delta": delta,
+        "packing_fraction": float(ds.attrs["packing_fraction"]),
+        "n_particles": int(ds.attrs["n_particles"]),
+        "ensemble": int(ds.attrs["ensemble"]),
+        "dataset": ds,
+        "dsmc": ref,
+        "theory": th,
+        "theory_msd": th_msd,
+        "homogeneous": homog,
+        "homogeneous_until": until,
+        "clustering_seen": bool(not homog.all()),
+        "u_last": float(ds.u.values[last]),
+        "initial_cooling": initial_cooling(ds, th.u),
+    }
+    u, ue = ds.u.values, ds.u_stderr.values
+    for name, other, other_err in (
+        ("dsmc", ref.u.values, ref.u_stderr.values),
+        ("full", th.u, None),
+    ):
+        r, e = ratio_series(u, ue, other, other_err)
+        row[f"u_vs_{name}_rel_max"] = float(np.max(np.abs(r[h])))
+        row[f"u_vs_{name}_z_max"] = float(np.max(np.abs(r[h] / e[h])))
+        row[f"u_vs_{name}_last"] = Measured(float(r[last] + 1.0), float(e[last]))
+    a2, a2e = ds.a2.values, ds.a2_stderr.values
+    for name, other, other_err in (
+        ("dsmc", ref.a2.values, ref.a2_stderr.values),
+        ("full", th.a2, np.zeros_like(th.a2)),
+    ):
+        d = a2 - other
+        e = np.hypot(a2e, other_err)
+        row[f"a2_vs_{name}_abs_max"] = float(np.max(np.abs(d[h])))
+        row[f"a2_vs_{name}_z_max"] = float(np.max(np.abs(d[h] / e[h])))
+    row["a3_abs_max"] = float(np.max(np.abs(ds.a3.values[h])))
+    late = h & (times >= t_last / 10.0)
+    row["collision_frequency_late"] = window(ds, "collision_frequency", late)
+    a = int(np.argmin(np.abs(times - 100.0)))
+    if times[a] < t_last:
+        inc = member_values(ds, "msd")[:, last] - member_values(ds, "msd")[:, a]
+        inc_dsmc = member_values(ref, "msd")[:, last] - member_values(ref, "msd")[:, a]
+        row["msd_increment_window"] = (float(times[a]), float(t_last))
+        row["msd_ratio_full"] = across_members(inc / (th_msd[last] - th_msd[a]))
+        row["msd_ratio_dsmc"] = ratio_of_means(inc, inc_dsmc)
+        row["msd_ratio_dsmc_full"] = across_members(inc_dsmc / (th_msd[last] - th_msd[a]))
+    slope, slope_th = _msd_fits(member_values(ds, "msd"), times, late, th_msd, log_slope=True)
+    slope_dsmc, _ = _msd_fits(member_values(ref, "msd"), times, late, th_msd, log_slope=True)
+    row["msd_window"] = (float(times[late][0]), float(times[late][-1]))
+    row["msd_exponent"] = slope
+    row["msd_exponent_full"] = slope_th
+    row["msd_exponent_dsmc"] = slope_dsmc
+    return row
+
+
+def local_msd_slopes(times, msd_members, log_msd: bool, step: int = 3):
+    """Slopes between the times i and i + ``step`` (i > 0), per member: d ln MSD/d ln t
+    (``log_msd``) or dMSD/d ln t; returns the geometric-mean times, the member means and their
+    standard errors (NaN with one member)."""
+    t = np.asarray(times, dtype=float)
+    m = np.atleast_2d(np.asarray(msd_members, dtype=float))
+    i = np.arange(1, t.size - step)
+    j = i + step
+    if log_msd:
+        s = np.log(m[:, j] / m[:, i]) / np.log(t[j] / t[i])
+    else:
+        s = (m[:, j] - m[:, i]) / np.log(t[j] / t[i])
+    err = s.std(axis=0, ddof=1) / math.sqrt(s.shape[0]) if s.shape[0] > 1 else np.nan * s[0]
+    return np.sqrt(t[i] * t[j]), s.mean(axis=0), err
+
+
+def plot_edmd_elastic(rows, path=None):
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4))
+    phi = [r["packing_fraction"] for r in rows]
+    for ax, key, label in (
+        (axes[0], "frequency_ratio", "collision frequency / Enskog (CS g2)"),
+        (axes[1], "z_ratio", "Z / Z_CS"),
+        (axes[2], "D_over_D0", "D / D0 (Enskog, first Sonine)"),
+    ):
+        ax.errorbar(
+            phi, [r[key].value for r in rows], yerr=[r[key].stderr for r in rows], fmt="ko",
+            capsize=3,
+        )  # fmt: skip
+        ax.axhline(1.0, color="C1")
+        if key != "D_over_D0":
+            ax.axhspan(0.99, 1.01, color="C1", alpha=0.15, label="±1 %")
+            vir = [
+                r["frequency_ratio_virial"] if key == "frequency_ratio"
+                else r["z_virial"] / r["z_carnahan_starling"]
+                for r in rows
+            ]  # fmt: skip
+            ax.plot(phi, vir, "C2x-", label="virial series through B10")
+            ax.legend()
+        ax.set_xlabel("packing fraction φ")
+        ax.set_ylabel(label)
+    ds = rows[0]["dataset"]
+    fig.suptitle(
+        f"Elastic EDMD, N = {ds.attrs['n_particles']}, {ds.attrs['ensemble']} runs per φ "
+        "(error bars: standard errors)"
+    )
+    return finish_figure(fig, path)
+
+
+def _mark_regime(ax, row, x):
+    h = row["homogeneous"]
+    if not h.all():
+        ax.axvspan(x[np.argmin(h)], x[-1], color="0.85", zorder=0, label="clustering")
+
+
+def plot_edmd_haff(row, path=None):
+    plt = pyplot()
+    ds, ref, th = row["dataset"], row["dsmc"], row["theory"]
+    t = ds.t.values
+    nc = ds.collisions_per_particle.values
+    fig, axes = plt.subplots(2, 2, figsize=(12, 8.4))
+    ax = axes[0, 0]
+    ax.errorbar(t[1:], ds.u.values[1:] / th.u[1:], yerr=ds.u_stderr.values[1:] / th.u[1:],
+                fmt="ko", ms=3, label="EDMD")  # fmt: skip
+    ax.errorbar(t[1:], ref.u.values[1:] / th.u[1:], yerr=ref.u_stderr.values[1:] / th.u[1:],
+                fmt="s", color="C0", ms=3, label="DSMC")  # fmt: skip
+    ax.axhline(1.0, color="C1", label="kinetic theory (constant ε)")
+    _mark_regime(ax, row, t)
+    ax.set_xscale("log")
+    ax.set_xlabel("t / τ_c(0)")
+    ax.set_ylabel(r"$u\ /\ u_{\rm theory}$")
+    plotting.legend(ax, frameon=True)
+    ax = axes[0, 1]
+    ax.errorbar(nc[1:], ds.a2.values[1:], yerr=ds.a2_stderr.values[1:], fmt="ko", ms=3,
+                label="EDMD")  # fmt: skip
+    ax.errorbar(ref.collisions_per_particle.values[1:], ref.a2.values[1:],
+                yerr=ref.a2_stderr.values[1:], fmt="s", color="C0", ms=3, label="DSMC")  # fmt: skip
+    ax.plot(th.collisions_per_particle, th.a2, "C1-", label="kinetic theory")
+    ax.axhline(row["a2_first_sonine"], color="C1", ls=":", label="first Sonine")
+    _mark_regime(ax, row, nc)
+    ax.set_xlabel(r"collisions per particle $\mathcal{N}$")
+    ax.set_ylabel(r"$a_2$")
+    plotting.legend(ax, frameon=True)
+    ax = axes[1, 0]
+    s0 = s0_carnahan_starling(row["packing_fraction"])
+    ax.plot(nc, ds.transverse_momentum.values, "C3-", label="transverse momentum at 2π/L")
+    ax.plot(nc, ds.s_k_min.values / s0, "C2-", label="S(2π/L) / S_CS(0)")
+    ax.plot(nc, ds.density_variance.values / ds.density_variance.values[0], "C4-",
+            label="count variance (4σ grid) / initial")  # fmt: skip
+    sm = row["shear_mode"]
+    if sm["stable"]:
+        ax.axhline(sm["enhancement"], color="C3", ls="--", lw=0.8,
+                   label="linear hydrodynamics (stable box)")  # fmt: skip
+    elif sm.get("window_collisions"):
+        n0 = sm["window_collisions"][0]
+        i0 = int(np.argmin(np.abs(nc - n0)))
+        f0 = ds.transverse_momentum.values[i0]
+        ax.plot(nc[i0:], f0 * np.exp(sm["growth_per_collision"] * (nc[i0:] - n0)), "C3--",
+                lw=0.8, label="linear hydrodynamics: growth rate")  # fmt: skip
+    ax.axhline(FLOW_MAX, color="C3", ls=":", label="limit of the homogeneous regime: momentum")
+    ax.axhline(S_K_MAX, color="C2", ls=":", label="limit of the homogeneous regime: S(k)")
+    ax.set_yscale("log")
+    _mark_regime(ax, row, nc)
+    ax.set_xlabel(r"collisions per particle $\mathcal{N}$")
+    ax.set_ylabel("clustering indicators (ensemble means)")
+    plotting.legend(ax, frameon=True)
+    ax = axes[1, 1]
+    for members, fmt, label in ((member_values(ds, "msd"), "ko", "EDMD"),
+                                (member_values(ref, "msd"), "s", "DSMC")):  # fmt: skip
+        tm, s, e = local_msd_slopes(t, members, log_msd=False)
+        ax.errorbar(tm, s, yerr=e, fmt=fmt, ms=3, label=label)
+    tm, s, _ = local_msd_slopes(t, row["theory_msd"], log_msd=False)
+    ax.plot(tm, s, "C1-", label="kinetic theory (diffusion.msd)")
+    tm, s, _ = local_msd_slopes(t, diffusion.msd_constant(t, row["epsilon"]), log_msd=False)
+    ax.plot(tm, s, "C1--", label="Maxwellian (msd_constant)")
+    ax.axhline(row["msd_log_slope_asymptotic_paper"], color="C1", ls=":",
+               label="t → ∞: 12/((1+ε)γ0)")  # fmt: skip
+    _mark_regime(ax, row, t)
+    ax.set_xscale("log")
+    ax.set_xlabel("t / τ_c(0)")
+    ax.set_ylabel(r"d⟨Δr²⟩/d ln t  (units $D_0\,\tau_c(0)$)")
+    plotting.legend(ax, frameon=True)
+    fig.suptitle(
+        f"Constant ε = {row['epsilon']}, φ = {row['packing_fraction']}: EDMD N = "
+        f"{ds.attrs['n_particles']} × {ds.attrs['ensemble']}, DSMC N = "
+        f"{ref.attrs['n_particles']} × {ref.attrs['ensemble']} (error bars: standard errors)"
+    )
+    return finish_figure(fig, path)
+
+
+def plot_edmd_viscoelastic(row, path=None):
+    plt = pyplot()
+    ds, ref, th = row["dataset"], row["dsmc"], row["theory"]
+    t = ds.t.values
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.6))
+    ax = axes[0]
+    for d, fmt, label in ((ds, "ko", "EDMD"), (ref, "s", "DSMC")):
+        ax.errorbar(t[1:], d.u.values[1:] / th.u[1:], yerr=d.u_stderr.values[1:] / th.u[1:],
+                    fmt=fmt, ms=3, label=label)  # fmt: skip
+    ax.axhline(1.0, color="C1", label='theory, model="full"')
+    ax.set_ylabel(r"$u\ /\ u_{\rm full}$")
+    ax = axes[1]
+    for d, fmt, label in ((ds, "ko", "EDMD"), (ref, "s", "DSMC")):
+        ax.errorbar(t[1:], d.a2.values[1:], yerr=d.a2_stderr.values[1:], fmt=fmt, ms=3,
+                    label=label)  # fmt: skip
+    ax.plot(t[1:], th.a2[1:], "C1-", label='theory, model="full"')
+    ax.axhline(0, color="0.7", lw=0.5)
+    ax.set_ylabel(r"$a_2$")
+    ax = axes[2]
+    for members, fmt, label in ((member_values(ds, "msd"), "ko", "EDMD"),
+                                (member_values(ref, "msd"), "s", "DSMC")):  # fmt: skip
+        tm, s, e = local_msd_slopes(t, members, log_msd=True)
+        ax.errorbar(tm, s, yerr=e, fmt=fmt, ms=3, label=label)
+    tm, s, _ = local_msd_slopes(t, row["theory_msd"], log_msd=True)
+    ax.plot(tm, s, "C1-", label="theory (diffusion.msd, full)")
+    ax.axhline(1.0 / 6.0, color="C1", ls=":", label="t → ∞: 1/6")
+    ax.set_ylabel("d ln⟨Δr²⟩ / d ln t")
+    for ax in axes:
+        ax.set_xscale("log")
+        ax.set_xlabel(r"$t\ /\ \tau_c(0)$")
+        _mark_regime(ax, row, t)
+        plotting.legend(ax, frameon=True)
+    fig.suptitle(
+        f"δ = {row['delta']}, φ = {row['packing_fraction']}: EDMD N = "
+        f"{ds.attrs['n_particles']} × {ds.attrs['ensemble']}, DSMC N = "
+        f"{ref.attrs['n_particles']} × {ref.attrs['ensemble']} (error bars: standard errors)"
+    )
+    return finish_figure(fig, path)
+
+
+def plot_edmd_msd(haff_row, visco_rows, path=None):
+    """⟨Δr²⟩: t^{1/6} (viscoelastic, log–log) against log t (constant ε, linear in ln t)."""
+    plt = pyplot()
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.6))
+    ax = axes[0]
+    for k, r in enumerate(visco_rows):
+        t = r["dataset"].t.values[1:]
+        m = r["dataset"].msd.values[1:]
+        e = r["dataset"].msd_stderr.values[1:]
+        c = f"C{k}"
+        ax.errorbar(t, m, yerr=e, fmt="o", color=c, ms=3, label=f"EDMD δ = {r['delta']}")
+        ax.plot(t, r["theory_msd"][1:], "-", color=c)
+        ax.plot(t, r["dsmc"].msd.values[1:], ":", color=c)
+        t_ref = t[-1]
+        ax.plot(t, r["theory_msd"][-1] * (t / t_ref) ** (1.0 / 6.0), "--", color=c, lw=0.8)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel(r"$t\ /\ \tau_c(0)$")
+    ax.set_ylabel(r"⟨Δr²⟩ / ($D_0\,\tau_c(0)$)")
+    ax.set_title(r"viscoelastic: ⟨Δr²⟩ → $t^{1/6}$")
+    plotting.legend(
+        ax,
+        plotting.style_handle('theory, model="full"'),
+        plotting.style_handle("DSMC", ls=":"),
+        plotting.style_handle(r"$\propto t^{1/6}$", ls="--", lw=0.8),
+        title="colour: δ", title_fontsize=plotting.LEGEND_FONTSIZE,
+    )  # fmt: skip
+    ax = axes[1]
+    r = haff_row
+    t = r["dataset"].t.values[1:]
+    ax.errorbar(t, r["dataset"].msd.values[1:], yerr=r["dataset"].msd_stderr.values[1:],
+                fmt="ko", ms=3, label=f"EDMD ε = {r['epsilon']}")  # fmt: skip
+    ax.plot(t, r["dsmc"].msd.values[1:], "C0:", label="DSMC")
+    ax.plot(t, r["theory_msd"][1:], "C1-", label="kinetic theory (diffusion.msd)")
+    ax.plot(t, diffusion.msd_constant(t, r["epsilon"]), "C1--", label="Maxwellian ∝ ln(1 + γ0 t)")
+    _mark_regime(ax, r, r["dataset"].t.values)
+    ax.set_xscale("log")
+    ax.set_xlabel(r"$t\ /\ \tau_c(0)$  (log scale: ln t growth is a straight line)")
+    ax.set_ylabel(r"⟨Δr²⟩ / ($D_0\,\tau_c(0)$)")
+    ax.set_title("constant ε: ⟨Δr²⟩ ∝ ln t")
+    plotting.legend(ax)
+    return finish_figure(fig, path)

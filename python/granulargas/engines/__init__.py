@@ -1,0 +1,15 @@
+"""Layer 3, the particle simulations that test the theory.
+
+:mod:`.dsmc` (Direct Simulation Monte Carlo of the homogeneous gas) and :mod:`.edmd`
+(event-driven molecular dynamics of hard spheres in a periodic box) wrap the Rust engines of
+``granulargas._core``; :mod:`.driver` is what they share: the run loop over ensemble members
+with checkpoints and resume, the progress bar, the time grid, the observation records and the
+``xarray.Dataset`` they become.
+
+May import: the foundation, the mechanics and the theory (for the horizon of a run and the
+size of its progress bar). Never the analysis, the report, the sweep or the CLI.
+"""
+
+from granulargas.engines import driver, dsmc, edmd
+
+__all__ = ["driver", "dsmc", "edmd"]

@@ -1,0 +1,334 @@
+"""The validation documents: ``granulargas validate dsmc|edmd`` runs the analyses of
+:mod:`granulargas.analysis.dsmc` and :mod:`granulargas.analysis.edmd` at a scale and writes
+their figures, a JSON of every number and the Markdown tables of ``docs/validation.md``
+(:func:`report_dsmc`, :func:`report_edmd`, :func:`write_edmd_report`).
+
+Layer 5 (report): imports the analysis and the layers below it.
+"""
+
+import numpy as np
+
+from granulargas import checks
+from granulargas.analysis.common import Measured
+from granulargas.analysis.dsmc import (
+    SCALES,
+    haff,
+    plot_haff,
+    plot_viscoelastic,
+    self_diffusion_elastic,
+    viscoelastic,
+)
+from granulargas.analysis.edmd import (
+    DENSITY_VARIANCE_MAX,
+    EDMD_SCALES,
+    FLOW_MAX,
+    S_K_MAX,
+    edmd_elastic,
+    edmd_haff,
+    edmd_viscoelastic,
+    plot_edmd_elastic,
+    plot_edmd_haff,
+    plot_edmd_msd,
+    plot_edmd_viscoelastic,
+)
+from granulargas.theory import kinetics
+
+
+def report_dsmc(out_dir, scale="small"):
+    """Run :func:`haff` and :func:`viscoelastic` at ``scale`` and write figures, ``dsmc.json``
+    and ``dsmc.md`` into ``out_dir``. Returns the path of ``dsmc.md``."""
+    import json
+    from pathlib import Path
+
+    checks.choice("scale", scale, tuple(SCALES))
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    sc = SCALES[scale]
+    h = haff(n=sc["haff"][0], ensemble=sc["haff"][1])
+    plot_haff(h, out / "dsmc_haff.png")
+    sd = self_diffusion_elastic(**({} if scale == "full" else {"n": 5_000, "ensemble": 16}))
+    extra = (0.2, 0.3)
+    v = viscoelastic(n=sc["visco"][0], ensemble=sc["visco"][1], t_max=sc["t_max"])
+    v += viscoelastic(deltas=extra, n=sc["visco"][0], ensemble=sc["visco"][1], t_max=1e4, seed=31)
+    for r in v:
+        plot_viscoelastic(r, out / f"dsmc_delta_{r['delta']}.png")
+
+    def clean(x):
+        if isinstance(x, Measured):
+            return {"value": x.value, "stderr": x.stderr}
+        if isinstance(x, dict):
+            return {k: clean(y) for k, y in x.items() if k not in ("dataset", "theory")}
+        if isinstance(x, (list, tuple)):
+            return [clean(y) for y in x]
+        if isinstance(x, kinetics.KineticSolution):
+            return None
+        return x
+
+    data = {
+        "scale": scale,
+        "haff": [clean(r) for r in h],
+        "self_diffusion_elastic": clean(sd),
+        "viscoelastic": [
+            {k: clean(y) for k, y in r.items() if k not in ("dataset", "paper", "full")} for r in v
+        ],
+        "attrs": {k: str(x) for k, x in h[0]["dataset"].attrs.items()},
+    }
+    (out / "dsmc.json").write_text(json.dumps(data, indent=1, default=str))
+    lines = [
+        f"Scale `{scale}`: constant ε N = {sc['haff'][0]} × {sc['haff'][1]} runs; viscoelastic "
+        f"N = {sc['visco'][0]} × {sc['visco'][1]} runs.",
+        "",
+        "| ε | a2 DSMC (scaling state) | first Sonine | z | theory (2nd-order eqs) "
+        "| a3 DSMC | max dev. u/u_th |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in h:
+        lines.append(
+            f"| {r['epsilon']} | {r['a2']:.5f} | {r['a2_first_sonine']:.5f} | "
+            f"{r['a2'].z(r['a2_first_sonine']):+.1f} | {r['a2_theory_late']:.5f} | "
+            f"{r['a3']:.5f} | "
+            f"{r['u_ratio_max_dev']:.2e} ({r['u_z_max']:.1f} σ) |"
+        )
+    lines += [
+        "",
+        "| δ | model | max dev. u (rel.) | in σ | max dev. a2 (abs.) | in σ "
+        "| first a2 extremum (theory) |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in v:
+        for m in ("paper", "full"):
+            e = r[f"{m}_first_extremum"]
+            es = f"{e[2]} {e[1]:+.4f} at t = {e[0]:.3g}" if e else "none"
+            lines.append(
+                f"| {r['delta']} | {m} | {r[f'{m}_u_rel_max']:.2e} | {r[f'{m}_u_z_max']:.1f} | "
+                f"{r[f'{m}_a2_abs_max']:.4f} | {r[f'{m}_a2_z_max']:.1f} | {es} |"
+            )
+    lines += [
+        "",
+        "| δ | t | a2 DSMC | a2 paper | a2 full | DSMC first extremum |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in v:
+        e = r["dsmc_first_extremum"]
+        es = f"{e[2]} {e[1]:+.4f} at t = {e[0]:.3g}" if e else "none"
+        p = r.get("a2_at_paper_max")
+        if p:
+            lines.append(
+                f"| {r['delta']} | {p['t']:.3g} | {p['dsmc']:.4f} | {p['paper']:+.4f} | "
+                f"{p['full']:+.4f} | {es} |"
+            )
+        else:
+            lines.append(f"| {r['delta']} | – | – | – | – | {es} |")
+    lines += [
+        "",
+        f"Elastic gas: D/D0 = {sd['D_over_D0']:.4f}, τ_v = {sd['tau_v']:.3f} τ_c(0) "
+        f"(exponential VACF: 1.5), ballistic ⟨Δr²⟩/(2t²) = {sd['ballistic']:.4f} at t = 0.01.",
+        "",
+        "| δ | D DSMC / D paper theory (t ≥ 100, from increments of ⟨Δr²⟩) | / full theory |",
+        "|---|---|---|",
+    ]
+    for r in v:
+        if "full_msd_ratio_late" in r:
+            lines.append(
+                f"| {r['delta']} | {r['paper_msd_ratio_late']:.4f} | "
+                f"{r['full_msd_ratio_late']:.4f} |"
+            )
+    path = out / "dsmc.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+_BULKY = ("dataset", "dsmc", "theory", "theory_msd", "homogeneous")
+
+
+def _clean(x):
+    """JSON-ready copy: Measured as {value, stderr}, datasets and arrays left out."""
+    if isinstance(x, Measured):
+        return {"value": x.value, "stderr": x.stderr}
+    if isinstance(x, dict):
+        return {k: _clean(y) for k, y in x.items() if k not in _BULKY}
+    if isinstance(x, (list, tuple)):
+        return [_clean(y) for y in x]
+    if isinstance(x, (np.floating, np.integer, np.bool_)):
+        return x.item()
+    return x
+
+
+def edmd_runs(scale):
+    sc = EDMD_SCALES[scale]
+    n_el, ens_el, c_el = sc["elastic"]
+    n_d, ens_d = sc["dsmc"]
+    elastic = edmd_elastic(n=n_el, ensemble=ens_el, collisions=c_el)
+    haff_rows = [
+        edmd_haff(n=n, ensemble=ens, collisions=c, dsmc_n=n_d, dsmc_ensemble=ens_d, seed=61 + k)
+        for k, (n, ens, c) in enumerate(sc["haff"])
+    ]
+    n_v, ens_v, t_v = sc["visco"]
+    kw = {"n": n_v, "ensemble": ens_v, "t_max": t_v, "dsmc_n": n_d, "dsmc_ensemble": ens_d}
+    visco = [
+        edmd_viscoelastic(delta=d, seed=71 + k, **kw) for k, d in enumerate(sc["visco_deltas"])
+    ]
+    return elastic, haff_rows, visco
+
+
+def _shear_cell(r) -> str:
+    m = r["shear_mode"]
+    if m["stable"]:
+        got = m.get("measured_enhancement")
+        return f"stable: {got:.2f} (predicted {m['enhancement']:.2f})" if got else "stable"
+    got = m.get("measured_growth_per_collision")
+    g = f"{got:.4f}" if got else "–"
+    return f"unstable: grows {g} per collision (predicted {m['growth_per_collision']:.4f})"
+
+
+def _relative(m: Measured, ref: float) -> str:
+    return f"{m.value / ref:.4f} ± {m.stderr / ref:.4f}"
+
+
+def _haff_table(rows) -> list[str]:
+    """Constant ε: one column per run (box size)."""
+    r0 = rows[0]
+    table = [
+        ("homogeneous until: t, 𝒩", lambda r: f"{r['homogeneous_until']['t']:.4g}, "
+         f"{r['homogeneous_until']['collisions_per_particle']:.1f}"),
+        ("clustering (or vortices) after it", lambda r: "yes" if r["clustering_seen"] else "no"),
+        ("u at the end of the regime", lambda r: f"{r['u_last']:.2e}"),
+        (f"shear mode at k = 2π/L (L_c = {r0['shear_mode']['L_c']:.1f} σ)", _shear_cell),
+        ("(1 − u)/(1 − u_theory) at 𝒩 = 1", lambda r: f"{r['initial_cooling']:.4f}"),
+        ("u/u_theory at the end of the regime", lambda r: f"{r['u_ratio_last']:.4f}"),
+        (r"max \|u/u_theory − 1\| in the regime",
+         lambda r: f"{r['u_rel_max']:.2e} ({r['u_z_max']:.0f} σ)"),
+        (f"−d ln u/d𝒩: EDMD / theory ({r0['cooling_per_collision_theory']:.5f})",
+         lambda r: _relative(r["cooling_per_collision"], r["cooling_per_collision_theory"])),
+        ("collision frequency / Enskog's: EDMD / theory "
+         f"R(a2) = {r0['collision_frequency_theory']:.4f}",
+         lambda r: _relative(r["collision_frequency"], r["collision_frequency_theory"])),
+        (f"a2 (scaling state): EDMD (first Sonine {r0['a2_first_sonine']:.5f})",
+         lambda r: f"{r['a2']:.5f}"),
+        ("a2 (scaling state): DSMC, same 𝒩 window", lambda r: f"{r['a2_dsmc']:.5f}"),
+        ("a3 (scaling state): EDMD / DSMC", lambda r: f"{r['a3']:.5f} / {r['a3_dsmc']:.5f}"),
+        ("dMSD/d ln t: fit window t",
+         lambda r: f"{r['msd_window'][0]:.3g}–{r['msd_window'][1]:.3g}"),
+        ("dMSD/d ln t: EDMD", lambda r: f"{r['msd_log_slope']:.1f}"),
+        ("dMSD/d ln t: DSMC", lambda r: f"{r['msd_log_slope_dsmc']:.1f}"),
+        ("dMSD/d ln t: theory (diffusion.msd)", lambda r: f"{r['msd_log_slope_theory']:.1f}"),
+        ("dMSD/d ln t: Maxwellian (msd_constant); t → ∞: "
+         f"{r0['msd_log_slope_asymptotic_paper']:.1f}",
+         lambda r: f"{r['msd_log_slope_paper']:.1f}"),
+        ("TC-model elastic fraction (largest)", lambda r: f"{r['tc_elastic_fraction']:.1e}"),
+    ]  # fmt: skip
+    head = " | ".join(
+        f"N = {r['n_particles']} × {r['ensemble']}, L = {r['shear_mode']['box_length']:.0f} σ"
+        for r in rows
+    )
+    lines = [
+        f"| ε = {r0['epsilon']}, φ = {r0['packing_fraction']} | {head} |",
+        "|---" * (len(rows) + 1) + "|",
+    ]
+    lines += [f"| {label} | " + " | ".join(f(r) for r in rows) + " |" for label, f in table]
+    return lines
+
+
+def _edmd_markdown(scale, elastic, haff_rows, visco) -> str:
+    sc = EDMD_SCALES[scale]
+    e0 = elastic[0]["dataset"].attrs
+    vd = visco[0]["dataset"].attrs
+    lines = [
+        f"Scale `{scale}`: elastic N = {e0['n_particles']} × {e0['ensemble']} runs per φ, "
+        f"{sc['elastic'][2]:g} collisions per particle each; viscoelastic N = "
+        f"{vd['n_particles']} × {vd['ensemble']}; DSMC references N = {sc['dsmc'][0]} × "
+        f"{sc['dsmc'][1]}. Errors: standard errors over the runs.",
+        "",
+        "| φ | ν / ν_Enskog(CS g2) | same from the virial series | Z | Z_CS | Z / Z_CS "
+        "| Z, virial series to B10 (tail bound) | (Z − 1)/(4φ g2 ν/ν_E) | D / D0 |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in elastic:
+        lines.append(
+            f"| {r['packing_fraction']} | {r['frequency_ratio']:.5f} | "
+            f"{r['frequency_ratio_virial']:.5f} | {r['z']:.5f} | {r['z_carnahan_starling']:.5f} "
+            f"| {r['z_ratio']:.5f} | {r['z_virial']:.5f} ({r['z_virial_tail']:.0e}) | "
+            f"{r['virial_identity']:.5f} | {r['D_over_D0']:.4f} |"
+        )
+    lines += ["", *_haff_table(haff_rows), ""]
+    lines += [
+        "| δ | homogeneous until (t, 𝒩) | (1 − u)/(1 − u_full) at 𝒩 = 1 | u/u_DSMC (end) "
+        r"| max dev. u vs DSMC | u/u_full (end) | max dev. u vs full | max \|Δa2\| vs DSMC "
+        "| vs full | ν/ν_E (last decade) |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in visco:
+        hu = r["homogeneous_until"]
+        lines.append(
+            f"| {r['delta']} | {hu['t']:.3g}, {hu['collisions_per_particle']:.0f}"
+            f"{' (clustering after)' if r['clustering_seen'] else ''} | "
+            f"{r['initial_cooling']:.4f} | "
+            f"{r['u_vs_dsmc_last']:.4f} | {r['u_vs_dsmc_rel_max']:.2e} "
+            f"({r['u_vs_dsmc_z_max']:.1f} σ) | {r['u_vs_full_last']:.4f} | "
+            f"{r['u_vs_full_rel_max']:.2e} ({r['u_vs_full_z_max']:.1f} σ) | "
+            f"{r['a2_vs_dsmc_abs_max']:.4f} ({r['a2_vs_dsmc_z_max']:.1f} σ) | "
+            f"{r['a2_vs_full_abs_max']:.4f} ({r['a2_vs_full_z_max']:.1f} σ) | "
+            f"{r['collision_frequency_late']:.4f} |"
+        )
+    lines += [
+        "",
+        "| δ | fit window t | d ln MSD/d ln t: EDMD | DSMC | theory (full) | t → ∞ "
+        "| ΔMSD (t = 100 to end) EDMD/theory | EDMD/DSMC | DSMC/theory |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in visco:
+        w = r["msd_window"]
+        ratios = " | ".join(
+            f"{r[k]:.4f}" if k in r else "–"
+            for k in ("msd_ratio_full", "msd_ratio_dsmc", "msd_ratio_dsmc_full")
+        )
+        lines.append(
+            f"| {r['delta']} | {w[0]:.3g}–{w[1]:.3g} | {r['msd_exponent']:.4f} | "
+            f"{r['msd_exponent_dsmc']:.4f} | {r['msd_exponent_full']:.4f} | 1/6 | {ratios} |"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def report_edmd(out_dir, scale="small"):
+    """Run :func:`edmd_elastic`, :func:`edmd_haff` and :func:`edmd_viscoelastic` at ``scale``
+    (:data:`EDMD_SCALES`) and write figures, ``edmd.json`` and ``edmd.md`` into ``out_dir``
+    (:func:`write_edmd_report`). Returns the path of ``edmd.md``."""
+    checks.choice("scale", scale, tuple(EDMD_SCALES))
+    return write_edmd_report(out_dir, scale, *edmd_runs(scale))
+
+
+def write_edmd_report(out_dir, scale, elastic, haff_rows, visco):
+    """Figures, ``edmd.json`` and ``edmd.md`` from analysed runs (the rows of
+    :func:`analyse_elastic`, :func:`analyse_haff`, :func:`analyse_viscoelastic`)."""
+    import json
+    from pathlib import Path
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    plot_edmd_elastic(elastic, out / "edmd_elastic.png")
+    for r in haff_rows:
+        plot_edmd_haff(r, out / f"edmd_haff_N{r['n_particles']}.png")
+    for r in visco:
+        plot_edmd_viscoelastic(r, out / f"edmd_delta_{r['delta']}.png")
+    plot_edmd_msd(haff_rows[0], visco, out / "edmd_msd.png")
+    data = {
+        "scale": scale,
+        "sizes": EDMD_SCALES.get(scale),
+        "elastic": _clean(elastic),
+        "haff": _clean(haff_rows),
+        "viscoelastic": _clean(visco),
+        "thresholds": {
+            "flow_max": FLOW_MAX,
+            "s_k_max_over_s0": S_K_MAX,
+            "density_variance_max_over_initial": DENSITY_VARIANCE_MAX,
+        },
+        "attrs": {
+            "elastic": {k: str(x) for k, x in elastic[0]["dataset"].attrs.items()},
+            "haff": [{k: str(x) for k, x in r["dataset"].attrs.items()} for r in haff_rows],
+            "viscoelastic": [{k: str(x) for k, x in r["dataset"].attrs.items()} for r in visco],
+        },
+    }
+    (out / "edmd.json").write_text(json.dumps(data, indent=1, default=str))
+    path = out / "edmd.md"
+    path.write_text(_edmd_markdown(scale, elastic, haff_rows, visco))
+    return path
