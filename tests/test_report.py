@@ -14,10 +14,9 @@ import pytest
 import xarray as xr
 from scipy import stats
 
-from granulargas import io
+from granulargas import io, report
 from granulargas.analysis.common import Measured
-from granulargas.report import paper
-from granulargas.report import reproduction as report
+from granulargas.report import context, paper, render
 from granulargas.report import sim as report_sim
 
 
@@ -27,7 +26,7 @@ def small_run(tmp_path_factory):
     (:func:`_legend_problems`): the folder, report.html, and the audit."""
     out = tmp_path_factory.mktemp("reproduction")
     audit = {"stems": [], "problems": []}
-    original = report.Context.figure
+    original = context.Context.figure
 
     def audited(self, fig, stem, data=None):
         audit["stems"].append(stem)
@@ -35,7 +34,7 @@ def small_run(tmp_path_factory):
         return original(self, fig, stem, data)
 
     with pytest.MonkeyPatch.context() as mp:
-        mp.setattr(report.Context, "figure", audited)
+        mp.setattr(context.Context, "figure", audited)
         html = report.reproduce(out, scale="small", progress=False)
     return out, html, audit
 
@@ -92,7 +91,7 @@ def test_figure_data_matches_the_plotted_arrays(small):
     fig, ax = plt.subplots()
     x = np.linspace(0, 1, 7)
     ax.plot(x, x**2, label="square")
-    data = report.figure_data(fig)
+    data = context.figure_data(fig)
     plt.close(fig)
     np.testing.assert_array_equal(data.a0_line0_x.values, x)
     np.testing.assert_array_equal(data.a0_line0_y.values, x**2)
@@ -149,16 +148,16 @@ def test_rerun_reuses_finished_results(small, tmp_path):
 
 def test_cache_key_is_content_addressed(monkeypatch):
     base = {"n": 1000, "delta": 0.1, "times": np.array([0.0, 1.0])}
-    k = report.cache_key("dsmc", base)
-    assert k == report.cache_key("dsmc", dict(reversed(list(base.items()))))
-    assert k != report.cache_key("edmd", base)
-    assert k != report.cache_key("dsmc", {**base, "delta": np.nextafter(0.1, 1.0)})
-    assert k != report.cache_key("dsmc", {**base, "times": np.array([0.0, 2.0])})
+    k = context.cache_key("dsmc", base)
+    assert k == context.cache_key("dsmc", dict(reversed(list(base.items()))))
+    assert k != context.cache_key("edmd", base)
+    assert k != context.cache_key("dsmc", {**base, "delta": np.nextafter(0.1, 1.0)})
+    assert k != context.cache_key("dsmc", {**base, "times": np.array([0.0, 2.0])})
     monkeypatch.setattr(io, "code_digest", lambda modules: "0" * 16)
-    assert k != report.cache_key("dsmc", base)
-    k_build = report.cache_key("dsmc", base)
+    assert k != context.cache_key("dsmc", base)
+    k_build = context.cache_key("dsmc", base)
     monkeypatch.setattr(io, "version", lambda: "999.0")
-    assert k_build != report.cache_key("dsmc", base)
+    assert k_build != context.cache_key("dsmc", base)
 
 
 def test_only_restitution_runs_no_simulation(tmp_path):
@@ -257,7 +256,7 @@ def test_netcdf_writes_are_atomic_and_keep_any_attribute(tmp_path):
     ds = xr.Dataset({"u": ("t", np.array([1.0, 0.5]))})
     ds.attrs = {"flag": True, "np_flag": np.bool_(False), "nested": {"a": [1, 2.5]}, "n": 3}
     path = tmp_path / "x.nc"
-    report._write_netcdf(ds, path)
+    context.write_netcdf(ds, path)
     with xr.open_dataset(path) as back:
         assert back.attrs["flag"] == 1 and back.attrs["np_flag"] == 0 and back.attrs["n"] == 3
         assert json.loads(back.attrs["nested"]) == {"a": [1, 2.5]}
@@ -375,7 +374,7 @@ def test_report_cites_equation_numbers_not_latex_labels(small):
 
 
 def test_math_html_renders_exponents_and_indices_but_not_code():
-    got = report.math_html(
+    got = render.math_html(
         "<p>β = A κ^{2/5} v_imp^{1/5}, 𝒩^-9.9 (x), u/u_full, F ∝ ξ^α, s^-2. "
         "packing_fraction=0.1 <code>β^{5/2} a_b</code></p><pre><code>x^{2}</code></pre>"
     )

@@ -12,8 +12,8 @@ from granulargas.analysis import plotting
 from granulargas.report import equations, paper
 from granulargas.theory import constants, diffusion, kinetics, moments
 
-#: Constants compared with the printed values (read from the paper's source by
-#: :func:`granulargas.paper.printed_values`): label → attribute of :mod:`constants`.
+#: Constants compared with the printed values (stored data, read by
+#: :func:`granulargas.report.paper.printed_values`): label → attribute of :mod:`constants`.
 COMPARED_CONSTANTS = {
     "omega0": "OMEGA0",
     "omega1": "OMEGA1",
@@ -23,25 +23,6 @@ COMPARED_CONSTANTS = {
     "b": "B_TAIL",
     "(12/25)h + 2q1": "U1_PREFACTOR",
     "4q0 + q1 + (21/400)h": "D_PREFACTOR_PAPER",
-}
-#: The printed tables (as fractions, the subject of the comparison).
-PRINTED_A = {
-    (1, 0): "1",
-    (1, 1): "6/25",
-    (1, 2): "21/2500",
-    (2, 0): "-1",
-    (2, 1): "-119/400",
-    (2, 2): "-4641/640000",
-}
-PRINTED_B = {
-    (0, 1): "4",
-    (0, 2): "1/8",
-    (1, 0): "56/10",
-    (1, 1): "1806/250",
-    (1, 2): "567/12500",
-    (2, 0): "-77/10",
-    (2, 1): "-149054/13750",
-    (2, 2): "-348424/5500000",
 }
 
 
@@ -223,7 +204,8 @@ def section(ctx) -> list[str]:
         "| entry | computed | printed | agrees |",
         "|---|---|---|---|",
     ]
-    for name, table, printed in (("A", a_exact, PRINTED_A), ("B", b_exact, PRINTED_B)):
+    for name, table in (("A", a_exact), ("B", b_exact)):
+        printed = paper.printed_tables()[name]  # as fractions, the subject of the comparison
         for key in sorted(printed):
             mine = table[key]
             theirs = Fraction(printed[key])
