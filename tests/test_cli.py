@@ -77,7 +77,8 @@ def test_bench_json():
     assert data["evaluations_per_second"] > 0 and data["integrator_evaluations_per_second"] > 0
 
 
-def test_reproduce_writes_report(tmp_path):
+def test_reproduce_writes_report(tmp_path, monkeypatch):
+    monkeypatch.setenv("GRANULARGAS_PAPER", str(tmp_path / "no-paper"))  # the printed values
     out = run("reproduce", "--out", str(tmp_path), "--only", "restitution,kinetics")
     assert out.returncode == 0, out.stderr
     for name in (
@@ -99,7 +100,7 @@ def test_reproduce_writes_report(tmp_path):
     from granulargas.report import paper
 
     printed = paper.printed_values()["C3"]
-    assert "| β³ (C3) |" in report and (printed is None or printed in report)
+    assert "| β³ (C3) |" in report and f"| {printed} |" in report and "not available" not in report
     assert "| B12 | -567/12500 | 567/12500 | **no** |" in report
     assert "## Errata" in report and "## The paper's figures with DSMC" not in report
     data = json.loads((tmp_path / "restitution.json").read_text())

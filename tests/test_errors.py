@@ -193,13 +193,11 @@ def test_power_law_contact_validation():
     assert 0.0 < overdamped.epsilon(1.0, end="force") < 0.1
 
 
-def test_printed_values_are_read_from_the_paper():
+def test_printed_values_are_the_papers():
     from granulargas.report import paper
 
-    values = paper.printed_values()
-    if values["C1"] is None:
-        pytest.skip("the paper's source is not beside the repository")
-    # every pattern finds its number, and the closed forms differ from them (docs/errata.md)
+    values = paper.printed_values()  # stored data (tests/test_paper_values.py: the source's)
+    # every value is there, and the closed forms differ from them (docs/errata.md)
     assert all(v is not None for v in values.values()), values
     assert float(values["C1"]) == pytest.approx(R.c1(), rel=1e-5)
     assert float(values["C1_conclusion"]) == pytest.approx(R.c1(), rel=1e-3)

@@ -118,11 +118,9 @@ def test_contents_constants_errata_conclusion_provenance(small):
     rows = [r for r in conclusion.splitlines() if r.startswith("|") and "±" in r]
     assert len(rows) >= 18
     assert all(("**agrees**" in r) or ("**differs**" in r) for r in rows)
-    printed = paper.printed_values()["C1_conclusion"]  # None without the paper's source
-    if printed is not None:
-        assert f"C1 = {printed}" in conclusion and "1.15345 rounded" in conclusion
-    else:
-        assert "the paper's source is not available" in conclusion
+    printed = paper.printed_values()["C1_conclusion"]  # stored: with or without the source
+    assert f"C1 = {printed}" in conclusion and "1.15345 rounded" in conclusion
+    assert "not available" not in conclusion and "not found" not in conclusion
     prov = json.loads((out / "provenance.json").read_text())
     assert prov["git_revision"] == io.git_revision() and prov["scale"] == "small"
     assert {r["name"] for r in prov["runs"]} == {"dsmc", "dsmc-ref", "edmd"}
@@ -350,7 +348,7 @@ def test_equation_numbers_are_the_papers():
     available); the report's own references use them."""
     from granulargas.report import equations as eqs
 
-    src = paper._source()
+    src = paper.source()
     if src is None:
         pytest.skip("the paper's LaTeX source is not available")
     assert eqs.equation_numbers(src.read_text(errors="replace")) == eqs.EQUATION_NUMBERS
