@@ -233,6 +233,18 @@ def _write_run(ds, out, ckpt, argv) -> None:
     )
 
 
+def _run_options(args, ckpt) -> dict:
+    """The options of ``simulate`` that the ``dsmc`` and ``edmd`` commands share."""
+    return {
+        "seed": args.seed,
+        "ensemble": args.ensemble,
+        "checkpoint": ckpt,
+        "resume": args.resume,
+        "checkpoint_every": args.checkpoint_every,
+        "progress": args.progress,
+    }
+
+
 def cmd_dsmc(args) -> int:
     from granulargas.engines import dsmc
 
@@ -242,14 +254,9 @@ def cmd_dsmc(args) -> int:
         args.n,
         model,
         times,
-        seed=args.seed,
-        ensemble=args.ensemble,
         packing_fraction=args.phi,
-        checkpoint=ckpt,
-        resume=args.resume,
-        checkpoint_every=args.checkpoint_every,
-        progress=args.progress,
         threads=args.threads,
+        **_run_options(args, ckpt),
     )
     _write_run(ds, out, ckpt, args.argv)
     return 0
@@ -265,14 +272,9 @@ def cmd_edmd(args) -> int:
         args.phi,
         model,
         times,
-        seed=args.seed,
-        ensemble=args.ensemble,
-        checkpoint=ckpt,
-        resume=args.resume,
-        checkpoint_every=args.checkpoint_every,
         snapshots=args.snapshots,
-        progress=args.progress,
         tc=args.tc,
+        **_run_options(args, ckpt),
     )
     _write_run(ds, out, ckpt, args.argv)
     return 0

@@ -15,14 +15,16 @@ Layer 3 (engines): imports the foundation, the models and the theory, nothing ab
 
 from __future__ import annotations
 
+import json
 import logging
 import math
 import os
 import time as _time
+from dataclasses import dataclass
 
 import numpy as np
 
-from granulargas import checks, models
+from granulargas import checks, io, models
 from granulargas.theory.dense import g2_carnahan_starling
 
 #: Where the drivers say what a resume found (the CLI prints it on stderr).
@@ -47,12 +49,41 @@ class ObservationJSON:
         return cls(**d)
 
 
+@dataclass(kw_only=True)
+class Observation(ObservationJSON):
+    """The observables of one instant that both engines give (units: the engines' module
+    docstrings); each engine's ``Observation`` adds its own."""
+
+    t: float
+    u: float
+    a2: float
+    a3: float
+    collisions_per_particle: float
+    mean_epsilon: float
+    msd: float
+    momentum: tuple
+    energy: float
+    energy_lost: float
+    histogram: np.ndarray
+    histogram_overflow: int = 0
+
+
 class EngineRun:
     """What the engines' ``Simulation`` classes share: the state read from the compiled
-    engine ``self._engine``, observing, advancing, checkpoints and the Dataset. A subclass
-    has ``n_particles``, ``bins``, ``c_max`` and ``records``, and defines ``_observe()``
-    (the observation first), ``_extra(payload)`` (its records as bytes), ``parameters()``
-    and ``_dataset(members, params, bins, c_max)``."""
+    engine ``self._engine``, observing, recording, advancing, checkpoints and the Dataset.
+
+    A subclass calls :meth:`_start_observing` first, sets ``n_particles``, and defines
+    ``RECORD_FORMAT`` (the name of its checkpoint records), ``Observation``, ``_observe()``
+    (the observation first, then what :meth:`_remember` needs), ``_remember(raw)`` (keep the
+    sums of this record for the next interval), ``_state_json()`` / ``_restore_state(d)``
+    (those sums in a checkpoint), ``parameters()`` and ``_dataset(members, params, bins,
+    c_max)``."""
+
+    def _start_observing(self, bins, c_max) -> None:
+        self.bins = checks.integer("bins", bins, low=1, high=1 << 20)
+        self.c_max = checks.scalar("c_max", c_max, low=0.0, low_open=True)
+        self.observers: list = []
+        self.records: list = []
 
     @property
     def t(self) -> float:
@@ -79,6 +110,10 @@ class EngineRun:
         """Heap bytes of the engine's state per particle."""
         return self._engine.bytes_per_particle
 
+    def velocities(self) -> np.ndarray:
+        """Velocities, (T0/m)^{1/2}: float64 array (n_particles, 3)."""
+        return self._engine.velocities()
+
     def digest(self) -> int:
         """A CRC-32 of the particle state and time (equal states, equal digests)."""
         return self._engine.state_digest()
@@ -94,6 +129,44 @@ class EngineRun:
     def observe(self):
         """The observables now (nothing is recorded)."""
         return self._observe()[0]
+
+    def record(self):
+        """Observe, keep the observation in :attr:`records`, call the observers."""
+        obs, *raw = self._observe()
+        self._remember(*raw)
+        self.records.append(obs)
+        for f in self.observers:
+            f(self, obs)
+        return obs
+
+    def _extra(self, payload=None) -> bytes:
+        """The records and the sums of the last one, as the checkpoint's extra bytes."""
+        d = {
+            "format": self.RECORD_FORMAT,
+            "bins": self.bins,
+            "c_max": self.c_max,
+            **self._state_json(),
+            "records": [r.to_json() for r in self.records],
+            "payload": payload,
+        }
+        return json.dumps(d, allow_nan=True).encode()
+
+    @classmethod
+    def _from_extra(cls, path, extra, make, with_payload: bool):
+        """The simulation (with ``with_payload``: ``(simulation, payload)``) from a
+        checkpoint's extra bytes; ``make(d)`` builds the simulation around the loaded engine.
+        Anything unreadable raises ``ValueError``."""
+        try:
+            d = json.loads(bytes(extra).decode())
+            if not isinstance(d, dict) or d.get("format") != cls.RECORD_FORMAT:
+                raise ValueError("unknown record format")
+            sim = make(d)
+            sim._restore_state(d)
+            sim.records = [cls.Observation.from_json(r) for r in d["records"]]
+            payload = d["payload"]
+        except (ValueError, KeyError, TypeError, AttributeError, UnicodeDecodeError) as exc:
+            raise ValueError(f"checkpoint refused: {path}: its records are unreadable") from exc
+        return (sim, payload) if with_payload else sim
 
     def save_checkpoint(self, path, payload=None) -> None:
         """Write the whole state (engine and records) to ``path`` atomically; ``payload`` is
@@ -127,30 +200,19 @@ def progress_bar(enabled, total, desc, initial=0.0):
     )
 
 
-def run_members(
-    *,
-    new,
-    load,
-    observation,
-    run_key: dict,
-    times,
-    ensemble: int,
-    checkpoint,
-    resume: bool,
-    checkpoint_every: float,
-    progress,
-    observers,
-    total: float,
-    name: str,
-    setup=None,
-):
-    """Run the members of an ensemble; returns (records per member, wall seconds in all).
+def run_members(simulation, request: Request, *, new, load, run_key: dict, setup=None):
+    """Run the members of an ensemble of ``simulation`` (an :class:`EngineRun` class) as
+    ``request`` says; returns (records per member, wall seconds in all).
 
     ``new(member)`` builds a member's simulation; ``load(path)`` gives (simulation, payload)
-    from a checkpoint; ``observation`` is the record class (``from_json``, ``to_json``);
-    ``run_key`` identifies the run (a resume refuses a checkpoint of another);
-    ``setup(sim, member)`` may add observers. ``total`` is the expected 𝒩 at the end, for the
-    progress bar."""
+    from a checkpoint; ``run_key`` identifies the run (a resume refuses a checkpoint of
+    another); ``setup(sim, member)`` may add observers."""
+    name, observation = simulation.ENGINE_NAME, simulation.Observation
+    times, ensemble, observers = request.times, request.ensemble, request.observers
+    checkpoint, resume, progress = request.checkpoint, request.resume, request.progress
+    checkpoint_every = request.checkpoint_every
+    # the expected 𝒩 at the end, for the progress bar
+    total = expected_collisions(request.restitution, times[-1])
     done: list = []
     sim = None
     wall = 0.0
@@ -254,6 +316,16 @@ def log_times(t_max, n=60, t_min=0.1, include_zero=True) -> np.ndarray:
     grid = np.geomspace(t_min, t_max, n)
     return np.concatenate([[0.0], grid]) if include_zero else grid
 
+
+#: Units of the observables the engines share (EDMD adds its own).
+UNITS = {
+    "u": "T/T0",
+    "a2": "1",
+    "a3": "1",
+    "collisions_per_particle": "1",
+    "mean_epsilon": "1",
+    "msd": "D0 tau_c(0), D0 = T0 tau_E(0) = 1.5 T0 tau_c(0)/m",
+}
 
 #: CF ``long_name`` of the observables the engines share (EDMD adds its own).
 LONG_NAMES = {
@@ -434,3 +506,77 @@ def check_horizon(restitution, t_max) -> None:
             f"allowed: u >= {MIN_U:g}, below which rounding stops the cooling, i.e. "
             f"t <= {float(f'{0.999 * reach:.3g}'):g} for this restitution law"
         )
+
+
+@dataclass(frozen=True)
+class Request:
+    """What every ``simulate`` is asked, whatever the engine, checked (:func:`check_run`):
+    the model, the time grid (float64, τ_c(0)), the seed, the ensemble, and how to checkpoint,
+    resume, show progress and observe."""
+
+    restitution: object
+    times: np.ndarray
+    seed: int
+    ensemble: int
+    checkpoint: object
+    resume: bool
+    checkpoint_every: float
+    progress: object
+    observers: tuple
+
+    def key(self, fmt: str, options: dict, **engine) -> dict:
+        """What identifies the run for its checkpoint (a resume continues only the same run):
+        the format ``fmt``, the engine's own parameters ``engine``, the model, the time grid,
+        the seed, the ensemble, the options and the version (bit-identical resume is
+        promised within one version of the engine)."""
+        return {
+            "format": fmt,
+            **engine,
+            "restitution": list(models.core_args(self.restitution)),
+            "times": [float(x) for x in self.times],
+            "seed": self.seed,
+            "ensemble": self.ensemble,
+            "options": {k: options[k] for k in sorted(options)},
+            "version": io.version(),
+        }
+
+
+def check_run(
+    restitution, times, seed, ensemble, *, checkpoint, resume, checkpoint_every, progress,
+    observers,
+) -> Request:  # fmt: skip
+    """The arguments every ``simulate`` takes, checked, as a :class:`Request`: the times >= 0
+    and strictly increasing, the model one the core takes, and the last time one that a run
+    can reach (:func:`check_horizon`)."""
+    times = checks.array("times", times, min_value=0.0, ndim=1)
+    if times.size == 0:
+        raise ValueError("times must hold at least one time")
+    if np.any(np.diff(times) <= 0):
+        raise ValueError("times must be strictly increasing")
+    ensemble = checks.integer("ensemble", ensemble, low=1, high=10**6)
+    seed = checks.integer("seed", seed, low=0, high=2**64 - 1)
+    checkpoint_every = checks.scalar("checkpoint_every", checkpoint_every, low=0.0)
+    models.core_args(restitution)
+    check_horizon(restitution, times[-1])
+    return Request(
+        restitution, times, seed, ensemble, checkpoint, bool(resume), checkpoint_every,
+        progress, tuple(observers),
+    )  # fmt: skip
+
+
+def result_attrs(title: str, engine: str, params: dict, ensemble: int, determined_by: str,
+                 **own) -> dict:  # fmt: skip
+    """The attributes of a result: CF, the engine, N, the seed, the ensemble, the engine's
+    ``own`` parameters, the model, what determines the run, and the provenance."""
+    return {
+        **CF_ATTRS,
+        "title": title,
+        "engine": engine,
+        "n_particles": params["n_particles"],
+        "seed": params["seed"],
+        "ensemble": ensemble,
+        **own,
+        **models.from_core(params["model"]).to_dict(),
+        "determined_by": determined_by,
+        **io.provenance(),
+    }

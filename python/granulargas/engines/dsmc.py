@@ -26,16 +26,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from granulargas import _core, checks, io, models
+from granulargas import _core, checks
 from granulargas.engines import driver
 from granulargas.engines.driver import (
-    CF_ATTRS,
     DEFAULT_BINS,
     DEFAULT_C_MAX,
     LONG_NAMES,
-    check_horizon,
+    UNITS,
     ensemble_dataset,
-    expected_collisions,
     length_unit,
     log_times,
     member_seed,
@@ -89,23 +87,12 @@ def _threads(threads):
     return checks.integer("threads", threads, low=1, high=1024)
 
 
-@dataclass
-class Observation(driver.ObservationJSON):
-    """The observables of one instant (see the module docstring for units)."""
+@dataclass(kw_only=True)
+class Observation(driver.Observation):
+    """The observables of one instant (see the module docstring for units): the shared ones
+    and the acceptance of the collision candidates."""
 
-    t: float
-    u: float
-    a2: float
-    a3: float
-    collisions_per_particle: float
-    mean_epsilon: float
-    msd: float
-    momentum: tuple
-    energy: float
-    energy_lost: float
     acceptance: float
-    histogram: np.ndarray
-    histogram_overflow: int = 0
 
 
 class Simulation(driver.EngineRun):
@@ -135,6 +122,10 @@ class Simulation(driver.EngineRun):
     :meth:`record`.
     """
 
+    ENGINE_NAME = "DSMC"
+    RECORD_FORMAT = "granulargas.dsmc.Simulation/1"
+    Observation = Observation
+
     def __init__(
         self,
         n_particles,
@@ -144,16 +135,13 @@ class Simulation(driver.EngineRun):
         collisions_per_step=None,
         block_size=DEFAULT_BLOCK_SIZE,
         threads=None,
-        velocities=None,
-        normalise=True,
         bins=DEFAULT_BINS,
         c_max=DEFAULT_C_MAX,
+        velocities=None,
+        normalise=True,
         _engine=None,
     ):
-        self.bins = checks.integer("bins", bins, low=1, high=1 << 20)
-        self.c_max = checks.scalar("c_max", c_max, low=0.0, low_open=True)
-        self.observers: list = []
-        self.records: list[Observation] = []
+        self._start_observing(bins, c_max)
         self._last = (0, 0.0)  # (collisions, epsilon_sum) at the previous observation
         if _engine is not None:
             self._engine = _engine
@@ -197,10 +185,6 @@ class Simulation(driver.EngineRun):
             "c_max": self.c_max,
         }
 
-    def velocities(self) -> np.ndarray:
-        """Velocities, (T0/m)^{1/2}: float64 array (n_particles, 3)."""
-        return self._engine.velocities()
-
     def displacements(self) -> np.ndarray:
         """Displacements since t = 0, (T0/m)^{1/2} τ_c(0): float64 array (n_particles, 3)."""
         return self._engine.displacements()
@@ -240,42 +224,27 @@ class Simulation(driver.EngineRun):
             histogram_overflow=int(o["overflow"]),
         ), o
 
-    def record(self) -> Observation:
-        """Observe, keep the observation in :attr:`records`, call the observers."""
-        obs, o = self._observe()
+    def _remember(self, o) -> None:
         self._last = (o["collisions"], o["epsilon_sum"])
-        self.records.append(obs)
-        for f in self.observers:
-            f(self, obs)
-        return obs
 
     # -- checkpoints --------------------------------------------------------------------
-    def _extra(self, payload=None) -> bytes:
-        d = {
-            "format": "granulargas.dsmc.Simulation/1",
-            "bins": self.bins,
-            "c_max": self.c_max,
-            "last": list(self._last),
-            "records": [r.to_json() for r in self.records],
-            "payload": payload,
-        }
-        return json.dumps(d, allow_nan=True).encode()
+    def _state_json(self) -> dict:
+        return {"last": list(self._last)}
+
+    def _restore_state(self, d) -> None:
+        self._last = (int(d["last"][0]), float(d["last"][1]))
 
     @classmethod
     def load_checkpoint(cls, path, *, threads=None, with_payload=False):
         """A simulation from a checkpoint written by :meth:`save_checkpoint`; a foreign,
         truncated or corrupted file raises ``ValueError`` and nothing is loaded."""
         engine, extra = _core.Dsmc.load(os.fspath(path), threads=_threads(threads))
-        try:
-            d = json.loads(bytes(extra).decode())
-            if d.get("format") != "granulargas.dsmc.Simulation/1":
-                raise ValueError("unknown record format")
-            sim = cls(None, None, _engine=engine, bins=d["bins"], c_max=d["c_max"])
-            sim._last = (int(d["last"][0]), float(d["last"][1]))
-            sim.records = [Observation.from_json(r) for r in d["records"]]
-        except (ValueError, KeyError, TypeError, UnicodeDecodeError) as exc:
-            raise ValueError(f"checkpoint refused: {path}: its records are unreadable") from exc
-        return (sim, d["payload"]) if with_payload else sim
+        return cls._from_extra(
+            path,
+            extra,
+            lambda d: cls(None, None, _engine=engine, bins=d["bins"], c_max=d["c_max"]),
+            with_payload,
+        )
 
     @staticmethod
     def _dataset(members, params, bins, c_max):
@@ -283,29 +252,16 @@ class Simulation(driver.EngineRun):
 
 
 def _records_dataset(members, params, bins, c_max, extra_attrs=None):
-    units = {
-        "u": "T/T0",
-        "a2": "1",
-        "a3": "1",
-        "collisions_per_particle": "1",
-        "mean_epsilon": "1",
-        "msd": "D0 tau_c(0), D0 = T0 tau_E(0) = 1.5 T0 tau_c(0)/m",
-    }
-    ds = ensemble_dataset(members, units, LONG_NAMES, params["n_particles"], bins, c_max)
-    model = params["model"]
-    attrs = {
-        **CF_ATTRS,
-        "title": "granulargas: DSMC of the homogeneous cooling state",
-        "engine": "granulargas DSMC",
-        "n_particles": params["n_particles"],
-        "seed": params["seed"],
-        "ensemble": len(members),
-        "collisions_per_step": params["collisions_per_step"],
-        "block_size": params["block_size"],
-        **models.from_core(model).to_dict(),
-        "determined_by": DETERMINED_BY,
-        **io.provenance(),
-    }
+    ds = ensemble_dataset(members, UNITS, LONG_NAMES, params["n_particles"], bins, c_max)
+    attrs = driver.result_attrs(
+        "granulargas: DSMC of the homogeneous cooling state",
+        "granulargas DSMC",
+        params,
+        len(members),
+        DETERMINED_BY,
+        collisions_per_step=params["collisions_per_step"],
+        block_size=params["block_size"],
+    )
     attrs.update(extra_attrs or {})
     ds.attrs.update(attrs)
     return ds
@@ -359,53 +315,28 @@ def simulate(
     ``msd`` on ``t``, ``histogram`` and ``f_tilde`` on (``t``, ``c``); attributes hold the
     parameters, seeds, version, git revision and wall time.
     """
-    times = checks.array("times", times, min_value=0.0, ndim=1)
-    if times.size == 0:
-        raise ValueError("times must hold at least one time")
-    if np.any(np.diff(times) <= 0):
-        raise ValueError("times must be strictly increasing")
-    ensemble = checks.integer("ensemble", ensemble, low=1, high=10**6)
-    seed = checks.integer("seed", seed, low=0, high=2**64 - 1)
+    req = driver.check_run(
+        restitution, times, seed, ensemble, checkpoint=checkpoint, resume=resume,
+        checkpoint_every=checkpoint_every, progress=progress, observers=observers,
+    )  # fmt: skip
     n_particles = checks.integer("n_particles", n_particles, low=2, high=2**32 - 1)
     phi = checks.scalar(
         "packing_fraction", packing_fraction, low=0.0, high=0.5, low_open=True, high_open=True
     )
-    checkpoint_every = checks.scalar("checkpoint_every", checkpoint_every, low=0.0)
     if "velocities" in options:
         raise ValueError("simulate draws Maxwellian initial states; use Simulation for velocities")
-    core_args(restitution)
-    check_horizon(restitution, times[-1])
-    run_key = {
-        "format": SIMULATE_FORMAT,
-        "n_particles": n_particles,
-        "restitution": list(core_args(restitution)),
-        "times": [float(x) for x in times],
-        "seed": seed,
-        "ensemble": ensemble,
-        "options": {k: options[k] for k in sorted(options)},
-        # bit-identical resume is promised within one version of the engine
-        "version": io.version(),
-    }
     done, wall_total = driver.run_members(
+        Simulation,
+        req,
         new=lambda m: Simulation(
-            n_particles, restitution, member_seed(seed, m), threads=threads, **options
+            n_particles, restitution, member_seed(req.seed, m), threads=threads, **options
         ),
         load=lambda p: Simulation.load_checkpoint(p, threads=threads, with_payload=True),
-        observation=Observation,
-        run_key=run_key,
-        times=times,
-        ensemble=ensemble,
-        checkpoint=checkpoint,
-        resume=resume,
-        checkpoint_every=checkpoint_every,
-        progress=progress,
-        observers=observers,
-        total=expected_collisions(restitution, times[-1]),
-        name="DSMC",
+        run_key=req.key(SIMULATE_FORMAT, options, n_particles=n_particles),
     )
     params = {
         "n_particles": n_particles,
-        "seed": seed,
+        "seed": req.seed,
         "collisions_per_step": float(
             options.get("collisions_per_step")
             or default_collisions_per_step(options.get("block_size", DEFAULT_BLOCK_SIZE))
@@ -417,7 +348,7 @@ def simulate(
     c_max = options.get("c_max", DEFAULT_C_MAX)
     g2 = g2_carnahan_starling(phi)
     attrs = {
-        "member_seeds": json.dumps([member_seed(seed, m) for m in range(ensemble)]),
+        "member_seeds": json.dumps([member_seed(req.seed, m) for m in range(req.ensemble)]),
         "packing_fraction": phi,
         "g2": g2,
         "length_unit_sigma": length_unit(phi),

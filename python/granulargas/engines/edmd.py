@@ -36,20 +36,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from granulargas import _core, checks, io, models
+from granulargas import _core, checks, io
 from granulargas.engines import driver
 from granulargas.engines.driver import (
-    CF_ATTRS,
     DEFAULT_BINS,
     DEFAULT_C_MAX,
     LONG_NAMES,
-    check_horizon,
     ensemble_dataset,
-    expected_collisions,
     length_unit,
     member_seed,
 )
-from granulargas.models import core_args, from_core
+from granulargas.models import core_args, from_core, to_core
 from granulargas.theory import sonine
 from granulargas.theory.dense import carnahan_starling_z, g2_carnahan_starling
 
@@ -63,7 +60,6 @@ DETERMINED_BY = (
 )
 #: Checkpoint payload tag of :func:`simulate`.
 SIMULATE_FORMAT = "granulargas.edmd.simulate/1"
-_RECORD_FORMAT = "granulargas.edmd.Simulation/1"
 #: Defaults of the algorithmic parameters (results do not depend on them: the cell size only
 #: changes the speed; the equilibration only the initial configuration's history).
 DEFAULT_CELL = 1.0
@@ -75,12 +71,7 @@ _LAST_KEYS = (
 )  # fmt: skip
 
 _UNITS = {
-    "u": "T/T0",
-    "a2": "1",
-    "a3": "1",
-    "collisions_per_particle": "1",
-    "mean_epsilon": "1",
-    "msd": "D0 tau_c(0), D0 = T0 tau_E(0) = 1.5 T0 tau_c(0)/m",
+    **driver.UNITS,
     "msd_sigma2": "sigma^2",
     "vacf": "1",
     "collision_frequency": "Enskog value sqrt(u)/tau_c(0), Carnahan-Starling g2",
@@ -105,17 +96,11 @@ _LONG_NAMES = {
 }
 
 
-@dataclass
-class Observation(driver.ObservationJSON):
-    """The observables of one instant (see the module docstring for units)."""
+@dataclass(kw_only=True)
+class Observation(driver.Observation):
+    """The observables of one instant (see the module docstring for units): the shared ones
+    and EDMD's own."""
 
-    t: float
-    u: float
-    a2: float
-    a3: float
-    collisions_per_particle: float
-    mean_epsilon: float
-    msd: float
     msd_sigma2: float
     vacf: float
     collision_frequency: float
@@ -124,12 +109,7 @@ class Observation(driver.ObservationJSON):
     density_variance: float
     s_k_min: float
     tc_elastic_fraction: float
-    momentum: tuple
-    energy: float
-    energy_lost: float
     events: int
-    histogram: np.ndarray
-    histogram_overflow: int = 0
 
 
 def _rows(name, a, n):
@@ -170,6 +150,10 @@ class Simulation(driver.EngineRun):
     :meth:`record`.
     """
 
+    ENGINE_NAME = "EDMD"
+    RECORD_FORMAT = "granulargas.edmd.Simulation/1"
+    Observation = Observation
+
     def __init__(
         self,
         n_particles,
@@ -187,10 +171,7 @@ class Simulation(driver.EngineRun):
         c_max=DEFAULT_C_MAX,
         _engine=None,
     ):
-        self.bins = checks.integer("bins", bins, low=1, high=1 << 20)
-        self.c_max = checks.scalar("c_max", c_max, low=0.0, low_open=True)
-        self.observers: list = []
-        self.records: list[Observation] = []
+        self._start_observing(bins, c_max)
         self._last = None  # raw sums at the previous record
         self._v_ref = None  # velocities at the first record, for the VACF
         if _engine is not None:
@@ -299,10 +280,6 @@ class Simulation(driver.EngineRun):
         """Positions + images · L, σ: float64 array (n_particles, 3)."""
         return self.positions() + self.images() * self.box_length
 
-    def velocities(self) -> np.ndarray:
-        """Velocities, (T0/m)^{1/2}: float64 array (n_particles, 3)."""
-        return self._engine.velocities()
-
     def min_distance(self) -> float:
         """The smallest centre distance of any pair now, σ (>= 1 up to rounding)."""
         return self._engine.min_distance()
@@ -371,16 +348,10 @@ class Simulation(driver.EngineRun):
             v,
         )
 
-    def record(self) -> Observation:
-        """Observe, keep the observation in :attr:`records`, call the observers."""
-        obs, o, v = self._observe()
+    def _remember(self, o, v) -> None:
         self._last = {k: o[k] for k in _LAST_KEYS}
         if self._v_ref is None:
             self._v_ref = v
-        self.records.append(obs)
-        for f in self.observers:
-            f(self, obs)
-        return obs
 
     # -- snapshots ----------------------------------------------------------------------
     def write_snapshot(self, path, *, mode="a") -> None:
@@ -414,48 +385,36 @@ class Simulation(driver.EngineRun):
             f.append(frame)
 
     # -- checkpoints --------------------------------------------------------------------
-    def _extra(self, payload=None) -> bytes:
+    def _state_json(self) -> dict:
         v_ref = None
         if self._v_ref is not None:
             v_ref = base64.b64encode(np.ascontiguousarray(self._v_ref).tobytes()).decode()
-        d = {
-            "format": _RECORD_FORMAT,
-            "bins": self.bins,
-            "c_max": self.c_max,
-            "last": self._last,
-            "v_ref": v_ref,
-            "records": [r.to_json() for r in self.records],
-            "payload": payload,
-        }
-        return json.dumps(d, allow_nan=True).encode()
+        return {"last": self._last, "v_ref": v_ref}
+
+    def _restore_state(self, d) -> None:
+        last = d["last"]
+        if last is not None:
+            if not isinstance(last, dict) or set(last) != set(_LAST_KEYS):
+                raise ValueError("malformed last observation")
+            last = {k: float(last[k]) for k in _LAST_KEYS}
+        self._last = last
+        if d["v_ref"] is not None:
+            raw = base64.b64decode(d["v_ref"])
+            self._v_ref = np.frombuffer(raw, dtype=np.float64).reshape(-1, 3).copy()
+            if self._v_ref.shape != (self.n_particles, 3):
+                raise ValueError("reference velocities of the wrong shape")
 
     @classmethod
     def load_checkpoint(cls, path, *, with_payload=False):
         """A simulation from a checkpoint written by :meth:`save_checkpoint`; a foreign,
         truncated or corrupted file raises ``ValueError`` and nothing is loaded."""
         engine, extra = _core.Edmd.load(os.fspath(path))
-        keys = _LAST_KEYS
-        try:
-            d = json.loads(bytes(extra).decode())
-            if not isinstance(d, dict) or d.get("format") != _RECORD_FORMAT:
-                raise ValueError("unknown record format")
-            sim = cls(None, None, None, _engine=engine, bins=d["bins"], c_max=d["c_max"])
-            last = d["last"]
-            if last is not None:
-                if not isinstance(last, dict) or set(last) != set(keys):
-                    raise ValueError("malformed last observation")
-                last = {k: float(last[k]) for k in keys}
-            sim._last = last
-            if d["v_ref"] is not None:
-                raw = base64.b64decode(d["v_ref"])
-                sim._v_ref = np.frombuffer(raw, dtype=np.float64).reshape(-1, 3).copy()
-                if sim._v_ref.shape != (sim.n_particles, 3):
-                    raise ValueError("reference velocities of the wrong shape")
-            sim.records = [Observation.from_json(r) for r in d["records"]]
-            payload = d["payload"]
-        except (ValueError, KeyError, TypeError, AttributeError, UnicodeDecodeError) as exc:
-            raise ValueError(f"checkpoint refused: {path}: its records are unreadable") from exc
-        return (sim, payload) if with_payload else sim
+        return cls._from_extra(
+            path,
+            extra,
+            lambda d: cls(None, None, None, _engine=engine, bins=d["bins"], c_max=d["c_max"]),
+            with_payload,
+        )
 
     @staticmethod
     def _dataset(members, params, bins, c_max):
@@ -465,24 +424,20 @@ class Simulation(driver.EngineRun):
 def _records_dataset(members, params, bins, c_max, extra_attrs=None):
     ds = ensemble_dataset(members, _UNITS, _LONG_NAMES, params["n_particles"], bins, c_max)
     phi = params["packing_fraction"]
-    attrs = {
-        **CF_ATTRS,
-        "title": "granulargas: event-driven molecular dynamics of viscoelastic hard spheres",
-        "engine": "granulargas EDMD",
-        "n_particles": params["n_particles"],
-        "packing_fraction": phi,
-        "seed": params["seed"],
-        "ensemble": len(members),
-        "tc": params["tc"],
-        "cell": params["cell"],
-        "equilibration": params["equilibration"],
-        "g2": g2_carnahan_starling(phi),
-        "z_carnahan_starling": carnahan_starling_z(phi),
-        "length_unit_sigma": length_unit(phi),
-        **models.from_core(params["model"]).to_dict(),
-        "determined_by": DETERMINED_BY,
-        **io.provenance(),
-    }
+    attrs = driver.result_attrs(
+        "granulargas: event-driven molecular dynamics of viscoelastic hard spheres",
+        "granulargas EDMD",
+        params,
+        len(members),
+        DETERMINED_BY,
+        packing_fraction=phi,
+        tc=params["tc"],
+        cell=params["cell"],
+        equilibration=params["equilibration"],
+        g2=g2_carnahan_starling(phi),
+        z_carnahan_starling=carnahan_starling_z(phi),
+        length_unit_sigma=length_unit(phi),
+    )
     attrs.update(extra_attrs or {})
     ds.attrs.update(attrs)
     return ds
@@ -568,38 +523,20 @@ def simulate(
     indicators, ... on ``t``, ``histogram`` and ``f_tilde`` on (``t``, ``c``); attributes hold
     the parameters, seeds, version, git revision and wall time.
     """
-    times = checks.array("times", times, min_value=0.0, ndim=1)
-    if times.size == 0:
-        raise ValueError("times must hold at least one time")
-    if np.any(np.diff(times) <= 0):
-        raise ValueError("times must be strictly increasing")
-    ensemble = checks.integer("ensemble", ensemble, low=1, high=10**6)
-    seed = checks.integer("seed", seed, low=0, high=2**64 - 1)
-    checkpoint_every = checks.scalar("checkpoint_every", checkpoint_every, low=0.0)
+    req = driver.check_run(
+        restitution, times, seed, ensemble, checkpoint=checkpoint, resume=resume,
+        checkpoint_every=checkpoint_every, progress=progress, observers=observers,
+    )  # fmt: skip
     for k in ("positions", "velocities"):
         if k in options:
             raise ValueError(f"simulate builds its initial states; use Simulation for {k}")
-    core_args(restitution)
-    check_horizon(restitution, times[-1])
     if snapshots is not None:
         snapshots = checks.output_path("snapshots", snapshots)
 
     def new(member):
         return Simulation(
-            n_particles, packing_fraction, restitution, member_seed(seed, member), **options
+            n_particles, packing_fraction, restitution, member_seed(req.seed, member), **options
         )
-
-    run_key = {
-        "format": SIMULATE_FORMAT,
-        "n_particles": int(n_particles),
-        "packing_fraction": float(packing_fraction),
-        "restitution": list(core_args(restitution)),
-        "times": [float(x) for x in times],
-        "seed": seed,
-        "ensemble": ensemble,
-        "options": {k: options[k] for k in sorted(options)},
-        "version": io.version(),
-    }
 
     def setup(sim, member):
         if snapshots is not None and member == 0:
@@ -613,36 +550,31 @@ def simulate(
             sim.observers.append(snap)
 
     done, wall = driver.run_members(
+        Simulation,
+        req,
         new=new,
         load=lambda p: Simulation.load_checkpoint(p, with_payload=True),
-        observation=Observation,
-        run_key=run_key,
-        times=times,
-        ensemble=ensemble,
-        checkpoint=checkpoint,
-        resume=resume,
-        checkpoint_every=checkpoint_every,
-        progress=progress,
-        observers=observers,
-        total=expected_collisions(restitution, times[-1]),
-        name="EDMD",
+        run_key=req.key(
+            SIMULATE_FORMAT,
+            options,
+            n_particles=int(n_particles),
+            packing_fraction=float(packing_fraction),
+        ),
         setup=setup,
     )
-    kind, param, method, end = core_args(restitution)
     params = {
         "n_particles": int(n_particles),
         "packing_fraction": float(packing_fraction),
-        "seed": seed,
+        "seed": req.seed,
         "tc": float(options.get("tc", 0.0)),
         "cell": float(options.get("cell", DEFAULT_CELL)),
         "equilibration": float(options.get("equilibration", DEFAULT_EQUILIBRATION)),
-        "model": {"kind": kind, "param": param}
-        | ({"method": method, "end": end} if kind == "viscoelastic" else {}),
+        "model": to_core(restitution),
         "bins": options.get("bins", DEFAULT_BINS),
         "c_max": options.get("c_max", DEFAULT_C_MAX),
     }
     attrs = {
-        "member_seeds": json.dumps([member_seed(seed, m) for m in range(ensemble)]),
+        "member_seeds": json.dumps([member_seed(req.seed, m) for m in range(req.ensemble)]),
         "wall_seconds": wall,
     }
     return _records_dataset(done, params, params["bins"], params["c_max"], attrs)
