@@ -12,12 +12,12 @@ from tests_support import FULL, z_limit
 
 import granulargas as gg
 from granulargas import dsmc
-from granulargas.analysis import common
+from granulargas.analysis import common, scales
 from granulargas.analysis import dsmc as dsmc_analysis
 
 pytestmark = pytest.mark.validation
 
-SCALE = dsmc_analysis.SCALES["full" if FULL else "small"]
+SCALE = scales.DSMC_VALIDATION["full" if FULL else "small"]
 
 
 #: Relative sensitivity of the cooling rate to a2: constant ε, μ2 ∝ 1 + 3a2/16; viscoelastic

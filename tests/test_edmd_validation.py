@@ -17,6 +17,7 @@ from tests_support import FULL, z_limit
 import granulargas as gg
 from granulargas import cli, edmd
 from granulargas.analysis import edmd as edmd_analysis
+from granulargas.analysis import scales
 from granulargas.engines import driver
 from granulargas.report import validation_doc
 from granulargas.theory import dense
@@ -24,7 +25,7 @@ from granulargas.theory import dense
 pytestmark = pytest.mark.validation
 
 SCALE_NAME = "full" if FULL else "small"
-SCALE = edmd_analysis.EDMD_SCALES[SCALE_NAME]
+SCALE = scales.EDMD_VALIDATION[SCALE_NAME]
 PHIS = (0.05, 0.1, 0.2, 0.3)
 
 

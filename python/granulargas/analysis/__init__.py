@@ -3,7 +3,8 @@
 :mod:`.common` (statistics across the members of an ensemble: means with standard errors,
 fits, windows), :mod:`.dsmc` and :mod:`.edmd` (the validation runs of each engine and their
 analyses against the kinetic theory, each with its figures), :mod:`.plotting` (the styles and
-legends every figure shares, and the figures of the mechanics and the theory).
+legends every figure shares, and the figures of the mechanics and the theory), :mod:`.scales`
+(the sizes of the project's own runs, by scale).
 
 May import every layer below: the foundation, the mechanics, the theory and the engines.
 Never the report, the sweep or the CLI.

@@ -21,12 +21,6 @@ from granulargas.analysis.common import Measured, across_members, finish_figure,
 from granulargas.engines import dsmc
 from granulargas.theory import diffusion, kinetics, moments
 
-#: Sizes: (particles, ensemble members). ``small`` runs in CI, ``full`` for the docs.
-SCALES = {
-    "small": {"haff": (5_000, 16), "visco": (5_000, 16), "t_max": 1e4},
-    "full": {"haff": (500_000, 8), "visco": (200_000, 8), "t_max": 1e6},
-}
-
 
 def _scaling(ds, name: str, min_collisions: float) -> Measured:
     n = ds["collisions_per_particle_member"].values

@@ -37,29 +37,6 @@ from granulargas.engines import dsmc
 from granulargas.theory import dense, diffusion, kinetics, moments
 from granulargas.theory.dense import s0_carnahan_starling, shear_mode, virial_series_z
 
-#: EDMD sizes. ``elastic``: (particles, members, collisions per particle measured);
-#: ``haff``: runs of (particles, members, collisions per particle) at ε = 0.9, a box below and
-#: (full) one above the shear instability's L_c ≈ 57 σ (:func:`shear_mode`); ``visco``:
-#: (particles, members, t_max) for each δ of ``visco_deltas``; ``dsmc``: the DSMC references
-#: (particles, members). ``small`` runs in CI (about two minutes on one core).
-EDMD_SCALES = {
-    "small": {
-        "elastic": (2_000, 16, 200.0),
-        "haff": ((10_000, 16, 200.0),),
-        "visco": (5_000, 16, 1e4),
-        "visco_deltas": (0.1,),
-        "dsmc": (50_000, 8),
-    },
-    "full": {
-        "elastic": (10_000, 16, 200.0),
-        "haff": ((10_000, 64, 200.0), (50_000, 8, 150.0)),
-        "visco": (20_000, 16, 1e5),
-        "visco_deltas": (0.1, 0.05),
-        "dsmc": (200_000, 8),
-    },
-}
-
-
 #: The homogeneous regime (:func:`homogeneous_regime`) ends at the first time where an
 #: ensemble-mean indicator passes its limit: the transverse momentum at k = 2π/L (the shear
 #: mode, the first to become unstable) at FLOW_MAX times equipartition; S(2π/L) at S_K_MAX times
@@ -256,6 +233,23 @@ def run_edmd(n, packing_fraction, restitution, times, seed, ensemble, progress=F
     return ds
 
 
+def _row(ds, ref, th, th_msd, homog, until) -> dict:
+    """What every analysed EDMD row holds: the run's size, the datasets (EDMD, the DSMC
+    reference, the theory, its ⟨Δr²⟩) and the homogeneous regime."""
+    return {
+        "packing_fraction": float(ds.attrs["packing_fraction"]),
+        "n_particles": int(ds.attrs["n_particles"]),
+        "ensemble": int(ds.attrs["ensemble"]),
+        "dataset": ds,
+        "dsmc": ref,
+        "theory": th,
+        "theory_msd": th_msd,
+        "homogeneous": homog,
+        "homogeneous_until": until,
+        "clustering_seen": bool(not homog.all()),
+    }
+
+
 def _regime_info(ds):
     homog = homogeneous_regime(ds, member_values(ds, "transverse_momentum"))
     h = homog & (np.arange(ds.sizes["t"]) > 0)
@@ -324,16 +318,7 @@ def analyse_haff(ds, ref, scaling_from=20.0):
     box = (ds.attrs["n_particles"] * math.pi / (6.0 * phi)) ** (1.0 / 3.0)
     return {
         "epsilon": eps,
-        "packing_fraction": phi,
-        "n_particles": int(ds.attrs["n_particles"]),
-        "ensemble": int(ds.attrs["ensemble"]),
-        "dataset": ds,
-        "dsmc": ref,
-        "theory": th,
-        "theory_msd": th_msd,
-        "homogeneous": homog,
-        "homogeneous_until": until,
-        "clustering_seen": bool(not homog.all()),
+        **_row(ds, ref, th, th_msd, homog, until),
         "scaling_from": scaling_from,
         "u_rel_max": float(np.max(np.abs(ru[h]))),
         "u_z_max": float(np.max(np.abs(ru[h] / eu[h]))),
@@ -396,16 +381,7 @@ def analyse_viscoelastic(ds, ref):
     t_last = times[last]
     row = {
         "delta": delta,
-        "packing_fraction": float(ds.attrs["packing_fraction"]),
-        "n_particles": int(ds.attrs["n_particles"]),
-        "ensemble": int(ds.attrs["ensemble"]),
-        "dataset": ds,
-        "dsmc": ref,
-        "theory": th,
-        "theory_msd": th_msd,
-        "homogeneous": homog,
-        "homogeneous_until": until,
-        "clustering_seen": bool(not homog.all()),
+        **_row(ds, ref, th, th_msd, homog, until),
         "u_last": float(ds.u.values[last]),
         "initial_cooling": initial_cooling(ds, th.u),
     }
@@ -496,6 +472,15 @@ def plot_edmd_elastic(rows, path=None):
     return finish_figure(fig, path)
 
 
+def _suptitle(fig, model: str, row, ds, ref) -> None:
+    """The title of an EDMD figure: the model, φ and the sizes of both ensembles."""
+    fig.suptitle(
+        f"{model}, φ = {row['packing_fraction']}: EDMD N = "
+        f"{ds.attrs['n_particles']} × {ds.attrs['ensemble']}, DSMC N = "
+        f"{ref.attrs['n_particles']} × {ref.attrs['ensemble']} (error bars: standard errors)"
+    )
+
+
 def _mark_regime(ax, row, x):
     h = row["homogeneous"]
     if not h.all():
@@ -569,11 +554,7 @@ def plot_edmd_haff(row, path=None):
     ax.set_xlabel("t / τ_c(0)")
     ax.set_ylabel(r"d⟨Δr²⟩/d ln t  (units $D_0\,\tau_c(0)$)")
     plotting.legend(ax, frameon=True)
-    fig.suptitle(
-        f"Constant ε = {row['epsilon']}, φ = {row['packing_fraction']}: EDMD N = "
-        f"{ds.attrs['n_particles']} × {ds.attrs['ensemble']}, DSMC N = "
-        f"{ref.attrs['n_particles']} × {ref.attrs['ensemble']} (error bars: standard errors)"
-    )
+    _suptitle(fig, f"Constant ε = {row['epsilon']}", row, ds, ref)
     return finish_figure(fig, path)
 
 
@@ -609,11 +590,7 @@ def plot_edmd_viscoelastic(row, path=None):
         ax.set_xlabel(r"$t\ /\ \tau_c(0)$")
         _mark_regime(ax, row, t)
         plotting.legend(ax, frameon=True)
-    fig.suptitle(
-        f"δ = {row['delta']}, φ = {row['packing_fraction']}: EDMD N = "
-        f"{ds.attrs['n_particles']} × {ds.attrs['ensemble']}, DSMC N = "
-        f"{ref.attrs['n_particles']} × {ref.attrs['ensemble']} (error bars: standard errors)"
-    )
+    _suptitle(fig, f"δ = {row['delta']}", row, ds, ref)
     return finish_figure(fig, path)
 
 

@@ -30,13 +30,15 @@ import time
 from pathlib import Path
 
 from granulargas import checks, io
+from granulargas.analysis.scales import REPORT
 from granulargas.report import equations
 from granulargas.report.context import Context, jsonable, short_params
 from granulargas.report.render import render_html
 from granulargas.report.restitution import section_restitution
 
 PARTS = ("restitution", "kinetics", "dsmc", "edmd")
-SCALES = ("small", "default", "full")
+#: The report's sizes: :data:`granulargas.analysis.scales.REPORT`.
+SCALES = tuple(REPORT)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -20,32 +20,10 @@ from granulargas import models, restitution
 from granulargas.analysis import edmd as edmd_analysis
 from granulargas.analysis import plotting
 from granulargas.analysis.common import Measured, across_members, fit_slopes, member_values
+from granulargas.analysis.scales import REPORT
 from granulargas.engines import dsmc
 from granulargas.theory import diffusion, kinetics
 
-#: Sizes per scale. dsmc: (particles, members, t_max) of the viscoelastic runs at each δ;
-#: edmd_visco: (particles, members, t_max, deltas); edmd_haff: (particles, members,
-#: collisions per particle) at ε = 0.9; ref: DSMC (particles, members) beside EDMD.
-SIM_SCALES = {
-    "small": {
-        "dsmc": (4_000, 4, 1e3),
-        "edmd_visco": (1_000, 4, 1e3, (0.1,)),
-        "edmd_haff": (1_000, 4, 50.0),
-        "ref": (10_000, 4),
-    },
-    "default": {
-        "dsmc": (50_000, 8, 1e5),
-        "edmd_visco": (5_000, 8, 1e4, (0.1, 0.05)),
-        "edmd_haff": (5_000, 8, 200.0),
-        "ref": (50_000, 8),
-    },
-    "full": {
-        "dsmc": (200_000, 8, 1e6),
-        "edmd_visco": (20_000, 16, 1e5, (0.1, 0.05)),
-        "edmd_haff": (10_000, 64, 200.0),
-        "ref": (200_000, 8),
-    },
-}
 DSMC_DELTAS = (0.01, 0.05, 0.1, 0.16)
 EDMD_PHI = 0.05
 HAFF_EPSILON = 0.9
@@ -134,7 +112,7 @@ def section_dsmc(ctx) -> tuple[list[str], dict]:
     import matplotlib.pyplot as plt
     import xarray as xr
 
-    n, ens, t_max = SIM_SCALES[ctx.scale]["dsmc"]
+    n, ens, t_max = REPORT[ctx.scale]["dsmc"]
     times = dsmc.log_times(t_max, 60, t_min=0.05)
     rows = []
     for k, d in enumerate(DSMC_DELTAS):
@@ -297,7 +275,7 @@ def _edmd_data(row, theory_msd_name="theory_msd"):
 def section_edmd(ctx) -> tuple[list[str], dict]:
     """Viscoelastic and constant-ε gases by EDMD (φ = 0.05) against DSMC and the kinetic
     theory, in the homogeneous regime; ⟨Δr²⟩ ∝ t^{1/6} against ln t."""
-    sc = SIM_SCALES[ctx.scale]
+    sc = REPORT[ctx.scale]
     n_v, ens_v, t_v, deltas = sc["edmd_visco"]
     n_h, ens_h, coll_h = sc["edmd_haff"]
     n_r, ens_r = sc["ref"]

@@ -11,7 +11,6 @@ import numpy as np
 from granulargas import checks
 from granulargas.analysis.common import Measured
 from granulargas.analysis.dsmc import (
-    SCALES,
     haff,
     plot_haff,
     plot_viscoelastic,
@@ -20,7 +19,6 @@ from granulargas.analysis.dsmc import (
 )
 from granulargas.analysis.edmd import (
     DENSITY_VARIANCE_MAX,
-    EDMD_SCALES,
     FLOW_MAX,
     S_K_MAX,
     edmd_elastic,
@@ -31,6 +29,7 @@ from granulargas.analysis.edmd import (
     plot_edmd_msd,
     plot_edmd_viscoelastic,
 )
+from granulargas.analysis.scales import DSMC_VALIDATION, EDMD_VALIDATION
 from granulargas.theory import kinetics
 
 
@@ -40,10 +39,10 @@ def report_dsmc(out_dir, scale="small"):
     import json
     from pathlib import Path
 
-    checks.choice("scale", scale, tuple(SCALES))
+    checks.choice("scale", scale, tuple(DSMC_VALIDATION))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    sc = SCALES[scale]
+    sc = DSMC_VALIDATION[scale]
     h = haff(n=sc["haff"][0], ensemble=sc["haff"][1])
     plot_haff(h, out / "dsmc_haff.png")
     sd = self_diffusion_elastic(**({} if scale == "full" else {"n": 5_000, "ensemble": 16}))
@@ -155,7 +154,7 @@ def _clean(x):
 
 
 def edmd_runs(scale):
-    sc = EDMD_SCALES[scale]
+    sc = EDMD_VALIDATION[scale]
     n_el, ens_el, c_el = sc["elastic"]
     n_d, ens_d = sc["dsmc"]
     elastic = edmd_elastic(n=n_el, ensemble=ens_el, collisions=c_el)
@@ -230,7 +229,7 @@ def _haff_table(rows) -> list[str]:
 
 
 def _edmd_markdown(scale, elastic, haff_rows, visco) -> str:
-    sc = EDMD_SCALES[scale]
+    sc = EDMD_VALIDATION[scale]
     e0 = elastic[0]["dataset"].attrs
     vd = visco[0]["dataset"].attrs
     lines = [
@@ -291,9 +290,9 @@ def _edmd_markdown(scale, elastic, haff_rows, visco) -> str:
 
 def report_edmd(out_dir, scale="small"):
     """Run :func:`edmd_elastic`, :func:`edmd_haff` and :func:`edmd_viscoelastic` at ``scale``
-    (:data:`EDMD_SCALES`) and write figures, ``edmd.json`` and ``edmd.md`` into ``out_dir``
+    (:data:`EDMD_VALIDATION`) and write figures, ``edmd.json`` and ``edmd.md`` into ``out_dir``
     (:func:`write_edmd_report`). Returns the path of ``edmd.md``."""
-    checks.choice("scale", scale, tuple(EDMD_SCALES))
+    checks.choice("scale", scale, tuple(EDMD_VALIDATION))
     return write_edmd_report(out_dir, scale, *edmd_runs(scale))
 
 
@@ -313,7 +312,7 @@ def write_edmd_report(out_dir, scale, elastic, haff_rows, visco):
     plot_edmd_msd(haff_rows[0], visco, out / "edmd_msd.png")
     data = {
         "scale": scale,
-        "sizes": EDMD_SCALES.get(scale),
+        "sizes": EDMD_VALIDATION.get(scale),
         "elastic": _clean(elastic),
         "haff": _clean(haff_rows),
         "viscoelastic": _clean(visco),

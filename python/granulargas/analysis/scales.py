@@ -1,0 +1,63 @@
+"""The sizes of the project's own runs, by scale: the validation documents (``granulargas
+validate dsmc|edmd``: :data:`DSMC_VALIDATION`, :data:`EDMD_VALIDATION`; ``small`` runs in CI,
+``full`` for ``docs/validation.md``) and the reproduction report (:data:`REPORT`: ``small``,
+``default``, ``full``). One table per document, all in this file.
+
+Layer 4 (analysis): plain data, imports nothing.
+"""
+
+#: DSMC validation: (particles, ensemble members) of the constant-ε (``haff``) and the
+#: viscoelastic (``visco``) runs, and the last time of the latter.
+DSMC_VALIDATION = {
+    "small": {"haff": (5_000, 16), "visco": (5_000, 16), "t_max": 1e4},
+    "full": {"haff": (500_000, 8), "visco": (200_000, 8), "t_max": 1e6},
+}
+
+
+#: EDMD validation. ``elastic``: (particles, members, collisions per particle measured);
+#: ``haff``: runs of (particles, members, collisions per particle) at ε = 0.9, a box below and
+#: (full) one above the shear instability's L_c ≈ 57 σ
+#: (:func:`granulargas.theory.dense.shear_mode`); ``visco``: (particles, members, t_max) for
+#: each δ of ``visco_deltas``; ``dsmc``: the DSMC references (particles, members). ``small``
+#: runs in CI (about two minutes on one core).
+EDMD_VALIDATION = {
+    "small": {
+        "elastic": (2_000, 16, 200.0),
+        "haff": ((10_000, 16, 200.0),),
+        "visco": (5_000, 16, 1e4),
+        "visco_deltas": (0.1,),
+        "dsmc": (50_000, 8),
+    },
+    "full": {
+        "elastic": (10_000, 16, 200.0),
+        "haff": ((10_000, 64, 200.0), (50_000, 8, 150.0)),
+        "visco": (20_000, 16, 1e5),
+        "visco_deltas": (0.1, 0.05),
+        "dsmc": (200_000, 8),
+    },
+}
+
+
+#: The report, per scale. dsmc: (particles, members, t_max) of the viscoelastic runs at each δ;
+#: edmd_visco: (particles, members, t_max, deltas); edmd_haff: (particles, members,
+#: collisions per particle) at ε = 0.9; ref: DSMC (particles, members) beside EDMD.
+REPORT = {
+    "small": {
+        "dsmc": (4_000, 4, 1e3),
+        "edmd_visco": (1_000, 4, 1e3, (0.1,)),
+        "edmd_haff": (1_000, 4, 50.0),
+        "ref": (10_000, 4),
+    },
+    "default": {
+        "dsmc": (50_000, 8, 1e5),
+        "edmd_visco": (5_000, 8, 1e4, (0.1, 0.05)),
+        "edmd_haff": (5_000, 8, 200.0),
+        "ref": (50_000, 8),
+    },
+    "full": {
+        "dsmc": (200_000, 8, 1e6),
+        "edmd_visco": (20_000, 16, 1e5, (0.1, 0.05)),
+        "edmd_haff": (10_000, 64, 200.0),
+        "ref": (200_000, 8),
+    },
+}
