@@ -126,13 +126,7 @@ impl Config {
     }
 
     fn validate(&self) -> Result<()> {
-        if self.n < 2 || self.n > (u32::MAX as usize) {
-            return Err(Error::InvalidParameter {
-                name: "n_particles",
-                value: self.n as f64,
-                allowed: "integer in [2, 2^32 − 1]",
-            });
-        }
+        crate::error::check_particle_count(self.n, u32::MAX as usize, "integer in [2, 2^32 − 1]")?;
         let c = self.collisions_per_step;
         if !(c.is_finite() && c > 0.0 && c <= 10.0) {
             return Err(Error::InvalidParameter {

@@ -54,6 +54,19 @@ impl std::error::Error for Error {}
 /// Result alias of the core.
 pub type Result<T> = std::result::Result<T, Error>;
 
+/// The particle count `n` in [2, `max`], or the error naming `n_particles` and `allowed`
+/// (each engine has its own upper bound: the widths of its indices).
+pub fn check_particle_count(n: usize, max: usize, allowed: &'static str) -> Result<()> {
+    if n < 2 || n > max {
+        return Err(Error::InvalidParameter {
+            name: "n_particles",
+            value: n as f64,
+            allowed,
+        });
+    }
+    Ok(())
+}
+
 /// `n` copies of `value`, or [`Error::OutOfMemory`] naming `what` where the allocator refuses
 /// (`vec![value; n]` would abort the process, and a Python session with it).
 pub fn try_filled<T: Clone>(what: &str, n: usize, value: T) -> Result<Vec<T>> {

@@ -78,13 +78,7 @@ impl Config {
 
     /// Check every parameter: the errors name the parameter and its allowed range.
     pub(super) fn validate(&self) -> Result<()> {
-        if self.n < 2 || self.n > (i32::MAX as usize) {
-            return Err(Error::InvalidParameter {
-                name: "n_particles",
-                value: self.n as f64,
-                allowed: "integer in [2, 2^31 − 1]",
-            });
-        }
+        crate::error::check_particle_count(self.n, i32::MAX as usize, "integer in [2, 2^31 − 1]")?;
         let p = self.packing_fraction;
         if !(p.is_finite() && p > 0.0 && p < 0.5) {
             return Err(Error::InvalidParameter {
