@@ -61,9 +61,13 @@ def test_a_rewrite_replaces_the_file(tmp_path):
 _PROBE = """
 import json, granulargas
 from granulargas import _core, io
+from granulargas.report import paper
 from granulargas.report import reproduction as report
 errata = report.section_errata()
 print(json.dumps({
+    "paper_source": str(paper.source()),
+    "printed_missing": sorted(k for k, v in paper.printed_values().items() if v is None),
+    "printed_C1": paper.printed_values()["C1"],
     "file": granulargas.__file__,
     "git_revision": io.git_revision(),
     "build": _core.BUILD_GIT_REVISION,
@@ -119,6 +123,9 @@ def _check_installed(out, site, user_commit):
     # the report's errata come with the package
     assert out["errata_title"] == "## Errata: misprints of the paper found by recomputation"
     assert "### E1. C1 = 1.15344" in out["errata_body"]
+    # and so do the paper's printed values, with no LaTeX source beside the installation
+    assert out["paper_source"] == "None"
+    assert out["printed_missing"] == [] and out["printed_C1"] == "1.15344"
 
 
 def test_a_package_inside_a_users_repository_reports_its_own_revision_and_errata(tmp_path):
@@ -202,7 +209,9 @@ def test_an_installed_wheel_reports_its_own_revision_and_errata(tmp_path):
     )
     (wheel,) = dist.glob("granulargas-*.whl")
     with zipfile.ZipFile(wheel) as z:
-        assert "granulargas/data/errata.md" in z.namelist()
+        assert {"granulargas/data/errata.md", "granulargas/data/paper_values.toml"} <= set(
+            z.namelist()
+        )
     repo = tmp_path / "user-project"
     user_commit = _foreign_repository(repo)
     site = repo / "site-packages"
