@@ -1,15 +1,23 @@
 """granulargas: granular gases of viscoelastic particles.
 
 Built from Brilliantov & Pöschel, "Granular Gases with Impact-velocity Dependent Restitution
-Coefficient", Lecture Notes in Physics 564 (2000). Modules: :mod:`~granulargas.restitution`
-(ε(β) and restitution models), :mod:`~granulargas.contact` (materials and contacts in SI),
-:mod:`~granulargas.sonine`, :mod:`~granulargas.moments` (the collision integral),
-:mod:`~granulargas.constants`, :mod:`~granulargas.kinetics` (u(t), a2(t)),
-:mod:`~granulargas.diffusion` (self-diffusion), :mod:`~granulargas.dsmc` and
-:mod:`~granulargas.edmd` (the simulation engines), :mod:`~granulargas.sweep` (parameter
-sweeps on Dask), :mod:`~granulargas.io` (provenance),
-:mod:`~granulargas.report` (the reproduction),
-:mod:`~granulargas.cli` (the ``granulargas`` command).
+Coefficient", Lecture Notes in Physics 564 (2000). The package is in layers, each importing
+only the ones below it (``ARCHITECTURE.md``):
+
+* foundation: :mod:`~granulargas.checks`, :mod:`~granulargas.io` (provenance);
+* mechanics: :mod:`~granulargas.restitution` (ε(β)), :mod:`~granulargas.contact` (materials
+  and contacts in SI), :mod:`~granulargas.models` (:class:`Viscoelastic`, :class:`Constant`);
+* :mod:`granulargas.theory`: sonine, moments (the collision integral), constants, kinetics
+  (u(t), a2(t)), diffusion (self-diffusion), dense (dense-gas formulas);
+* :mod:`granulargas.engines`: dsmc and edmd (the simulation engines) and their driver;
+* :mod:`granulargas.analysis`: simulation against theory;
+* :mod:`granulargas.report`: the reproduction;
+* :mod:`~granulargas.sweep` (parameter sweeps on Dask), :mod:`~granulargas.cli` (the
+  ``granulargas`` command).
+
+The modules users script against are also attributes of the package: ``gg.restitution``,
+``gg.contact``, ``gg.models``, ``gg.sonine``, ``gg.moments``, ``gg.constants``,
+``gg.kinetics``, ``gg.diffusion``, ``gg.dsmc``, ``gg.edmd``, ``gg.sweep``, ``gg.io``.
 """
 
 from granulargas import contact, io, models, restitution, sweep

@@ -1,5 +1,5 @@
 //! `granulargas._core.Dsmc`: a thin wrapper of `granulargas_core::dsmc::Dsmc`. The Python
-//! layer (`granulargas.dsmc`) validates and documents; this only converts.
+//! layer (`granulargas.engines.dsmc`) validates and documents; this only converts.
 
 use crate::{
     advance_in_slices, model_dict, observation_dict, parse_model, rows, to_py, EngineItems,
@@ -13,7 +13,7 @@ use pyo3::types::{PyBytes, PyDict};
 use std::path::PathBuf;
 use std::time::Instant;
 
-/// A DSMC run (see `granulargas.dsmc.Simulation` for the documented interface).
+/// A DSMC run (see `granulargas.engines.dsmc.Simulation` for the documented interface).
 #[pyclass(module = "granulargas._core")]
 pub struct Dsmc {
     inner: dsmc::Dsmc,
@@ -108,7 +108,7 @@ impl Dsmc {
         })
     }
 
-    /// The observables now, as a dict (see `granulargas.dsmc.Simulation.observe`).
+    /// The observables now, as a dict (see `granulargas.engines.dsmc.Simulation.observe`).
     fn observe<'py>(
         &mut self,
         py: Python<'py>,

@@ -1,5 +1,5 @@
 //! `granulargas._core.Edmd`: a thin wrapper of `granulargas_core::edmd::Edmd`. The Python
-//! layer (`granulargas.edmd`) validates and documents; this only converts.
+//! layer (`granulargas.engines.edmd`) validates and documents; this only converts.
 
 use crate::{
     advance_in_slices, model_dict, observation_dict, parse_model, rows, to_py, EngineItems,
@@ -12,7 +12,7 @@ use pyo3::types::{PyBytes, PyDict};
 use std::path::PathBuf;
 use std::time::Instant;
 
-/// An EDMD run (see `granulargas.edmd.Simulation` for the documented interface).
+/// An EDMD run (see `granulargas.engines.edmd.Simulation` for the documented interface).
 #[pyclass(module = "granulargas._core")]
 pub struct Edmd {
     inner: edmd::Edmd,
@@ -96,7 +96,7 @@ impl Edmd {
         })
     }
 
-    /// The observables now, as a dict (see `granulargas.edmd.Simulation.observe`).
+    /// The observables now, as a dict (see `granulargas.engines.edmd.Simulation.observe`).
     fn observe<'py>(
         &mut self,
         py: Python<'py>,
