@@ -239,3 +239,22 @@ def test_the_checks_see_a_circle_a_private_import_and_an_upward_import(tmp_path)
     assert upward_imports(root) == [
         "granulargas.checks (foundation) imports granulargas.restitution (mechanics)"
     ]
+
+
+def test_the_public_api_users_script_against_keeps_working():
+    """The names the README and the docs promise at the top of the package (issue 16 moved the
+    modules into layers; these stay where users find them)."""
+    import granulargas as gg
+    from granulargas import cli, sweep
+    from granulargas.engines import dsmc, edmd
+    from granulargas.theory import kinetics
+
+    assert gg.kinetics is kinetics and callable(gg.kinetics.solve)
+    assert gg.dsmc is dsmc and callable(gg.dsmc.simulate) and callable(gg.dsmc.log_times)
+    assert gg.edmd is edmd and callable(gg.edmd.simulate)
+    assert gg.sweep is sweep and callable(gg.sweep.run)
+    assert callable(gg.restitution.epsilon)
+    for name in ("Material", "Contact", "Viscoelastic", "Constant"):
+        assert name in gg.__all__ and isinstance(getattr(gg, name), type)
+    assert gg.Viscoelastic is gg.models.Viscoelastic and gg.Contact is gg.contact.Contact
+    assert cli.main(["restitution", "--beta", "0.1"]) == 0

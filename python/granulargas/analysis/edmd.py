@@ -472,6 +472,15 @@ def plot_edmd_elastic(rows, path=None):
     return finish_figure(fig, path)
 
 
+def _msd_slope_points(ax, t, ds, ref, log_msd: bool) -> None:
+    """The local slopes of ⟨Δr²⟩ (:func:`local_msd_slopes`) of EDMD and of its DSMC reference,
+    with standard errors over the members."""
+    for members, fmt, label in ((member_values(ds, "msd"), "ko", "EDMD"),
+                                (member_values(ref, "msd"), "s", "DSMC")):  # fmt: skip
+        tm, s, e = local_msd_slopes(t, members, log_msd=log_msd)
+        ax.errorbar(tm, s, yerr=e, fmt=fmt, ms=3, label=label)
+
+
 def _suptitle(fig, model: str, row, ds, ref) -> None:
     """The title of an EDMD figure: the model, φ and the sizes of both ensembles."""
     fig.suptitle(
@@ -539,10 +548,7 @@ def plot_edmd_haff(row, path=None):
     ax.set_ylabel("clustering indicators (ensemble means)")
     plotting.legend(ax, frameon=True)
     ax = axes[1, 1]
-    for members, fmt, label in ((member_values(ds, "msd"), "ko", "EDMD"),
-                                (member_values(ref, "msd"), "s", "DSMC")):  # fmt: skip
-        tm, s, e = local_msd_slopes(t, members, log_msd=False)
-        ax.errorbar(tm, s, yerr=e, fmt=fmt, ms=3, label=label)
+    _msd_slope_points(ax, t, ds, ref, log_msd=False)
     tm, s, _ = local_msd_slopes(t, row["theory_msd"], log_msd=False)
     ax.plot(tm, s, "C1-", label="kinetic theory (diffusion.msd)")
     tm, s, _ = local_msd_slopes(t, diffusion.msd_constant(t, row["epsilon"]), log_msd=False)
@@ -577,10 +583,7 @@ def plot_edmd_viscoelastic(row, path=None):
     ax.axhline(0, color="0.7", lw=0.5)
     ax.set_ylabel(r"$a_2$")
     ax = axes[2]
-    for members, fmt, label in ((member_values(ds, "msd"), "ko", "EDMD"),
-                                (member_values(ref, "msd"), "s", "DSMC")):  # fmt: skip
-        tm, s, e = local_msd_slopes(t, members, log_msd=True)
-        ax.errorbar(tm, s, yerr=e, fmt=fmt, ms=3, label=label)
+    _msd_slope_points(ax, t, ds, ref, log_msd=True)
     tm, s, _ = local_msd_slopes(t, row["theory_msd"], log_msd=True)
     ax.plot(tm, s, "C1-", label="theory (diffusion.msd, full)")
     ax.axhline(1.0 / 6.0, color="C1", ls=":", label="t → ∞: 1/6")
