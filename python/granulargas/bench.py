@@ -46,7 +46,7 @@ def restitution(n: int = 10_000_000, n_integrator: int = 20_000, end: str = "for
 
 
 def kinetics(deltas=(1e-4, 1e-2, 0.1, 0.3), n_times: int = 400, repeat: int = 3) -> dict:
-    """Wall time of :func:`granulargas.kinetics.solve` over t = 0 … 1e8 τ_c(0) (``n_times``
+    """Wall time of :func:`granulargas.theory.kinetics.solve` over t = 0 … 1e8 τ_c(0) (``n_times``
     log-spaced outputs), best of ``repeat``, for the paper's and the full model."""
     import time
 

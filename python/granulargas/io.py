@@ -93,7 +93,15 @@ def engine_build() -> str:
 
 
 #: The modules whose code makes a simulation dataset (engine wrappers, models, checks).
-SIMULATION_MODULES = ("engines/dsmc", "engines/edmd", "engines/driver", "restitution", "checks")
+SIMULATION_MODULES = (
+    "engines/dsmc",
+    "engines/edmd",
+    "engines/driver",
+    "models",
+    "restitution",
+    "theory/dense",
+    "checks",
+)
 
 
 @functools.cache

@@ -451,7 +451,7 @@ def _config(config_or_path) -> dict:
 
 def times(config) -> list[float]:
     """The time grid of a (validated) config, τ_c(0): t = 0 and ``points`` log-spaced times
-    from t_min to t_max (:func:`granulargas.dsmc.log_times`)."""
+    from t_min to t_max (:func:`granulargas.engines.dsmc.log_times`)."""
     from granulargas.engines import dsmc
 
     t = _config(config)["times"]
@@ -514,7 +514,8 @@ def _label(member: dict) -> str:
 
 def compute_member(member: dict, threads=None):
     """Run one member (a dict of :func:`members`) and return its ``xarray.Dataset`` (that of
-    :func:`granulargas.dsmc.simulate` or :func:`granulargas.edmd.simulate`, ensemble 1, on
+    :func:`granulargas.engines.dsmc.simulate` or :func:`granulargas.engines.edmd.simulate`,
+    ensemble 1, on
     coordinate ``t`` in τ_c(0)). ``threads``: DSMC worker threads (None: all cores; results
     do not depend on it)."""
     from granulargas.engines import dsmc, edmd

@@ -69,8 +69,8 @@ def transverse_momentum(positions, velocities, box_length) -> float:
 
 
 class ShearModeRecorder:
-    """An observer for :func:`granulargas.edmd.simulate`: :func:`transverse_momentum` at every
-    recorded time, one row per ensemble member (``values()``: array (members, times))."""
+    """An observer for :func:`granulargas.engines.edmd.simulate`: :func:`transverse_momentum` at
+    every recorded time, one row per ensemble member (``values()``: array (members, times))."""
 
     def __init__(self):
         self.members: list[list[float]] = []
@@ -216,7 +216,7 @@ def _shear_mode_measured(ds, pred, homog) -> dict:
 
 
 def run_edmd(n, packing_fraction, restitution, times, seed, ensemble, progress=False, **options):
-    """:func:`granulargas.edmd.simulate` with the shear-mode indicator
+    """:func:`granulargas.engines.edmd.simulate` with the shear-mode indicator
     (:func:`transverse_momentum`, recorded by a :class:`ShearModeRecorder`) added to the
     dataset as ``transverse_momentum`` (ensemble mean) and ``transverse_momentum_member``, so
     that the dataset alone can be analysed (and stored)."""

@@ -1,5 +1,5 @@
-"""What the two engines share: :func:`granulargas.dsmc.simulate` and
-:func:`granulargas.edmd.simulate` are this driver around a Rust engine.
+"""What the two engines share: :func:`granulargas.engines.dsmc.simulate` and
+:func:`granulargas.engines.edmd.simulate` are this driver around a Rust engine.
 
 * The run: :class:`EngineRun` (advance, observe, record, checkpoint) and :func:`run_members`
   (ensemble members one after another on a time grid, with a progress bar, periodic and

@@ -1,11 +1,11 @@
 """Direct Simulation Monte Carlo of the homogeneous cooling state (the Rust engine
 ``granulargas-core::dsmc``; its module documentation derives the algorithm).
 
-Units, as in :mod:`granulargas.kinetics`: m = 1, velocities in (T0/m)^{1/2}, time ``t`` in
+Units, as in :mod:`granulargas.theory.kinetics`: m = 1, velocities in (T0/m)^{1/2}, time ``t`` in
 τ_c(0) (eq. ``tauc0``, τ_c(0)^{-1} = 4 √π g2(σ) σ² n T0^{1/2}), so that u(t), a2(t) and
 𝒩(t) lie on top of the kinetic theory's curves. ``msd`` is in units of D0 τ_c(0) with
-D0 = T0 τ_E(0) = (3/2) T0 τ_c(0)/m, the unit of :func:`granulargas.diffusion.msd`. The packing
-fraction φ enters only the conversion to σ: the length unit (T0/m)^{1/2} τ_c(0) equals
+D0 = T0 τ_E(0) = (3/2) T0 τ_c(0)/m, the unit of :func:`granulargas.theory.diffusion.msd`. The
+packing fraction φ enters only the conversion to σ: the length unit (T0/m)^{1/2} τ_c(0) equals
 σ √π / (24 φ g2(σ)) with Carnahan–Starling g2(σ) = (2 − φ)/(2 (1 − φ)³) (eq. ``g2``).
 
 * :class:`Simulation`: one run; ``advance``, ``observe``/``record``, observers, checkpoints.

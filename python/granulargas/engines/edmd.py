@@ -5,10 +5,11 @@ DSMC and the kinetic theory assume molecular chaos; EDMD simulates the actual dy
 spheres of diameter σ in a periodic cubic box at packing fraction φ, with its velocity
 correlations and, eventually, its clusters.
 
-Units, as in :mod:`granulargas.dsmc` and :mod:`granulargas.kinetics`: m = 1, velocities in
+Units, as in :mod:`granulargas.engines.dsmc` and :mod:`granulargas.theory.kinetics`: m = 1,
+velocities in
 (T0/m)^{1/2}, time ``t`` in τ_c(0), the Enskog mean collision time of the initial state with
 the Carnahan–Starling g2(σ) (τ_c(0)^{-1} = 4 √π g2(σ) σ² n T0^{1/2}), so that the three lie on
-the same axes. ``msd`` is in D0 τ_c(0) (the unit of :func:`granulargas.diffusion.msd` and of
+the same axes. ``msd`` is in D0 τ_c(0) (the unit of :func:`granulargas.theory.diffusion.msd` and of
 DSMC); ``msd_sigma2`` in σ². Positions are in σ.
 
 * :class:`Simulation`: one run; ``advance``, ``observe``/``record``, observers, checkpoints,

@@ -49,7 +49,8 @@ def cache_key(kind: str, params: dict) -> str:
             "kind": kind,
             "params": jsonable(params),
             "version": io.version(),
-            "code": io.code_digest((*io.SIMULATION_MODULES, "analysis/dsmc")),
+            # the EDMD runs of the report are made by analysis.edmd (with its shear-mode observer)
+            "code": io.code_digest((*io.SIMULATION_MODULES, "analysis/edmd")),
             "schema": CACHE_SCHEMA,
         },
         sort_keys=True,

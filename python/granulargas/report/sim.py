@@ -253,7 +253,7 @@ def _edmd_run(ctx, model_params: dict, n, ensemble, times, seed, **options):
 
 
 def _figure_from(ctx, plot, stem: str, data, *args) -> str:
-    """A figure drawn by one of :mod:`granulargas.validation`'s plotting functions, saved by
+    """A figure drawn by one of :mod:`granulargas.analysis.edmd`'s plotting functions, saved by
     the report (PNG, PDF) with ``data`` as its netCDF."""
     return ctx.figure(plot(*args), stem, data)
 

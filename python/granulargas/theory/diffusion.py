@@ -5,7 +5,7 @@ D0^{-1} = (8/3) √π n g2 σ² T0^{-1/2}), ⟨Δr²⟩ in units of D0 τ_c(0); 
 τ_c(t) = τ_c(0) u^{-1/2}.
 
 * τ_v^{-1} = τ_E^{-1} [1 + (3/16) a2 − 4 q0 δ u^{1/10}] (eq. ``tauva``; first order in a2 and
-  δ); :func:`granulargas.moments.tau_v_ratio` computes τ_E/τ_v from the collision integral
+  δ); :func:`granulargas.theory.moments.tau_v_ratio` computes τ_E/τ_v from the collision integral
   itself, for any restitution model (the tests check the first-order form against it).
 * D(t) = T(t) τ_v(t) (eq. ``Difviatau``), ⟨Δr²(t)⟩ = 6 ∫_0^t D dt' (eq. ``Dgengen``).
 * Long times, t ≫ τ0: D/D0 ≈ (t/τ0)^{-5/6} + δ K_D (t/τ0)^{-1}. Expanding u = u0 + δ u1,
@@ -44,7 +44,8 @@ def diffusion_coefficient(solution: kinetics.KineticSolution):
 
     τ_v as each model has it: ``paper``, the first-order eq. ``tauva``; ``full``, τ_E/τ_v from
     the collision integral with the exact ε and the solution's a2; ``constant``,
-    τ_E/τ_v = (1 + ε)/2 · (1 + 3a2/16 + 9a2²/1024) (:func:`granulargas.moments.tau_v_ratio`)."""
+    τ_E/τ_v = (1 + ε)/2 · (1 + 3a2/16 + 9a2²/1024)
+    (:func:`granulargas.theory.moments.tau_v_ratio`)."""
     if not isinstance(solution, kinetics.KineticSolution):
         raise ValueError("solution must be a granulargas.kinetics.KineticSolution")
     u, a2 = solution.u, solution.a2

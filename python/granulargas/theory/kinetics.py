@@ -8,7 +8,7 @@ Equations (eqs. ``dTdt``, ``eqa2`` with B = (8π)^{-1/2} τ_c(0)^{-1} u^{1/2}):
     u̇  = −(2/3) (8π)^{-1/2} u^{3/2} μ2(δ', a2)
     ȧ2 = (8π)^{-1/2} u^{1/2} [(4/3) μ2 (1 + a2) − (4/15) μ4]
 
-with μ2, μ4 from :mod:`granulargas.moments`:
+with μ2, μ4 from :mod:`granulargas.theory.moments`:
 
 * ``model="paper"``: the second-order tables A_kn, B_kn (as computed, i.e. with the paper's
   misprints corrected); this reproduces eqs. ``genseteq1``, ``genseteq2``;
