@@ -411,10 +411,7 @@ def validate(config: dict) -> dict:
     axis = _restitution_axis(cfg)
     bad = []
     for i, value in enumerate(grid[axis]):
-        if axis == "delta":
-            model = models.Viscoelastic(value, cfg["method"], cfg["end"])
-        else:
-            model = models.Constant(value)
+        model = models.from_dict({axis: value, "method": cfg["method"], "end": cfg["end"]})
         try:
             driver.check_horizon(model, t["t_max"])
         except ValueError as exc:
@@ -515,15 +512,11 @@ def _label(member: dict) -> str:
 def compute_member(member: dict, threads=None):
     """Run one member (a dict of :func:`members`) and return its ``xarray.Dataset`` (that of
     :func:`granulargas.engines.dsmc.simulate` or :func:`granulargas.engines.edmd.simulate`,
-    ensemble 1, on
-    coordinate ``t`` in τ_c(0)). ``threads``: DSMC worker threads (None: all cores; results
-    do not depend on it)."""
+    ensemble 1, on coordinate ``t`` in τ_c(0)). ``threads``: DSMC worker threads (None: all
+    cores; results do not depend on it)."""
     from granulargas.engines import dsmc, edmd
 
-    if "delta" in member:
-        model = models.Viscoelastic(member["delta"], member["method"], member["end"])
-    else:
-        model = models.Constant(member["epsilon"])
+    model = models.from_dict(member)
     opts = dict(member["options"])
     if member["engine"] == "dsmc":
         return dsmc.simulate(

@@ -52,13 +52,6 @@ def verdict(measured: Measured, predicted: float) -> str:
     return f"{word} (z = {z:+.1f}, bound {bound:.1f})"
 
 
-def _model(model_params: dict):
-    """The restitution model of ``{"delta": δ}`` or ``{"epsilon": ε}``."""
-    if "delta" in model_params:
-        return models.Viscoelastic(model_params["delta"])
-    return models.Constant(model_params["epsilon"])
-
-
 def _run_params(engine, model_params, n, ensemble, times, seed, phi, **options) -> dict:
     """What a cached run is keyed by (:func:`granulargas.report.cache_key`)."""
     return {
@@ -71,7 +64,7 @@ def _dsmc_run(ctx, model_params: dict, n, ensemble, times, seed, phi=0.1, name="
     """A DSMC ensemble through the cache (``model_params``: ``{"delta": δ}`` or
     ``{"epsilon": ε}``)."""
     params = _run_params("dsmc", model_params, n, ensemble, times, seed, phi)
-    model = _model(model_params)
+    model = models.from_dict(model_params)
 
     def compute():
         return dsmc.simulate(
@@ -242,7 +235,7 @@ def section_dsmc(ctx) -> tuple[list[str], dict]:
 def _edmd_run(ctx, model_params: dict, n, ensemble, times, seed, **options):
     """An EDMD ensemble (with the shear-mode indicator) through the cache."""
     params = _run_params("edmd", model_params, n, ensemble, times, seed, EDMD_PHI, **options)
-    model = _model(model_params)
+    model = models.from_dict(model_params)
 
     def compute():
         return edmd_analysis.run_edmd(
