@@ -62,8 +62,8 @@ _PROBE = """
 import json, granulargas
 from granulargas import _core, io
 from granulargas.report import paper
-from granulargas.report import reproduction as report
-errata = report.section_errata()
+from granulargas.report import reproduction
+errata = reproduction.section_errata()
 print(json.dumps({
     "paper_source": str(paper.source()),
     "printed_missing": sorted(k for k, v in paper.printed_values().items() if v is None),
@@ -165,7 +165,7 @@ def test_from_the_checkout_the_live_revision_is_used():
 
 def test_the_errata_in_the_package_are_docs_errata_md():
     """One file: the package's data/errata.md is docs/errata.md (a link in the checkout)."""
-    from granulargas.report import reproduction as report
+    from granulargas.report import reproduction
 
     root = io.source_checkout()
     if root is None:
@@ -173,7 +173,7 @@ def test_the_errata_in_the_package_are_docs_errata_md():
     shipped = Path(granulargas.__file__).parent / "data" / "errata.md"
     assert shipped.resolve() == (root / "docs" / "errata.md").resolve()
     text = (root / "docs" / "errata.md").read_text(encoding="utf-8")
-    body = report.section_errata()[-1]  # its headings one level down
+    body = reproduction.section_errata()[-1]  # its headings one level down
     assert body.count("\n#### ") == text.count("\n### ") > 10
 
 

@@ -16,8 +16,7 @@ from scipy import stats
 
 from granulargas import io, report
 from granulargas.analysis.common import Measured
-from granulargas.report import context, paper, render
-from granulargas.report import sim as report_sim
+from granulargas.report import context, paper, render, sim
 
 
 @pytest.fixture(scope="module")
@@ -177,23 +176,23 @@ def test_bad_arguments_name_the_parameter(tmp_path, kwargs, message):
 
 
 def test_verdict_and_member_slopes():
-    assert report_sim.verdict(Measured(1.0, 0.1), 1.25).startswith("**agrees**")
-    assert report_sim.verdict(Measured(1.0, 0.1), 1.35).startswith("**differs**")
+    assert sim.verdict(Measured(1.0, 0.1), 1.25).startswith("**agrees**")
+    assert sim.verdict(Measured(1.0, 0.1), 1.35).startswith("**differs**")
     rng = np.random.default_rng(3)
     x = np.linspace(0.0, 2.0, 9)
     y = 0.7 * x + rng.normal(0, 0.1, (5, x.size))
     keep = x > 0.3
-    got = report_sim._member_slopes(x, y, keep)
+    got = sim._member_slopes(x, y, keep)
     per = [stats.linregress(x[keep], y[m, keep]).slope for m in range(5)]
     assert got.value == pytest.approx(np.mean(per), rel=1e-12)
     assert got.stderr == pytest.approx(np.std(per, ddof=1) / np.sqrt(5), rel=1e-12)
     # per-member abscissae
     xm = np.vstack([x * (1 + 0.1 * m) for m in range(5)])
-    got = report_sim._member_slopes(xm, y, keep)
+    got = sim._member_slopes(xm, y, keep)
     per = [stats.linregress(xm[m, keep], y[m, keep]).slope for m in range(5)]
     assert got.value == pytest.approx(np.mean(per), rel=1e-12)
-    assert report_sim._printed_verdict("1.15396", 1.1534489).startswith("**differs**")
-    assert report_sim._printed_verdict("1.15345", 1.1534489) == "**agrees**"
+    assert sim._printed_verdict("1.15396", 1.1534489).startswith("**differs**")
+    assert sim._printed_verdict("1.15345", 1.1534489) == "**agrees**"
 
 
 _CHECK_SCRIPT = """<script>
@@ -291,7 +290,7 @@ def test_conclusion_measures_the_theory_when_fed_the_theory():
 
     times = dsmc.log_times(1e3, 60, t_min=0.05)
     rows = []
-    for d in report_sim.DSMC_DELTAS:
+    for d in sim.DSMC_DELTAS:
         full = kinetics.solve(d, times, "full")
         rows.append({"delta": d, "dataset": _fake_run(full, diffusion.msd(full)), "full": full})
     eps = 0.9
@@ -307,7 +306,7 @@ def test_conclusion_measures_the_theory_when_fed_the_theory():
         "a2_theory": float(th.a2[-1]),
     }  # fmt: skip
     visco = {"msd_exponent": one, "msd_exponent_dsmc": one, "msd_exponent_full": 0.2}
-    m = report_sim.conclusion_measurements(
+    m = sim.conclusion_measurements(
         {"rows": rows, "times": times}, {"visco": [visco], "haff": haff}
     )
     checked = 0
@@ -329,13 +328,13 @@ def test_conclusion_measures_the_theory_when_fed_the_theory():
 
 
 def test_agreement_bound_widens_with_few_runs():
-    assert report_sim.agreement_bound(None) == 3.0
-    assert report_sim.agreement_bound(8) == pytest.approx(4.53, abs=0.01)
-    assert report_sim.agreement_bound(4) == pytest.approx(9.22, abs=0.01)
-    assert report_sim.agreement_bound(10**6) == pytest.approx(3.0, abs=1e-3)
+    assert sim.agreement_bound(None) == 3.0
+    assert sim.agreement_bound(8) == pytest.approx(4.53, abs=0.01)
+    assert sim.agreement_bound(4) == pytest.approx(9.22, abs=0.01)
+    assert sim.agreement_bound(10**6) == pytest.approx(3.0, abs=1e-3)
     # 8 runs at z = 4: agrees (t₇), where a normal 3σ rule would say differs
-    assert report_sim.verdict(Measured(1.4, 0.1, 8), 1.0).startswith("**agrees**")
-    assert report_sim.verdict(Measured(1.4, 0.1, None), 1.0).startswith("**differs**")
+    assert sim.verdict(Measured(1.4, 0.1, 8), 1.0).startswith("**agrees**")
+    assert sim.verdict(Measured(1.4, 0.1, None), 1.0).startswith("**differs**")
 
 
 # ---------------------------------------------------------------------------------------------

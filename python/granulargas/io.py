@@ -100,6 +100,7 @@ SIMULATION_MODULES = (
     "models",
     "restitution",
     "theory/dense",
+    "theory/sonine",
     "checks",
 )
 

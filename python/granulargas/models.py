@@ -150,14 +150,17 @@ def from_dict(d: dict):
     """The model of a parameter dict: :meth:`Constant.to_dict` / :meth:`Viscoelastic.to_dict`
     (with ``"restitution"``), or without that key ``{"epsilon": ε}`` or ``{"delta": δ}``
     (+ optional ``"method"``, ``"end"``)."""
-    kind = d.get("restitution")
-    if kind is None:
-        if ("delta" in d) == ("epsilon" in d):
-            raise ValueError(
-                "a restitution model needs exactly one of 'delta' (viscoelastic) and "
-                f"'epsilon' (constant), got keys {sorted(d)}"
-            )
-        kind = "viscoelastic" if "delta" in d else "constant"
+    if ("delta" in d) == ("epsilon" in d):
+        raise ValueError(
+            "a restitution model needs exactly one of 'delta' (viscoelastic) and "
+            f"'epsilon' (constant), got keys {sorted(d)}"
+        )
+    kind = d.get("restitution", "viscoelastic" if "delta" in d else "constant")
+    if kind in ("constant", "viscoelastic") and ("delta" in d) != (kind == "viscoelastic"):
+        raise ValueError(
+            f"restitution = {kind!r} takes {'delta' if kind == 'viscoelastic' else 'epsilon'}, "
+            f"got keys {sorted(d)}"
+        )
     if kind == "constant":
         return Constant(d["epsilon"])
     if kind == "viscoelastic":

@@ -12,7 +12,7 @@ A sweep is described by a TOML file (or the same structure as a dict)::
     n = [2000]                   # particles, integers >= 2
     phi = [0.1]                  # packing fraction in (0, 0.5); dsmc: units only
     seed = [1, 2]                # integers in [0, 2^63)
-    [times]                      # the grid of granulargas.dsmc.log_times, τ_c(0)
+    [times]                      # the grid of dsmc.log_times, τ_c(0)
     t_max = 50.0                 # in (0, 1e12]
     points = 12                  # log-spaced points after t = 0, integer >= 1 (default 60)
     t_min = 0.1                  # in (0, t_max) (default min(0.1, t_max/10))

@@ -29,6 +29,8 @@ fn main() {
     let t = d.time() + cpp / d.u().sqrt();
     d.advance(t, u64::MAX).unwrap();
     let s = t0.elapsed().as_secs_f64();
+    // the digest written out here, not `Dsmc::state_digest`: the harness must also build at
+    // commits before the core had it (the A/B baseline of a change)
     let mut h = crc32fast::Hasher::new();
     for p in d.particles() {
         for x in p.v.iter().chain(&p.r) {

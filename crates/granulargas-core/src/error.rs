@@ -56,7 +56,7 @@ pub type Result<T> = std::result::Result<T, Error>;
 
 /// The particle count `n` in [2, `max`], or the error naming `n_particles` and `allowed`
 /// (each engine has its own upper bound: the widths of its indices).
-pub fn check_particle_count(n: usize, max: usize, allowed: &'static str) -> Result<()> {
+pub(crate) fn check_particle_count(n: usize, max: usize, allowed: &'static str) -> Result<()> {
     if n < 2 || n > max {
         return Err(Error::InvalidParameter {
             name: "n_particles",

@@ -2,7 +2,8 @@
 //! overlaps other work. Hints only: they change no result.
 
 /// Hint the processor to fetch the cache lines of `x`, a value or a slice: one prefetch per
-/// 64 bytes from its first byte (a value of at most 64 bytes: the line of its address). No
+/// 64 bytes from its first byte (a value of at most 64 bytes: the line of its address; a
+/// slice that does not start on a line boundary may leave its last line to the hardware). No
 /// effect on results.
 #[inline(always)]
 pub(crate) fn prefetch<T: ?Sized>(x: &T) {

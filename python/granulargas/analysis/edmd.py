@@ -33,7 +33,7 @@ from granulargas.analysis.common import (
     ratio_series,
     window,
 )
-from granulargas.engines import dsmc
+from granulargas.engines import dsmc, edmd
 from granulargas.theory import dense, diffusion, kinetics, moments
 from granulargas.theory.dense import s0_carnahan_starling, shear_mode, virial_series_z
 
@@ -43,11 +43,7 @@ from granulargas.theory.dense import s0_carnahan_starling, shear_mode, virial_se
 #: the fluid's S(0); the count variance on the 4 σ grid at DENSITY_VARIANCE_MAX times its
 #: initial value.
 FLOW_MAX = 10.0
-
-
 S_K_MAX = 3.0
-
-
 DENSITY_VARIANCE_MAX = 1.1
 
 
@@ -112,8 +108,6 @@ def edmd_elastic(
     """Elastic gas at each φ: ``ensemble`` runs observed at t = 0, ``skip``, ``skip`` +
     collisions/3 and ``skip`` + collisions (τ_c(0); elastic: 𝒩 = t); analysed by
     :func:`analyse_elastic`."""
-    from granulargas.engines import edmd
-
     out = []
     for k, phi in enumerate(packing_fractions):
         times = np.array([0.0, skip, skip + collisions / 3.0, skip + collisions])
@@ -220,8 +214,6 @@ def run_edmd(n, packing_fraction, restitution, times, seed, ensemble, progress=F
     (:func:`transverse_momentum`, recorded by a :class:`ShearModeRecorder`) added to the
     dataset as ``transverse_momentum`` (ensemble mean) and ``transverse_momentum_member``, so
     that the dataset alone can be analysed (and stored)."""
-    from granulargas.engines import edmd
-
     flow = ShearModeRecorder()
     ds = edmd.simulate(
         n, packing_fraction, restitution, times, seed=seed, ensemble=ensemble, observers=[flow],

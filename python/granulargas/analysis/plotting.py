@@ -154,7 +154,7 @@ def _solution_label(solution) -> str:
 def plot_a2(
     solution, ax=None, scale: float = 1.0, logx: bool = False, negative: bool = False, **style
 ):
-    """a2(t) × ``scale`` of a :class:`~granulargas.kinetics.KineticSolution` (``negative``:
+    """a2(t) × ``scale`` of a :class:`~granulargas.theory.kinetics.KineticSolution` (``negative``:
     −a2 on log-log axes)."""
     ax = _axes(ax)
     t = solution.t

@@ -6,8 +6,9 @@
 with checkpoints and resume, the progress bar, the time grid, the observation records and the
 ``xarray.Dataset`` they become.
 
-May import: the foundation, the mechanics and the theory (for the horizon of a run and the
-size of its progress bar). Never the analysis, the report, the sweep or the CLI.
+May import: the foundation, the mechanics and the theory (sonine for a2 and a3, dense for g2
+and the unit of length, kinetics for the horizon of a run and the size of its progress bar).
+Never the analysis, the report, the sweep or the CLI.
 """
 
 from granulargas.engines import driver, dsmc, edmd

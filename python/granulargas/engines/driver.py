@@ -25,15 +25,32 @@ from dataclasses import dataclass
 import numpy as np
 
 from granulargas import checks, io, models
+from granulargas.theory import kinetics
 from granulargas.theory.dense import g2_carnahan_starling
 
 #: Where the drivers say what a resume found (the CLI prints it on stderr).
 log = logging.getLogger("granulargas")
 
 
-class ObservationJSON:
-    """The JSON form (for checkpoints) of an engine's observation dataclass, whose
-    ``histogram`` is an int64 array and ``momentum`` a tuple."""
+@dataclass(kw_only=True)
+class Observation:
+    """The observables of one instant that both engines give (units: the engines' module
+    docstrings); each engine's ``Observation`` adds its own. :meth:`to_json` and
+    :meth:`from_json` are the form of the records in checkpoints (``histogram`` an int64
+    array, ``momentum`` a tuple)."""
+
+    t: float
+    u: float
+    a2: float
+    a3: float
+    collisions_per_particle: float
+    mean_epsilon: float
+    msd: float
+    momentum: tuple
+    energy: float
+    energy_lost: float
+    histogram: np.ndarray
+    histogram_overflow: int = 0
 
     def to_json(self) -> dict:
         d = dict(self.__dict__)
@@ -49,35 +66,16 @@ class ObservationJSON:
         return cls(**d)
 
 
-@dataclass(kw_only=True)
-class Observation(ObservationJSON):
-    """The observables of one instant that both engines give (units: the engines' module
-    docstrings); each engine's ``Observation`` adds its own."""
-
-    t: float
-    u: float
-    a2: float
-    a3: float
-    collisions_per_particle: float
-    mean_epsilon: float
-    msd: float
-    momentum: tuple
-    energy: float
-    energy_lost: float
-    histogram: np.ndarray
-    histogram_overflow: int = 0
-
-
 class EngineRun:
     """What the engines' ``Simulation`` classes share: the state read from the compiled
     engine ``self._engine``, observing, recording, advancing, checkpoints and the Dataset.
 
     A subclass calls :meth:`_start_observing` first, sets ``n_particles``, and defines
-    ``RECORD_FORMAT`` (the name of its checkpoint records), ``Observation``, ``_observe()``
-    (the observation first, then what :meth:`_remember` needs), ``_remember(raw)`` (keep the
-    sums of this record for the next interval), ``_state_json()`` / ``_restore_state(d)``
-    (those sums in a checkpoint), ``parameters()`` and ``_dataset(members, params, bins,
-    c_max)``."""
+    ``ENGINE_NAME`` (for messages), ``RECORD_FORMAT`` (the name of its checkpoint records),
+    ``Observation``, ``_observe()`` (the observation first, then what :meth:`_remember`
+    needs), ``_remember(raw)`` (keep the sums of this record for the next interval),
+    ``_state_json()`` / ``_restore_state(d)`` (those sums in a checkpoint), ``parameters()``
+    and ``_dataset(members, params, bins, c_max)``."""
 
     def _start_observing(self, bins, c_max) -> None:
         self.bins = checks.integer("bins", bins, low=1, high=1 << 20)
@@ -294,9 +292,8 @@ def run_members(simulation, request: Request, *, new, load, run_key: dict, setup
     return done, wall + (_time.perf_counter() - t_start)
 
 
+#: The default histogram of c = v/v0 both engines record: ``bins`` bins on [0, ``c_max``).
 DEFAULT_BINS = 200
-
-
 DEFAULT_C_MAX = 10.0
 
 
@@ -432,6 +429,8 @@ def ensemble_dataset(
 
 
 def member_seed(seed: int, member: int) -> int:
+    """The seed of ensemble member ``member``: ``seed`` itself for member 0, else a 64-bit
+    word of numpy's SeedSequence of (seed, member) (independent streams)."""
     if member == 0:
         return seed
     return int(np.random.SeedSequence([seed, member]).generate_state(1, dtype=np.uint64)[0])
@@ -441,8 +440,6 @@ def expected_collisions(restitution, t) -> float:
     """A prior estimate of 𝒩(t) for the progress bar's total (the work is ∝ 𝒩, not ∝ t):
     Haff's law for constant ε, the zero-order 6 τ0 [(1 + t/τ0)^{1/6} − 1] for viscoelastic
     spheres, t for elastic ones."""
-    from granulargas.theory import kinetics
-
     t = float(t)
     if isinstance(restitution, models.Constant) and restitution.epsilon < 1.0:
         tau = 6.0 / (1.0 - restitution.epsilon**2)
@@ -468,8 +465,6 @@ def expected_u(restitution, t) -> float:
     """A prior estimate of u(t) = T/T0: Haff's law (1 + t/τ)^{-2}, τ = 6/(1 − ε²), for
     constant ε; the zero order (1 + t/τ0)^{-5/3} (eq. ``T(t)del1``) for viscoelastic spheres;
     1 for elastic ones."""
-    from granulargas.theory import kinetics
-
     t = float(t)
     if isinstance(restitution, models.Constant) and restitution.epsilon < 1.0:
         return float(kinetics.haff_u([t], restitution.epsilon, a2=0.0)[0])
@@ -482,8 +477,6 @@ def check_horizon(restitution, t_max) -> None:
     """Refuse, before any work, a last time ``t_max`` (τ_c(0)) that a run cannot reach: more
     than :data:`MAX_COLLISIONS_PER_PARTICLE` collisions per particle, or a gas cooled below
     :data:`MIN_U` (the prior estimates :func:`expected_collisions`, :func:`expected_u`)."""
-    from granulargas.theory import kinetics
-
     if not t_max <= kinetics.T_MAX:
         raise ValueError(
             f"times: the last time t = {t_max:g} is out of range; allowed: at most "

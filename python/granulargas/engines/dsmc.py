@@ -49,7 +49,6 @@ DETERMINED_BY = (
     "seed, n_particles, the restitution law, collisions_per_step, block_size and the "
     "observation times t (each step ends on one); not the number of threads"
 )
-#: Checkpoint payload tag of :func:`simulate` (stored in the engine checkpoint's extra bytes).
 #: The public names; :func:`log_times` (the time grid both engines take) is the driver's.
 __all__ = [
     "DEFAULT_BLOCK_SIZE",
@@ -62,6 +61,7 @@ __all__ = [
     "simulate",
 ]
 
+#: Checkpoint payload tag of :func:`simulate` (stored in the engine checkpoint's extra bytes).
 SIMULATE_FORMAT = "granulargas.dsmc.simulate/1"
 #: Defaults of the algorithmic parameters (results do not depend on them within statistics:
 #: ``tests/test_dsmc_validation.py``); chosen for speed on a 2-core machine.

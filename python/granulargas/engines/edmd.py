@@ -6,11 +6,11 @@ spheres of diameter σ in a periodic cubic box at packing fraction φ, with its 
 correlations and, eventually, its clusters.
 
 Units, as in :mod:`granulargas.engines.dsmc` and :mod:`granulargas.theory.kinetics`: m = 1,
-velocities in
-(T0/m)^{1/2}, time ``t`` in τ_c(0), the Enskog mean collision time of the initial state with
-the Carnahan–Starling g2(σ) (τ_c(0)^{-1} = 4 √π g2(σ) σ² n T0^{1/2}), so that the three lie on
-the same axes. ``msd`` is in D0 τ_c(0) (the unit of :func:`granulargas.theory.diffusion.msd` and of
-DSMC); ``msd_sigma2`` in σ². Positions are in σ.
+velocities in (T0/m)^{1/2}, time ``t`` in τ_c(0), the Enskog mean collision time of the
+initial state with the Carnahan–Starling g2(σ) (τ_c(0)^{-1} = 4 √π g2(σ) σ² n T0^{1/2}), so
+that the three lie on the same axes. ``msd`` is in D0 τ_c(0) (the unit of
+:func:`granulargas.theory.diffusion.msd` and of DSMC); ``msd_sigma2`` in σ². Positions are in
+σ.
 
 * :class:`Simulation`: one run; ``advance``, ``observe``/``record``, observers, checkpoints,
   GSD snapshots.
@@ -60,6 +60,16 @@ DETERMINED_BY = (
     "not the observation times (observing is passive)"
 )
 #: Checkpoint payload tag of :func:`simulate`.
+#: The public names (the time grid both engines take: :func:`granulargas.engines.dsmc.log_times`).
+__all__ = [
+    "DEFAULT_CELL",
+    "DEFAULT_EQUILIBRATION",
+    "DETERMINED_BY",
+    "Observation",
+    "Simulation",
+    "simulate",
+]
+
 SIMULATE_FORMAT = "granulargas.edmd.simulate/1"
 #: Defaults of the algorithmic parameters (results do not depend on them: the cell size only
 #: changes the speed; the equilibration only the initial configuration's history).

@@ -3,7 +3,7 @@ in a report a researcher can read.
 
 :func:`reproduce` (in :mod:`.reproduction`) writes it.
 
-May import every layer below. Only the sweep and the CLI import it.
+May import every layer below. Only the CLI imports it.
 """
 
 from granulargas.report.reproduction import reproduce

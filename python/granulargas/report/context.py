@@ -1,7 +1,7 @@
 """The report's working context: where its files go, and the cache that makes a rerun cheap.
 
 :class:`Context` holds the output folder (``figures/``, ``data/``, ``cache/``), the scale, the
-progress messages and the list of :class:`Run` s; :meth:`Context.run` returns a simulation from
+progress messages and the list of :class:`Run` s; :meth:`Context.dataset` returns a simulation from
 the cache when one with the same :func:`cache_key` (its parameters, the package version, the
 code that makes it and :data:`CACHE_SCHEMA`) is there, and runs and stores it otherwise.
 :func:`figure_data` turns a figure's lines into a Dataset (``data/*.nc`` beside every figure);

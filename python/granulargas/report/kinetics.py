@@ -40,7 +40,7 @@ _BELOW = {"loc": "upper center", "bbox_to_anchor": (0.5, -0.2), "ncol": 2}
 
 def figures(ctx) -> dict[str, str]:
     """Write the paper's figures of section 3 with ``ctx.figure``
-    (:class:`granulargas.report.Context`); returns stem → Markdown image reference."""
+    (:class:`granulargas.report.context.Context`); returns stem → Markdown image reference."""
     import matplotlib.pyplot as plt
 
     files: dict[str, str] = {}
@@ -222,7 +222,7 @@ def section(ctx) -> list[str]:
     ]
     printed = paper.printed_values()
     for label, attr in COMPARED_CONSTANTS.items():
-        lines.append(f"| {label} | {getattr(constants, attr):.7f} | {printed[attr] or '—'} |")
+        lines.append(f"| {label} | {getattr(constants, attr):.7f} | {printed[attr]} |")
     lines.append(f"| 4q0 + q1 + (171/400)h (our D prefactor) | {diffusion.K_D:.7f} | — |")
 
     feats = {}

@@ -31,7 +31,7 @@ from pathlib import Path
 
 from granulargas import checks, io
 from granulargas.analysis.scales import REPORT
-from granulargas.report import equations
+from granulargas.report import equations, kinetics, sim
 from granulargas.report.context import Context, jsonable, short_params
 from granulargas.report.render import render_html
 from granulargas.report.restitution import section_restitution
@@ -39,16 +39,6 @@ from granulargas.report.restitution import section_restitution
 PARTS = ("restitution", "kinetics", "dsmc", "edmd")
 #: The report's sizes: :data:`granulargas.analysis.scales.REPORT`.
 SCALES = tuple(REPORT)
-
-
-# ---------------------------------------------------------------------------------------------
-# section 2: the restitution coefficient
-# ---------------------------------------------------------------------------------------------
-
-
-# ---------------------------------------------------------------------------------------------
-# errata, provenance, rendering
-# ---------------------------------------------------------------------------------------------
 
 
 def _errata_path():
@@ -128,8 +118,6 @@ def reproduce(
     import matplotlib
 
     matplotlib.use("Agg")
-    from granulargas.report import kinetics as report_kinetics
-    from granulargas.report import sim as report_sim
 
     checks.choice("scale", scale, SCALES)
     parts = tuple(PARTS if only is None else only)
@@ -157,16 +145,16 @@ def reproduce(
         lines += [*section_restitution(ctx), ""]
     if "kinetics" in parts:
         ctx.say("kinetics")
-        lines += [*report_kinetics.section(ctx), ""]
+        lines += [*kinetics.section(ctx), ""]
     if "dsmc" in parts:
-        sec, results["dsmc"] = report_sim.section_dsmc(ctx)
+        sec, results["dsmc"] = sim.section_dsmc(ctx)
         lines += [*sec, ""]
     if "edmd" in parts:
-        sec, results["edmd"] = report_sim.section_edmd(ctx)
+        sec, results["edmd"] = sim.section_edmd(ctx)
         lines += [*sec, ""]
     if "dsmc" in results and "edmd" in results:
         ctx.say("conclusion table")
-        lines += [*report_sim.section_conclusion(ctx, results["dsmc"], results["edmd"]), ""]
+        lines += [*sim.section_conclusion(ctx, results["dsmc"], results["edmd"]), ""]
     if "restitution" in parts or "kinetics" in parts:
         lines += [*section_errata(), ""]
     wall = time.monotonic() - ctx.started

@@ -3,7 +3,8 @@ coefficients (closed forms against both end conditions of the exact collision an
 approximant, beside the paper's printed values), the table ε(β) by every method
 (:func:`restitution_table`) and the figures.
 
-Layer 5 (report): imports the mechanics, the analysis (plotting) and the report's context.
+Layer 5 (report): imports the foundation (io), the mechanics, the analysis (plotting) and the
+report's context and printed values.
 """
 
 from __future__ import annotations
@@ -48,7 +49,7 @@ def coefficient_rows() -> list[dict]:
     printed = paper.printed_values()
     # (label, power of √β, closed form, printed in the paper)
     terms = [
-        ("β (−C1)", 2, -c1, printed["C1"] and "−" + printed["C1"]),
+        ("β (−C1)", 2, -c1, "−" + printed["C1"]),
         ("β² (C2)", 4, c2, "(3/5) C1²"),
         ("β^{5/2}", 5, 4 / 15, None),
         ("β³ (C3)", 6, None, printed["C3"]),

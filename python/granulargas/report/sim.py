@@ -22,6 +22,7 @@ from granulargas.analysis import plotting
 from granulargas.analysis.common import Measured, across_members, fit_slopes, member_values
 from granulargas.analysis.scales import REPORT
 from granulargas.engines import dsmc
+from granulargas.report import paper
 from granulargas.theory import diffusion, kinetics
 
 DSMC_DELTAS = (0.01, 0.05, 0.1, 0.16)
@@ -53,7 +54,7 @@ def verdict(measured: Measured, predicted: float) -> str:
 
 
 def _run_params(engine, model_params, n, ensemble, times, seed, phi, **options) -> dict:
-    """What a cached run is keyed by (:func:`granulargas.report.cache_key`)."""
+    """What a cached run is keyed by (:func:`granulargas.report.context.cache_key`)."""
     return {
         "engine": engine, **model_params, "n": n, "ensemble": ensemble, "times": times,
         "seed": seed, "packing_fraction": phi, **options,
@@ -565,11 +566,9 @@ def _conclusion_measurements(dsmc_res: dict, edmd_res: dict) -> dict:
     return out
 
 
-def _printed_verdict(printed: str | None, computed: float) -> str:
+def _printed_verdict(printed: str, computed: float) -> str:
     """A printed decimal against the computed value: agrees when it is the computed value
     rounded to the printed digits."""
-    if printed is None:
-        return "not found in the source"
     digits = len(printed.split(".")[1]) if "." in printed else 0
     ok = round(computed, digits) == float(printed)
     return "**agrees**" if ok else f"**differs**: {computed:.{digits}f} rounded"
@@ -582,12 +581,9 @@ def _m(x, spec=".4f") -> str:
 def section_conclusion(ctx, dsmc_res: dict, edmd_res: dict) -> list[str]:
     """The paper's conclusion table (and its tables in 𝒩 and 𝒯), each entry measured."""
     m = conclusion_measurements(dsmc_res, edmd_res)
-    from granulargas.report import paper
-
     printed = paper.printed_values()
     c1_printed = printed["C1_conclusion"]
-    c1_shown = c1_printed or "(printed value: the paper's source is not available)"
-    c1_section2 = printed["C1"] or "—"
+    c1_section2 = printed["C1"]
     c1_measured, c1_closed, _ = m["C1"]
     h = edmd_res["haff"]
     rows = []
@@ -624,9 +620,9 @@ def section_conclusion(ctx, dsmc_res: dict, edmd_res: dict) -> list[str]:
         "| | ε = const (paper) | ε = ε(v_imp) (paper) | measured quantity | measured "
         "| theory, same fit | paper, asymptotic | verdict |",
         "|---|---|---|---|---|---|---|---|",
-        f"| restitution | model parameter | ε = 1 − C1 β + C2 β² …, C1 = {c1_shown} "
+        f"| restitution | model parameter | ε = 1 − C1 β + C2 β² …, C1 = {c1_printed} "
         f"| C1 from the exact collision (fit, β → 0) | {c1_measured:.7f} | closed form "
-        f"{c1_closed:.7f} | {c1_printed or '—'} | "
+        f"{c1_closed:.7f} | {c1_printed} | "
         f"{_printed_verdict(c1_printed, c1_closed)} (section 2 prints {c1_section2}; "
         "errata E1) |",
         f"| | | C2 = (3/5) C1² | C2 from the exact collision | {m['C2'][0]:.7f} | "

@@ -1,9 +1,9 @@
 """Layer 2, the kinetic theory of the homogeneous cooling state (paper, sections 3 and 4).
 
-Modules, in the order they build on each other: :mod:`.sonine` (Sonine polynomials, the
-moments of the Sonine expansion), :mod:`.moments` (the moments μ_p of the collision integral
-for any restitution model, the coefficient tables, the collision frequency), :mod:`.constants`
-(the closed forms of the paper's constants), :mod:`.kinetics` (u(t), a2(t) and 𝒩(t): the
+Modules, in the order they build on each other: :mod:`.constants` (the closed forms of the
+paper's constants) and :mod:`.sonine` (Sonine polynomials, the moments of the Sonine
+expansion), :mod:`.moments` (the moments μ_p of the collision integral for any restitution
+model, the coefficient tables, the collision frequency), :mod:`.kinetics` (u(t), a2(t) and 𝒩(t): the
 paper's model, the first-Sonine model and the analytic solutions), :mod:`.diffusion`
 (self-diffusion: τ_v, D(t), ⟨Δr²⟩) and :mod:`.dense` (the dense-gas formulas: g2, Z, the
 Enskog viscosity, the shear mode).

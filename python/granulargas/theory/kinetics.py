@@ -491,6 +491,7 @@ __all__ = [  # noqa: RUF022
     "tail_exponent_constant",
     "tau0",
     "temperature_time",
+    "time_grid",
     "u1_long_time",
     "u_first_order",
     "u_zero_order",

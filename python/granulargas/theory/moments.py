@@ -333,11 +333,13 @@ def haff_a2(epsilon) -> float:
 
 
 __all__ = [  # noqa: RUF022
+    "collision_kernel_arrays",
     "frequency_kernel",
     "frequency_ratio",
     "g_integrals",
     "haff_a2",
     "kernel",
+    "kernel_arrays",
     "moment_coefficients",
     "moment_coefficients_exact",
     "table_units",
@@ -346,4 +348,5 @@ __all__ = [  # noqa: RUF022
     "mu",
     "mu_constant",
     "mu_constant_polynomial",
+    "quadrature_integrals",
 ]
