@@ -951,6 +951,12 @@ def _collect(futures, compute, on_done, on_failed, client):
             done.add(g)
         elif f.status == "error":
             on_failed(index, member, f.exception())
+        elif f.status == "lost" and not _connection_lost(client, f):
+            # its worker died after the member had finished, before its result was fetched:
+            # the scheduler recomputes it elsewhere, so it is waited for again, not failed
+            futures[f] = (index, member, key, attempt)
+            done.add(f)
+            continue
         elif _connection_lost(client, f):
             raise _Lost()
         else:
