@@ -3,8 +3,10 @@
 Modules, in the order they build on each other: :mod:`.constants` (the closed forms of the
 paper's constants) and :mod:`.sonine` (Sonine polynomials, the moments of the Sonine
 expansion), :mod:`.moments` (the moments μ_p of the collision integral for any restitution
-model, the coefficient tables, the collision frequency), :mod:`.kinetics` (u(t), a2(t) and 𝒩(t): the
-paper's model, the first-Sonine model and the analytic solutions), :mod:`.diffusion`
+model, the coefficient tables, the collision frequency, and the Sonine expansion to order K),
+:mod:`.hierarchy` (the moment equations of order K, the scaling state of constant ε in each
+approximation), :mod:`.kinetics` (u(t), a2(t), a3(t), … and 𝒩(t): the paper's model, the
+Sonine models of any order and the analytic solutions), :mod:`.diffusion`
 (self-diffusion: τ_v, D(t), ⟨Δr²⟩) and :mod:`.dense` (the dense-gas formulas: g2, Z, the
 Enskog viscosity, the shear mode).
 
@@ -13,6 +15,6 @@ May import: the foundation (:mod:`granulargas.checks`, :mod:`granulargas.io`,
 :mod:`granulargas.contact`, :mod:`granulargas.models`). Never the engines or anything above.
 """
 
-from granulargas.theory import constants, dense, diffusion, kinetics, moments, sonine
+from granulargas.theory import constants, dense, diffusion, hierarchy, kinetics, moments, sonine
 
-__all__ = ["constants", "dense", "diffusion", "kinetics", "moments", "sonine"]
+__all__ = ["constants", "dense", "diffusion", "hierarchy", "kinetics", "moments", "sonine"]

@@ -33,7 +33,7 @@ from scipy import special
 from scipy.integrate import cumulative_simpson, solve_ivp
 
 from granulargas import checks, io, models
-from granulargas.theory import constants, moments
+from granulargas.theory import constants, hierarchy, moments
 from granulargas.theory.moments import haff_a2, moment_coefficients
 
 #: (8π)^{-1/2}: B(t) = (8π)^{-1/2} τ_c(0)^{-1} u^{1/2}.
@@ -86,6 +86,22 @@ def _mu_paper(dp: float, a2: float) -> tuple[float, float]:
     return float(dk @ ta @ an), float(dk @ tb @ an)
 
 
+def _tabulate_excess(pairs, end: str, dp_max: float, degree: int):
+    """(√δ'_max, Chebyshev coefficients (pairs, degree + 1)) of ΔI_jm(δ') =
+    ∫ g^{m+1} e^{−g²/2} (ε(δ' g^{1/5})^j − 1) dg on [0, √δ'_max] in √δ' (see
+    :class:`_FullMoments`)."""
+    s_max = math.sqrt(max(dp_max, 1e-300))
+    n = degree + 1
+    tnodes = np.cos(np.pi * (np.arange(n) + 0.5) / n)
+    s = 0.5 * s_max * (tnodes + 1.0)
+    values = np.empty((len(pairs), n))
+    for i, dp in enumerate(s * s):
+        model = models.Viscoelastic(float(dp), method="exact", end=end)
+        ints = moments.quadrature_integrals(model, pairs, minus_one=True)
+        values[:, i] = [ints[pq] for pq in pairs]
+    return s_max, chebyshev.chebfit(tnodes, values.T, degree).T
+
+
 class _FullMoments:
     """μ2, μ4 (and τ_E/τ_v) with the exact ε, as polynomials in a2 whose coefficients are
     integrals over the normal relative velocity.
@@ -101,10 +117,6 @@ class _FullMoments:
 
     def __init__(self, delta: float, end: str, dp_max: float):
         self.end = end
-        self.s_max = math.sqrt(max(dp_max, 1e-300))
-        n = self.DEGREE + 1
-        tnodes = np.cos(np.pi * (np.arange(n) + 0.5) / n)
-        s = 0.5 * self.s_max * (tnodes + 1.0)
         kernels = {
             2: moments.collision_kernel_arrays(2),
             4: moments.collision_kernel_arrays(4),
@@ -113,12 +125,7 @@ class _FullMoments:
         self.kernels = kernels
         pairs = sorted({(j, m) for k in kernels.values() for j, m in zip(k[1], k[2], strict=True)})
         self.index = {pq: i for i, pq in enumerate(pairs)}
-        values = np.empty((len(pairs), n))
-        for i, dp in enumerate(s * s):
-            model = models.Viscoelastic(float(dp), method="exact", end=end)
-            ints = moments.quadrature_integrals(model, pairs, minus_one=True)
-            values[:, i] = [ints[pq] for pq in pairs]
-        self.coef = chebyshev.chebfit(tnodes, values.T, self.DEGREE).T
+        self.s_max, self.coef = _tabulate_excess(pairs, end, dp_max, self.DEGREE)
         units = moments.table_units()[0]
         a_exact, b_exact = moments.moment_coefficients_exact()
         self.elastic = {
@@ -165,6 +172,66 @@ def _mu_constant_factory(epsilon: float):
     return mu
 
 
+class _SonineMoments:
+    """μ_2 … μ_{2K} of f̃ = φ(1 + a2 S2 + … + aK SK) as
+    :class:`~granulargas.theory.moments.SoninePolynomial` s at δ' (order K >= 3), for constant
+    ε or the exact viscoelastic ε (then, as in :class:`_FullMoments`, the elastic part exact and
+    the integrals of ε^j − 1 tabulated in √δ'); and the collision-frequency ratio R(a)."""
+
+    DEGREE = _FullMoments.DEGREE
+
+    def __init__(
+        self,
+        order: int,
+        *,
+        epsilon=None,
+        end: str = "force",
+        dp_max: float = 0.0,
+        n_moments: int | None = None,
+    ):
+        # n_moments: μ_2 … μ_{2 n_moments} only (default: order); fewer for the sensitivity
+        # of an order-K solution to a_{K+1}, which needs μ_p of order K + 1 up to p = 2K
+        self.order = order
+        top = order if n_moments is None else n_moments
+        kernels = [moments.sonine_kernel(2 * k, order) for k in range(1, top + 1)]
+        pairs = sorted(set().union(*(moments.kernel_pairs(k) for k in kernels)))
+        self.index = {pq: i for i, pq in enumerate(pairs)}
+        base = moments.maxwell_integrals(pairs, 1.0 if epsilon is None else epsilon)
+        self.base = [moments.sonine_polynomial(k, base) for k in kernels]
+        self.constant = epsilon is not None
+        if not self.constant:
+            # the coefficient of each monomial is linear in the ΔI: a matrix per moment
+            self.maps = []
+            for kern, poly in zip(kernels, self.base, strict=True):
+                rows = {tuple(n): r for r, n in enumerate(poly.exponents.tolist())}
+                mat = np.zeros((len(rows), len(pairs)))
+                for (n, j, m), kappa in kern.items():
+                    mat[rows[n], self.index[(j, m)]] += float(kappa)
+                self.maps.append(math.sqrt(2.0 * math.pi) * mat)
+            self.s_max, self.coef = _tabulate_excess(pairs, end, dp_max, self.DEGREE)
+        freq = moments.sonine_frequency_kernel(order)
+        self.frequency = moments.sonine_polynomial(
+            freq, moments.maxwell_integrals(moments.kernel_pairs(freq))
+        )
+        self.frequency0 = self.frequency(np.zeros(order - 1))
+
+    def polynomials(self, dp: float) -> tuple:
+        if self.constant or dp <= 0.0:
+            return tuple(self.base)
+        t = 2.0 * math.sqrt(dp) / self.s_max - 1.0
+        excess = chebyshev.chebval(t, self.coef.T)
+        return tuple(
+            moments.SoninePolynomial(b.exponents, b.coefficients + mat @ excess)
+            for b, mat in zip(self.base, self.maps, strict=True)
+        )
+
+    def equations(self, dp: float) -> hierarchy.Equations:
+        return hierarchy.Equations(self.order, self.polynomials(dp))
+
+    def frequency_ratio(self, a) -> float:
+        return self.frequency(a) / self.frequency0
+
+
 # ---------------------------------------------------------------------------------------------
 # the solver
 # ---------------------------------------------------------------------------------------------
@@ -175,8 +242,9 @@ class KineticSolution:
     """Solution of the kinetic equations.
 
     Arrays (float64, shape (len(t),)): ``t`` [τ_c(0)], ``u`` = T/T0, ``a2``,
-    ``collisions_per_particle`` 𝒩(t), ``mu2``, ``mu4``. Scalars: ``delta``, ``epsilon``
-    (constant model), ``model``, ``end``.
+    ``collisions_per_particle`` 𝒩(t), ``mu2``, ``mu4``; from ``order`` 3 on also ``a3`` (and
+    ``a4``, … up to the order), kept in ``a_higher`` (shape (len(t), order − 2)). Scalars:
+    ``delta``, ``epsilon`` (constant model), ``model``, ``end``, ``order``.
     """
 
     t: np.ndarray
@@ -192,6 +260,25 @@ class KineticSolution:
     attrs: dict = field(default_factory=dict)
     #: the tabulated exact-ε integrals of a "full" solution (for τ_v in diffusion)
     full_moments: object = field(default=None, repr=False, compare=False)
+    order: int = 2
+    a_higher: np.ndarray | None = None
+
+    def coefficient(self, k: int) -> np.ndarray:
+        """a_k(t) for k = 2 … order (float64, shape (len(t),))."""
+        k = checks.integer("k", k, low=2, high=self.order)
+        return self.a2 if k == 2 else self.a_higher[:, k - 3]
+
+    def __getattr__(self, name):
+        # a3, a4, ... of a solution of higher order
+        if name.startswith("a") and name[1:].isdigit() and int(name[1:]) >= 3:
+            k = int(name[1:])
+            if k <= self.__dict__.get("order", 2):
+                return self.coefficient(k)
+            raise AttributeError(
+                f"a solution of order {self.__dict__.get('order', 2)} has no {name}; "
+                f"solve with order={k} or more"
+            )
+        raise AttributeError(name)
 
     def to_dataset(self):
         """The solution as an ``xarray.Dataset`` on coordinate ``t``, with parameters and
@@ -217,10 +304,17 @@ class KineticSolution:
                 {"units": "1", "long_name": "moment mu_4 of the collision integral"},
             ),
         }
+        for k in range(3, self.order + 1):
+            data[f"a{k}"] = (
+                "t",
+                self.coefficient(k),
+                {"units": "1", "long_name": f"Sonine coefficient a{k}"},
+            )
         attrs = {
             "Conventions": "CF-1.10",
             "title": f"granulargas: kinetic theory of the homogeneous cooling state ({self.model})",
             "model": self.model,
+            "order": self.order,
             "end": self.end,
             **({"delta": self.delta} if self.delta is not None else {}),
             **({"epsilon": self.epsilon} if self.epsilon is not None else {}),
@@ -241,8 +335,10 @@ def solve(
     u0: float = 1.0,
     a2_0: float = 0.0,
     rtol: float = 1e-12,
+    order: int = 2,
 ) -> KineticSolution:
-    """Solve the coupled equations for u(t) and a2(t) (eqs. ``genseteq1``, ``genseteq2``).
+    """Solve the coupled equations for u(t) and a2(t) (eqs. ``genseteq1``, ``genseteq2``), or
+    with ``order`` >= 3 for u(t), a2(t), a3(t), … (:mod:`granulargas.theory.hierarchy`).
 
     Parameters
     ----------
@@ -256,13 +352,22 @@ def solve(
     end : {"force", "overlap"}
         End condition of the exact collision (model "full").
     u0, a2_0 : float
-        Initial values u(0) > 0 and a2(0).
+        Initial values u(0) > 0 and a2(0) (a3(0), … are 0).
+    order : int
+        The Sonine approximation: 2 (a2 only; the paper's and the first-Sonine equations) to
+        5 (a2 … a5), for the models "full" and "constant"; "paper" has order 2 only.
 
     The equations are integrated in s = ln(1 + t) with y = (ln u, a2, 𝒩) by LSODA (rtol
     1e-12): a2 relaxes on the collision time while u evolves on τ0, so the system is stiff at
     late times, where LSODA switches to its implicit method.
     """
     checks.choice("model", model, MODELS)
+    order = checks.integer("order", order, low=2, high=moments.MAX_ORDER - 1)
+    if model == "paper" and order != 2:
+        raise ValueError(
+            "order must be 2 for model='paper' (its tables are the second-order expansion); "
+            "use model='full' for higher orders"
+        )
     times = time_grid(t)
     u0 = checks.scalar("u0", u0, low=0.0, low_open=True)
     a2_0 = checks.scalar("a2_0", a2_0, low=-1.0, high=1.0)
@@ -289,7 +394,13 @@ def solve(
         else:
             # δ' only decreases as the gas cools; cover u up to 1.5 u0 for heated starts
             dp_max = max(delta_value * (2.0 * 1.5 * u0) ** 0.1, 1e-12)
-            mu = _FullMoments(delta_value, end, dp_max)
+            mu = _FullMoments(delta_value, end, dp_max) if order == 2 else None
+    if order > 2:
+        if model == "constant":
+            higher = _SonineMoments(order, epsilon=epsilon)
+        else:
+            higher = _SonineMoments(order, end=end, dp_max=dp_max)
+        return _solve_higher(higher, times, model, delta_value, epsilon, end, u0, a2_0, rtol)
 
     def rhs(s, y):
         log_u, a2, _ = y
@@ -334,6 +445,95 @@ def solve(
         attrs={"u0": u0, "a2_0": a2_0, "rtol": rtol},
         full_moments=mu if model == "full" else None,
     )
+
+
+def _solve_higher(mu, times, model, delta_value, epsilon, end, u0, a2_0, rtol) -> KineticSolution:
+    """:func:`solve` at order K >= 3: y = (ln u, a2, …, aK, 𝒩) in s = ln(1 + t)."""
+    order = mu.order
+
+    def rhs(s, y):
+        u = math.exp(y[0])
+        a = y[1:order]
+        eq = mu.equations(delta_value * (2.0 * u) ** 0.1)
+        b = _B0 * math.sqrt(u)
+        dt_ds = math.exp(s)
+        return [
+            -2.0 / 3.0 * b * eq.mu[0](a) * dt_ds,
+            *(b * dt_ds * eq.rates(a)),
+            math.sqrt(u) * mu.frequency_ratio(a) * dt_ds,
+        ]
+
+    s_eval = np.log1p(times)
+    y0 = [math.log(u0), a2_0, *([0.0] * (order - 2)), 0.0]
+    sol = solve_ivp(
+        rhs,
+        (0.0, float(s_eval[-1]) if s_eval[-1] > 0 else 1e-300),
+        y0,
+        method="LSODA",
+        t_eval=s_eval,
+        rtol=rtol,
+        atol=[rtol, *([1e-14] * (order - 1)), rtol],
+    )
+    if not sol.success:
+        raise RuntimeError(f"the kinetic equations could not be integrated: {sol.message}")
+    u = np.exp(sol.y[0])
+    coeffs = sol.y[1:order].T
+    dp = delta_value * (2.0 * u) ** 0.1
+    m2m4 = np.array(
+        [[p(a) for p in mu.polynomials(d)[:2]] for d, a in zip(dp, coeffs, strict=True)]
+    )
+    return KineticSolution(
+        t=times,
+        u=u,
+        a2=coeffs[:, 0].copy(),
+        collisions_per_particle=sol.y[order],
+        mu2=m2m4[:, 0],
+        mu4=m2m4[:, 1],
+        delta=None if model == "constant" else delta_value,
+        model=model,
+        epsilon=epsilon if model == "constant" else None,
+        end=end,
+        attrs={"u0": u0, "a2_0": a2_0, "rtol": rtol, "order": order},
+        full_moments=None,
+        order=order,
+        a_higher=coeffs[:, 1:].copy(),
+    )
+
+
+def truncation_sensitivity(solution: KineticSolution) -> np.ndarray:
+    """S_j(t) = ∂a_j/∂a_{K+1} along a solution of order K (model "full" or "constant"),
+    quasi-statically: the shift of the stationary point of the order-K equations at δ'(t),
+    a(t) per unit of the next coefficient, S = −(∂F/∂a)^{-1} ∂F/∂a_{K+1} with μ_p of order
+    K + 1 (:mod:`granulargas.theory.hierarchy`). Shape (len(t), K − 1), float64.
+
+    Quasi-static means that a(t) follows a slowly changing a_{K+1}; where a_{K+1} grows on the
+    relaxation time of a (the first collisions), the actual shift lags behind and is smaller
+    for a monotonic growth, so |S| |a_{K+1}| then bounds it from above."""
+    if not isinstance(solution, KineticSolution):
+        raise ValueError("solution must be a granulargas.kinetics.KineticSolution")
+    if solution.model == "paper":
+        raise ValueError("solution: the sensitivity needs model 'full' or 'constant'")
+    k = solution.order
+    dp = (solution.delta or 0.0) * (2.0 * solution.u) ** 0.1
+    if solution.model == "constant":
+        nxt = _SonineMoments(k + 1, epsilon=solution.epsilon, n_moments=k)
+    else:
+        nxt = _SonineMoments(
+            k + 1, end=solution.end, dp_max=max(float(dp.max()), 1e-12), n_moments=k
+        )
+    coeffs = np.column_stack([solution.coefficient(j) for j in range(2, k + 1)])
+    out = np.empty((solution.t.size, k - 1))
+    for i, (d, a) in enumerate(zip(dp, coeffs, strict=True)):
+        eq = hierarchy.Equations(k, nxt.polynomials(float(d)))
+        jac = eq.jacobian(np.append(a, 0.0))
+        out[i] = np.linalg.solve(jac[:, :-1], -jac[:, -1])
+    return out
+
+
+def scaling_state(restitution, order: int = 3, linear: bool = True) -> hierarchy.ScalingState:
+    """The scaling state of a gas with constant ε in the Sonine approximation of ``order``
+    (:func:`granulargas.theory.hierarchy.scaling_state`)."""
+    return hierarchy.scaling_state(restitution, order=order, linear=linear)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -489,8 +689,10 @@ __all__ = [  # noqa: RUF022
     "solve",
     "tail_exponent",
     "tail_exponent_constant",
+    "scaling_state",
     "tau0",
     "temperature_time",
+    "truncation_sensitivity",
     "time_grid",
     "u1_long_time",
     "u_first_order",

@@ -26,6 +26,7 @@ t = g^{1/5}, where the integrand is smooth (:func:`mu`).
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from fractions import Fraction
 from functools import cache
 
@@ -34,7 +35,7 @@ import sympy as sp
 
 from granulargas import checks
 from granulargas.theory import constants
-from granulargas.theory.sonine import double_factorial
+from granulargas.theory.sonine import double_factorial, sonine_coefficients
 
 _X, _Y, _Z, _U, _V, _G, _E, _A2 = sp.symbols("X Y Z u v g epsilon a2", real=True)
 _GENS = (_X, _Y, _Z, _U, _V, _G, _E, _A2)
@@ -350,3 +351,224 @@ __all__ = [  # noqa: RUF022
     "mu_constant_polynomial",
     "quadrature_integrals",
 ]
+
+
+# ---------------------------------------------------------------------------------------------
+# the Sonine expansion to order K: f̃ = φ (1 + a2 S2 + a3 S3 + … + aK SK)
+# ---------------------------------------------------------------------------------------------
+#
+# A faster reduction than :func:`_reduce` (which the tests keep as its check for a2): in the
+# frame of :func:`_reduce` the transverse velocities of the two particles, a = (X + u/2,
+# Y + v/2) and b = (X − u/2, Y − v/2), are independent Gaussians of variance 1/2 per component
+# (their covariance 1/4 − 1/4 vanishes), so P = |a|² and Q = |b|² are independent and
+# exponentially distributed with mean 1: E[P^i] = i!. Only Z (variance 1/4) couples the two
+# particles: c1² = P + z², z = Z − g/2; c1*² = P + z*², z* = Z + εg/2; c2² = Q + (Z + g/2)².
+# So E[w1(c1) w2(c2) ψ(c1, c1*)] is E_Z[E_P[w1 ψ] · E_Q[w2]], each factor a polynomial of few
+# variables: at order 5 and p = 10 seconds instead of minutes.
+
+_P, _ZT, _ZS, _QY = sp.symbols("P z zstar y", real=True)
+
+
+def _a_symbols(order: int) -> tuple:
+    return tuple(sp.Symbol(f"a{k}", real=True) for k in range(2, order + 1))
+
+
+def _sonine_expr(k: int, x, alpha: Fraction = Fraction(1, 2)):
+    """S_k(x) (α = 1/2) or the generalised Laguerre L_k^{(α)}(x) as a sympy expression."""
+    if alpha == Fraction(1, 2):
+        coefficients = sonine_coefficients(k)
+    else:
+        coefficients = laguerre_coefficients(k, alpha)
+    return sum(
+        (sp.Rational(c.numerator, c.denominator) * x**j for j, c in enumerate(coefficients)),
+        sp.Integer(0),
+    )
+
+
+def laguerre_coefficients(k: int, alpha: Fraction) -> tuple[Fraction, ...]:
+    """Coefficients of L_k^{(α)}(x) = Σ_j (−1)^j binom(k + α, k − j) x^j / j!, exact."""
+    out = []
+    for j in range(k + 1):
+        num = Fraction(1)
+        for i in range(1, k - j + 1):
+            num *= j + alpha + i
+        out.append((-1) ** j * num / (math.factorial(k - j) * math.factorial(j)))
+    return tuple(out)
+
+
+def bath_weight(x, order: int):
+    """1 + Σ_{k=2}^{order} a_k S_k(x): the Sonine factor of f̃ at c² = x (sympy)."""
+    a = _a_symbols(order)
+    return sp.Integer(1) + sum(
+        (ak * _sonine_expr(k, x) for k, ak in zip(range(2, order + 1), a, strict=True)),
+        sp.Integer(0),
+    )
+
+
+def _expect_exponential(expr, gens) -> dict[tuple, Fraction]:
+    """E over P ~ Exp(1) of a polynomial in (P, *gens): {exponents of gens: coefficient}."""
+    out: dict[tuple, Fraction] = {}
+    for mon, coef in sp.Poly(expr, _P, *gens, domain="QQ").terms():
+        key = mon[1:]
+        out[key] = out.get(key, Fraction(0)) + Fraction(int(coef.p), int(coef.q)) * math.factorial(
+            mon[0]
+        )
+    return out
+
+
+def expectation(w1, psi, order: int) -> dict[tuple[tuple[int, ...], int, int], Fraction]:
+    """E[w1(c1) w(c2) ψ | g] of a pair of Maxwellian particles at normal relative velocity g,
+    with the bath weight w = :func:`bath_weight` of ``order`` for particle 2, as
+    {(exponents of a2 … a_order, j, m): coefficient of a^n ε^j g^m} (exact).
+
+    ``w1`` and ``psi`` are sympy expressions in P (the transverse c1²), z = c1_z and
+    z* = c1*_z (symbols ``P``, ``z``, ``zstar``; c1² = P + z², c1·c1* = P + z z*) and the
+    a_k. Then −√(2π) Σ coefficient · a^n I_{jm} (I of :func:`quadrature_integrals`) is
+    −(1/2)∫dc1 dc2 de Θ(−c12·e)|c12·e| φ1 φ2 w1 w ψ · 2 (the normalisation of μ_p)."""
+    a = _a_symbols(order)
+    zgens = (_ZT, _ZS, *a)
+    h1 = _expect_exponential(sp.expand(w1 * psi), zgens)
+    h2 = _expect_exponential(bath_weight(_P + _QY, order), (_QY, *a))
+    zz, g, e = sp.symbols("Z g epsilon", real=True)
+    gens = (zz, g, e, *a)
+
+    def poly(x):
+        return sp.Poly(x, *gens, domain="QQ")
+
+    bases = {"z": poly(zz - g / 2), "zs": poly(zz + e * g / 2), "y": poly((zz + g / 2) ** 2)}
+    powers: dict = {}
+
+    def power(name, i):
+        if (name, i) not in powers:
+            powers[(name, i)] = bases[name] ** i
+        return powers[(name, i)]
+
+    def a_monomial(c, n):
+        return poly(
+            sp.Rational(c.numerator, c.denominator)
+            * sp.prod([x**k for x, k in zip(a, n, strict=True)])
+        )
+
+    left = poly(0)
+    for (i, j, *n), c in h1.items():
+        left += a_monomial(c, n) * power("z", i) * power("zs", j)
+    right = poly(0)
+    for (i, *n), c in h2.items():
+        right += a_monomial(c, n) * power("y", i)
+    out: dict = {}
+    for mon, coef in (left * right).terms():
+        ez, eg, ee = mon[:3]
+        if ez % 2:
+            continue
+        value = Fraction(int(coef.p), int(coef.q)) * Fraction(
+            double_factorial(ez - 1), 4 ** (ez // 2)
+        )
+        key = (tuple(mon[3:]), ee, eg)
+        out[key] = out.get(key, Fraction(0)) + value
+    return {k: v for k, v in out.items() if v != 0}
+
+
+MAX_ORDER = 6
+
+
+def _check_order(order) -> int:
+    return checks.integer("order", order, low=2, high=MAX_ORDER)
+
+
+@cache
+def sonine_kernel(p: int, order: int) -> dict[tuple[tuple[int, ...], int, int], Fraction]:
+    """κ^{(p)} of μ_p for f̃ = φ(1 + Σ_{k=2}^{order} a_k S_k), exact rationals keyed by
+    (exponents (n_2, …, n_order), j, m): μ_p = √(2π) Σ κ Π a_k^{n_k} I_{jm} with
+    I_{jm} = ∫_0^∞ g^{m+1} e^{−g²/2} ε(g)^j dg. Linear and quadratic in the a_k (the product
+    of the two particles' weights, nothing dropped). ``order`` 2 gives :func:`kernel` again;
+    even p in [2, 2·order + 4]."""
+    order = _check_order(order)
+    p = checks.integer("p", p, low=2, high=2 * order + 4)
+    if p % 2:
+        raise ValueError(f"p = {p} must be even")
+    q = p // 2
+    psi = (_P + _ZS**2) ** q - (_P + _ZT**2) ** q
+    # Δ(c1^p + c2^p) is twice the particle-1 part in expectation (1 ↔ 2 with Z → −Z)
+    return {k: -2 * v for k, v in expectation(bath_weight(_P + _ZT**2, order), psi, order).items()}
+
+
+@cache
+def sonine_frequency_kernel(order: int) -> dict[tuple[tuple[int, ...], int, int], Fraction]:
+    """The collision frequency of f̃ = φ(1 + Σ a_k S_k) as a kernel (j = 0): relative to the
+    Maxwellian Σ κ a^n I_{0m} / Σ_{n=0} κ I_{0m} (order 2: :func:`frequency_kernel`)."""
+    order = _check_order(order)
+    w = bath_weight(_P + _ZT**2, order)
+    return {k: 2 * v for k, v in expectation(w, sp.Integer(1), order).items()}
+
+
+def maxwell_integrals(pairs, epsilon: float = 1.0) -> dict[tuple[int, int], float]:
+    """I_{jm} = ε^j ∫ g^{m+1} e^{−g²/2} dg = ε^j 2^{m/2} Γ(m/2 + 1) for constant ε."""
+    return {(j, m): epsilon**j * 2.0 ** (m / 2.0) * math.gamma(m / 2.0 + 1.0) for j, m in pairs}
+
+
+@dataclass(frozen=True)
+class SoninePolynomial:
+    """A polynomial Σ_t c_t Π_k a_k^{n_tk} in the Sonine coefficients a = (a2, …, a_order):
+    ``exponents`` int array (terms, order − 1), ``coefficients`` float64 (terms,)."""
+
+    exponents: np.ndarray
+    coefficients: np.ndarray
+
+    def __call__(self, a) -> float:
+        a = np.asarray(a, dtype=float)
+        return float(np.sum(self.coefficients * np.prod(a**self.exponents, axis=1)))
+
+    def gradient(self, a) -> np.ndarray:
+        """∂/∂a_k at ``a``, shape (order − 1,)."""
+        a = np.asarray(a, dtype=float)
+        out = np.empty(a.size)
+        for k in range(a.size):
+            n = self.exponents[:, k]
+            lowered = self.exponents.copy()
+            lowered[:, k] = np.maximum(n - 1, 0)
+            out[k] = np.sum(self.coefficients * n * np.prod(a**lowered, axis=1))
+        return out
+
+    def degree(self) -> int:
+        return int(self.exponents.sum(axis=1).max()) if self.exponents.size else 0
+
+
+def sonine_polynomial(kern: dict, integrals: dict) -> SoninePolynomial:
+    """√(2π) Σ κ a^n I_{jm} of a kernel with the g integrals ``integrals`` {(j, m): I}, the
+    equal monomials collected."""
+    collected: dict[tuple, float] = {}
+    for (n, j, m), kappa in kern.items():
+        collected[n] = collected.get(n, 0.0) + float(kappa) * integrals[(j, m)]
+    keys = sorted(collected)
+    return SoninePolynomial(
+        np.array(keys, dtype=int).reshape(len(keys), -1),
+        math.sqrt(2.0 * math.pi) * np.array([collected[k] for k in keys]),
+    )
+
+
+def kernel_pairs(kern: dict) -> set[tuple[int, int]]:
+    """The (j, m) of the g integrals a kernel needs."""
+    return {(j, m) for _, j, m in kern}
+
+
+def mu_sonine(p: int, a, restitution=None, v0: float = 1.0, n_nodes: int = 200) -> float:
+    """μ_p for f̃ = φ(1 + a2 S2 + a3 S3 + …) with ``a`` = (a2, a3, …) (the order is
+    len(a) + 1) and a restitution model (None: elastic; a number: constant ε; a model or a
+    vectorised callable of the impact velocity, ``v0`` the thermal velocity as in :func:`mu`).
+    """
+    a = np.atleast_1d(checks.array("a", a, min_value=None, ndim=None))
+    if a.ndim != 1 or not 1 <= a.size <= MAX_ORDER - 1:
+        raise ValueError(f"a must hold (a2, ..., aK) with K in [2, {MAX_ORDER}], got {a.shape}")
+    v0 = checks.scalar("v0", v0, low=0.0, low_open=True)
+    kern = sonine_kernel(p, a.size + 1)
+    pairs = kernel_pairs(kern)
+    if restitution is None or isinstance(restitution, int | float):
+        eps = (
+            1.0 if restitution is None else checks.scalar("epsilon", restitution, low=0.0, high=1.0)
+        )
+        ints = maxwell_integrals(pairs, eps)
+    elif callable(restitution):
+        ints = quadrature_integrals(lambda g: restitution(g * v0), pairs, n_nodes)
+    else:
+        raise ValueError("restitution must be None, a number, a restitution model or a callable")
+    return sonine_polynomial(kern, ints)(a)
