@@ -36,7 +36,7 @@ def same_data(a: xr.Dataset, b: xr.Dataset) -> bool:
 
 def test_dataset_has_the_documented_variables_and_attributes(tmp_path):
     ds = small(ensemble=3)
-    for name in ("u", "a2", "a3", "collisions_per_particle", "msd", "mean_epsilon"):
+    for name in ("u", "a2", "a3", "a4", "collisions_per_particle", "msd", "mean_epsilon"):
         assert ds[name].dims == ("t",)
         assert ds[f"{name}_stderr"].dims == ("t",)
         assert ds[f"{name}_member"].shape == (3, ds.sizes["t"])

@@ -27,7 +27,7 @@ def small(seed=1, n=1500, phi=0.1, t_max=20.0, restitution=VISCO, **kw):
 def test_dataset_has_the_documented_variables_and_attributes(tmp_path):
     ds = small(ensemble=2)
     names = (
-        "u", "a2", "a3", "msd", "collisions_per_particle", "pressure", "compressibility",
+        "u", "a2", "a3", "a4", "msd", "collisions_per_particle", "pressure", "compressibility",
         "collision_frequency", "vacf", "density_variance", "s_k_min", "mean_epsilon",
     )  # fmt: skip
     for name in names:

@@ -40,11 +40,17 @@ EDMD_DATA = {
 }
 
 
+#: Variables added after 69043dc (issue 17: a4 from ⟨c⁸⟩), left out of the digests; the
+#: engine's ⟨c⁸⟩ itself was observed before, so what they add is checked in test_dsmc.
+ADDED = ("a4", "a4_stderr", "a4_member")
+
+
 def data_digest(ds) -> str:
-    """SHA-256 (16 hex digits) of the values of every variable and coordinate, by name."""
+    """SHA-256 (16 hex digits) of the values of every variable and coordinate, by name (those
+    of :data:`ADDED` left out)."""
     h = hashlib.sha256()
     for group in (ds.data_vars, ds.coords):
-        for name in sorted(group):
+        for name in sorted(n for n in group if n not in ADDED):
             h.update(name.encode())
             h.update(np.ascontiguousarray(ds[name].values).tobytes())
     return h.hexdigest()[:16]

@@ -43,6 +43,8 @@ class Observation:
     u: float
     a2: float
     a3: float
+    #: a4 from ⟨c⁸⟩ (NaN in records of checkpoints written before it was observed)
+    a4: float = math.nan
     collisions_per_particle: float
     mean_epsilon: float
     msd: float
@@ -319,6 +321,7 @@ UNITS = {
     "u": "T/T0",
     "a2": "1",
     "a3": "1",
+    "a4": "1",
     "collisions_per_particle": "1",
     "mean_epsilon": "1",
     "msd": "D0 tau_c(0), D0 = T0 tau_E(0) = 1.5 T0 tau_c(0)/m",
@@ -329,6 +332,7 @@ LONG_NAMES = {
     "u": "reduced temperature u = T/T0",
     "a2": "second Sonine coefficient a2 (from <c^4>)",
     "a3": "third Sonine coefficient a3 (from <c^6>)",
+    "a4": "fourth Sonine coefficient a4 (from <c^8>)",
     "collisions_per_particle": "collisions per particle N(t) = 2 C/N",
     "mean_epsilon": "mean coefficient of restitution of the collisions since the previous time",
     "msd": "mean-square displacement <dr^2>",

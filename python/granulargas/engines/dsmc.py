@@ -11,7 +11,7 @@ packing fraction φ enters only the conversion to σ: the length unit (T0/m)^{1/
 * :class:`Simulation`: one run; ``advance``, ``observe``/``record``, observers, checkpoints.
 * :func:`simulate`: runs on a time grid, ensembles, checkpoint/resume, an ``xarray.Dataset``.
 
-Observables at each time: u = T/T0; a2, a3 from ⟨c⁴⟩, ⟨c⁶⟩
+Observables at each time: u = T/T0; a2, a3, a4 from ⟨c⁴⟩, ⟨c⁶⟩, ⟨c⁸⟩
 (:func:`sonine.coefficients_from_moments`); ``collisions_per_particle`` 𝒩 = 2 C/N;
 ``mean_epsilon``, the mean ε of the collisions since the previous time; ``msd``; the
 histogram of c = v/v0, v0 = (2T/m)^{1/2}.
@@ -206,6 +206,8 @@ class Simulation(driver.EngineRun):
         c = o["c_moments"]
         # ⟨c²⟩ = 3/2 by construction (v0 from the instantaneous T): a2, a3 from ⟨c⁴⟩, ⟨c⁶⟩
         a = sonine.coefficients_from_moments(np.array(c[:3]))
+        # a4 from ⟨c⁸⟩ apart, so that a2 and a3 keep the bits of the 3 × 3 solve
+        a4 = float(sonine.coefficients_from_moments(np.array(c[:4]))[3])
         dc = o["collisions"] - self._last[0]
         de = o["epsilon_sum"] - self._last[1]
         return Observation(
@@ -213,6 +215,7 @@ class Simulation(driver.EngineRun):
             u=o["u"],
             a2=float(a[1]),
             a3=float(a[2]),
+            a4=a4,
             collisions_per_particle=2.0 * o["collisions"] / self.n_particles,
             mean_epsilon=de / dc if dc > 0 else math.nan,
             msd=o["msd"] / 1.5,

@@ -17,7 +17,7 @@ that the three lie on the same axes. ``msd`` is in D0 τ_c(0) (the unit of
 * :func:`simulate`: runs on a time grid, ensembles, checkpoint/resume, an ``xarray.Dataset``.
 
 Observables at each time (interval quantities refer to the interval since the previous
-time, NaN at the first): u, a2, a3, ``collisions_per_particle`` 𝒩, ``mean_epsilon``, ``msd``;
+time, NaN at the first): u, a2, a3, a4, ``collisions_per_particle`` 𝒩, ``mean_epsilon``, ``msd``;
 ``vacf`` ⟨v(t)·v(t_0)⟩/⟨v(t_0)²⟩ with t_0 the first time; ``collision_frequency`` per particle
 in units of the Enskog value √u/τ_c(0), averaged exactly over the interval (1 for a
 Maxwellian gas whose pair correlation at contact is Carnahan–Starling's);
@@ -306,6 +306,8 @@ class Simulation(driver.EngineRun):
         o = self._engine.observe(self.bins, self.c_max)
         c = o["c_moments"]
         a = sonine.coefficients_from_moments(np.array(c[:3]))
+        # a4 from ⟨c⁸⟩ apart, so that a2 and a3 keep the bits of the 3 × 3 solve
+        a4 = float(sonine.coefficients_from_moments(np.array(c[:4]))[3])
         n = self.n_particles
         phi = self.packing_fraction
         omega0 = self._cfg["omega0"]
@@ -337,6 +339,7 @@ class Simulation(driver.EngineRun):
                 u=o["u"],
                 a2=float(a[1]),
                 a3=float(a[2]),
+                a4=a4,
                 collisions_per_particle=2.0 * o["collisions"] / n,
                 mean_epsilon=me,
                 msd=msd,
