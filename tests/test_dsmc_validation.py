@@ -42,11 +42,13 @@ def haff_rows():
 @pytest.fixture(scope="module")
 def visco_rows():
     n, ens = SCALE["visco"]
-    rows = dsmc_analysis.viscoelastic(deltas=(0.05, 0.16), n=n, ensemble=ens, t_max=SCALE["t_max"])
+    rows = dsmc_analysis.viscoelastic(
+        deltas=(0.05, 0.1, 0.16, 0.3), n=n, ensemble=ens, t_max=SCALE["t_max"]
+    )
     return {r["delta"]: r for r in rows}
 
 
-@pytest.mark.parametrize("eps", [0.9, 0.8, 0.7, 0.5])
+@pytest.mark.parametrize("eps", [0.95, 0.9, 0.8, 0.7, 0.6, 0.5])
 def test_haff_law_with_the_theory_of_a2(haff_rows, eps):
     r = haff_rows[eps]
     ds, th = r["dataset"], r["theory"]
@@ -55,8 +57,9 @@ def test_haff_law_with_the_theory_of_a2(haff_rows, eps):
     bound = truncation_bound_u(ds.a2.values[1:], th.a2[1:], th.u[1:], "constant")
     dev = np.abs(np.log(u / th.u[1:]))
     assert np.all(dev <= z * err / u + bound), np.max(dev - z * err / u - bound)
-    # the gas really followed Haff's t^-2 over the run: u fell by orders of magnitude
-    assert u[-1] < 1e-2
+    # the gas really followed Haff's t^-2 over the run: u fell by more than a decade (at
+    # ε = 0.95 80 collisions per particle take u to 0.07, at ε = 0.5 to 1e-9)
+    assert u[-1] < 0.1
     # 𝒩(t) = ∫ √u R(a2) dt with R = 1 − a2/16 + …: |Δ𝒩|/𝒩 <= |Δ ln u|/2 + max|Δa2|/16
     n, n_err = ds.collisions_per_particle.values[1:], ds.collisions_per_particle_stderr.values[1:]
     n_th = th.collisions_per_particle[1:]
@@ -64,25 +67,36 @@ def test_haff_law_with_the_theory_of_a2(haff_rows, eps):
     assert np.all(np.abs(n - n_th) <= z * n_err + (0.5 * bound + da / 16) * n_th)
 
 
-def test_a2_of_the_scaling_state_against_first_sonine(haff_rows):
-    """Weak dissipation: within statistics plus the first-Sonine truncation error, which the
-    third Sonine coefficient sets (|a3| is of the order of |a2|, Brilliantov & Pöschel, EPL 73,
-    424 (2006)); the measured a3 bounds it here: |Δa2| <= 4σ + |a3|."""
-    for eps in (0.9, 0.8):
-        r = haff_rows[eps]
-        a3 = r["a3"].value  # checked against a recomputation from the velocities below
-        z = z_limit(r["dataset"].attrs["ensemble"], 2)
-        assert abs(r["a2"].value - r["a2_first_sonine"]) <= z * r["a2"].stderr + abs(a3), eps
-        assert r["a2"].value < 0  # the sign change of a2 is at ε = 1/√2
-    assert haff_rows[0.5]["a2"].value > 0
-    # strong dissipation: the first-Sonine value is off by many standard errors at full size;
-    # the sign and the order of magnitude hold
+@pytest.mark.parametrize("eps", [0.95, 0.9, 0.8, 0.7, 0.6, 0.5])
+def test_scaling_state_against_the_second_sonine_approximation(haff_rows, eps):
+    """a2 and a3 of the scaling state against the Sonine approximation of order 3 (a2, a3 with
+    the quadratic terms): within the statistical error plus what the order neglects, the
+    shift S_k a4 by the fourth coefficient as the simulation measures it (its error
+    included; :func:`granulargas.analysis.dsmc.sonine_check`). No other allowance."""
+    r = haff_rows[eps]
+    state = r["sonine"]["3 quadratic"]
+    z = z_limit(r["dataset"].attrs["ensemble"], 2 * len(haff_rows))
+    for k, name in enumerate(("a2", "a3")):
+        check = dsmc_analysis.sonine_check(r[name], state.a[k], state.sensitivity[k], r["a4"], z)
+        assert check["within"], (eps, name, check)
+    # the linear variant predicts the same to within a fraction of that allowance
+    lin = r["sonine"]["3 linear"]
+    assert abs(lin.a2 - state.a2) < 0.2 * abs(check["truncation_bound"]) + 1e-4
+
+
+@pytest.mark.skipif(not FULL, reason="needs the full size to resolve a2 to 1e-4")
+def test_the_first_sonine_a2_is_rejected_where_the_second_is_not(haff_rows):
+    """At full size the first-Sonine a2 (van Noije & Ernst) is many standard errors off at
+    every ε, which the second-order prediction with its bound is not; and the measured
+    coefficients decrease (|a2| > |a3| > |a4|) from ε = 0.6 up, while at ε = 0.5 |a4| is as
+    large as |a3|: there the expansion stops converging."""
+    for eps, r in haff_rows.items():
+        z = z_limit(r["dataset"].attrs["ensemble"], 2 * len(haff_rows))
+        assert abs(r["a2"].z(r["a2_first_sonine"])) > z, eps
+        if eps >= 0.6:
+            assert abs(r["a4"].value) < abs(r["a3"].value), eps
     r = haff_rows[0.5]
-    assert 0.5 < r["a2"].value / r["a2_first_sonine"] < 1.5
-    # ε = 0.7, next to the first-Sonine sign change at 1/√2: a2 is small on both sides
-    r = haff_rows[0.7]
-    z = z_limit(r["dataset"].attrs["ensemble"], 1)
-    assert abs(r["a2"].value) <= z * r["a2"].stderr + 2 * abs(r["a2_first_sonine"])
+    assert abs(r["a4"].value) > 0.8 * abs(r["a3"].value)
 
 
 def test_full_theory_follows_the_simulation(visco_rows):
@@ -93,10 +107,19 @@ def test_full_theory_follows_the_simulation(visco_rows):
         bound = truncation_bound_u(ds.a2.values[1:], th.a2[1:], th.u[1:], "viscoelastic")
         dev = np.abs(np.log(u / th.u[1:]))
         assert np.all(dev <= z * ds.u_stderr.values[1:] / u + bound), d
-        # a2 within statistics plus |a3| (the theory truncates the expansion at a2)
-        da = np.abs(ds.a2.values[1:] - th.a2[1:])
-        a3 = np.abs(ds.a3.values[1:])
-        assert np.all(da <= z * ds.a2_stderr.values[1:] + a3), d
+
+
+def test_second_sonine_theory_follows_a2_and_a3(visco_rows):
+    """a2(t) and a3(t) against the full theory of order 3 (exact ε, a2 and a3): within the
+    statistical error plus the quasi-static shift S_k(t) a4(t) by the fourth coefficient as
+    the simulation measures it, at every time (:func:`dsmc_analysis.series_check`)."""
+    for d, r in visco_rows.items():
+        ds = r["dataset"]
+        z = z_limit(ds.attrs["ensemble"], 2 * (ds.sizes["t"] - 1) * len(visco_rows))
+        for name in ("a2", "a3"):
+            check = dsmc_analysis.series_check(ds, r["full3"], r["full3_sensitivity"], z, name)
+            worst = np.max(np.abs(check["difference"]) / check["allowance"])
+            assert check["within"], (d, name, worst)
 
 
 def test_the_paper_equations_hold_at_small_delta_and_fail_at_large(visco_rows):
@@ -122,10 +145,11 @@ def test_the_paper_positive_a2_maximum_is_not_in_the_simulated_gas(visco_rows):
     assert p["paper"] > 0.003
     assert p["dsmc"].value < 0
     assert p["dsmc"].z(p["paper"]) < -z
-    # the full theory, within statistics plus the a3 the simulation measures there
-    i = int(np.argmin(np.abs(r["dataset"].t.values - p["t"])))
-    a3 = abs(float(r["dataset"].a3.values[i]))
-    assert abs(p["dsmc"].value - p["full"]) <= z * p["dsmc"].stderr + a3
+    # the full theory of order 3, within statistics plus what a4 shifts
+    ds = r["dataset"]
+    i = int(np.argmin(np.abs(ds.t.values - p["t"])))
+    check = dsmc_analysis.series_check(ds, r["full3"], r["full3_sensitivity"], z, "a2", first=i)
+    assert abs(check["difference"][0]) <= check["allowance"][0]
 
 
 def test_a2_does_not_depend_on_block_size_or_step():
@@ -157,8 +181,12 @@ def test_moments_agree_with_a_recomputation_from_the_velocities():
     a2 = 4 / 15 * np.mean(c2**2) - 1
     # a3 from ⟨c⁶⟩ = (105/8)(1 + 3 a2 − a3) (Sonine polynomials of order 3, ⟨c²⟩ = 3/2)
     a3 = 1 + 3 * a2 - 8 / 105 * np.mean(c2**3)
+    # a4 from ⟨c⁸⟩ = ν08 + a2 ν28 + a3 ν38 + a4 ν48 (the exact ν of the Sonine polynomials)
+    nu = [float(gg.sonine.nu_exact(k, 8)) for k in range(5)]
+    a4 = (np.mean(c2**4) - nu[0] - a2 * nu[2] - a3 * nu[3]) / nu[4]
     assert o.a2 == pytest.approx(a2, abs=1e-12)
     assert o.a3 == pytest.approx(a3, abs=1e-12)
+    assert o.a4 == pytest.approx(a4, abs=1e-11)
     assert o.u == pytest.approx(v2.mean() / 3, rel=1e-12)
     r2 = np.sum(sim.displacements() ** 2, axis=1).mean() / 1.5
     assert o.msd == pytest.approx(r2, rel=1e-12)

@@ -9,10 +9,15 @@ members (never from correlated snapshots of one run; :mod:`granulargas.analysis.
   (Haff's law with the a2 correction), and a2 of the scaling state against the first-Sonine
   value of van Noije & Ernst (:func:`granulargas.theory.moments.haff_a2`).
 * :func:`viscoelastic` — u(t), a2(t), a3(t) against ``kinetics.solve(model="paper")`` and
-  ``model="full"``; the first extremum of a2 and its sign.
+  ``model="full"`` (orders 2 and 3); the first extremum of a2 and its sign.
+* :func:`sonine_check` — a measured Sonine coefficient against the prediction of an order,
+  within the statistical error plus the bound of what the order neglects, from the next
+  coefficient as the simulation measures it.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
@@ -35,11 +40,53 @@ def scaling_a2(ds, min_collisions: float) -> Measured:
     return _scaling(ds, "a2", min_collisions)
 
 
-def haff(epsilons=(0.9, 0.8, 0.7, 0.5), n=500_000, ensemble=8, collisions=80.0, seed=1):
+#: The Sonine approximations the constant-ε runs are compared with: (order, linear).
+SCALING_THEORIES = ((2, True), (2, False), (3, True), (3, False), (4, True), (4, False))
+
+
+def sonine_check(measured: Measured, predicted: float, sensitivity: float, a_next: Measured, z):
+    """A measured coefficient against a prediction of order K: the allowance is
+    z σ + |S| (|a_{K+1}| + z σ_{K+1}), the statistical error plus the first-order shift
+    S a_{K+1} of what the order neglects (:attr:`ScalingState.sensitivity`), with the next
+    coefficient as measured, its error included. Returns a dict: difference, allowance, its
+    truncation part, the difference in standard errors, and ``within``."""
+    bound = abs(sensitivity) * (abs(a_next.value) + z * a_next.stderr)
+    diff = measured.value - predicted
+    allowance = z * measured.stderr + bound
+    return {
+        "difference": float(diff),
+        "allowance": float(allowance),
+        "truncation_bound": float(bound),
+        "z": float(diff / measured.stderr) if measured.stderr > 0 else math.inf,
+        "within": bool(abs(diff) <= allowance),
+    }
+
+
+def series_check(ds, solution, sensitivity, z, name: str, first: int = 1) -> dict:
+    """:func:`sonine_check` at every time from index ``first`` on: a coefficient ``name``
+    ("a2" or "a3") of a DSMC result ``ds`` against an order-3 ``solution`` with its
+    ``sensitivity`` (:func:`granulargas.theory.kinetics.truncation_sensitivity`) and the
+    measured a4. Returns arrays (difference, allowance, truncation_bound) and ``within``
+    (all times)."""
+    k = {"a2": 0, "a3": 1}[name]
+    sl = slice(first, None)
+    diff = ds[name].values[sl] - solution.coefficient(k + 2)[sl]
+    bound = np.abs(sensitivity[sl, k]) * (np.abs(ds.a4.values[sl]) + z * ds.a4_stderr.values[sl])
+    allowance = z * ds[f"{name}_stderr"].values[sl] + bound
+    return {
+        "difference": diff,
+        "allowance": allowance,
+        "truncation_bound": bound,
+        "within": bool(np.all(np.abs(diff) <= allowance)),
+    }
+
+
+def haff(epsilons=(0.95, 0.9, 0.8, 0.7, 0.6, 0.5), n=500_000, ensemble=8, collisions=80.0, seed=1):
     """Constant-ε runs to ``collisions`` per particle. Returns a list of dicts: epsilon, the
-    dataset, the theory (kinetics constant model), a2 measured in the scaling state
-    (𝒩 >= collisions/4), the first-Sonine a2, and the largest |u/u_theory − 1| in units of
-    its standard error."""
+    dataset, the theory (kinetics constant model), a2, a3 and a4 measured in the scaling
+    state (𝒩 >= collisions/4), the first-Sonine a2, the scaling states of
+    :data:`SCALING_THEORIES` (``"sonine"``, keyed "3 quadratic" etc.), and the largest
+    |u/u_theory − 1| in units of its standard error."""
     out = []
     for k, eps in enumerate(epsilons):
         t_max = haff_time(eps, collisions)
@@ -56,6 +103,11 @@ def haff(epsilons=(0.9, 0.8, 0.7, 0.5), n=500_000, ensemble=8, collisions=80.0, 
                 "theory": th,
                 "a2": scaling_a2(ds, collisions / 4),
                 "a3": _scaling(ds, "a3", collisions / 4),
+                "a4": _scaling(ds, "a4", collisions / 4),
+                "sonine": {
+                    f"{o} {'linear' if lin else 'quadratic'}": kinetics.scaling_state(eps, o, lin)
+                    for o, lin in SCALING_THEORIES
+                },
                 "a2_first_sonine": float(moments.haff_a2(eps)),
                 "a2_theory_late": float(th.a2[-1]),
                 "u_ratio_max_dev": float(np.max(np.abs(ratio - 1.0))),
@@ -109,6 +161,9 @@ def viscoelastic(deltas=(0.01, 0.05, 0.1, 0.16), n=200_000, ensemble=8, t_max=1e
         times = dsmc.log_times(t_max, 60, t_min=0.05)
         ds = dsmc.simulate(n, models.Viscoelastic(d), times, seed=seed + k, ensemble=ensemble)
         row = {"delta": d, "dataset": ds}
+        third = kinetics.solve(d, times, "full", order=3)
+        row["full3"] = third
+        row["full3_sensitivity"] = kinetics.truncation_sensitivity(third)
         for model in ("paper", "full"):
             th = kinetics.solve(d, times, model)
             row[model] = th
@@ -127,7 +182,7 @@ def viscoelastic(deltas=(0.01, 0.05, 0.1, 0.16), n=200_000, ensemble=8, t_max=1e
             late = np.flatnonzero(times >= 100.0)
             if late.size >= 2:
                 a, b = late[0], late[-1]
-                th_msd = diffusion.msd(th)
+                th_msd = diffusion.msd(th, n_grid=4001)
                 per = (ds["msd_member"].values[:, b] - ds["msd_member"].values[:, a]) / (
                     th_msd[b] - th_msd[a]
                 )
@@ -143,6 +198,13 @@ def viscoelastic(deltas=(0.01, 0.05, 0.1, 0.16), n=200_000, ensemble=8, t_max=1e
             }
         row["dsmc_first_extremum"] = first_extremum(times[1:], ds.a2.values[1:])
         row["a3_abs_max"] = float(np.max(np.abs(ds.a3.values[1:])))
+        row["a4_abs_max"] = float(np.max(np.abs(ds.a4.values[1:])))
+        for k, name in ((0, "a2"), (1, "a3")):
+            dev = ds[name].values[1:] - third.coefficient(k + 2)[1:]
+            row[f"full3_{name}_abs_max"] = float(np.max(np.abs(dev)))
+            row[f"full3_{name}_z_max"] = float(
+                np.max(np.abs(dev / ds[f"{name}_stderr"].values[1:]))
+            )
         out.append(row)
     return out
 

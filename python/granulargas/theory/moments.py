@@ -429,11 +429,12 @@ def expectation(w1, psi, order: int) -> dict[tuple[tuple[int, ...], int, int], F
     zgens = (_ZT, _ZS, *a)
     h1 = _expect_exponential(sp.expand(w1 * psi), zgens)
     h2 = _expect_exponential(bath_weight(_P + _QY, order), (_QY, *a))
+    # the a_k stay out of the polynomial ring (a dict by their exponents): sympy's dense
+    # multiplication in (Z, g, ε) only is much faster than with the a_k as generators
     zz, g, e = sp.symbols("Z g epsilon", real=True)
-    gens = (zz, g, e, *a)
 
     def poly(x):
-        return sp.Poly(x, *gens, domain="QQ")
+        return sp.Poly(x, zz, g, e, domain="QQ")
 
     bases = {"z": poly(zz - g / 2), "zs": poly(zz + e * g / 2), "y": poly((zz + g / 2) ** 2)}
     powers: dict = {}
@@ -443,28 +444,29 @@ def expectation(w1, psi, order: int) -> dict[tuple[tuple[int, ...], int, int], F
             powers[(name, i)] = bases[name] ** i
         return powers[(name, i)]
 
-    def a_monomial(c, n):
-        return poly(
-            sp.Rational(c.numerator, c.denominator)
-            * sp.prod([x**k for x, k in zip(a, n, strict=True)])
-        )
+    def rational(c):
+        return sp.Rational(c.numerator, c.denominator)
 
-    left = poly(0)
+    left: dict = {}
     for (i, j, *n), c in h1.items():
-        left += a_monomial(c, n) * power("z", i) * power("zs", j)
-    right = poly(0)
+        term = power("z", i) * power("zs", j) * rational(c)
+        left[tuple(n)] = left[tuple(n)] + term if tuple(n) in left else term
+    right: dict = {}
     for (i, *n), c in h2.items():
-        right += a_monomial(c, n) * power("y", i)
+        term = power("y", i) * rational(c)
+        right[tuple(n)] = right[tuple(n)] + term if tuple(n) in right else term
     out: dict = {}
-    for mon, coef in (left * right).terms():
-        ez, eg, ee = mon[:3]
-        if ez % 2:
-            continue
-        value = Fraction(int(coef.p), int(coef.q)) * Fraction(
-            double_factorial(ez - 1), 4 ** (ez // 2)
-        )
-        key = (tuple(mon[3:]), ee, eg)
-        out[key] = out.get(key, Fraction(0)) + value
+    for n1, p1 in left.items():
+        for n2, p2 in right.items():
+            n = tuple(x + y for x, y in zip(n1, n2, strict=True))
+            for (ez, eg, ee), coef in (p1 * p2).terms():
+                if ez % 2:
+                    continue
+                value = Fraction(int(coef.p), int(coef.q)) * Fraction(
+                    double_factorial(ez - 1), 4 ** (ez // 2)
+                )
+                key = (n, ee, eg)
+                out[key] = out.get(key, Fraction(0)) + value
     return {k: v for k, v in out.items() if v != 0}
 
 
