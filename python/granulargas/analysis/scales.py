@@ -61,3 +61,36 @@ REPORT = {
         "ref": (200_000, 8),
     },
 }
+
+
+#: The report's section on the Sonine expansion beyond a2, per scale: ``haff``: (particles,
+#: members, collisions per particle) of the constant-ε runs at each ε of ``epsilons``; the
+#: viscoelastic runs of the δ′ collapse reuse the report's DSMC runs (:data:`REPORT` ``dsmc``)
+#: and add ``extra_deltas``; ``grid``: points of the theory's ε curves; ``msd_grid``: points
+#: of the integration of the theories' ⟨Δr²⟩; ``max_order``: the highest Sonine order shown.
+SONINE_REPORT = {
+    "small": {
+        "haff": (4_000, 4, 40.0),
+        "epsilons": (0.9, 0.7, 0.5),
+        "extra_deltas": (0.3,),
+        "grid": 25,
+        "msd_grid": 301,
+        "max_order": 4,
+    },
+    "default": {
+        "haff": (50_000, 8, 80.0),
+        "epsilons": (0.95, 0.9, 0.8, 0.7, 0.6, 0.5),
+        "extra_deltas": (0.2, 0.3),
+        "grid": 70,
+        "msd_grid": 1001,
+        "max_order": 5,
+    },
+    "full": {
+        "haff": (500_000, 8, 80.0),
+        "epsilons": (0.95, 0.9, 0.8, 0.7, 0.6, 0.5),
+        "extra_deltas": (0.2, 0.3),
+        "grid": 70,
+        "msd_grid": 2001,
+        "max_order": 5,
+    },
+}

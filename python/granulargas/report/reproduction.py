@@ -31,12 +31,12 @@ from pathlib import Path
 
 from granulargas import checks, io
 from granulargas.analysis.scales import REPORT
-from granulargas.report import equations, kinetics, sim
+from granulargas.report import equations, kinetics, sim, sonine
 from granulargas.report.context import Context, jsonable, short_params
 from granulargas.report.render import render_html
 from granulargas.report.restitution import section_restitution
 
-PARTS = ("restitution", "kinetics", "dsmc", "edmd")
+PARTS = ("restitution", "kinetics", "dsmc", "edmd", "sonine")
 #: The report's sizes: :data:`granulargas.analysis.scales.REPORT`.
 SCALES = tuple(REPORT)
 
@@ -106,7 +106,7 @@ def reproduce(
         Output folder (created).
     scale : {"small", "default", "full"}
         Simulation sizes (see the module docstring).
-    only : iterable of {"restitution", "kinetics", "dsmc", "edmd"}, optional
+    only : iterable of {"restitution", "kinetics", "dsmc", "edmd", "sonine"}, optional
         The parts to produce (default all; the conclusion table needs dsmc and edmd).
     fresh : bool
         Recompute simulations even when the cache holds them.
@@ -155,6 +155,9 @@ def reproduce(
     if "dsmc" in results and "edmd" in results:
         ctx.say("conclusion table")
         lines += [*sim.section_conclusion(ctx, results["dsmc"], results["edmd"]), ""]
+    if "sonine" in parts:
+        ctx.say("sonine")
+        lines += [*sonine.section(ctx), ""]
     if "restitution" in parts or "kinetics" in parts:
         lines += [*section_errata(), ""]
     wall = time.monotonic() - ctx.started

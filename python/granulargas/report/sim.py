@@ -61,7 +61,7 @@ def _run_params(engine, model_params, n, ensemble, times, seed, phi, **options) 
     }  # fmt: skip
 
 
-def _dsmc_run(ctx, model_params: dict, n, ensemble, times, seed, phi=0.1, name="dsmc"):
+def dsmc_run(ctx, model_params: dict, n, ensemble, times, seed, phi=0.1, name="dsmc"):
     """A DSMC ensemble through the cache (``model_params``: ``{"delta": δ}`` or
     ``{"epsilon": ε}``)."""
     params = _run_params("dsmc", model_params, n, ensemble, times, seed, phi)
@@ -110,7 +110,7 @@ def section_dsmc(ctx) -> tuple[list[str], dict]:
     times = dsmc.log_times(t_max, 60, t_min=0.05)
     rows = []
     for k, d in enumerate(DSMC_DELTAS):
-        ds = _dsmc_run(ctx, {"delta": d}, n, ens, times, seed=11 + k)
+        ds = dsmc_run(ctx, {"delta": d}, n, ens, times, seed=11 + k)
         rows.append(
             {
                 "delta": d,
@@ -277,13 +277,13 @@ def section_edmd(ctx) -> tuple[list[str], dict]:
     for k, d in enumerate(deltas):
         times = dsmc.log_times(t_v, 48, t_min=0.05)
         ds = _edmd_run(ctx, {"delta": d}, n_v, ens_v, times, seed=71 + k)
-        ref = _dsmc_run(
+        ref = dsmc_run(
             ctx, {"delta": d}, n_r, ens_r, times, seed=71 + k, phi=EDMD_PHI, name="dsmc-ref"
         )
         visco.append(edmd_analysis.analyse_viscoelastic(ds, ref))
     times = edmd_analysis.haff_grid(HAFF_EPSILON, coll_h)
     ds = _edmd_run(ctx, {"epsilon": HAFF_EPSILON}, n_h, ens_h, times, seed=61, tc=1e-5)
-    ref = _dsmc_run(
+    ref = dsmc_run(
         ctx, {"epsilon": HAFF_EPSILON}, n_r, ens_r, times, seed=61, phi=EDMD_PHI,
         name="dsmc-ref",
     )  # fmt: skip

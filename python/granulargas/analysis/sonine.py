@@ -1,0 +1,248 @@
+"""Simulation against the Sonine expansion beyond a2 (issue 17): the tables and measurements
+behind the report's section on it and ``docs/validation.md``.
+
+* :func:`scaling_table` — a2, a3, a4 of the constant-ε scaling state: DSMC (rows of
+  :func:`granulargas.analysis.dsmc.haff`) beside every Sonine approximation, with the verdict
+  of :func:`granulargas.analysis.dsmc.sonine_check` for order 3.
+* :func:`delta_prime` and :func:`late_minimum` — the δ′ scaling: the full equations depend on
+  time only through δ′(t) = δ(2u)^{1/10} (dδ′/dt = −(1/15) B δ′ μ2 and ȧ = B N^{-1} F(a; δ′),
+  so da/dδ′ does not contain δ), and runs of different δ, started at δ′_0 = 2^{1/10} δ with
+  a = 0, fall onto one curve a_k(δ′) once the start is forgotten.
+* :func:`distribution_ratio` — f̃(c)/φ(c) from the speed histograms, bin by bin against the
+  Sonine series 1 + a2 S2 + a3 S3 + … averaged over the same bins.
+* :func:`msd_asymptotics` — ⟨Δr²⟩ in the window τ0 ≪ t of eq. ``dRasym``: a per-member fit of
+  the increase of ⟨Δr²⟩ to A Δ[(1 + x)^{1/6}] + B Δ[ln(1 + x)], x = t/τ0, against the
+  amplitudes of the asymptotic form (36 τ0 and 6 τ0 δ K_D).
+
+Layer 4 (analysis): imports the foundation, the theory and the engines' results (datasets).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from scipy import integrate
+
+from granulargas import checks
+from granulargas.analysis.common import Measured, across_members
+from granulargas.theory import diffusion, kinetics, sonine
+
+# ---------------------------------------------------------------------------------------------
+# the scaling state
+# ---------------------------------------------------------------------------------------------
+
+
+def scaling_table(haff_rows, z: float) -> list[dict]:
+    """One dict per ε: the measured a2, a3, a4 (:class:`Measured`), the theory's a_k for each
+    approximation of the rows (keys "2 linear" … "4 quadratic"), and for order 3
+    (quadratic) the :func:`granulargas.analysis.dsmc.sonine_check` of a2 and a3 at ``z``."""
+    from granulargas.analysis import dsmc as dsmc_analysis
+
+    out = []
+    for r in haff_rows:
+        third = r["sonine"]["3 quadratic"]
+        checks_ = {
+            name: dsmc_analysis.sonine_check(r[name], third.a[k], third.sensitivity[k], r["a4"], z)
+            for k, name in enumerate(("a2", "a3"))
+        }
+        out.append(
+            {
+                "epsilon": r["epsilon"],
+                "a2": r["a2"],
+                "a3": r["a3"],
+                "a4": r["a4"],
+                "theory": {key: s.a for key, s in r["sonine"].items()},
+                "order3": checks_,
+            }
+        )
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# the δ′ scaling
+# ---------------------------------------------------------------------------------------------
+
+
+def delta_prime(u, delta) -> np.ndarray:
+    """δ′ = δ (2u)^{1/10} (the project's definition: δ′ of the thermal velocity
+    (2T/m)^{1/2}), float64 of the shape of ``u``."""
+    u = checks.array("u", u, min_value=0.0)
+    return checks.scalar("delta", delta, low=0.0) * (2.0 * u) ** 0.1
+
+
+def late_minimum(t, a2, delta, u) -> dict | None:
+    """The last minimum of a2(t) (:func:`granulargas.theory.kinetics.a2_features`) with the
+    δ′ where it lies: {t, a2, delta_prime}; None without a minimum."""
+    feats = kinetics.a2_features(t, a2)
+    mins = [e for e in feats.extrema if e[2] == "min"]
+    if not mins:
+        return None
+    t_min, a_min, _ = mins[-1]
+    dp = delta_prime(np.interp(np.log(t_min), np.log(t), u), delta)
+    return {"t": float(t_min), "a2": float(a_min), "delta_prime": float(dp)}
+
+
+def measured_minimum(ds, delta, width: int = 1) -> dict:
+    """The minimum of a DSMC a2(t): the lowest value of the ensemble mean, smoothed by a
+    running mean over 2 ``width`` + 1 times, and the δ′ there (from the mean u), with
+    jackknife standard errors over the members (the minimum of a noisy curve is biased low;
+    of the mean curve much less than of each member's); the error of δ′ is at least half a
+    step of the time grid. {a2, delta_prime: Measured}."""
+    a2 = ds["a2_member"].values[:, 1:]
+    u = ds["u_member"].values[:, 1:]
+    k = 2 * width + 1
+    kernel = np.ones(k) / k
+
+    def estimate(rows):
+        smooth = np.convolve(a2[rows].mean(axis=0), kernel, mode="valid")
+        i = int(np.argmin(smooth))
+        return smooth[i], float(delta_prime(u[rows, i + width].mean(), delta))
+
+    m = a2.shape[0]
+    full = estimate(np.arange(m))
+    jack = np.array([estimate(np.delete(np.arange(m), j)) for j in range(m)])
+    err = np.sqrt((m - 1) / m * np.sum((jack - jack.mean(axis=0)) ** 2, axis=0))
+    # the minimum lies on the time grid: δ′ is known to half a grid step at best
+    dp = delta_prime(u.mean(axis=0), delta)
+    i = int(np.argmin(np.abs(dp - full[1])))
+    half_step = 0.5 * np.abs(dp[min(i + 1, dp.size - 1)] - dp[max(i - 1, 0)]) / 2.0
+    err[1] = max(err[1], half_step)
+    return {
+        "a2": Measured(float(full[0]), float(err[0]), m),
+        "delta_prime": Measured(float(full[1]), float(err[1]), m),
+    }
+
+
+# ---------------------------------------------------------------------------------------------
+# the velocity distribution
+# ---------------------------------------------------------------------------------------------
+
+
+def _shell_integral(edges, a) -> np.ndarray:
+    """∫ over each bin of 4π c² φ(c) (1 + Σ_k a_k S_k(c²)) dc (``a`` = (a2, a3, …))."""
+    out = np.empty(edges.size - 1)
+    for i in range(out.size):
+
+        def f(c):
+            x = c * c
+            series = 1.0 + sum(ak * sonine.sonine(k, x) for k, ak in enumerate(a, start=2))
+            return 4.0 * math.pi * x * math.pi**-1.5 * math.exp(-x) * series
+
+        out[i] = integrate.quad(f, edges[i], edges[i + 1], epsabs=0.0, epsrel=1e-12)[0]
+    return out
+
+
+def distribution_ratio(ds, keep, min_counts: int = 25, theory=None) -> dict:
+    """f̃(c)/φ(c) over the times ``keep`` (a boolean mask or indices on ``t``) of a result
+    with a speed histogram: the counts of all members and of those times, in bins merged from
+    large c down until each holds ``min_counts``, divided by the counts a Maxwellian would
+    give in the same bins; against the Sonine series with the coefficients measured over the
+    same times (a2, a3, a4) and, if given, ``theory`` (a2, a3, …).
+
+    The error of a ratio is Poisson's on the counts: particles in the tail renew within a
+    collision time, so snapshots a collision time apart count as independent (the grids used
+    are logarithmic, at least one collision per particle apart in the scaling state). Returns
+    c (bin centres), edges, ratio, error, counts, and the series ``measured`` and ``theory``."""
+    hist = ds["histogram"].values[keep].sum(axis=0).astype(float)
+    over = int(ds["histogram_overflow"].values[keep].sum())
+    n_total = hist.sum() + over
+    edges = np.asarray(ds["c_bounds"].values) if "c_bounds" in ds else None
+    if edges is None or edges.ndim != 2:
+        c_max = float(ds.attrs.get("c_max", 10.0))
+        edges = np.linspace(0.0, c_max, hist.size + 1)
+    else:
+        edges = np.append(edges[:, 0], edges[-1, 1])
+    # merge from the top: a bin closes once it holds min_counts
+    merged_edges, merged_counts = [edges[-1]], []
+    acc = 0.0
+    for i in range(hist.size - 1, -1, -1):
+        acc += hist[i]
+        if acc >= min_counts:
+            merged_counts.append(acc)
+            merged_edges.append(edges[i])
+            acc = 0.0
+    if acc > 0 and merged_counts:
+        merged_counts[-1] += acc
+        merged_edges[-1] = edges[0]
+    e = np.array(merged_edges[::-1])
+    counts = np.array(merged_counts[::-1])
+    maxwell = n_total * _shell_integral(e, ())
+    ratio = counts / maxwell
+    err = np.sqrt(counts) / maxwell
+    measured = tuple(float(ds[name].values[keep].mean()) for name in ("a2", "a3", "a4"))
+    out = {
+        "c": 0.5 * (e[1:] + e[:-1]),
+        "edges": e,
+        "ratio": ratio,
+        "error": err,
+        "counts": counts,
+        "a_measured": measured,
+        "measured": _shell_integral(e, measured) * n_total / maxwell,
+    }
+    if theory is not None:
+        out["a_theory"] = tuple(float(x) for x in theory)
+        out["theory"] = _shell_integral(e, theory) * n_total / maxwell
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# ⟨Δr²⟩ in the window of eq. dRasym
+# ---------------------------------------------------------------------------------------------
+
+
+def msd_asymptotics(ds, delta, t_from=None, theory_msd=None) -> dict:
+    """The increase of ⟨Δr²⟩ (units D0 τ_c(0)) from the first time >= ``t_from`` (default
+    5 τ0) to every later time, fitted per member by least squares to
+    A Δ[(1 + x)^{1/6}] + B Δ[ln(1 + x)], x = t/τ0 (eq. ``dRasym``: the t^{1/6} term and the
+    logarithmic correction; differences remove the ballistic offset). Returns the fitted
+    A/(36 τ0) and B/(6 τ0 δ) (:class:`Measured`; the asymptotic form predicts 1 and K_D), the
+    predictions for K_D (ours, the paper's printed one, and ours with the cooling term of
+    errata N4), and the window used. With ``theory_msd`` (a theory's ⟨Δr²⟩ on ``ds.t``, e.g.
+    :func:`granulargas.theory.chapman_enskog.msd_along`) the same fit of it on the same times
+    (``theory_A``, ``theory_B``): the amplitudes a theory predicts for this finite window."""
+    d = checks.scalar("delta", delta, low=0.0, low_open=True)
+    tau = kinetics.tau0(d)
+    t = ds.t.values
+    t_from = 5.0 * tau if t_from is None else checks.scalar("t_from", t_from, low=0.0)
+    idx = np.flatnonzero(t >= t_from)
+    if idx.size < 4:
+        raise ValueError(f"t_from = {t_from} leaves fewer than 4 times to fit")
+    x = t[idx] / tau
+    basis = np.column_stack(
+        [(1.0 + x) ** (1.0 / 6.0) - (1.0 + x[0]) ** (1.0 / 6.0), np.log1p(x) - np.log1p(x[0])]
+    )[1:]
+    msd = ds["msd_member"].values[:, idx]
+    y = (msd - msd[:, :1])[:, 1:]
+    coef = np.linalg.lstsq(basis, y.T, rcond=None)[0]
+    from granulargas.theory import constants
+
+    extra = {}
+    if theory_msd is not None:
+        th = np.asarray(theory_msd, dtype=float)[idx]
+        tc = np.linalg.lstsq(basis, th[1:] - th[0], rcond=None)[0]
+        extra = {
+            "theory_A": float(tc[0] / (36.0 * tau)),
+            "theory_B": float(tc[1] / (6.0 * tau * d)),
+        }
+    return {
+        **extra,
+        "A_over_36tau0": across_members(coef[0] / (36.0 * tau)),
+        "B_over_6tau0_delta": across_members(coef[1] / (6.0 * tau * d)),
+        "K_D": diffusion.K_D,
+        "K_D_paper": constants.D_PREFACTOR_PAPER,
+        "K_D_cooling": diffusion.K_D + 4.0 * constants.Q0,
+        "window": (float(t[idx[0]]), float(t[idx[-1]])),
+        "tau0": tau,
+    }
+
+
+__all__ = [
+    "Measured",
+    "delta_prime",
+    "distribution_ratio",
+    "late_minimum",
+    "measured_minimum",
+    "msd_asymptotics",
+    "scaling_table",
+]

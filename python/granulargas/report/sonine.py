@@ -1,0 +1,409 @@
+"""The report's section beyond the paper: the Sonine expansion to higher order against DSMC
+(:func:`section`; the part ``sonine`` of :func:`granulargas.report.reproduce`).
+
+The scaling state of constant ε in each approximation with the measured a2, a3, a4; the
+convergence of the Chapman–Enskog D with the number of Sonine terms; the δ′ collapse of a2(t)
+and its universal late minimum; the velocity distribution f̃(c)/φ(c) against the Sonine series;
+⟨Δr²⟩ in the window of eq. ``dRasym``. Verdicts as in :mod:`granulargas.report.sim`.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from granulargas.analysis import plotting
+from granulargas.analysis import sonine as sonine_analysis
+from granulargas.analysis.common import across_members, haff_time
+from granulargas.analysis.scales import REPORT, SONINE_REPORT
+from granulargas.engines import dsmc
+from granulargas.report import sim
+from granulargas.theory import chapman_enskog, diffusion, hierarchy, kinetics
+
+#: The approximations of the scaling-state table and figure: (order, linear).
+APPROXIMATIONS = ((2, True), (3, True), (3, False), (4, False), (5, False))
+
+
+def _label(order: int, linear: bool) -> str:
+    names = {2: "first Sonine (a2)", 3: "second Sonine (a2, a3)", 4: "a2 … a4", 5: "a2 … a5"}
+    return f"{names[order]}, {'linear' if linear else 'quadratic'}"
+
+
+def _scaling_runs(ctx):
+    n, ens, collisions = SONINE_REPORT[ctx.scale]["haff"]
+    rows = []
+    for k, eps in enumerate(SONINE_REPORT[ctx.scale]["epsilons"]):
+        t_max = haff_time(eps, collisions)
+        times = dsmc.log_times(t_max, 40, t_min=min(0.05, t_max / 10))
+        ds = sim.dsmc_run(ctx, {"epsilon": eps}, n, ens, times, seed=101 + k, name="dsmc_const")
+        keep = ds["collisions_per_particle_member"].values >= collisions / 4
+        per = {
+            name: across_members(
+                [ds[f"{name}_member"].values[m][keep[m]].mean() for m in range(keep.shape[0])]
+            )
+            for name in ("a2", "a3", "a4")
+        }
+        rows.append(
+            {
+                "epsilon": eps,
+                "dataset": ds,
+                "keep": keep.all(axis=0),
+                **per,
+                "sonine": {
+                    f"{o} {'linear' if lin else 'quadratic'}": kinetics.scaling_state(eps, o, lin)
+                    for o, lin in ((2, True), (3, True), (3, False), (4, True), (4, False))
+                },
+            }
+        )
+    return rows
+
+
+def _scaling_part(ctx, rows) -> list[str]:
+    import matplotlib.pyplot as plt
+    import xarray as xr
+
+    grid = np.round(np.linspace(0.3, 0.99, SONINE_REPORT[ctx.scale]["grid"]), 4)
+    curves = {
+        (o, lin): np.array([kinetics.scaling_state(float(e), o, lin).a for e in grid], dtype=object)
+        for o, lin in APPROXIMATIONS
+        if o <= SONINE_REPORT[ctx.scale]["max_order"]
+    }
+    fig, axes = plt.subplots(1, 3, figsize=(15, 4.4))
+    styles = {
+        (2, True): {"color": "C0", "ls": ":"},
+        (3, True): {"color": "C1", "ls": "--"},
+        (3, False): {"color": "C1", "ls": "-"},
+        (4, False): {"color": "C2", "ls": "-"},
+        (5, False): {"color": "C3", "ls": "-."},
+    }
+    data = {}
+    for k, name in enumerate(("a2", "a3", "a4")):
+        ax = axes[k]
+        for (o, lin), vals in curves.items():
+            if o < k + 2:
+                continue
+            y = np.array([v[k] for v in vals], dtype=float)
+            ax.plot(grid, y, label=_label(o, lin), **styles[(o, lin)])
+            data[f"{name}_order{o}_{'linear' if lin else 'quadratic'}"] = ("epsilon", y)
+        eps = [r["epsilon"] for r in rows]
+        ax.errorbar(
+            eps, [r[name].value for r in rows], yerr=[r[name].stderr for r in rows],
+            fmt="ko", ms=4, capsize=2, label="DSMC ± s.e.",
+        )  # fmt: skip
+        ax.axhline(0.0, color="0.7", lw=0.5)
+        ax.set_xlabel("ε")
+        ax.set_ylabel(name)
+        ax.legend(fontsize=9)
+    n, ens, collisions = SONINE_REPORT[ctx.scale]["haff"]
+    fig.suptitle(
+        f"Scaling state of constant ε: Sonine approximations and DSMC (N = {n}, {ens} runs, "
+        f"mean over N(t) ≥ {collisions / 4:g} collisions)"
+    )
+    fig.tight_layout()
+    ds = xr.Dataset(
+        {
+            **data,
+            **{
+                f"dsmc_{name}{s}": (
+                    "epsilon_dsmc",
+                    [getattr(r[name], "value" if s == "" else "stderr") for r in rows],
+                )
+                for name in ("a2", "a3", "a4")
+                for s in ("", "_stderr")
+            },
+        },
+        coords={"epsilon": grid, "epsilon_dsmc": [r["epsilon"] for r in rows]},
+    )
+    img = ctx.figure(fig, "sonine_scaling", data=ds)
+    z = sim.agreement_bound(ens)
+    table = sonine_analysis.scaling_table([{**r, "sonine": {**r["sonine"]}} for r in rows], z)
+    lines = [
+        "### The scaling state of constant ε, order by order",
+        "",
+        "The Sonine expansion f̃ = φ(1 + a2 S2 + a3 S3 + …) truncated at order K gives K − 1 "
+        "moment equations (`granulargas.theory.hierarchy`); their stationary point is the "
+        "scaling state, linear in the coefficients or with the quadratic terms of μ_p "
+        "(`kinetics.scaling_state(ε, order, linear)`). DSMC: the mean over the snapshots with "
+        f"𝒩 ≥ {collisions / 4:g} per run, ± the standard error over {ens} runs.",
+        "",
+        img,
+        "",
+        "| ε | a2 DSMC | a2 first Sonine | a2 second Sonine (quadratic) | a2, a2…a4 | a3 DSMC "
+        "| a3 second Sonine | a3, a2…a4 | a4 DSMC | a4, a2…a4 | order 3 within stat. + a4 bound |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r, t in zip(rows, table, strict=True):
+        th = t["theory"]
+        ok = all(c["within"] for c in t["order3"].values())
+        bound = max(c["truncation_bound"] for c in t["order3"].values())
+        lines.append(
+            f"| {r['epsilon']} | {r['a2']:.5f} | {th['2 linear'][0]:+.5f} | "
+            f"{th['3 quadratic'][0]:+.5f} | {th['4 quadratic'][0]:+.5f} | {r['a3']:.5f} | "
+            f"{th['3 quadratic'][1]:+.5f} | {th['4 quadratic'][1]:+.5f} | {r['a4']:.5f} | "
+            f"{th['4 quadratic'][2]:+.5f} | {'yes' if ok else '**no**'} (bound {bound:.1e}) |"
+        )
+    z_first = [abs(r["a2"].z(t["theory"]["2 linear"][0])) for r, t in zip(rows, table, strict=True)]
+    within = [e["epsilon"] for e in table if all(c["within"] for c in e["order3"].values())]
+    ratio = {r["epsilon"]: abs(r["a4"].value) / abs(r["a3"].value) for r in rows}
+    lines += [
+        "",
+        f"The first-Sonine a2 is {min(z_first):.1f}–{max(z_first):.1f} standard errors from "
+        "the simulated one at these ε (docs/validation.md has the full-size numbers). With a3 "
+        "(second Sonine, quadratic) the prediction is within the statistical error plus the "
+        "computed shift by the neglected a4 as measured (S_k a4, S_k = ∂a_k/∂a4) at ε = "
+        f"{', '.join(f'{e:g}' for e in within) or 'none'}. The measured |a4|/|a3| is "
+        + ", ".join(f"{v:.2f} (ε = {e:g})" for e, v in ratio.items())
+        + ": where it approaches 1 the coefficients stop decreasing and the Sonine expansion "
+        "of the scaling state no longer converges (the overpopulated tail below shows why).",
+        "",
+    ]
+    return lines
+
+
+def _diffusion_part(ctx, visco_rows) -> list[str]:
+    """The convergence of the Chapman–Enskog D, and ⟨Δr²⟩ against it."""
+    cases = [
+        ("elastic", None, ()),
+        ("ε = 0.9, cooling state (a2, a3)", 0.9, hierarchy.scaling_state(0.9, 3, False).a),
+        ("ε = 0.5, cooling state (a2, a3)", 0.5, hierarchy.scaling_state(0.5, 3, False).a),
+    ]
+    lines = [
+        "### Self-diffusion in successive Sonine approximations",
+        "",
+        "D/D_1 (D_1: the elastic first approximation at the same temperature, the paper's D) "
+        "from the Chapman–Enskog equation of a tagged particle in the cooling gas, with the "
+        "cooling term of errata N4 (`granulargas.theory.chapman_enskog`), for 1 … 4 Sonine "
+        "terms:",
+        "",
+        "| gas | cooling term | 1 term | 2 terms | 3 terms | 4 terms |",
+        "|---|---|---|---|---|---|",
+    ]
+    for name, eps, a in cases:
+        for cooling in (True, False):
+            if eps is None and not cooling:
+                continue
+            vals = chapman_enskog.convergence(eps, a=a, max_terms=4, cooling=cooling)
+            lines.append(
+                f"| {name} | {'yes' if cooling else 'no'} | "
+                + " | ".join(f"{v:.5f}" for v in vals)
+                + " |"
+            )
+    elastic = chapman_enskog.convergence(None, max_terms=4)
+    lines += [
+        "",
+        f"Elastic spheres: 1, 59/58 = {elastic[1]:.5f}, {elastic[2]:.5f}, {elastic[3]:.5f} "
+        "(exact rationals; the correction of Chapman & Cowling's first approximation). With "
+        "dissipation the cooling term is the larger effect, the higher terms add a few per cent.",
+        "",
+    ]
+    if not visco_rows:
+        return lines
+    lines += [
+        "**⟨Δr²⟩ in the window of eq. `dRasym`.** The increase of the simulated ⟨Δr²⟩ from "
+        "t = 5 τ0 on, fitted per run to A Δ(1 + t/τ0)^{1/6} + B Δ ln(1 + t/τ0): the "
+        "asymptotic form has A = 36 τ0 and B = 6 τ0 δ K_D. The same fit of the theories' "
+        "⟨Δr²⟩ on the same times gives what each predicts for this finite window:",
+        "",
+        "| δ | A/(36τ0) DSMC | A/(36τ0) CE, 4 terms | A/(36τ0) paper's D | B/(6τ0δ) DSMC "
+        "| B/(6τ0δ) CE, 4 terms | B/(6τ0δ) paper's D | K_D ours / printed / with cooling |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in visco_rows:
+        ds = r["dataset"]
+        n_grid = SONINE_REPORT[ctx.scale]["msd_grid"]
+        m4 = chapman_enskog.msd_along(r["full3"], 4, n_grid=n_grid)
+        m1 = diffusion.msd(r["full"], n_grid=n_grid)
+        a = sonine_analysis.msd_asymptotics(ds, r["delta"], theory_msd=m4)
+        b = sonine_analysis.msd_asymptotics(ds, r["delta"], theory_msd=m1)
+        if a["window"][1] < 20 * a["tau0"]:
+            continue
+        va = sim.verdict(a["A_over_36tau0"], a["theory_A"])
+        lines.append(
+            f"| {r['delta']} | {a['A_over_36tau0']:.4f} ({va}) | "
+            f"{a['theory_A']:.4f} | {b['theory_A']:.4f} | {a['B_over_6tau0_delta']:.3f} "
+            f"({sim.verdict(a['B_over_6tau0_delta'], a['theory_B'])}) | {a['theory_B']:.3f} | "
+            f"{b['theory_B']:.3f} | {a['K_D']:.3f} / {a['K_D_paper']:.3f} / "
+            f"{a['K_D_cooling']:.3f} |"
+        )
+    lines += [
+        "",
+        "The paper's form predicts A/(36τ0) = 1 and B/(6τ0δ) = K_D; the fit of its own "
+        "numerical D (first approximation, no cooling term) on the finite window differs from "
+        "the asymptote already. The Chapman–Enskog D with four terms and the cooling term "
+        "raises the t^{1/6} amplitude by the higher Sonine terms (the elastic "
+        f"{elastic[3]:.4f} above, reduced by the dissipation) and the logarithmic term by the "
+        "cooling (errata N4); the verdicts compare the simulation with it.",
+        "",
+    ]
+    return lines
+
+
+def _collapse_part(ctx, visco_rows, times) -> list[str]:
+    import matplotlib.pyplot as plt
+    import xarray as xr
+
+    fig, ax = plt.subplots(figsize=(8, 5))
+    grid = np.geomspace(0.05, 1e8, 400)
+    data = {}
+    late = []
+    for k, r in enumerate(visco_rows):
+        d = r["delta"]
+        th = kinetics.solve(d, grid, "full", order=3)
+        dp = sonine_analysis.delta_prime(th.u, d)
+        (line,) = ax.plot(dp, th.a2, "-", color=f"C{k}", lw=1.2)
+        ds = r["dataset"]
+        dps = sonine_analysis.delta_prime(ds.u.values[1:], d)
+        ax.errorbar(
+            dps, ds.a2.values[1:], yerr=ds.a2_stderr.values[1:], fmt="o", ms=3,
+            color=line.get_color(), label=f"δ = {d}: DSMC ± s.e., theory (line)",
+        )  # fmt: skip
+        data[f"theory_delta_prime_{d}"] = ("t_theory", dp)
+        data[f"theory_a2_{d}"] = ("t_theory", th.a2)
+        data[f"dsmc_delta_prime_{d}"] = ("t", np.concatenate([[np.nan], dps]))
+        data[f"dsmc_a2_{d}"] = ("t", ds.a2.values)
+        mins = sonine_analysis.late_minimum(grid, th.a2, d, th.u)
+        late.append((d, mins, sonine_analysis.measured_minimum(ds, d)))
+    ax.set_xscale("log")
+    ax.invert_xaxis()
+    ax.axhline(0.0, color="0.7", lw=0.5)
+    ax.set_xlabel(r"$\delta'(t) = \delta\,(2u)^{1/10}$  (decreasing with time →)")
+    ax.set_ylabel("a2")
+    ax.legend(
+        handles=[
+            *ax.get_legend_handles_labels()[0],
+            plotting.style_handle("theory, full, order 3", color="0.25", ls="-"),
+        ],
+        fontsize=9,
+    )
+    ax.set_title("The δ′ collapse: a2 against δ′ for several δ")
+    fig.tight_layout()
+    ds_fig = xr.Dataset(data, coords={"t_theory": grid, "t": times})
+    img = ctx.figure(fig, "sonine_delta_prime", data=ds_fig)
+    lines = [
+        "### The δ′ scaling of a2",
+        "",
+        "The full equations contain time only through δ′(t) = δ (2u)^{1/10}: with δ′ as the "
+        "variable, da_k/dδ′ = −15 (N^{-1} F)_k/(δ′ μ2) does not contain δ. Runs of different "
+        "δ start at δ′_0 = 2^{1/10} δ with a = 0 and, after a few collisions, fall onto one "
+        "curve a2(δ′):",
+        "",
+        img,
+        "",
+        "| δ | theory: last minimum of a2 (δ′, a2) | DSMC: minimum (δ′, a2) ± s.e. |",
+        "|---|---|---|",
+    ]
+    for d, th, ms in late:
+        cell = f"{th['delta_prime']:.4f}, {th['a2']:+.5f}" if th else "none"
+        lines.append(f"| {d} | {cell} | {ms['delta_prime']:.4f}, {ms['a2']:.5f} |")
+    # the universal point: the last minimum of the run that starts highest; the runs whose
+    # start δ′_0 = 2^{1/10} δ lies above it reach it after forgetting their start
+    ref = late[-1][1]
+    universal = [(d, th) for d, th, _ in late if th and ref and 2**0.1 * d > ref["delta_prime"]]
+    lines.append("")
+    if universal:
+        dps = [th["delta_prime"] for _, th in universal]
+        a2s = [th["a2"] for _, th in universal]
+        lines.append(
+            "In the order-3 theory the late minimum is the same for every run that starts above "
+            f"it (δ = {', '.join(f'{d:g}' for d, _ in universal)}): a2 = {min(a2s):+.5f} … "
+            f"{max(a2s):+.5f} at δ′ = {min(dps):.4f} … {max(dps):.4f}, a point of the universal "
+            "curve; a run that starts below it has its minimum at the end of the first "
+            "relaxation instead, where δ′ ≈ δ′_0."
+        )
+    lines.append("")
+    return lines
+
+
+def _distribution_part(ctx, const_rows, visco_rows) -> list[str]:
+    import matplotlib.pyplot as plt
+    import xarray as xr
+
+    panels = [(f"ε = {r['epsilon']}", r["dataset"], r["keep"], r["sonine"]["4 quadratic"].a)
+              for r in const_rows if r["epsilon"] in (0.9, 0.5)]  # fmt: skip
+    for r in visco_rows:
+        if r["delta"] == 0.16 or (r is visco_rows[-1] and len(panels) < 3):
+            ds = r["dataset"]
+            i = int(np.argmin(ds.a2.values[1:])) + 1
+            keep = np.zeros(ds.sizes["t"], dtype=bool)
+            keep[max(1, i - 2) : i + 3] = True
+            th = r["full3"]
+            a = (float(th.a2[keep].mean()), float(th.a3[keep].mean()))
+            panels.append((f"δ = {r['delta']}, t ≈ {ds.t.values[i]:.3g}", ds, keep, a))
+            break
+    fig, axes = plt.subplots(1, len(panels), figsize=(5 * len(panels), 4.2), squeeze=False)
+    data = {}
+    for k, (title, ds, keep, theory) in enumerate(panels):
+        res = sonine_analysis.distribution_ratio(ds, keep, theory=theory)
+        ax = axes[0, k]
+        ax.errorbar(
+            res["c"], res["ratio"], yerr=res["error"], xerr=0.5 * np.diff(res["edges"]),
+            fmt="ko", ms=3, label="DSMC ± Poisson error (bar: width of the bin)",
+        )  # fmt: skip
+        ax.plot(res["c"], res["measured"], "C0-", label="Sonine series, measured a2, a3, a4")
+        ax.plot(res["c"], res["theory"], "C1--", label="Sonine series, theory")
+        ax.axhline(1.0, color="0.7", lw=0.5)
+        ax.set_yscale("log")
+        ax.set_xlabel("c = v/v0")
+        ax.set_ylabel("f̃(c)/φ(c)")
+        ax.set_title(title)
+        ax.legend(fontsize=9)
+        for key in ("c", "ratio", "error", "measured", "theory"):
+            data[f"panel{k}_{key}"] = (f"bin{k}", res[key])
+    fig.tight_layout()
+    img = ctx.figure(fig, "sonine_distribution", data=xr.Dataset(data))
+    return [
+        "### The velocity distribution against the Sonine series",
+        "",
+        "f̃(c)/φ(c) from the speed histograms of all runs (bins merged at large c until each "
+        "holds 25 particles; the error of a ratio is Poisson's), against 1 + a2 S2 + a3 S3 "
+        "+ a4 S4 averaged over the same bins, with the coefficients measured in the same "
+        "snapshots and with the theory's (constant ε: a2 … a4, quadratic; viscoelastic: the "
+        "order-3 full theory at the same times):",
+        "",
+        img,
+        "",
+        "Where the dissipation is weak the series with the measured coefficients follows the "
+        "distribution as far as the statistics reach; at strong dissipation (ε = 0.5) the "
+        "simulated tail rises above any such series: the overpopulated high-velocity tail "
+        "(f̃ ∝ e^{−Ac}) that a polynomial times a Gaussian cannot represent (docs/validation.md "
+        "gives the numbers at full size).",
+        "",
+    ]
+
+
+def section(ctx) -> list[str]:
+    """The section's Markdown lines (runs through the report's cache)."""
+    ctx.say("sonine: constant-ε runs")
+    const_rows = _scaling_runs(ctx)
+    n, ens, t_max = REPORT[ctx.scale]["dsmc"]
+    times = dsmc.log_times(t_max, 60, t_min=0.05)
+    deltas = [d for d in sim.DSMC_DELTAS if d >= 0.05] + list(
+        SONINE_REPORT[ctx.scale]["extra_deltas"]
+    )
+    visco = []
+    for d in deltas:
+        # the seeds of the report's DSMC section (11 + index) for its δ, so its runs are reused
+        seed = 11 + sim.DSMC_DELTAS.index(d) if d in sim.DSMC_DELTAS else 11 + round(100 * d)
+        ds = sim.dsmc_run(ctx, {"delta": d}, n, ens, times, seed=seed)
+        third = kinetics.solve(d, times, "full", order=3)
+        visco.append(
+            {
+                "delta": d,
+                "dataset": ds,
+                "full": kinetics.solve(d, times, "full"),
+                "full3": third,
+            }
+        )
+    ctx.say("sonine: theory and figures")
+    lines = [
+        "## Beyond the paper: the Sonine expansion to higher order",
+        "",
+        "The paper truncates the Sonine expansion after a2. Here the expansion is carried to "
+        "a3, a4 and a5 (`granulargas.theory.moments.sonine_kernel`, exact rationals), the "
+        "cooling state is computed in each approximation, and DSMC decides.",
+        "",
+    ]
+    lines += _scaling_part(ctx, const_rows)
+    lines += _collapse_part(ctx, visco, times)
+    lines += _distribution_part(ctx, const_rows, visco)
+    lines += _diffusion_part(ctx, visco)
+    return lines
