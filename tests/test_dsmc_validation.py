@@ -14,6 +14,7 @@ import granulargas as gg
 from granulargas import dsmc
 from granulargas.analysis import common, scales
 from granulargas.analysis import dsmc as dsmc_analysis
+from granulargas.theory import chapman_enskog
 
 pytestmark = pytest.mark.validation
 
@@ -82,6 +83,18 @@ def test_scaling_state_against_the_second_sonine_approximation(haff_rows, eps):
     # the linear variant predicts the same to within a fraction of that allowance
     lin = r["sonine"]["3 linear"]
     assert abs(lin.a2 - state.a2) < 0.2 * abs(check["truncation_bound"]) + 1e-4
+
+
+@pytest.mark.parametrize(("rows", "key"), [("haff_rows", 0.9), ("visco_rows", 0.1)])
+def test_self_diffusion_against_the_corrected_theory(rows, key, request):
+    """Constant ε = 0.9 (from 𝒩 = 20 on) and viscoelastic δ = 0.1 (from t = 100 τ_c(0) on):
+    the increase of ⟨Δr²⟩ against 6∫D dt with the Chapman–Enskog D of 4 Sonine terms, the
+    cooling term of errata N4 and the cooling state's a2, a3 (order-3 theory), within the
+    statistical error plus the change from 3 to 4 terms."""
+    r = request.getfixturevalue(rows)[key]
+    m = r["msd_ratio_ce4"]
+    z = z_limit(r["dataset"].attrs["ensemble"], 2)
+    assert abs(m.value - 1.0) <= z * m.stderr + r["msd_ce_truncation"], m
 
 
 @pytest.mark.skipif(not FULL, reason="needs the full size to resolve a2 to 1e-4")
@@ -198,14 +211,17 @@ def test_self_diffusion_of_the_elastic_gas():
     """Free flights and the lag correction of the positions at collisions: the ballistic start
     ⟨Δr²⟩ = 2t²(1 − t/(3τ_v)) (units D0 τ_c(0)), the diffusive slope, and the intercept −τ_v of
     an exponential velocity autocorrelation with τ_v = τ_E = 1.5 τ_c(0). The slope exceeds the
-    first Chapman–Enskog D0 by the known correction of the next approximation for hard spheres
-    (about 2 %, Chapman & Cowling), so D/D0 is asserted in [1, 1.03] within statistics."""
+    first Chapman–Enskog D0 by the higher Sonine terms for hard spheres: 1, 59/58, … → 1.0189
+    (:mod:`granulargas.theory.chapman_enskog`), which the slope is compared with."""
     n, ens = (100_000, 8) if FULL else (5_000, 16)
     r = dsmc_analysis.self_diffusion_elastic(n=n, ensemble=ens)
     z = z_limit(ens, 3)
     t = 0.01
     assert abs(r["ballistic"].value - (1 - t / 4.5)) <= z * r["ballistic"].stderr + 1e-4
+    # the slope against the converged Chapman–Enskog D (4 Sonine terms; the elastic sequence
+    # increases with shrinking steps, so the step from 3 to 4 terms bounds what is left)
     d = r["D_over_D0"]
-    assert 1.0 - z * d.stderr <= d.value <= 1.03 + z * d.stderr
+    ce = chapman_enskog.convergence(None, max_terms=4)
+    assert abs(d.value - ce[3]) <= z * d.stderr + (ce[3] - ce[2])
     # the intercept of the line fitted from t_max/3 on: −τ_v, up to the slope's 2 % correction
     assert abs(r["tau_v"].value - 1.5) <= z * r["tau_v"].stderr + 0.05 * 1.5

@@ -24,7 +24,7 @@ import numpy as np
 from granulargas import models
 from granulargas.analysis.common import Measured, across_members, finish_figure, haff_time, pyplot
 from granulargas.engines import dsmc
-from granulargas.theory import diffusion, kinetics, moments
+from granulargas.theory import chapman_enskog, diffusion, kinetics, moments
 
 
 def _scaling(ds, name: str, min_collisions: float) -> Measured:
@@ -81,6 +81,24 @@ def series_check(ds, solution, sensitivity, z, name: str, first: int = 1) -> dic
     }
 
 
+def _msd_against_chapman_enskog(ds, solution, late, n_grid: int = 1001) -> dict:
+    """The increase of the simulated ⟨Δr²⟩ over the times ``late`` (first to last) against
+    that of 6∫D dt with the Chapman–Enskog D of 4 Sonine terms and the cooling term along
+    ``solution`` (an order-3 kinetic solution): per member, then mean and standard error
+    (``msd_ratio_ce4``); and ``msd_ce_truncation``, the relative change of that theory's
+    increase from 3 to 4 terms (a bound for the terms left out)."""
+    if late.size < 2:
+        return {}
+    a, b = late[0], late[-1]
+    th = {k: chapman_enskog.msd_along(solution, k, n_grid=n_grid) for k in (3, 4)}
+    inc = {k: v[b] - v[a] for k, v in th.items()}
+    m = ds["msd_member"].values
+    return {
+        "msd_ratio_ce4": across_members((m[:, b] - m[:, a]) / inc[4]),
+        "msd_ce_truncation": float(abs(inc[4] / inc[3] - 1.0)),
+    }
+
+
 def haff(epsilons=(0.95, 0.9, 0.8, 0.7, 0.6, 0.5), n=500_000, ensemble=8, collisions=80.0, seed=1):
     """Constant-ε runs to ``collisions`` per particle. Returns a list of dicts: epsilon, the
     dataset, the theory (kinetics constant model), a2, a3 and a4 measured in the scaling
@@ -109,6 +127,11 @@ def haff(epsilons=(0.95, 0.9, 0.8, 0.7, 0.6, 0.5), n=500_000, ensemble=8, collis
                     for o, lin in SCALING_THEORIES
                 },
                 "a2_first_sonine": float(moments.haff_a2(eps)),
+                **_msd_against_chapman_enskog(
+                    ds,
+                    kinetics.solve(t=times, model="constant", epsilon=eps, order=3),
+                    np.flatnonzero(ds.collisions_per_particle.values >= collisions / 4),
+                ),
                 "a2_theory_late": float(th.a2[-1]),
                 "u_ratio_max_dev": float(np.max(np.abs(ratio - 1.0))),
                 "u_z_max": float(np.max(np.abs(z_u))),
@@ -164,6 +187,7 @@ def viscoelastic(deltas=(0.01, 0.05, 0.1, 0.16), n=200_000, ensemble=8, t_max=1e
         third = kinetics.solve(d, times, "full", order=3)
         row["full3"] = third
         row["full3_sensitivity"] = kinetics.truncation_sensitivity(third)
+        row.update(_msd_against_chapman_enskog(ds, third, np.flatnonzero(times >= 100.0)))
         for model in ("paper", "full"):
             th = kinetics.solve(d, times, model)
             row[model] = th
