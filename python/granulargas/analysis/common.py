@@ -40,6 +40,15 @@ def across_members(per_member) -> Measured:
     return Measured(float(x.mean()), float(x.std(ddof=1) / math.sqrt(x.size)), int(x.size))
 
 
+def z_limit(ensemble, points=1, p=1e-3) -> float:
+    """Tolerance in standard errors of the mean over ``ensemble`` members for ``points``
+    comparisons at a total false-alarm probability ``p``: the Student-t quantile (the
+    standard error is itself estimated from the members) with a Bonferroni correction."""
+    from scipy.stats import t
+
+    return float(t.ppf(1.0 - p / (2.0 * points), ensemble - 1))
+
+
 def haff_time(epsilon: float, collisions: float) -> float:
     """The time (τ_c(0)) at which Haff's law (a2 = 0) has ``collisions`` per particle:
     u = (1 + t/τ_H)^{-2}, 𝒩 = τ_H ln(1 + t/τ_H), τ_H^{-1} = (1 − ε²)/6 (eq. ``Haff``;

@@ -251,6 +251,8 @@ def plot_haff(rows, path=None):
         )  # fmt: skip
         axes[1].plot(th.collisions_per_particle[1:], th.a2[1:], "-", color=line.get_color())
         axes[1].axhline(r["a2_first_sonine"], ls=":", color=line.get_color())
+        if "sonine" in r:
+            axes[1].axhline(r["sonine"]["3 quadratic"].a2, ls="-.", color=line.get_color())
     axes[0].set_xscale("log")
     axes[0].set_xlabel("t / τ_c(0)")
     axes[0].set_ylabel("u(t) (1 + t/τ_H)²  (Haff's law: 1)")
@@ -259,7 +261,7 @@ def plot_haff(rows, path=None):
     axes[1].set_ylabel("a2")
     axes[1].set_xscale("log")
     axes[0].set_title("DSMC (points) and kinetic theory (lines)")
-    axes[1].set_title("a2: theory (line), first Sonine (dotted)")
+    axes[1].set_title("a2: theory (line), first Sonine (dotted), second Sonine (dash-dot)")
     return finish_figure(fig, path)
 
 
@@ -278,10 +280,15 @@ def plot_viscoelastic(row, path=None):
     axes[1].errorbar(t, ds.a2.values[1:], yerr=ds.a2_stderr.values[1:], fmt="ko", ms=3)
     axes[1].plot(t, row["paper"].a2[1:], "C0-")
     axes[1].plot(t, row["full"].a2[1:], "C1-")
+    if "full3" in row:
+        axes[1].plot(t, row["full3"].a2[1:], "C2-.", label='theory, model="full", order=3')
+        axes[1].legend(fontsize=8)
     axes[1].axhline(0, color="0.7", lw=0.5)
     axes[1].set_ylabel("a2")
     axes[2].errorbar(t, ds.a3.values[1:], yerr=ds.a3_stderr.values[1:], fmt="ko", ms=3)
-    axes[2].axhline(0, color="C1", label="theory (a3 = 0)")
+    axes[2].axhline(0, color="C1", label="theory of order 2 (a3 = 0)")
+    if "full3" in row:
+        axes[2].plot(t, row["full3"].a3[1:], "C2-.", label='theory, model="full", order=3')
     axes[2].set_ylabel("a3")
     for ax in axes:
         ax.set_xscale("log")

@@ -9,12 +9,14 @@ Layer 5 (report): imports the analysis and the layers below it.
 import numpy as np
 
 from granulargas import checks
-from granulargas.analysis.common import Measured
+from granulargas.analysis.common import Measured, z_limit
 from granulargas.analysis.dsmc import (
     haff,
     plot_haff,
     plot_viscoelastic,
     self_diffusion_elastic,
+    series_check,
+    sonine_check,
     viscoelastic,
 )
 from granulargas.analysis.edmd import (
@@ -30,7 +32,7 @@ from granulargas.analysis.edmd import (
     plot_edmd_viscoelastic,
 )
 from granulargas.analysis.scales import DSMC_VALIDATION, EDMD_VALIDATION
-from granulargas.theory import kinetics
+from granulargas.theory import hierarchy, kinetics
 
 
 def report_dsmc(out_dir, scale="small"):
@@ -55,6 +57,10 @@ def report_dsmc(out_dir, scale="small"):
     def clean(x):
         if isinstance(x, Measured):
             return {"value": x.value, "stderr": x.stderr}
+        if isinstance(x, hierarchy.ScalingState):
+            return x.to_dict()
+        if isinstance(x, np.ndarray):
+            return None
         if isinstance(x, dict):
             return {k: clean(y) for k, y in x.items() if k not in ("dataset", "theory")}
         if isinstance(x, (list, tuple)):
@@ -68,7 +74,12 @@ def report_dsmc(out_dir, scale="small"):
         "haff": [clean(r) for r in h],
         "self_diffusion_elastic": clean(sd),
         "viscoelastic": [
-            {k: clean(y) for k, y in r.items() if k not in ("dataset", "paper", "full")} for r in v
+            {
+                k: clean(y)
+                for k, y in r.items()
+                if k not in ("dataset", "paper", "full", "full3", "full3_sensitivity")
+            }
+            for r in v
         ],
         "attrs": {k: str(x) for k, x in h[0]["dataset"].attrs.items()},
     }
@@ -87,6 +98,60 @@ def report_dsmc(out_dir, scale="small"):
             f"{r['a2'].z(r['a2_first_sonine']):+.1f} | {r['a2_theory_late']:.5f} | "
             f"{r['a3']:.5f} | "
             f"{r['u_ratio_max_dev']:.2e} ({r['u_z_max']:.1f} σ) |"
+        )
+    z = z_limit(sc["haff"][1], 2 * len(h))
+    lines += [
+        "",
+        "Beyond the first Sonine approximation (issue 17): the scaling state against the order-3 "
+        "theory (quadratic) and a2 … a4; allowance = z σ + |S| (|a4| + z σ_a4), "
+        f"z = {z:.2f}.",
+        "",
+        "| ε | a2 DSMC | a2 order 3 | Δ/allowance | a3 DSMC | a3 order 3 | Δ/allowance "
+        "| a4 DSMC | a2, a3, a4 order 4 | ⟨Δr²⟩ increase / CE 4 terms |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for r in h:
+        third, fourth = r["sonine"]["3 quadratic"], r["sonine"]["4 quadratic"]
+        cells = []
+        for k, name in enumerate(("a2", "a3")):
+            c = sonine_check(r[name], third.a[k], third.sensitivity[k], r["a4"], z)
+            cells += [
+                f"{r[name]:.5f}",
+                f"{third.a[k]:+.5f}",
+                f"{abs(c['difference']) / c['allowance']:.2f}",
+            ]
+        msd = r.get("msd_ratio_ce4")
+        lines.append(
+            f"| {r['epsilon']} | "
+            + " | ".join(cells)
+            + f" | {r['a4']:.5f} | "
+            + ", ".join(f"{x:+.5f}" for x in fourth.a)
+            + f" | {format(msd, '.4f') if msd else '–'} |"
+        )
+    lines += [
+        "",
+        "Viscoelastic, against the full theory of order 3: the largest |Δ| over the times, in σ, "
+        "and the largest |Δ|/allowance (z σ + |S(t)| (|a4| + z σ_a4)).",
+        "",
+        "| δ | max abs Δa2 | in σ | max abs Δa3 | in σ | worst Δ/allowance | ⟨Δr²⟩ increase "
+        "(t ≥ 100) / CE 4 terms |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in v:
+        ds = r["dataset"]
+        zt = z_limit(ds.attrs["ensemble"], 2 * (ds.sizes["t"] - 1) * len(v))
+        worst = max(
+            float(np.max(np.abs(c["difference"]) / c["allowance"]))
+            for c in (
+                series_check(ds, r["full3"], r["full3_sensitivity"], zt, name)
+                for name in ("a2", "a3")
+            )
+        )
+        msd = r.get("msd_ratio_ce4")
+        lines.append(
+            f"| {r['delta']} | {r['full3_a2_abs_max']:.4f} | {r['full3_a2_z_max']:.1f} | "
+            f"{r['full3_a3_abs_max']:.4f} | {r['full3_a3_z_max']:.1f} | {worst:.2f} | "
+            f"{format(msd, '.4f') if msd else '–'} |"
         )
     lines += [
         "",
