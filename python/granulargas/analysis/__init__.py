@@ -2,7 +2,9 @@
 
 :mod:`.common` (statistics across the members of an ensemble: means with standard errors,
 fits, windows), :mod:`.dsmc` and :mod:`.edmd` (the validation runs of each engine and their
-analyses against the kinetic theory, each with its figures), :mod:`.plotting` (the styles and
+analyses against the kinetic theory, each with its figures), :mod:`.sonine` (the measurements
+beyond a2: the scaling state order by order, the δ′ collapse, f̃/φ, the amplitudes of
+⟨Δr²⟩), :mod:`.plotting` (the styles and
 legends every figure shares, and the figures of the mechanics and the theory), :mod:`.scales`
 (the sizes of the project's own runs, by scale).
 
