@@ -93,6 +93,7 @@ import numpy as np
 import sympy as sp
 
 from granulargas import checks, models
+from granulargas.theory import diffusion as first_approximation
 from granulargas.theory import hierarchy, kinetics, moments, sonine
 
 #: The most Sonine terms of 𝒜 (the Laguerre polynomials L_0 … L_3 of index 3/2).
@@ -442,28 +443,13 @@ def diffusion_along(solution, terms: int = 1, cooling: bool = True) -> np.ndarra
 
 def msd_along(solution, terms: int = 4, cooling: bool = True, n_grid: int = 4001) -> np.ndarray:
     """⟨Δr²(t)⟩ = 6 ∫_0^t D dt' (units D0 τ_c(0)) at the solution's times, with D of
-    :func:`diffusion_along` (``terms`` Sonine terms): D on a grid of ``n_grid`` points uniform
-    in s = ln(1 + t) from the solution re-solved there (same model, order and parameters),
-    integrated by Simpson's rule, as :func:`granulargas.theory.diffusion.msd` does."""
-    from scipy.integrate import cumulative_simpson
-
-    if not isinstance(solution, kinetics.KineticSolution):
-        raise ValueError("solution must be a granulargas.kinetics.KineticSolution")
-    n_grid = checks.integer("n_grid", n_grid, low=101, high=10**6)
-    s = np.union1d(np.linspace(0.0, np.log1p(solution.t[-1]), n_grid), np.log1p(solution.t))
-    fine = kinetics.solve(
-        solution.delta,
-        np.expm1(s),
-        solution.model,
-        epsilon=solution.epsilon,
-        end=solution.end,
-        u0=solution.attrs.get("u0", 1.0),
-        a2_0=solution.attrs.get("a2_0", 0.0),
-        order=solution.order,
+    :func:`diffusion_along` (``terms`` Sonine terms), integrated as
+    :func:`granulargas.theory.diffusion.msd` does (on ``n_grid`` points in ln(1 + t))."""
+    terms = _terms(terms)
+    cooling = _flag("cooling", cooling)
+    return first_approximation.msd(
+        solution, n_grid=n_grid, coefficient=lambda fine: diffusion_along(fine, terms, cooling)
     )
-    d = diffusion_along(fine, terms, cooling)
-    integral = 6.0 * cumulative_simpson(d * np.exp(s), x=s, initial=0.0)
-    return integral[np.searchsorted(s, np.log1p(solution.t))]
 
 
 __all__ = [

@@ -63,13 +63,16 @@ def diffusion_coefficient(solution: kinetics.KineticSolution):
     return np.sqrt(u) / ratio
 
 
-def msd(solution: kinetics.KineticSolution, n_grid: int = 20001):
+def msd(solution: kinetics.KineticSolution, n_grid: int = 20001, coefficient=None):
     """⟨Δr²(t)⟩ = 6 ∫_0^t D dt' in units of D0 τ_c(0), at the solution's times. D is
-    integrated by Simpson's rule in s = ln(1 + t) on a fine grid from a solution re-solved
-    there (same model and parameters)."""
+    integrated by Simpson's rule in s = ln(1 + t) on a fine grid of ``n_grid`` points from a
+    solution re-solved there (same model, order and parameters). ``coefficient``: D/D0 of a
+    solution (default :func:`diffusion_coefficient`; e.g. the Chapman–Enskog D of
+    :func:`granulargas.theory.chapman_enskog.diffusion_along`)."""
     if not isinstance(solution, kinetics.KineticSolution):
         raise ValueError("solution must be a granulargas.kinetics.KineticSolution")
     n_grid = checks.integer("n_grid", n_grid, low=101, high=10**7)
+    coefficient = diffusion_coefficient if coefficient is None else coefficient
     # the requested times are grid points, so nothing is interpolated
     s = np.union1d(np.linspace(0.0, np.log1p(solution.t[-1]), n_grid), np.log1p(solution.t))
     fine = kinetics.solve(
@@ -80,8 +83,9 @@ def msd(solution: kinetics.KineticSolution, n_grid: int = 20001):
         end=solution.end,
         u0=solution.attrs.get("u0", 1.0),
         a2_0=solution.attrs.get("a2_0", 0.0),
+        order=solution.order,
     )
-    d = diffusion_coefficient(fine)
+    d = coefficient(fine)
     integral = 6.0 * cumulative_simpson(d * np.exp(s), x=s, initial=0.0)
     return integral[np.searchsorted(s, np.log1p(solution.t))]
 

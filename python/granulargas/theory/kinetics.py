@@ -432,19 +432,26 @@ def solve(
     dp = delta_value * (2.0 * u) ** 0.1
     m2m4 = np.array([mu(d, a) for d, a in zip(dp, a2, strict=True)])
     return KineticSolution(
-        t=times,
         u=u,
         a2=a2,
         collisions_per_particle=sol.y[2],
         mu2=m2m4[:, 0],
         mu4=m2m4[:, 1],
-        delta=None if model == "constant" else delta_value,
-        model=model,
-        epsilon=epsilon if model == "constant" else None,
-        end=end,
         attrs={"u0": u0, "a2_0": a2_0, "rtol": rtol},
         full_moments=mu if model == "full" else None,
+        **_identity(times, model, delta_value, epsilon, end),
     )
+
+
+def _identity(times, model, delta_value, epsilon, end) -> dict:
+    """What a solution records of its request, whatever the order."""
+    return {
+        "t": times,
+        "delta": None if model == "constant" else delta_value,
+        "model": model,
+        "epsilon": epsilon if model == "constant" else None,
+        "end": end,
+    }
 
 
 def _solve_higher(mu, times, model, delta_value, epsilon, end, u0, a2_0, rtol) -> KineticSolution:
@@ -483,20 +490,15 @@ def _solve_higher(mu, times, model, delta_value, epsilon, end, u0, a2_0, rtol) -
         [[p(a) for p in mu.polynomials(d)[:2]] for d, a in zip(dp, coeffs, strict=True)]
     )
     return KineticSolution(
-        t=times,
         u=u,
         a2=coeffs[:, 0].copy(),
         collisions_per_particle=sol.y[order],
         mu2=m2m4[:, 0],
         mu4=m2m4[:, 1],
-        delta=None if model == "constant" else delta_value,
-        model=model,
-        epsilon=epsilon if model == "constant" else None,
-        end=end,
         attrs={"u0": u0, "a2_0": a2_0, "rtol": rtol, "order": order},
-        full_moments=None,
         order=order,
         a_higher=coeffs[:, 1:].copy(),
+        **_identity(times, model, delta_value, epsilon, end),
     )
 
 
