@@ -9,6 +9,7 @@ Layer 5 (report): imports the analysis and the layers below it.
 import numpy as np
 
 from granulargas import checks
+from granulargas.analysis import sonine as sonine_analysis
 from granulargas.analysis.common import Measured, z_limit
 from granulargas.analysis.dsmc import (
     haff,
@@ -32,7 +33,7 @@ from granulargas.analysis.edmd import (
     plot_edmd_viscoelastic,
 )
 from granulargas.analysis.scales import DSMC_VALIDATION, EDMD_VALIDATION
-from granulargas.theory import hierarchy, kinetics
+from granulargas.theory import chapman_enskog, diffusion, hierarchy, kinetics
 
 
 def report_dsmc(out_dir, scale="small"):
@@ -183,6 +184,7 @@ def report_dsmc(out_dir, scale="small"):
             )
         else:
             lines.append(f"| {r['delta']} | – | – | – | – | {es} |")
+    lines += _beyond_a2_tables(h, v)
     lines += [
         "",
         f"Elastic gas: D/D0 = {sd['D_over_D0']:.4f}, τ_v = {sd['tau_v']:.3f} τ_c(0) "
@@ -200,6 +202,80 @@ def report_dsmc(out_dir, scale="small"):
     path = out / "dsmc.md"
     path.write_text("\n".join(lines) + "\n")
     return path
+
+
+def _beyond_a2_tables(h, v) -> list[str]:
+    """The δ′ minimum of a2, the amplitudes of ⟨Δr²⟩ (eq. ``dRasym``) and f̃/φ against the
+    Sonine series (issue 17), from the rows of :func:`haff` and :func:`viscoelastic`."""
+    lines = [
+        "",
+        "The minimum of a2 against δ′ = δ(2u)^{1/10} (DSMC: the ensemble mean, jackknife errors; "
+        "theory: the last minimum of the full theory of order 2 and 3):",
+        "",
+        "| δ | δ′_0 | DSMC δ′, a2 | order 3 δ′, a2 | order 2 δ′, a2 |",
+        "|---|---|---|---|---|",
+    ]
+    grid = np.geomspace(0.05, 1e7, 400)
+    for r in v:
+        d = r["delta"]
+        ms = sonine_analysis.measured_minimum(r["dataset"], d)
+        cells = []
+        for order in (3, 2):
+            th = kinetics.solve(d, grid, "full", order=order)
+            m = sonine_analysis.late_minimum(grid, th.a2, d, th.u)
+            cells.append(f"{m['delta_prime']:.4f}, {m['a2']:+.5f}" if m else "none")
+        lines.append(
+            f"| {d} | {2**0.1 * d:.4f} | {ms['delta_prime']:.4f}, {ms['a2']:.5f} | "
+            + " | ".join(cells)
+            + " |"
+        )
+    lines += [
+        "",
+        "⟨Δr²⟩ from t = 5 τ0 on, fitted per run to A Δ(1 + t/τ0)^{1/6} + B Δ ln(1 + t/τ0) "
+        "(eq. `dRasym`: A = 36 τ0, B = 6 τ0 δ K_D), and the same fit of the theories' ⟨Δr²⟩:",
+        "",
+        "| δ | window | A/(36τ0) DSMC | CE 4 terms | paper's D | B/(6τ0δ) DSMC | CE 4 terms "
+        "| paper's D |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for r in v:
+        ds = r["dataset"]
+        m4 = chapman_enskog.msd_along(r["full3"], 4, n_grid=2001)
+        m1 = diffusion.msd(r["full"], n_grid=2001)
+        try:
+            a = sonine_analysis.msd_asymptotics(ds, r["delta"], theory_msd=m4)
+            b = sonine_analysis.msd_asymptotics(ds, r["delta"], theory_msd=m1)
+        except ValueError:
+            continue
+        lines.append(
+            f"| {r['delta']} | {a['window'][0]:.3g} – {a['window'][1]:.3g} | "
+            f"{a['A_over_36tau0']:.4f} | {a['theory_A']:.4f} | {b['theory_A']:.4f} | "
+            f"{a['B_over_6tau0_delta']:.3f} | {a['theory_B']:.3f} | {b['theory_B']:.3f} |"
+        )
+    lines += [
+        "",
+        "f̃(c)/φ(c) in the scaling state (all snapshots with 𝒩 >= 20 of all runs; bins merged "
+        "to >= 25 particles) against 1 + a2 S2 + a3 S3 + a4 S4 with the coefficients measured in "
+        "the same snapshots: the largest deviation in Poisson errors below and above c = 2.5, and "
+        "the last c with data:",
+        "",
+        "| ε | max abs dev., c < 2.5 | max abs dev., c ≥ 2.5 | last bin (c) | ratio there, DSMC "
+        "| series |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in h:
+        ds = r["dataset"]
+        keep = ds.collisions_per_particle.values >= 20
+        res = sonine_analysis.distribution_ratio(ds, keep)
+        dev = np.abs(res["ratio"] - res["measured"]) / res["error"]
+        lo, hi = res["c"] < 2.5, res["c"] >= 2.5
+        last = -2  # the top bin holds the whole remainder up to c_max
+        lines.append(
+            f"| {r['epsilon']} | {dev[lo].max():.1f} | {dev[hi][:-1].max():.1f} | "
+            f"{res['c'][last]:.2f} | {res['ratio'][last]:.3f} ± {res['error'][last]:.3f} | "
+            f"{res['measured'][last]:.3f} |"
+        )
+    return lines
 
 
 _BULKY = ("dataset", "dsmc", "theory", "theory_msd", "homogeneous")
