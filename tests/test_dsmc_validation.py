@@ -85,6 +85,24 @@ def test_scaling_state_against_the_second_sonine_approximation(haff_rows, eps):
     assert abs(lin.a2 - state.a2) < 0.2 * abs(check["truncation_bound"]) + 1e-4
 
 
+def test_a2_collapses_onto_one_curve_in_delta_prime(visco_rows):
+    """The δ′ scaling in the simulation: where runs of different δ pass the same δ′ = 0.05
+    (late for δ = 0.05 … 0.3 alike), their a2 agree with each other within statistics."""
+    import itertools
+
+    from granulargas.analysis import sonine as sonine_analysis
+
+    at = {}
+    for d, r in visco_rows.items():
+        m = sonine_analysis.at_delta_prime(r["dataset"], d, 0.05)
+        if m is not None:
+            at[d] = m
+    assert len(at) >= 2, at
+    z = z_limit(next(iter(visco_rows.values()))["dataset"].attrs["ensemble"], len(at) ** 2)
+    for (d1, m1), (d2, m2) in itertools.combinations(at.items(), 2):
+        assert abs(m1.value - m2.value) <= z * math.hypot(m1.stderr, m2.stderr), (d1, d2)
+
+
 @pytest.mark.parametrize(("rows", "key"), [("haff_rows", 0.9), ("visco_rows", 0.1)])
 def test_self_diffusion_against_the_corrected_theory(rows, key, request):
     """Constant ε = 0.9 (from 𝒩 = 20 on) and viscoelastic δ = 0.1 (from t = 100 τ_c(0) on):

@@ -114,6 +114,21 @@ def measured_minimum(ds, delta, width: int = 1) -> dict:
     }
 
 
+def at_delta_prime(ds, delta, value) -> Measured | None:
+    """a2 of a DSMC result where δ′ = ``value``: per member by linear interpolation in ln δ′
+    between the two snapshots around it (δ′ decreases with time), then mean and standard
+    error over the members; None where the run does not reach it."""
+    a2 = ds["a2_member"].values[:, 1:]
+    dp = delta_prime(ds["u_member"].values[:, 1:], delta)
+    per = []
+    for m in range(a2.shape[0]):
+        x = np.log(dp[m][::-1])
+        if not x[0] <= math.log(value) <= x[-1]:
+            return None
+        per.append(float(np.interp(math.log(value), x, a2[m][::-1])))
+    return across_members(per)
+
+
 # ---------------------------------------------------------------------------------------------
 # the velocity distribution
 # ---------------------------------------------------------------------------------------------
@@ -239,6 +254,7 @@ def msd_asymptotics(ds, delta, t_from=None, theory_msd=None) -> dict:
 
 __all__ = [
     "Measured",
+    "at_delta_prime",
     "delta_prime",
     "distribution_ratio",
     "late_minimum",

@@ -297,6 +297,27 @@ def _collapse_part(ctx, visco_rows, times) -> list[str]:
     # the universal point: the last minimum of the run that starts highest; the runs whose
     # start δ′_0 = 2^{1/10} δ lies above it reach it after forgetting their start
     ref = late[-1][1]
+    common = (0.05, 0.07)
+    lines += [
+        "",
+        "Where runs of different δ pass the same δ′, their a2 (DSMC, per run interpolated in "
+        "ln δ′, ± the standard error) against the order-3 theory there:",
+        "",
+        "| δ | " + " | ".join(f"a2 at δ′ = {x:g}: DSMC, theory" for x in common) + " |",
+        "|---|" + "---|" * len(common),
+    ]
+    for r in visco_rows:
+        d = r["delta"]
+        th = kinetics.solve(d, grid, "full", order=3)
+        x_th = np.log(sonine_analysis.delta_prime(th.u, d))[::-1]
+        cells = []
+        for x in common:
+            m = sonine_analysis.at_delta_prime(r["dataset"], d, x)
+            if m is None or not x_th[0] <= np.log(x) <= x_th[-1]:
+                cells.append("not reached")
+                continue
+            cells.append(f"{m:.5f}, {np.interp(np.log(x), x_th, th.a2[::-1]):+.5f}")
+        lines.append(f"| {d} | " + " | ".join(cells) + " |")
     universal = [(d, th) for d, th, _ in late if th and ref and 2**0.1 * d > ref["delta_prime"]]
     lines.append("")
     if universal:

@@ -212,8 +212,9 @@ def _beyond_a2_tables(h, v) -> list[str]:
         "The minimum of a2 against δ′ = δ(2u)^{1/10} (DSMC: the ensemble mean, jackknife errors; "
         "theory: the last minimum of the full theory of order 2 and 3):",
         "",
-        "| δ | δ′_0 | DSMC δ′, a2 | order 3 δ′, a2 | order 2 δ′, a2 |",
-        "|---|---|---|---|---|",
+        "| δ | δ′_0 | DSMC δ′, a2 | order 3 δ′, a2 | order 2 δ′, a2 | a2 at δ′ = 0.05: DSMC, "
+        "order 3 |",
+        "|---|---|---|---|---|---|",
     ]
     grid = np.geomspace(0.05, 1e7, 400)
     for r in v:
@@ -224,6 +225,11 @@ def _beyond_a2_tables(h, v) -> list[str]:
             th = kinetics.solve(d, grid, "full", order=order)
             m = sonine_analysis.late_minimum(grid, th.a2, d, th.u)
             cells.append(f"{m['delta_prime']:.4f}, {m['a2']:+.5f}" if m else "none")
+            if order == 3:
+                x_th = np.log(sonine_analysis.delta_prime(th.u, d))[::-1]
+                at_th = float(np.interp(np.log(0.05), x_th, th.a2[::-1]))
+        at = sonine_analysis.at_delta_prime(r["dataset"], d, 0.05)
+        cells.append(f"{at:.5f}, {at_th:+.5f}" if at is not None else "not reached")
         lines.append(
             f"| {d} | {2**0.1 * d:.4f} | {ms['delta_prime']:.4f}, {ms['a2']:.5f} | "
             + " | ".join(cells)
