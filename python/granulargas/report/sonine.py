@@ -127,8 +127,9 @@ def _scaling_part(ctx, rows) -> list[str]:
         "",
         img,
         "",
-        "| ε | a2 DSMC | a2 first Sonine | a2 second Sonine (quadratic) | a2, a2…a4 | a3 DSMC "
-        "| a3 second Sonine | a3, a2…a4 | a4 DSMC | a4, a2…a4 | order 3 within stat. + a4 bound |",
+        "| ε | a2 DSMC | a2 first Sonine | a2 second Sonine, linear / quadratic | a2, a2…a4 "
+        "| a3 DSMC | a3 second Sonine, linear / quadratic | a3, a2…a4 | a4 DSMC | a4, a2…a4 "
+        "| order 3 within stat. + a4 bound |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r, t in zip(rows, table, strict=True):
@@ -137,8 +138,10 @@ def _scaling_part(ctx, rows) -> list[str]:
         bound = max(c["truncation_bound"] for c in t["order3"].values())
         lines.append(
             f"| {r['epsilon']} | {r['a2']:.5f} | {th['2 linear'][0]:+.5f} | "
-            f"{th['3 quadratic'][0]:+.5f} | {th['4 quadratic'][0]:+.5f} | {r['a3']:.5f} | "
-            f"{th['3 quadratic'][1]:+.5f} | {th['4 quadratic'][1]:+.5f} | {r['a4']:.5f} | "
+            f"{th['3 linear'][0]:+.5f} / {th['3 quadratic'][0]:+.5f} | "
+            f"{th['4 quadratic'][0]:+.5f} | {r['a3']:.5f} | "
+            f"{th['3 linear'][1]:+.5f} / {th['3 quadratic'][1]:+.5f} | "
+            f"{th['4 quadratic'][1]:+.5f} | {r['a4']:.5f} | "
             f"{th['4 quadratic'][2]:+.5f} | {'yes' if ok else '**no**'} (bound {bound:.1e}) |"
         )
     z_first = [abs(r["a2"].z(t["theory"]["2 linear"][0])) for r, t in zip(rows, table, strict=True)]
