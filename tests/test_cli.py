@@ -143,6 +143,22 @@ def test_kinetics_cli(tmp_path):
     assert bad.returncode == 2 and "not both" in bad.stderr
 
 
+def test_kinetics_cli_of_higher_order():
+    out = run("kinetics", "--delta", "0.1", "--model", "full", "--order", "3", "--t-max", "100",
+              "--n", "20", "--json")  # fmt: skip
+    assert out.returncode == 0, out.stderr
+    data = json.loads(out.stdout)
+    from granulargas import kinetics
+
+    ref = kinetics.solve(0.1, data["t"], "full", order=3)
+    assert data["a3"] == pytest.approx(list(ref.a3), rel=1e-12, abs=1e-15)
+    assert data["attrs"]["order"] == 3
+    bad = run("kinetics", "--delta", "0.1", "--order", "3")
+    assert bad.returncode == 2 and "--model full" in bad.stderr
+    bad = run("kinetics", "--epsilon", "0.8", "--order", "7")
+    assert bad.returncode == 2 and "order" in bad.stderr and "[2, 5]" in bad.stderr
+
+
 def test_reproduce_prints_progress_lines_into_a_log(tmp_path):
     """stderr a pipe (a log, CI): plain progress lines with the elapsed time, no bar."""
     out = run("reproduce", "--out", str(tmp_path), "--only", "restitution")

@@ -43,9 +43,9 @@ def haff_rows():
 @pytest.fixture(scope="module")
 def visco_rows():
     n, ens = SCALE["visco"]
-    rows = dsmc_analysis.viscoelastic(
-        deltas=(0.05, 0.1, 0.16, 0.3), n=n, ensemble=ens, t_max=SCALE["t_max"]
-    )
+    # δ = 0.3 at full size only (CI time): the small runs cover 0.05 … 0.16
+    deltas = (0.05, 0.1, 0.16, 0.3) if FULL else (0.05, 0.1, 0.16)
+    rows = dsmc_analysis.viscoelastic(deltas=deltas, n=n, ensemble=ens, t_max=SCALE["t_max"])
     return {r["delta"]: r for r in rows}
 
 

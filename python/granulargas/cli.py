@@ -131,11 +131,13 @@ def cmd_kinetics(args) -> int:
     if args.epsilon is not None:
         if args.delta is not None:
             raise ValueError("give either --delta or --epsilon, not both")
-        sol = kinetics.solve(t=t, model="constant", epsilon=args.epsilon)
+        sol = kinetics.solve(t=t, model="constant", epsilon=args.epsilon, order=args.order)
     else:
         if args.delta is None:
             raise ValueError("give --delta (viscoelastic) or --epsilon (constant)")
-        sol = kinetics.solve(args.delta, t, args.model or "paper", end=args.end)
+        if args.order != 2 and (args.model or "paper") == "paper":
+            raise ValueError("--order 3 or more needs --model full (or --epsilon)")
+        sol = kinetics.solve(args.delta, t, args.model or "paper", end=args.end, order=args.order)
     feats = kinetics.a2_features(sol.t, sol.a2)
     if args.plot:
         import matplotlib
@@ -168,17 +170,20 @@ def cmd_kinetics(args) -> int:
             "t": sol.t.tolist(),
             "u": sol.u.tolist(),
             "a2": sol.a2.tolist(),
+            **{f"a{k}": sol.coefficient(k).tolist() for k in range(3, sol.order + 1)},
             "collisions_per_particle": sol.collisions_per_particle.tolist(),
             "extrema": [list(e) for e in feats.extrema],
             "sign_changes": list(feats.sign_changes),
         }
         print(json.dumps(out))
     elif not args.plot:
-        print(f"{'t':>12}  {'u':>14}  {'a2':>14}  {'collisions':>12}")
+        ks = range(2, sol.order + 1)
+        print(f"{'t':>12}  {'u':>14}  " + "  ".join(f"{f'a{k}':>14}" for k in ks) + "  collisions")
         step = max(1, len(sol.t) // 25)
         for i in range(0, len(sol.t), step):
+            coeffs = "  ".join(f"{sol.coefficient(k)[i]:14.6e}" for k in ks)
             print(
-                f"{sol.t[i]:12.5g}  {sol.u[i]:14.8g}  {sol.a2[i]:14.6e}  "
+                f"{sol.t[i]:12.5g}  {sol.u[i]:14.8g}  {coeffs}  "
                 f"{sol.collisions_per_particle[i]:12.6g}"
             )
         for te, ae, kind in feats.extrema:
@@ -459,6 +464,12 @@ def build_parser() -> argparse.ArgumentParser:
         choices=["force", "overlap"],
         default="force",
         help="collision end condition of the exact epsilon (model full)",
+    )
+    k.add_argument(
+        "--order",
+        type=int,
+        default=2,
+        help="Sonine order: 2 (a2) to 5 (a2 ... a5); above 2 with --model full or --epsilon",
     )
     k.add_argument("--json", action="store_true", help="print JSON")
     k.add_argument("--plot", metavar="FILE", help="write a figure of u(t) and a2(t)")

@@ -71,8 +71,8 @@ REPORT = {
 SONINE_REPORT = {
     "small": {
         "haff": (4_000, 4, 40.0),
-        "epsilons": (0.9, 0.7, 0.5),
-        "extra_deltas": (0.3,),
+        "epsilons": (0.9, 0.5),
+        "extra_deltas": (),
         "grid": 25,
         "msd_grid": 301,
         "max_order": 4,
