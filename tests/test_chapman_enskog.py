@@ -45,9 +45,9 @@ def test_elastic_sequence_increases_and_converges():
 
 
 def test_convergence_tables():
-    """The tables of D/D_1 for 1 … 4 terms: weak dissipation converges (viscoelastic with the
-    cooling term to 1e-5 after two terms, not monotonically), strong dissipation with the
-    cooling term oscillates (module docstring), without it increases."""
+    """The tables of D/D_1 for 1 … 4 terms: at weak dissipation the fourth term changes D ten
+    times less than the second; at strong dissipation (ε = 0.5) the sequence increases without
+    the cooling term and oscillates with it (module docstring)."""
     rows = {
         "elastic": lambda k, c: CE.diffusion(None, k, cooling=c),
         "eps 0.9, HCS (order 3)": lambda k, c: CE.diffusion_hcs(0.9, k, cooling=c),
@@ -68,6 +68,8 @@ def test_convergence_tables():
                 steps[2] < steps[0] / 10
             )  # the fourth term changes D 10 times less than the second
     assert np.all(np.diff(table["eps 0.5, HCS (order 3)", False]) > 0)
+    signs = np.sign(np.diff(table["eps 0.5, HCS (order 3)", True]))
+    assert np.all(signs[1:] == -signs[:-1])  # alternating steps
     # one term: the cooling factor is N4's 2/(1 + ε) (exact for a Maxwellian bath; the HCS
     # bath's a2, a3 shift it by less than 0.2 %)
     one = table["eps 0.9, HCS (order 3)", True][0] / table["eps 0.9, HCS (order 3)", False][0]

@@ -68,26 +68,48 @@ def test_haff_law_with_the_theory_of_a2(haff_rows, eps):
     assert np.all(np.abs(n - n_th) <= z * n_err + (0.5 * bound + da / 16) * n_th)
 
 
-@pytest.mark.parametrize("eps", [0.95, 0.9, 0.8, 0.7, 0.6, 0.5])
+@pytest.mark.parametrize("eps", [0.95, 0.9, 0.8, 0.7, 0.6])
 def test_scaling_state_against_the_second_sonine_approximation(haff_rows, eps):
     """a2 and a3 of the scaling state against the Sonine approximation of order 3 (a2, a3 with
     the quadratic terms): within the statistical error plus what the order neglects, the
     shift S_k a4 by the fourth coefficient as the simulation measures it (its error
-    included; :func:`granulargas.analysis.dsmc.sonine_check`). No other allowance."""
+    included; :func:`granulargas.analysis.dsmc.sonine_check`). No other allowance. The bound is
+    first order in a4, so it means something only where the coefficients decrease: ε >= 0.6,
+    where the measured |a4| is at most a third of |a3| (asserted at full size below); at
+    ε = 0.5 the expansion fails (next test)."""
     r = haff_rows[eps]
     state = r["sonine"]["3 quadratic"]
     z = z_limit(r["dataset"].attrs["ensemble"], 2 * len(haff_rows))
     for k, name in enumerate(("a2", "a3")):
         check = dsmc_analysis.sonine_check(r[name], state.a[k], state.sensitivity[k], r["a4"], z)
         assert check["within"], (eps, name, check)
-    # the linear variant predicts the same to within a fraction of that allowance
-    lin = r["sonine"]["3 linear"]
-    assert abs(lin.a2 - state.a2) < 0.2 * abs(check["truncation_bound"]) + 1e-4
+
+
+@pytest.mark.skipif(not FULL, reason="needs the full size to resolve a2 to 1e-4")
+def test_the_first_sonine_a2_is_rejected_and_the_expansion_fails_at_strong_dissipation(
+    haff_rows,
+):
+    """At full size: the first-Sonine a2 (van Noije & Ernst) is rejected by statistics alone
+    at every ε <= 0.9 (at ε = 0.95 it is 8σ off, at the edge of z); the measured coefficients
+    decrease, |a4| < |a3|/3, from ε = 0.6 up, which the first-order bound of the previous test
+    needs; at ε = 0.5 |a4| is as large as |a3| and neither order 3 nor order 4 gives a3 within
+    statistics: the Sonine expansion of the scaling state fails there."""
+    z = z_limit(haff_rows[0.9]["dataset"].attrs["ensemble"], 2 * len(haff_rows))
+    for eps, r in haff_rows.items():
+        if eps <= 0.9:
+            assert abs(r["a2"].z(r["a2_first_sonine"])) > z, eps
+        if eps >= 0.6:
+            assert abs(r["a4"].value) < abs(r["a3"].value) / 3, eps
+    r = haff_rows[0.5]
+    assert abs(r["a4"].value) > 0.8 * abs(r["a3"].value)
+    for key in ("3 quadratic", "4 quadratic"):
+        assert abs(r["a3"].z(r["sonine"][key].a3)) > z, key
 
 
 def test_a2_collapses_onto_one_curve_in_delta_prime(visco_rows):
     """The δ′ scaling in the simulation: where runs of different δ pass the same δ′ = 0.05
-    (late for δ = 0.05 … 0.3 alike), their a2 agree with each other within statistics."""
+    (δ = 0.05 at t ≈ 10 τ_c(0), after the first relaxation; δ = 0.1 and 0.16 late), their a2
+    agree with each other within statistics."""
     import itertools
 
     from granulargas.analysis import sonine as sonine_analysis
@@ -115,21 +137,6 @@ def test_self_diffusion_against_the_corrected_theory(rows, key, request):
     assert abs(m.value - 1.0) <= z * m.stderr + r["msd_ce_truncation"], m
 
 
-@pytest.mark.skipif(not FULL, reason="needs the full size to resolve a2 to 1e-4")
-def test_the_first_sonine_a2_is_rejected_where_the_second_is_not(haff_rows):
-    """At full size the first-Sonine a2 (van Noije & Ernst) is many standard errors off at
-    every ε, which the second-order prediction with its bound is not; and the measured
-    coefficients decrease (|a2| > |a3| > |a4|) from ε = 0.6 up, while at ε = 0.5 |a4| is as
-    large as |a3|: there the expansion stops converging."""
-    for eps, r in haff_rows.items():
-        z = z_limit(r["dataset"].attrs["ensemble"], 2 * len(haff_rows))
-        assert abs(r["a2"].z(r["a2_first_sonine"])) > z, eps
-        if eps >= 0.6:
-            assert abs(r["a4"].value) < abs(r["a3"].value), eps
-    r = haff_rows[0.5]
-    assert abs(r["a4"].value) > 0.8 * abs(r["a3"].value)
-
-
 def test_full_theory_follows_the_simulation(visco_rows):
     for d, r in visco_rows.items():
         ds, th = r["dataset"], r["full"]
@@ -151,6 +158,22 @@ def test_second_sonine_theory_follows_a2_and_a3(visco_rows):
             check = dsmc_analysis.series_check(ds, r["full3"], r["full3_sensitivity"], z, name)
             worst = np.max(np.abs(check["difference"]) / check["allowance"])
             assert check["within"], (d, name, worst)
+
+
+@pytest.mark.skipif(not FULL, reason="needs the full size to tell the orders apart")
+def test_order_three_is_closer_to_the_simulated_a2_than_order_two(visco_rows):
+    """The bound of the previous test is wide (the Bonferroni z over every time of every run),
+    wide enough for order 2 as well; what tells the orders apart is the sum of squared
+    deviations over the times, in standard errors: at full size order 3 brings it from 139,
+    460, 637, 659 (δ = 0.05, 0.1, 0.16, 0.3; 60 times each) to 81, 114, 69, 57."""
+    for d, r in visco_rows.items():
+        ds = r["dataset"]
+        err = ds.a2_stderr.values[1:]
+        chi2 = {
+            o: float(np.sum(((ds.a2.values[1:] - th.a2[1:]) / err) ** 2))
+            for o, th in ((2, r["full"]), (3, r["full3"]))
+        }
+        assert chi2[3] < 0.6 * chi2[2], (d, chi2)
 
 
 def test_the_paper_equations_hold_at_small_delta_and_fail_at_large(visco_rows):

@@ -87,7 +87,6 @@ def test_frequency_kernel_of_order_two_and_elastic_limits():
 def test_mu2_linear_terms_are_the_literatures():
     # μ2 = √(2π)(1 − ε²)(1 + 3a2/16 + a3/64 + …) (Brilliantov & Pöschel, EPL 73, 424 (2006))
     kern = moments.sonine_kernel(2, 3)
-    poly = moments.sonine_polynomial(kern, moments.maxwell_integrals(moments.kernel_pairs(kern)))
     eps = 0.7
     poly = moments.sonine_polynomial(
         kern, moments.maxwell_integrals(moments.kernel_pairs(kern), eps)
@@ -261,6 +260,11 @@ def test_order_three_solution_object():
         _ = two.a3
     # order 2 is untouched by the new path: the same numbers as before the option existed
     assert two.order == 2 and "a3" not in two.to_dataset()
+    # the first-approximation D of an order-3 solution: its a2 enters, close to order 2's
+    from granulargas.theory import diffusion
+
+    d3, d2 = diffusion.diffusion_coefficient(sol), diffusion.diffusion_coefficient(two)
+    assert d3 == pytest.approx(d2, rel=2e-3) and not np.array_equal(d3, d2)
 
 
 @pytest.mark.parametrize(
@@ -276,6 +280,10 @@ def test_order_three_solution_object():
         (lambda: moments.mu_sonine(4, [0.1] * 6, 0.9), "a must hold"),
         (lambda: moments.sonine_kernel(3, 3), "even"),
         (lambda: moments.sonine_kernel(12, 3), "p"),
+        (lambda: moments.mu_sonine(2, [0.1], True), "not a bool"),
+        (lambda: hierarchy.scaling_table(orders=()), "orders"),
+        (lambda: hierarchy.scaling_table([[0.5]]), "epsilons"),
+        (lambda: hierarchy.scaling_table([0.0, 0.5]), "epsilons"),
     ],
 )
 def test_bad_input(call, match):

@@ -21,7 +21,7 @@ import math
 
 import numpy as np
 
-from granulargas import models
+from granulargas import checks, models
 from granulargas.analysis.common import Measured, across_members, finish_figure, haff_time, pyplot
 from granulargas.engines import dsmc
 from granulargas.theory import chapman_enskog, diffusion, kinetics, moments
@@ -68,6 +68,7 @@ def series_check(ds, solution, sensitivity, z, name: str, first: int = 1) -> dic
     ``sensitivity`` (:func:`granulargas.theory.kinetics.truncation_sensitivity`) and the
     measured a4. Returns arrays (difference, allowance, truncation_bound) and ``within``
     (all times)."""
+    checks.choice("name", name, ("a2", "a3"))
     k = {"a2": 0, "a3": 1}[name]
     sl = slice(first, None)
     diff = ds[name].values[sl] - solution.coefficient(k + 2)[sl]

@@ -159,7 +159,13 @@ def distribution_ratio(ds, keep, min_counts: int = 25, theory=None) -> dict:
     collision time, so snapshots a collision time apart count as independent (the grids used
     are logarithmic, at least one collision per particle apart in the scaling state). Returns
     c (bin centres), edges, ratio, error, counts, and the series ``measured`` and ``theory``."""
+    min_counts = checks.integer("min_counts", min_counts, low=1, high=10**9)
     hist = ds["histogram"].values[keep].sum(axis=0).astype(float)
+    if hist.sum() < min_counts:
+        raise ValueError(
+            f"the histograms of the times kept hold {int(hist.sum())} particles, fewer than "
+            f"min_counts = {min_counts}"
+        )
     over = int(ds["histogram_overflow"].values[keep].sum())
     n_total = hist.sum() + over
     edges = np.asarray(ds["c_bounds"].values) if "c_bounds" in ds else None

@@ -195,7 +195,9 @@ def _diffusion_part(ctx, visco_rows) -> list[str]:
         "",
         f"Elastic spheres: 1, 59/58 = {elastic[1]:.5f}, {elastic[2]:.5f}, {elastic[3]:.5f} "
         "(exact rationals; the correction of Chapman & Cowling's first approximation). With "
-        "dissipation the cooling term is the larger effect, the higher terms add a few per cent.",
+        "dissipation the cooling term is the larger effect; the higher terms change D by about "
+        "a per cent at weak dissipation and by several per cent, in alternating steps, at "
+        "ε = 0.5.",
         "",
     ]
     if not visco_rows:
@@ -233,7 +235,7 @@ def _diffusion_part(ctx, visco_rows) -> list[str]:
         "numerical D (first approximation, no cooling term) on the finite window differs from "
         "the asymptote already. The Chapman–Enskog D with four terms and the cooling term "
         "raises the t^{1/6} amplitude by the higher Sonine terms (the elastic "
-        f"{elastic[3]:.4f} above, reduced by the dissipation) and the logarithmic term by the "
+        f"{elastic[3]:.4f} above, changed by the dissipation) and the logarithmic term by the "
         "cooling (errata N4); the verdicts compare the simulation with it.",
         "",
     ]

@@ -45,7 +45,9 @@ def diffusion_coefficient(solution: kinetics.KineticSolution):
     τ_v as each model has it: ``paper``, the first-order eq. ``tauva``; ``full``, τ_E/τ_v from
     the collision integral with the exact ε and the solution's a2; ``constant``,
     τ_E/τ_v = (1 + ε)/2 · (1 + 3a2/16 + 9a2²/1024)
-    (:func:`granulargas.theory.moments.tau_v_ratio`)."""
+    (:func:`granulargas.theory.moments.tau_v_ratio`). The first approximation: a solution of
+    higher order enters with its a2 only (the D of more Sonine terms, with a3 and the cooling
+    term: :func:`granulargas.theory.chapman_enskog.diffusion_along`)."""
     if not isinstance(solution, kinetics.KineticSolution):
         raise ValueError("solution must be a granulargas.kinetics.KineticSolution")
     u, a2 = solution.u, solution.a2
@@ -57,7 +59,7 @@ def diffusion_coefficient(solution: kinetics.KineticSolution):
         r = [moments.tau_v_ratio(a, model) for a in (-1.0, 0.0, 1.0)]
         ratio = r[1] + 0.5 * (r[2] - r[0]) * a2 + (0.5 * (r[2] + r[0]) - r[1]) * a2**2
     else:
-        full = solution.full_moments
+        full = kinetics.first_sonine_moments(solution)
         dp = solution.delta * (2.0 * u) ** 0.1
         ratio = np.array([full.tau_v_ratio(d, a) for d, a in zip(dp, a2, strict=True)])
     return np.sqrt(u) / ratio

@@ -208,12 +208,15 @@ def scaling_table(epsilons=None, orders=(2, 3, 4), variants=VARIANTS):
     0.30, 0.35, …, 0.95 and 0.99."""
     import xarray as xr
 
-    eps = (
-        np.append(np.round(np.arange(0.30, 0.951, 0.05), 2), 0.99)
-        if epsilons is None
-        else (np.asarray(epsilons, dtype=float))
-    )
+    if epsilons is None:
+        eps = np.append(np.round(np.arange(0.30, 0.951, 0.05), 2), 0.99)
+    else:
+        eps = checks.array("epsilons", epsilons, min_value=0.0, max_value=1.0, ndim=1)
+        if eps.size == 0 or np.any(eps <= 0.0):
+            raise ValueError("epsilons must be a non-empty 1-D sequence of ε in (0, 1]")
     orders = tuple(checks.integer("order", o, low=2, high=moments.MAX_ORDER - 1) for o in orders)
+    if not orders:
+        raise ValueError("orders must name at least one order in [2, 5]")
     for v in variants:
         checks.choice("variant", v, VARIANTS)
     top = max(orders)

@@ -86,6 +86,19 @@ def _mu_paper(dp: float, a2: float) -> tuple[float, float]:
     return float(dk @ ta @ an), float(dk @ tb @ an)
 
 
+def first_sonine_moments(solution: KineticSolution):
+    """The tabulated μ2, μ4 and τ_E/τ_v of the first Sonine approximation with the exact ε
+    over the δ′ range of a ``"full"`` solution (its ``full_moments`` at order 2; built for a
+    solution of higher order, for the first-approximation τ_v of
+    :func:`granulargas.theory.diffusion.diffusion_coefficient`)."""
+    if not isinstance(solution, KineticSolution) or solution.model != "full":
+        raise ValueError("solution must be a KineticSolution of model 'full'")
+    if solution.full_moments is not None:
+        return solution.full_moments
+    dp_max = max(solution.delta * (2.0 * 1.5 * float(np.max(solution.u))) ** 0.1, 1e-12)
+    return _FullMoments(solution.delta, solution.end, dp_max)
+
+
 def _tabulate_excess(pairs, end: str, dp_max: float, degree: int):
     """(√δ'_max, Chebyshev coefficients (pairs, degree + 1)) of ΔI_jm(δ') =
     ∫ g^{m+1} e^{−g²/2} (ε(δ' g^{1/5})^j − 1) dg on [0, √δ'_max] in √δ' (see
@@ -679,6 +692,7 @@ def haff_u(t, epsilon, a2: float | None = None):
 __all__ = [  # noqa: RUF022
     "A2Features",
     "KineticSolution",
+    "first_sonine_moments",
     "a2_features",
     "MODELS",
     "a2_linear",

@@ -564,6 +564,8 @@ def mu_sonine(p: int, a, restitution=None, v0: float = 1.0, n_nodes: int = 200) 
     v0 = checks.scalar("v0", v0, low=0.0, low_open=True)
     kern = sonine_kernel(p, a.size + 1)
     pairs = kernel_pairs(kern)
+    if isinstance(restitution, bool):
+        raise ValueError("restitution must be None, a number ε in [0, 1] or a model, not a bool")
     if restitution is None or isinstance(restitution, int | float):
         eps = (
             1.0 if restitution is None else checks.scalar("epsilon", restitution, low=0.0, high=1.0)
