@@ -19,6 +19,10 @@ from granulargas.engines import dsmc
 from granulargas.report import sim
 from granulargas.theory import chapman_enskog, diffusion, hierarchy, kinetics
 
+#: The largest measured |a4/a3| for which the order-3 check is made: the truncation bound
+#: S·a4 is first order in a4 and neglects a5 …, so it needs coefficients that decrease.
+MAX_NEXT_RATIO = 0.5
+
 #: The approximations of the scaling-state table and figure: (order, linear).
 APPROXIMATIONS = ((2, True), (3, True), (3, False), (4, False), (5, False))
 
@@ -132,21 +136,29 @@ def _scaling_part(ctx, rows) -> list[str]:
         "| order 3 within stat. + a4 bound |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
+    # the bound is first order in a4: it means something only while the coefficients decrease
+    ratio = {r["epsilon"]: abs(r["a4"].value) / abs(r["a3"].value) for r in rows}
     for r, t in zip(rows, table, strict=True):
         th = t["theory"]
         ok = all(c["within"] for c in t["order3"].values())
         bound = max(c["truncation_bound"] for c in t["order3"].values())
+        verdict = f"{'yes' if ok else '**no**'} (bound {bound:.1e})"
+        if ratio[r["epsilon"]] > MAX_NEXT_RATIO:
+            verdict = f"no bound: abs(a4/a3) = {ratio[r['epsilon']]:.2f}"
         lines.append(
             f"| {r['epsilon']} | {r['a2']:.5f} | {th['2 linear'][0]:+.5f} | "
             f"{th['3 linear'][0]:+.5f} / {th['3 quadratic'][0]:+.5f} | "
             f"{th['4 quadratic'][0]:+.5f} | {r['a3']:.5f} | "
             f"{th['3 linear'][1]:+.5f} / {th['3 quadratic'][1]:+.5f} | "
             f"{th['4 quadratic'][1]:+.5f} | {r['a4']:.5f} | "
-            f"{th['4 quadratic'][2]:+.5f} | {'yes' if ok else '**no**'} (bound {bound:.1e}) |"
+            f"{th['4 quadratic'][2]:+.5f} | {verdict} |"
         )
     z_first = [abs(r["a2"].z(t["theory"]["2 linear"][0])) for r, t in zip(rows, table, strict=True)]
-    within = [e["epsilon"] for e in table if all(c["within"] for c in e["order3"].values())]
-    ratio = {r["epsilon"]: abs(r["a4"].value) / abs(r["a3"].value) for r in rows}
+    within = [
+        e["epsilon"]
+        for e in table
+        if all(c["within"] for c in e["order3"].values()) and ratio[e["epsilon"]] <= MAX_NEXT_RATIO
+    ]
     lines += [
         "",
         f"The first-Sonine a2 is {min(z_first):.1f}–{max(z_first):.1f} standard errors from "
@@ -155,8 +167,9 @@ def _scaling_part(ctx, rows) -> list[str]:
         "computed shift by the neglected a4 as measured (S_k a4, S_k = ∂a_k/∂a4) at ε = "
         f"{', '.join(f'{e:g}' for e in within) or 'none'}. The measured |a4|/|a3| is "
         + ", ".join(f"{v:.2f} (ε = {e:g})" for e, v in ratio.items())
-        + ": where it approaches 1 the coefficients stop decreasing and the Sonine expansion "
-        "of the scaling state no longer converges (the overpopulated tail below shows why).",
+        + f": above {MAX_NEXT_RATIO:g} the first-order bound in a4 is no bound, and where it "
+        "approaches 1 the coefficients stop decreasing and the Sonine expansion of the scaling "
+        "state no longer converges (the overpopulated tail below shows why).",
         "",
     ]
     return lines
