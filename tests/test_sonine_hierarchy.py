@@ -150,19 +150,9 @@ def test_collision_frequency_of_order_three():
     ratio = poly(a) / poly([0.0, 0.0])
     assert ratio == pytest.approx(sample.mean(), abs=4 * sample.std() / math.sqrt(n))
     # order 2 agrees with the a2-only form
-    assert moments.frequency_ratio(0.1) == pytest.approx(
-        moments.sonine_polynomial(
-            moments.sonine_frequency_kernel(2),
-            moments.maxwell_integrals(moments.kernel_pairs(moments.sonine_frequency_kernel(2))),
-        )([0.1])
-        / math.sqrt(2 * math.pi)
-        / moments.sonine_polynomial(
-            moments.sonine_frequency_kernel(2),
-            moments.maxwell_integrals(moments.kernel_pairs(moments.sonine_frequency_kernel(2))),
-        )([0.0])
-        * math.sqrt(2 * math.pi),
-        rel=1e-14,
-    )
+    freq2 = moments.sonine_frequency_kernel(2)
+    poly2 = moments.sonine_polynomial(freq2, moments.maxwell_integrals(moments.kernel_pairs(freq2)))
+    assert moments.frequency_ratio(0.1) == pytest.approx(poly2([0.1]) / poly2([0.0]), rel=1e-14)
 
 
 @pytest.mark.parametrize("eps", [0.95, 0.8, 0.5, 0.3])

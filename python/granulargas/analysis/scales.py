@@ -68,6 +68,14 @@ REPORT = {
 #: viscoelastic runs of the δ′ collapse reuse the report's DSMC runs (:data:`REPORT` ``dsmc``)
 #: and add ``extra_deltas``; ``grid``: points of the theory's ε curves; ``msd_grid``: points
 #: of the integration of the theories' ⟨Δr²⟩; ``max_order``: the highest Sonine order shown.
+_SONINE_DEFAULT = {
+    "haff": (50_000, 8, 80.0),
+    "epsilons": (0.95, 0.9, 0.8, 0.7, 0.6, 0.5),
+    "extra_deltas": (0.2, 0.3),
+    "grid": 70,
+    "msd_grid": 1001,
+    "max_order": 5,
+}
 SONINE_REPORT = {
     "small": {
         "haff": (4_000, 4, 40.0),
@@ -77,20 +85,6 @@ SONINE_REPORT = {
         "msd_grid": 301,
         "max_order": 4,
     },
-    "default": {
-        "haff": (50_000, 8, 80.0),
-        "epsilons": (0.95, 0.9, 0.8, 0.7, 0.6, 0.5),
-        "extra_deltas": (0.2, 0.3),
-        "grid": 70,
-        "msd_grid": 1001,
-        "max_order": 5,
-    },
-    "full": {
-        "haff": (500_000, 8, 80.0),
-        "epsilons": (0.95, 0.9, 0.8, 0.7, 0.6, 0.5),
-        "extra_deltas": (0.2, 0.3),
-        "grid": 70,
-        "msd_grid": 2001,
-        "max_order": 5,
-    },
+    "default": _SONINE_DEFAULT,
+    "full": {**_SONINE_DEFAULT, "haff": (500_000, 8, 80.0), "msd_grid": 2001},
 }

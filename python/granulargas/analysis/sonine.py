@@ -259,7 +259,6 @@ def msd_asymptotics(ds, delta, t_from=None, theory_msd=None) -> dict:
 
 
 __all__ = [
-    "Measured",
     "at_delta_prime",
     "delta_prime",
     "distribution_ratio",

@@ -119,7 +119,7 @@ def _scaling_part(ctx, rows) -> list[str]:
     )
     img = ctx.figure(fig, "sonine_scaling", data=ds)
     z = sim.agreement_bound(ens)
-    table = sonine_analysis.scaling_table([{**r, "sonine": {**r["sonine"]}} for r in rows], z)
+    table = sonine_analysis.scaling_table(rows, z)
     lines = [
         "### The scaling state of constant ε, order by order",
         "",
