@@ -6,6 +6,7 @@ the matched δ against the mean ε EDMD measures, and the engine kept exact in t
 state (no overlaps, no lost collisions)."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -278,3 +279,58 @@ def test_cli_structure_and_the_clustered_benchmark(tmp_path):
     assert r["collisions_per_second"] > 0 and r["bytes_per_particle"] > 0
     with pytest.raises(ValueError, match="state"):
         bench.edmd("constant", n=3000, state="lumpy")
+
+
+class _Context:
+    """A report context without a cache that records what it says."""
+
+    def __init__(self, out, scale="small"):
+        self.out, self.scale, self.said = out, scale, []
+        (out / "cache").mkdir(parents=True, exist_ok=True)
+
+    def cached(self, name, params):
+        return False
+
+    def dataset(self, name, params, compute, wall=None):
+        return compute()
+
+    def say(self, text):
+        self.said.append(text)
+
+
+def test_systems_of_several_sizes_run_in_one_pool_costliest_first(tmp_path):
+    from granulargas.report import clustering as study
+
+    base = study.config("small") | {"ensemble": 1, "points": 6, "epsilons": (0.8,)}
+    short = base | {"n": 600, "until": {"constant": ("tau_T", 30.0),
+                                        "viscoelastic": ("collisions", 8.0)}}  # fmt: skip
+    long = base | {"n": 1200, "until": {"constant": ("tau_T", 300.0),
+                                        "viscoelastic": ("collisions", 12.0)}}  # fmt: skip
+    ctx = _Context(tmp_path)
+    both = study.runs_of(ctx, [short, long])
+    # the order of the computing: the costliest first, by N × 𝒩 of the homogeneous gas (Haff:
+    # 𝒩 = τ0 ln √𝒯 with τ0 = 6/(1 − ε²); the zero order: 𝒩 itself)
+    said = [(re.search(r"restitution=(\w+)", m)[1], int(re.search(r"\bn=(\d+)", m)[1]))
+            for m in ctx.said]  # fmt: skip
+    tau0 = 6.0 / (1.0 - 0.8**2)
+    cost = {
+        (kind, cfg["n"]): cfg["n"] * (tau0 * math.log(math.sqrt(cfg["until"][kind][1]))
+                                      if kind == "constant" else cfg["until"][kind][1])
+        for cfg in (short, long) for kind in ("constant", "viscoelastic")
+    }  # fmt: skip
+    assert said == sorted(cost, key=lambda x: -cost[x]), (said, cost)
+    # the rows do not depend on what ran beside them, nor in which order
+    alone = study.runs(_Context(tmp_path / "b"), long)
+    for a, b in zip(both[1], alone, strict=True):
+        assert a["label"] == b["label"] and a["until"] == b["until"]
+        assert a["dataset"].collisions_per_particle.equals(b["dataset"].collisions_per_particle)
+        np.testing.assert_array_equal(a["dataset"].s_k.values, b["dataset"].s_k.values)
+    assert [r["n_particles"] for r in both[0]] == [600, 600]
+    # the full scale's runs of 10⁶ are the study's systems with the big sizes
+    assert study.config("small", "big") is None
+    big = study.config("full", "big")
+    assert big["n"] == 1_000_000 and big["packing_fraction"] == study.config("full")[
+        "packing_fraction"
+    ] and big["until"]["viscoelastic"][0] == "collisions"  # fmt: skip
+    with pytest.raises(ValueError, match="part"):
+        study.config("small", "huge")

@@ -95,9 +95,10 @@ SONINE_REPORT = {
 #: each system of ``epsilons`` (constant ε and the matched viscoelastic gas), to the time at
 #: which the homogeneous gas would have reached ``until`` (per kind: ("tau_T", 𝒯 = T0/T) or
 #: ("collisions", 𝒩); Haff's law or the viscoelastic zero order), observed at ``points``
-#: times; ``big``: (particles, ensemble, epsilons) of more runs of the systems of those ε
-#: (None: none); ``boxes``: the box sizes of the check of the linear theory, in units of the
-#: shear mode's critical length, with their (ensemble, collisions per particle).
+#: times; ``big``: the overrides (``n``, ``ensemble``, ``epsilons``, ``until``) of more runs of
+#: those systems in a larger box (None: none); ``boxes``: the box sizes of the check of the
+#: linear theory, in units of the shear mode's critical length, with their (ensemble,
+#: collisions per particle).
 _CLUSTERING_DEFAULT = {
     "n": 20_000,
     "packing_fraction": 0.2,
@@ -107,6 +108,20 @@ _CLUSTERING_DEFAULT = {
     "points": 40,
     "big": None,
     "boxes": ((0.8, 1.25), 16, 120.0),
+}
+#: The full scale's runs of N = 10⁶ (L = 138σ at φ = 0.2), one per system. Longer than the
+#: study's: in this box the linear theory has the viscoelastic heat mode stable again only at
+#: 𝒩 ≈ 2 000 of the homogeneous gas, and a first run to the zero order's 𝒩 = 400 (which the
+#: clustered gas, colliding more often, passes at 𝒩 ≈ 1 040) ended with the excess of its
+#: count variance at 60 % of the peak's, falling (docs/validation.md §7.4); 520 of the zero
+#: order is ≈ 4.8 times that time, 𝒩 ≈ 1 400 at the late rate measured there. The constant-ε
+#: gas to Haff's 𝒯 = 10⁸ (10 times the time of 𝒯 = 10⁶, where the first run ended at 𝒩 = 185
+#: with its clusters still growing).
+_CLUSTERING_BIG = {
+    "n": 1_000_000,
+    "ensemble": 1,
+    "epsilons": (0.8,),
+    "until": {"constant": ("tau_T", 1e8), "viscoelastic": ("collisions", 520.0)},
 }
 CLUSTERING = {
     "small": {
@@ -119,5 +134,5 @@ CLUSTERING = {
         "boxes": ((0.8, 1.25), 8, 80.0),
     },
     "default": _CLUSTERING_DEFAULT,
-    "full": {**_CLUSTERING_DEFAULT, "n": 100_000, "points": 48, "big": (1_000_000, 1, (0.8,))},
+    "full": {**_CLUSTERING_DEFAULT, "n": 100_000, "points": 48, "big": _CLUSTERING_BIG},
 }

@@ -21,6 +21,7 @@ import numpy as np
 from granulargas.analysis import clustering
 from granulargas.analysis.common import Measured
 from granulargas.analysis.scales import CLUSTERING
+from granulargas.engines import driver
 from granulargas.report import sim
 from granulargas.report.context import cache_key, short_params
 
@@ -49,58 +50,93 @@ def _params(cfg, model, eps, seed) -> dict:
 WORKERS = 2
 
 
-def runs(ctx, cfg=None, n=None, ensemble=None, epsilons=None) -> list[dict]:
-    """Each system of the scale's study through the report's cache, analysed
-    (:func:`granulargas.analysis.clustering.analyse`), :data:`WORKERS` at a time;
-    ``n``/``ensemble``/``epsilons`` override the scale's (the ``big`` runs)."""
-    from concurrent.futures import ThreadPoolExecutor
+def config(scale: str, part: str = "study") -> dict | None:
+    """The sizes of ``part`` at ``scale``: ``"study"`` (the scale's
+    :data:`~granulargas.analysis.scales.CLUSTERING` entry) or ``"big"`` (that entry with its
+    ``big`` overrides; None where the scale has none)."""
+    cfg = dict(CLUSTERING[scale])
+    if part == "study":
+        return cfg
+    if part != "big":
+        raise ValueError(f"part must be 'study' or 'big', got {part!r}")
+    return None if cfg["big"] is None else cfg | dict(cfg["big"])
 
-    cfg = dict(CLUSTERING[ctx.scale] if cfg is None else cfg)
-    for key, value in (("n", n), ("ensemble", ensemble), ("epsilons", epsilons)):
-        if value is not None:
-            cfg[key] = value
+
+def _jobs(ctx, cfg) -> list[tuple]:
+    """(index, label, model, ε, params, GSD path, estimated collisions) of each system."""
     jobs = []
     for k, (label, model, eps) in enumerate(clustering.systems(cfg["epsilons"])):
         visco = hasattr(model, "delta")
         seed = 181 + 2 * cfg["epsilons"].index(eps) + int(visco)
         params = _params(cfg, model, eps, seed)
         gsd = ctx.out / "cache" / f"edmd_clustering-{cache_key('edmd_clustering', params)}.gsd"
-        jobs.append((k, label, model, eps, params, gsd))
-
-    def compute(job):
-        _, _, model, _, params, gsd = job
         key, value = params["until"]
-        t0 = time.monotonic()
-        ds = clustering.run(
-            model, params["n"], params["packing_fraction"], **{key: value},
-            ensemble=params["ensemble"], seed=params["seed"], points=params["points"],
-            slices_at=SLICES_AT, snapshots=gsd, progress=False,
-        )  # fmt: skip
-        return ds, time.monotonic() - t0
+        t_max = (clustering.time_for_collisions(model, value) if key == "collisions"
+                 else clustering.time_for_temperature(model, value))  # fmt: skip
+        cost = params["n"] * params["ensemble"] * driver.expected_collisions(model, t_max)
+        jobs.append((k, label, model, eps, params, gsd, cost))
+    return jobs
 
-    # the runs not in the cache, WORKERS at a time; the netCDF files are written and read
-    # in this thread only (HDF5 is not thread-safe)
-    todo = [j for j in jobs if not ctx.cached("edmd_clustering", j[4])]
-    computed = {}
+
+def _compute(job):
+    """One system's run and its wall seconds."""
+    params, gsd = job[4], job[5]
+    key, value = params["until"]
+    t0 = time.monotonic()
+    ds = clustering.run(
+        job[2], params["n"], params["packing_fraction"], **{key: value},
+        ensemble=params["ensemble"], seed=params["seed"], points=params["points"],
+        slices_at=SLICES_AT, snapshots=gsd, progress=False,
+    )  # fmt: skip
+    return ds, time.monotonic() - t0
+
+
+def runs_of(ctx, configs) -> list[list[dict]]:
+    """The analysed rows (:func:`granulargas.analysis.clustering.analyse`) of each system of
+    each of ``configs`` (sizes as :func:`config` gives them), through the report's cache. The
+    systems not in the cache run in one pool, :data:`WORKERS` at a time, the costliest first
+    (by :func:`granulargas.engines.driver.expected_collisions` × N × ensemble: a longest-first
+    schedule, so that the long N = 10⁶ run does not start last); each finished run is stored
+    at once, in this thread (the netCDF files are written and read in the main thread only:
+    HDF5 is not thread-safe)."""
+    from concurrent.futures import ThreadPoolExecutor, as_completed
+
+    jobs = [(c, job) for c, cfg in enumerate(configs) for job in _jobs(ctx, cfg)]
+    todo = sorted((j for j in jobs if not ctx.cached("edmd_clustering", j[1][4])),
+                  key=lambda j: -j[1][6])  # fmt: skip
+    datasets = {}
     if todo:
-        for j in todo:
-            ctx.say(f"edmd_clustering: computing {short_params(j[4])} ({WORKERS} at once)")
+        for _, job in todo:
+            ctx.say(f"edmd_clustering: computing {short_params(job[4])} ({WORKERS} at once)")
         workers = max(1, min(WORKERS, os.cpu_count() or 1, len(todo)))
         with ThreadPoolExecutor(max_workers=workers) as pool:
-            for j, result in zip(todo, pool.map(compute, todo), strict=True):
-                computed[j[0]] = result
-    rows = []
-    for job in jobs:
-        k, label, model, eps, params, gsd = job
-        done = computed.get(k)
-        ds = ctx.dataset(
-            "edmd_clustering", params, (lambda d=done: d[0]) if done else (lambda j=job:
-            compute(j)[0]), wall=done[1] if done else None,
-        )  # fmt: skip
+            futures = {pool.submit(_compute, job): (c, job) for c, job in todo}
+            for future in as_completed(futures):
+                c, job = futures[future]
+                ds, wall = future.result()
+                datasets[c, job[0]] = ctx.dataset("edmd_clustering", job[4], lambda d=ds: d,
+                                                  wall=wall)  # fmt: skip
+    out: list[list[dict]] = [[] for _ in configs]
+    for c, job in jobs:
+        k, label, model, eps, params, gsd, _ = job
+        ds = datasets.get((c, k))
+        if ds is None:
+            ds = ctx.dataset("edmd_clustering", params, lambda j=job: _compute(j)[0])
         row = clustering.analyse(ds, model, eps, label=label, index=k // 2)
         row["gsd"] = gsd if gsd.exists() else None
-        rows.append(row)
-    return rows
+        row["until"] = tuple(params["until"])
+        out[c].append(row)
+    return out
+
+
+def runs(ctx, cfg=None, n=None, ensemble=None, epsilons=None) -> list[dict]:
+    """:func:`runs_of` of one config: the scale's study, or ``cfg``;
+    ``n``/``ensemble``/``epsilons`` override its sizes."""
+    cfg = dict(config(ctx.scale) if cfg is None else cfg)
+    for key, value in (("n", n), ("ensemble", ensemble), ("epsilons", epsilons)):
+        if value is not None:
+            cfg[key] = value
+    return runs_of(ctx, [cfg])[0]
 
 
 def _geo(x: Measured | None) -> str:
@@ -314,9 +350,10 @@ def _slices(ctx, rows, stem) -> list[str]:
 
 def section(ctx) -> list[str]:
     """The section's Markdown lines (runs through the report's cache)."""
-    cfg = CLUSTERING[ctx.scale]
+    cfg = config(ctx.scale)
+    big = config(ctx.scale, "big")
     ctx.say("clustering: EDMD runs")
-    rows = runs(ctx)
+    rows, *more = runs_of(ctx, [cfg] if big is None else [cfg, big])
     ctx.say("clustering: theory and figures")
     n, ens, phi = cfg["n"], cfg["ensemble"], cfg["packing_fraction"]
     lines = [
@@ -372,11 +409,9 @@ def section(ctx) -> list[str]:
         *transient_table(rows),
     ]
     lines += verdict_lines(rows)
-    big = cfg.get("big")
-    if big:
-        n_big, ens_big, eps_big = big
-        ctx.say(f"clustering: the runs of N = {n_big}")
-        big_rows = runs(ctx, n=n_big, ensemble=ens_big, epsilons=eps_big)
+    if big is not None:
+        n_big, ens_big, eps_big = big["n"], big["ensemble"], big["epsilons"]
+        big_rows = more[0]
         lines += [
             f"### N = {n_big}",
             "",

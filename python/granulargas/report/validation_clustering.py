@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import json
 import math
+import time
 from pathlib import Path
 
 import numpy as np
@@ -88,11 +89,35 @@ def clustering_runs(scale: str, out_dir=None) -> dict:
         out_dir = tempfile.mkdtemp(prefix="gg-clustering-")
     out = Path(out_dir)
     ctx = _Ctx(out, scale)
-    runs = {"boxes": box_runs(scale), "study": study.runs(ctx)}
-    big = CLUSTERING[scale].get("big")
-    if big:
-        runs["big"] = study.runs(ctx, n=big[0], ensemble=big[1], epsilons=big[2])
+    big = study.config(scale, "big")
+    t0 = time.monotonic()
+    runs = {"boxes": box_runs(scale)}
+    rows = study.runs_of(ctx, [study.config(scale)] if big is None else [study.config(scale), big])
+    runs["study"] = rows[0]
+    if big is not None:
+        runs["big"] = rows[1]
+    runs["wall_seconds"] = time.monotonic() - t0
     return runs
+
+
+def run_table(rows) -> list[str]:
+    """Each system's run: its end in 𝒩 (mean of the runs) and T0/⟨T⟩ (of their mean T), and the
+    wall time of all its runs."""
+    lines = [
+        "| system | N | runs | until (of the homogeneous gas) | end: 𝒩 | T0/⟨T⟩ | wall time |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        ds = r["dataset"]
+        key, value = r["until"]
+        name = "𝒩" if key == "collisions" else "𝒯"
+        lines.append(
+            f"| {r['label']} | {r['n_particles']} | {ds.attrs['ensemble']} | {name} = "
+            f"{value:g} | {float(ds.collisions_per_particle.values[-1]):.4g} | "
+            f"{1.0 / float(ds.u.values[-1]):.3g} | "
+            f"{float(ds.attrs['wall_seconds']) / 60.0:.1f} min |"
+        )
+    return [*lines, ""]
 
 
 def peak(row) -> dict:
@@ -204,8 +229,12 @@ def _markdown(scale, runs, limits) -> str:
         "",
         "## 3. The study: constant ε against the matched viscoelastic gas",
         "",
-        f"N = {cfg['n']}, {cfg['ensemble']} runs per system, φ = {cfg['packing_fraction']:g}.",
+        f"N = {cfg['n']}, {cfg['ensemble']} runs per system, φ = {cfg['packing_fraction']:g}; "
+        f"everything in this document ran in {runs['wall_seconds'] / 60.0:.1f} min of wall "
+        f"time, the systems {study.WORKERS} at a time (the wall times below are each system's "
+        "own).",
         "",
+        *run_table(rows),
         *study.theory_table(rows),
         "![onset](clustering_onset.png)",
         "",
@@ -220,6 +249,7 @@ def _markdown(scale, runs, limits) -> str:
             "",
             f"{big[0]['shear'].members} run(s) per system, box L = {big[0]['box_length']:.3g} σ.",
             "",
+            *run_table(big),
             *study.onset_table(big),
             *study.transient_table(big),
         ]
@@ -275,6 +305,7 @@ def write_report(out_dir, scale, runs) -> Path:
         ],
         "study": [_study_json(r) for r in runs["study"]],
         "big": [_study_json(r) for r in runs.get("big", [])],
+        "wall_seconds": runs.get("wall_seconds"),
         **io.provenance(),
     }
     io.write_text(out / "clustering.json", json.dumps(data, indent=1, default=_json))
@@ -285,11 +316,16 @@ def write_report(out_dir, scale, runs) -> Path:
 
 #: What clustering.json keeps of a study row (the datasets stay out).
 _STUDY_KEYS = ("label", "epsilon", "viscoelastic", "box_length", "n_particles", "L_shear",
-               "L_heat", "linear_onset", "restabilisation")  # fmt: skip
+               "L_heat", "linear_onset", "restabilisation", "until")  # fmt: skip
 
 
 def _study_json(r) -> dict:
-    out = {k: r[k] for k in _STUDY_KEYS}
+    ds = r["dataset"]
+    out = {k: r[k] for k in _STUDY_KEYS} | {
+        "end_collisions": float(ds.collisions_per_particle.values[-1]),
+        "end_tau_T": 1.0 / float(ds.u.values[-1]),
+        "wall_seconds": float(ds.attrs["wall_seconds"]),
+    }
     return out | {k: r[k].__dict__ for k in ("shear", "density", "transient")}
 
 
