@@ -334,3 +334,43 @@ def test_systems_of_several_sizes_run_in_one_pool_costliest_first(tmp_path):
     ] and big["until"]["viscoelastic"][0] == "collisions"  # fmt: skip
     with pytest.raises(ValueError, match="part"):
         study.config("small", "huge")
+
+
+def test_the_report_section_with_runs_in_a_larger_box(tmp_path, monkeypatch):
+    import json
+
+    from granulargas import report
+    from granulargas.analysis.scales import CLUSTERING
+
+    small = CLUSTERING["small"]
+    until = {"constant": ("tau_T", 100.0), "viscoelastic": ("collisions", 30.0)}
+    big = {"n": 5000, "ensemble": 1, "epsilons": (0.8,), "until": until}
+    tiny = {"n": 3000, "ensemble": 2, "points": 10, "big": big}
+    monkeypatch.setitem(CLUSTERING, "small", small | tiny)
+    report.reproduce(tmp_path, scale="small", only=["clustering"], progress=False)
+    md = (tmp_path / "report.md").read_text()
+    part = md.split("### N = 5000")[1]
+    assert "1 run of each system at ε = 0.8" in part and "![" in part
+    assert (tmp_path / "figures" / "clustering_slices_big.png").exists()
+    runs = json.loads((tmp_path / "provenance.json").read_text())["runs"]
+    # the study's two systems and the two of the larger box, each in the cache once
+    assert sorted(r["params"]["n"] for r in runs if r["name"] == "edmd_clustering") == [
+        3000, 3000, 5000, 5000
+    ]  # fmt: skip
+
+
+def test_the_error_of_a_ratio_is_the_scatter_of_ratios():
+    from granulargas.analysis.common import Measured, ratio, ratio_of_means
+
+    r = ratio(Measured(6.0, 0.3), Measured(3.0, 0.3))
+    assert r.value == 2.0 and r.stderr == pytest.approx(2.0 * math.hypot(0.05, 0.1), rel=1e-14)
+    # independent sets of 32 members: the stated errors against the scatter of the ratios
+    rng = np.random.default_rng(11)
+    x = rng.normal(10.0, 1.0, (3000, 32))
+    y = rng.normal(5.0, 0.6, (3000, 32))
+    got = [ratio_of_means(a, b) for a, b in zip(x, y, strict=True)]
+    scatter = np.std([g.value for g in got], ddof=1)
+    stated = np.sqrt(np.mean([g.stderr**2 for g in got]))
+    # the scatter of 3000 ratios is known to ±1.3 %; the first-order formula's bias is ≈ 0.1 %
+    assert stated == pytest.approx(scatter, rel=0.05), (stated, scatter)
+    assert np.mean([g.value for g in got]) == pytest.approx(2.0, rel=0.002)

@@ -573,12 +573,6 @@ def box_check(restitution, packing_fraction, box_length, *, ensemble=16, collisi
     return out
 
 
-def ratio(a: Measured, b: Measured) -> Measured:
-    """a/b of two independent measurements, the relative errors in quadrature."""
-    r = a.value / b.value
-    return Measured(r, abs(r) * math.hypot(a.stderr / a.value, b.stderr / b.value))
-
-
 def log_ratio(a: Crossover, b: Crossover) -> Measured:
     """ln(𝒯_c of ``a`` / 𝒯_c of ``b``) of two independent ensembles, from their means of
     ln 𝒯_c, with the standard errors in quadrature (the runs: the fewer that crossed)."""

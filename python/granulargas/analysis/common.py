@@ -2,9 +2,9 @@
 
 A measured number is the mean over independent ensemble members with the standard error of
 that mean (:class:`Measured`, :func:`across_members`); never from correlated snapshots of one
-run. Windows in time (:func:`window`), ratios (:func:`ratio_series`,
-:func:`ratio_of_means`), straight-line fits per member (:func:`fit_slopes`), the time of
-Haff's law at a number of collisions (:func:`haff_time`), and the figure helpers
+run. Windows in time (:func:`window`), ratios (:func:`ratio_series`, :func:`ratio`,
+:func:`ratio_of_means`), straight-line fits per member (:func:`fit_slopes`), the time of Haff's
+law at a number of collisions (:func:`haff_time`), and the figure helpers
 (:func:`pyplot`, :func:`finish_figure`).
 
 Layer 4 (analysis): imports only the foundation.
@@ -76,12 +76,17 @@ def ratio_series(num, num_err, den, den_err=None):
     return r - 1.0, np.abs(r) * np.sqrt(rel)
 
 
-def ratio_of_means(x, y) -> Measured:
-    """mean(x)/mean(y) of two independent sets of members, with the standard error from the
-    two relative errors in quadrature."""
-    a, b = across_members(x), across_members(y)
+def ratio(a: Measured, b: Measured) -> Measured:
+    """a/b of two independent measurements, with the standard error from the two relative
+    errors in quadrature (its ``runs`` left unknown: the two may have different numbers)."""
     r = a.value / b.value
     return Measured(r, abs(r) * math.hypot(a.stderr / a.value, b.stderr / b.value))
+
+
+def ratio_of_means(x, y) -> Measured:
+    """mean(x)/mean(y) of two independent sets of members (:func:`ratio` of their
+    :func:`across_members`)."""
+    return ratio(across_members(x), across_members(y))
 
 
 def fit_slopes(x, y) -> np.ndarray:

@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from granulargas.analysis import clustering
-from granulargas.analysis.common import Measured
+from granulargas.analysis.common import Measured, ratio
 from granulargas.analysis.scales import CLUSTERING
 from granulargas.engines import driver
 from granulargas.report import sim
@@ -255,7 +255,7 @@ def verdict_lines(rows) -> list[str]:
                     f"({a.crossed} viscoelastic, {b.crossed} constant) for a ratio."
                 )
                 continue
-            rn = clustering.ratio(a.collisions, b.collisions)
+            rn = ratio(a.collisions, b.collisions)
             zn = (rn.value - 1.0) / rn.stderr
             lr = clustering.log_ratio(a, b)
             bound = sim.agreement_bound(min(a.crossed, b.crossed))
@@ -279,7 +279,7 @@ def verdict_lines(rows) -> list[str]:
         big_c = float(const["dataset"].largest_cluster_fraction.values[-1])
         lines.append(
             f"* ε = {const['epsilon']:g}, clusters: the peak excess of the count variance "
-            f"(cells ≈ 4σ) of the viscoelastic gas is {_m(clustering.ratio(ev, ec))} of the "
+            f"(cells ≈ 4σ) of the viscoelastic gas is {_m(ratio(ev, ec))} of the "
             f"constant-ε gas's; the largest cluster at the end holds {big_v:.3g} of the "
             f"particles against {big_c:.3g}. Clusters formed in {tc.formed} of {tc.members} "
             f"constant-ε runs and fell back to half their excess in {tc.fell}; viscoelastic: "
@@ -291,7 +291,7 @@ def verdict_lines(rows) -> list[str]:
         lines.append(
             f"* Constant ε = {consts[0]['epsilon']:g} against {consts[1]['epsilon']:g} (the "
             f"paper's claim that 𝒯_c is similar where 𝒩_c differs): 𝒩_c ratio "
-            f"{_m(clustering.ratio(a.collisions, b.collisions))}, 𝒯_c ratio "
+            f"{_m(ratio(a.collisions, b.collisions))}, 𝒯_c ratio "
             f"{_geo(clustering.log_ratio(a, b))} (shear onset)."
         )
     lines.append("")
