@@ -27,8 +27,13 @@ GROWTH_ACCURACY = 0.3
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
-    return validation_clustering.clustering_runs(SCALE_NAME, tmp_path_factory.mktemp("cl"))
+def out_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("cl")
+
+
+@pytest.fixture(scope="module")
+def runs(out_dir):
+    return validation_clustering.clustering_runs(SCALE_NAME, out_dir)
 
 
 def test_a_box_below_the_critical_size_stays_near_the_predicted_level(runs):
@@ -78,7 +83,8 @@ def test_the_study_sees_the_onset_where_the_theory_puts_it(runs):
 
 
 def test_validate_clustering_writes_the_report(runs, tmp_path, monkeypatch, capsys):
-    monkeypatch.setattr(validation_clustering, "clustering_runs", lambda scale, out: runs)
+    monkeypatch.setattr(validation_clustering, "clustering_runs",
+                        lambda scale, out, fresh=False: runs)  # fmt: skip
     assert cli.main(["validate", "clustering", "--scale", SCALE_NAME, "--out", str(tmp_path)]) == 0
     text = (tmp_path / "clustering.md").read_text()
     for needle in ("## 1. The linear theory", "## 2. EDMD in boxes", "## 3. The study",
@@ -91,3 +97,18 @@ def test_validate_clustering_writes_the_report(runs, tmp_path, monkeypatch, caps
     data = json.loads((tmp_path / "clustering.json").read_text())
     assert data["scale"] == SCALE_NAME and len(data["study"]) == len(runs["study"])
     assert np.isfinite(data["limits"]["small_dissipation_ratio"])
+
+
+def test_a_rerun_reads_the_finished_systems_back(runs, out_dir):
+    def stored():
+        return {p.name: p.stat().st_mtime_ns for p in (out_dir / "cache").glob("*.nc")}
+
+    before = stored()
+    assert len(before) == len(runs["study"]) + len(runs.get("big", []))
+    again = validation_clustering.clustering_runs(SCALE_NAME, out_dir)
+    assert stored() == before  # nothing recomputed, nothing rewritten
+    for a, b in zip(runs["study"], again["study"], strict=True):
+        for name in ("s_k", "e_transverse", "density_variance_grid", "u"):
+            np.testing.assert_array_equal(a["dataset"][name].values, b["dataset"][name].values)
+        assert a["shear"].collisions.value == b["shear"].collisions.value
+        assert a["transient"].peak.value == b["transient"].peak.value

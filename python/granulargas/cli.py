@@ -375,7 +375,9 @@ def cmd_validate(args) -> int:
         "edmd": validation_doc.report_edmd,
         "clustering": validation_clustering.report_clustering,
     }[args.what]
-    path = report(args.out, args.scale)
+    # only the clustering runs are kept (OUT/cache) and reused
+    kwargs = {"fresh": args.fresh} if args.what == "clustering" else {}
+    path = report(args.out, args.scale, **kwargs)
     print(path.read_text())
     print(f"wrote {path} and the figures beside it")
     return 0
@@ -585,6 +587,12 @@ def build_parser() -> argparse.ArgumentParser:
     v.add_argument("what", choices=["dsmc", "edmd", "clustering"], help="what to validate")
     v.add_argument("--scale", choices=["small", "full"], default="small")
     v.add_argument("--out", default="validation", help="output folder (default validation)")
+    v.add_argument(
+        "--fresh",
+        action="store_true",
+        help="clustering: recompute the systems whose finished runs are kept in OUT/cache "
+        "(a rerun reuses them otherwise)",
+    )
     v.set_defaults(func=cmd_validate)
 
     rep = sub.add_parser(

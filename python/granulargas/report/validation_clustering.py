@@ -26,6 +26,7 @@ from granulargas.analysis import clustering
 from granulargas.analysis.scales import CLUSTERING
 from granulargas.report import clustering as study
 from granulargas.report import sim
+from granulargas.report.context import Context
 from granulargas.theory import stability
 
 #: ε of the constant-ε boxes and the mean ε (at T0) of the viscoelastic one.
@@ -34,25 +35,6 @@ VISCO_BOX_EPSILON = 0.8
 #: The viscoelastic box in units of L_⊥(T0): unstable at first, stable again after ≈ 20
 #: collisions per particle at φ = 0.2 (:func:`granulargas.theory.stability.restabilisation`).
 VISCO_BOX_FACTOR = 1.1
-
-
-class _Ctx:
-    """The little of a report context the study's runs need, without a cache."""
-
-    def __init__(self, out: Path, scale: str):
-        self.out = out
-        self.scale = scale
-        self.bar = False
-        (out / "cache").mkdir(parents=True, exist_ok=True)
-
-    def cached(self, name, params):
-        return False
-
-    def dataset(self, name, params, compute, wall=None):
-        return compute()
-
-    def say(self, text):
-        pass
 
 
 def box_runs(scale: str) -> list[dict]:
@@ -79,16 +61,20 @@ def box_runs(scale: str) -> list[dict]:
     return rows
 
 
-def clustering_runs(scale: str, out_dir=None) -> dict:
-    """Every run of the document: ``boxes`` (:func:`box_runs`) and ``study`` (the rows of
-    :func:`granulargas.report.clustering.runs`; GSD frames under ``out_dir``/cache)."""
+def clustering_runs(scale: str, out_dir=None, *, fresh: bool = False) -> dict:
+    """Every run of the document: ``boxes`` (:func:`box_runs`), ``study`` and, where the scale
+    has them, ``big`` (the rows of :func:`granulargas.report.clustering.runs_of`). Each
+    system's Dataset is kept under ``out_dir``/cache as the report keeps its runs
+    (content-addressed netCDF, beside the GSD frames) and read back by a rerun with the same
+    parameters and code unless ``fresh``: an interrupted full-size validation loses only the
+    systems still running."""
     checks.choice("scale", scale, tuple(CLUSTERING))
     if out_dir is None:
         import tempfile
 
         out_dir = tempfile.mkdtemp(prefix="gg-clustering-")
     out = Path(out_dir)
-    ctx = _Ctx(out, scale)
+    ctx = Context(out, scale, fresh=bool(fresh))
     big = study.config(scale, "big")
     t0 = time.monotonic()
     runs = {"boxes": box_runs(scale)}
@@ -274,13 +260,14 @@ def limits() -> dict:
     }
 
 
-def report_clustering(out_dir, scale="small"):
-    """Run everything at ``scale`` and write ``clustering.md``, ``clustering.json`` and the
-    figures into ``out_dir``. Returns the path of ``clustering.md``."""
+def report_clustering(out_dir, scale="small", *, fresh: bool = False):
+    """Run everything at ``scale`` (reusing the finished systems under ``out_dir``/cache
+    unless ``fresh``) and write ``clustering.md``, ``clustering.json`` and the figures into
+    ``out_dir``. Returns the path of ``clustering.md``."""
     checks.choice("scale", scale, tuple(CLUSTERING))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    return write_report(out, scale, clustering_runs(scale, out))
+    return write_report(out, scale, clustering_runs(scale, out, fresh=fresh))
 
 
 def write_report(out_dir, scale, runs) -> Path:
