@@ -91,6 +91,9 @@ def test_validate_clustering_writes_the_report(runs, tmp_path, monkeypatch, caps
                    "### Verdict"):  # fmt: skip
         assert needle in text
     assert (tmp_path / "clustering_boxes.png").stat().st_size > 10_000
+    # the density slices of member 0 of each system, referenced from the text
+    assert (tmp_path / "clustering_slices.png").stat().st_size > 10_000
+    assert "](clustering_slices.png)" in text
     assert "clustering.md" in capsys.readouterr().out
     import json
 

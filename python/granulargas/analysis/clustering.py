@@ -702,6 +702,28 @@ def density_slice(positions, box_length, *, thickness: float = 0.25, bins: int |
     return h / mean if mean > 0 else h
 
 
+def slice_panels(rows) -> list[list[tuple]]:
+    """The panels of :func:`plot_density_slices` from analysed rows (:func:`analyse` of runs
+    made with ``slices_at``): one row of panels per system, (title, slice, box length) at each
+    slice member 0 recorded; systems without slices are left out."""
+    panels = []
+    for r in rows:
+        ds = r["dataset"]
+        if "density_slice" not in ds:
+            continue
+        row = []
+        for q in range(ds.slice.size):
+            c = float(ds.slice_collisions.values[q])
+            if math.isfinite(c):
+                tau = float(ds.slice_tau_T.values[q])
+                title = (
+                    f"{r['label']}\n" + rf"$\mathcal{{N}}$ = {c:.0f}, $\mathcal{{T}}$ = {tau:.3g}"
+                )
+                row.append((title, ds.density_slice.values[q], r["box_length"]))
+        panels.append(row)
+    return panels
+
+
 def plot_density_slices(panels, path=None):
     """Density slices side by side: ``panels`` is a list of rows (one per system) of
     (title, slice, box_length) at increasing times, ``slice`` a :func:`density_slice`."""

@@ -301,21 +301,7 @@ def verdict_lines(rows) -> list[str]:
 def _slices(ctx, rows, stem) -> list[str]:
     """The density-slice figure of ``rows`` (member 0 of each) and where their GSD frames lie."""
     lines: list[str] = []
-    panels = []
-    for r in rows:
-        ds = r["dataset"]
-        if "density_slice" not in ds:
-            continue
-        row = []
-        for q in range(ds.slice.size):
-            c = float(ds.slice_collisions.values[q])
-            if math.isfinite(c):
-                tau = ds.slice_tau_T.values[q]
-                title = (
-                    f"{r['label']}\n" + rf"$\mathcal{{N}}$ = {c:.0f}, $\mathcal{{T}}$ = {tau:.3g}"
-                )
-                row.append((title, ds.density_slice.values[q], r["box_length"]))
-        panels.append(row)
+    panels = clustering.slice_panels(rows)
     if panels:
         import xarray as xr
 

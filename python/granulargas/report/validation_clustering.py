@@ -226,6 +226,7 @@ def _markdown(scale, runs, limits) -> str:
         "",
         *study.onset_table(rows),
         *study.transient_table(rows),
+        *_slices_lines(rows, "clustering_slices"),
         *study.verdict_lines(rows),
     ]
     if runs.get("big"):
@@ -238,8 +239,22 @@ def _markdown(scale, runs, limits) -> str:
             *run_table(big),
             *study.onset_table(big),
             *study.transient_table(big),
+            *_slices_lines(big, "clustering_slices_big"),
         ]
     return "\n".join(lines) + "\n"
+
+
+def _slices_lines(rows, stem) -> list[str]:
+    if not clustering.slice_panels(rows):
+        return []
+    return [
+        f"![density slices]({stem}.png)",
+        "",
+        "Density in a slab of L/4 through the box (member 0 of each system) at the first "
+        "recorded time past each 𝒩 of the titles; GSD frames of the same moments are in "
+        "`cache/`, for OVITO.",
+        "",
+    ]
 
 
 def limits() -> dict:
@@ -276,6 +291,10 @@ def write_report(out_dir, scale, runs) -> Path:
     out.mkdir(parents=True, exist_ok=True)
     _plot_boxes(runs["boxes"], out / "clustering_boxes.png")
     clustering.plot_onset(runs["study"], out / "clustering_onset.png")
+    for part, stem in (("study", "clustering_slices"), ("big", "clustering_slices_big")):
+        panels = clustering.slice_panels(runs.get(part, []))
+        if panels:
+            clustering.plot_density_slices(panels, out / f"{stem}.png")
     lim = limits()
     data = {
         "scale": scale,
