@@ -890,13 +890,14 @@ def _watch_workers(client, address, timeout, stop) -> None:
 
 
 @contextlib.contextmanager
-def _quiet_distributed():
-    """Silence distributed's loggers while a client that lost its scheduler is closed (its
-    reconnection, cut short, logs a traceback; :class:`SchedulerLost` says what happened)."""
-    loggers = [logging.getLogger(n) for n in ("distributed", "distributed.client")]
+def _quiet_distributed(names=("distributed", "distributed.client"), level=logging.CRITICAL + 1):
+    """Raise distributed's loggers ``names`` to ``level`` inside the block: by default silence
+    them while a client that lost its scheduler is closed (its reconnection, cut short, logs a
+    traceback; :class:`SchedulerLost` says what happened)."""
+    loggers = [logging.getLogger(n) for n in names]
     levels = [lg.level for lg in loggers]
     for lg in loggers:
-        lg.setLevel(logging.CRITICAL + 1)
+        lg.setLevel(level)
     try:
         yield
     finally:
@@ -1111,7 +1112,11 @@ def run(
                 address = scheduler or _address(client)
                 lost = False
                 try:
-                    _run_dask(pending, compute, on_done, on_failed, client, address)
+                    # the moment its scheduler goes, the client's batched stream logs "Batched
+                    # Comm Closed" with a traceback (INFO), before _run_dask sees the loss;
+                    # SchedulerLost says it once (seen in CI under load, 2026-12-18)
+                    with _quiet_distributed(("distributed.batched",), logging.WARNING):
+                        _run_dask(pending, compute, on_done, on_failed, client, address)
                 except _Lost:
                     lost = True
                     raise
