@@ -15,6 +15,8 @@ from __future__ import annotations
 import math
 import os
 import time
+from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -62,8 +64,21 @@ def config(scale: str, part: str = "study") -> dict | None:
     return None if cfg["big"] is None else cfg | dict(cfg["big"])
 
 
-def _jobs(ctx, cfg) -> list[tuple]:
-    """(index, label, model, ε, params, GSD path, estimated collisions) of each system."""
+class _Job(NamedTuple):
+    """One system to run: its index in its config, label, restitution model, matched ε, run
+    parameters (the cache's), GSD path, and estimated cost (collisions of all its runs)."""
+
+    index: int
+    label: str
+    model: object
+    epsilon: float
+    params: dict
+    gsd: Path
+    cost: float
+
+
+def _jobs(ctx, cfg) -> list[_Job]:
+    """The systems of ``cfg``."""
     jobs = []
     for k, (label, model, eps) in enumerate(clustering.systems(cfg["epsilons"])):
         visco = hasattr(model, "delta")
@@ -74,19 +89,19 @@ def _jobs(ctx, cfg) -> list[tuple]:
         t_max = (clustering.time_for_collisions(model, value) if key == "collisions"
                  else clustering.time_for_temperature(model, value))  # fmt: skip
         cost = params["n"] * params["ensemble"] * driver.expected_collisions(model, t_max)
-        jobs.append((k, label, model, eps, params, gsd, cost))
+        jobs.append(_Job(k, label, model, eps, params, gsd, cost))
     return jobs
 
 
-def _compute(job):
+def _compute(job: _Job):
     """One system's run and its wall seconds."""
-    params, gsd = job[4], job[5]
+    params = job.params
     key, value = params["until"]
     t0 = time.monotonic()
     ds = clustering.run(
-        job[2], params["n"], params["packing_fraction"], **{key: value},
+        job.model, params["n"], params["packing_fraction"], **{key: value},
         ensemble=params["ensemble"], seed=params["seed"], points=params["points"],
-        slices_at=SLICES_AT, snapshots=gsd, progress=False,
+        slices_at=SLICES_AT, snapshots=job.gsd, progress=False,
     )  # fmt: skip
     return ds, time.monotonic() - t0
 
@@ -102,29 +117,29 @@ def runs_of(ctx, configs) -> list[list[dict]]:
     from concurrent.futures import ThreadPoolExecutor, as_completed
 
     jobs = [(c, job) for c, cfg in enumerate(configs) for job in _jobs(ctx, cfg)]
-    todo = sorted((j for j in jobs if not ctx.cached("edmd_clustering", j[1][4])),
-                  key=lambda j: -j[1][6])  # fmt: skip
+    todo = sorted((j for j in jobs if not ctx.cached("edmd_clustering", j[1].params)),
+                  key=lambda j: -j[1].cost)  # fmt: skip
     datasets = {}
     if todo:
         for _, job in todo:
-            ctx.say(f"edmd_clustering: computing {short_params(job[4])} ({WORKERS} at once)")
+            ctx.say(f"edmd_clustering: computing {short_params(job.params)} ({WORKERS} at once)")
         workers = max(1, min(WORKERS, os.cpu_count() or 1, len(todo)))
         with ThreadPoolExecutor(max_workers=workers) as pool:
             futures = {pool.submit(_compute, job): (c, job) for c, job in todo}
             for future in as_completed(futures):
                 c, job = futures[future]
                 ds, wall = future.result()
-                datasets[c, job[0]] = ctx.dataset("edmd_clustering", job[4], lambda d=ds: d,
-                                                  wall=wall)  # fmt: skip
+                datasets[c, job.index] = ctx.dataset("edmd_clustering", job.params,
+                                                     lambda d=ds: d, wall=wall)  # fmt: skip
     out: list[list[dict]] = [[] for _ in configs]
     for c, job in jobs:
-        k, label, model, eps, params, gsd, _ = job
-        ds = datasets.get((c, k))
+        ds = datasets.get((c, job.index))
         if ds is None:
-            ds = ctx.dataset("edmd_clustering", params, lambda j=job: _compute(j)[0])
-        row = clustering.analyse(ds, model, eps, label=label, index=k // 2)
-        row["gsd"] = gsd if gsd.exists() else None
-        row["until"] = tuple(params["until"])
+            ds = ctx.dataset("edmd_clustering", job.params, lambda j=job: _compute(j)[0])
+        row = clustering.analyse(ds, job.model, job.epsilon, label=job.label,
+                                 index=job.index // 2)  # fmt: skip
+        row["gsd"] = job.gsd if job.gsd.exists() else None
+        row["until"] = tuple(job.params["until"])
         out[c].append(row)
     return out
 
