@@ -110,6 +110,7 @@ def test_a_rerun_reads_the_finished_systems_back(runs, out_dir):
     assert len(before) == len(runs["study"]) + len(runs.get("big", []))
     again = validation_clustering.clustering_runs(SCALE_NAME, out_dir)
     assert stored() == before  # nothing recomputed, nothing rewritten
+    assert runs["reused"] == 0 and again["reused"] == len(before)
     for a, b in zip(runs["study"], again["study"], strict=True):
         for name in ("s_k", "e_transverse", "density_variance_grid", "u"):
             np.testing.assert_array_equal(a["dataset"][name].values, b["dataset"][name].values)

@@ -83,6 +83,7 @@ def clustering_runs(scale: str, out_dir=None, *, fresh: bool = False) -> dict:
     if big is not None:
         runs["big"] = rows[1]
     runs["wall_seconds"] = time.monotonic() - t0
+    runs["reused"] = sum(r.reused for r in ctx.runs)
     return runs
 
 
@@ -217,8 +218,8 @@ def _markdown(scale, runs, limits) -> str:
         "",
         f"N = {cfg['n']}, {cfg['ensemble']} runs per system, φ = {cfg['packing_fraction']:g}; "
         f"everything in this document ran in {runs['wall_seconds'] / 60.0:.1f} min of wall "
-        f"time, the systems {study.WORKERS} at a time (the wall times below are each system's "
-        "own).",
+        f"time, the systems {study.WORKERS} at a time ({runs.get('reused', 0)} of them read back "
+        "from `cache/`; the wall times below are each system's own, when it was computed).",
         "",
         *run_table(rows),
         *study.theory_table(rows),
