@@ -816,6 +816,9 @@ def test_output_path_checked_before_any_work(tmp_path, capsys):
     folder.mkdir()
     with pytest.raises(IsADirectoryError, match=f"out = {folder} is a folder"):
         sweep.run(SMALL, folder, scheduler="serial", compute=must_not_run)
+    if os.path.isdir("/sys"):  # os.access says yes to root there; creating a file fails
+        with pytest.raises(PermissionError, match=r"out = /sys/o.nc: the folder /sys is not wr"):
+            sweep.run(SMALL, "/sys/o.nc", scheduler="serial", compute=must_not_run)
     blocked = tmp_path / "blocked.nc"
     sweep.parts_folder(blocked).write_text("not a folder")
     with pytest.raises(NotADirectoryError, match=r"blocked\.nc\.parts exists and is not a folder"):

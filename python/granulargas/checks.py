@@ -108,9 +108,10 @@ def shaped_like(result: np.ndarray, original):
 
 
 def output_path(name: str, path, *, overwrite: bool = True):
-    """``path`` as a ``pathlib.Path`` to a file that can be written: its folder exists and is
-    writable, it is not a folder itself, and, unless ``overwrite``, it does not exist yet.
-    Called before any work starts, so that a run never fails at its end on its output."""
+    """``path`` as a ``pathlib.Path`` to a file that can be written: its folder exists and a
+    file can be created in it (:func:`folder_write_error`), it is not a folder itself, and,
+    unless ``overwrite``, it does not exist yet. Called before any work starts, so that a run
+    never fails at its end on its output."""
     import os
     from pathlib import Path
 
@@ -120,11 +121,32 @@ def output_path(name: str, path, *, overwrite: bool = True):
         raise ValueError(f"{name} {p} is a folder; give a file name")
     if not folder.is_dir():
         raise ValueError(f"{name} {p}: the folder {folder} does not exist")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise ValueError(f"{name} {p}: the folder {folder} is not writable")
     if p.exists() and not overwrite:
         raise ValueError(f"{name} {p} exists; pass --overwrite to replace it")
+    reason = folder_write_error(folder)
+    if reason is not None:
+        raise ValueError(f"{name} {p}: the folder {folder} is not writable ({reason})")
     return p
+
+
+def folder_write_error(folder) -> str | None:
+    """Why no file can be written into ``folder``, or None if one can: a file is created
+    there and removed again, as the final (atomic) write will create one. ``os.access``
+    cannot tell: it says yes to root on special or read-only filesystems (/sys, /proc, a
+    read-only mount), where the write itself fails."""
+    import os
+    import tempfile
+
+    try:
+        fd, probe = tempfile.mkstemp(prefix=".granulargas-write-check.", dir=folder)
+    except OSError as exc:
+        return exc.strerror or type(exc).__name__
+    os.close(fd)
+    try:
+        os.unlink(probe)
+    except OSError as exc:  # created but not removable: the rename of a write would fail too
+        return f"a file created there cannot be removed: {exc.strerror}"
+    return None
 
 
 def available_memory() -> float | None:

@@ -65,7 +65,7 @@ import time
 import tomllib
 from pathlib import Path
 
-from granulargas import io, models
+from granulargas import checks, io, models
 from granulargas.engines import driver
 
 __all__ = [
@@ -621,8 +621,9 @@ def _check_out(out: Path, cfg, overwrite: bool) -> None:
         raise FileNotFoundError(f"out = {out}: the folder {folder} does not exist; create it first")
     if not folder.is_dir():
         raise NotADirectoryError(f"out = {out}: {folder} is not a folder")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        raise PermissionError(f"out = {out}: the folder {folder} is not writable")
+    reason = checks.folder_write_error(folder)
+    if reason is not None:
+        raise PermissionError(f"out = {out}: the folder {folder} is not writable ({reason})")
     if out.is_dir():
         raise IsADirectoryError(f"out = {out} is a folder; out must name the merged netCDF file")
     parts = parts_folder(out)
@@ -1048,8 +1049,6 @@ def run(
     RuntimeError
         Another sweep is running to the same ``out`` (it holds ``OUT.parts/.lock``).
     """
-    from granulargas import checks
-
     cfg = _config(config_or_path)
     compute = compute_member if compute is None else compute
     out = Path(out)
