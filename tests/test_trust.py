@@ -4,6 +4,7 @@ Each test here failed before its fix: periodic checkpoints of runs with short ou
 intervals, GSD frames after a kill and a resume, outputs overwritten or checked only after the
 run, aborts and tracebacks instead of errors, and the statement of what determines a run."""
 
+import os
 import shutil
 
 import numpy as np
@@ -150,6 +151,10 @@ def test_resume_says_what_it_found(tmp_path, capsys, monkeypatch):
         ("--out", "{tmp}", "is a folder"),
         ("--checkpoint", "{tmp}/missing/run.ckpt", "the folder {tmp}/missing does not exist"),
         ("--snapshots", "{tmp}/missing/s.gsd", "the folder {tmp}/missing does not exist"),
+        # a folder os.access calls writable for root, where creating a file fails
+        ("--out", "/sys/run.nc", "the folder /sys is not writable"),
+        ("--snapshots", "/sys/md.gsd", "the folder /sys is not writable"),
+        ("--checkpoint", "/sys/run.ckpt", "the folder /sys is not writable"),
     ],
 )
 def test_output_paths_are_checked_before_the_run(tmp_path, capsys, monkeypatch, flag, value,
@@ -166,6 +171,20 @@ def test_output_paths_are_checked_before_the_run(tmp_path, capsys, monkeypatch, 
     # the Python API checks its own output paths before any work as well
     with pytest.raises(ValueError, match=r"folder .* does not exist"):
         dsmc.simulate(500, VISCO, [0.0, 1e9], checkpoint=tmp_path / "missing" / "c.ckpt")
+
+
+@pytest.mark.skipif(not os.path.isdir("/sys"), reason="no /sys on this platform")
+def test_a_folder_where_no_file_can_be_created_is_refused_before_any_work(tmp_path):
+    """The check creates a file, as the write will: os.access says yes to root on /sys."""
+    from granulargas import checks
+
+    with pytest.raises(ValueError, match=r"checkpoint /sys/c.ckpt: the folder /sys is not wr"):
+        dsmc.simulate(500, VISCO, [0.0, 1e9], checkpoint="/sys/c.ckpt")
+    with pytest.raises(ValueError, match=r"snapshots /sys/s.gsd: the folder /sys is not writable"):
+        edmd.simulate(500, 0.1, VISCO, [0.0, 1e9], snapshots="/sys/s.gsd")
+    # a writable folder passes, and the check leaves nothing behind
+    assert checks.output_path("out", tmp_path / "r.nc") == tmp_path / "r.nc"
+    assert list(tmp_path.iterdir()) == []
 
 
 # -- 5. errors, not aborts, hangs or tracebacks -------------------------------------------------
@@ -213,6 +232,36 @@ def test_reachable_horizons_run(tmp_path):
     ds = dsmc.simulate(1000, gg.Constant(0.5), times, seed=1)
     theory = gg.kinetics.solve(t=times, model="constant", epsilon=0.5).u[-1]
     assert float(ds.u[-1]) == pytest.approx(theory, rel=0.1)
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--delta", "0.1", "--n", "1e7"], "--n = 10000000 output times is out of range; "
+                                           "allowed: [1, 100000]"),
+        (["--n", "1e9"], "--n = 1000000000 output times is out of range"),
+        (["--n", "1e9", "--delta", "0.1", "--epsilon", "0.5"], "--n = 1000000000"),
+        (["--n", "1e5"], "give --delta (viscoelastic) or --epsilon (constant)"),
+        (["--epsilon", "0.5", "--model", "full"], "--model applies to --delta"),
+    ],
+)  # fmt: skip
+def test_kinetics_arguments_are_checked_before_any_work(capsys, monkeypatch, args, message):
+    """(``--n 1e9`` made the grid and solved before a word: killed by the kernel after 51 s,
+    or 56 s before it said to give --delta.)"""
+    from granulargas.theory import kinetics
+
+    def never(*args, **kwargs):
+        raise AssertionError("the equations were solved")
+
+    monkeypatch.setattr(kinetics, "solve", never)
+    assert cli.main(["kinetics", *args]) == 2
+    assert message in capsys.readouterr().err
+
+
+def test_kinetics_at_its_most_output_times_runs(capsys):
+    assert cli.main(["kinetics", "--delta", "0.1", "--t-max", "10", "--n", "1e5"]) == 0
+    rows = capsys.readouterr().out.splitlines()
+    assert rows[0].split()[:3] == ["t", "u", "a2"] and len(rows) > 25
 
 
 def test_kinetics_t_max_beyond_its_range_is_an_error(capsys):

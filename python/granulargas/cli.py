@@ -117,27 +117,49 @@ def cmd_restitution(args) -> int:
     return 0
 
 
-def cmd_kinetics(args) -> int:
+#: The most output times of ``granulargas kinetics``: the solution varies on the scale of
+#: ln t, so that 10^5 log-spaced times resolve it far beyond any figure or table, while each
+#: time costs an evaluation of the moments (about 0.3 ms with --model full).
+KINETICS_MAX_TIMES = 100_000
+
+
+def _kinetics_request(args):
+    """The solve that ``granulargas kinetics`` asks for, every argument checked before any
+    work: (keyword arguments of :func:`kinetics.solve` without ``t``, the output times)."""
     from granulargas.theory import kinetics
 
     if not (0.01 < args.t_max <= kinetics.T_MAX):
         raise ValueError(
             f"--t-max = {args.t_max} is out of range; allowed: (0.01, {kinetics.T_MAX:g}]"
         )
-    if args.epsilon is not None and args.model is not None:
-        raise ValueError("--model applies to --delta; --epsilon means constant restitution")
-
-    t = np.concatenate([[0.0], np.logspace(-2, np.log10(args.t_max), args.n)])
+    if args.n > KINETICS_MAX_TIMES:
+        raise ValueError(
+            f"--n = {args.n} output times is out of range; allowed: [1, {KINETICS_MAX_TIMES}] "
+            "(more resolve nothing the solution has, and each costs a moment evaluation)"
+        )
     if args.epsilon is not None:
         if args.delta is not None:
             raise ValueError("give either --delta or --epsilon, not both")
-        sol = kinetics.solve(t=t, model="constant", epsilon=args.epsilon, order=args.order)
+        if args.model is not None:
+            raise ValueError("--model applies to --delta; --epsilon means constant restitution")
+        request = {"model": "constant", "epsilon": args.epsilon, "order": args.order}
     else:
         if args.delta is None:
             raise ValueError("give --delta (viscoelastic) or --epsilon (constant)")
         if args.order != 2 and (args.model or "paper") == "paper":
             raise ValueError("--order 3 or more needs --model full (or --epsilon)")
-        sol = kinetics.solve(args.delta, t, args.model or "paper", end=args.end, order=args.order)
+        request = {"delta": args.delta, "model": args.model or "paper", "end": args.end,
+                   "order": args.order}  # fmt: skip
+    # (the grid is cheap at this size; solve checks the model's parameters before any work)
+    t = np.concatenate([[0.0], np.logspace(-2, np.log10(args.t_max), args.n)])
+    return request, t
+
+
+def cmd_kinetics(args) -> int:
+    from granulargas.theory import kinetics
+
+    request, t = _kinetics_request(args)
+    sol = kinetics.solve(t=t, **request)
     feats = kinetics.a2_features(sol.t, sol.a2)
     if args.plot:
         import matplotlib
