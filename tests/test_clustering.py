@@ -205,6 +205,44 @@ def test_crossover_of_series_with_known_crossings():
         cl.crossover(ds, "s_k", 10.0)
 
 
+def test_a_dissolution_must_last_to_the_end_of_the_run():
+    """The count variance of three members on a 4σ grid, as the clustering runs record it:
+    the first falls to half its excess at 𝒩 ≈ 517 and rises again by 𝒩 ≈ 900 (as a
+    constant-ε run at N = 2·10⁴ did), which is no dissolution (it was counted as one at 517);
+    the second falls, rises, and falls for good at 𝒩 = 1100, where its dissolution is dated;
+    the third falls at 𝒩 = 600 and stays down."""
+    coll = np.arange(0.0, 1201.0, 100.0)
+    coll[5] = 517.0  # the output time where the first member is lowest
+    peak, low, again = 5.0, 2.5, 4.0  # initial 1: half the excess of a peak of 5 is 3
+    rises_again = [1, 2, 4, peak, 4.5, low, 2.4, 3.6, 3.8, again, 4.0, 3.9, 4.0]
+    falls_late = [1, 2, 4, peak, 4.5, low, 2.4, 3.6, 3.8, 3.9, 3.9, 2.0, 1.5]
+    falls_for_good = [1, 2, 4, peak, 4.5, 3.5, 2.0, 1.8, 1.6, 1.5, 1.4, 1.3, 1.2]
+    x = np.array([rises_again, falls_late, falls_for_good])
+    u = np.exp(-coll / 300.0)[None, :] * np.ones((3, 1))
+    ds = xr.Dataset(
+        {
+            "density_variance_grid_member": (("member", "t", "grid"), np.stack([x, 2 * x], -1)),
+            "u_member": (("member", "t"), u),
+            "collisions_per_particle_member": (("member", "t"), coll[None, :] * np.ones((3, 1))),
+        },
+        coords={"t": coll / 10.0, "cell_edge": ("grid", [4.0, 8.0])},
+    )
+    ds["density_variance_grid"] = ds.density_variance_grid_member.mean("member")
+    tr = cl.transient(ds, "density_variance_grid", grid_edge=4.0, level=2.0)
+    assert tr.formed == 3 and tr.fell == 2, tr
+    # after the running median of three (peak 4.5, so the threshold is 1 + 3.5/2 = 2.75):
+    # members 1 and 2 are at 2.5 at 𝒩 = 517 and above 2.75 again from 𝒩 = 700; member 2 falls
+    # for good at 𝒩 = 1100 (2.0 between 3.9 and 1.5), member 3 at 𝒩 = 600 (2.0)
+    assert tr.collisions_end.value == pytest.approx((1100.0 + 600.0) / 2)
+    assert tr.tau_T_end.value == pytest.approx((math.exp(1100 / 300) + math.exp(2)) / 2)
+    # a fall at the last output time alone is not a lasting one
+    last_only = np.array([[1, 2, 4, peak, 4.5, 4.0, 3.9, 4.0, 3.8, 3.9, 4.0, 3.9, 1.0]] * 3)
+    ds2 = ds.copy()
+    ds2["density_variance_grid_member"] = (("member", "t", "grid"),
+                                           np.stack([last_only, last_only], -1))  # fmt: skip
+    assert cl.transient(ds2, "density_variance_grid", level=2.0).fell == 0
+
+
 def test_matched_delta_gives_the_mean_epsilon_edmd_measures():
     delta = cl.matched_delta(0.8)
     model = gg.Viscoelastic(delta)

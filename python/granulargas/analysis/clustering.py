@@ -269,11 +269,11 @@ def shear_onset(ds) -> Crossover:
 @dataclass
 class Transient:
     """The rise and fall of a clustering indicator over an ensemble: per member the time of
-    its maximum and the first later time at which its excess over the initial value has
-    fallen to ``fraction`` of the excess at the maximum (NaN if it does not before the run
-    ends). ``peak``, ``t_peak``, ``t_end``, ``collisions_end``, ``tau_T_end``: means with
-    standard errors over the members (``t_end`` … over those that fell, ``fell`` of
-    ``members``)."""
+    its maximum and the time from which its excess over the initial value stays at or below
+    ``fraction`` of the excess at the maximum to the end of the run, over at least the last
+    two output times (NaN if there is none: a fall that rises again is no dissolution).
+    ``peak``, ``t_peak``, ``t_end``, ``collisions_end``, ``tau_T_end``: means with standard
+    errors over the members (``t_end`` … over those that fell, ``fell`` of ``members``)."""
 
     variable: str
     fraction: float
@@ -295,7 +295,10 @@ def transient(ds, variable: str = "density_variance_grid", *, grid_edge: float =
     variable on the grid whose cell edge is nearest ``grid_edge`` (σ), or a shell variable on
     the shell |n|² = ``shell``. The maximum is taken after a running median of three times
     (one noisy point makes no peak); only members whose maximum reaches ``level`` formed a
-    structure, and only they can dissolve it."""
+    structure, and only they can dissolve it. A member dissolved it where the (smoothed)
+    excess has fallen to ``fraction`` of the peak's and stays there for the rest of the run
+    (its last two output times at least): the first fall is not counted if the excess rises
+    above it again."""
     level = checks.scalar("level", level, low=0.0)
     fraction = checks.scalar("fraction", fraction, low=0.0, high=1.0, low_open=True,
                              high_open=True)  # fmt: skip
@@ -327,9 +330,10 @@ def transient(ds, variable: str = "density_variance_grid", *, grid_edge: float =
         if smooth[i] < level or not excess > 0:
             continue
         formed += 1
-        below = np.flatnonzero(smooth[i:] - smooth[0] <= fraction * excess)
-        if below.size:
-            k = i + int(below[0])
+        # the dissolved stretch: from after the last time above the threshold to the end
+        above = np.flatnonzero(smooth[i:] - smooth[0] > fraction * excess)
+        k = i + int(above[-1]) + 1
+        if k <= len(smooth) - 2:
             te.append(float(t[k]))
             ne.append(float(coll[m, k]))
             tte.append(float(math.exp(-lnu[m, k])))
