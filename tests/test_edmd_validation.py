@@ -8,6 +8,7 @@ molecular-chaos theories disagree beyond statistics, the test asserts the docume
 result (sign and size of the disagreement), not agreement."""
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -294,7 +295,17 @@ def test_validate_edmd_writes_the_report(runs, tmp_path, monkeypatch, capsys):
     assert any(n.startswith("edmd_delta_") for n in names)
     data = json.loads((tmp_path / "edmd.json").read_text())
     assert data["scale"] == SCALE_NAME and len(data["elastic"]) == len(PHIS)
-    assert "| 0.3 |" in (tmp_path / "edmd.md").read_text()
+    text = (tmp_path / "edmd.md").read_text()
+    assert "| 0.3 |" in text
+    # every deviation in standard errors has its verdict beside it (it had none)
+    deviations = re.findall(r"\(\d+\.\d σ[^|]*", text)
+    assert len(deviations) >= 4 * len(runs[2]) + len(runs[1])
+    for cell in deviations:
+        assert re.fullmatch(
+            r"\(\d+\.\d σ (≤ \d+\.\d\): agrees|> \d+\.\d\): significant; "
+            r"(within|\*\*fails\*\*) [^|]+) ",
+            cell,
+        ), cell
     assert "edmd.md" in capsys.readouterr().out
 
 

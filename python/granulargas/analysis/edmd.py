@@ -32,6 +32,7 @@ from granulargas.analysis.common import (
     ratio_of_means,
     ratio_series,
     window,
+    z_limit,
 )
 from granulargas.engines import dsmc, edmd
 from granulargas.theory import dense, diffusion, kinetics, moments
@@ -45,6 +46,14 @@ from granulargas.theory.dense import s0_carnahan_starling, shear_mode, virial_se
 FLOW_MAX = 10.0
 S_K_MAX = 3.0
 DENSITY_VARIANCE_MAX = 1.1
+
+#: The criteria of the validation (``tests/test_edmd_validation.py``) beyond statistics: in the
+#: homogeneous regime u(t) follows the kinetic theory and DSMC to U_TOLERANCE (relative), and
+#: a2(t) follows them within statistics plus A2_TOLERANCE of |a2|. Both allow for the velocity
+#: correlations of the cooling state that molecular chaos (DSMC, the Boltzmann theory)
+#: neglects: measured ≤ 1.6 % in u and 9–10 % in a2 (docs/validation.md §6).
+U_TOLERANCE = 0.02
+A2_TOLERANCE = 0.2
 
 
 def transverse_momentum(positions, velocities, box_length) -> float:
@@ -314,6 +323,7 @@ def analyse_haff(ds, ref, scaling_from=20.0):
         "scaling_from": scaling_from,
         "u_rel_max": float(np.max(np.abs(ru[h]))),
         "u_z_max": float(np.max(np.abs(ru[h] / eu[h]))),
+        "u_z_limit": z_limit(int(ds.attrs["ensemble"]), int(h.sum())),
         "u_ratio_last": Measured(float(ru[last] + 1.0), float(eu[last])),
         "u_last": float(ds.u.values[last]),
         "a2": window(ds, "a2", scaling),
@@ -378,6 +388,7 @@ def analyse_viscoelastic(ds, ref):
         "initial_cooling": initial_cooling(ds, th.u),
     }
     u, ue = ds.u.values, ds.u_stderr.values
+    min_ensemble = min(int(ds.attrs["ensemble"]), int(ref.attrs["ensemble"]))
     for name, other, other_err in (
         ("dsmc", ref.u.values, ref.u_stderr.values),
         ("full", th.u, None),
@@ -395,6 +406,15 @@ def analyse_viscoelastic(ds, ref):
         e = np.hypot(a2e, other_err)
         row[f"a2_vs_{name}_abs_max"] = float(np.max(np.abs(d[h])))
         row[f"a2_vs_{name}_z_max"] = float(np.max(np.abs(d[h] / e[h])))
+        ensemble = ds.attrs["ensemble"] if name == "full" else min_ensemble
+        z = z_limit(int(ensemble), int(h.sum()))
+        row[f"a2_vs_{name}_within"] = bool(
+            np.all(np.abs(d[h]) <= z * e[h] + A2_TOLERANCE * np.abs(other[h]))
+        )
+    # the largest deviation over the regime's times is judged against the Student-t quantile
+    # with a Bonferroni correction for that many times (analysis.common.z_limit)
+    row["z_limit_dsmc"] = z_limit(int(min_ensemble), int(h.sum()))
+    row["z_limit_full"] = z_limit(int(ds.attrs["ensemble"]), int(h.sum()))
     row["a3_abs_max"] = float(np.max(np.abs(ds.a3.values[h])))
     late = h & (times >= t_last / 10.0)
     row["collision_frequency_late"] = window(ds, "collision_frequency", late)

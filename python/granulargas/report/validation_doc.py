@@ -21,9 +21,11 @@ from granulargas.analysis.dsmc import (
     viscoelastic,
 )
 from granulargas.analysis.edmd import (
+    A2_TOLERANCE,
     DENSITY_VARIANCE_MAX,
     FLOW_MAX,
     S_K_MAX,
+    U_TOLERANCE,
     edmd_elastic,
     edmd_haff,
     edmd_viscoelastic,
@@ -327,6 +329,18 @@ def _shear_cell(r) -> str:
     return f"unstable: grows {g} per collision (predicted {m['growth_per_collision']:.4f})"
 
 
+def judged(deviation: str, z: float, z_max: float, within: bool, criterion: str) -> str:
+    """A deviation with its verdict: ``deviation`` (formatted) is ``z`` standard errors from
+    the reference; within statistics where ``z <= z_max`` (the Student-t/Bonferroni quantile of
+    :func:`~granulargas.analysis.common.z_limit`); else significant, and then ``within`` says
+    whether it meets the validation's ``criterion`` (a tolerance beyond statistics) or fails
+    it."""
+    if z <= z_max:
+        return f"{deviation} ({z:.1f} σ ≤ {z_max:.1f}): agrees"
+    verdict = f"within {criterion}" if within else f"**fails** ({criterion})"
+    return f"{deviation} ({z:.1f} σ > {z_max:.1f}): significant; {verdict}"
+
+
 def _relative(m: Measured, ref: float) -> str:
     return f"{m.value / ref:.4f} ± {m.stderr / ref:.4f}"
 
@@ -343,7 +357,8 @@ def _haff_table(rows) -> list[str]:
         ("(1 − u)/(1 − u_theory) at 𝒩 = 1", lambda r: f"{r['initial_cooling']:.4f}"),
         ("u/u_theory at the end of the regime", lambda r: f"{r['u_ratio_last']:.4f}"),
         (r"max \|u/u_theory − 1\| in the regime",
-         lambda r: f"{r['u_rel_max']:.2e} ({r['u_z_max']:.0f} σ)"),
+         lambda r: judged(f"{r['u_rel_max']:.2e}", r["u_z_max"], r["u_z_limit"],
+                          r["u_rel_max"] < U_TOLERANCE, f"{U_TOLERANCE:.0%}")),
         (f"−d ln u/d𝒩: EDMD / theory ({r0['cooling_per_collision_theory']:.5f})",
          lambda r: _relative(r["cooling_per_collision"], r["cooling_per_collision_theory"])),
         ("collision frequency / Enskog's: EDMD / theory "
@@ -383,7 +398,12 @@ def _edmd_markdown(scale, elastic, haff_rows, visco) -> str:
         f"Scale `{scale}`: elastic N = {e0['n_particles']} × {e0['ensemble']} runs per φ, "
         f"{sc['elastic'][2]:g} collisions per particle each; viscoelastic N = "
         f"{vd['n_particles']} × {vd['ensemble']}; DSMC references N = {sc['dsmc'][0]} × "
-        f"{sc['dsmc'][1]}. Errors: standard errors over the runs.",
+        f"{sc['dsmc'][1]}. Errors: standard errors over the runs. A largest deviation over "
+        "the homogeneous regime is judged: it *agrees* when it is within z σ, z the Student-t "
+        "quantile for the runs with a Bonferroni correction for the regime's times "
+        "(false-alarm probability 10⁻³ in all); beyond it the deviation is *significant*, and "
+        "then it is *within* the validation's tolerance for the velocity correlations that "
+        "DSMC and the Boltzmann theory neglect, or *fails* it.",
         "",
         "| φ | ν / ν_Enskog(CS g2) | same from the virial series | Z | Z_CS | Z / Z_CS "
         "| Z, virial series to B10 (tail bound) | (Z − 1)/(4φ g2 ν/ν_E) | D / D0 |",
@@ -405,15 +425,21 @@ def _edmd_markdown(scale, elastic, haff_rows, visco) -> str:
     ]
     for r in visco:
         hu = r["homogeneous_until"]
+        u_dev, a2_dev = {}, {}
+        for ref in ("dsmc", "full"):
+            rel, z_max = r[f"u_vs_{ref}_rel_max"], r[f"z_limit_{ref}"]
+            u_dev[ref] = judged(f"{rel:.2e}", r[f"u_vs_{ref}_z_max"], z_max,
+                                rel < U_TOLERANCE, f"{U_TOLERANCE:.0%}")  # fmt: skip
+            a2_dev[ref] = judged(
+                f"{r[f'a2_vs_{ref}_abs_max']:.4f}", r[f"a2_vs_{ref}_z_max"], z_max,
+                r[f"a2_vs_{ref}_within"], f"{A2_TOLERANCE:.0%} of \\|a2\\| plus statistics",
+            )  # fmt: skip
         lines.append(
             f"| {r['delta']} | {hu['t']:.3g}, {hu['collisions_per_particle']:.0f}"
             f"{' (clustering after)' if r['clustering_seen'] else ''} | "
             f"{r['initial_cooling']:.4f} | "
-            f"{r['u_vs_dsmc_last']:.4f} | {r['u_vs_dsmc_rel_max']:.2e} "
-            f"({r['u_vs_dsmc_z_max']:.1f} σ) | {r['u_vs_full_last']:.4f} | "
-            f"{r['u_vs_full_rel_max']:.2e} ({r['u_vs_full_z_max']:.1f} σ) | "
-            f"{r['a2_vs_dsmc_abs_max']:.4f} ({r['a2_vs_dsmc_z_max']:.1f} σ) | "
-            f"{r['a2_vs_full_abs_max']:.4f} ({r['a2_vs_full_z_max']:.1f} σ) | "
+            f"{r['u_vs_dsmc_last']:.4f} | {u_dev['dsmc']} | {r['u_vs_full_last']:.4f} | "
+            f"{u_dev['full']} | {a2_dev['dsmc']} | {a2_dev['full']} | "
             f"{r['collision_frequency_late']:.4f} |"
         )
     lines += [
