@@ -122,6 +122,9 @@ def cmd_restitution(args) -> int:
 #: time costs an evaluation of the moments (about 0.3 ms with --model full).
 KINETICS_MAX_TIMES = 100_000
 
+#: The first log-spaced time of a run (τ_c(0)) where ``--t-min`` is not given.
+DEFAULT_T_MIN = 0.01
+
 
 def _kinetics_request(args):
     """The solve that ``granulargas kinetics`` asks for, every argument checked before any
@@ -224,17 +227,31 @@ def _model_from_args(args):
 def _times_and_checkpoint(args):
     """The time grid and the output paths of a run, every path checked before any work:
     ``--out`` and ``--snapshots`` are not replaced without ``--overwrite`` (a resumed run
-    continues its own snapshots file), and a checkpoint is continued only with ``--resume``."""
+    continues its own snapshots file), and a checkpoint is continued only with ``--resume``
+    and never replaced. ``--t-min`` must lie below
+    ``--t-max``; left out, it is 0.01 or t_max/10, whichever is smaller."""
     from granulargas.engines import dsmc
 
     if not (math.isfinite(args.t_max) and args.t_max > 0):
         raise ValueError(f"--t-max = {args.t_max} is out of range; allowed: (0, inf)")
-    times = dsmc.log_times(args.t_max, args.n_times, t_min=min(args.t_min, args.t_max))
+    t_min = args.t_min
+    if t_min is None:
+        t_min = min(DEFAULT_T_MIN, args.t_max / 10)
+    elif args.n_times > 1 and not (math.isfinite(t_min) and 0 < t_min < args.t_max):
+        raise ValueError(
+            f"--t-min = {t_min} is out of range; allowed: (0, --t-max = {args.t_max}), "
+            "the first of the log-spaced times after t = 0"
+        )
+    times = dsmc.log_times(args.t_max, args.n_times, t_min=t_min)
     out = checks.output_path("--out", args.out, overwrite=args.overwrite)
     ckpt = out.with_name(out.name + ".ckpt") if not args.checkpoint else args.checkpoint
     ckpt = checks.output_path("--checkpoint", ckpt)
     if ckpt.exists() and not args.resume:
-        raise ValueError(f"checkpoint {ckpt} exists: pass --resume to continue it, or remove it")
+        # a checkpoint may hold hours of a run: --overwrite replaces results, never it
+        raise ValueError(
+            f"checkpoint {ckpt} exists: pass --resume to continue it, or remove it "
+            "(--overwrite replaces --out and --snapshots, not a checkpoint)"
+        )
     if getattr(args, "snapshots", None):
         resuming = args.resume and ckpt.exists()
         checks.output_path("--snapshots", args.snapshots, overwrite=args.overwrite or resuming)
@@ -260,6 +277,21 @@ def _write_run(ds, out, ckpt, argv) -> None:
     )
 
 
+def _simulate(simulate, *positional, **options):
+    """``simulate(*positional, **options)``, a checkpoint of another run refused in the
+    command line's words (the API's names ``resume=False``)."""
+    from granulargas.engines import driver
+
+    try:
+        return simulate(*positional, **options)
+    except driver.CheckpointMismatch as exc:
+        remedy = (
+            "--resume continues only the run that wrote it: remove it, or give this run "
+            "another --checkpoint (--overwrite replaces results, not a checkpoint)"
+        )
+        raise driver.CheckpointMismatch(exc.path, remedy) from None
+
+
 def _run_options(args, ckpt) -> dict:
     """The options of ``simulate`` that the ``dsmc`` and ``edmd`` commands share."""
     return {
@@ -277,7 +309,8 @@ def cmd_dsmc(args) -> int:
 
     model = _model_from_args(args)
     times, out, ckpt = _times_and_checkpoint(args)
-    ds = dsmc.simulate(
+    ds = _simulate(
+        dsmc.simulate,
         args.n,
         model,
         times,
@@ -294,12 +327,14 @@ def cmd_edmd(args) -> int:
 
     model = _model_from_args(args)
     times, out, ckpt = _times_and_checkpoint(args)
-    ds = edmd.simulate(
+    ds = _simulate(
+        edmd.simulate,
         args.n,
         args.phi,
         model,
         times,
         snapshots=args.snapshots,
+        snapshot_every=args.snapshot_every,
         tc=args.tc,
         **({"structure": True} if args.structure else {}),
         **_run_options(args, ckpt),
@@ -431,14 +466,20 @@ def _run_arguments(p) -> None:
     p.add_argument("--end", default="force", choices=["force", "overlap"])
     p.add_argument("--n", type=_count, default=100_000, help="particles (default 1e5)")
     p.add_argument("--t-max", type=float, default=1e4, help="last time, tau_c(0) (default 1e4)")
-    p.add_argument("--t-min", type=float, default=0.01, help="first time > 0 (default 0.01)")
+    p.add_argument(
+        "--t-min",
+        type=float,
+        help=f"first time > 0, below --t-max (default {DEFAULT_T_MIN} or t_max/10 if smaller)",
+    )
     p.add_argument("--n-times", type=_count, default=60, help="log-spaced times (default 60)")
     p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
     p.add_argument("--ensemble", type=_count, default=1, help="independent runs (default 1)")
     p.add_argument("--out", required=True, help="output netCDF file")
     p.add_argument("--resume", action="store_true", help="continue from the checkpoint")
     p.add_argument(
-        "--overwrite", action="store_true", help="replace an existing --out (and --snapshots)"
+        "--overwrite",
+        action="store_true",
+        help="replace an existing --out (and --snapshots); a checkpoint is never replaced",
     )
     p.add_argument("--checkpoint", help="checkpoint path (default OUT.ckpt)")
     p.add_argument(
@@ -559,7 +600,17 @@ def build_parser() -> argparse.ArgumentParser:
     _run_arguments(e)
     e.add_argument("--phi", type=float, default=0.1, help="packing fraction (default 0.1)")
     e.add_argument("--tc", type=float, default=0.0, help="TC model time, tau_c(0) (default 0)")
-    e.add_argument("--snapshots", help="GSD file with a frame at every time (member 0)")
+    e.add_argument(
+        "--snapshots",
+        help="GSD file with a frame at the output times (member 0); 88 bytes a particle a "
+        "frame: 8.8 MB a frame at --n 1e5",
+    )
+    e.add_argument(
+        "--snapshot-every",
+        type=_count,
+        default=1,
+        help="a frame at every K-th output time, and the last (default 1: all)",
+    )
     e.add_argument(
         "--structure",
         action="store_true",

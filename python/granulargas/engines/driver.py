@@ -200,6 +200,99 @@ def progress_bar(enabled, total, desc, initial=0.0):
     )
 
 
+#: :class:`ObservingCost` projects after this much wall time of a run (s), and names a cost
+#: of its output times only above this many wall seconds.
+OBSERVING_MIN_SECONDS = 1.0
+OBSERVING_MIN_WARN_SECONDS = 30.0
+
+
+class ObservingCost:
+    """The wall time a run spends on its output times against the time its collisions take,
+    projected over what remains of the run. An output time costs its observation and a fixed
+    cost of stepping to it (a DSMC step ends on each output time; each advance has its
+    overhead), whatever the collisions in between: ``--n-times 100000`` at N = 2·10⁵ made a
+    run of hours. Warns once, naming the cost, when the projected cost of the output times
+    exceeds both the projected collisions and :data:`OBSERVING_MIN_WARN_SECONDS`.
+
+    Per output interval the advance's wall time w is fitted as α + β c (c its collisions per
+    particle; least squares over the intervals so far, which a log grid spreads over decades
+    of c; the first interval of a member, which also builds its state, is left out): α, with
+    the observation's time, is the cost of an output time, β that of a collision per
+    particle; the projection starts after 8 intervals. ``records_left``: the observations
+    still to make (all members); ``collisions_left``: the collisions per particle still to
+    advance (all members, the estimate of the progress bar)."""
+
+    def __init__(self, name: str, records_left: int, collisions_left: float):
+        self.name = name
+        self.records_left = int(records_left)
+        self.collisions_left = float(collisions_left)
+        # sums over the intervals: count, c, w, c², c w, and the observations' time
+        self.sums = np.zeros(6)
+        self.warned = False
+
+    def interval(self, advance_seconds: float, collisions: float, record_seconds: float):
+        """One output interval: the wall time of its advance, its collisions per particle,
+        and the wall time of its observation."""
+        c, w = float(collisions), float(advance_seconds)
+        self.sums += (1.0, c, w, c * c, c * w, float(record_seconds))
+        if not self.warned:
+            self._check()
+
+    def fit(self) -> tuple[float, float, float]:
+        """(α, β, the mean observation time): seconds per output time of stepping, seconds
+        per collision per particle, seconds per observation."""
+        n, sc, sw, scc, scw, sr = self.sums
+        mc, mw = sc / n, sw / n
+        var = scc / n - mc * mc
+        if var > 1e-12 * max(mc * mc, 1e-300):
+            beta = max((scw / n - mc * mw) / var, 0.0)
+            alpha = max(mw - beta * mc, 0.0)
+        else:  # equal intervals: stepping and collisions cannot be told apart
+            beta, alpha = (sw / sc if sc > 0 else 0.0), 0.0
+        return alpha, beta, sr / n
+
+    def _check(self) -> None:
+        n = self.sums[0]
+        if n < 8 or self.sums[2] + self.sums[5] < OBSERVING_MIN_SECONDS:
+            return
+        alpha, beta, record = self.fit()
+        per_time = alpha + record
+        observing = per_time * self.records_left
+        advancing = beta * self.collisions_left
+        if observing > max(advancing, OBSERVING_MIN_WARN_SECONDS):
+            self.warned = True
+            log.warning(
+                "%s: its output times will dominate this run: each of the %d costs %.3g ms "
+                "(observing %.3g ms, stepping to it %.3g ms), %s in all, against %s of "
+                "collisions; fewer output times (--n-times, or a shorter times grid) make the "
+                "run faster",
+                self.name, self.records_left, 1e3 * per_time, 1e3 * record, 1e3 * alpha,
+                _duration(observing), _duration(advancing),
+            )  # fmt: skip
+
+
+def _duration(seconds: float) -> str:
+    """A wall time for a message: seconds, minutes or hours."""
+    if seconds < 120:
+        return f"{seconds:.0f} s"
+    if seconds < 7200:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+
+
+class CheckpointMismatch(ValueError):
+    """A checkpoint to resume from belongs to another run: its parameters, times or seed
+    differ from the request. ``path`` is the checkpoint; the command line words the remedy in
+    its own options."""
+
+    def __init__(self, path, remedy: str = "remove it or pass resume=False"):
+        self.path = path
+        super().__init__(
+            f"checkpoint {path} belongs to a different run (parameters, times or seed "
+            f"differ); {remedy}"
+        )
+
+
 def run_members(simulation, request: Request, *, new, load, run_key: dict, setup=None):
     """Run the members of an ensemble of ``simulation`` (an :class:`EngineRun` class) as
     ``request`` says; returns (records per member, wall seconds in all).
@@ -224,10 +317,7 @@ def run_members(simulation, request: Request, *, new, load, run_key: dict, setup
     elif resume:
         sim, payload = load(path)
         if not isinstance(payload, dict) or payload.get("run") != run_key:
-            raise ValueError(
-                f"checkpoint {path} belongs to a different run (parameters, times or seed "
-                "differ); remove it or pass resume=False"
-            )
+            raise CheckpointMismatch(path)
         done = [[observation.from_json(r) for r in m] for m in payload["done"]]
         wall = float(payload["wall_seconds"])
         if len(done) == ensemble:
@@ -251,6 +341,12 @@ def run_members(simulation, request: Request, *, new, load, run_key: dict, setup
         current.save_checkpoint(path, payload)
 
     t_start = _time.perf_counter()
+    members_left = ensemble - len(done)
+    cost = ObservingCost(
+        name,
+        members_left * len(times) - (0 if sim is None else len(sim.records)),
+        members_left * total - (0.0 if sim is None else sim.collisions_per_particle),
+    )
     for member in range(len(done), ensemble):
         if sim is None:
             sim = new(member)
@@ -273,11 +369,23 @@ def run_members(simulation, request: Request, *, new, load, run_key: dict, setup
                 save(sim)
                 last_save = _time.perf_counter()
 
+        warm = False
         try:
             for tk in times[len(sim.records) :]:
-                while not sim.advance(tk, max_seconds=0.5):
+                advancing, n0 = 0.0, sim.collisions_per_particle
+                while True:
+                    a = _time.perf_counter()
+                    finished = sim.advance(tk, max_seconds=0.5)
+                    advancing += _time.perf_counter() - a
+                    if finished:
+                        break
                     periodic_save(sim, bar, c0, w0)
+                a = _time.perf_counter()
                 sim.record()
+                recording = _time.perf_counter() - a
+                if warm:  # the first interval of a member also builds its state
+                    cost.interval(advancing, sim.collisions_per_particle - n0, recording)
+                warm = True
                 periodic_save(sim, bar, c0, w0)
         except KeyboardInterrupt:
             save(sim)
@@ -308,11 +416,16 @@ def length_unit(packing_fraction) -> float:
 
 
 def log_times(t_max, n=60, t_min=0.1, include_zero=True) -> np.ndarray:
-    """A log-spaced grid from ``t_min`` to ``t_max`` (τ_c(0)), ``n`` points, with t = 0 first."""
+    """A log-spaced grid from ``t_min`` to ``t_max`` (τ_c(0)), ``n`` points, with t = 0 first;
+    it ends at ``t_max`` (a single point is ``t_max`` itself), and ``t_min < t_max`` where
+    there are several points. Returns float64, shape (n + 1,) or (n,)."""
     t_max = checks.scalar("t_max", t_max, low=0.0, low_open=True)
-    t_min = checks.scalar("t_min", t_min, low=0.0, high=t_max, low_open=True)
     n = checks.integer("n", n, low=1, high=10**6)
-    grid = np.geomspace(t_min, t_max, n)
+    if n == 1:
+        grid = np.array([t_max])
+    else:
+        t_min = checks.scalar("t_min", t_min, low=0.0, high=t_max, low_open=True, high_open=True)
+        grid = np.geomspace(t_min, t_max, n)
     return np.concatenate([[0.0], grid]) if include_zero else grid
 
 

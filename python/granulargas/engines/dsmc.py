@@ -75,10 +75,25 @@ def default_collisions_per_step(block_size: int) -> float:
     return min(DEFAULT_COLLISIONS_PER_STEP, block_size / 200.0)
 
 
-def _blas_single_thread():
-    from threadpoolctl import threadpool_limits
+#: The BLAS controller of :func:`_blas_single_thread` and the number of modules loaded when
+#: it was made.
+_BLAS: dict = {"controller": None, "modules": -1}
 
-    return threadpool_limits(limits=1, user_api="blas")
+
+def _blas_single_thread():
+    """A context holding the BLAS libraries at one thread. threadpoolctl's
+    ``threadpool_limits`` reads the process's loaded libraries at every call (2–3 ms, a fixed
+    cost of every advance: half of the 6.6 ms an advance to a nearby output time took at
+    N = 5000), so its controller is kept and made anew only when a module has been imported
+    since (a new BLAS arrives only with one)."""
+    import sys
+
+    from threadpoolctl import ThreadpoolController
+
+    if _BLAS["controller"] is None or _BLAS["modules"] != len(sys.modules):
+        _BLAS["controller"] = ThreadpoolController()
+        _BLAS["modules"] = len(sys.modules)
+    return _BLAS["controller"].limit(limits=1, user_api="blas")
 
 
 def _threads(threads):

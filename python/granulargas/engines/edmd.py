@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import base64
 import json
+import logging
 import math
 import os
 from dataclasses import dataclass
@@ -69,7 +70,11 @@ __all__ = [
     "Observation",
     "Simulation",
     "simulate",
+    "snapshot_bytes",
+    "snapshot_indices",
 ]
+
+log = logging.getLogger("granulargas")
 
 SIMULATE_FORMAT = "granulargas.edmd.simulate/1"
 #: Defaults of the algorithmic parameters (results do not depend on them: the cell size only
@@ -489,6 +494,24 @@ def length_of(params) -> float:
     return (math.pi * params["n_particles"] / (6.0 * params["packing_fraction"])) ** (1.0 / 3.0)
 
 
+def snapshot_bytes(n_particles: int) -> int:
+    """The bytes of one GSD frame of ``n_particles`` as :meth:`Simulation.write_snapshot`
+    writes it, at most (the particle arrays; the box and the logged time are a few hundred
+    more, and GSD leaves out of a later frame the arrays equal to the first frame's: the
+    diameters, and the images while no particle has crossed the box):
+    float32 positions, velocities and int32 images (3 × 4 bytes each), float32 diameters
+    (4), and the float64 positions and velocities of an exact restart (3 × 8 each)."""
+    per_particle = 3 * 4 + 3 * 4 + 3 * 4 + 4 + 3 * 8 + 3 * 8
+    return per_particle * int(n_particles)
+
+
+def snapshot_indices(n_times: int, every: int) -> np.ndarray:
+    """The indices of the output times that get a frame: every ``every``-th from the first,
+    and the last. int64 array, increasing."""
+    idx = np.arange(0, n_times, every)
+    return idx if idx[-1] == n_times - 1 else np.append(idx, n_times - 1)
+
+
 def _keep_frames(path, k: int) -> None:
     """Cut the GSD file ``path`` to its first ``k`` frames (atomically; nothing to do for
     ``k = 0``, where the first snapshot starts a new file). Fewer than ``k`` frames: the file
@@ -532,6 +555,7 @@ def simulate(
     resume=False,
     checkpoint_every=60.0,
     snapshots=None,
+    snapshot_every=1,
     progress=None,
     observers=(),
     **options,
@@ -556,7 +580,13 @@ def simulate(
         Ctrl-C. With ``resume=True`` an existing checkpoint of the same run is continued; the
         result is bit-identical to an uninterrupted run.
     snapshots : path or None
-        A GSD file receiving a frame at every time of ``times`` (member 0 only).
+        A GSD file receiving a frame at times of ``times`` (member 0 only); a frame of N
+        particles takes up to :func:`snapshot_bytes` (88 N bytes: 8.8 MB at N = 10⁵), and
+        the size of the file is logged when the run starts.
+    snapshot_every : int >= 1
+        A frame at every ``snapshot_every``-th time of ``times`` (the first, t = times[0],
+        included) and at the last time: the frames fall on the output times, so a user picks
+        them with the grid (``log_times``: log-spaced) and thins them with this.
     structure : see :class:`Simulation` (passed in ``options``): the collective fields as
         variables on (``t``, ``shell``), (``t``, ``grid``) and (``t``, ``cluster_size``).
     progress : bool or None
@@ -578,12 +608,22 @@ def simulate(
     for k in ("positions", "velocities"):
         if k in options:
             raise ValueError(f"simulate builds its initial states; use Simulation for {k}")
+    every = checks.integer("snapshot_every", snapshot_every, low=1, high=2**31 - 1)
+    frames = snapshot_indices(len(req.times), every)
     if snapshots is not None:
         snapshots = checks.output_path("snapshots", snapshots)
+        n = checks.integer("n_particles", n_particles, low=2, high=2**32 - 1)
+        size = frames.size * snapshot_bytes(n)
+        log.info(
+            "snapshots %s: %d frames of %d particles, up to %.3g MB", snapshots, frames.size,
+            n, size / 1e6,
+        )  # fmt: skip
     spec = structure_.Structure.of(options.get("structure"))
     options = {k: v for k, v in options.items() if k != "structure"}
     # the key of a run without structure stays what it was before the option existed
     key_options = dict(options) if spec is None else {**options, "structure": spec.to_dict()}
+    if snapshots is not None and every != 1:
+        key_options["snapshot_every"] = every  # a resume continues the same frames
     if spec is not None:
         options["structure"] = spec
 
@@ -596,10 +636,12 @@ def simulate(
         if snapshots is not None and member == 0:
             # a resumed member 0 continues the trajectory file from its checkpoint: frames
             # written after the checkpoint (a kill between the two) are dropped, not repeated
-            _keep_frames(snapshots, len(sim.records))
+            _keep_frames(snapshots, int(np.count_nonzero(frames < len(sim.records))))
+            chosen = set(frames.tolist())
 
             def snap(s, _obs):
-                s.write_snapshot(snapshots, mode="w" if len(s.records) == 1 else "a")
+                if len(s.records) - 1 in chosen:
+                    s.write_snapshot(snapshots, mode="w" if len(s.records) == 1 else "a")
 
             sim.observers.append(snap)
 
