@@ -28,7 +28,7 @@ os.execvp("cargo", ["cargo", *sys.argv[1:]])
 endef
 export RECORD_CARGO_ENV
 
-.PHONY: all reproduce test lint rust-test py-test browser validation validation-report bench clean
+.PHONY: all reproduce test lint rust-test py-test browser udunits validation validation-report bench clean
 
 all: $(BUILT)
 
@@ -74,7 +74,18 @@ browser:
 	      chromium >/dev/null) || echo "note: chromium could not be installed: test skipped"; \
 	  else echo "note: chromium is not installed and apt-get is not usable: test skipped"; fi; }
 
-py-test: $(BUILT) browser
+# The UDUNITS-2 C library (Debian's libudunits2-0, with its units database udunits-data) that
+# the CF checker of tests/test_cf.py loads through cfunits, installed where this user may (root
+# with apt-get); otherwise that test is skipped with its reason.
+udunits:
+	@$(PYTHON) -c 'import ctypes.util, sys; sys.exit(not ctypes.util.find_library("udunits2"))' || \
+	{ if [ "$$(id -u)" = 0 ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "installing libudunits2-0 (apt-get) for the CF checker's test"; \
+	    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq \
+	      libudunits2-0 >/dev/null) || echo "note: UDUNITS-2 could not be installed: test skipped"; \
+	  else echo "note: UDUNITS-2 is not installed and apt-get is not usable: test skipped"; fi; }
+
+py-test: $(BUILT) browser udunits
 	$(BIN)/python -m pytest
 
 test: lint rust-test py-test

@@ -446,8 +446,9 @@ def test_merged_file_keeps_units_and_member_attributes(tmp_path):
     ds = xr.load_dataset(out)
     t = sweep.times(sweep.validate(PHIS))
     one = dsmc.simulate(2000, gg.Viscoelastic(0.1), t, seed=1, packing_fraction=0.2, progress=False)
-    # every variable and coordinate keeps its attributes (units, long_name)
-    assert ds.u.attrs["units"] == "T/T0" and ds.t.attrs["units"] == "tau_c(0)"
+    # every variable and coordinate keeps its attributes (units, reduced_unit, long_name)
+    assert ds.u.attrs["reduced_unit"] == "T/T0" and ds.t.attrs["reduced_unit"] == "tau_c(0)"
+    assert ds.u.attrs["units"] == ds.t.attrs["units"] == "1"
     for name, var in one.variables.items():
         for k, v in var.attrs.items():
             assert ds[name].attrs.get(k) == v, (name, k)
@@ -456,7 +457,9 @@ def test_merged_file_keeps_units_and_member_attributes(tmp_path):
         assert ds[name].dims == GRID and "units" in ds[name].attrs
         assert float(ds[name].sel(phi=0.2).squeeze()) == one.attrs[name]
     assert float(ds.g2.sel(phi=0.1).squeeze()) == dense.g2_carnahan_starling(0.1)
-    assert ds.length_unit_sigma.attrs["units"] == "sigma"
+    assert ds.length_unit_sigma.attrs["reduced_unit"] == "sigma"
+    # the axes are numbers (all but engine, whose names are text)
+    assert all(ds[a].attrs["units"] == "1" for a in GRID[1:]) and "units" not in ds.engine.attrs
     # numbers every member shares stay attributes
     for name in ("block_size", "collisions_per_step", "ensemble", "restitution", "method"):
         assert ds.attrs[name] == one.attrs[name], name
@@ -695,8 +698,8 @@ def test_both_engines_and_constant_restitution_on_one_grid(tmp_path):
     assert np.all(np.isnan(ds.pressure.sel(engine="dsmc").values))
     assert np.all(np.isfinite(ds.u.sel(engine="dsmc").values))
     # units survive the merge of both engines; one engine's parameters are NaN on the other's
-    assert ds.pressure.attrs["units"] == one.pressure.attrs["units"]
-    assert ds.msd_sigma2.attrs["units"] == "sigma^2"
+    assert ds.pressure.attrs["reduced_unit"] == one.pressure.attrs["reduced_unit"]
+    assert ds.msd_sigma2.attrs["reduced_unit"] == "sigma^2"
     for name, engine in (("equilibration", "edmd"), ("block_size", "dsmc")):
         assert ds[name].dims == ("engine", "epsilon", "n", "phi", "seed")
         other = "dsmc" if engine == "edmd" else "edmd"

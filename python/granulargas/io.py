@@ -1,5 +1,6 @@
-"""Provenance of results (package version and git revision, attached to every result), and
-atomic file writes (every file the package writes: run results, sweep parts, the report)."""
+"""Provenance of results (package version and git revision, attached to every result), the CF
+attributes of reduced quantities, and atomic file writes (every file the package writes: run
+results, sweep parts, the report)."""
 
 from __future__ import annotations
 
@@ -125,6 +126,43 @@ def provenance() -> dict[str, str]:
     return {"granulargas_version": version(), "git_revision": git_revision()}
 
 
+#: The CF version the results follow (``Conventions``): the newest that cfchecker knows.
+CF_CONVENTIONS = "CF-1.8"
+
+
+def reduced_units(unit: str) -> dict[str, str]:
+    """CF attributes of a quantity measured in the reduced unit ``unit`` (``"tau_c(0)"``,
+    ``"sigma^2"``, ...): ``units`` is ``"1"`` (UDUNITS knows no tau_c(0) or sigma, and a
+    reduced quantity is a number) and ``reduced_unit`` names the unit; a pure number (``unit``
+    ``"1"``) has ``units`` only."""
+    return {"units": "1"} if unit == "1" else {"units": "1", "reduced_unit": unit}
+
+
+#: The CF attributes of the time coordinate ``t`` of every result: a reduced time, in τ_c(0)
+#: (the mean free time at t = 0), so not a CF time coordinate (no ``axis``, no calendar, no
+#: reference date: CF's time units are "<unit> since <date>").
+TIME_ATTRS = {**reduced_units("tau_c(0)"), "long_name": "time t in units of tau_c(0)"}
+
+
+def _cf_encoded(ds):
+    """``ds`` with the encodings CF asks for on disk: no ``_FillValue`` on a bounds variable
+    (xarray gives every float variable one), and text as character arrays (the checker of
+    CF-1.8, cfchecker, fails on a coordinate of variable-length strings)."""
+    import numpy as np
+
+    ds = ds.copy(deep=False)
+    for var in ds.variables.values():
+        bounds = var.attrs.get("bounds")
+        if isinstance(bounds, str) and bounds in ds.variables:
+            ds.variables[bounds].encoding["_FillValue"] = None
+        text = var.dtype.kind == "U" or (
+            var.dtype.kind == "O" and all(isinstance(v, str) for v in np.ravel(var.values))
+        )
+        if text and "dtype" not in var.encoding:
+            var.encoding["dtype"] = "S1"
+    return ds
+
+
 def write_atomic(path, write: Callable[[Path], object]) -> None:
     """Write the file ``path`` atomically: ``write(tmp)`` fills a temporary file in the same
     folder, which is flushed to disk and renamed over ``path``, and the folder is flushed
@@ -153,8 +191,10 @@ def write_atomic(path, write: Callable[[Path], object]) -> None:
 
 def write_netcdf(ds, path) -> None:
     """The ``xarray.Dataset`` ``ds`` to the netCDF file ``path``, atomically
-    (:func:`write_atomic`)."""
-    write_atomic(path, ds.to_netcdf)
+    (:func:`write_atomic`), with CF's encodings (bounds without a fill value, text as
+    characters). A bounds variable is written without ``units``: it has those of its
+    coordinate (CF 7.1; xarray leaves them out, and the CF checker warns where they are)."""
+    write_atomic(path, _cf_encoded(ds).to_netcdf)
 
 
 def write_text(path, text: str) -> None:

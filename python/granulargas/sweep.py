@@ -683,13 +683,34 @@ _RESTATED = {
 }
 #: A part's bookkeeping (its key and parameters), not a member's result.
 _PART_ATTRS = ("sweep_format", "sweep_key", "sweep_member")
-#: Units and names of member attributes that become variables along the grid.
+#: The long names of the grid axes; all but ``engine`` (text) are pure numbers (units "1").
+_AXIS_NAMES = {
+    "engine": "sweep axis engine: the engine of the member (dsmc or edmd)",
+    "delta": "sweep axis delta: the viscoelastic dissipation parameter delta",
+    "epsilon": "sweep axis epsilon: the coefficient of restitution",
+    "n": "sweep axis n: the number of particles",
+    "phi": "sweep axis phi: the packing fraction",
+    "seed": "sweep axis seed: the seed of the member's first ensemble member",
+}
+#: Reduced units (:func:`granulargas.io.reduced_units`; "s" is seconds) and names of member
+#: attributes that become variables along the grid.
 _MEMBER_ATTRS = {
     "g2": ("1", "contact value of the pair correlation g2(sigma), Carnahan-Starling"),
     "length_unit_sigma": ("sigma", "the length unit (T0/m)^(1/2) tau_c(0) in sigma"),
     "z_carnahan_starling": ("1", "compressibility factor Z, Carnahan-Starling"),
     "wall_seconds": ("s", "wall-clock time of the member's run"),
+    "collisions_per_step": ("1", "DSMC: mean collisions per particle between regroupings"),
+    "block_size": ("1", "DSMC: target particles per block"),
+    "tc": ("tau_c(0)", "EDMD: the TC model's time (0: off)"),
+    "cell": ("sigma", "EDMD: target cell edge"),
+    "equilibration": ("1", "EDMD: elastic collisions per particle that melt the lattice"),
 }
+
+
+def _units(unit: str) -> dict:
+    """The CF unit attributes of a member attribute in ``unit``: seconds as they are, a
+    reduced unit as :func:`granulargas.io.reduced_units`."""
+    return {"units": unit} if unit == "s" else io.reduced_units(unit)
 
 
 def _restates(name, member, value) -> bool:
@@ -752,7 +773,7 @@ def _member_attributes(axes, member_list, datasets):
                 v = json.dumps(np.asarray(v).tolist())
             arr[tuple(position[a][m[a]] for a in axes)] = v
         units, long_name = _MEMBER_ATTRS.get(name, (None, f"the members' attribute {name}"))
-        attrs = {"long_name": long_name} | ({"units": units} if units else {})
+        attrs = {"long_name": long_name} | (_units(units) if units else {})
         key = name if name not in axes else f"member_{name}"
         variables[key] = (tuple(axes), arr, attrs)
     return constant, variables
@@ -789,7 +810,9 @@ def _merge(cfg, member_list, datasets, failures):
     # the parts' on-disk encodings (int64 histograms) must not apply to NaN-filled grids
     merged = merged.drop_encoding()
     for a in axes:
-        merged[a].attrs["long_name"] = f"sweep axis {a}"
+        merged[a].attrs["long_name"] = _AXIS_NAMES[a]
+        if a != "engine":
+            merged[a].attrs["units"] = "1"
     constant, variables = _member_attributes(axes, member_list, datasets)
     merged = merged.assign(variables)
     merged.attrs = constant

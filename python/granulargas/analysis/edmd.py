@@ -229,8 +229,11 @@ def run_edmd(n, packing_fraction, restitution, times, seed, ensemble, progress=F
         progress=progress, **options,
     )  # fmt: skip
     fl = flow.values()
-    ds["transverse_momentum"] = ("t", fl.mean(axis=0), {"units": "1 (equipartition)"})
-    ds["transverse_momentum_member"] = (("member", "t"), fl)
+    name = "shear-mode indicator |j_perp(k)|^2/(N <v^2>) at k = 2 pi/L (1: equipartition)"
+    ds["transverse_momentum"] = ("t", fl.mean(axis=0), {"units": "1", "long_name": name})
+    ds["transverse_momentum_member"] = (
+        ("member", "t"), fl, {"units": "1", "long_name": f"{name}, each ensemble member"},
+    )  # fmt: skip
     return ds
 
 

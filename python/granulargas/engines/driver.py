@@ -429,7 +429,8 @@ def log_times(t_max, n=60, t_min=0.1, include_zero=True) -> np.ndarray:
     return np.concatenate([[0.0], grid]) if include_zero else grid
 
 
-#: Units of the observables the engines share (EDMD adds its own).
+#: The reduced units of the observables the engines share (EDMD adds its own): on disk
+#: ``units`` is "1" and ``reduced_unit`` this (:func:`granulargas.io.reduced_units`).
 UNITS = {
     "u": "T/T0",
     "a2": "1",
@@ -454,7 +455,7 @@ LONG_NAMES = {
 
 #: CF global attributes of every simulation result (``history`` is added by the command line).
 CF_ATTRS = {
-    "Conventions": "CF-1.10",
+    "Conventions": io.CF_CONVENTIONS,
     "references": "N. V. Brilliantov and T. Pöschel, Granular gases with impact-velocity "
     "dependent restitution coefficient, Lecture Notes in Physics 564, 100 (2000)",
 }
@@ -466,8 +467,10 @@ def ensemble_dataset(
     """An ``xarray.Dataset`` on ``t`` from ensemble members (lists of observations with the
     attributes named in ``units``, plus ``t``, ``histogram`` and ``histogram_overflow``):
     means, and with more than one member ``<name>_stderr`` and ``<name>_member``; the
-    histograms summed, and f̃(c). Every variable has ``units`` and a CF ``long_name`` (from
-    ``long_names``); the bins of c have their edges as CF bounds ``c_bounds``."""
+    histograms summed, and f̃(c). Every variable has a CF ``long_name`` (from ``long_names``)
+    and the CF attributes of its reduced unit (``units`` "1", ``reduced_unit`` from ``units``:
+    :func:`granulargas.io.reduced_units`); the time ``t`` is in τ_c(0), a plain coordinate
+    rather than a CF time axis; the bins of c have their edges as CF bounds ``c_bounds``."""
     import warnings
 
     import xarray as xr
@@ -493,13 +496,14 @@ def ensemble_dataset(
             err = np.nanstd(arr, axis=0, ddof=1) / math.sqrt(ens) if ens > 1 else None
         name = long_names[k]
         mean_name = f"{name}, mean over {ens} ensemble members" if ens > 1 else name
-        out[k] = (("t",), mean, {"units": units[k], "long_name": mean_name})
+        unit = io.reduced_units(units[k])
+        out[k] = (("t",), mean, {**unit, "long_name": mean_name})
         if ens > 1:
             out[f"{k}_stderr"] = (
                 ("t",),
                 err,
                 {
-                    "units": units[k],
+                    **unit,
                     "ensemble": ens,
                     "long_name": f"standard error of the mean of: {name}",
                 },
@@ -507,7 +511,7 @@ def ensemble_dataset(
             out[f"{k}_member"] = (
                 ("member", "t"),
                 arr,
-                {"units": units[k], "long_name": f"{name}, each ensemble member"},
+                {**unit, "long_name": f"{name}, each ensemble member"},
             )
     out["histogram"] = (
         ("t", "c"),
@@ -524,25 +528,25 @@ def ensemble_dataset(
         hist / (n_total * shell),
         {"units": "1", "long_name": "velocity distribution f~(c), integral over d^3c = 1"},
     )
+    speed = io.reduced_units("v/v0, v0 = (2T/m)^(1/2)")
     coords = {
-        "t": ("t", t, {"units": "tau_c(0)", "long_name": "time", "axis": "T"}),
+        "t": ("t", t, dict(io.TIME_ATTRS)),
         "c": (
             "c",
             centres,
-            {
-                "units": "v/v0, v0 = (2T/m)^(1/2)",
-                "long_name": "reduced speed c = v/v0, bin centre",
-                "bounds": "c_bounds",
-            },
+            {**speed, "long_name": "reduced speed c = v/v0, bin centre", "bounds": "c_bounds"},
         ),
+        # (CF 7.1: a bounds variable has the units of its coordinate, and no units of its own)
         "c_bounds": (
             ("c", "nv"),
             np.stack([edges[:-1], edges[1:]], axis=1),
-            # (CF: a bounds variable has the units of its coordinate, and no units of its own)
-            {"long_name": "edges of the bins of c"},
+            {"long_name": "edges of the bins of c (in the unit of c)"},
         ),
     }
-    return xr.Dataset(out, coords=coords)
+    ds = xr.Dataset(out, coords=coords)
+    # no fill value on the bounds (CF 7.1), also where ds.to_netcdf writes it
+    ds["c_bounds"].encoding["_FillValue"] = None
+    return ds
 
 
 def member_seed(seed: int, member: int) -> int:

@@ -87,12 +87,13 @@ _LAST_KEYS = (
     "t", "u", "collisions", "energy_time", "sqrt_u_time", "virial", "epsilon_sum", "tc_elastic",
 )  # fmt: skip
 
+#: The reduced units of the observables (:data:`granulargas.engines.driver.UNITS`).
 _UNITS = {
     **driver.UNITS,
     "msd_sigma2": "sigma^2",
     "vacf": "1",
     "collision_frequency": "Enskog value sqrt(u)/tau_c(0), Carnahan-Starling g2",
-    "compressibility": "1 (Z = PV/(N<T>))",
+    "compressibility": "1",
     "pressure": "T0/sigma^3",
     "density_variance": "1",
     "s_k_min": "1",

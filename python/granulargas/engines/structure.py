@@ -34,7 +34,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from granulargas import checks
+from granulargas import checks, io
 
 #: The smallest cell edge of the default grids, σ.
 MIN_CELL_EDGE = 2.0
@@ -43,8 +43,8 @@ MAX_GRID = 128
 #: The largest |n|² (the core's limit).
 MAX_N2 = 64
 
-#: Variables on (t, shell), (t, grid), (t, cluster_size) and (t,): name → (dimension, units,
-#: long name).
+#: Variables on (t, shell), (t, grid), (t, cluster_size) and (t,): name → (dimension, reduced
+#: unit (:func:`granulargas.io.reduced_units`), long name).
 VARIABLES = {
     "s_k": ("shell", "1", "static structure factor S(k) = <|rho_k|^2>/N, shell mean"),
     "e_transverse": (
@@ -223,7 +223,7 @@ def dataset_variables(members, spec: Structure, box_length: float, n_particles: 
     coords["k"] = (
         "shell",
         2.0 * math.pi * np.sqrt(n2) / box_length,
-        {"units": "1/sigma", "long_name": "wave number 2 pi |n|/L"},
+        {**io.reduced_units("1/sigma"), "long_name": "wave number 2 pi |n|/L"},
     )
     coords["shell_vectors"] = (
         "shell",
@@ -233,7 +233,7 @@ def dataset_variables(members, spec: Structure, box_length: float, n_particles: 
     grids = np.asarray(first["grids"], dtype=np.int64)
     coords["cells_per_axis"] = ("grid", grids, {"units": "1", "long_name": "cells per axis"})
     coords["cell_edge"] = (
-        "grid", box_length / grids, {"units": "sigma", "long_name": "cell edge L/m"},
+        "grid", box_length / grids, {**io.reduced_units("sigma"), "long_name": "cell edge L/m"},
     )  # fmt: skip
     names = [k for k in VARIABLES if k in first]
     if "cluster_size_distribution" in first:
@@ -243,23 +243,24 @@ def dataset_variables(members, spec: Structure, box_length: float, n_particles: 
             edges,
             {"units": "1", "long_name": "lower edge 2^j of the bin of cluster sizes"},
         )
-        data["cluster_cutoff"] = ((), float(spec.cluster_cutoff), {"units": "sigma",
+        data["cluster_cutoff"] = ((), float(spec.cluster_cutoff), {**io.reduced_units("sigma"),
                                   "long_name": "bond length of the clusters"})  # fmt: skip
     for name in names:
-        dim, units, long_name = VARIABLES[name]
+        dim, unit, long_name = VARIABLES[name]
+        units = io.reduced_units(unit)
         arr = np.array([[np.asarray(r[name], dtype=float) for r in m] for m in members])
         dims = ("t",) if dim is None else ("t", dim)
         mean = arr.mean(axis=0)
         label = f"{long_name}, mean over {ens} ensemble members" if ens > 1 else long_name
-        data[name] = (dims, mean, {"units": units, "long_name": label})
+        data[name] = (dims, mean, {**units, "long_name": label})
         if ens > 1:
             err = arr.std(axis=0, ddof=1) / math.sqrt(ens)
             stderr_name = f"standard error of the mean of: {long_name}"
             data[f"{name}_stderr"] = (
-                dims, err, {"units": units, "ensemble": ens, "long_name": stderr_name},
+                dims, err, {**units, "ensemble": ens, "long_name": stderr_name},
             )  # fmt: skip
             data[f"{name}_member"] = (
                 ("member", *dims), arr,
-                {"units": units, "long_name": f"{long_name}, each ensemble member"},
+                {**units, "long_name": f"{long_name}, each ensemble member"},
             )  # fmt: skip
     return data, coords

@@ -299,7 +299,11 @@ class KineticSolution:
         import xarray as xr
 
         data = {
-            "u": ("t", self.u, {"units": "T/T0", "long_name": "reduced temperature T/T0"}),
+            "u": (
+                "t",
+                self.u,
+                {**io.reduced_units("T/T0"), "long_name": "reduced temperature T/T0"},
+            ),
             "a2": ("t", self.a2, {"units": "1", "long_name": "second Sonine coefficient"}),
             "collisions_per_particle": (
                 "t",
@@ -324,7 +328,7 @@ class KineticSolution:
                 {"units": "1", "long_name": f"Sonine coefficient a{k}"},
             )
         attrs = {
-            "Conventions": "CF-1.10",
+            "Conventions": io.CF_CONVENTIONS,
             "title": f"granulargas: kinetic theory of the homogeneous cooling state ({self.model})",
             "model": self.model,
             "order": self.order,
@@ -334,7 +338,7 @@ class KineticSolution:
             **self.attrs,
             **io.provenance(),
         }
-        t = ("t", self.t, {"units": "tau_c(0)", "long_name": "time", "axis": "T"})
+        t = ("t", self.t, dict(io.TIME_ATTRS))
         return xr.Dataset(data, coords={"t": t}, attrs=attrs)
 
 
