@@ -380,7 +380,7 @@ def section(ctx) -> list[str]:
         "𝒯_c = T(𝒩_c)/T0, the inverse of its own 𝒯: errata E9.) Whether structures "
         "dissolve is read from the count variance on cells of about 4σ: a run formed "
         "clusters when it reaches twice its initial value, and dissolved them when its "
-        "excess falls back to half of its peak.",
+        "excess falls back to half of its peak and stays there to the end of the run.",
         "",
     ]
     lines += theory_table(rows)
