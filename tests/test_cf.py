@@ -134,3 +134,19 @@ def test_checker_reports_what_is_not_cf(tmp_path):
     assert any("does not appear to contain CF" in m for m in found["ERROR"])
     assert any("Invalid units: tau_c(0)" in m for m in found["ERROR"])
     assert any("should not have _FillValue" in m for m in found["WARN"])
+
+
+def test_clustering_run_with_density_slices_passes_the_cf_checker(tmp_path):
+    """``clustering.run`` with density slices: the slices' coordinates (time, 𝒯, the bin
+    centres in σ) had plain reduced units ("tau_c(0)", "T0/T", "sigma")."""
+    import granulargas as gg
+    from granulargas import io
+    from granulargas.analysis import clustering
+
+    ds = clustering.run(gg.Constant(0.8), 600, 0.2, collisions=3, ensemble=1, seed=1, points=4,
+                        slices_at=(1,))  # fmt: skip
+    path = tmp_path / "slices.nc"
+    io.write_netcdf(ds, path)
+    found = check(path)
+    assert found["FATAL"] == [] and found["ERROR"] == [], "\n".join(found["ERROR"])
+    assert ds.sx.attrs["reduced_unit"] == "sigma" and ds.slice_t.attrs["units"] == "1"

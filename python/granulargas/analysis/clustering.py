@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import integrate, optimize
 
-from granulargas import checks, models
+from granulargas import checks, io, models
 from granulargas.analysis.common import Measured, across_members, member_values
 from granulargas.engines import driver, edmd
 from granulargas.engines.structure import MAX_GRID, MAX_N2
@@ -446,12 +446,15 @@ def run(restitution, n_particles, packing_fraction, collisions=None, *, tau_T=No
                                          "packing_fraction": packing_fraction})  # fmt: skip
         centres = (np.arange(bins) + 0.5) * box / bins
         ds = ds.assign_coords(
-            slice_collisions=("slice", [g[0] for g in got], {"units": "1"}),
-            slice_t=("slice", [g[1] for g in got], {"units": "tau_c(0)"}),
-            slice_tau_T=("slice", [g[2] for g in got], {"units": "T0/T"}),
-            sx=("sx", centres, {"units": "sigma"}),
-            sy=("sy", centres, {"units": "sigma"}),
-        )
+            slice_collisions=("slice", [g[0] for g in got],
+                              {"units": "1", "long_name": "collisions per particle of a slice"}),
+            slice_t=("slice", [g[1] for g in got],
+                     {**io.reduced_units("tau_c(0)"), "long_name": "time of a slice"}),
+            slice_tau_T=("slice", [g[2] for g in got],
+                         {**io.reduced_units("T0/T"), "long_name": "T0/T of a slice"}),
+            sx=("sx", centres, {**io.reduced_units("sigma"), "long_name": "x of a bin centre"}),
+            sy=("sy", centres, {**io.reduced_units("sigma"), "long_name": "y of a bin centre"}),
+        )  # fmt: skip
         ds["density_slice"] = xr.DataArray(
             np.stack([g[3] for g in got]), dims=("slice", "sx", "sy"),
             attrs={"units": "1", "long_name": "density over its mean in the slab of L/4 about "
