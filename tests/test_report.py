@@ -253,6 +253,147 @@ def test_report_renders_in_headless_chromium(small, tmp_path):
     assert "reproduced" in got["title"]
 
 
+def _devtools(browser, url, expression, timeout=60.0):
+    """Load ``url`` in headless Chromium driven over the DevTools protocol on a pipe
+    (``--remote-debugging-pipe``: commands on fd 3, answers on fd 4, NUL-terminated JSON), and
+    return the value of the JavaScript ``expression`` after the load event and a PNG of the
+    viewport as the page is scrolled (``Page.captureScreenshot``). Chromium's own
+    ``--screenshot`` switch cannot be used for a deep link: it draws a scrolled page shifted
+    down by its scroll offset, so that a target more than one window below the top of any page
+    (a bare page of paragraphs too) comes out white, while the page is scrolled right."""
+    import os
+    import select
+    import time
+
+    cmd_r, cmd_w = os.pipe()
+    ans_r, ans_w = os.pipe()
+
+    def child_fds():
+        a, b = os.dup(cmd_r), os.dup(ans_w)
+        os.dup2(a, 3)
+        os.dup2(b, 4)
+
+    proc = subprocess.Popen(
+        [browser, "--headless", "--no-sandbox", "--disable-gpu", "--window-size=1200,900",
+         "--remote-debugging-pipe", "about:blank"],
+        close_fds=False, preexec_fn=child_fds, stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+    )  # fmt: skip
+    os.close(cmd_r)
+    os.close(ans_w)
+    deadline = time.monotonic() + timeout
+    buf, ids = b"", iter(range(1, 1000))
+
+    def message(pred):
+        nonlocal buf
+        while True:
+            while b"\0" in buf:
+                raw, buf = buf.split(b"\0", 1)
+                msg = json.loads(raw)
+                if pred(msg):
+                    return msg
+            left = deadline - time.monotonic()
+            if left <= 0 or not select.select([ans_r], [], [], left)[0]:
+                raise TimeoutError(f"chromium did not answer within {timeout:g} s")
+            chunk = os.read(ans_r, 1 << 20)
+            if not chunk:
+                raise RuntimeError("chromium closed the DevTools pipe")
+            buf += chunk
+
+    def send(method, params=None, session=None):
+        i = next(ids)
+        msg = {"id": i, "method": method, "params": params or {}}
+        if session:
+            msg["sessionId"] = session
+        os.write(cmd_w, json.dumps(msg).encode() + b"\0")
+        return i
+
+    def call(method, params=None, session=None):
+        i = send(method, params, session)
+        got = message(lambda m: m.get("id") == i)
+        assert "error" not in got, got
+        return got["result"]
+
+    try:
+        target = call("Target.createTarget", {"url": "about:blank"})["targetId"]
+        session = call("Target.attachToTarget", {"targetId": target, "flatten": True})["sessionId"]
+        call("Page.enable", session=session)
+        send("Page.navigate", {"url": url}, session)
+        message(lambda m: m.get("method") == "Page.loadEventFired")
+        time.sleep(0.5)  # the scroll to the fragment and a frame drawn
+        value = call("Runtime.evaluate", {"expression": expression, "returnByValue": True},
+                     session)["result"]["value"]  # fmt: skip
+        shot = call("Page.captureScreenshot", {"format": "png"}, session)["data"]
+        send("Browser.close")
+        proc.wait(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        os.close(cmd_w)
+        os.close(ans_r)
+    return value, base64.b64decode(shot)
+
+
+#: What a deep link shows: the scroll, the target's box in the viewport, the element drawn at
+#: its top left, and its computed visibility.
+_TARGET_SCRIPT = """JSON.stringify((function () {
+  var e = document.getElementById(decodeURIComponent(location.hash.slice(1)));
+  if (!e) return {found: false};
+  var r = e.getBoundingClientRect(), s = getComputedStyle(e);
+  var hit = document.elementFromPoint(r.left + 4, Math.max(0, r.top) + 4);
+  return {found: true, scrollY: scrollY, top: r.top, height: r.height, innerHeight: innerHeight,
+          hit: !!hit && (hit === e || e.contains(hit)), display: s.display,
+          visibility: s.visibility, text: e.textContent};
+})())"""
+
+
+@pytest.mark.parametrize("anchor", ["verdict", "the-linear-theory-of-the-onset"])
+def test_deep_link_into_the_report_shows_its_section(small, anchor):
+    """report.html#anchor in headless Chromium: the page is scrolled to the section (its
+    heading at the top of the window, drawn there, visible) and the window is not blank. (The
+    blank deep link came from Chromium's ``--screenshot`` switch, see :func:`_devtools`; the
+    page has no script, no <details>, no tabs and nothing hidden.)"""
+    browser = _browser()
+    if browser is None:
+        pytest.skip("chromium is not installed (apt-get install chromium); browser check skipped")
+    _, html = small
+    text = html.read_text()
+    assert f'id="{anchor}"' in text and f'href="#{anchor}"' in text  # in the contents
+    assert "<details" not in text and "<script" not in text and "display:none" not in text
+    value, png = _devtools(browser, f"{html.as_uri()}#{anchor}", _TARGET_SCRIPT)
+    got = json.loads(value)
+    assert got["found"], f"no element with id {anchor!r}"
+    assert got["scrollY"] > 2 * got["innerHeight"], got  # a deep link: far below the top
+    assert -2 <= got["top"] < 40 and got["height"] > 0 and got["hit"], got
+    assert got["display"] != "none" and got["visibility"] == "visible", got
+    from io import BytesIO
+
+    from PIL import Image
+
+    gray = np.asarray(Image.open(BytesIO(png)).convert("L"), dtype=float)
+    assert gray.shape[0] > 500 and gray.shape[1] > 1000, gray.shape
+    ink = (gray < 160).mean()
+    assert ink > 0.005, f"the window at #{anchor} is blank ({ink:.2%} of its pixels dark)"
+    # the heading's row at the top of the window is drawn (text, not white)
+    top = gray[max(0, int(got["top"])) : max(0, int(got["top"])) + int(got["height"]), :600]
+    assert (top < 160).mean() > 0.01, "the target heading is not drawn at the top"
+
+
+def test_deep_link_check_sees_a_hidden_target(tmp_path):
+    """The check of :func:`test_deep_link_into_the_report_shows_its_section` on a page whose
+    target is hidden (as content shown only by a script or a tab would be): not drawn."""
+    browser = _browser()
+    if browser is None:
+        pytest.skip("chromium is not installed (apt-get install chromium); browser check skipped")
+    page = tmp_path / "hidden.html"
+    paras = "".join(f"<p>paragraph {i}</p>" for i in range(300))
+    page.write_text(f'<!DOCTYPE html><html><body>{paras}<div style="display:none">'
+                    f'<h2 id="x">target</h2><p>text</p></div>{paras}</body></html>')  # fmt: skip
+    got = json.loads(_devtools(browser, f"{page.as_uri()}#x", _TARGET_SCRIPT)[0])
+    assert got["found"] and not got["hit"] and got["height"] == 0 and got["scrollY"] == 0
+
+
 def test_netcdf_writes_are_atomic_and_keep_any_attribute(tmp_path):
     ds = xr.Dataset({"u": ("t", np.array([1.0, 0.5]))})
     ds.attrs = {"flag": True, "np_flag": np.bool_(False), "nested": {"a": [1, 2.5]}, "n": 3}

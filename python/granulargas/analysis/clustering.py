@@ -709,31 +709,48 @@ def density_slice(positions, box_length, *, thickness: float = 0.25, bins: int |
     return h / mean if mean > 0 else h
 
 
-def slice_panels(rows) -> list[list[tuple]]:
+def slice_panels(rows, slices_at=None) -> list[list[tuple]]:
     """The panels of :func:`plot_density_slices` from analysed rows (:func:`analyse` of runs
     made with ``slices_at``): one row of panels per system, (title, slice, box length) at each
-    slice member 0 recorded; systems without slices are left out."""
+    slice member 0 recorded; systems without slices are left out. Every row has a panel for
+    every slice that some system took: one that member 0 did not reach (its run ended first:
+    the constant-ε runs end at 𝒯 = 10⁶, after fewer collisions than the viscoelastic runs) is
+    (title, None, reason), the reason saying where the run ended; ``slices_at`` (the 𝒩 of the
+    slices, as given to :func:`run`) names the 𝒩 that was not reached."""
+    sliced = [r for r in rows if "density_slice" in r["dataset"]]
+    # the slices some system took (one that none reached is no column)
+    taken = sorted({q for r in sliced for q in range(r["dataset"].slice.size)
+                    if math.isfinite(float(r["dataset"].slice_collisions.values[q]))})  # fmt: skip
     panels = []
-    for r in rows:
+    for r in sliced:
         ds = r["dataset"]
-        if "density_slice" not in ds:
-            continue
         row = []
-        for q in range(ds.slice.size):
-            c = float(ds.slice_collisions.values[q])
+        for q in taken:
+            c = float(ds.slice_collisions.values[q]) if q < ds.slice.size else math.nan
             if math.isfinite(c):
                 tau = float(ds.slice_tau_T.values[q])
                 title = (
                     f"{r['label']}\n" + rf"$\mathcal{{N}}$ = {c:.0f}, $\mathcal{{T}}$ = {tau:.3g}"
                 )
                 row.append((title, ds.density_slice.values[q], r["box_length"]))
+            else:
+                which = (f"slice {q + 1}" if slices_at is None
+                         else rf"$\mathcal{{N}}$ = {sorted(slices_at)[q]:g}")  # fmt: skip
+                end_n = float(member_values(ds, "collisions_per_particle")[0, -1])
+                end_tau = 1.0 / float(member_values(ds, "u")[0, -1])
+                reason = (
+                    f"not reached: the run ends\nat $\\mathcal{{N}}$ = {end_n:.0f}, "
+                    rf"$\mathcal{{T}}$ = {end_tau:.3g}"
+                )
+                row.append((f"{r['label']}\n{which}", None, reason))
         panels.append(row)
     return panels
 
 
 def plot_density_slices(panels, path=None):
     """Density slices side by side: ``panels`` is a list of rows (one per system) of
-    (title, slice, box_length) at increasing times, ``slice`` a :func:`density_slice`."""
+    (title, slice, box_length) at increasing times, ``slice`` a :func:`density_slice`, or
+    (title, None, reason) for a slice not taken (the reason written in the empty panel)."""
     from granulargas.analysis.common import pyplot
 
     plt = pyplot()
@@ -749,9 +766,13 @@ def plot_density_slices(panels, path=None):
                 ax.set_axis_off()
                 continue
             title, d, box = row[c]
+            ax.set_title(title, fontsize=8)
+            if d is None:
+                ax.text(0.5, 0.5, box, ha="center", va="center", fontsize=9, color="0.3",
+                        transform=ax.transAxes)  # fmt: skip
+                continue
             image = ax.imshow(np.asarray(d).T, origin="lower", cmap="magma", vmin=0.0, vmax=4.0,
                               extent=(0, box, 0, box))  # fmt: skip
-            ax.set_title(title, fontsize=8)
     if image is not None:
         fig.colorbar(image, ax=axes, shrink=0.8, label="density / mean (slab of L/4)")
     if path is None:

@@ -259,6 +259,45 @@ def _pairs(rows):
     return out
 
 
+#: The most runs per system :func:`runs_to_decide` looks at.
+MAX_RUNS = 10_000
+
+
+def runs_to_decide(z: float, runs: int) -> int | None:
+    """The fewest runs per system at which a difference measured at ``z`` standard errors
+    from ``runs`` runs would pass the agreement bound (:func:`granulargas.report.sim.
+    agreement_bound`: Student's t with runs − 1 degrees of freedom at the 3σ probability), were
+    the difference and the run-to-run scatter as measured: the standard errors fall as
+    1/√runs, so z grows as √runs while the bound falls towards 3. None beyond
+    :data:`MAX_RUNS` (z = 0: never)."""
+    if not math.isfinite(z) or runs < 2:
+        return None
+    k = runs
+    while k <= MAX_RUNS:
+        if abs(z) * math.sqrt(k / runs) > sim.agreement_bound(k):
+            return k
+        k += 1 if k < 100 else max(1, k // 50)
+    return None
+
+
+def difference(z: float, runs: int) -> str:
+    """The verdict on a viscoelastic/constant ratio at ``z`` standard errors from 1 (the
+    fewer runs of the two that crossed: ``runs``): later (retarded) or earlier where |z| is
+    beyond the agreement bound, else undecided at this size, with the runs per system that
+    would decide (:func:`runs_to_decide`). A z within a bound of 19 (3 runs) says nothing
+    of a difference, so it is not called "no difference"."""
+    bound = sim.agreement_bound(runs)
+    if math.isnan(z):
+        return f"undecided: no standard error from {runs} runs"
+    if abs(z) > bound:
+        late = "later (retarded)" if z > 0 else "earlier"
+        return f"{late}: z = {z:+.1f}, bound {bound:.1f}"
+    k = runs_to_decide(z, runs)
+    need = (f"about {k} runs per system would decide it" if k is not None
+            else f"more than {MAX_RUNS} runs per system would be needed to decide it")  # fmt: skip
+    return f"undecided at {runs} runs: z = {z:+.1f} within the bound {bound:.1f}; {need}"
+
+
 def verdict_lines(rows) -> list[str]:
     lines = ["### Verdict", ""]
     for const, visco in _pairs(rows):
@@ -271,20 +310,14 @@ def verdict_lines(rows) -> list[str]:
                 )
                 continue
             rn = ratio(a.collisions, b.collisions)
-            zn = (rn.value - 1.0) / rn.stderr
             lr = clustering.log_ratio(a, b)
-            bound = sim.agreement_bound(min(a.crossed, b.crossed))
-
-            def word(z, bound=bound):
-                if abs(z) <= bound:
-                    return f"no significant difference: z = {z:+.1f}, bound {bound:.1f}"
-                late = "later (retarded)" if z > 0 else "earlier"
-                return f"{late}: z = {z:+.1f}, bound {bound:.1f}"
-
+            m = min(a.crossed, b.crossed)
+            zn = (rn.value - 1.0) / rn.stderr if rn.stderr > 0 else math.nan
+            zt = lr.value / lr.stderr if lr.stderr > 0 else math.nan
             lines.append(
                 f"* ε = {const['epsilon']:g}, {name} onset: viscoelastic/constant "
-                f"𝒩_c ratio {_m(rn)} ({word(zn)}); 𝒯_c ratio {_geo(lr)} "
-                f"({word(lr.value / lr.stderr)})."
+                f"𝒩_c ratio {_m(rn)} ({difference(zn, m)}); 𝒯_c ratio {_geo(lr)} "
+                f"({difference(zt, m)})."
             )
         tv, tc = visco["transient"], const["transient"]
         # the excess of the count variance over its initial value (level = 2 × initial)
@@ -309,14 +342,52 @@ def verdict_lines(rows) -> list[str]:
             f"{_m(ratio(a.collisions, b.collisions))}, 𝒯_c ratio "
             f"{_geo(clustering.log_ratio(a, b))} (shear onset)."
         )
-    lines.append("")
+    lines += [
+        "",
+        "The rule: a ratio differs from 1 where its |z| passes the agreement bound, Student's "
+        "t with runs − 1 degrees of freedom at the two-sided probability of 3σ, 0.27 % "
+        f"({sim.agreement_bound(3):.1f} for 3 runs, {sim.agreement_bound(8):.1f} for 8, 3 "
+        'for many); within it the size is undecided, not "no difference". The runs per '
+        "system that would decide are the fewest k at which |z| √(k/runs) (the same "
+        "difference and run-to-run scatter, the standard errors falling as 1/√k) passes the "
+        "bound of k runs (`granulargas.report.clustering.runs_to_decide`).",
+        "",
+    ]
     return lines
+
+
+def _until(until) -> str:
+    """A run's end, ``("tau_T", 1e6)`` as "𝒯 = 10⁶", ``("collisions", 400.0)`` as "𝒩 = 400"."""
+    key, value = until
+    name = "𝒯" if key == "tau_T" else "𝒩"
+    e = math.log10(value) if value > 0 else 0.5
+    if value >= 1e4 and e == int(e):
+        return f"{name} = 10{str(int(e)).translate(str.maketrans('0123456789', '⁰¹²³⁴⁵⁶⁷⁸⁹'))}"
+    return f"{name} = {value:g}"
+
+
+def _unreached(rows, panels) -> str:
+    """The sentence on the empty panels of :func:`_slices` (none: "")."""
+    sliced = [r for r in rows if "density_slice" in r["dataset"]]
+    short = [r for r, p in zip(sliced, panels, strict=True) if any(d is None for _, d, _ in p)]
+    if not short:
+        return ""
+    which = ", ".join(
+        f"{r['label']} (run to the time of {_until(r['until'])} of the homogeneous gas)"
+        if r.get("until")
+        else r["label"]
+        for r in short
+    )
+    return (
+        " An empty panel is a time the run of its row did not reach, its end written in it: "
+        f"{which} ended first, after fewer collisions than the others."
+    )
 
 
 def _slices(ctx, rows, stem) -> list[str]:
     """The density-slice figure of ``rows`` (member 0 of each) and where their GSD frames lie."""
     lines: list[str] = []
-    panels = clustering.slice_panels(rows)
+    panels = clustering.slice_panels(rows, SLICES_AT)
     if panels:
         import xarray as xr
 
@@ -336,7 +407,8 @@ def _slices(ctx, rows, stem) -> list[str]:
             ctx.figure(fig, stem, data=data),
             "",
             "Density in a slab of thickness L/4 through the box (member 0), at the first "
-            "recorded time each run passes the collisions per particle of the titles. GSD "
+            "recorded time each run passes the collisions per particle of the titles "
+            f"({', '.join(f'{x:g}' for x in SLICES_AT)}).{_unreached(rows, panels)} GSD "
             "frames of the same moments, for OVITO: "
             + ", ".join(
                 f"`{r['gsd'].relative_to(ctx.out)}` ({r['label']})"

@@ -21,6 +21,8 @@ th,td{border:1px solid #bbb;padding:.25em .5em;text-align:left;vertical-align:to
 th{background:#f0f0f0}tr:nth-child(even) td{background:#fafafa}
 img{max-width:100%;height:auto}code{background:#f4f4f4;padding:0 .2em}
 .agrees{color:#176117;font-weight:600}.differs{color:#a11;font-weight:600}
+.display{font-family:ui-monospace,SFMono-Regular,Menlo,Consolas,monospace;white-space:pre;
+overflow-x:auto;margin:1em 0 1em 2em}
 """
 
 
@@ -33,8 +35,10 @@ _SUB_BRACED = re.compile(r"_\{([^{}]*)\}")
 
 
 #: ``x_word`` for a one-letter base (optionally with a digit: ``a2_paper``) not inside a word,
-#: so that identifiers such as ``packing_fraction`` stay as they are.
-_SUB_WORD = re.compile(r"(?<![\w.])([^\W\d_][0-9]?)_([^\W_]+)")
+#: so that identifiers such as ``packing_fraction`` stay as they are; the index may also be
+#: one of the symbols :data:`_SUB_SYMBOLS` (``E_⊥``, ``L_∥``: the shear and heat modes).
+_SUB_SYMBOLS = "⊥∥"
+_SUB_WORD = re.compile(rf"(?<![\w.])([^\W\d_][0-9]?)_([^\W_]+|[{_SUB_SYMBOLS}])")
 
 
 _VERBATIM = ("code", "pre", "script", "style")

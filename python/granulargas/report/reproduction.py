@@ -24,6 +24,7 @@ two cores), ``full`` (publication statistics, hours).
 from __future__ import annotations
 
 import datetime as _dt
+import html
 import json
 import os
 import re
@@ -61,14 +62,35 @@ def _errata_path():
     return path
 
 
+#: An indented block of Markdown after a blank line (rendered as ``<pre><code>``).
+_INDENTED = re.compile(r"(?<=\n\n)((?:(?: {4}|\t).*(?:\n|$))+)")
+
+
+def _display(m) -> str:
+    """An indented block of the errata, a displayed formula (a series, an equation) kept in
+    its columns, as a ``<div class="display">`` (monospaced, ``white-space: pre``) instead of
+    a code block: outside ``<code>``/``<pre>`` its exponents and indices are rendered
+    (:func:`granulargas.report.render.math_html`), β^{5/2} as β<sup>5/2</sup> like the prose."""
+    block = m.group(1)
+    before = m.string[: m.start()].rstrip("\n").rsplit("\n", 1)[-1]
+    if re.match(r"\s*(?:[*+-]|\d+\.)\s", before) or before[:1] in (" ", "\t"):
+        return block  # a list item's next paragraph, not a code block
+    tail = block[len(block.rstrip("\n")) :]
+    lines = [re.sub(r"^(?: {4}|\t)", "", line) for line in block.rstrip("\n").split("\n")]
+    text = html.escape("\n".join(lines), quote=False)
+    return f'<div class="display">{text}</div>{tail}'
+
+
 def section_errata() -> list[str]:
-    """The misprints found in the paper (docs/errata.md), one heading level down."""
+    """The misprints found in the paper (docs/errata.md), one heading level down; its
+    indented blocks, displayed formulas, as :func:`_display`."""
     path = _errata_path()
     if path is None:
         return ["## Errata", "", "docs/errata.md is missing from this installation."]
     text = path.read_text(encoding="utf-8")
     body = re.sub(r"^(#+) ", lambda m: "#" + m.group(1) + " ", text, flags=re.M)
     body = re.sub(r"^## .*\n", "", body, count=1)  # its own title
+    body = _INDENTED.sub(_display, body)
     return ["## Errata: misprints of the paper found by recomputation", "", body.strip()]
 
 

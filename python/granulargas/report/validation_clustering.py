@@ -252,8 +252,9 @@ def _slices_lines(rows, stem) -> list[str]:
         f"![density slices]({stem}.png)",
         "",
         "Density in a slab of L/4 through the box (member 0 of each system) at the first "
-        "recorded time past each 𝒩 of the titles; GSD frames of the same moments are in "
-        "`cache/`, for OVITO.",
+        "recorded time past each 𝒩 of the titles (an empty panel: a time that run did not "
+        "reach, its end written in it); GSD frames of the same moments are in `cache/`, for "
+        "OVITO.",
         "",
     ]
 
@@ -293,7 +294,7 @@ def write_report(out_dir, scale, runs) -> Path:
     _plot_boxes(runs["boxes"], out / "clustering_boxes.png")
     clustering.plot_onset(runs["study"], out / "clustering_onset.png")
     for part, stem in (("study", "clustering_slices"), ("big", "clustering_slices_big")):
-        panels = clustering.slice_panels(runs.get(part, []))
+        panels = clustering.slice_panels(runs.get(part, []), study.SLICES_AT)
         if panels:
             clustering.plot_density_slices(panels, out / f"{stem}.png")
     lim = limits()
