@@ -330,8 +330,9 @@ def verdict_lines(rows) -> list[str]:
             f"(cells ≈ 4σ) of the viscoelastic gas is {_m(ratio(ev, ec))} of the "
             f"constant-ε gas's; the largest cluster at the end holds {big_v:.3g} of the "
             f"particles against {big_c:.3g}. Clusters formed in {tc.formed} of {tc.members} "
-            f"constant-ε runs and fell back to half their excess in {tc.fell}; viscoelastic: "
-            f"formed in {tv.formed} of {tv.members}, fell back in {tv.fell}."
+            f"constant-ε runs and fell back to half their excess for good (to the end of the "
+            f"run) in {tc.fell}; viscoelastic: formed in {tv.formed} of {tv.members}, fell "
+            f"back for good in {tv.fell}."
         )
     consts = [c for c, _ in _pairs(rows)]
     if len(consts) >= 2 and all(c["shear"].crossed >= 2 for c in consts):
