@@ -87,7 +87,7 @@ def main() -> None:
         print(f"{label}: a2 = {a2.mean():.6f} ± {a2.std(ddof=1) / np.sqrt(a2.size):.6f}")
     out = Path(__file__).with_name("eps09_rerun.json")
     data = {"epsilon": EPSILON, "cases": rows, **io.provenance()}
-    out.write_text(json.dumps(data, indent=1, default=str) + "\n")
+    out.write_text(json.dumps(data, default=str) + "\n")
 
 
 if __name__ == "__main__":
