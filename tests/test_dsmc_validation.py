@@ -252,15 +252,17 @@ def test_self_diffusion_of_the_elastic_gas():
     """Free flights and the lag correction of the positions at collisions: the ballistic start
     ⟨Δr²⟩ = 2t²(1 − t/(3τ_v)) (units D0 τ_c(0)), the diffusive slope, and the intercept −τ_v of
     an exponential velocity autocorrelation with τ_v = τ_E = 1.5 τ_c(0). The slope exceeds the
-    first Chapman–Enskog D0 by the higher Sonine terms for hard spheres: 1, 59/58, … → 1.0189
-    (:mod:`granulargas.theory.chapman_enskog`), which the slope is compared with."""
+    first Chapman–Enskog D0 by the higher Sonine terms for hard spheres: 1, 59/58, 1.01869,
+    1.01890 (4 terms, :mod:`granulargas.theory.chapman_enskog`), → about 1.01895 (terms 5–8:
+    1.0189404 … 1.0189534), which the slope is compared with."""
     n, ens = (100_000, 8) if FULL else (5_000, 16)
     r = dsmc_analysis.self_diffusion_elastic(n=n, ensemble=ens)
     z = z_limit(ens, 3)
     t = 0.01
     assert abs(r["ballistic"].value - (1 - t / 4.5)) <= z * r["ballistic"].stderr + 1e-4
-    # the slope against the converged Chapman–Enskog D (4 Sonine terms; the elastic sequence
-    # increases with shrinking steps, so the step from 3 to 4 terms bounds what is left)
+    # the slope against the Chapman–Enskog D of 4 Sonine terms; the elastic sequence
+    # increases with shrinking steps, so the step from 3 to 4 terms (2.1e-4) bounds what is
+    # left (terms 5–8 add 5e-5)
     d = r["D_over_D0"]
     ce = chapman_enskog.convergence(None, max_terms=4)
     assert abs(d.value - ce[3]) <= z * d.stderr + (ce[3] - ce[2])
