@@ -6,7 +6,10 @@ only the ones below it (``ARCHITECTURE.md``):
 
 * foundation: :mod:`~granulargas.checks`, :mod:`~granulargas.io` (provenance);
 * mechanics: :mod:`~granulargas.restitution` (ε(β)), :mod:`~granulargas.contact` (materials
-  and contacts in SI), :mod:`~granulargas.models` (:class:`Viscoelastic`, :class:`Constant`);
+  and contacts in SI), :mod:`~granulargas.models` (the restitution laws: :class:`Constant`,
+  :class:`Viscoelastic`, :class:`PowerLaw`, :class:`Tabulated`, :class:`ElasticPlastic`, any
+  function through :func:`~granulargas.models.from_callable`, one protocol
+  :class:`~granulargas.models.RestitutionLaw`);
 * :mod:`granulargas.theory`: sonine, moments (the collision integral), constants, kinetics
   (u(t), a2(t)), diffusion (self-diffusion), dense (dense-gas formulas);
 * :mod:`granulargas.engines`: dsmc and edmd (the simulation engines) and their driver;
@@ -24,7 +27,14 @@ from granulargas import contact, io, models, restitution, sweep
 from granulargas.contact import Contact, Material
 from granulargas.engines import dsmc, edmd
 from granulargas.io import version as _version
-from granulargas.models import Constant, Viscoelastic
+from granulargas.models import (
+    Constant,
+    ElasticPlastic,
+    PowerLaw,
+    RestitutionLaw,
+    Tabulated,
+    Viscoelastic,
+)
 from granulargas.theory import constants, diffusion, kinetics, moments, sonine
 
 __version__ = _version()
@@ -32,7 +42,11 @@ __version__ = _version()
 __all__ = [
     "Constant",
     "Contact",
+    "ElasticPlastic",
     "Material",
+    "PowerLaw",
+    "RestitutionLaw",
+    "Tabulated",
     "Viscoelastic",
     "__version__",
     "constants",
