@@ -478,13 +478,15 @@ class Tabulated(RestitutionLaw):
         if np.any(bad):
             i = int(np.argmax(bad))
             raise ValueError(
-                f"epsilon = {eps[i]!r} at v = {v[i]!r} is out of range; allowed: (0, 1]"
+                f"epsilon = {float(eps[i])!r} at v = {float(v[i])!r} is out of range; "
+                "allowed: (0, 1]"
             )
         steps = np.diff(v)
         if np.any(steps <= 0.0):
             i = int(np.argmax(steps <= 0.0))
             raise ValueError(
-                f"v must be strictly increasing: v[{i + 1}] = {v[i + 1]!r} after v[{i}] = {v[i]!r}"
+                f"v must be strictly increasing: v[{i + 1}] = {float(v[i + 1])!r} after "
+                f"v[{i}] = {float(v[i])!r}"
             )
         checks.choice("outside", self.outside, OUTSIDE)
         if self.interpolation_error is not None:
@@ -639,7 +641,8 @@ def from_callable(
         if np.any(bad):
             i = int(np.argmax(bad))
             raise ValueError(
-                f"function returned epsilon = {out[i]!r} at v = {x[i]!r}; allowed: finite "
+                f"function returned epsilon = {float(out[i])!r} at v = {float(x[i])!r}; allowed: "
+                "finite "
                 "values in (0, 1]"
             )
         return out
