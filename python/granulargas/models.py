@@ -191,6 +191,23 @@ def kinds() -> tuple[str, ...]:
     return tuple(sorted(_REGISTRY))
 
 
+def law_class(kind: str) -> type:
+    """The class of a registered kind of law; ``ValueError`` naming the known kinds."""
+    cls = _REGISTRY.get(kind)
+    if cls is None:
+        raise ValueError(f"restitution = {kind!r} is no known law; allowed: {', '.join(kinds())}")
+    return cls
+
+
+def law_parameters(kind: str) -> tuple[tuple[str, bool], ...]:
+    """The parameters of a kind of law: (name, required) for each of its constructor's."""
+    return tuple(
+        (p.name, p.default is inspect.Parameter.empty)
+        for p in inspect.signature(law_class(kind)).parameters.values()
+        if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
+    )
+
+
 def check_law(name: str, law) -> RestitutionLaw:
     """``law`` if it is a restitution law, else a ``ValueError`` naming ``name``."""
     if not isinstance(law, RestitutionLaw):
@@ -288,10 +305,15 @@ class Viscoelastic(RestitutionLaw):
         return checks.shaped_like(self.delta * v**0.2, v_imp)
 
     def evaluate(self, v: np.ndarray) -> np.ndarray:
-        v = np.ascontiguousarray(v, dtype=np.float64)
+        v = np.asarray(v, dtype=np.float64)
+        flat = np.ascontiguousarray(v.ravel())
         if not hasattr(_core, "Law"):  # transitional, until the core's Law lands
-            return _core.model_epsilon("viscoelastic", float(self.delta), v, self.method, self.end)
-        return self.core().epsilon(v)
+            out = _core.model_epsilon(
+                "viscoelastic", float(self.delta), flat, self.method, self.end
+            )
+        else:
+            out = self.core().epsilon(flat)
+        return np.asarray(out).reshape(v.shape)
 
     def params(self) -> dict:
         return {"delta": float(self.delta), "method": self.method, "end": self.end}
@@ -673,15 +695,8 @@ def from_dict(d: dict) -> RestitutionLaw:
                 f"(viscoelastic) and 'epsilon' (constant), got keys {sorted(d)}"
             )
         kind = "viscoelastic" if "delta" in d else "constant"
-    cls = _REGISTRY.get(kind)
-    if cls is None:
-        raise ValueError(f"restitution = {kind!r} is no known law; allowed: {', '.join(kinds())}")
-    needed = [
-        p.name
-        for p in inspect.signature(cls).parameters.values()
-        if p.default is inspect.Parameter.empty
-        and p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
-    ]
+    cls = law_class(kind)
+    needed = [name for name, required in law_parameters(kind) if required]
     missing = [k for k in needed if k not in d]
     if missing:
         raise ValueError(

@@ -20,6 +20,22 @@ A sweep is described by a TOML file (or the same structure as a dict)::
     [edmd]                       # optional: tc, cell, equilibration
     [dask]                       # optional: scheduler, workers, tls_ca_file, tls_cert, tls_key
 
+Any other restitution law (``granulargas.models``) comes in a ``[law]`` table: its
+``kind`` and its fixed parameters, while ``[grid]`` may list any of its numeric parameters as
+axes; a table law's points come from a CSV file (``file``, relative to the config's folder)::
+
+    [law]
+    kind = "power"               # a registered kind: constant, viscoelastic, power, table, ...
+    exponent = 0.234             # a fixed parameter
+    [grid]
+    v_c = [0.05, 0.1]            # an axis: one of the law's numeric parameters
+    n = [2000]
+
+    [law]
+    kind = "table"
+    file = "drop_tests.csv"      # v, epsilon (models.Tabulated.from_csv)
+    outside = "hold"
+
 Every list of ``[grid]`` (and ``engine``) is one axis of the result, always present, even
 with a single value: the merged Dataset has dims (``engine``, ``delta`` or ``epsilon``, ``n``,
 ``phi``, ``seed``, ``t``; ``c`` for the histograms), coordinates in the config's order, and
@@ -129,6 +145,14 @@ _N = _integer("n must be an integer in [2, 2^31)", minimum=2, maximum=2**31 - 1)
 _PHI = _number("phi must be a real number in (0, 0.5)", exclusiveMinimum=0, exclusiveMaximum=0.5)
 _SEED = _integer("seed must be an integer in [0, 2^63)", minimum=0, maximum=SEED_MAX)
 
+_GRID_PROPERTIES = {
+    "delta": _list(_DELTA, _DELTA["description"]),
+    "epsilon": _list(_EPSILON, _EPSILON["description"]),
+    "n": _list(_N, _N["description"]),
+    "phi": _list(_PHI, _PHI["description"]),
+    "seed": _list(_SEED, _SEED["description"]),
+}
+
 #: The JSON Schema (draft 2020-12) of a sweep config; ``description`` holds the allowed range
 #: that error messages quote.
 SCHEMA: dict = {
@@ -137,6 +161,22 @@ SCHEMA: dict = {
     "description": "a sweep config table",
     "additionalProperties": False,
     "required": ["engine", "grid", "times"],
+    # without a [law] table the grid's law axes are delta or epsilon; with one, any list of
+    # numbers is an axis of the law's (checked against the law by validate)
+    "if": {"required": ["law"]},
+    "then": {
+        "properties": {
+            "grid": {
+                "additionalProperties": _list(
+                    _number("a law parameter must be a real number"),
+                    "a grid axis of the law must be a list of real numbers",
+                )
+            }
+        }
+    },
+    "else": {
+        "properties": {"grid": {"properties": _GRID_PROPERTIES, "additionalProperties": False}}
+    },
     "properties": {
         "engine": {
             "type": ["string", "array"],
@@ -150,19 +190,19 @@ SCHEMA: dict = {
         ),
         "end": _string("end must be one of: force, overlap", enum=["force", "overlap"]),
         "out": _string("out must be a path (string)"),
+        "law": {
+            "type": "object",
+            "description": "law must be a table with kind (a restitution law) and its fixed "
+            "parameters, or file (a CSV of v, epsilon) for kind table",
+            "required": ["kind"],
+            "properties": {"kind": _string("law.kind must be a kind of restitution law")},
+        },
         "grid": {
             "type": "object",
-            "description": "grid must be a table with delta or epsilon, n, and optionally phi, "
-            "seed",
-            "additionalProperties": False,
+            "description": "grid must be a table with delta or epsilon (or the [law]'s "
+            "parameters), n, and optionally phi, seed",
             "required": ["n"],
-            "properties": {
-                "delta": _list(_DELTA, _DELTA["description"]),
-                "epsilon": _list(_EPSILON, _EPSILON["description"]),
-                "n": _list(_N, _N["description"]),
-                "phi": _list(_PHI, _PHI["description"]),
-                "seed": _list(_SEED, _SEED["description"]),
-            },
+            "properties": _GRID_PROPERTIES,
         },
         "times": {
             "type": "object",
@@ -350,11 +390,13 @@ def validate(config: dict) -> dict:
         _fail(errors)
     cfg = copy.deepcopy(config)
     grid = cfg["grid"]
-    if ("delta" in grid) == ("epsilon" in grid):
+    if "law" in cfg:
+        _check_law_table(cfg)
+    elif ("delta" in grid) == ("epsilon" in grid):
         _fail(
             "grid must have exactly one of grid.delta (viscoelastic, delta >= 0) or "
             "grid.epsilon (constant restitution, epsilon in (0, 1])"
-            + (", not both" if "delta" in grid else "")
+            + (", not both" if "delta" in grid else " (or a [law] table)")
         )
     if isinstance(cfg["engine"], str):
         cfg["engine"] = [cfg["engine"]]
@@ -362,9 +404,8 @@ def validate(config: dict) -> dict:
         _fail("grid.phi is required for engine edmd (the packing fraction, in (0, 0.5))")
     grid.setdefault("phi", [0.1])
     grid.setdefault("seed", [0])
-    for k in ("delta", "epsilon", "phi"):
-        if k in grid:
-            grid[k] = [float(x) for x in grid[k]]
+    for k in (*_law_axes(cfg), "phi"):
+        grid[k] = [float(x) for x in grid[k]]
     t = cfg["times"]
     t["t_max"] = float(t["t_max"])
     t.setdefault("points", 60)
@@ -408,17 +449,75 @@ def validate(config: dict) -> dict:
     # a last time no member can reach (too many collisions, a gas cooled past the rounding
     # floor of u) is refused here, not in every member at run time
 
-    axis = _restitution_axis(cfg)
+    law_axes = _law_axes(cfg)
     bad = []
-    for i, value in enumerate(grid[axis]):
-        model = models.from_dict({axis: value, "method": cfg["method"], "end": cfg["end"]})
+    for index in itertools.product(*(range(len(grid[a])) for a in law_axes)):
+        point = {a: grid[a][i] for a, i in zip(law_axes, index, strict=True)}
+        where = ", ".join(f"grid.{a}[{i}] = {point[a]!r}" for a, i in zip(law_axes, index,
+                                                                        strict=True))  # fmt: skip
         try:
+            model = models.from_dict({**_law_fixed(cfg), **point})
             driver.check_horizon(model, t["t_max"])
         except ValueError as exc:
-            bad.append(f"grid.{axis}[{i}] = {value!r} with times.t_max = {t['t_max']!r}: {exc}")
+            bad.append(f"{where} with times.t_max = {t['t_max']!r}: {exc}")
     if bad:
         _fail(bad)
     return cfg
+
+
+#: The keys of ``[grid]`` that are not a law's parameters.
+_GRID_KEYS = ("n", "phi", "seed")
+
+
+def _check_law_table(cfg) -> None:
+    """The ``[law]`` table against its kind: a known kind, parameters it takes (fixed here or
+    an axis of ``[grid]``, not both), all it needs, and for a table law its ``file`` read into
+    the points (``v``, ``epsilon``)."""
+    law = cfg["law"]
+    grid = cfg["grid"]
+    try:
+        params = dict(models.law_parameters(law["kind"]))
+    except ValueError as exc:
+        _fail(f"law.kind: {exc}")
+    if "file" in law:
+        if "v" in law or "epsilon" in law:
+            _fail("law.file gives the points: not also law.v, law.epsilon")
+        try:
+            table = models.Tabulated.from_csv(law["file"], law.get("outside", "hold"))
+        except ValueError as exc:
+            _fail(f"law.file: {exc}")
+        if not {"v", "epsilon"} <= set(params):
+            _fail(f"law.file is for law.kind = a table law; {law['kind']!r} takes no points")
+        law.update(v=list(table.v), epsilon=list(table.epsilon))
+        del law["file"]
+    problems = [f"law.{k} is no parameter of law.kind = {law['kind']!r}; allowed: "
+                f"{', '.join(params)}" for k in law if k != "kind" and k not in params]  # fmt: skip
+    axes = [k for k in grid if k not in _GRID_KEYS]
+    problems += [f"grid.{k} is no parameter of law.kind = {law['kind']!r}; allowed: "
+                 f"{', '.join(params)}" for k in axes if k not in params]  # fmt: skip
+    problems += [f"law.{k} and grid.{k}: give a parameter once" for k in axes if k in law]
+    missing = [k for k, required in params.items() if required and k not in law and
+               k not in grid]  # fmt: skip
+    problems += [f"law.kind = {law['kind']!r} needs {k} (in [law] or as an axis of [grid])"
+                 for k in missing]  # fmt: skip
+    if problems:
+        _fail(problems)
+
+
+def _law_axes(cfg) -> list[str]:
+    """The axes of ``[grid]`` that are parameters of the law, in the config's order."""
+    if "law" not in cfg:
+        return ["delta" if "delta" in cfg["grid"] else "epsilon"]
+    return [k for k in cfg["grid"] if k not in _GRID_KEYS]
+
+
+def _law_fixed(cfg) -> dict:
+    """What a member's law takes besides its axes: the ``[law]`` table (kind and fixed
+    parameters), or for the short forms the viscoelastic ``method`` and ``end``."""
+    if "law" not in cfg:
+        return {"method": cfg["method"], "end": cfg["end"]}
+    law = dict(cfg["law"])
+    return {"restitution": law.pop("kind"), **law}
 
 
 def load_config(path) -> dict:
@@ -430,8 +529,11 @@ def load_config(path) -> dict:
             raw = tomllib.load(f)
         except tomllib.TOMLDecodeError as exc:
             raise ValueError(f"sweep config {path}: not valid TOML: {exc}") from exc
-    cfg = validate(raw)
     base = path.resolve().parent
+    law = raw.get("law")
+    if isinstance(law, dict) and isinstance(law.get("file"), str):
+        law["file"] = str(base / law["file"])  # read into the config by validate
+    cfg = validate(raw)
     if "out" in cfg:
         cfg["out"] = str(base / cfg["out"])
     for k in ("tls_ca_file", "tls_cert", "tls_key"):
@@ -455,15 +557,11 @@ def times(config) -> list[float]:
     return [float(x) for x in dsmc.log_times(t["t_max"], t["points"], t_min=t["t_min"])]
 
 
-def _restitution_axis(cfg) -> str:
-    return "delta" if "delta" in cfg["grid"] else "epsilon"
-
-
 def _axes(cfg) -> dict[str, list]:
     """The grid axes and their values, in the merged Dataset's dim order."""
-    r = _restitution_axis(cfg)
     g = cfg["grid"]
-    return {"engine": cfg["engine"], r: g[r], "n": g["n"], "phi": g["phi"], "seed": g["seed"]}
+    return {"engine": cfg["engine"], **{a: g[a] for a in _law_axes(cfg)}, "n": g["n"],
+            "phi": g["phi"], "seed": g["seed"]}  # fmt: skip
 
 
 def members(config) -> list[dict]:
@@ -475,9 +573,10 @@ def members(config) -> list[dict]:
     axes = _axes(cfg)
     t = times(cfg)
     out = []
+    fixed = _law_fixed(cfg)
     for values in itertools.product(*axes.values()):
         m = dict(zip(axes, values, strict=True))
-        m.update(method=cfg["method"], end=cfg["end"], times=t)
+        m.update(fixed, times=t)
         m["options"] = dict(cfg[m["engine"]])
         out.append(m)
     return out
@@ -499,9 +598,10 @@ def member_key(member: dict) -> str:
 
 
 def _label(member: dict) -> str:
-    r = "delta" if "delta" in member else "epsilon"
+    skip = ("engine", "n", "phi", "seed", "times", "options")
+    law = ", ".join(f"{k}={v!r}" for k, v in member.items() if k not in skip and _is_number(v))
     return (
-        f"engine={member['engine']}, {r}={member[r]!r}, n={member['n']}, "
+        f"engine={member['engine']}, {law}, n={member['n']}, "
         f"phi={member['phi']!r}, seed={member['seed']}"
     )
 
@@ -714,7 +814,7 @@ def _units(unit: str) -> dict:
 
 
 def _restates(name, member, value) -> bool:
-    axis = _RESTATED[name]
+    axis = _RESTATED.get(name, name)
     if axis not in member:
         return False
     if name == "engine":
@@ -754,7 +854,7 @@ def _member_attributes(axes, member_list, datasets):
     constant, variables = {}, {}
     for name in names:
         present = [(m, attrs[name]) for m, attrs in done if name in attrs]
-        if name in _RESTATED and all(_restates(name, m, v) for m, v in present):
+        if (name in _RESTATED or name in axes) and all(_restates(name, m, v) for m, v in present):
             continue
         first = present[0][1]
         if len(present) == len(done) and all(_same(v, first) for _, v in present):
@@ -810,7 +910,9 @@ def _merge(cfg, member_list, datasets, failures):
     # the parts' on-disk encodings (int64 histograms) must not apply to NaN-filled grids
     merged = merged.drop_encoding()
     for a in axes:
-        merged[a].attrs["long_name"] = _AXIS_NAMES[a]
+        merged[a].attrs["long_name"] = _AXIS_NAMES.get(
+            a, f"sweep axis {a}: the restitution law's parameter {a}"
+        )
         if a != "engine":
             merged[a].attrs["units"] = "1"
     constant, variables = _member_attributes(axes, member_list, datasets)

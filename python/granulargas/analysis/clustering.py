@@ -15,6 +15,7 @@ Layer 4 (analysis): imports the layers below (foundation, models, theory, engine
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 
@@ -113,17 +114,22 @@ def mean_first_epsilon(restitution, u: float = 1.0) -> float:
     normal impact velocity g of colliding pairs has the density ∝ g e^{−g²/(4u)} (velocities
     in (T0/m)^{1/2}: g is a component of the relative velocity, of variance 2u, weighted by
     the collision rate ∝ g), so ⟨ε⟩ = ∫ ε(g) g e^{−g²/4u} dg / (2u)."""
-    if not isinstance(restitution, (models.Constant, models.Viscoelastic)):
-        raise ValueError("restitution must be a granulargas.models.Constant or Viscoelastic")
+    models.check_law("restitution", restitution)
     u = checks.scalar("u", u, low=0.0, low_open=True)
-    if isinstance(restitution, models.Constant):
-        return float(restitution.epsilon)
-    # in x = g²/(4u): ⟨ε⟩ = ∫_0^∞ ε(2 (u x)^{1/2}) e^{−x} dx
-    val, _ = integrate.quad(
-        lambda x: float(restitution(2.0 * math.sqrt(u * x))) * math.exp(-x), 0.0, np.inf,
-        epsabs=1e-13, epsrel=1e-12, limit=200,
+    if restitution.constant_epsilon is not None:
+        return float(restitution.constant_epsilon)
+    # in x = g²/(4u): ⟨ε⟩ = ∫_0^∞ ε(2 (u x)^{1/2}) e^{−x} dx, split where ε is not smooth
+    kinks = sorted({b * b / (4.0 * u) for b in restitution.breakpoints if b * b < 4e3 * u})
+    edges = [0.0, *kinks, np.inf]
+    return float(
+        sum(
+            integrate.quad(
+                lambda x: float(restitution(2.0 * math.sqrt(u * x))) * math.exp(-x), a, b,
+                epsabs=1e-13, epsrel=1e-12, limit=200,
+            )[0]
+            for a, b in itertools.pairwise(edges)
+        )
     )  # fmt: skip
-    return val
 
 
 def matched_delta(epsilon: float, *, method: str = "exact", end: str = "force") -> float:
@@ -385,9 +391,7 @@ def time_for_temperature(restitution, tau_T: float) -> float:
     """The time (τ_c(0)) at which the homogeneous gas would have cooled to 𝒯 = T0/T =
     ``tau_T`` (:func:`granulargas.engines.driver.expected_u`), by root finding in ln t."""
     tt = checks.scalar("tau_T", tau_T, low=1.0, low_open=True)
-    if not (isinstance(restitution, models.Constant) and restitution.epsilon < 1.0) and not (
-        isinstance(restitution, models.Viscoelastic) and restitution.delta > 0.0
-    ):
+    if models.check_law("restitution", restitution).constant_epsilon == 1.0:
         raise ValueError("restitution: an elastic gas does not cool; give collisions instead")
 
     def gap(s):
