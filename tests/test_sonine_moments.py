@@ -112,8 +112,10 @@ def test_moments_against_monte_carlo():
 
 def test_quadrature_of_the_g_integral_is_converged():
     model = gg.Viscoelastic(0.3)
-    ref = M.mu(4, 0.05, model, v0=1.0, n_nodes=400)
+    # the law's composite rule against Gauss–Legendre in g^{1/5} (a plain callable), 400 nodes
+    ref = M.mu(4, 0.05, lambda v: model(v), v0=1.0, n_nodes=400)
     assert M.mu(4, 0.05, model, v0=1.0) == pytest.approx(ref, rel=1e-12)
+    assert M.mu(4, 0.05, lambda v: model(v), v0=1.0) == pytest.approx(ref, rel=1e-12)
     # and against scipy's adaptive quadrature for one integral
     ints = M.g_integrals(lambda g: model(g), 4)
     val, _ = integrate.quad(

@@ -4,9 +4,12 @@ Modules, in the order they build on each other: :mod:`.constants` (the closed fo
 paper's constants) and :mod:`.sonine` (Sonine polynomials, the moments of the Sonine
 expansion), :mod:`.moments` (the moments μ_p of the collision integral for any restitution
 model, the coefficient tables, the collision frequency, and the Sonine expansion to order K),
-:mod:`.hierarchy` (the moment equations of order K, the scaling state of constant ε in each
-approximation), :mod:`.kinetics` (u(t), a2(t), a3(t), … and 𝒩(t): the paper's model, the
-Sonine models of any order and the analytic solutions), :mod:`.diffusion`
+:mod:`.law_integrals` (the integrals over the normal relative speed for any restitution
+law, split at its breakpoints, and their table along ln u), :mod:`.hierarchy` (the moment
+equations of order K, the scaling state of constant ε in each approximation),
+:mod:`.law_moments` (μ_p of any law and order along u), :mod:`.kinetics` (u(t), a2(t),
+a3(t), … and 𝒩(t) of any law: the paper's model, the Sonine models of any order, the
+Maxwellian estimate and the analytic solutions), :mod:`.diffusion`
 (self-diffusion: τ_v, D(t), ⟨Δr²⟩), :mod:`.chapman_enskog` (self-diffusion from the
 tagged-particle Chapman–Enskog equation in several Sonine terms), :mod:`.dense` (the dense-gas
 formulas: g2, Z, the Enskog viscosity, the shear mode) and :mod:`.stability` (the linear
@@ -26,6 +29,8 @@ from granulargas.theory import (
     diffusion,
     hierarchy,
     kinetics,
+    law_integrals,
+    law_moments,
     moments,
     sonine,
     stability,
@@ -38,6 +43,8 @@ __all__ = [
     "diffusion",
     "hierarchy",
     "kinetics",
+    "law_integrals",
+    "law_moments",
     "moments",
     "sonine",
     "stability",

@@ -19,8 +19,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import cumulative_simpson
 
-from granulargas import checks, models
-from granulargas.theory import constants, kinetics, moments
+from granulargas import checks
+from granulargas.theory import constants, kinetics
 
 #: K_D of D/D0 ≈ (t/τ0)^{-5/6} + δ K_D (t/τ0)^{-1} from our expansion.
 K_D = constants.D_PREFACTOR
@@ -42,33 +42,28 @@ def tau_v(u, a2, delta):
 def diffusion_coefficient(solution: kinetics.KineticSolution):
     """D(t)/D0 = u τ_v / τ_E(0) along a kinetic solution.
 
-    τ_v as each model has it: ``paper``, the first-order eq. ``tauva``; ``full``, τ_E/τ_v from
-    the collision integral with the exact ε and the solution's a2; ``constant``,
-    τ_E/τ_v = (1 + ε)/2 · (1 + 3a2/16 + 9a2²/1024)
-    (:func:`granulargas.theory.moments.tau_v_ratio`). The first approximation: a solution of
-    higher order enters with its a2 only (the D of more Sonine terms, with a3 and the cooling
-    term: :func:`granulargas.theory.chapman_enskog.diffusion_along`)."""
+    τ_v: for the ``paper`` model the first-order eq. ``tauva``; for a law's solution τ_E/τ_v
+    from the collision integral with the law's exact ε and the solution's a2
+    (:meth:`granulargas.theory.law_moments.LawMoments.tau_v_ratio`; for a constant ε
+    (1 + ε)/2 · (1 + 3a2/16 + 9a2²/1024), :func:`granulargas.theory.moments.tau_v_ratio`).
+    The first approximation: a solution of higher order enters with its a2 only (the D of
+    more Sonine terms, with a3 and the cooling term:
+    :func:`granulargas.theory.chapman_enskog.diffusion_along`)."""
     if not isinstance(solution, kinetics.KineticSolution):
         raise ValueError("solution must be a granulargas.kinetics.KineticSolution")
     u, a2 = solution.u, solution.a2
     if solution.model == "paper":
         return u * tau_v(u, a2, solution.delta) / 1.5
-    if solution.model == "constant":
-        # τ_E/τ_v is a quadratic in a2 for constant ε: three evaluations fix it
-        model = models.Constant(solution.epsilon)
-        r = [moments.tau_v_ratio(a, model) for a in (-1.0, 0.0, 1.0)]
-        ratio = r[1] + 0.5 * (r[2] - r[0]) * a2 + (0.5 * (r[2] + r[0]) - r[1]) * a2**2
-    else:
-        full = kinetics.first_sonine_moments(solution)
-        dp = solution.delta * (2.0 * u) ** 0.1
-        ratio = np.array([full.tau_v_ratio(d, a) for d, a in zip(dp, a2, strict=True)])
+    first = kinetics.first_sonine_moments(solution)
+    ratio = np.array([first.tau_v_ratio(float(x), float(a)) for x, a in zip(u, a2, strict=True)])
     return np.sqrt(u) / ratio
 
 
 def msd(solution: kinetics.KineticSolution, n_grid: int = 20001, coefficient=None):
     """⟨Δr²(t)⟩ = 6 ∫_0^t D dt' in units of D0 τ_c(0), at the solution's times. D is
     integrated by Simpson's rule in s = ln(1 + t) on a fine grid of ``n_grid`` points from a
-    solution re-solved there (same model, order and parameters). ``coefficient``: D/D0 of a
+    solution re-solved there (:func:`granulargas.theory.kinetics.resolve`: the same law or
+    model, order and parameters). ``coefficient``: D/D0 of a
     solution (default :func:`diffusion_coefficient`; e.g. the Chapman–Enskog D of
     :func:`granulargas.theory.chapman_enskog.diffusion_along`)."""
     if not isinstance(solution, kinetics.KineticSolution):
@@ -77,16 +72,7 @@ def msd(solution: kinetics.KineticSolution, n_grid: int = 20001, coefficient=Non
     coefficient = diffusion_coefficient if coefficient is None else coefficient
     # the requested times are grid points, so nothing is interpolated
     s = np.union1d(np.linspace(0.0, np.log1p(solution.t[-1]), n_grid), np.log1p(solution.t))
-    fine = kinetics.solve(
-        solution.delta,
-        np.expm1(s),
-        solution.model,
-        epsilon=solution.epsilon,
-        end=solution.end,
-        u0=solution.attrs.get("u0", 1.0),
-        a2_0=solution.attrs.get("a2_0", 0.0),
-        order=solution.order,
-    )
+    fine = kinetics.resolve(solution, np.expm1(s))
     d = coefficient(fine)
     integral = 6.0 * cumulative_simpson(d * np.exp(s), x=s, initial=0.0)
     return integral[np.searchsorted(s, np.log1p(solution.t))]

@@ -1,29 +1,37 @@
-"""Kinetic theory of the homogeneous cooling state (paper, section 3).
+"""Kinetic theory of the homogeneous cooling state (paper, section 3), for any restitution law.
 
 Units: time in the initial mean collision time τ_c(0), temperature u = T/T0, m = 1, velocities
-in (T0/m)^{1/2}; δ = A κ^{2/5} T0^{1/10}, δ'(t) = δ (2u)^{1/10}.
+in (T0/m)^{1/2}; a law ε(v) is met at the impact speed v = g (2u)^{1/2} of a pair with normal
+relative speed g in thermal units; for viscoelastic spheres δ = A κ^{2/5} T0^{1/10} and
+δ'(t) = δ (2u)^{1/10}.
 
 Equations (eqs. ``dTdt``, ``eqa2`` with B = (8π)^{-1/2} τ_c(0)^{-1} u^{1/2}):
 
-    u̇  = −(2/3) (8π)^{-1/2} u^{3/2} μ2(δ', a2)
+    u̇  = −(2/3) (8π)^{-1/2} u^{3/2} μ2(u, a2)
     ȧ2 = (8π)^{-1/2} u^{1/2} [(4/3) μ2 (1 + a2) − (4/15) μ4]
 
-with μ2, μ4 from :mod:`granulargas.theory.moments`:
+(and at order K the equations of :mod:`granulargas.theory.hierarchy` for a2 … aK), with μ_p
+of the truncated Sonine distribution:
 
-* ``model="paper"``: the second-order tables A_kn, B_kn (as computed, i.e. with the paper's
-  misprints corrected); this reproduces eqs. ``genseteq1``, ``genseteq2``;
-* ``model="full"``: μ2, μ4 of the truncated Sonine distribution with the exact ε(v) of a
-  :class:`~granulargas.models.Viscoelastic` model, not expanded in δ';
-* ``model="constant"``: constant ``epsilon``.
+* ``solve(law, t, order=K)``: the exact ε(v) of a restitution law
+  (:class:`granulargas.models.RestitutionLaw`), μ_p from :mod:`granulargas.theory.law_moments`
+  (elastic part exact, the excess integrals by quadrature, tabulated along ln u);
+* the legacy forms: ``model="paper"`` (``solve(delta, t)``), the paper's second-order tables
+  A_kn, B_kn in δ′ (with its misprints corrected), which reproduce eqs. ``genseteq1``,
+  ``genseteq2`` — an approximation of its own, not a law; ``model="full"`` (δ) and
+  ``model="constant"`` (``epsilon``), which are the laws ``Viscoelastic(delta, end=end)`` and
+  ``Constant(epsilon)`` solved as above.
 
-Besides, 𝒩(t), the collisions per particle, is integrated along: d𝒩/dt = u^{1/2} R(a2), with
+Besides, 𝒩(t), the collisions per particle, is integrated along: d𝒩/dt = u^{1/2} R(a), with
 R the collision-frequency ratio of the Sonine distribution (:func:`moments.frequency_ratio`).
+:func:`estimate` is the cheap Maxwellian (a = 0) form of u(t) and 𝒩(t) for any law.
 """
 
 from __future__ import annotations
 
 import itertools
 import math
+import numbers
 from dataclasses import dataclass, field
 from functools import cache
 
@@ -33,13 +41,16 @@ from scipy import special
 from scipy.integrate import cumulative_simpson, solve_ivp
 
 from granulargas import checks, io, models
-from granulargas.theory import constants, hierarchy, moments
+from granulargas.theory import constants, hierarchy, law_moments, moments
 from granulargas.theory.moments import haff_a2, moment_coefficients
 
 #: (8π)^{-1/2}: B(t) = (8π)^{-1/2} τ_c(0)^{-1} u^{1/2}.
 _B0 = 1.0 / math.sqrt(8.0 * math.pi)
 
+#: The legacy models of :func:`solve` (module docstring).
 MODELS = ("paper", "full", "constant")
+#: The parameter each legacy model takes: δ, or a constant ε.
+_LEGACY_PARAMETER = {"paper": "delta", "full": "delta", "constant": "epsilon"}
 
 
 def tau0(delta) -> float:
@@ -67,7 +78,7 @@ def time_grid(t) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------------------------
-# μ2, μ4 for the three models
+# μ2, μ4: the paper's tables, and the δ′ tabulation of the viscoelastic law
 # ---------------------------------------------------------------------------------------------
 
 
@@ -86,17 +97,19 @@ def _mu_paper(dp: float, a2: float) -> tuple[float, float]:
     return float(dk @ ta @ an), float(dk @ tb @ an)
 
 
-def first_sonine_moments(solution: KineticSolution):
-    """The tabulated μ2, μ4 and τ_E/τ_v of the first Sonine approximation with the exact ε
-    over the δ′ range of a ``"full"`` solution (its ``full_moments`` at order 2; built for a
-    solution of higher order, for the first-approximation τ_v of
-    :func:`granulargas.theory.diffusion.diffusion_coefficient`)."""
-    if not isinstance(solution, KineticSolution) or solution.model != "full":
-        raise ValueError("solution must be a KineticSolution of model 'full'")
-    if solution.full_moments is not None:
-        return solution.full_moments
-    dp_max = max(solution.delta * (2.0 * 1.5 * float(np.max(solution.u))) ** 0.1, 1e-12)
-    return _FullMoments(solution.delta, solution.end, dp_max)
+def first_sonine_moments(solution: KineticSolution) -> law_moments.LawMoments:
+    """The moments of the first Sonine approximation (order 2: μ2, μ4, τ_E/τ_v as functions
+    of u and a2, :class:`~granulargas.theory.law_moments.LawMoments`) of a solution's law: its
+    own for a solution of order 2, built for one of higher order (for the first-approximation
+    τ_v of :func:`granulargas.theory.diffusion.diffusion_coefficient`)."""
+    if not isinstance(solution, KineticSolution) or solution.model == "paper":
+        raise ValueError(
+            "solution must be a KineticSolution of a law (solve(law, t) or model 'full' or "
+            "'constant'; the 'paper' model has no exact ε)"
+        )
+    if solution.order == 2 and solution.moments is not None:
+        return solution.moments
+    return law_moments.LawMoments(solution.law, 2)
 
 
 def _tabulate_excess(pairs, end: str, dp_max: float, degree: int):
@@ -116,14 +129,15 @@ def _tabulate_excess(pairs, end: str, dp_max: float, degree: int):
 
 
 class _FullMoments:
-    """μ2, μ4 (and τ_E/τ_v) with the exact ε, as polynomials in a2 whose coefficients are
-    integrals over the normal relative velocity.
+    """μ2, μ4 (and τ_E/τ_v) of the viscoelastic law as functions of δ′ and a2: the route the
+    solver took before it took any law, kept as an independent check of
+    :class:`~granulargas.theory.law_moments.LawMoments` (its other variable, δ′ instead of
+    ln u, and its other quadrature, Gauss–Legendre in g^{1/5}).
 
     The elastic part (ε = 1) is exact (the rational tables A_0n, B_0n); only the integrals of
     ε^j − 1, ΔI_jm(δ') = ∫ g^{m+1} e^{−g²/2} (ε(δ' g^{1/5})^j − 1) dg, are tabulated, once per
     run, as Chebyshev interpolants in √δ' on [0, √δ'_max] (ε contains β^{5/2}, so ΔI is
-    smooth in √δ', not in δ'). Interpolating the full integrals instead would leave a rounding
-    residue of 1e-16 where μ2 itself is of order δ', which stalls the solver at small δ.
+    smooth in √δ', not in δ').
     """
 
     DEGREE = 28
@@ -172,82 +186,33 @@ class _FullMoments:
         return moments.tau_v_ratio(a2) - self._sum("v", ints, a2) / 2.0
 
 
-def _mu_constant_factory(epsilon: float):
-    c2 = moments.mu_constant_polynomial(2, epsilon)
-    c4 = moments.mu_constant_polynomial(4, epsilon)
-
-    def mu(_dp: float, a2: float) -> tuple[float, float]:
-        return (
-            float(c2[0] + c2[1] * a2 + c2[2] * a2 * a2),
-            float(c4[0] + c4[1] * a2 + c4[2] * a2 * a2),
-        )
-
-    return mu
-
-
-class _SonineMoments:
-    """μ_2 … μ_{2K} of f̃ = φ(1 + a2 S2 + … + aK SK) as
-    :class:`~granulargas.theory.moments.SoninePolynomial` s at δ' (order K >= 3), for constant
-    ε or the exact viscoelastic ε (then, as in :class:`_FullMoments`, the elastic part exact and
-    the integrals of ε^j − 1 tabulated in √δ'); and the collision-frequency ratio R(a)."""
-
-    DEGREE = _FullMoments.DEGREE
-
-    def __init__(
-        self,
-        order: int,
-        *,
-        epsilon=None,
-        end: str = "force",
-        dp_max: float = 0.0,
-        n_moments: int | None = None,
-    ):
-        # n_moments: μ_2 … μ_{2 n_moments} only (default: order); fewer for the sensitivity
-        # of an order-K solution to a_{K+1}, which needs μ_p of order K + 1 up to p = 2K
-        self.order = order
-        top = order if n_moments is None else n_moments
-        kernels = [moments.sonine_kernel(2 * k, order) for k in range(1, top + 1)]
-        pairs = sorted(set().union(*(moments.kernel_pairs(k) for k in kernels)))
-        self.index = {pq: i for i, pq in enumerate(pairs)}
-        base = moments.maxwell_integrals(pairs, 1.0 if epsilon is None else epsilon)
-        self.base = [moments.sonine_polynomial(k, base) for k in kernels]
-        self.constant = epsilon is not None
-        if not self.constant:
-            # the coefficient of each monomial is linear in the ΔI: a matrix per moment
-            self.maps = []
-            for kern, poly in zip(kernels, self.base, strict=True):
-                rows = {tuple(n): r for r, n in enumerate(poly.exponents.tolist())}
-                mat = np.zeros((len(rows), len(pairs)))
-                for (n, j, m), kappa in kern.items():
-                    mat[rows[n], self.index[(j, m)]] += float(kappa)
-                self.maps.append(math.sqrt(2.0 * math.pi) * mat)
-            self.s_max, self.coef = _tabulate_excess(pairs, end, dp_max, self.DEGREE)
-        freq = moments.sonine_frequency_kernel(order)
-        self.frequency = moments.sonine_polynomial(
-            freq, moments.maxwell_integrals(moments.kernel_pairs(freq))
-        )
-        self.frequency0 = self.frequency(np.zeros(order - 1))
-
-    def polynomials(self, dp: float) -> tuple:
-        if self.constant or dp <= 0.0:
-            return tuple(self.base)
-        t = 2.0 * math.sqrt(dp) / self.s_max - 1.0
-        excess = chebyshev.chebval(t, self.coef.T)
-        return tuple(
-            moments.SoninePolynomial(b.exponents, b.coefficients + mat @ excess)
-            for b, mat in zip(self.base, self.maps, strict=True)
-        )
-
-    def equations(self, dp: float) -> hierarchy.Equations:
-        return hierarchy.Equations(self.order, self.polynomials(dp))
-
-    def frequency_ratio(self, a) -> float:
-        return self.frequency(a) / self.frequency0
-
-
 # ---------------------------------------------------------------------------------------------
 # the solver
 # ---------------------------------------------------------------------------------------------
+
+
+def law_attributes(law) -> dict:
+    """A law's :meth:`~granulargas.models.RestitutionLaw.to_dict` as result attributes:
+    numbers and strings as they are, lists as float64 arrays, booleans as 0/1, a nested dict
+    flattened with ``key_subkey``, None left out."""
+    out: dict = {}
+
+    def put(key, value):
+        if value is None:
+            return
+        if isinstance(value, dict):
+            for k, v in value.items():
+                put(f"{key}_{k}", v)
+        elif isinstance(value, bool | np.bool_):
+            out[key] = int(value)
+        elif isinstance(value, list | tuple | np.ndarray):
+            out[key] = np.asarray(value, dtype=float)
+        else:
+            out[key] = value
+
+    for key, value in law.to_dict().items():
+        put(key, value)
+    return out
 
 
 @dataclass
@@ -256,8 +221,12 @@ class KineticSolution:
 
     Arrays (float64, shape (len(t),)): ``t`` [τ_c(0)], ``u`` = T/T0, ``a2``,
     ``collisions_per_particle`` 𝒩(t), ``mu2``, ``mu4``; from ``order`` 3 on also ``a3`` (and
-    ``a4``, … up to the order), kept in ``a_higher`` (shape (len(t), order − 2)). Scalars:
-    ``delta``, ``epsilon`` (constant model), ``model``, ``end``, ``order``.
+    ``a4``, … up to the order), kept in ``a_higher`` (shape (len(t), order − 2)). ``law``: the
+    restitution law (for ``model="paper"`` the viscoelastic law its tables expand). Scalars
+    kept from the legacy forms: ``delta`` (δ of a viscoelastic law, else None), ``epsilon``
+    (a constant law's ε, else None), ``model`` ("paper"; "full" for a law whose ε depends on
+    v, "constant" for a constant one), ``end``, ``order``. ``moments``: the tabulated
+    :class:`~granulargas.theory.law_moments.LawMoments` the solver used (None for "paper").
     """
 
     t: np.ndarray
@@ -271,10 +240,10 @@ class KineticSolution:
     epsilon: float | None = None
     end: str = "force"
     attrs: dict = field(default_factory=dict)
-    #: the tabulated exact-ε integrals of a "full" solution (for τ_v in diffusion)
-    full_moments: object = field(default=None, repr=False, compare=False)
+    moments: object = field(default=None, repr=False, compare=False)
     order: int = 2
     a_higher: np.ndarray | None = None
+    law: object = None
 
     def coefficient(self, k: int) -> np.ndarray:
         """a_k(t) for k = 2 … order (float64, shape (len(t),))."""
@@ -294,8 +263,8 @@ class KineticSolution:
         raise AttributeError(name)
 
     def to_dataset(self):
-        """The solution as an ``xarray.Dataset`` on coordinate ``t``, with parameters and
-        provenance in its attributes."""
+        """The solution as an ``xarray.Dataset`` on coordinate ``t``, with parameters (the
+        law's dict flattened, :func:`law_attributes`) and provenance in its attributes."""
         import xarray as xr
 
         data = {
@@ -332,9 +301,9 @@ class KineticSolution:
             "title": f"granulargas: kinetic theory of the homogeneous cooling state ({self.model})",
             "model": self.model,
             "order": self.order,
-            "end": self.end,
             **({"delta": self.delta} if self.delta is not None else {}),
             **({"epsilon": self.epsilon} if self.epsilon is not None else {}),
+            **(law_attributes(self.law) if self.law is not None else {"end": self.end}),
             **self.attrs,
             **io.provenance(),
         }
@@ -343,87 +312,127 @@ class KineticSolution:
 
 
 def solve(
-    delta=None,
+    law=None,
     t=None,
-    model: str = "paper",
+    model: str | None = None,
     *,
+    delta=None,
     epsilon=None,
-    end: str = "force",
+    end: str | None = None,
     u0: float = 1.0,
     a2_0: float = 0.0,
     rtol: float = 1e-12,
     order: int = 2,
 ) -> KineticSolution:
-    """Solve the coupled equations for u(t) and a2(t) (eqs. ``genseteq1``, ``genseteq2``), or
-    with ``order`` >= 3 for u(t), a2(t), a3(t), … (:mod:`granulargas.theory.hierarchy`).
+    """Solve the kinetic equations for u(t), a2(t), …, 𝒩(t) of a restitution law (module
+    docstring), in the Sonine approximation of ``order``.
 
     Parameters
     ----------
-    delta : float
-        Dissipative parameter δ in [0, 0.5] (models "paper", "full"; not for "constant").
+    law : granulargas.models.RestitutionLaw, or a number δ (legacy)
+        The law (``model`` then None). A number is the legacy δ of ``model`` "paper" (the
+        default) or "full", in [0, 0.5]; None with ``delta=`` or ``epsilon=`` the same.
     t : array_like, shape (n,)
-        Output times in units of τ_c(0), >= 0 and strictly increasing.
-    model : {"paper", "full", "constant"}
-    epsilon : float
-        Constant restitution coefficient in (0, 1] (model "constant").
-    end : {"force", "overlap"}
-        End condition of the exact collision (model "full").
+        Output times in units of τ_c(0), >= 0 and strictly increasing, at most :data:`T_MAX`.
+    model : {"paper", "full", "constant"}, optional
+        Legacy forms only: "paper" (the paper's tables; δ), "full" (= the law
+        ``Viscoelastic(delta, end=end)``), "constant" (= ``Constant(epsilon)``).
+    delta, epsilon : float, optional
+        Legacy: δ in [0, 0.5] ("paper", "full"); constant ε in (0, 1] ("constant").
+    end : {"force", "overlap"}, optional
+        Legacy: the end condition of the viscoelastic collision (default "force").
     u0, a2_0 : float
-        Initial values u(0) > 0 and a2(0) (a3(0), … are 0).
+        Initial values u(0) > 0 and a2(0) in [−1, 1] (a3(0), … are 0).
+    rtol : float
+        Relative tolerance of the integration, in [1e-14, 1e-3].
     order : int
         The Sonine approximation: 2 (a2 only; the paper's and the first-Sonine equations) to
-        5 (a2 … a5), for the models "full" and "constant"; "paper" has order 2 only.
+        5 (a2 … a5); "paper" has order 2 only.
 
-    The equations are integrated in s = ln(1 + t) with y = (ln u, a2, 𝒩) by LSODA (rtol
-    1e-12): a2 relaxes on the collision time while u evolves on τ0, so the system is stiff at
-    late times, where LSODA switches to its implicit method.
+    The equations are integrated in s = ln(1 + t) with y = (ln u, a2, …, 𝒩) by LSODA: the a_k
+    relax on the collision time while u evolves on the cooling time, so the system is stiff at
+    late times, where LSODA switches to its implicit method. ``attrs["moment_table_error"]``
+    of a law's solution: the a-posteriori relative error of its tabulated moments.
     """
-    checks.choice("model", model, MODELS)
     order = checks.integer("order", order, low=2, high=moments.MAX_ORDER - 1)
+    if isinstance(law, models.RestitutionLaw):
+        if model is not None or delta is not None or epsilon is not None or end is not None:
+            raise ValueError(
+                "model, delta, epsilon and end are for the legacy forms solve(delta, t, "
+                "model=...); a law is solved with its own ε(v): give solve(law, t, order=...)"
+            )
+        times, u0, a2_0, rtol = _request(t, u0, a2_0, rtol)
+        return _solve_law(law, times, order, u0, a2_0, rtol, _law_identity(law))
+    if law is not None:
+        if isinstance(law, bool) or not isinstance(law, numbers.Real):
+            raise ValueError(
+                "law must be a restitution law (granulargas.models.RestitutionLaw, e.g. "
+                f"granulargas.PowerLaw) or, in the legacy form, a number δ; got {law!r}"
+            )
+        if delta is not None:
+            raise ValueError("delta is given twice: as the first argument and as delta=")
+        delta = law
+    model = "paper" if model is None else model
+    checks.choice("model", model, MODELS)
+    end = "force" if end is None else end
     if model == "paper" and order != 2:
         raise ValueError(
             "order must be 2 for model='paper' (its tables are the second-order expansion); "
             "use model='full' for higher orders"
         )
-    times = time_grid(t)
-    u0 = checks.scalar("u0", u0, low=0.0, low_open=True)
-    a2_0 = checks.scalar("a2_0", a2_0, low=-1.0, high=1.0)
-    rtol = checks.scalar("rtol", rtol, low=1e-14, high=1e-3)
-    if model == "constant":
+    times, u0, a2_0, rtol = _request(t, u0, a2_0, rtol)
+    if _LEGACY_PARAMETER[model] == "epsilon":
         if epsilon is None:
-            raise ValueError("epsilon must be given for model='constant'")
+            raise ValueError(f"epsilon must be given for model={model!r}")
         if delta is not None:
-            raise ValueError("delta is not used by model='constant'; give epsilon only")
+            raise ValueError(f"delta is not used by model={model!r}; give epsilon only")
         epsilon = checks.scalar("epsilon", epsilon, low=0.0, high=1.0, low_open=True)
-        mu = _mu_constant_factory(epsilon)
-        delta_value = 0.0
-    else:
-        if delta is None:
-            raise ValueError(f"delta must be given for model={model!r}")
-        if epsilon is not None:
-            raise ValueError(f"epsilon is not used by model={model!r}; give delta only")
-        # the second-order tables stop describing a gas well before δ = 0.5 (at δ ≈ 0.7 the
-        # truncated μ2 turns negative early on and the equations blow up)
-        delta_value = checks.scalar("delta", delta, low=0.0, high=0.5)
-        checks.choice("end", end, checks.ALLOWED_ENDS)
-        if model == "paper":
-            mu = _mu_paper
-        else:
-            # δ' only decreases as the gas cools; cover u up to 1.5 u0 for heated starts
-            dp_max = max(delta_value * (2.0 * 1.5 * u0) ** 0.1, 1e-12)
-            mu = _FullMoments(delta_value, end, dp_max) if order == 2 else None
-    if order > 2:
-        if model == "constant":
-            higher = _SonineMoments(order, epsilon=epsilon)
-        else:
-            higher = _SonineMoments(order, end=end, dp_max=dp_max)
-        return _solve_higher(higher, times, model, delta_value, epsilon, end, u0, a2_0, rtol)
+        identity = {"delta": None, "model": model, "epsilon": epsilon, "end": end}
+        return _solve_law(models.Constant(epsilon), times, order, u0, a2_0, rtol, identity)
+    if delta is None:
+        raise ValueError(f"delta must be given for model={model!r}")
+    if epsilon is not None:
+        raise ValueError(f"epsilon is not used by model={model!r}; give delta only")
+    # the second-order tables stop describing a gas well before δ = 0.5 (at δ ≈ 0.7 the
+    # truncated μ2 turns negative early on and the equations blow up)
+    delta_value = checks.scalar("delta", delta, low=0.0, high=0.5)
+    checks.choice("end", end, checks.ALLOWED_ENDS)
+    identity = {"delta": delta_value, "model": model, "epsilon": None, "end": end}
+    law = models.Viscoelastic(delta_value, end=end)
+    if model == "paper":
+        return _solve_paper(law, times, u0, a2_0, rtol, identity)
+    return _solve_law(law, times, order, u0, a2_0, rtol, identity)
+
+
+def _request(t, u0, a2_0, rtol):
+    return (
+        time_grid(t),
+        checks.scalar("u0", u0, low=0.0, low_open=True),
+        checks.scalar("a2_0", a2_0, low=-1.0, high=1.0),
+        checks.scalar("rtol", rtol, low=1e-14, high=1e-3),
+    )
+
+
+def _law_identity(law) -> dict:
+    """What a law's solution records in the legacy fields (class docstring)."""
+    params = law.to_dict()
+    eps = law.constant_epsilon
+    return {
+        "delta": params.get("delta"),
+        "model": "full" if eps is None else "constant",
+        "epsilon": eps,
+        "end": params.get("end", "force"),
+    }
+
+
+def _solve_paper(law, times, u0, a2_0, rtol, identity) -> KineticSolution:
+    """The paper's model: μ2, μ4 from its tables at δ′ = δ (2u)^{1/10}."""
+    delta = identity["delta"]
 
     def rhs(s, y):
         log_u, a2, _ = y
         u = math.exp(log_u)
-        dp = delta_value * (2.0 * u) ** 0.1
-        m2, m4 = mu(dp, a2)
+        m2, m4 = _mu_paper(delta * (2.0 * u) ** 0.1, a2)
         b = _B0 * math.sqrt(u)
         dt_ds = math.exp(s)  # t = e^s − 1
         return [
@@ -436,18 +445,93 @@ def solve(
     sol = _integrate(rhs, s_eval, [math.log(u0), a2_0, 0.0], rtol, [rtol, 1e-14, rtol])
     u = np.exp(sol.y[0])
     a2 = sol.y[1]
-    dp = delta_value * (2.0 * u) ** 0.1
-    m2m4 = np.array([mu(d, a) for d, a in zip(dp, a2, strict=True)])
+    dp = delta * (2.0 * u) ** 0.1
+    m2m4 = np.array([_mu_paper(d, a) for d, a in zip(dp, a2, strict=True)])
     return KineticSolution(
+        t=times,
         u=u,
         a2=a2,
         collisions_per_particle=sol.y[2],
         mu2=m2m4[:, 0],
         mu4=m2m4[:, 1],
         attrs={"u0": u0, "a2_0": a2_0, "rtol": rtol},
-        full_moments=mu if model == "full" else None,
-        **_identity(times, model, delta_value, epsilon, end),
+        law=law,
+        **identity,
     )
+
+
+def _solve_law(law, times, order, u0, a2_0, rtol, identity) -> KineticSolution:
+    """A law's equations of ``order``: y = (ln u, a2, …, aK, 𝒩) in s = ln(1 + t)."""
+    mom = law_moments.LawMoments(law, order)
+    if order == 2:
+
+        def rhs(s, y):
+            u = math.exp(y[0])
+            a2 = y[1]
+            m2, m4 = mom.mu2_mu4(u, a2)
+            b = _B0 * math.sqrt(u)
+            dt_ds = math.exp(s)  # t = e^s − 1
+            return [
+                -2.0 / 3.0 * b * m2 * dt_ds,
+                b * (4.0 / 3.0 * m2 * (1.0 + a2) - 4.0 / 15.0 * m4) * dt_ds,
+                math.sqrt(u) * mom.frequency_ratio2(a2) * dt_ds,
+            ]
+
+    else:
+
+        def rhs(s, y):
+            u = math.exp(y[0])
+            a = y[1:order]
+            mu2, rates = mom.rates(u, a)
+            b = _B0 * math.sqrt(u)
+            dt_ds = math.exp(s)
+            return [
+                -2.0 / 3.0 * b * mu2 * dt_ds,
+                *(b * dt_ds * rates),
+                math.sqrt(u) * mom.frequency_ratio(a) * dt_ds,
+            ]
+
+    s_eval = np.log1p(times)
+    y0 = [math.log(u0), a2_0, *([0.0] * (order - 2)), 0.0]
+    sol = _integrate(rhs, s_eval, y0, rtol, [rtol, *([1e-14] * (order - 1)), rtol])
+    u = np.exp(sol.y[0])
+    coeffs = sol.y[1:order].T
+    m2m4 = np.array(
+        [[p(a) for p in mom.polynomials(ui)[:2]] for ui, a in zip(u, coeffs, strict=True)]
+    )
+    attrs = {"u0": u0, "a2_0": a2_0, "rtol": rtol, **({"order": order} if order > 2 else {})}
+    attrs["moment_table_error"] = mom.error
+    return KineticSolution(
+        t=times,
+        u=u,
+        a2=coeffs[:, 0].copy(),
+        collisions_per_particle=sol.y[order],
+        mu2=m2m4[:, 0],
+        mu4=m2m4[:, 1],
+        attrs=attrs,
+        moments=mom,
+        order=order,
+        a_higher=coeffs[:, 1:].copy() if order > 2 else None,
+        law=law,
+        **identity,
+    )
+
+
+def resolve(solution: KineticSolution, t) -> KineticSolution:
+    """The same request as ``solution`` (law or paper model, order, u0, a2_0, rtol) solved at
+    other times ``t``."""
+    if not isinstance(solution, KineticSolution):
+        raise ValueError("solution must be a granulargas.kinetics.KineticSolution")
+    times, u0, a2_0, rtol = _request(
+        t,
+        solution.attrs.get("u0", 1.0),
+        solution.attrs.get("a2_0", 0.0),
+        solution.attrs.get("rtol", 1e-12),
+    )
+    identity = {k: getattr(solution, k) for k in ("delta", "model", "epsilon", "end")}
+    if solution.model == "paper":
+        return _solve_paper(solution.law, times, u0, a2_0, rtol, identity)
+    return _solve_law(solution.law, times, solution.order, u0, a2_0, rtol, identity)
 
 
 def _integrate(rhs, s_eval, y0, rtol, atol):
@@ -467,58 +551,9 @@ class _InitialState:
     y: np.ndarray
 
 
-def _identity(times, model, delta_value, epsilon, end) -> dict:
-    """What a solution records of its request, whatever the order."""
-    return {
-        "t": times,
-        "delta": None if model == "constant" else delta_value,
-        "model": model,
-        "epsilon": epsilon if model == "constant" else None,
-        "end": end,
-    }
-
-
-def _solve_higher(mu, times, model, delta_value, epsilon, end, u0, a2_0, rtol) -> KineticSolution:
-    """:func:`solve` at order K >= 3: y = (ln u, a2, …, aK, 𝒩) in s = ln(1 + t)."""
-    order = mu.order
-
-    def rhs(s, y):
-        u = math.exp(y[0])
-        a = y[1:order]
-        eq = mu.equations(delta_value * (2.0 * u) ** 0.1)
-        b = _B0 * math.sqrt(u)
-        dt_ds = math.exp(s)
-        return [
-            -2.0 / 3.0 * b * eq.mu[0](a) * dt_ds,
-            *(b * dt_ds * eq.rates(a)),
-            math.sqrt(u) * mu.frequency_ratio(a) * dt_ds,
-        ]
-
-    s_eval = np.log1p(times)
-    y0 = [math.log(u0), a2_0, *([0.0] * (order - 2)), 0.0]
-    sol = _integrate(rhs, s_eval, y0, rtol, [rtol, *([1e-14] * (order - 1)), rtol])
-    u = np.exp(sol.y[0])
-    coeffs = sol.y[1:order].T
-    dp = delta_value * (2.0 * u) ** 0.1
-    m2m4 = np.array(
-        [[p(a) for p in mu.polynomials(d)[:2]] for d, a in zip(dp, coeffs, strict=True)]
-    )
-    return KineticSolution(
-        u=u,
-        a2=coeffs[:, 0].copy(),
-        collisions_per_particle=sol.y[order],
-        mu2=m2m4[:, 0],
-        mu4=m2m4[:, 1],
-        attrs={"u0": u0, "a2_0": a2_0, "rtol": rtol, "order": order},
-        order=order,
-        a_higher=coeffs[:, 1:].copy(),
-        **_identity(times, model, delta_value, epsilon, end),
-    )
-
-
 def truncation_sensitivity(solution: KineticSolution) -> np.ndarray:
-    """S_j(t) = ∂a_j/∂a_{K+1} along a solution of order K (model "full" or "constant"),
-    quasi-statically: the shift of the stationary point of the order-K equations at δ'(t),
+    """S_j(t) = ∂a_j/∂a_{K+1} along a solution of order K (of a law, not the 'paper' model),
+    quasi-statically: the shift of the stationary point of the order-K equations at u(t),
     a(t) per unit of the next coefficient, S = −(∂F/∂a)^{-1} ∂F/∂a_{K+1} with μ_p of order
     K + 1 (:mod:`granulargas.theory.hierarchy`). Shape (len(t), K − 1), float64.
 
@@ -528,28 +563,99 @@ def truncation_sensitivity(solution: KineticSolution) -> np.ndarray:
     if not isinstance(solution, KineticSolution):
         raise ValueError("solution must be a granulargas.kinetics.KineticSolution")
     if solution.model == "paper":
-        raise ValueError("solution: the sensitivity needs model 'full' or 'constant'")
+        raise ValueError("solution: the sensitivity needs a law's solution, not model 'paper'")
     k = solution.order
-    dp = (solution.delta or 0.0) * (2.0 * solution.u) ** 0.1
-    if solution.model == "constant":
-        nxt = _SonineMoments(k + 1, epsilon=solution.epsilon, n_moments=k)
-    else:
-        nxt = _SonineMoments(
-            k + 1, end=solution.end, dp_max=max(float(dp.max()), 1e-12), n_moments=k
-        )
+    nxt = law_moments.LawMoments(solution.law, k + 1, n_moments=k)
     coeffs = np.column_stack([solution.coefficient(j) for j in range(2, k + 1)])
     out = np.empty((solution.t.size, k - 1))
-    for i, (d, a) in enumerate(zip(dp, coeffs, strict=True)):
-        eq = hierarchy.Equations(k, nxt.polynomials(float(d)))
+    for i, (u, a) in enumerate(zip(solution.u, coeffs, strict=True)):
+        eq = hierarchy.Equations(k, nxt.polynomials(float(u)))
         jac = eq.jacobian(np.append(a, 0.0))
         out[i] = np.linalg.solve(jac[:, :-1], -jac[:, -1])
     return out
 
 
 def scaling_state(restitution, order: int = 3, linear: bool = True) -> hierarchy.ScalingState:
-    """The scaling state of a gas with constant ε in the Sonine approximation of ``order``
+    """The scaling state of a gas with constant ε (or of a law whose ε tends to a constant
+    below 1 at low speeds) in the Sonine approximation of ``order``
     (:func:`granulargas.theory.hierarchy.scaling_state`)."""
     return hierarchy.scaling_state(restitution, order=order, linear=linear)
+
+
+# ---------------------------------------------------------------------------------------------
+# cheap estimates for any law
+# ---------------------------------------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """The Maxwellian estimate of a law's cooling (:func:`estimate`): ``t`` [τ_c(0)], ``u`` =
+    T/T0 and ``collisions_per_particle`` 𝒩 (float64, shape (n,))."""
+
+    t: np.ndarray
+    u: np.ndarray
+    collisions_per_particle: np.ndarray
+
+
+def estimate(law, t) -> Estimate:
+    """u(t) and 𝒩(t) of a law with the distribution held Maxwellian (a = 0): the cheap
+    estimate for planning a run (well under a second for any law and t up to :data:`T_MAX`).
+
+    u̇ = −(2/3)(8π)^{-1/2} u^{3/2} μ2(u, 0), d𝒩/dt = u^{1/2}, with μ2(u, 0) =
+    √(2π) ∫ g³ e^{−g²/2} (1 − ε(g (2u)^{1/2})²) dg / 2 (:mod:`granulargas.theory.law_moments`);
+    for a constant ε Haff's law u = (1 + γ0 t)^{-2}, 𝒩 = ln(1 + γ0 t)/γ0, γ0 = (1 − ε²)/6
+    (γ0 t → 0: 𝒩 = t). It differs from :func:`solve` by the a2 terms of the cooling rate and
+    the collision frequency (a few per cent at most in u for ε >= 0.5)."""
+    law = models.check_law("law", law)
+    times = time_grid(t)
+    eps = law.constant_epsilon
+    if eps is not None:
+        gamma = (1.0 - eps * eps) / 6.0
+        coll = np.log1p(gamma * times) / gamma if gamma > 0.0 else times.copy()
+        return Estimate(times, (1.0 + gamma * times) ** -2.0, coll)
+    sol = _maxwellian(law, np.log1p(times), None)
+    return Estimate(times, np.exp(sol.y[0]), sol.y[1])
+
+
+def cooling_time(law, u, t_max: float = T_MAX) -> float:
+    """The time [τ_c(0)] at which :func:`estimate` reaches u = T/T0 (in (0, 1)); inf if it
+    does not by ``t_max``."""
+    law = models.check_law("law", law)
+    target = checks.scalar("u", u, low=0.0, high=1.0, low_open=True, high_open=True)
+    t_max = checks.scalar("t_max", t_max, low=0.0, low_open=True, high=T_MAX)
+    eps = law.constant_epsilon
+    if eps is not None:
+        if eps == 1.0:
+            return math.inf
+        t = (target**-0.5 - 1.0) * 6.0 / (1.0 - eps * eps)
+        return t if t <= t_max else math.inf
+    sol = _maxwellian(law, np.array([math.log1p(t_max)]), math.log(target))
+    return float(np.expm1(sol.t_events[0][0])) if sol.t_events[0].size else math.inf
+
+
+def _maxwellian(law, s_eval, log_target):
+    mu2 = law_moments.maxwell_mu2(law)
+
+    def rhs(s, y):
+        u = math.exp(y[0])
+        dt_ds = math.exp(s)
+        return [-2.0 / 3.0 * _B0 * math.sqrt(u) * mu2(u) * dt_ds, math.sqrt(u) * dt_ds]
+
+    events = None
+    if log_target is not None:
+
+        def events(_s, y):
+            return y[0] - log_target
+
+        events.terminal = True
+    if s_eval[-1] <= 0.0:
+        return _InitialState(np.zeros((2, s_eval.size)))
+    sol = solve_ivp(rhs, (0.0, float(s_eval[-1])), [0.0, 0.0], method="LSODA",
+                    t_eval=None if events else s_eval, rtol=1e-8, atol=[1e-10, 1e-10],
+                    events=events)  # fmt: skip
+    if not sol.success:
+        raise RuntimeError(f"the Maxwellian cooling could not be integrated: {sol.message}")
+    return sol
 
 
 # ---------------------------------------------------------------------------------------------
@@ -692,7 +798,12 @@ def haff_u(t, epsilon, a2: float | None = None):
 
 __all__ = [  # noqa: RUF022
     "A2Features",
+    "Estimate",
     "KineticSolution",
+    "cooling_time",
+    "estimate",
+    "law_attributes",
+    "resolve",
     "first_sonine_moments",
     "a2_features",
     "MODELS",

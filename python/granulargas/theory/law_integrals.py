@@ -18,7 +18,7 @@ expm1(j log1p(ε − 1)), so that a nearly elastic law loses no digits to the su
 
 Quadrature
 ----------
-Composite Gauss–Legendre (:data:`NODES` nodes a panel) on [0, g_max] with
+Composite Gauss–Legendre (up to :data:`NODES` nodes a panel) on [0, g_max] with
 g_max = (m_max + 1)^{1/2} + 10, beyond which g^{m+1} e^{−g²/2} is below 1e-25 of its maximum
 for every m <= m_max; panels of length at most :data:`PANEL` in g, split at the law's
 breakpoints scaled to g (b/v0: a kink of ε is a panel edge, so every panel's integrand is
@@ -56,8 +56,10 @@ from granulargas import checks, models
 
 #: The relative rounding of a float64 (2^-52).
 _EPS = float(np.finfo(float).eps)
-#: Gauss–Legendre nodes per panel.
+#: The most Gauss–Legendre nodes a panel (:func:`_node_counts`), and the relative error each
+#: panel's rule is chosen for.
 NODES = 16
+TARGET = 1e-17
 #: The longest panel in g (thermal units).
 PANEL = 1.0
 #: The ratio of successive panels graded towards g = 0, and how many levels.
@@ -90,24 +92,50 @@ def _base_edges(top: float) -> np.ndarray:
 
 
 @cache
-def _legendre() -> tuple[np.ndarray, np.ndarray]:
-    return np.polynomial.legendre.leggauss(NODES)
+def _legendre(n: int) -> tuple[np.ndarray, np.ndarray]:
+    return np.polynomial.legendre.leggauss(n)
 
 
-def nodes(v0: float, breakpoints, top: float) -> tuple[np.ndarray, np.ndarray]:
+def _node_counts(lo: np.ndarray, hi: np.ndarray, scale: float) -> np.ndarray:
+    """Gauss–Legendre nodes for each panel [lo, hi]: enough that neither an algebraic
+    singularity at g = 0 (the Bernstein ellipse through it, ρ = d + (d² − 1)^{1/2} with
+    d = (hi + lo)/(hi − lo): error ρ^{−2n}) nor the integrand's own variation on the scale
+    1/``scale`` (an entire function: error of order (h scale/2)^{2n}/(2n)!, h = hi − lo)
+    exceeds :data:`TARGET`; between 4 and :data:`NODES`. A short panel between two of a
+    table's breakpoints needs a few, a graded one next to g = 0 all."""
+    n = np.arange(4, NODES + 1)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        d = (hi + lo) / (hi - lo)
+        rho = np.log(d + np.sqrt(np.maximum(d * d - 1.0, 0.0)))
+        singular = np.where(rho > 0.0, np.ceil(-math.log(TARGET) / (2.0 * rho)), NODES)
+    log_fact = np.array([math.lgamma(2 * k + 1) for k in n])
+    step = np.log(np.maximum(0.5 * (hi - lo) * scale, 1e-300))
+    smooth_err = 2 * n[None, :] * step[:, None] - log_fact[None, :]
+    enough = smooth_err <= math.log(TARGET)
+    smooth = np.where(enough.any(axis=1), n[np.argmax(enough, axis=1)], NODES)
+    return np.clip(np.maximum(singular, smooth), 4, NODES).astype(int)
+
+
+def nodes(v0: float, breakpoints, top: float, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
     """(g, w): the composite Gauss–Legendre nodes and weights on [0, ``top``] (module
     docstring), split at ``breakpoints`` (impact speeds, reduced units) divided by the thermal
-    speed ``v0``; float64 arrays of equal length."""
+    speed ``v0``, with :func:`_node_counts` nodes a panel for an integrand that varies on the
+    scale 1/``scale`` in g; float64 arrays of equal length."""
     edges = _base_edges(top)
     b = np.asarray(breakpoints, dtype=float) / v0
     b = b[(b > 0.0) & (b < edges[-1])]
     if b.size:
         edges = np.union1d(edges, b)
     lo, hi = edges[:-1], edges[1:]
-    half = 0.5 * (hi - lo)
-    x, w = _legendre()
-    g = ((lo + half)[:, None] + half[:, None] * x[None, :]).ravel()
-    return g, (half[:, None] * w[None, :]).ravel()
+    counts = _node_counts(lo, hi, scale)
+    gs, ws = [], []
+    for n in np.unique(counts):
+        pick = counts == n
+        half = 0.5 * (hi[pick] - lo[pick])
+        x, w = _legendre(int(n))
+        gs.append(((lo[pick] + half)[:, None] + half[:, None] * x[None, :]).ravel())
+        ws.append((half[:, None] * w[None, :]).ravel())
+    return np.concatenate(gs), np.concatenate(ws)
 
 
 def _epsilon(law, v: np.ndarray) -> np.ndarray:
@@ -137,6 +165,8 @@ class Integrals:
         self.m = np.array([m for _, m in self.pairs], dtype=int)
         self.elastic = np.array([elastic_integral(m) for m in self.m])
         self.top = g_max(int(self.m.max()) if self.m.size else 0)
+        # g^{m+1} e^{−g²/2} varies on the scale 1/(m + 1)^{1/2} near its maximum
+        self.scale = math.sqrt(int(self.m.max()) + 1.0) + 1.0 if self.m.size else 2.0
         self.breakpoints = tuple(float(b) for b in self.law.breakpoints)
         self.constant = self.law.constant_epsilon
         self.js = np.unique(self.j[self.j > 0])
@@ -183,7 +213,7 @@ class Integrals:
         split = bool(np.any((b > 0.0) & (b < self.top)))
         if not split and self._plain is not None:
             return self._plain
-        g, w = nodes(v0, self.breakpoints, self.top)
+        g, w = nodes(v0, self.breakpoints, self.top, self.scale)
         log_g = np.log(np.where(g > 0.0, g, 1.0))
         weights = np.exp((self.ms[:, None] + 1.0) * log_g[None, :] - 0.5 * g * g) * w[None, :]
         if not split:
@@ -345,6 +375,7 @@ __all__ = [
     "LEVELS",
     "NODES",
     "PANEL",
+    "TARGET",
     "ExcessTable",
     "Integrals",
     "elastic_integral",

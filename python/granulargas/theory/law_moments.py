@@ -130,7 +130,7 @@ class LawMoments:
             self.velocity_map = vmat @ _selector(sel, len(index))
         self.frequency = _frequency(self.order)
         # a constant law's moments do not depend on u: computed once
-        self._fixed = self._fixed_polynomials = None
+        self._fixed = self._fixed_polynomials = self._fast = None
         if self.law.constant_epsilon is not None:
             self._fixed = self.coefficients(1.0)
             self._fixed_polynomials = self.polynomials(1.0)
@@ -163,6 +163,26 @@ class LawMoments:
     def equations(self, u: float) -> hierarchy.Equations:
         """The moment equations of this order at u."""
         return hierarchy.Equations(self.order, self.polynomials(u))
+
+    def rates(self, u: float, a) -> tuple[float, np.ndarray]:
+        """(μ2, ȧ/B) at u and a = (a2, …, aK): what :meth:`equations` gives
+        (:meth:`granulargas.theory.hierarchy.Equations.rates`), the monomials of a evaluated
+        once for all moments (the solver's right-hand side)."""
+        if self._fast is None:
+            union = sorted({tuple(e) for f in self.forms for e in f[0].tolist()})
+            where = {e: i for i, e in enumerate(union)}
+            index = tuple(np.array([where[tuple(e)] for e in f[0].tolist()]) for f in self.forms)
+            n, nu0 = hierarchy.moment_matrix(self.order)
+            self._fast = (np.array(union, dtype=int), index, n, nu0)
+        exps, index, n, nu0 = self._fast
+        if len(index) != self.order:
+            raise ValueError(f"n_moments must be the order ({self.order}) for the rates")
+        a = np.asarray(a, dtype=float)
+        mono = np.prod(a[None, :] ** exps, axis=1)
+        mus = [float(c @ mono[i]) for c, i in zip(self.coefficients(u), index, strict=True)]
+        ks = np.arange(2, self.order + 1)
+        residual = 2.0 * ks / 3.0 * mus[0] * (nu0 + n @ a) - np.array(mus[1:])
+        return mus[0], np.linalg.solve(n, residual)
 
     def frequency_ratio(self, a) -> float:
         """R(a): the collision frequency relative to the Maxwellian's (a = (a2, …, aK))."""

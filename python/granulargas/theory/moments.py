@@ -19,8 +19,10 @@ integrals over C and (u, v) are done exactly (sympy, moment by moment), which le
 
 one integral over the normal relative velocity. For constant ε it is a Γ function; for the
 expansion in δ' (ε = 1 − C1 δ' g^{1/5} + C2 δ'² g^{2/5}) too, which gives the paper's tables
-A_kn, B_kn exactly; for the exact viscoelastic ε it is done by Gauss–Legendre quadrature in
-t = g^{1/5}, where the integrand is smooth (:func:`mu`).
+A_kn, B_kn exactly; for any other restitution law it is done by the composite quadrature of
+:mod:`granulargas.theory.law_integrals` (split at the law's breakpoints), for a plain callable
+ε by Gauss–Legendre quadrature in t = g^{1/5}, where a viscoelastic integrand is smooth
+(:func:`mu`).
 """
 
 from __future__ import annotations
@@ -33,8 +35,8 @@ from functools import cache
 import numpy as np
 import sympy as sp
 
-from granulargas import checks
-from granulargas.theory import constants
+from granulargas import checks, models
+from granulargas.theory import constants, law_integrals
 from granulargas.theory.sonine import double_factorial, sonine_coefficients
 
 _X, _Y, _Z, _U, _V, _G, _E, _A2 = sp.symbols("X Y Z u v g epsilon a2", real=True)
@@ -149,20 +151,14 @@ def tau_v_ratio(a2, restitution=None, v0: float = 1.0, n_nodes: int = 200) -> fl
     τ_E/τ_v = −Σ κ a2^n I_{jm} / 2."""
     a2 = checks.scalar("a2", a2)
     v0 = checks.scalar("v0", v0, low=0.0, low_open=True)
-    if restitution is None:
-
-        def eps(g):
-            return np.ones_like(g)
-
-    elif callable(restitution):
-
-        def eps(g):
-            return restitution(g * v0)
-
-    else:
+    if restitution is not None and not callable(restitution):
         raise ValueError("restitution must be None, a restitution model or a callable")
     kern = velocity_kernel()
-    ints = quadrature_integrals(eps, {(j, m) for _, j, m in kern}, n_nodes)
+    pairs = {(j, m) for _, j, m in kern}
+    if restitution is None:
+        ints = quadrature_integrals(np.ones_like, pairs, n_nodes)
+    else:
+        ints = law_or_callable_integrals(restitution, pairs, v0, n_nodes)
     total = sum(float(k) * a2**n * ints[(j, m)] for (n, j, m), k in kern.items())
     return -total / 2.0
 
@@ -225,6 +221,16 @@ def quadrature_integrals(eps_of_g, pairs, n_nodes: int = 200, minus_one: bool = 
     return {(j, m): float(np.sum(base * g ** (m + 1) * (eps**j - shift))) for j, m in pairs}
 
 
+def law_or_callable_integrals(restitution, pairs, v0: float, n_nodes: int = 200) -> dict:
+    """I_jm for a restitution law (:func:`granulargas.theory.law_integrals.integrals`: split at
+    its breakpoints, a closed form for a constant ε) or a plain vectorised callable ε(v_imp)
+    (:func:`quadrature_integrals` in g^{1/5} with ``n_nodes``), at thermal speed ``v0``."""
+    n_nodes = checks.integer("n_nodes", n_nodes, low=20, high=5000)
+    if isinstance(restitution, models.RestitutionLaw):
+        return law_integrals.integrals(restitution, pairs, v0)
+    return quadrature_integrals(lambda g: restitution(g * v0), pairs, n_nodes)
+
+
 def g_integrals(eps_of_g, p: int, n_nodes: int = 200) -> dict[tuple[int, int], float]:
     """I_{jm} = ∫_0^∞ g^{m+1} e^{−g²/2} ε(g)^j dg for the (j, m) of :func:`kernel` ``(p)``
     (:func:`quadrature_integrals`). ``eps_of_g``: vectorised ε(g), g in thermal units."""
@@ -239,9 +245,10 @@ def mu(p: int, a2, restitution, v0: float = 1.0, n_nodes: int = 200) -> float:
     ----------
     p : even int (2, 4, 6, 8)
     a2 : float
-    restitution : callable or restitution model
-        ε as a function of the impact velocity in reduced units (``gg.Viscoelastic``,
-        ``gg.Constant`` or any vectorised callable).
+    restitution : restitution law or callable
+        ε as a function of the impact velocity in reduced units (a
+        :class:`~granulargas.models.RestitutionLaw`, whose integrals split at its breakpoints,
+        or any vectorised callable, integrated in g^{1/5} with ``n_nodes``).
     v0 : float
         Thermal velocity (2T/m)^{1/2} in the model's velocity units: the impact velocity of a
         pair with normal relative velocity g (thermal units) is g v0. For a viscoelastic gas
@@ -251,8 +258,10 @@ def mu(p: int, a2, restitution, v0: float = 1.0, n_nodes: int = 200) -> float:
     v0 = checks.scalar("v0", v0, low=0.0, low_open=True)
     if not callable(restitution):
         raise ValueError("restitution must be a restitution model or a callable eps(v_imp)")
-    ints = g_integrals(lambda g: restitution(g * v0), p, n_nodes)
     n, j, m, c = collision_kernel_arrays(p)
+    ints = law_or_callable_integrals(
+        restitution, set(zip(j.tolist(), m.tolist(), strict=True)), v0, n_nodes
+    )
     return float(
         sum(ci * a2**ni * ints[(ji, mi)] for ni, ji, mi, ci in zip(n, j, m, c, strict=True))
     )
@@ -341,6 +350,7 @@ __all__ = [  # noqa: RUF022
     "haff_a2",
     "kernel",
     "kernel_arrays",
+    "law_or_callable_integrals",
     "moment_coefficients",
     "moment_coefficients_exact",
     "table_units",
@@ -572,7 +582,7 @@ def mu_sonine(p: int, a, restitution=None, v0: float = 1.0, n_nodes: int = 200) 
         )
         ints = maxwell_integrals(pairs, eps)
     elif callable(restitution):
-        ints = quadrature_integrals(lambda g: restitution(g * v0), pairs, n_nodes)
+        ints = law_or_callable_integrals(restitution, pairs, v0, n_nodes)
     else:
         raise ValueError("restitution must be None, a number, a restitution model or a callable")
     return sonine_polynomial(kern, ints)(a)
