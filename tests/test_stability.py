@@ -452,13 +452,19 @@ def test_critical_along_a_constant_epsilon_solution_is_critical():
         (lambda: S.restabilisation(0.1, 0.1, -1.0), "box_length"),
         (lambda: S.restabilisation(0.1, 0.1, 10.0, t_max=1e40), "t_max"),
         (lambda: S.restabilisation(0.1, 0.1, 10.0, a2="gdd"), "a2"),
-        (lambda: S.unstable_sizes(models.Viscoelastic(0.0), 0.1), "delta"),
         (lambda: S.a2_gd(0.0), "epsilon"),
     ],
 )
 def test_bad_input(call, match):
     with pytest.raises(ValueError, match=match):
         call()
+
+
+def test_an_elastic_law_is_never_unstable():
+    # Viscoelastic(0) is ε ≡ 1 (its constant_epsilon): no finite box is unstable
+    for law in (models.Viscoelastic(0.0), models.Constant(1.0)):
+        sizes = S.unstable_sizes(law, 0.1)
+        assert sizes["shear"]["L"] == sizes["heat"]["L"] == math.inf
 
 
 def test_shear_energy_refuses_collisions_beyond_the_solution():

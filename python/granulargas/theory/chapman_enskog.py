@@ -54,8 +54,9 @@ b_k and ζ* against Monte Carlo sampling of c1, c2, e (constant ε with a2, a3 �
 viscoelastic ε), and the elastic M_kl and D for 1 … 4 terms against an exact reduction by a
 different route (isotropic hard-sphere scattering in the centre-of-mass frame), which gives
 [D]_2/[D]_1 = 59/58. T_kl and b_k are exact rationals (Gaussian moments
-∫φ c^{2n} dc = (2n + 1)!!/2^n). The g integrals are Γ functions for constant ε and
-Gauss–Legendre quadrature in g^{1/5} otherwise
+∫φ c^{2n} dc = (2n + 1)!!/2^n). The g integrals are Γ functions for constant ε, the
+composite quadrature of :mod:`granulargas.theory.law_integrals` (split at the law's
+breakpoints) for any other law, and Gauss–Legendre quadrature in g^{1/5} for a plain callable
 (:func:`granulargas.theory.moments.quadrature_integrals`).
 
 Convergence in K. For elastic particles and a Maxwellian bath M is symmetric positive
@@ -72,13 +73,15 @@ the four approximations still oscillate by about
 Viscoelastic particles: ε depends on g v0, so 𝒜 depends on T also through δ' = δ(2u)^{1/10}
 (and, along the HCS, through a2(t), a3(t)). That is treated as quasi-static: the extra
 ∂_t term, (∂𝒜/∂δ') dδ'/dt = −(ζ/10) δ' ∂𝒜/∂δ', is O(δ'²) relative to J̃ (ζ* itself is O(δ'))
-and neglected, as is ∂_t through the a_k (also O(δ'²)).
+and neglected, as is ∂_t through the a_k (also O(δ'²)). Any other law with an ε that depends
+on the impact speed is treated the same way (𝒜 at the instantaneous T), which neglects
+∂_t 𝒜 = −ζT ∂𝒜/∂T, of relative order ζτ_E (∝ 1 − ε²) times the dependence of 𝒜 on ln T.
 
 Units: D/D_1 dimensionless; :func:`diffusion_along` gives D(t)/D0 with D0 = D_1 at T0 (the
 unit of :mod:`granulargas.theory.diffusion`), D/D0 = (D/D_1) u^{1/2} at fixed density.
 
 May import: what the theory may (:mod:`granulargas.theory`); here checks, models,
-hierarchy, kinetics, moments and sonine.
+hierarchy, kinetics, law_integrals, moments and sonine.
 """
 
 from __future__ import annotations
@@ -94,7 +97,7 @@ import sympy as sp
 
 from granulargas import checks, models
 from granulargas.theory import diffusion as first_approximation
-from granulargas.theory import hierarchy, kinetics, moments, sonine
+from granulargas.theory import hierarchy, kinetics, law_integrals, moments, sonine
 
 #: The most Sonine terms of 𝒜 (the Laguerre polynomials L_0 … L_3 of index 3/2).
 MAX_TERMS = 4
@@ -236,23 +239,24 @@ def _tensors(terms: int, order: int) -> _Tensors:
 
 
 def _restitution(restitution):
-    """A constant ε (float) or a callable ε(v_imp)."""
+    """A constant ε (float), a law whose ε depends on the speed, or a callable ε(v_imp)."""
     if restitution is None:
         return 1.0
-    if isinstance(restitution, models.Constant):
-        return float(restitution.epsilon)
+    if isinstance(restitution, models.RestitutionLaw):
+        eps = restitution.constant_epsilon
+        return restitution if eps is None else float(eps)
     if isinstance(restitution, bool | np.bool_) or isinstance(restitution, str | bytes):
         raise ValueError(
-            f"restitution must be None, a number in (0, 1], a granulargas.Constant, a "
-            f"granulargas.Viscoelastic or a callable eps(v_imp), got {restitution!r}"
+            f"restitution must be None, a number in (0, 1], a restitution law "
+            f"(granulargas.models.RestitutionLaw) or a callable eps(v_imp), got {restitution!r}"
         )
     if isinstance(restitution, numbers.Real):
         return checks.scalar("restitution", restitution, low=0.0, high=1.0, low_open=True)
     if callable(restitution):
         return restitution
     raise ValueError(
-        "restitution must be None, a number in (0, 1], a granulargas.Constant, a "
-        f"granulargas.Viscoelastic or a callable eps(v_imp), got {restitution!r}"
+        "restitution must be None, a number in (0, 1], a restitution law "
+        f"(granulargas.models.RestitutionLaw) or a callable eps(v_imp), got {restitution!r}"
     )
 
 
@@ -280,8 +284,13 @@ def _flag(name: str, value) -> bool:
 
 
 def _integrals(eps, pairs, v0: float, n_nodes: int) -> np.ndarray:
+    """I_jm for a constant ε (closed form), a law (split at its breakpoints,
+    :mod:`granulargas.theory.law_integrals`) or a plain callable (Gauss–Legendre in g^{1/5}
+    with ``n_nodes``)."""
     if isinstance(eps, float):
         ints = moments.maxwell_integrals(pairs, eps)
+    elif isinstance(eps, models.RestitutionLaw):
+        ints = law_integrals.integrals(eps, pairs, v0)
     else:
         ints = moments.quadrature_integrals(lambda g: eps(g * v0), pairs, n_nodes)
     return np.array([ints[p] for p in pairs])
@@ -343,22 +352,23 @@ def system(
 
     Parameters
     ----------
-    restitution : None, float, granulargas.Constant, granulargas.Viscoelastic or callable
-        None: elastic; a number or :class:`~granulargas.models.Constant`: constant ε in
-        (0, 1]; a model or vectorised callable ε(v_imp) of the impact velocity (reduced units),
-        with ``v0`` the thermal velocity in those units (the impact velocity of a pair with
-        normal relative velocity g, thermal units, is g v0; for a viscoelastic model built
-        with δ' = δ(2u)^{1/10}, v0 = 1).
+    restitution : None, float, restitution law or callable
+        None: elastic; a number or a law with a constant ε (``law.constant_epsilon``):
+        constant ε in (0, 1]; any other law (:class:`~granulargas.models.RestitutionLaw`; its
+        g integrals split at its breakpoints) or a vectorised callable ε(v_imp) of the impact
+        velocity (reduced units), with ``v0`` the thermal velocity in those units (the impact
+        velocity of a pair with normal relative velocity g, thermal units, is g v0; for a
+        viscoelastic law built with δ' = δ(2u)^{1/10}, v0 = 1).
     terms : int
         K in [1, 4].
     a : sequence of float
         The bath's Sonine coefficients (a2, a3, …), at most 5; empty: Maxwellian.
     v0 : float
-        > 0 (used for a callable ``restitution`` only).
+        > 0 (used for a law or callable ``restitution`` only).
     cooling : bool
         Keep the cooling term T (False: the Boltzmann–Lorentz problem of a bath at fixed T).
     n_nodes : int
-        Gauss–Legendre nodes of the g quadrature (callable ``restitution``).
+        Gauss–Legendre nodes of the g quadrature (a plain callable ``restitution``).
     """
     eps = _restitution(restitution)
     terms = _terms(terms)
@@ -397,31 +407,32 @@ def one_term_constant(epsilon, cooling: bool = True) -> float:
 def diffusion_hcs(
     epsilon, terms: int = 1, order: int = 3, linear: bool = True, cooling: bool = True
 ) -> float:
-    """D/D_1 for constant ε (in (0, 1] or a :class:`~granulargas.models.Constant`) with the
-    bath of the scaling state (:func:`granulargas.theory.hierarchy.scaling_state` of ``order``
-    2 … 5, ``linear`` or quadratic) and ``terms`` Sonine terms."""
-    if isinstance(epsilon, models.Constant):
-        epsilon = epsilon.epsilon
-    eps = checks.scalar("epsilon", epsilon, low=0.0, high=1.0, low_open=True)
+    """D/D_1 for constant ε (in (0, 1], or a law: its scaling state's ε,
+    :func:`granulargas.theory.hierarchy.scaling_epsilon`) with the bath of the scaling state
+    (:func:`granulargas.theory.hierarchy.scaling_state` of ``order`` 2 … 5, ``linear`` or
+    quadratic) and ``terms`` Sonine terms."""
+    eps = hierarchy.scaling_epsilon(epsilon)
     terms = _terms(terms)
     state = hierarchy.scaling_state(eps, order=order, linear=_flag("linear", linear))
     return diffusion(eps, terms, state.a, cooling=cooling)
 
 
 def diffusion_along(solution, terms: int = 1, cooling: bool = True) -> np.ndarray:
-    """D(t)/D0 along a solution of :func:`granulargas.theory.kinetics.solve` with
-    ``model="full"`` (viscoelastic, exact ε at δ'(t) = δ(2u)^{1/10}) or ``"constant"``, any
-    ``order``, with the solution's a2(t), a3(t), … as the bath; D0 = D_1 at T0 (the unit of
-    :mod:`granulargas.theory.diffusion`), so D/D0 = (D/D_1) u^{1/2}. Float64, shape (len(t),).
+    """D(t)/D0 along a solution of :func:`granulargas.theory.kinetics.solve` of a law (the
+    exact ε at the impact speeds g (2u)^{1/2}; e.g. the legacy ``model="full"`` or
+    ``"constant"``), any ``order``, with the solution's a2(t), a3(t), … as the bath; D0 = D_1 at
+    T0 (the unit of :mod:`granulargas.theory.diffusion`), so D/D0 = (D/D_1) u^{1/2}. Float64,
+    shape (len(t),).
 
-    The δ' dependence is quasi-static (module docstring). The exact kernels are built once;
-    per time point only the g integrals (quadrature of the model at v0 = (2u)^{1/2}) change."""
+    The temperature dependence of ε is quasi-static (module docstring). The exact kernels are
+    built once; per time point only the g integrals (quadrature of the law at
+    v0 = (2u)^{1/2}; a closed form for a constant ε) change."""
     if not isinstance(solution, kinetics.KineticSolution):
         raise ValueError("solution must be a granulargas.kinetics.KineticSolution")
-    if solution.model not in ("full", "constant"):
+    if solution.model == "paper":
         raise ValueError(
-            f"solution must be of model 'full' or 'constant', got {solution.model!r} (the "
-            "'paper' model's δ-expanded tables have no exact ε to integrate)"
+            "solution must be a law's, got model 'paper' (its δ-expanded tables have no exact "
+            "ε to integrate)"
         )
     terms = _terms(terms)
     cooling = _flag("cooling", cooling)
@@ -429,15 +440,10 @@ def diffusion_along(solution, terms: int = 1, cooling: bool = True) -> np.ndarra
     a = np.column_stack([solution.coefficient(k) for k in range(2, order + 1)])
     tens = _tensors(terms, order)
     out = np.empty(solution.t.size)
-    if solution.model == "constant":
-        ints = _integrals(float(solution.epsilon), tens.pairs, 1.0, 200)
-        for i in range(out.size):
-            out[i] = _assemble(tens, terms, a[i], ints, cooling).ratio
-    else:
-        model = models.Viscoelastic(solution.delta, end=solution.end)
-        for i, u in enumerate(solution.u):
-            ints = _integrals(model, tens.pairs, math.sqrt(2.0 * u), 200)
-            out[i] = _assemble(tens, terms, a[i], ints, cooling).ratio
+    eps = _restitution(solution.law)
+    for i, u in enumerate(solution.u):
+        ints = _integrals(eps, tens.pairs, math.sqrt(2.0 * u), 200)
+        out[i] = _assemble(tens, terms, a[i], ints, cooling).ratio
     return out * np.sqrt(solution.u)
 
 

@@ -156,29 +156,49 @@ class ScalingState:
         return out
 
 
-def _epsilon_of(restitution) -> float:
-    if isinstance(restitution, models.Constant):
-        return float(restitution.epsilon)
-    if isinstance(restitution, models.Viscoelastic):
-        raise ValueError(
-            "restitution: a viscoelastic gas has no scaling state (ε depends on the temperature); "
-            "integrate it with granulargas.kinetics.solve(delta, t, model='full', order=...)"
-        )
+def scaling_epsilon(restitution) -> float:
+    """The ε whose scaling state a gas of ``restitution`` reaches: a number ε in (0, 1], a
+    law's ``constant_epsilon``, or for a law whose ε depends on the impact speed its limit
+    ε0 = ε(v → 0) (taken as ε at v = 0) if that is below 1: the gas cools, its impacts slow
+    down, and it tends to the scaling state of the constant ε0. A law with ε → 1 at low speeds
+    (viscoelastic, power-law and elastic–plastic contacts) has none: ``ValueError``."""
+    if isinstance(restitution, models.RestitutionLaw):
+        eps = restitution.constant_epsilon
+        if eps is not None:
+            return float(eps)
+        try:
+            eps0 = float(np.ravel(restitution(np.zeros(1)))[0])
+        except ValueError as exc:
+            raise ValueError(
+                f"restitution: the scaling state needs ε at v → 0, which the law refuses ({exc})"
+            ) from exc
+        if not eps0 < 1.0:
+            raise ValueError(
+                "restitution: this gas has no scaling state: its ε depends on the impact speed "
+                "and tends to 1 as the gas cools (ε(0) = 1), so its cooling slows down and its "
+                "a_k tend to 0; integrate it with granulargas.kinetics.solve(law, t, "
+                "order=...)"
+            )
+        return eps0
     if isinstance(restitution, bool) or not isinstance(restitution, int | float | np.floating):
-        raise ValueError("restitution must be a granulargas.Constant or a number ε in (0, 1]")
+        raise ValueError(
+            "restitution must be a restitution law (granulargas.Constant, ...) or a number ε in "
+            "(0, 1]"
+        )
     return checks.scalar("epsilon", restitution, low=0.0, high=1.0, low_open=True)
 
 
 def scaling_state(restitution, order: int = 3, linear: bool = True) -> ScalingState:
-    """The stationary a2 … a_order of a gas with constant ε (``restitution``: a
-    :class:`granulargas.Constant` or ε in (0, 1]) in the Sonine approximation of ``order``
-    (2 … 5), linear in the coefficients (``linear=True``) or with the quadratic terms of μ_p.
+    """The stationary a2 … a_order of a gas with constant ε (``restitution``: ε in (0, 1], a
+    law with a constant ε, or a law that tends to one below 1 at low speeds,
+    :func:`scaling_epsilon`) in the Sonine approximation of ``order`` (2 … 5), linear in the
+    coefficients (``linear=True``) or with the quadratic terms of μ_p.
 
     The linear variant solves F(0) + (∂F/∂a)(0) a = 0. The quadratic one starts Newton's
     method (scipy's hybrid root finder) from the linear solution and refuses a root it cannot
     reach to 1e-12 of the largest μ_p (``RuntimeError``): the root continued from the linear
     one, which near ε → 1 is the only one with small a."""
-    eps = _epsilon_of(restitution)
+    eps = scaling_epsilon(restitution)
     order = checks.integer("order", order, low=2, high=moments.MAX_ORDER - 1)
     if not isinstance(linear, bool):
         raise ValueError(f"linear must be True or False, got {linear!r}")
@@ -198,7 +218,17 @@ def scaling_state(restitution, order: int = 3, linear: bool = True) -> ScalingSt
         variant="linear" if linear else "quadratic",
         a=tuple(float(x) for x in a),
         mu2=float(eq.mu[0](a)),
-        attrs={"epsilon": eps, "order": order, "linear": linear, **io.provenance()},
+        attrs={
+            "epsilon": eps,
+            "order": order,
+            "linear": linear,
+            **(
+                {"law": restitution.to_dict()}
+                if isinstance(restitution, models.RestitutionLaw)
+                else {}
+            ),
+            **io.provenance(),
+        },
     )
 
 
@@ -243,6 +273,7 @@ __all__ = [
     "ScalingState",
     "constant_equations",
     "moment_matrix",
+    "scaling_epsilon",
     "scaling_state",
     "scaling_table",
 ]

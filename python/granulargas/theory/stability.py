@@ -42,7 +42,7 @@ a2 of the HCS (argument ``a2``): ``"gd"`` (default) GD's closed form
 a2 = 16(1 − ε)(1 − 2ε²)/(81 − 17ε + 30ε²(1 − ε)), the a2 their coefficients were derived with
 (linear in c*); it equals this project's ``hierarchy.scaling_state(ε, order=2)`` (the linear
 variant). ``"quadratic"``: the order-2 stationary point with the quadratic terms of μ2, μ4,
-which ``kinetics.solve(model="constant")`` relaxes to. Or a number.
+which ``kinetics.solve(Constant(ε), t)`` relaxes to. Or a number.
 
 Hydrodynamic modes
 ------------------
@@ -71,18 +71,18 @@ and a box of side L is unstable to a mode if 2π/L < k_c, i.e. L > L_c = 2π/k_c
 Brey, Ruiz-Montero & Cubero, PRE 60, 3150 (1999) (dilute); Garzó, PRE 72, 021106 (2005)
 (Enskog).
 
-Viscoelastic particles
-----------------------
-Quasi-static: at each time of a ``kinetics.solve(delta, t, model="full")`` solution the
-cooling rate per collision is the solution's own, ζ/(ωR) = (2/3)(8π)^{-1/2} μ2/R(a2) (exactly
-−d ln u/d𝒩 of the kinetic equations), and η*, γ*, κ*, μ*, p*, ζ_U are GD's at the effective
-constant ε_eff whose GD cooling rate equals it (with the solution's a2, or GD's a2(ε_eff)).
-ε depends on T through δ′ = δ(2u)^{1/10}, so χ_T = 1/2 + (1/10) ∂ln μ2/∂ln δ′ (at fixed a2;
-→ 0.6 as δ′ → 0) and p_T = p* + (1/10) 2φχ ∂ε_eff/∂ln δ′. Neglected: the explicit time
-dependence of the coefficients (relative order ζ/ω per collision, i.e. the slow drift of
-δ′), the T-dependence of a2 in f^(0), and the spread of the impact-velocity weights that
-distinct transport coefficients give ε(g) (a relative correction of order 1 − ε_eff to
-η*, κ*, whose leading elastic values are exact).
+Impact-speed dependent ε (e.g. viscoelastic particles)
+------------------------------------------------------
+Quasi-static: at each time of a ``kinetics.solve(law, t)`` solution the cooling rate per
+collision is the solution's own, ζ/(ωR) = (2/3)(8π)^{-1/2} μ2/R(a2) (exactly −d ln u/d𝒩 of
+the kinetic equations), and η*, γ*, κ*, μ*, p*, ζ_U are GD's at the effective constant ε_eff
+whose GD cooling rate equals it (with the solution's a2, or GD's a2(ε_eff)). ε depends on T
+through the thermal speed, so χ_T = 1/2 + ∂ln μ2/∂ln T (at fixed a2; viscoelastic:
+(1/10) ∂ln μ2/∂ln δ′ with δ′ = δ(2u)^{1/10}, → 0.6 in all as δ′ → 0) and
+p_T = p* + 2φχ ∂ε_eff/∂ln T. Neglected: the explicit time dependence of the coefficients
+(relative order ζ/ω per collision, the slow drift of T), the T-dependence of a2 in f^(0), and
+the spread of the impact-velocity weights that distinct transport coefficients give ε(g) (a
+relative correction of order 1 − ε_eff to η*, κ*, whose leading elastic values are exact).
 
 Thermal noise
 -------------
@@ -215,13 +215,14 @@ def _gd(eps, phi: float, a2) -> dict:
 
 
 def _restitution_epsilon(restitution) -> float:
-    if isinstance(restitution, models.Viscoelastic):
-        raise ValueError(
-            "restitution: a viscoelastic gas has no constant-ε HCS; use critical_along(solution, "
-            "...) on kinetics.solve(delta, t, model='full'), restabilisation or unstable_sizes"
-        )
-    if isinstance(restitution, models.Constant):
-        return float(restitution.epsilon)
+    if isinstance(restitution, models.RestitutionLaw):
+        if restitution.constant_epsilon is None:
+            raise ValueError(
+                "restitution: a law whose ε depends on the impact speed has no constant-ε HCS; "
+                "use critical_along(kinetics.solve(law, t), ...), restabilisation or "
+                "unstable_sizes"
+            )
+        return float(restitution.constant_epsilon)
     return checks.scalar("epsilon", restitution, low=0.0, high=1.0, low_open=True)
 
 
@@ -290,8 +291,8 @@ _TRANSPORT_FIELDS = ("chi", "pressure", "zeta", "zeta_u", "eta", "bulk_viscosity
 
 
 def transport(epsilon, packing_fraction, a2="gd") -> Transport:
-    """GD's transport coefficients at constant ``epsilon`` in (0, 1] (float or
-    :class:`granulargas.Constant`), ``packing_fraction`` φ in [0, 0.5) (0: the dilute limit)
+    """GD's transport coefficients at constant ``epsilon`` in (0, 1] (float or a law with a
+    constant ε, ``law.constant_epsilon``), ``packing_fraction`` φ in [0, 0.5) (0: dilute)
     and HCS ``a2`` ("gd", "quadratic" or a number in [−0.5, 0.5]; module docstring)."""
     eps = _restitution_epsilon(epsilon)
     phi = _phi(packing_fraction, low_open=False)
@@ -340,7 +341,7 @@ class _Linear:
     def q_heat(self):
         num = self.zeta * (self.p_t * self.c_zeta - self.c_p * self.chi_t)
         den = self.c_p * self.kappa - self.p_t * self.mu
-        return np.sqrt(2.0 / 5.0 * num / den)
+        return np.sqrt(np.maximum(2.0 / 5.0 * num / den, 0.0))  # < 0: stable at every k
 
 
 def _linear_from_gd(g: dict, phi: float, chi_t=0.5, p_t=None) -> _Linear:
@@ -543,13 +544,11 @@ def critical_table(epsilons=(0.9, 0.8), packing_fractions=(0.1, 0.2), a2="gd") -
 def _check_solution(solution) -> kinetics.KineticSolution:
     if not isinstance(solution, kinetics.KineticSolution):
         raise ValueError("solution must be a granulargas.kinetics.KineticSolution")
-    if solution.model not in ("full", "constant") or solution.order != 2:
+    if solution.model == "paper" or solution.order != 2:
         raise ValueError(
-            "solution must be of model 'full' or 'constant' at order 2 (first Sonine), got "
-            f"model {solution.model!r}, order {solution.order}"
+            "solution must be a law's (solve(law, t); not the 'paper' model) at order 2 (first "
+            f"Sonine), got model {solution.model!r}, order {solution.order}"
         )
-    if solution.model == "full" and not solution.delta > 0.0:
-        raise ValueError("solution: delta must be > 0 (an elastic gas is never unstable)")
     return solution
 
 
@@ -578,30 +577,32 @@ def _epsilon_matched(c, a2, mode: str):
     return out, _a2_gd(out)
 
 
-def _viscoelastic_linear(delta, u, a2, mu_fn, phi, mode, n_h: float = 1e-3) -> tuple:
-    """(_Linear, ε_eff, cooling per collision, χ_T, a2 used) at states (u, a2) of a viscoelastic
-    gas, μ2(δ′, a2) = ``mu_fn(δ′, a2)[0]``; the δ′-derivatives by central differences in
-    ln δ′ with step ``n_h``."""
+def _law_linear(moments_2, u, a2, phi, mode, h: float = 1e-2) -> tuple:
+    """(_Linear, ε_eff, cooling per collision, χ_T, a2 used) at states (u, a2) of a gas whose
+    ε depends on the impact speed, μ2(u, a2) from ``moments_2``
+    (:class:`~granulargas.theory.law_moments.LawMoments` of order 2); the u-derivatives by
+    central differences in ln u with step ``h``."""
     u = np.atleast_1d(np.asarray(u, dtype=float))
     a2 = np.atleast_1d(np.asarray(a2, dtype=float))
-    dp = delta * (2.0 * u) ** 0.1
-    h = math.exp(n_h)
 
     def cooling(scale):
-        mu2 = np.array([mu_fn(d * scale, a)[0] for d, a in zip(dp, a2, strict=True)])
+        mu2 = np.array([moments_2.mu2_mu4(x * scale, a)[0] for x, a in zip(u, a2, strict=True)])
         return 2.0 / 3.0 * _B0 * mu2 / _frequency_ratio(a2), mu2
 
     c, _ = cooling(1.0)
-    c_up, mu_up = cooling(h)
-    c_dn, mu_dn = cooling(1.0 / h)
-    if np.any(mu_dn <= 0.0):
-        raise ValueError("solution: μ2 must be positive along it (a dissipative gas)")
-    chi_t = 0.5 + 0.1 * (np.log(mu_up) - np.log(mu_dn)) / (2.0 * n_h)
+    c_up, mu_up = cooling(math.exp(h))
+    c_dn, mu_dn = cooling(math.exp(-h))
+    if np.any(mu_dn < 0.0) or np.any(mu_up < 0.0):
+        raise ValueError("solution: μ2 must be >= 0 along it (a gas that does not heat up)")
+    # where the gas is elastic (μ2 = 0: ζ = 0, L_c = ∞) χ_T does not enter
+    live = (mu_up > 0.0) & (mu_dn > 0.0)
+    chi_t = np.full(u.shape, 0.5)
+    chi_t[live] += (np.log(mu_up[live]) - np.log(mu_dn[live])) / (2.0 * h)
     eps, a_used = _epsilon_matched(c, a2, mode)
     eps_up, _ = _epsilon_matched(c_up, a2, mode)
     eps_dn, _ = _epsilon_matched(c_dn, a2, mode)
     g = _gd(eps, phi, a_used)
-    deps_dlnt = 0.1 * (eps_up - eps_dn) / (2.0 * n_h)  # ∂ε_eff/∂ln T = (1/10) ∂ε/∂ln δ′
+    deps_dlnt = (eps_up - eps_dn) / (2.0 * h)  # ∂ε_eff/∂ln T
     p_t = g["pressure"] + 2.0 * phi * g["chi"] * deps_dlnt
     return _linear_from_gd(g, phi, chi_t=chi_t, p_t=p_t), eps, c, chi_t, a_used
 
@@ -609,15 +610,14 @@ def _viscoelastic_linear(delta, u, a2, mu_fn, phi, mode, n_h: float = 1e-3) -> t
 def _along(solution, phi, mode):
     """(_Linear, ε, cooling per collision, χ_T, a2 used) at the solution's states."""
     u, a2 = solution.u, solution.a2
-    if solution.model == "constant":
-        eps = float(solution.epsilon)
+    eps = solution.law.constant_epsilon
+    if eps is not None:
         a_used = np.asarray(a2, dtype=float) if mode == "solution" else np.full_like(u, _a2_gd(eps))
         g = _gd(np.full_like(a_used, eps), phi, a_used)
         co = _linear_from_gd(g, phi)
         c = g["zeta"] / (1.25 * g["chi"] * g["frequency_ratio"])
         return co, np.full_like(a_used, eps), c, np.full_like(a_used, 0.5), a_used
-    mu_fn = kinetics.first_sonine_moments(solution)
-    return _viscoelastic_linear(solution.delta, u, a2, mu_fn, phi, mode)
+    return _law_linear(kinetics.first_sonine_moments(solution), u, a2, phi, mode)
 
 
 @dataclass(frozen=True, eq=False)
@@ -642,10 +642,9 @@ class CriticalAlong:
 
 
 def critical_along(solution, packing_fraction, a2="solution") -> CriticalAlong:
-    """k_⊥(t), k_∥(t), L_⊥(t), L_∥(t) quasi-statically along ``solution``
-    (``kinetics.solve(delta, t, model="full")``, or ``model="constant"``; order 2) at
-    ``packing_fraction`` φ in (0, 0.5); ``a2``: "solution" (its a2(t) in GD's coefficients,
-    default) or "gd" (GD's a2(ε_eff)). Module docstring for the approximations."""
+    """k_⊥(t), k_∥(t), L_⊥(t), L_∥(t) quasi-statically along ``solution`` (``kinetics.solve(law,
+    t)``, any law, order 2) at ``packing_fraction`` φ in (0, 0.5); ``a2``: "solution" (its a2(t)
+    in GD's coefficients, default) or "gd" (GD's a2(ε_eff)). Module docstring for the rest."""
     sol = _check_solution(solution)
     phi = _phi(packing_fraction)
     checks.choice("a2", a2, A2_ALONG)
@@ -687,31 +686,33 @@ def _time_grid(t_max: float, n: int) -> np.ndarray:
 
 
 def restabilisation(
-    delta, packing_fraction, box_length, t_max=1e12, a2="solution", n_grid: int = 300
+    restitution, packing_fraction, box_length, t_max=1e12, a2="solution", n_grid: int = 300
 ) -> dict:
-    """For viscoelastic spheres (``delta`` δ in (0, 0.5]) at ``packing_fraction`` φ in a
-    periodic box of side ``box_length`` [σ]: a :class:`Restabilisation` for each mode
-    (dict keyed "shear", "heat").
+    """For a gas of a restitution law (or viscoelastic spheres of ``restitution`` δ in
+    (0, 0.5], the legacy form) at ``packing_fraction`` φ in a periodic box of side
+    ``box_length`` [σ]: a :class:`Restabilisation` for each mode (dict keyed "shear", "heat").
 
-    The kinetic equations (``model="full"``) are solved on ``n_grid`` times log-spaced to
+    The kinetic equations (order 2) are solved on ``n_grid`` times log-spaced to
     ``t_max`` [τ_c(0), <= kinetics.T_MAX]; L_c(t) there brackets the crossing, which is then
     refined by Brent's method on L_c at states (ln u, a2, 𝒩) interpolated by cubic splines in
     ln(1 + t), L_c recomputed exactly at each."""
-    d = checks.scalar("delta", delta, low=0.0, high=0.5, low_open=True)
+    law = restitution
+    if not isinstance(law, models.RestitutionLaw):
+        law = models.Viscoelastic(checks.scalar("delta", law, low=0.0, high=0.5, low_open=True))
     phi = _phi(packing_fraction)
     box = checks.scalar("box_length", box_length, low=0.0, low_open=True)
     t_max = checks.scalar("t_max", t_max, low=1e-2, high=kinetics.T_MAX)
     checks.choice("a2", a2, A2_ALONG)
     n_grid = checks.integer("n_grid", n_grid, low=20, high=100_000)
-    sol = kinetics.solve(d, _time_grid(t_max, n_grid), model="full")
+    sol = kinetics.solve(law, _time_grid(t_max, n_grid))
     along = critical_along(sol, phi, a2=a2)
     s = np.log1p(sol.t)
     splines = [CubicSpline(s, y) for y in (np.log(sol.u), sol.a2, sol.collisions_per_particle)]
-    mu_fn = kinetics.first_sonine_moments(sol)
+    moments_2 = kinetics.first_sonine_moments(sol)
 
     def length(si: float, mode: str) -> float:
         u = math.exp(float(splines[0](si)))
-        co = _viscoelastic_linear(d, [u], [float(splines[1](si))], mu_fn, phi, a2)[0]
+        co = _law_linear(moments_2, [u], [float(splines[1](si))], phi, a2)[0]
         q = co.q_shear() if mode == "shear" else co.q_heat()
         return float(_lengths(co.k(q))[0])
 
@@ -741,15 +742,14 @@ def restabilisation(
 def unstable_sizes(restitution, packing_fraction, a2=None) -> dict:
     """The box sides [σ] and particle numbers N = 6φL³/π beyond which each mode is unstable:
     ``{"shear": {"L": L_⊥, "N": N_⊥}, "heat": {"L": L_∥, "N": N_∥}}`` (a box is unstable to a
-    mode for L > L, N > N). ``restitution``: ε in (0, 1] or :class:`granulargas.Constant`
-    (``a2`` default "gd"), or :class:`granulargas.Viscoelastic` (the initial state, u = 1,
-    a2 = 0; ``a2`` default "solution"); the thresholds of a viscoelastic gas grow as it cools
-    (:func:`critical_along`, :func:`restabilisation`)."""
+    mode for L > L, N > N; inf for an elastic gas). ``restitution``: ε in (0, 1] or a law
+    with a constant ε (``a2`` default "gd"), or any other law, e.g.
+    :class:`granulargas.Viscoelastic` (the initial state, u = 1, a2 = 0; ``a2`` default
+    "solution"); the thresholds of a viscoelastic gas grow as it cools (:func:`critical_along`,
+    :func:`restabilisation`)."""
     phi = _phi(packing_fraction)
-    if isinstance(restitution, models.Viscoelastic):
-        if not restitution.delta > 0.0:
-            raise ValueError("restitution: delta must be > 0 (an elastic gas is never unstable)")
-        sol = kinetics.solve(restitution.delta, [0.0], model="full", end=restitution.end)
+    if isinstance(restitution, models.RestitutionLaw) and restitution.constant_epsilon is None:
+        sol = kinetics.solve(restitution, [0.0])
         c = critical_along(sol, phi, a2="solution" if a2 is None else a2)
         ls, lh = float(c.L_shear[0]), float(c.L_heat[0])
     else:
@@ -817,7 +817,7 @@ def _noise_source(epsilon_or_solution, packing_fraction, box_length, a2):
         return "along", (CubicSpline(n, r), CubicSpline(n, c), float(n[-1]))
     co = _constant_linear(epsilon_or_solution, phi, "gd" if a2 is None else a2)
     r, c = _shear_rates(co, k)
-    return "constant", (float(r), float(c))
+    return "closed", (float(r), float(c))
 
 
 def _integrate(r_fn, c_fn, n_end: float, events=None, n_eval=None):
@@ -842,14 +842,14 @@ def shear_energy(epsilon_or_solution, packing_fraction, box_length, collisions, 
     docstring), at ``collisions`` 𝒩 (>= 0, any shape; float64 of that shape, float for a
     scalar).
 
-    ``epsilon_or_solution``: ε in (0, 1] or :class:`granulargas.Constant` (closed form
-    y = 1 + c𝒩 (e^{r𝒩} − 1)/(r𝒩); ``a2`` default "gd"), or a kinetic solution (order 2,
-    "full" or "constant"; ``a2`` default "solution"), along which dz/d𝒩 = r(𝒩) z + c(𝒩) is
+    ``epsilon_or_solution``: ε in (0, 1] or a constant law (closed form
+    y = 1 + c𝒩 (e^{r𝒩} − 1)/(r𝒩); ``a2`` default "gd"), or a kinetic solution of a law
+    (order 2; ``a2`` default "solution"), along which dz/d𝒩 = r(𝒩) z + c(𝒩) is
     integrated (LSODA, rtol 1e-10; r, c cubic splines in 𝒩 through the solution's points),
     ``collisions`` within its range."""
     kind, data = _noise_source(epsilon_or_solution, packing_fraction, box_length, a2)
     n = checks.array("collisions", collisions)
-    if kind == "constant":
+    if kind == "closed":
         r, c = data
         return checks.shaped_like(1.0 + c * n * special.exprel(r * n), collisions)
     r_fn, c_fn, n_end = data
@@ -874,7 +874,7 @@ def onset(epsilon_or_solution, packing_fraction, box_length, factor=10.0, a2=Non
     first). Constant ε: 𝒩 = ln(1 + r(F − 1)/c)/r (𝒩 = (F − 1)/c at r = 0)."""
     f = checks.scalar("factor", factor, low=1.0, low_open=True)
     kind, data = _noise_source(epsilon_or_solution, packing_fraction, box_length, a2)
-    if kind == "constant":
+    if kind == "closed":
         r, c = data
         if c <= 0.0:
             return math.inf
