@@ -139,6 +139,16 @@ def test_bad_requests(kwargs, match):
         KT.solve(**kwargs)
 
 
+def test_a_table_that_refuses_the_gas_speeds():
+    # the theory needs ε at every speed the Maxwellian weight reaches (v ≈ 20 at u = 1)
+    with pytest.raises(ValueError, match="refuses"):
+        KT.solve(models.Tabulated([0.1, 1.0], [0.8, 0.6], outside="refuse"), [0.0, 1.0])
+    wide = models.Tabulated([0.0, 30.0], [0.8, 0.6], outside="refuse")
+    held = models.Tabulated([0.0, 30.0], [0.8, 0.6])
+    t = [0.0, 1.0, 10.0]
+    assert KT.solve(wide, t).u == pytest.approx(KT.solve(held, t).u, rel=1e-14)
+
+
 # ---------------------------------------------------------------------------------------------
 # the power law
 # ---------------------------------------------------------------------------------------------

@@ -109,7 +109,7 @@ def first_sonine_moments(solution: KineticSolution) -> law_moments.LawMoments:
         )
     if solution.order == 2 and solution.moments is not None:
         return solution.moments
-    return law_moments.LawMoments(solution.law, 2)
+    return law_moments.LawMoments(solution.law, 2, u_max=float(np.max(solution.u)))
 
 
 def _tabulate_excess(pairs, end: str, dp_max: float, degree: int):
@@ -462,7 +462,7 @@ def _solve_paper(law, times, u0, a2_0, rtol, identity) -> KineticSolution:
 
 def _solve_law(law, times, order, u0, a2_0, rtol, identity) -> KineticSolution:
     """A law's equations of ``order``: y = (ln u, a2, …, aK, 𝒩) in s = ln(1 + t)."""
-    mom = law_moments.LawMoments(law, order)
+    mom = law_moments.LawMoments(law, order, u_max=u0)
     if order == 2:
 
         def rhs(s, y):
@@ -565,7 +565,7 @@ def truncation_sensitivity(solution: KineticSolution) -> np.ndarray:
     if solution.model == "paper":
         raise ValueError("solution: the sensitivity needs a law's solution, not model 'paper'")
     k = solution.order
-    nxt = law_moments.LawMoments(solution.law, k + 1, n_moments=k)
+    nxt = law_moments.LawMoments(solution.law, k + 1, n_moments=k, u_max=float(np.max(solution.u)))
     coeffs = np.column_stack([solution.coefficient(j) for j in range(2, k + 1)])
     out = np.empty((solution.t.size, k - 1))
     for i, (u, a) in enumerate(zip(solution.u, coeffs, strict=True)):

@@ -32,7 +32,8 @@ panel [0, q^L P] holds a fraction of order (q^L P)^{2} of the integral.
 Table along u
 -------------
 The solver needs ΔI at every step; :class:`ExcessTable` builds Chebyshev interpolants of
-ΔI_jm in x = ln u lazily, one panel [k W, (k + 1) W] of width :attr:`ExcessTable.WIDTH` at a
+ΔI_jm in x = ln u lazily, one panel [x_top − (k + 1) W, x_top − k W] of width
+:attr:`ExcessTable.WIDTH` at a
 time where the solution goes, halving a panel while the last coefficients of any integral
 exceed ``TOL`` times its largest value on the panel (or, where it is tiny,
 :attr:`ExcessTable.FLOOR` G_m). ΔI is smooth in ln u even for a kinked law (the kink moves
@@ -139,7 +140,13 @@ def nodes(v0: float, breakpoints, top: float, scale: float = 1.0) -> tuple[np.nd
 
 
 def _epsilon(law, v: np.ndarray) -> np.ndarray:
-    eps = np.asarray(law(v), dtype=float)
+    try:
+        eps = np.asarray(law(v), dtype=float)
+    except ValueError as exc:
+        raise ValueError(
+            f"restitution: the theory needs ε at every impact speed the Maxwellian weight "
+            f"reaches, here up to v = {float(v.max()):.4g}, and the law refuses one: {exc}"
+        ) from exc
     if (
         eps.shape != v.shape
         or not np.all(np.isfinite(eps))
@@ -261,7 +268,9 @@ class ExcessTable:
     every node, zero; else (the end of the quadrature's reach, v_b/v0 near g_max) ΔI itself.
     A panel is halved while the last three coefficients exceed TOL plus the noise of the
     values (:meth:`Integrals.excess_and_noise`, relative; the rounding of ε near 1 sets it for
-    a nearly elastic gas), at most MAX_HALVINGS times."""
+    a nearly elastic gas), at most MAX_HALVINGS times. ``u_top``: the panels' lattice ends
+    there (above it the law is met only if the solution gets there: a law refusing fast
+    impacts is not asked for them)."""
 
     #: The width of a panel in ln u before any halving, its degree, the tolerance on the
     #: tail coefficients (relative), the most halvings, and the multiple of the values' own
@@ -272,9 +281,10 @@ class ExcessTable:
     MAX_HALVINGS = 10
     NOISE = 4.0
 
-    def __init__(self, law, pairs):
+    def __init__(self, law, pairs, u_top: float = math.e):
         self.integrals = Integrals(law, pairs)
         self.pairs = self.integrals.pairs
+        self.top = math.log(checks.scalar("u_top", u_top, low=0.0, low_open=True))
         self.error = 0.0
         self._panels: dict[int, list] = {}
         self._constant = None
@@ -290,10 +300,11 @@ class ExcessTable:
         """ΔI at ln u = ``x``."""
         if self._constant is not None:
             return self._constant
-        k = math.floor(x / self.WIDTH)
+        k = math.floor((self.top - x) / self.WIDTH)
         leaves = self._panels.get(k)
         if leaves is None:
-            leaves = self._panels[k] = self._build(k * self.WIDTH, (k + 1) * self.WIDTH, 0)
+            hi = self.top - k * self.WIDTH
+            leaves = self._panels[k] = self._build(hi - self.WIDTH, hi, 0)
         for leaf in leaves:
             if x <= leaf.hi:
                 break

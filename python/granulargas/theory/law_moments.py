@@ -34,6 +34,9 @@ from granulargas import checks
 from granulargas.theory import hierarchy, law_integrals, moments
 
 _SQRT_2PI = math.sqrt(2.0 * math.pi)
+#: How far above the highest u expected the table's panels end (e^{1/4}: a solver's trial
+#: steps past u0 stay below; a law is not asked for impacts much faster than the gas has).
+_MARGIN = math.exp(0.25)
 
 
 def _elastic_rational(m: int) -> Fraction:
@@ -108,11 +111,13 @@ class LawMoments:
     n_moments : int, optional
         μ_2 … μ_{2 n_moments} only (default K; fewer for the sensitivity of an order-(K − 1)
         solution to a_K).
+    u_max : float
+        The highest u expected (the table's panels end at e^{1/4} u_max; higher u work too).
 
     ``error``: the largest a-posteriori relative error estimate of the tabulated ΔI so far.
     """
 
-    def __init__(self, law, order: int = 2, n_moments: int | None = None):
+    def __init__(self, law, order: int = 2, n_moments: int | None = None, u_max: float = 1.0):
         self.law = law_integrals.law_of("law", law)
         self.order = checks.integer("order", order, low=2, high=moments.MAX_ORDER)
         top = self.order if n_moments is None else n_moments
@@ -121,7 +126,8 @@ class LawMoments:
         if self.order == 2:
             vpairs, self.velocity_elastic, vmat = _velocity_form()
             pairs = tuple(sorted(set(pairs) | set(vpairs)))
-        self.table = law_integrals.ExcessTable(self.law, pairs)
+        u_max = checks.scalar("u_max", u_max, low=0.0, low_open=True)
+        self.table = law_integrals.ExcessTable(self.law, pairs, u_top=_MARGIN * u_max)
         index = {pq: i for i, pq in enumerate(self.table.pairs)}
         own = np.array([index[pq] for pq in _kernel_forms(self.order, top)[0]], dtype=int)
         self.maps = tuple(mat @ _selector(own, len(index)) for _, _, mat in self.forms)
@@ -218,7 +224,7 @@ class LawMoments:
         return float(c[0] + a2 * (c[1] + a2 * c[2]))
 
 
-def maxwell_mu2(law):
+def maxwell_mu2(law, u_max: float = 1.0):
     """μ2(u) of a Maxwellian (a = 0) for a law, u ↦ √(2π)/2 ∫ g³ e^{−g²/2} (1 − ε(g (2u)^{1/2})²)
     dg (the a2^0 terms of μ2; its elastic part is exactly zero), tabulated as in
     :class:`LawMoments`: a callable of u > 0 returning a float."""
@@ -226,7 +232,9 @@ def maxwell_mu2(law):
     exps, _elastic, mat = forms[0]
     row = mat[int(np.flatnonzero(exps[:, 0] == 0)[0])]
     used = np.flatnonzero(row)
-    table = law_integrals.ExcessTable(law_integrals.law_of("law", law), [pairs[i] for i in used])
+    table = law_integrals.ExcessTable(
+        law_integrals.law_of("law", law), [pairs[i] for i in used], u_top=_MARGIN * u_max
+    )
     index = {pq: i for i, pq in enumerate(table.pairs)}
     weights = np.zeros(len(index))
     for i in used:
