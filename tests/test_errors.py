@@ -93,9 +93,16 @@ def test_core_refuses_without_panicking():
         lambda: _core.epsilon(np.array([0.1]), "nope", "force"),
         lambda: _core.epsilon(np.array([0.1]), "exact", "nope"),
         lambda: _core.collision(-1.0, "force"),
-        lambda: _core.model_epsilon("constant", 2.0, np.array([1.0])),
-        lambda: _core.model_epsilon("viscoelastic", 0.1, np.array([-1.0])),
-        lambda: _core.model_epsilon("other", 0.1, np.array([1.0])),
+        lambda: _core.Law.constant(2.0),
+        lambda: _core.Law.viscoelastic(-0.1),
+        lambda: _core.Law.viscoelastic(0.1, "other"),
+        lambda: _core.model_epsilon(_core.Law.viscoelastic(0.1), np.array([-1.0])),
+        lambda: _core.Law.table(lambda v: 1.0 / 0.0),
+        lambda: _core.Law.table(lambda v: v * 0.0 + 2.0),
+        lambda: _core.Law.table(lambda v: v, [0.5, 0.1]),
+        lambda: _core.Law.table(lambda v: 0.5 + 0 * v, (), 0.1, 2.0, "refuse").epsilon(
+            np.array([3.0])
+        ),
         lambda: _core.bench_restitution("table", 10, "force", -1.0),
         lambda: _core.bench_restitution("other", 10, "force", 1.0),
     ]

@@ -19,9 +19,10 @@
 //! the new one, never a half-written file.
 
 use crate::error::{Error, Result};
-use crate::restitution::{End, Method, Model};
+use crate::restitution::{End, LawTable, Method, Model};
 use std::io::Write;
 use std::path::Path;
+use std::sync::Arc;
 
 /// The container's magic bytes.
 pub const MAGIC: &[u8; 8] = b"GRANGAS\0";
@@ -72,10 +73,19 @@ impl Writer {
             self.buf.extend_from_slice(&x.to_le_bytes());
         }
     }
-    /// Append a restitution [`Model`]: kind u8 (0 constant, 1 viscoelastic), its parameter
-    /// f64 (ε or δ), method u8 (series 0, Padé 1, exact 2), end u8 (force 0, overlap 1).
+    /// Append a restitution [`Model`]: kind u8 (0 constant, 1 viscoelastic, 2 table), its
+    /// parameter f64 (ε, δ, or for a table its error bound), method u8 (series 0, Padé 1,
+    /// exact 2; 0 otherwise), end u8 (force 0, overlap 1; 0 otherwise); a table then follows
+    /// ([`LawTable::write`]).
     pub fn model(&mut self, m: &Model) {
         match *m {
+            Model::Table(ref t) => {
+                self.u8(2);
+                self.f64(t.max_error());
+                self.u8(0);
+                self.u8(0);
+                t.write(self);
+            }
             Model::Constant { epsilon } => {
                 self.u8(0);
                 self.f64(epsilon);
@@ -100,6 +110,11 @@ impl Writer {
     /// Reserve room for `n` more bytes.
     pub fn reserve(&mut self, n: usize) {
         self.buf.reserve(n);
+    }
+
+    /// The payload written so far, without a container (e.g. a [`Model`] as bytes).
+    pub fn into_payload(self) -> Vec<u8> {
+        self.buf
     }
 
     /// Frame the payload as a checkpoint of `kind` and write it atomically to `path`.
@@ -220,6 +235,12 @@ impl Reader {
         Ok(Reader { buf, pos: HEADER })
     }
 
+    /// A reader of bare payload bytes (no container, nothing verified): the bytes of
+    /// [`Writer::into_payload`].
+    pub fn from_payload(buf: Vec<u8>) -> Reader {
+        Reader { buf, pos: 0 }
+    }
+
     fn take(&mut self, n: usize) -> Result<&[u8]> {
         // checked: a length field of a crafted file may be anything up to 2^64 − 1
         if self
@@ -290,6 +311,13 @@ impl Reader {
                     _ => return Err(bad("unknown end-condition code")),
                 },
             },
+            2 => {
+                let t = LawTable::read(self)?;
+                if t.max_error().to_bits() != param.to_bits() || method != 0 || end != 0 {
+                    return Err(bad("a restitution table's header does not match it"));
+                }
+                Model::Table(Arc::new(t))
+            }
             _ => return Err(bad("unknown restitution model code")),
         })
     }

@@ -99,7 +99,7 @@ pub struct Particle {
 }
 
 /// Parameters of a run.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Config {
     /// Number of particles, >= 2.
     pub n: usize,

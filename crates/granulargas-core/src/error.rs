@@ -15,6 +15,19 @@ pub enum Error {
         /// Human-readable allowed range, e.g. `"[0, inf)"`.
         allowed: &'static str,
     },
+    /// A value outside a range that is known only at run time, e.g. the impact speeds a
+    /// restitution law's table covers; displayed as [`Error::InvalidParameter`].
+    OutOfRange {
+        /// Name of the quantity, as in the public API.
+        name: &'static str,
+        /// The offending value.
+        value: f64,
+        /// Human-readable allowed range.
+        allowed: String,
+    },
+    /// A restitution law that cannot be used: its source failed, or gave a value that is no
+    /// restitution coefficient (the message names the speed and the value).
+    InvalidLaw(String),
     /// A numerical procedure did not converge (should not happen for valid input).
     NoConvergence(String),
     /// A checkpoint file is not one this version can load (foreign, truncated, corrupted or
@@ -33,19 +46,39 @@ impl fmt::Display for Error {
                 name,
                 value,
                 allowed,
-            } => {
-                // plain decimals for ordinary magnitudes, scientific notation otherwise
-                let a = value.abs();
-                if a == 0.0 || !a.is_finite() || (1e-4..1e15).contains(&a) {
-                    write!(f, "{name} = {value} is out of range; allowed: {allowed}")
-                } else {
-                    write!(f, "{name} = {value:e} is out of range; allowed: {allowed}")
-                }
-            }
+            } => out_of_range(f, name, *value, allowed),
+            Error::OutOfRange {
+                name,
+                value,
+                allowed,
+            } => out_of_range(f, name, *value, allowed),
+            Error::InvalidLaw(msg) => write!(f, "{msg}"),
             Error::NoConvergence(msg) => write!(f, "no convergence: {msg}"),
             Error::Checkpoint(msg) => write!(f, "checkpoint refused: {msg}"),
             Error::Io(msg) | Error::OutOfMemory(msg) => write!(f, "{msg}"),
         }
+    }
+}
+
+/// "name = value is out of range; allowed: …", with plain decimals for ordinary magnitudes
+/// and scientific notation otherwise.
+fn out_of_range(f: &mut fmt::Formatter<'_>, name: &str, value: f64, allowed: &str) -> fmt::Result {
+    let a = value.abs();
+    if a == 0.0 || !a.is_finite() || (1e-4..1e15).contains(&a) {
+        write!(f, "{name} = {value} is out of range; allowed: {allowed}")
+    } else {
+        write!(f, "{name} = {value:e} is out of range; allowed: {allowed}")
+    }
+}
+
+/// A number for a message: plain decimals for ordinary magnitudes, scientific notation
+/// otherwise (as [`Error`]'s display writes values).
+pub fn number(x: f64) -> String {
+    let a = x.abs();
+    if a == 0.0 || !a.is_finite() || (1e-4..1e15).contains(&a) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
     }
 }
 

@@ -11,10 +11,11 @@
 //!
 //! [`Restitution`] is the engines' evaluator of ε: a [`Model`] with the velocity unit of the
 //! engine's stored velocities folded into δ, and the exact ε read from the shared
-//! [`Table`] in its own variable √β.
+//! [`Table`] in its own variable √β; a tabulated law ([`LawTable`]) with the unit's square as
+//! one factor of w.
 
 use crate::error::{Error, Result};
-use crate::restitution::{self, End, Method, Model, Table, WTable};
+use crate::restitution::{self, End, LawTable, Method, Model, Table, WTable};
 use std::sync::{Arc, OnceLock};
 
 /// Tables of x^{1/20} = 2^{E/20} m^{1/20}, for [`Root20::eval`].
@@ -161,6 +162,14 @@ pub enum Restitution {
         /// End condition.
         end: End,
     },
+    /// Any law through its table in w = v_imp² (reduced units).
+    Table {
+        /// The table (shared with the [`Model`]).
+        table: Arc<LawTable>,
+        /// scale²: w in reduced units = scale² × w in stored units (one multiplication; an
+        /// exact one in the engines, whose scales are powers of two).
+        scale2: f64,
+    },
 }
 
 impl Restitution {
@@ -168,6 +177,10 @@ impl Restitution {
     pub fn new(model: &Model, scale: f64) -> Restitution {
         match *model {
             Model::Constant { epsilon } => Restitution::Constant(epsilon),
+            Model::Table(ref table) => Restitution::Table {
+                table: table.clone(),
+                scale2: scale * scale,
+            },
             Model::Viscoelastic { delta, method, end } => {
                 let d = delta * scale.powf(0.2);
                 match method {
@@ -191,11 +204,13 @@ impl Restitution {
     }
 
     /// ε for a squared impact velocity `v_imp_sq` (stored units, >= 0). Errors where the
-    /// [`Model`] would: β > [`restitution::BETA_LIMIT`], or beyond the series' range.
+    /// [`Model`] would: β > [`restitution::BETA_LIMIT`], beyond the series' range, or
+    /// outside a refusing table's range (the error names v_imp in reduced units).
     #[inline]
     pub fn epsilon_sq(&self, v_imp_sq: f64) -> Result<f64> {
         match *self {
             Restitution::Constant(e) => Ok(e),
+            Restitution::Table { ref table, scale2 } => table.eval(scale2 * v_imp_sq),
             Restitution::Exact {
                 delta,
                 sqrt_delta,
@@ -305,6 +320,34 @@ mod tests {
             1.0,
         );
         assert!(series.epsilon_sq(100.0).is_err());
+    }
+
+    #[test]
+    fn table_evaluator_sees_reduced_units() {
+        let mut f = |v: &[f64]| Ok(v.iter().map(|&x| (x / 0.1).powf(-0.234).min(1.0)).collect());
+        let t = LawTable::build(&mut f, &[0.1], 1e-3, 2.0, restitution::Outside::Refuse);
+        let t = Arc::new(t.unwrap());
+        let model = Model::Table(t.clone());
+        for scale in [1.0, 0.125, 4.0] {
+            let ev = Restitution::new(&model, scale);
+            for v in [0.01, 0.05, 0.3] {
+                // stored speed v is the reduced speed scale·v (scale² w: exact for 2^k)
+                let a = ev.epsilon_sq(v * v).unwrap();
+                assert_eq!(a, t.eval(scale * scale * v * v).unwrap());
+                let b = model.epsilon(scale * v).unwrap();
+                assert!((a - b).abs() <= t.max_error(), "{scale} {v}: {a} {b}");
+            }
+            // the refusal names the reduced impact speed, 3 (T0/m)^{1/2}
+            let stored = 3.0 / scale;
+            match ev.epsilon_sq(stored * stored) {
+                Err(Error::OutOfRange {
+                    name: "v_imp",
+                    value,
+                    ..
+                }) => assert_eq!(value, 3.0),
+                other => panic!("{other:?}"),
+            }
+        }
     }
 
     #[test]

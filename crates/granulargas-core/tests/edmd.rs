@@ -2,8 +2,28 @@
 //! checkpoints and bad input.
 
 use granulargas_core::edmd::{Config, Edmd, CONTACT_TOLERANCE};
-use granulargas_core::restitution::{End, Method, Model};
-use granulargas_core::rules;
+use granulargas_core::restitution::law_table::{DEFAULT_V_MAX, DEFAULT_V_MIN};
+use granulargas_core::restitution::{End, LawTable, Method, Model, Outside};
+use granulargas_core::{rules, Error};
+use std::sync::Arc;
+
+/// A table law of `f`, split at `breakpoints`, on the default range, holding its end values.
+fn table(f: impl Fn(f64) -> f64, breakpoints: &[f64]) -> Model {
+    let mut src = |v: &[f64]| Ok(v.iter().map(|&x| f(x)).collect());
+    let t = LawTable::build(
+        &mut src,
+        breakpoints,
+        DEFAULT_V_MIN,
+        DEFAULT_V_MAX,
+        Outside::Hold,
+    );
+    Model::Table(Arc::new(t.unwrap()))
+}
+
+/// ε = min(1, (v/v_c)^−p) as a table law.
+fn power(v_c: f64, p: f64) -> Model {
+    table(move |v| (v / v_c).powf(-p).min(1.0), &[v_c])
+}
 
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
@@ -103,8 +123,8 @@ fn matches_a_brute_force_simulation() {
     ];
     for (k, model) in models.iter().enumerate() {
         for phi in [0.05, 0.25] {
-            let cfg = Config::new(60, phi, *model, 7 + k as u64);
-            let mut e = Edmd::new(cfg).unwrap();
+            let cfg = Config::new(60, phi, model.clone(), 7 + k as u64);
+            let mut e = Edmd::new(cfg.clone()).unwrap();
             let (r0, v0) = (e.positions(), e.velocities());
             let t = 3.0; // τ_c(0): about 3 collisions per particle
             assert!(e.advance(t, u64::MAX).unwrap());
@@ -153,8 +173,9 @@ fn inelastic_energy_loss_is_accounted_collision_by_collision() {
     for model in [
         Model::constant(0.6).unwrap(),
         Model::viscoelastic(0.3, Method::Pade, End::Force).unwrap(),
+        power(0.05, 0.4),
     ] {
-        let mut e = Edmd::new(Config::new(2000, 0.1, model, 5)).unwrap();
+        let mut e = Edmd::new(Config::new(2000, 0.1, model.clone(), 5)).unwrap();
         let e0 = e.observe(10, 5.0).unwrap().energy;
         assert!(e.advance(200.0, u64::MAX).unwrap());
         let o = e.observe(10, 5.0).unwrap();
@@ -179,6 +200,7 @@ fn checkpoint_resume_is_bit_identical() {
             0.0,
         ),
         (Model::constant(0.5).unwrap(), 1e-3),
+        (power(0.1, 0.234), 0.0),
     ] {
         let mut cfg = Config::new(1500, 0.2, model, 11);
         cfg.tc = tc;
@@ -191,6 +213,7 @@ fn checkpoint_resume_is_bit_identical() {
         b.save(&p, b"extra").unwrap();
         let (mut c, extra) = Edmd::load(&p).unwrap();
         assert_eq!(extra, b"extra");
+        assert_eq!(c.config(), a.config());
         assert!(c.advance(400.0, u64::MAX).unwrap());
         let (oa, oc) = (a.observe(20, 5.0).unwrap(), c.observe(20, 5.0).unwrap());
         assert_eq!(oa, oc);
@@ -212,7 +235,7 @@ fn checkpoint_resume_is_bit_identical() {
 fn tc_model_makes_close_collisions_elastic() {
     let model = Model::constant(0.3).unwrap();
     let mut cfg = Config::new(1000, 0.25, model, 2);
-    let mut plain = Edmd::new(cfg).unwrap();
+    let mut plain = Edmd::new(cfg.clone()).unwrap();
     cfg.tc = 1e9; // every particle's second collision, and all later ones, are elastic
     let mut tc = Edmd::new(cfg).unwrap();
     assert!(plain.advance(20.0, u64::MAX).unwrap());
@@ -229,22 +252,25 @@ fn tc_model_makes_close_collisions_elastic() {
 fn from_state_validates_and_bad_input_is_refused() {
     let m = Model::constant(1.0).unwrap();
     let cases = [
-        (Config::new(1000, 0.5, m, 0), "packing_fraction"),
-        (Config::new(1000, f64::NAN, m, 0), "packing_fraction"),
-        (Config::new(1000, -0.1, m, 0), "packing_fraction"),
-        (Config::new(1, 0.1, m, 0), "n_particles"),
-        (Config::new(4, 0.1, m, 0), "n_particles"),
+        (Config::new(1000, 0.5, m.clone(), 0), "packing_fraction"),
+        (
+            Config::new(1000, f64::NAN, m.clone(), 0),
+            "packing_fraction",
+        ),
+        (Config::new(1000, -0.1, m.clone(), 0), "packing_fraction"),
+        (Config::new(1, 0.1, m.clone(), 0), "n_particles"),
+        (Config::new(4, 0.1, m.clone(), 0), "n_particles"),
         (
             Config {
                 cell: 0.5,
-                ..Config::new(1000, 0.1, m, 0)
+                ..Config::new(1000, 0.1, m.clone(), 0)
             },
             "cell",
         ),
         (
             Config {
                 tc: f64::NAN,
-                ..Config::new(1000, 0.1, m, 0)
+                ..Config::new(1000, 0.1, m.clone(), 0)
             },
             "tc",
         ),
@@ -253,13 +279,13 @@ fn from_state_validates_and_bad_input_is_refused() {
         let err = Edmd::new(cfg).unwrap_err().to_string();
         assert!(err.contains(name), "{err} should name {name}");
     }
-    let cfg = Config::new(100, 0.1, m, 0);
-    let e = Edmd::new(cfg).unwrap();
+    let cfg = Config::new(100, 0.1, m.clone(), 0);
+    let e = Edmd::new(cfg.clone()).unwrap();
     let (mut r, v) = (e.positions(), e.velocities());
-    let ok = Edmd::from_state(cfg, &r, &v, false).unwrap();
+    let ok = Edmd::from_state(cfg.clone(), &r, &v, false).unwrap();
     assert_eq!(ok.positions().len(), 100);
     r[1] = [r[0][0] + 0.5, r[0][1], r[0][2]];
-    let err = Edmd::from_state(cfg, &r, &v, false)
+    let err = Edmd::from_state(cfg.clone(), &r, &v, false)
         .unwrap_err()
         .to_string();
     assert!(
@@ -268,7 +294,7 @@ fn from_state_validates_and_bad_input_is_refused() {
     );
     let mut vb = v.clone();
     vb[3][0] = f64::NAN;
-    let err = Edmd::from_state(cfg, &e.positions(), &vb, false)
+    let err = Edmd::from_state(cfg.clone(), &e.positions(), &vb, false)
         .unwrap_err()
         .to_string();
     assert!(err.contains("velocities"), "{err}");
@@ -314,7 +340,7 @@ fn simultaneous_and_grazing_events_keep_the_spheres_apart() {
     // a box of edge ≈ 14 σ
     let phi = 7.0 * std::f64::consts::PI / (6.0 * 14.0f64.powi(3));
     let cfg = Config::new(7, phi, model, 0);
-    let mut e = Edmd::from_state(cfg, &positions, &velocities, false).unwrap();
+    let mut e = Edmd::from_state(cfg.clone(), &positions, &velocities, false).unwrap();
     let l = e.box_length();
     let energy = |v: &[[f64; 3]]| v.iter().map(|x| dot(*x, *x)).sum::<f64>();
     let e0 = energy(&e.velocities());

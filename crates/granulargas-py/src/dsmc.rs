@@ -1,9 +1,7 @@
 //! `granulargas._core.Dsmc`: a thin wrapper of `granulargas_core::dsmc::Dsmc`. The Python
 //! layer (`granulargas.engines.dsmc`) validates and documents; this only converts.
 
-use crate::{
-    advance_in_slices, model_dict, observation_dict, parse_model, rows, to_py, EngineItems,
-};
+use crate::{advance_in_slices, model_dict, observation_dict, rows, to_py, EngineItems, Law};
 use granulargas_core::dsmc::{self, Config};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2};
@@ -42,19 +40,16 @@ impl Dsmc {
 
 #[pymethods]
 impl Dsmc {
-    /// New run: a Maxwellian at T0 (or `velocities`, shape (n, 3), normalised to zero
-    /// momentum and T0 when `normalise`).
+    /// New run of restitution law `law`: a Maxwellian at T0 (or `velocities`, shape (n, 3),
+    /// normalised to zero momentum and T0 when `normalise`).
     #[new]
-    #[pyo3(signature = (n, kind, param, method, end, seed, collisions_per_step, block_size,
-                        threads = 0, velocities = None, normalise = true))]
+    #[pyo3(signature = (n, law, seed, collisions_per_step, block_size, threads = 0,
+                        velocities = None, normalise = true))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         n: usize,
-        kind: &str,
-        param: f64,
-        method: &str,
-        end: &str,
+        law: PyRef<'_, Law>,
         seed: u64,
         collisions_per_step: f64,
         block_size: usize,
@@ -62,7 +57,7 @@ impl Dsmc {
         velocities: Option<PyReadonlyArray2<'_, f64>>,
         normalise: bool,
     ) -> PyResult<Dsmc> {
-        let model = parse_model(kind, param, method, end)?;
+        let model = law.model.clone();
         let cfg = Config {
             n,
             model,
@@ -163,6 +158,13 @@ impl Dsmc {
         d.set_item("block_size", c.block_size)?;
         d.set_item("model", model_dict(py, &c.model)?)?;
         Ok(d)
+    }
+
+    /// The run's restitution law (for a table: the one stored in its checkpoints).
+    fn law(&self) -> Law {
+        Law {
+            model: self.inner.config().model.clone(),
+        }
     }
 
     /// Time, τ_c(0).

@@ -1,9 +1,7 @@
 //! `granulargas._core.Edmd`: a thin wrapper of `granulargas_core::edmd::Edmd`. The Python
 //! layer (`granulargas.engines.edmd`) validates and documents; this only converts.
 
-use crate::{
-    advance_in_slices, model_dict, observation_dict, parse_model, rows, to_py, EngineItems,
-};
+use crate::{advance_in_slices, model_dict, observation_dict, rows, to_py, EngineItems, Law};
 use granulargas_core::edmd::{self, Config};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2};
@@ -24,20 +22,18 @@ fn to_array<'py>(py: Python<'py>, v: &[[f64; 3]]) -> Bound<'py, PyArray2<f64>> {
 
 #[pymethods]
 impl Edmd {
-    /// New run: an equilibrated hard-sphere fluid (or the given `positions` and `velocities`,
-    /// shape (n, 3); velocities normalised to zero momentum and T0 when `normalise`).
+    /// New run of restitution law `law`: an equilibrated hard-sphere fluid (or the given
+    /// `positions` and `velocities`, shape (n, 3); velocities normalised to zero momentum and
+    /// T0 when `normalise`).
     #[new]
-    #[pyo3(signature = (n, packing_fraction, kind, param, method, end, seed, tc, cell,
-                        equilibration, positions = None, velocities = None, normalise = true))]
+    #[pyo3(signature = (n, packing_fraction, law, seed, tc, cell, equilibration,
+                        positions = None, velocities = None, normalise = true))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
         n: usize,
         packing_fraction: f64,
-        kind: &str,
-        param: f64,
-        method: &str,
-        end: &str,
+        law: PyRef<'_, Law>,
         seed: u64,
         tc: f64,
         cell: f64,
@@ -49,7 +45,7 @@ impl Edmd {
         let cfg = Config {
             n,
             packing_fraction,
-            model: parse_model(kind, param, method, end)?,
+            model: law.model.clone(),
             seed,
             tc,
             cell,
@@ -186,6 +182,13 @@ impl Edmd {
         d.set_item("g2", c.g2())?;
         d.set_item("omega0", c.omega0())?;
         Ok(d)
+    }
+
+    /// The run's restitution law (for a table: the one stored in its checkpoints).
+    fn law(&self) -> Law {
+        Law {
+            model: self.inner.config().model.clone(),
+        }
     }
 
     /// Time, τ_c(0).

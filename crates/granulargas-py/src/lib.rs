@@ -2,28 +2,34 @@
 //! every core error becomes a Python `ValueError` (invalid input) or `RuntimeError`.
 
 use granulargas_core::observables::Observation;
-use granulargas_core::restitution::{self, End, Method, Model, Table};
+use granulargas_core::restitution::{self, End, LawTable, Method, Model, Outside, Table};
+use granulargas_core::rules::Restitution;
 use granulargas_core::Error;
 use numpy::{IntoPyArray, PyArrayDyn, PyReadonlyArray2, PyReadonlyArrayDyn};
 use pyo3::exceptions::{PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use std::sync::Arc;
 
 mod dsmc;
 mod edmd;
+mod law;
+
+pub(crate) use law::{model_dict, Law};
 
 pub(crate) fn to_py(e: Error) -> PyErr {
     match e {
-        Error::InvalidParameter { .. } | Error::Checkpoint(_) => {
-            PyValueError::new_err(e.to_string())
-        }
+        Error::InvalidParameter { .. }
+        | Error::OutOfRange { .. }
+        | Error::InvalidLaw(_)
+        | Error::Checkpoint(_) => PyValueError::new_err(e.to_string()),
         Error::NoConvergence(_) => PyRuntimeError::new_err(e.to_string()),
         Error::Io(_) => pyo3::exceptions::PyOSError::new_err(e.to_string()),
         Error::OutOfMemory(_) => pyo3::exceptions::PyMemoryError::new_err(e.to_string()),
     }
 }
 
-fn parse_end(end: &str) -> PyResult<End> {
+pub(crate) fn parse_end(end: &str) -> PyResult<End> {
     match end {
         "force" => Ok(End::Force),
         "overlap" => Ok(End::Overlap),
@@ -33,7 +39,7 @@ fn parse_end(end: &str) -> PyResult<End> {
     }
 }
 
-fn parse_method(method: &str) -> PyResult<Method> {
+pub(crate) fn parse_method(method: &str) -> PyResult<Method> {
     match method {
         "series" => Ok(Method::Series),
         "pade" => Ok(Method::Pade),
@@ -45,7 +51,7 @@ fn parse_method(method: &str) -> PyResult<Method> {
 }
 
 /// Apply a fallible scalar function elementwise, keeping the shape.
-fn map_array<'py>(
+pub(crate) fn map_array<'py>(
     py: Python<'py>,
     x: PyReadonlyArrayDyn<'py, f64>,
     f: impl Fn(f64) -> granulargas_core::Result<f64>,
@@ -145,20 +151,14 @@ fn table_info<'py>(py: Python<'py>, end: &str) -> PyResult<Bound<'py, PyDict>> {
     Ok(d)
 }
 
-/// ε(v_imp) of a restitution model, elementwise. kind: 'constant' (param = ε) or
-/// 'viscoelastic' (param = δ).
+/// ε(v_imp) of a restitution law (a `Law`), elementwise (as `law.epsilon(v_imp)`).
 #[pyfunction]
-#[pyo3(signature = (kind, param, v_imp, method = "exact", end = "force"))]
 fn model_epsilon<'py>(
     py: Python<'py>,
-    kind: &str,
-    param: f64,
+    law: PyRef<'py, Law>,
     v_imp: PyReadonlyArrayDyn<'py, f64>,
-    method: &str,
-    end: &str,
 ) -> PyResult<Bound<'py, PyArrayDyn<f64>>> {
-    let model = parse_model(kind, param, method, end)?;
-    map_array(py, v_imp, |v| model.epsilon(v))
+    map_array(py, v_imp, |v| law.model.epsilon(v))
 }
 
 /// Run `slice(deadline)` without the GIL until it returns true (the target was reached) or
@@ -188,51 +188,6 @@ pub(crate) fn advance_in_slices(
             return Ok(false);
         }
     }
-}
-
-/// A restitution [`Model`] from its Python description.
-pub(crate) fn parse_model(kind: &str, param: f64, method: &str, end: &str) -> PyResult<Model> {
-    match kind {
-        "constant" => Model::constant(param),
-        "viscoelastic" => Model::viscoelastic(param, parse_method(method)?, parse_end(end)?),
-        _ => {
-            return Err(PyValueError::new_err(format!(
-                "kind = {kind:?} is not allowed; allowed: 'constant', 'viscoelastic'"
-            )))
-        }
-    }
-    .map_err(to_py)
-}
-
-/// A restitution [`Model`] as the dict `parse_model` reads (kind, param, method, end).
-pub(crate) fn model_dict<'py>(py: Python<'py>, m: &Model) -> PyResult<Bound<'py, PyDict>> {
-    let d = PyDict::new(py);
-    match *m {
-        Model::Constant { epsilon } => {
-            d.set_item("kind", "constant")?;
-            d.set_item("param", epsilon)?;
-        }
-        Model::Viscoelastic { delta, method, end } => {
-            d.set_item("kind", "viscoelastic")?;
-            d.set_item("param", delta)?;
-            d.set_item(
-                "method",
-                match method {
-                    Method::Series => "series",
-                    Method::Pade => "pade",
-                    Method::Exact => "exact",
-                },
-            )?;
-            d.set_item(
-                "end",
-                match end {
-                    End::Force => "force",
-                    End::Overlap => "overlap",
-                },
-            )?;
-        }
-    }
-    Ok(d)
 }
 
 /// The rows of an (n, 3) array `a` (the parameter `name`), or None.
@@ -283,7 +238,10 @@ pub(crate) fn observation_dict<'py, E: EngineItems>(
 
 /// Benchmark: evaluate ε at `n` β values spread over [0, beta_max] with the fast table
 /// (`what = 'table'`) or the integrator (`what = 'integrator'`), or a viscoelastic model
-/// (δ = 0.1, exact) at `n` impact velocities spread over [0, 10] (`what = 'model'`). Returns (evaluations,
+/// (δ = 0.1, exact) at `n` impact velocities spread over [0, 10] (`what = 'model'`), or the
+/// engines' per-collision evaluator at w = v² for those velocities: of that model (its ε(v²)
+/// table, `what = 'collision_viscoelastic'`) or of a table law sampled from it
+/// (`what = 'collision_table'`; both tables built before the timing). Returns (evaluations,
 /// seconds, checksum); the checksum keeps the work from being optimised away.
 #[pyfunction]
 #[pyo3(signature = (what, n, end = "force", beta_max = 1.0))]
@@ -327,9 +285,33 @@ fn bench_restitution(
                     .epsilon;
             }
         }
+        "collision_viscoelastic" | "collision_table" => {
+            let model = Model::viscoelastic(0.1, Method::Exact, end).map_err(to_py)?;
+            let ev = if what == "collision_table" {
+                let table = LawTable::build(
+                    &mut |v: &[f64]| v.iter().map(|&x| model.epsilon(x)).collect(),
+                    &[],
+                    restitution::law_table::DEFAULT_V_MIN,
+                    restitution::law_table::DEFAULT_V_MAX,
+                    Outside::Hold,
+                )
+                .map_err(to_py)?;
+                Restitution::new(&Model::Table(Arc::new(table)), 1.0)
+            } else {
+                Restitution::new(&model, 1.0)
+            };
+            let v_step = 10.0 / n.max(1) as f64;
+            let start = std::time::Instant::now();
+            for i in 0..n {
+                let v = std::hint::black_box(i as f64 * v_step);
+                sum += ev.epsilon_sq(v * v).map_err(to_py)?;
+            }
+            return Ok((n, start.elapsed().as_secs_f64(), sum));
+        }
         _ => {
             return Err(PyValueError::new_err(format!(
-                "what = {what:?} is not allowed; allowed: 'table', 'model', 'integrator'"
+                "what = {what:?} is not allowed; allowed: 'table', 'model', 'integrator', \
+                 'collision_viscoelastic', 'collision_table'"
             )))
         }
     }
@@ -349,6 +331,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(series_beta_max, m)?)?;
     m.add_function(wrap_pyfunction!(model_epsilon, m)?)?;
     m.add_function(wrap_pyfunction!(bench_restitution, m)?)?;
+    m.add_class::<Law>()?;
     m.add_class::<dsmc::Dsmc>()?;
     m.add_class::<edmd::Edmd>()?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;

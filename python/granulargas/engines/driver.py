@@ -140,9 +140,11 @@ class EngineRun:
         return obs
 
     def _extra(self, payload=None) -> bytes:
-        """The records and the sums of the last one, as the checkpoint's extra bytes."""
+        """The records and the sums of the last one, and the restitution law's dict (the
+        engine itself stores the law as it evaluates it), as the checkpoint's extra bytes."""
         d = {
             "format": self.RECORD_FORMAT,
+            "law": self.restitution.to_dict(),
             "bins": self.bins,
             "c_max": self.c_max,
             **self._state_json(),
@@ -646,7 +648,7 @@ class Request:
         return {
             "format": fmt,
             **engine,
-            "restitution": list(models.core_args(self.restitution)),
+            "restitution": self.restitution.to_dict(),
             "times": [float(x) for x in self.times],
             "seed": self.seed,
             "ensemble": self.ensemble,
@@ -660,8 +662,9 @@ def check_run(
     observers,
 ) -> Request:  # fmt: skip
     """The arguments every ``simulate`` takes, checked, as a :class:`Request`: the times >= 0
-    and strictly increasing, the model one the core takes, and the last time one that a run
-    can reach (:func:`check_horizon`)."""
+    and strictly increasing, the model a restitution law that the core takes (its core law is
+    built here, so that a law whose values are no restitution coefficients fails before any
+    run), and the last time one that a run can reach (:func:`check_horizon`)."""
     times = checks.array("times", times, min_value=0.0, ndim=1)
     if times.size == 0:
         raise ValueError("times must hold at least one time")
@@ -670,7 +673,7 @@ def check_run(
     ensemble = checks.integer("ensemble", ensemble, low=1, high=10**6)
     seed = checks.integer("seed", seed, low=0, high=2**64 - 1)
     checkpoint_every = checks.scalar("checkpoint_every", checkpoint_every, low=0.0)
-    models.core_args(restitution)
+    models.check_law("restitution", restitution).core()
     check_horizon(restitution, times[-1])
     return Request(
         restitution, times, seed, ensemble, checkpoint, bool(resume), checkpoint_every,
@@ -681,7 +684,10 @@ def check_run(
 def result_attrs(title: str, engine: str, params: dict, ensemble: int, determined_by: str,
                  **own) -> dict:  # fmt: skip
     """The attributes of a result: CF, the engine, N, the seed, the ensemble, the engine's
-    ``own`` parameters, the model, what determines the run, and the provenance."""
+    ``own`` parameters, the restitution law (its dict, ``params["law"]``, item by item, and
+    ``restitution_max_error``, the largest error of the engines' evaluation of it: 0 for the
+    built-in laws, a table law's measured bound), what determines the run, and the
+    provenance."""
     return {
         **CF_ATTRS,
         "title": title,
@@ -690,7 +696,8 @@ def result_attrs(title: str, engine: str, params: dict, ensemble: int, determine
         "seed": params["seed"],
         "ensemble": ensemble,
         **own,
-        **models.from_core(params["model"]).to_dict(),
+        **params["law"],
+        "restitution_max_error": float(params["law_max_error"]),
         "determined_by": determined_by,
         **io.provenance(),
     }

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from granulargas import _core, checks
+from granulargas import _core, checks, models
 from granulargas.engines import driver
 from granulargas.engines.driver import (
     DEFAULT_BINS,
@@ -38,7 +38,6 @@ from granulargas.engines.driver import (
     log_times,
     member_seed,
 )
-from granulargas.models import core_args, from_core, to_core
 from granulargas.theory import sonine
 from granulargas.theory.dense import g2_carnahan_starling
 
@@ -116,8 +115,10 @@ class Simulation(driver.EngineRun):
     Parameters
     ----------
     n_particles : int >= 2
-    restitution : granulargas.models.Constant or Viscoelastic
-        ``Viscoelastic(delta, method="exact")`` uses the fast table of the exact ε.
+    restitution : granulargas.models.RestitutionLaw
+        Any restitution law; the engine evaluates ``restitution.core()`` (the built-in
+        constant and viscoelastic laws natively, ``Viscoelastic(delta, method="exact")``
+        through the fast table of the exact ε, every other law through the core's table law).
     seed : int in [0, 2^64)
         Determines the run completely, whatever ``threads``.
     collisions_per_step : float in (0, min(10, block_size/200)] or None
@@ -159,16 +160,17 @@ class Simulation(driver.EngineRun):
         self._start_observing(bins, c_max)
         self._last = (0, 0.0)  # (collisions, epsilon_sum) at the previous observation
         if _engine is not None:
+            # a loaded engine: the law is the one its checkpoint's records name
             self._engine = _engine
             cfg = _engine.config()
-            self.restitution = from_core(cfg["model"])
+            self.restitution = models.check_law("restitution", restitution)
             self.n_particles, self.seed = cfg["n"], cfg["seed"]
             return
         self.n_particles = checks.integer("n_particles", n_particles, low=2, high=2**32 - 1)
         checks.memory("n_particles", self.n_particles, _core.Dsmc.peak_bytes_per_particle(), "DSMC")
         self.seed = checks.integer("seed", seed, low=0, high=2**64 - 1)
-        self.restitution = restitution
-        kind, param, method, end = core_args(restitution)
+        self.restitution = models.check_law("restitution", restitution)
+        law = self.restitution.core()
         block = checks.integer("block_size", block_size, low=64, high=2**32 - 1)
         if collisions_per_step is None:
             collisions_per_step = default_collisions_per_step(block)
@@ -182,8 +184,8 @@ class Simulation(driver.EngineRun):
                     f"velocities must have shape ({self.n_particles}, 3), got {vel.shape}"
                 )
         self._engine = _core.Dsmc(
-            self.n_particles, kind, param, method, end, self.seed, cps, block,
-            threads=_threads(threads), velocities=vel, normalise=bool(normalise),
+            self.n_particles, law, self.seed, cps, block, threads=_threads(threads),
+            velocities=vel, normalise=bool(normalise),
         )  # fmt: skip
 
     # -- state --------------------------------------------------------------------------
@@ -195,7 +197,8 @@ class Simulation(driver.EngineRun):
             "seed": cfg["seed"],
             "collisions_per_step": cfg["collisions_per_step"],
             "block_size": cfg["block_size"],
-            "model": cfg["model"],
+            "law": self.restitution.to_dict(),
+            "law_max_error": self.restitution.core().max_error,
             "bins": self.bins,
             "c_max": self.c_max,
         }
@@ -260,7 +263,9 @@ class Simulation(driver.EngineRun):
         return cls._from_extra(
             path,
             extra,
-            lambda d: cls(None, None, _engine=engine, bins=d["bins"], c_max=d["c_max"]),
+            lambda d: cls(
+                None, models.from_dict(d["law"]), _engine=engine, bins=d["bins"], c_max=d["c_max"]
+            ),
             with_payload,
         )
 
@@ -306,7 +311,8 @@ def simulate(
     Parameters
     ----------
     n_particles : int >= 2
-    restitution : granulargas.models.Constant or Viscoelastic
+    restitution : granulargas.models.RestitutionLaw
+        Any restitution law (see :class:`Simulation`).
     times : 1-D array, τ_c(0)
         Observation times, >= 0 and strictly increasing (see :func:`log_times`).
     seed : int
@@ -360,7 +366,8 @@ def simulate(
             or default_collisions_per_step(options.get("block_size", DEFAULT_BLOCK_SIZE))
         ),
         "block_size": int(options.get("block_size", DEFAULT_BLOCK_SIZE)),
-        "model": to_core(restitution),
+        "law": restitution.to_dict(),
+        "law_max_error": restitution.core().max_error,
     }
     bins = options.get("bins", DEFAULT_BINS)
     c_max = options.get("c_max", DEFAULT_C_MAX)

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from granulargas import _core, checks, io
+from granulargas import _core, checks, io, models
 from granulargas.engines import driver
 from granulargas.engines import structure as structure_
 from granulargas.engines.driver import (
@@ -49,7 +49,6 @@ from granulargas.engines.driver import (
     length_unit,
     member_seed,
 )
-from granulargas.models import core_args, from_core, to_core
 from granulargas.theory import sonine
 from granulargas.theory.dense import carnahan_starling_z, g2_carnahan_starling
 
@@ -150,13 +149,18 @@ class Simulation(driver.EngineRun):
         At least 162 φ/π, so that the box edge is 3 σ or more.
     packing_fraction : float in (0, 0.5)
         φ = N π σ³/(6 L³).
-    restitution : granulargas.models.Constant or Viscoelastic
+    restitution : granulargas.models.RestitutionLaw
+        Any restitution law; the engine evaluates ``restitution.core()`` (the built-in
+        constant and viscoelastic laws natively, every other law through the core's table
+        law).
     seed : int in [0, 2^64)
         Determines the initial state and so the whole run.
     tc : float >= 0, τ_c(0)
         The TC model (Luding & McNamara): a collision within ``tc`` of either partner's
         previous collision is elastic; 0 switches it off. Prevents inelastic collapse for
-        constant ε; viscoelastic spheres need none (ε → 1 as the impact velocity → 0).
+        a law with ε < 1 at vanishing impact speed (constant ε; a table that holds a low-end
+        value below 1); viscoelastic spheres and laws elastic below a speed (a power law,
+        Thornton's) need none (ε → 1 as the impact velocity → 0).
     cell : float >= 1, σ
         Target cell edge (speed only).
     equilibration : float >= 0
@@ -200,7 +204,9 @@ class Simulation(driver.EngineRun):
         self._last = None  # raw sums at the previous record
         self._v_ref = None  # velocities at the first record, for the VACF
         if _engine is not None:
+            # a loaded engine: the law is the one its checkpoint's records name
             self._engine = _engine
+            self.restitution = models.check_law("restitution", restitution)
             self._cache_config()
             return
         n = checks.integer("n_particles", n_particles, low=2, high=2**31 - 1)
@@ -220,21 +226,21 @@ class Simulation(driver.EngineRun):
         equilibration = checks.scalar("equilibration", equilibration, low=0.0, high=1e6)
         peak = _core.Edmd.peak_bytes_per_particle(n, phi, tc, cell)
         checks.memory("n_particles", n, peak, "EDMD")
-        kind, param, method, end = core_args(restitution)
+        self.restitution = models.check_law("restitution", restitution)
+        law = self.restitution.core()
         pos = _rows("positions", positions, n)
         vel = _rows("velocities", velocities, n)
         if (pos is None) != (vel is None):
             raise ValueError("positions and velocities must be given together")
         self._engine = _core.Edmd(
-            n, phi, kind, param, method, end, seed, tc, cell, equilibration,
-            positions=pos, velocities=vel, normalise=bool(normalise),
+            n, phi, law, seed, tc, cell, equilibration, positions=pos, velocities=vel,
+            normalise=bool(normalise),
         )  # fmt: skip
         self._cache_config()
 
     def _cache_config(self):
         cfg = self._engine.config()
         self._cfg = cfg
-        self.restitution = from_core(cfg["model"])
         self.n_particles, self.seed = cfg["n"], cfg["seed"]
         self.packing_fraction = cfg["packing_fraction"]
 
@@ -288,7 +294,8 @@ class Simulation(driver.EngineRun):
             "tc": c["tc"],
             "cell": c["cell"],
             "equilibration": c["equilibration"],
-            "model": c["model"],
+            "law": self.restitution.to_dict(),
+            "law_max_error": self.restitution.core().max_error,
             "bins": self.bins,
             "c_max": self.c_max,
             "structure": None if self.structure is None else self.structure.to_dict(),
@@ -449,7 +456,10 @@ class Simulation(driver.EngineRun):
         return cls._from_extra(
             path,
             extra,
-            lambda d: cls(None, None, None, _engine=engine, bins=d["bins"], c_max=d["c_max"]),
+            lambda d: cls(
+                None, None, models.from_dict(d["law"]), _engine=engine, bins=d["bins"],
+                c_max=d["c_max"],
+            ),  # fmt: skip
             with_payload,
         )
 
@@ -567,7 +577,8 @@ def simulate(
     ----------
     n_particles : int
     packing_fraction : float in (0, 0.5)
-    restitution : granulargas.models.Constant or Viscoelastic
+    restitution : granulargas.models.RestitutionLaw
+        Any restitution law (see :class:`Simulation`).
     times : 1-D array, τ_c(0)
         Observation times, >= 0 and strictly increasing (see
         :func:`granulargas.engines.driver.log_times`).
@@ -666,7 +677,8 @@ def simulate(
         "tc": float(options.get("tc", 0.0)),
         "cell": float(options.get("cell", DEFAULT_CELL)),
         "equilibration": float(options.get("equilibration", DEFAULT_EQUILIBRATION)),
-        "model": to_core(restitution),
+        "law": restitution.to_dict(),
+        "law_max_error": restitution.core().max_error,
         "bins": options.get("bins", DEFAULT_BINS),
         "c_max": options.get("c_max", DEFAULT_C_MAX),
         "structure": None if spec is None else spec.to_dict(),

@@ -21,7 +21,7 @@ use rand_distr::{Distribution, StandardNormal};
 use std::f64::consts::PI;
 
 /// Parameters of a run.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct Config {
     /// Number of particles, >= 2 (and enough for a box edge of 3 σ).
     pub n: usize,
@@ -192,9 +192,12 @@ impl Edmd {
         let n = cfg.n;
         let l = cfg.box_length();
         let nc = cfg.cells_per_axis();
+        let omega0 = cfg.omega0();
+        let rest = Restitution::new(&cfg.model, 1.0);
+        let tc_on = cfg.tc > 0.0;
         Ok(Edmd {
             cfg,
-            omega0: cfg.omega0(),
+            omega0,
             l,
             nc,
             cs: l / nc as f64,
@@ -206,7 +209,7 @@ impl Edmd {
             id: (0..n as u32).collect(),
             since_sync: 0,
             r0: try_filled("the EDMD initial positions", n, [0.0; 3])?,
-            last: if cfg.tc > 0.0 {
+            last: if tc_on {
                 vec![f64::NEG_INFINITY; n]
             } else {
                 Vec::new()
@@ -230,7 +233,7 @@ impl Edmd {
             energy_time: 0.0,
             sqrt_u_time: 0.0,
             melting: false,
-            rest: Restitution::new(&cfg.model, 1.0),
+            rest,
         })
     }
 
@@ -239,6 +242,7 @@ impl Edmd {
     /// melted by `cfg.equilibration` elastic collisions per particle, and then given fresh
     /// Maxwellian velocities with zero momentum and T = T0; t = 0 from there.
     pub fn new(cfg: Config) -> Result<Edmd> {
+        let target = (cfg.equilibration * cfg.n as f64 / 2.0).ceil() as u64;
         let mut e = Edmd::empty(cfg)?;
         let pos = e.lattice()?;
         for (h, p) in e.hot.iter_mut().zip(&pos) {
@@ -249,7 +253,6 @@ impl Edmd {
         e.melting = true;
         e.rest = Restitution::Constant(1.0);
         e.rebuild_events();
-        let target = (cfg.equilibration * cfg.n as f64 / 2.0).ceil() as u64;
         while e.collisions < target {
             if !e.process(f64::INFINITY)? {
                 break;
@@ -270,8 +273,8 @@ impl Edmd {
         velocities: &[[f64; 3]],
         normalise: bool,
     ) -> Result<Edmd> {
-        let mut e = Edmd::empty(cfg)?;
         let n = cfg.n;
+        let mut e = Edmd::empty(cfg)?;
         if positions.len() != n || velocities.len() != n {
             return Err(Error::InvalidParameter {
                 name: "positions",

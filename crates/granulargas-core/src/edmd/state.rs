@@ -269,7 +269,7 @@ impl Edmd {
         for (i, &t) in times.iter().enumerate() {
             e.queue.set(i, t);
         }
-        e.rest = Restitution::new(&cfg.model, e.vs);
+        e.rest = Restitution::new(&e.cfg.model, e.vs);
         if e.min_distance() < 1.0 - CONTACT_TOLERANCE {
             return Err(bad("two spheres overlap"));
         }

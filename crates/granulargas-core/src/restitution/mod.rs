@@ -9,17 +9,21 @@
 //! * [`table::Table`]: a piecewise-Chebyshev interpolant of the exact ε, built once from the
 //!   integrator, for the engines (tens of millions of evaluations per second).
 //!
-//! [`Model`] is the restitution law the engines and the kinetic theory share.
+//! [`Model`] is the restitution law the engines and the kinetic theory share: constant,
+//! viscoelastic, or any law ε(v_imp) with 0 < ε <= 1 given by its values ([`LawTable`]).
 
 pub mod collision;
+pub mod law_table;
 pub mod table;
 pub mod wtable;
 
 pub use collision::{check_beta, integrate, integrate_continued, Collision, End, BETA_LIMIT};
+pub use law_table::{LawTable, Outside};
 pub use table::Table;
 pub use wtable::WTable;
 
 use crate::error::{Error, Result};
+use std::sync::Arc;
 
 /// C1 = Γ(3/5) √π / (2^{1/5} 5^{2/5} Γ(21/10)) (paper, eq. `C1C2`).
 ///
@@ -97,7 +101,7 @@ pub fn epsilon(beta: f64, method: Method, end: End) -> Result<f64> {
 
 /// A restitution law ε(v_imp), in the paper's reduced units (m = 1, T0 = 1: velocities in units
 /// of (T0/m)^{1/2}).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Model {
     /// Constant ε in (0, 1].
     Constant {
@@ -113,6 +117,8 @@ pub enum Model {
         /// End condition of the exact collision.
         end: End,
     },
+    /// Any law with 0 < ε <= 1, tabulated in w = v_imp² ([`LawTable`]; shared, immutable).
+    Table(Arc<LawTable>),
 }
 
 impl Model {
@@ -141,6 +147,7 @@ impl Model {
 
     /// Check a model whose fields were set directly (not by [`Model::constant`] or
     /// [`Model::viscoelastic`]), as an engine's parameters: the same ranges.
+    /// A table's values are checked when it is built (or read from a checkpoint).
     pub fn validate(&self) -> Result<()> {
         match *self {
             Model::Constant { epsilon } => {
@@ -149,18 +156,21 @@ impl Model {
             Model::Viscoelastic { delta, .. } => {
                 crate::error::check_nonnegative("delta", delta)?;
             }
+            Model::Table(_) => {}
         }
         Ok(())
     }
 
     /// ε at impact velocity `v_imp` (reduced units, `>= 0`). A viscoelastic model refuses
     /// impacts with β = δ v^{1/5} > [`BETA_LIMIT`], and, with [`Method::Series`], beyond
-    /// [`series_beta_max`], where the series would not dissipate energy correctly.
+    /// [`series_beta_max`], where the series would not dissipate energy correctly; a table
+    /// with [`Outside::Refuse`] refuses impacts outside its range.
     #[inline]
     pub fn epsilon(&self, v_imp: f64) -> Result<f64> {
         let v = crate::error::check_nonnegative("v_imp", v_imp)?;
         match *self {
             Model::Constant { epsilon } => Ok(epsilon),
+            Model::Table(ref t) => t.eval(v * v),
             Model::Viscoelastic { delta, method, end } => {
                 let beta = delta * v.powf(0.2);
                 if method == Method::Series && beta > series_beta_max() {

@@ -32,8 +32,8 @@ pub struct WTable {
     max_error: f64,
 }
 
-/// Chebyshev nodes on [−1, 1].
-fn nodes() -> [f64; DEGREE + 1] {
+/// Chebyshev nodes on [−1, 1] (of the first kind, x_k = cos(π (k + 1/2)/(DEGREE + 1))).
+pub(crate) fn nodes() -> [f64; DEGREE + 1] {
     let mut x = [0.0; DEGREE + 1];
     for (k, xk) in x.iter_mut().enumerate() {
         *xk = (std::f64::consts::PI * (k as f64 + 0.5) / (DEGREE + 1) as f64).cos();
@@ -43,7 +43,7 @@ fn nodes() -> [f64; DEGREE + 1] {
 
 /// Monomial coefficients of the interpolating polynomial through (x_k, y_k) at the Chebyshev
 /// nodes: Chebyshev coefficients by the discrete cosine sum, then T_n → t^n.
-fn fit(y: &[f64; DEGREE + 1]) -> [f64; DEGREE + 1] {
+pub(crate) fn fit(y: &[f64; DEGREE + 1]) -> [f64; DEGREE + 1] {
     let n = DEGREE + 1;
     let mut c = [0.0; DEGREE + 1];
     for (j, cj) in c.iter_mut().enumerate() {
@@ -78,8 +78,9 @@ fn fit(y: &[f64; DEGREE + 1]) -> [f64; DEGREE + 1] {
     out
 }
 
+/// The polynomial Σ c_k t^k by Estrin's scheme (depth 4).
 #[inline]
-fn estrin(c: &[f64; DEGREE + 1], t: f64) -> f64 {
+pub(crate) fn estrin(c: &[f64; DEGREE + 1], t: f64) -> f64 {
     let t2 = t * t;
     let t4 = t2 * t2;
     let p01 = c[0] + c[1] * t;
