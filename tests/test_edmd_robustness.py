@@ -61,12 +61,14 @@ def test_viscoelastic_gas_cools_far_without_underflow_collapse_or_overlaps():
 
 def test_small_constant_epsilon_collapses_without_tc_and_runs_with_it():
     # ε = 0.2 at φ = 0.3 (seed 1): the collisions pile up without bound near t ≈ 86
-    # (inelastic collapse, a finite-time singularity: no machine reaches t = 100)
+    # (inelastic collapse, a finite-time singularity: no machine reaches t = 100); the engine
+    # stops the run with an error that says so and names the TC model
     plain = edmd.Simulation(1000, 0.3, gg.Constant(0.2), seed=1)
     assert plain.advance(80.0, max_seconds=30.0)
     assert plain.collisions_per_particle < 50
-    assert not plain.advance(100.0, max_seconds=3.0)
-    assert plain.t < 90.0 and plain.collisions_per_particle > 1000
+    with pytest.raises(RuntimeError, match=r"^inelastic collapse at t = 85\.\d+ .* tc > 0"):
+        plain.advance(100.0, max_seconds=30.0)
+    assert plain.t < 90.0 and plain.collisions_per_particle > 100
     tc = edmd.Simulation(1000, 0.3, gg.Constant(0.2), seed=1, tc=1e-3)
     assert tc.advance(1000.0, max_seconds=30.0)
     assert tc.collisions_per_particle < 500

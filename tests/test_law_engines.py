@@ -177,6 +177,16 @@ def test_a_refusing_table_stops_a_run_naming_the_impact_speed():
         edmd.Simulation(800, 0.1, law, seed=1).advance(5.0)
 
 
+def test_inelastic_collapse_is_an_error_that_names_the_tc_model():
+    # a tabulated law that holds ε = 0.2 at small speeds collapses at φ = 0.3 (seed 1) like a
+    # constant ε = 0.2; the TC model removes the collapse
+    law = gg.Tabulated([0.01, 10.0], [0.2, 0.2])
+    sim = edmd.Simulation(1000, 0.3, law, seed=1)
+    with pytest.raises(RuntimeError, match=r"inelastic collapse .* give tc > 0"):
+        sim.advance(1000.0, max_seconds=60.0)
+    assert edmd.Simulation(1000, 0.3, law, seed=1, tc=1e-3).advance(1000.0, max_seconds=60.0)
+
+
 # -- checkpoints ----------------------------------------------------------------------------------
 
 

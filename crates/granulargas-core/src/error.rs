@@ -30,6 +30,9 @@ pub enum Error {
     InvalidLaw(String),
     /// A numerical procedure did not converge (should not happen for valid input).
     NoConvergence(String),
+    /// The dynamics cannot go on as asked: an EDMD gas in inelastic collapse (the message
+    /// says what was seen and what avoids it).
+    Collapse(String),
     /// A checkpoint file is not one this version can load (foreign, truncated, corrupted or
     /// of another format version), or does not match the run it is loaded into.
     Checkpoint(String),
@@ -54,6 +57,7 @@ impl fmt::Display for Error {
             } => out_of_range(f, name, *value, allowed),
             Error::InvalidLaw(msg) => write!(f, "{msg}"),
             Error::NoConvergence(msg) => write!(f, "no convergence: {msg}"),
+            Error::Collapse(msg) => write!(f, "{msg}"),
             Error::Checkpoint(msg) => write!(f, "checkpoint refused: {msg}"),
             Error::Io(msg) | Error::OutOfMemory(msg) => write!(f, "{msg}"),
         }

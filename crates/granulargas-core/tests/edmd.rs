@@ -232,6 +232,49 @@ fn checkpoint_resume_is_bit_identical() {
 }
 
 #[test]
+fn inelastic_collapse_is_an_error_that_names_the_tc_model() {
+    // constant ε = 0.2 at φ = 0.3: the collisions pile up near t ≈ 86 (seed 1), where the
+    // run used to stall; a table law holding ε = 0.2 at small speeds collapses alike
+    for (model, slow) in [
+        (
+            Model::constant(0.2).unwrap(),
+            "ε = 0.2 as the impact speed vanishes",
+        ),
+        (
+            table(|v| 0.2 + 0.1 * v / (1.0 + v), &[]),
+            "ε = 0.2000000000",
+        ),
+    ] {
+        let mut cfg = Config::new(1000, 0.3, model, 1);
+        let mut plain = Edmd::new(cfg.clone()).unwrap();
+        assert!(plain.advance(60.0, u64::MAX).unwrap());
+        let err = plain.advance(1000.0, u64::MAX).unwrap_err();
+        let m = err.to_string();
+        assert!(matches!(err, Error::Collapse(_)), "{m}");
+        assert!(
+            m.contains("inelastic collapse") && m.contains("tc > 0"),
+            "{m}"
+        );
+        assert!(m.contains(slow), "{m}");
+        assert!(plain.time() < 200.0, "{}", plain.time());
+        // every later call fails the same way
+        assert!(plain.advance(1000.0, u64::MAX).is_err());
+        cfg.tc = 1e-3;
+        let mut tc = Edmd::new(cfg).unwrap();
+        assert!(tc.advance(1000.0, u64::MAX).unwrap());
+    }
+    // laws that are elastic as the impact speed vanishes cool without collapse
+    for model in [
+        power(0.1, 0.234),
+        Model::viscoelastic(0.3, Method::Exact, End::Force).unwrap(),
+    ] {
+        let mut e = Edmd::new(Config::new(1000, 0.3, model, 1)).unwrap();
+        assert!(e.advance(3000.0, u64::MAX).unwrap());
+        assert!(e.u() < 0.05, "{}", e.u());
+    }
+}
+
+#[test]
 fn tc_model_makes_close_collisions_elastic() {
     let model = Model::constant(0.3).unwrap();
     let mut cfg = Config::new(1000, 0.25, model, 2);

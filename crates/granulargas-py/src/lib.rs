@@ -23,7 +23,7 @@ pub(crate) fn to_py(e: Error) -> PyErr {
         | Error::OutOfRange { .. }
         | Error::InvalidLaw(_)
         | Error::Checkpoint(_) => PyValueError::new_err(e.to_string()),
-        Error::NoConvergence(_) => PyRuntimeError::new_err(e.to_string()),
+        Error::NoConvergence(_) | Error::Collapse(_) => PyRuntimeError::new_err(e.to_string()),
         Error::Io(_) => pyo3::exceptions::PyOSError::new_err(e.to_string()),
         Error::OutOfMemory(_) => pyo3::exceptions::PyMemoryError::new_err(e.to_string()),
     }

@@ -453,15 +453,12 @@ class Simulation(driver.EngineRun):
         """A simulation from a checkpoint written by :meth:`save_checkpoint`; a foreign,
         truncated or corrupted file raises ``ValueError`` and nothing is loaded."""
         engine, extra = _core.Edmd.load(os.fspath(path))
-        return cls._from_extra(
-            path,
-            extra,
-            lambda d: cls(
-                None, None, models.from_dict(d["law"]), _engine=engine, bins=d["bins"],
-                c_max=d["c_max"],
-            ),  # fmt: skip
-            with_payload,
-        )
+
+        def make(d):
+            law = models.from_dict(d["law"])
+            return cls(None, None, law, _engine=engine, bins=d["bins"], c_max=d["c_max"])
+
+        return cls._from_extra(path, extra, make, with_payload)
 
     @staticmethod
     def _dataset(members, params, bins, c_max):

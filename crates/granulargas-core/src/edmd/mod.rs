@@ -22,8 +22,15 @@
 //! * **Lazy streaming**: a particle's position is stored at the time of its last event and
 //!   advanced only when an event touches it (or at a synchronisation).
 //! * **Collisions**: eq. `directcoll` ([`rules::collide`]) with ε(|g·e|) of any restitution
-//!   [`Model`](crate::restitution::Model); optionally the TC model of Luding & McNamara: a
-//!   collision within `tc` of either partner's previous collision is elastic.
+//!   [`Model`](crate::restitution::Model) with 0 < ε <= 1; optionally the TC model of Luding
+//!   & McNamara: a collision within `tc` of either partner's previous collision is elastic.
+//! * **Inelastic collapse**: a law with ε < 1 at vanishing impact speed (a constant ε, a table
+//!   that holds a low-end value below 1) lets the collisions of a few particles pile up
+//!   without bound in a finite time (McNamara & Young), and the run would stall; at a
+//!   synchronisation due to the event count the engine stops such a run with an error that
+//!   says so and names the TC model, when those events took less than
+//!   [`COLLAPSE_MEAN_FREE_TIMES`] mean free times. Viscoelastic spheres, and any law that is
+//!   elastic as the impact speed vanishes, do not collapse.
 //! * **Synchronisations**: when the internal clock passes [`CLOCK_MAX`] or the stored
 //!   temperature drops below 1/4, every particle is advanced to the clock, the clock restarts
 //!   at 0, the velocities are multiplied by a power of two (exact) so that the stored
@@ -58,7 +65,7 @@ mod setup;
 mod state;
 pub mod structure;
 
-use crate::error::Result;
+use crate::error::{Error, Result};
 use crate::mem::prefetch;
 use crate::observables::{self, Sums, Totals};
 use crate::rules::{self, Restitution};
@@ -81,6 +88,14 @@ pub const CLOCK_MAX: f64 = 256.0;
 /// Events per particle between synchronisations that restore the spatial order of the
 /// storage (about 17 collisions per particle at φ = 0.1).
 pub const SORT_EVENTS_PER_PARTICLE: u64 = 64;
+/// The fewest mean free times, at the current temperature, that [`SORT_EVENTS_PER_PARTICLE`]
+/// events per particle may take before the run is stopped as an inelastic collapse: 10⁻³.
+/// A gas takes about one mean free time per 1.5–4 events per particle (φ = 0.3 … 0.1), dense
+/// clusters some 50 times less (at a local φ of 0.6 the Enskog collision frequency is about 50
+/// times that of φ = 0.1): 64 events per particle take 0.3 mean free times or more, and 10⁻³
+/// is 300 times below that. In an inelastic collapse the collisions of a few particles pile
+/// up without bound while the time converges: the window shrinks towards 0.
+pub const COLLAPSE_MEAN_FREE_TIMES: f64 = 1e-3;
 /// The closest approach accepted in an initial state or a checkpoint, σ: 1 − 1e-9.
 pub const CONTACT_TOLERANCE: f64 = 1e-9;
 const NIL: u32 = u32::MAX;
@@ -879,14 +894,46 @@ impl Edmd {
         self.et_mark = t;
     }
 
-    fn maybe_sync(&mut self) {
+    fn maybe_sync(&mut self) -> Result<()> {
         self.since_sync += 1;
-        if self.clock > CLOCK_MAX
-            || self.sum_v2 < 0.75 * self.cfg.n as f64
-            || self.since_sync > SORT_EVENTS_PER_PARTICLE * self.cfg.n as u64
-        {
+        let crowded = self.since_sync > SORT_EVENTS_PER_PARTICLE * self.cfg.n as u64;
+        if self.clock > CLOCK_MAX || self.sum_v2 < 0.75 * self.cfg.n as f64 || crowded {
+            if crowded && !self.melting {
+                self.check_collapse()?;
+            }
             self.sync();
         }
+        Ok(())
+    }
+
+    /// At a synchronisation due to the event count: an error if those events (64 per
+    /// particle) took less than [`COLLAPSE_MEAN_FREE_TIMES`] mean free times. The clock is
+    /// the internal time since the last synchronisation, over which the collision frequency
+    /// is ω0 √T_s per unit of internal time with T_s = Σv²/(3N) the stored temperature, which
+    /// only falls between synchronisations (ε <= 1): ω0 √T_s(now) × clock is at most the mean
+    /// free times passed.
+    fn check_collapse(&self) -> Result<()> {
+        let n = self.cfg.n as f64;
+        let times = self.omega0 * (self.sum_v2 / (3.0 * n)).sqrt() * self.clock;
+        if times >= COLLAPSE_MEAN_FREE_TIMES {
+            return Ok(());
+        }
+        let slow = match self.cfg.model.epsilon(0.0) {
+            Ok(e) => format!(
+                "ε = {} as the impact speed vanishes",
+                crate::error::number(e)
+            ),
+            Err(_) => "ε below 1 at small impact speeds".to_string(),
+        };
+        let now = (self.t_base + self.clock / self.vs) * self.omega0;
+        Err(Error::Collapse(format!(
+            "inelastic collapse at t = {} τ_c(0): the last {} events per particle took {:.2e} \
+             mean free times, the collisions of some particles pile up without bound; a law \
+             with {slow} collapses without the TC model: give tc > 0 (e.g. 1e-4 τ_c(0))",
+            crate::error::number(now),
+            SORT_EVENTS_PER_PARTICLE,
+            times
+        )))
     }
 
     /// Advance every particle to the clock, restart the clock at 0, rescale velocities by a
@@ -939,7 +986,9 @@ impl Edmd {
 
     /// Advance to time `t_target` (τ_c(0), >= the current time), processing at most
     /// `max_events` events; returns whether `t_target` was reached. On error (a collision
-    /// outside the restitution law's range) the state is that before the failed event.
+    /// outside the restitution law's range) the state is that before the failed event; on an
+    /// inelastic collapse (see the module documentation) that after the last event, and
+    /// every later call fails the same way.
     pub fn advance(&mut self, t_target: f64, max_events: u64) -> Result<bool> {
         crate::error::check_target_time(t_target, self.t_state)?;
         let mut done = 0u64;
@@ -953,7 +1002,7 @@ impl Edmd {
                 break;
             }
             done += 1;
-            self.maybe_sync();
+            self.maybe_sync()?;
         }
         self.t_state = t_target;
         Ok(true)

@@ -257,7 +257,7 @@ impl Edmd {
             if !e.process(f64::INFINITY)? {
                 break;
             }
-            e.maybe_sync();
+            e.maybe_sync()?;
         }
         e.melting = false;
         e.start_from_here(purpose::INIT);
