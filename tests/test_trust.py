@@ -210,7 +210,8 @@ def test_a_state_larger_than_the_memory_is_refused_before_allocating(monkeypatch
         (gg.Constant(1.0), 1e300, r"out of range; allowed: at most 1e\+30"),
         (gg.Constant(1.0), 1e12, r"about 1e\+12 collisions per particle; allowed: at most 1e\+09"),
         (gg.Constant(0.5), 1e20, r"cooled to u ≈ 6.4e-39; allowed: u >= 1e-20.*t <= 7.99e\+10"),
-        (VISCO, 1e20, r"u ≈ 5.75e-32.*t <= 1.8e\+13"),
+        # the Maxwellian estimate with the exact ε (zero order in δ: 5.75e-32)
+        (VISCO, 1e20, r"u ≈ 5.76e-32.*t <= 1.8e\+13"),
     ],
 )
 def test_a_last_time_no_run_can_reach_is_refused_at_once(model, t_max, message):
@@ -241,7 +242,7 @@ def test_reachable_horizons_run(tmp_path):
                                            "allowed: [1, 100000]"),
         (["--n", "1e9"], "--n = 1000000000 output times is out of range"),
         (["--n", "1e9", "--delta", "0.1", "--epsilon", "0.5"], "--n = 1000000000"),
-        (["--n", "1e5"], "give --delta (viscoelastic) or --epsilon (constant)"),
+        (["--n", "1e5"], "give --delta (viscoelastic), --epsilon (constant), or --law"),
         (["--epsilon", "0.5", "--model", "full"], "--model applies to --delta"),
     ],
 )  # fmt: skip

@@ -140,19 +140,25 @@ def _kinetics_request(args):
             f"--n = {args.n} output times is out of range; allowed: [1, {KINETICS_MAX_TIMES}] "
             "(more resolve nothing the solution has, and each costs a moment evaluation)"
         )
-    if args.epsilon is not None:
-        if args.delta is not None:
-            raise ValueError("give either --delta or --epsilon, not both")
+    by_law = (
+        args.law is not None
+        or args.law_file is not None
+        or any(getattr(args, name) is not None for name in ("v_c", "exponent", "v_y", "outside"))
+    )
+    if by_law or args.epsilon is not None:
         if args.model is not None:
-            raise ValueError("--model applies to --delta; --epsilon means constant restitution")
-        request = {"model": "constant", "epsilon": args.epsilon, "order": args.order}
+            raise ValueError("--model applies to --delta alone; a --law is solved as it is")
+        request = {"law": _model_from_args(args), "order": args.order}
     else:
         if args.delta is None:
-            raise ValueError("give --delta (viscoelastic) or --epsilon (constant)")
+            raise ValueError(
+                "give --delta (viscoelastic), --epsilon (constant), or --law with its "
+                "parameters or --law-file"
+            )
         if args.order != 2 and (args.model or "paper") == "paper":
-            raise ValueError("--order 3 or more needs --model full (or --epsilon)")
-        request = {"delta": args.delta, "model": args.model or "paper", "end": args.end,
-                   "order": args.order}  # fmt: skip
+            raise ValueError("--order 3 or more needs --model full (or --epsilon, --law)")
+        request = {"delta": args.delta, "model": args.model or "paper",
+                   "end": args.end or "force", "order": args.order}  # fmt: skip
     # (the grid is cheap at this size; solve checks the model's parameters before any work)
     t = np.concatenate([[0.0], np.logspace(-2, np.log10(args.t_max), args.n)])
     return request, t
@@ -162,7 +168,8 @@ def cmd_kinetics(args) -> int:
     from granulargas.theory import kinetics
 
     request, t = _kinetics_request(args)
-    sol = kinetics.solve(t=t, **request)
+    law = request.pop("law", None)
+    sol = kinetics.solve(t=t, **request) if law is None else kinetics.solve(law, t, **request)
     feats = kinetics.a2_features(sol.t, sol.a2)
     if args.plot:
         import matplotlib
@@ -173,10 +180,10 @@ def cmd_kinetics(args) -> int:
         from granulargas.analysis import plotting
 
         fig, axes = plt.subplots(1, 2, figsize=(10, 4))
-        if args.epsilon is None:
-            label = f"δ = {args.delta}, model = {args.model or 'paper'}"
+        if law is not None:
+            label = law.label()
         else:
-            label = f"constant ε = {args.epsilon}"
+            label = f"δ = {args.delta}, model = {args.model or 'paper'}"
         plotting.plot_u(sol, ax=axes[0], logx=True, label=label)
         plotting.plot_a2(sol, ax=axes[1], logx=True, label=label)
         for te, ae, _ in feats.extrema:
@@ -216,12 +223,80 @@ def cmd_kinetics(args) -> int:
     return 0
 
 
+#: The command-line options of the laws' parameters: option → the parameter it sets.
+LAW_OPTIONS = {
+    "--delta": "delta",
+    "--epsilon": "epsilon",
+    "--v-c": "v_c",
+    "--exponent": "exponent",
+    "--v-y": "v_y",
+    "--method": "method",
+    "--end": "end",
+    "--outside": "outside",
+}
+
+
+def _law_arguments(p, *, method_end: bool = True) -> None:
+    """The options that choose a restitution law (``dsmc``, ``edmd``, ``kinetics``)."""
+    p.add_argument(
+        "--law",
+        choices=models.kinds(),
+        help="the restitution law (default: viscoelastic with --delta, constant with --epsilon)",
+    )
+    p.add_argument("--delta", type=float, help="viscoelastic: dissipative parameter delta >= 0")
+    p.add_argument("--epsilon", type=float, help="constant restitution coefficient in (0, 1]")
+    p.add_argument("--v-c", type=float, help="power: elastic below v_c > 0 (units (T0/m)^1/2)")
+    p.add_argument("--exponent", type=float, help="power: eps = (v/v_c)^-exponent, exponent >= 0")
+    p.add_argument("--v-y", type=float, help="elastic_plastic: yield velocity v_y > 0")
+    p.add_argument(
+        "--law-file",
+        metavar="CSV",
+        help="a table of measured points: two columns, v (units (T0/m)^1/2) and epsilon",
+    )
+    p.add_argument(
+        "--outside",
+        choices=list(models.OUTSIDE),
+        default=None,
+        help="a table beyond its points: hold the end values (default) or refuse",
+    )
+    if method_end:
+        p.add_argument("--method", default=None, choices=["exact", "pade", "series"])
+        p.add_argument("--end", default=None, choices=["force", "overlap"])
+
+
 def _model_from_args(args):
-    if (args.delta is None) == (args.epsilon is None):
-        raise ValueError("give exactly one of --delta (viscoelastic) or --epsilon (constant)")
-    if args.epsilon is not None:
-        return models.Constant(args.epsilon)
-    return models.Viscoelastic(args.delta, args.method, args.end)
+    """The restitution law of the command line: ``--law`` with its parameters, ``--law-file``
+    (a table), or the short forms ``--delta`` (viscoelastic) and ``--epsilon`` (constant).
+    An option the law does not take is refused, naming it."""
+    given = {
+        opt: getattr(args, param, None)
+        for opt, param in LAW_OPTIONS.items()
+        if getattr(args, param, None) is not None
+    }
+    if args.law_file is not None:
+        if args.law is not None or set(given) - {"--outside"}:
+            raise ValueError("--law-file is the law: give it without --law and its parameters")
+        return models.Tabulated.from_csv(args.law_file, given.get("--outside", "hold"))
+    kind = args.law
+    if kind is None:
+        if "--delta" in given and "--epsilon" in given:
+            raise ValueError("give exactly one of --delta (viscoelastic) or --epsilon, not both")
+        if "--delta" not in given and "--epsilon" not in given:
+            raise ValueError(
+                "give --law with its parameters, --law-file, or exactly one of --delta "
+                "(viscoelastic) or --epsilon (constant)"
+            )
+        kind = "viscoelastic" if "--delta" in given else "constant"
+    params = dict(models.law_parameters(kind))
+    options = {param: opt for opt, param in LAW_OPTIONS.items()}
+    extra = [opt for opt in given if LAW_OPTIONS[opt] not in params]
+    if extra:
+        raise ValueError(f"{', '.join(extra)} does not apply to --law {kind}")
+    missing = [options.get(p, p) for p, required in params.items() if required and
+               options.get(p, p) not in given]  # fmt: skip
+    if missing:
+        raise ValueError(f"--law {kind} needs {', '.join(missing)}")
+    return models.from_dict({"restitution": kind, **{LAW_OPTIONS[o]: v for o, v in given.items()}})
 
 
 def _times_and_checkpoint(args):
@@ -425,12 +500,13 @@ def cmd_bench(args) -> int:
 
 
 def cmd_validate(args) -> int:
-    from granulargas.report import validation_clustering, validation_doc
+    from granulargas.report import validation_clustering, validation_doc, validation_laws
 
     report = {
         "dsmc": validation_doc.report_dsmc,
         "edmd": validation_doc.report_edmd,
         "clustering": validation_clustering.report_clustering,
+        "laws": validation_laws.report_laws,
     }[args.what]
     # only the clustering runs are kept (OUT/cache) and reused
     kwargs = {"fresh": args.fresh} if args.what == "clustering" else {}
@@ -460,10 +536,7 @@ def _progress_argument(p, text: str = "progress bar (default: on a terminal only
 def _run_arguments(p) -> None:
     """The arguments of a simulation run shared by ``dsmc`` and ``edmd``: the restitution
     law, particles, time grid, seed, ensemble, output, checkpoint and progress."""
-    p.add_argument("--delta", type=float, help="viscoelastic: dissipative parameter delta >= 0")
-    p.add_argument("--epsilon", type=float, help="constant restitution coefficient in (0, 1]")
-    p.add_argument("--method", default="exact", choices=["exact", "pade", "series"])
-    p.add_argument("--end", default="force", choices=["force", "overlap"])
+    _law_arguments(p)
     p.add_argument("--n", type=_count, default=100_000, help="particles (default 1e5)")
     p.add_argument("--t-max", type=float, default=1e4, help="last time, tau_c(0) (default 1e4)")
     p.add_argument(
@@ -520,8 +593,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="u(t), a2(t) of the homogeneous cooling state",
         description="Solve the kinetic equations for u(t) = T/T0 and a2(t); time in tau_c(0).",
     )
-    k.add_argument("--delta", type=float, help="dissipative parameter delta >= 0")
-    k.add_argument("--epsilon", type=float, help="constant restitution coefficient instead")
+    _law_arguments(k, method_end=False)
     k.add_argument("--t-max", type=float, default=1e6, help="last time (default 1e6)")
     k.add_argument("--n", type=_count, default=200, help="number of log-spaced times")
     k.add_argument(
@@ -533,8 +605,8 @@ def build_parser() -> argparse.ArgumentParser:
     k.add_argument(
         "--end",
         choices=["force", "overlap"],
-        default="force",
-        help="collision end condition of the exact epsilon (model full)",
+        default=None,
+        help="collision end condition of the exact epsilon (model full; default force)",
     )
     k.add_argument(
         "--order",
@@ -655,9 +727,10 @@ def build_parser() -> argparse.ArgumentParser:
         "edmd.json and edmd.md. clustering: the linear stability theory and EDMD in boxes "
         "around the critical size, and constant eps against the matched viscoelastic gas "
         "(the onset of vortices and clusters against N and T0/T); figures, clustering.json "
-        "and clustering.md.",
+        "and clustering.md. laws: a power law and a table against the kinetic theory, EDMD "
+        "against DSMC, a table sampled from the viscoelastic law; laws.json and laws.md.",
     )
-    v.add_argument("what", choices=["dsmc", "edmd", "clustering"], help="what to validate")
+    v.add_argument("what", choices=["dsmc", "edmd", "clustering", "laws"], help="what to validate")
     v.add_argument("--scale", choices=["small", "full"], default="small")
     v.add_argument("--out", default="validation", help="output folder (default validation)")
     v.add_argument(
@@ -687,7 +760,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--only",
         action="append",
         metavar="PARTS",
-        help="comma-separated parts: restitution, kinetics, dsmc, edmd, sonine (default all)",
+        help="comma-separated parts: restitution, kinetics, dsmc, edmd, sonine, clustering, laws "
+        "(default all)",
     )
     rep.add_argument("--fresh", action="store_true", help="recompute cached simulations")
     _progress_argument(rep, "progress lines on stderr (default: on, also into a log)")

@@ -306,13 +306,7 @@ class Viscoelastic(RestitutionLaw):
 
     def evaluate(self, v: np.ndarray) -> np.ndarray:
         v = np.asarray(v, dtype=np.float64)
-        flat = np.ascontiguousarray(v.ravel())
-        if not hasattr(_core, "Law"):  # transitional, until the core's Law lands
-            out = _core.model_epsilon(
-                "viscoelastic", float(self.delta), flat, self.method, self.end
-            )
-        else:
-            out = self.core().epsilon(flat)
+        out = self.core().epsilon(np.ascontiguousarray(v.ravel()))
         return np.asarray(out).reshape(v.shape)
 
     def params(self) -> dict:
@@ -704,36 +698,3 @@ def from_dict(d: dict) -> RestitutionLaw:
             f"(got keys {sorted(d)})"
         )
     return cls.from_params(d)
-
-
-# ---------------------------------------------------------------------------------------------
-# transitional: the engines' former argument forms, until they take ``law.core()``
-# ---------------------------------------------------------------------------------------------
-
-
-def core_args(restitution) -> tuple[str, float, str, str]:
-    """``(kind, parameter, method, end)`` of a built-in law (transitional)."""
-    if isinstance(restitution, Constant):
-        return ("constant", float(restitution.epsilon), "exact", "force")
-    if isinstance(restitution, Viscoelastic):
-        return ("viscoelastic", float(restitution.delta), restitution.method, restitution.end)
-    raise ValueError(
-        "restitution must be a granulargas.Constant or granulargas.Viscoelastic, "
-        f"got {type(restitution).__name__}"
-    )
-
-
-def to_core(restitution) -> dict:
-    """The checkpoint form ``{"kind", "param"[, "method", "end"]}`` (transitional)."""
-    kind, param, method, end = core_args(restitution)
-    d = {"kind": kind, "param": param}
-    if kind == "viscoelastic":
-        d.update(method=method, end=end)
-    return d
-
-
-def from_core(d: dict):
-    """The law of :func:`to_core`'s dict (transitional)."""
-    if d["kind"] == "constant":
-        return Constant(d["param"])
-    return Viscoelastic(d["param"], d["method"], d["end"])

@@ -477,18 +477,19 @@ def analyse(ds, restitution, epsilon: float, *, label: str = "", index: int = 0)
     phi = float(ds.attrs["packing_fraction"])
     n = int(ds.attrs["n_particles"])
     box = (math.pi * n / (6.0 * phi)) ** (1.0 / 3.0)
-    visco = isinstance(restitution, models.Viscoelastic)
+    # a law whose ε depends on the impact speed ("viscoelastic" in the row: the study's
+    # viscoelastic spheres) is followed along its kinetic solution; a constant ε in closed form
+    visco = models.check_law("restitution", restitution).constant_epsilon is None
     sizes = stability.unstable_sizes(restitution, phi)
     coll = ds.collisions_per_particle.values
     grid = np.linspace(0.0, float(np.nanmax(coll)), 200)
     if visco:
         # the kinetic solution to beyond the run's end, for 𝒩 and the quasi-static rates
         t_end = float(ds.t.values[-1])
-        sol = kinetics.solve(restitution.delta, driver.log_times(4.0 * t_end, 400, 1e-3),
-                             model="full", end=restitution.end)  # fmt: skip
+        sol = kinetics.solve(restitution, driver.log_times(4.0 * t_end, 400, 1e-3))
         grid = grid[grid <= sol.collisions_per_particle[-1]]
         source = sol
-        again = stability.restabilisation(restitution.delta, phi, box, t_max=kinetics.T_MAX)
+        again = stability.restabilisation(restitution, phi, box, t_max=kinetics.T_MAX)
         restab = {
             m: {"collisions": r.collisions_per_particle, "tau_T": r.temperature_time,
                 "unstable_initially": r.unstable_initially}
@@ -496,10 +497,10 @@ def analyse(ds, restitution, epsilon: float, *, label: str = "", index: int = 0)
         }  # fmt: skip
         u_grid = np.interp(grid, sol.collisions_per_particle, sol.u)
     else:
-        source = restitution.epsilon
+        source = restitution.constant_epsilon
         restab = None
         # the homogeneous gas: Haff's law with the scaling state's a2, per collision
-        rate = stability.transport(restitution.epsilon, phi).cooling_per_collision
+        rate = stability.transport(source, phi).cooling_per_collision
         u_grid = np.exp(-rate * grid)
     y = stability.shear_energy(source, phi, box, grid)
     onset_n = stability.onset(source, phi, box, factor=SHEAR_ONSET["factor"])
@@ -554,13 +555,13 @@ def box_check(restitution, packing_fraction, box_length, *, ensemble=16, collisi
     coll = member_values(ds, "collisions_per_particle")
     e = member_values(ds, "e_transverse")[..., 0]
     nbar = coll.mean(axis=0)
-    if isinstance(restitution, models.Viscoelastic):
-        sol = kinetics.solve(restitution.delta, driver.log_times(2.0 * t_max, 400, 1e-3),
-                             model="full", end=restitution.end)  # fmt: skip
+    varying = models.check_law("restitution", restitution).constant_epsilon is None
+    if varying:
+        sol = kinetics.solve(restitution, driver.log_times(2.0 * t_max, 400, 1e-3))
         source = sol
         nbar = np.minimum(nbar, sol.collisions_per_particle[-1])
     else:
-        source = restitution.epsilon
+        source = restitution.constant_epsilon
     y = stability.shear_energy(source, phi, box, nbar)
     keep = (y >= window[0]) & (y <= window[1])
     late = np.arange(nbar.size) >= (2 * nbar.size) // 3
@@ -576,7 +577,7 @@ def box_check(restitution, packing_fraction, box_length, *, ensemble=16, collisi
         "slope_measured": None,
         "slope_theory": None,
     }
-    if keep.sum() >= 3 and not isinstance(restitution, models.Viscoelastic):
+    if keep.sum() >= 3 and not varying:
         slopes = [fit_slopes(coll[m, keep], np.log(e[m, keep]))[0] for m in range(e.shape[0])]
         out["slope_measured"] = across_members(slopes)
         out["slope_theory"] = float(fit_slopes(nbar[keep], np.log(y[keep]))[0])

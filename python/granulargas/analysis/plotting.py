@@ -146,9 +146,11 @@ def plot_scaling(laws=None, ax=None):
 
 
 def _solution_label(solution) -> str:
-    if solution.delta is None:
+    if solution.delta is not None:
+        return rf"$\delta = {solution.delta:g}$"
+    if solution.epsilon is not None:
         return rf"$\epsilon = {solution.epsilon:g}$"
-    return rf"$\delta = {solution.delta:g}$"
+    return solution.law.label()
 
 
 def plot_a2(

@@ -63,6 +63,15 @@ REPORT = {
 }
 
 
+#: The report's section on other restitution laws, per scale: ``dsmc``: (particles, members,
+#: collisions per particle) of each law's DSMC run; ``points``: its output times.
+LAWS_REPORT = {
+    "small": {"dsmc": (4_000, 4, 20.0), "points": 16},
+    "default": {"dsmc": (50_000, 8, 80.0), "points": 32},
+    "full": {"dsmc": (200_000, 8, 80.0), "points": 40},
+}
+
+
 #: The report's section on the Sonine expansion beyond a2, per scale: ``haff``: (particles,
 #: members, collisions per particle) of the constant-ε runs at each ε of ``epsilons``; the
 #: viscoelastic runs of the δ′ collapse reuse the report's DSMC runs (:data:`REPORT` ``dsmc``)

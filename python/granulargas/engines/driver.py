@@ -15,6 +15,7 @@ Layer 3 (engines): imports the foundation, the models and the theory, nothing ab
 
 from __future__ import annotations
 
+import functools
 import json
 import logging
 import math
@@ -560,16 +561,30 @@ def member_seed(seed: int, member: int) -> int:
 
 
 def expected_collisions(restitution, t) -> float:
-    """A prior estimate of 𝒩(t) for the progress bar's total (the work is ∝ 𝒩, not ∝ t):
-    Haff's law for constant ε, the zero-order 6 τ0 [(1 + t/τ0)^{1/6} − 1] for viscoelastic
-    spheres, t for elastic ones."""
-    t = float(t)
-    if isinstance(restitution, models.Constant) and restitution.epsilon < 1.0:
-        tau = 6.0 / (1.0 - restitution.epsilon**2)
-        return tau * math.log1p(t / tau)
-    if isinstance(restitution, models.Viscoelastic) and restitution.delta > 0.0:
-        return float(np.ravel(kinetics.collisions_zero_order([t], restitution.delta))[0])
-    return t
+    """A prior estimate of 𝒩(t) for the progress bar's total (the work is ∝ 𝒩, not ∝ t) and
+    the horizon check: the Maxwellian cooling of :func:`granulargas.kinetics.estimate` (Haff's
+    law for a constant ε, t for an elastic gas)."""
+    return float(_estimate(restitution, float(t))[1])
+
+
+def _estimate(law, t: float) -> tuple[float, float]:
+    """(u, 𝒩) of :func:`granulargas.kinetics.estimate` at ``t``: in closed form for a constant
+    ε, else interpolated in ln(1 + t) from the law's estimate on a dense grid, solved once per
+    law (the root finders of the analyses call this many times)."""
+    models.check_law("restitution", law)
+    if law.constant_epsilon is not None:
+        e = kinetics.estimate(law, [t])
+        return float(e.u[0]), float(e.collisions_per_particle[0])
+    s, log_u, coll = _estimate_table(json.dumps(law.to_dict(), sort_keys=True))
+    x = math.log1p(t)
+    return float(math.exp(np.interp(x, s, log_u))), float(np.interp(x, s, coll))
+
+
+@functools.lru_cache(maxsize=32)
+def _estimate_table(law_json: str):
+    t = np.concatenate([[0.0], np.logspace(-4, math.log10(kinetics.T_MAX), 2001)])
+    e = kinetics.estimate(models.from_dict(json.loads(law_json)), t)
+    return np.log1p(t), np.log(e.u), e.collisions_per_particle
 
 
 #: The most collisions per particle a run may be asked for (an elastic gas to t = 1e300 would
@@ -585,15 +600,10 @@ MIN_U = 1e-20
 
 
 def expected_u(restitution, t) -> float:
-    """A prior estimate of u(t) = T/T0: Haff's law (1 + t/τ)^{-2}, τ = 6/(1 − ε²), for
-    constant ε; the zero order (1 + t/τ0)^{-5/3} (eq. ``T(t)del1``) for viscoelastic spheres;
-    1 for elastic ones."""
-    t = float(t)
-    if isinstance(restitution, models.Constant) and restitution.epsilon < 1.0:
-        return float(kinetics.haff_u([t], restitution.epsilon, a2=0.0)[0])
-    if isinstance(restitution, models.Viscoelastic) and restitution.delta > 0.0:
-        return float(np.ravel(kinetics.u_zero_order([t], restitution.delta))[0])
-    return 1.0
+    """A prior estimate of u(t) = T/T0: the Maxwellian cooling of
+    :func:`granulargas.kinetics.estimate` (Haff's law (1 + t/τ)^{-2}, τ = 6/(1 − ε²), for a
+    constant ε; 1 for an elastic gas)."""
+    return float(_estimate(restitution, float(t))[0])
 
 
 def check_horizon(restitution, t_max) -> None:
@@ -613,10 +623,7 @@ def check_horizon(restitution, t_max) -> None:
         )
     u = expected_u(restitution, t_max)
     if not u >= MIN_U:
-        if isinstance(restitution, models.Constant):
-            reach = (MIN_U**-0.5 - 1.0) * 6.0 / (1.0 - restitution.epsilon**2)
-        else:
-            reach = kinetics.tau0(restitution.delta) * (MIN_U ** (-0.6) - 1.0)
+        reach = kinetics.cooling_time(restitution, MIN_U)
         raise ValueError(
             f"times: at the last time t = {t_max:g} the gas would have cooled to u ≈ {u:.3g}; "
             f"allowed: u >= {MIN_U:g}, below which rounding stops the cooling, i.e. "

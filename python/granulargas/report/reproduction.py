@@ -14,8 +14,9 @@ Parts (``only=``): ``restitution`` (section 2), ``kinetics`` (sections 3–4, th
 ``dsmc`` (the theory's figures with DSMC ensembles on top), ``edmd`` (EDMD against DSMC and the
 theory, self-diffusion), ``sonine`` (the Sonine expansion beyond a2) and ``clustering`` (the
 paper's last claim tested by EDMD: the onset of vortices and clusters, constant ε against
-viscoelastic spheres). The conclusion table of the paper, every entry measured, needs the
-``dsmc`` and ``edmd`` parts.
+viscoelastic spheres) and ``laws`` (restitution laws beyond the paper's: ice in a planetary
+ring and a tabulated law, DSMC against the theory). The conclusion table of the paper, every
+entry measured, needs the ``dsmc`` and ``edmd`` parts.
 
 Sizes (``scale=``): ``small`` (seconds; the test suite), ``default`` (at most 10 minutes on
 two cores), ``full`` (publication statistics, hours).
@@ -34,12 +35,12 @@ from pathlib import Path
 
 from granulargas import checks, io
 from granulargas.analysis.scales import REPORT
-from granulargas.report import clustering, equations, kinetics, sim, sonine
+from granulargas.report import clustering, equations, kinetics, laws, sim, sonine
 from granulargas.report.context import Context, jsonable, short_params
 from granulargas.report.render import render_html
 from granulargas.report.restitution import section_restitution
 
-PARTS = ("restitution", "kinetics", "dsmc", "edmd", "sonine", "clustering")
+PARTS = ("restitution", "kinetics", "dsmc", "edmd", "sonine", "clustering", "laws")
 #: The report's sizes: :data:`granulargas.analysis.scales.REPORT`.
 SCALES = tuple(REPORT)
 
@@ -130,7 +131,7 @@ def reproduce(
         Output folder (created).
     scale : {"small", "default", "full"}
         Simulation sizes (see the module docstring).
-    only : iterable of {"restitution", "kinetics", "dsmc", "edmd", "sonine", "clustering"}
+    only : iterable of {"restitution", "kinetics", "dsmc", "edmd", "sonine", "clustering", "laws"}
         The parts to produce (default all; the conclusion table needs dsmc and edmd).
     fresh : bool
         Recompute simulations even when the cache holds them.
@@ -185,6 +186,8 @@ def reproduce(
     if "clustering" in parts:
         ctx.say("clustering")
         lines += [*clustering.section(ctx), ""]
+    if "laws" in parts:
+        lines += [*laws.section(ctx), ""]
     if "restitution" in parts or "kinetics" in parts:
         lines += [*section_errata(), ""]
     wall = time.monotonic() - ctx.started
