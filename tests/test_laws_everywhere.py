@@ -1,6 +1,7 @@
 """Every restitution law through the command line and a sweep's config (the engines and the
 theory take them in tests/test_law_engines.py and tests/test_kinetics_laws.py)."""
 
+import numpy as np
 import pytest
 
 import granulargas as gg
@@ -91,3 +92,65 @@ def test_a_sweeps_law_table_is_checked_naming_the_key(law, grid, message):
     cfg = {**BASE, "law": law, "grid": {**grid, "n": [500]}}
     with pytest.raises(ValueError, match=message):
         sweep.validate(cfg)
+
+
+# -- end to end: every law through the command line and a sweep -------------------------------
+
+
+def _cli(*argv):
+    import subprocess
+    import sys
+
+    return subprocess.run([sys.executable, "-m", "granulargas", *argv], capture_output=True,
+                          text=True, timeout=600)  # fmt: skip
+
+
+LAW_ARGS = {
+    "constant": ["--epsilon", "0.8"],
+    "viscoelastic": ["--delta", "0.1"],
+    "power": ["--law", "power", "--v-c", "0.1", "--exponent", "0.234"],
+    "elastic_plastic": ["--law", "elastic_plastic", "--v-y", "0.3"],
+    "table": ["--law-file", "EPS"],
+}
+
+
+@pytest.mark.parametrize("kind", sorted(LAW_ARGS))
+def test_every_law_runs_from_the_command_line(kind, tmp_path):
+    import json
+
+    import xarray as xr
+
+    csv = tmp_path / "eps.csv"
+    csv.write_text("v,epsilon\n0.0,1.0\n0.5,0.9\n2.0,0.7\n8.0,0.6\n")
+    args = [str(csv) if a == "EPS" else a for a in LAW_ARGS[kind]]
+    for engine in ("dsmc", "edmd"):
+        out = tmp_path / f"{engine}.nc"
+        extra = ["--phi", "0.05"] if engine == "edmd" else []
+        res = _cli(engine, *args, *extra, "--n", "500", "--t-max", "2", "--n-times", "3",
+                   "--out", str(out), "--no-progress")  # fmt: skip
+        assert res.returncode == 0, res.stderr
+        with xr.open_dataset(out) as ds:
+            assert ds.attrs["restitution"] == kind  # the result names its law
+            assert float(ds.u.values[-1]) < 1.0  # and the law cooled it
+    # (--delta alone asks kinetics for the paper's tables; --law viscoelastic for the law)
+    law_args = ["--law", kind, *args] if kind == "viscoelastic" else args
+    res = _cli("kinetics", *law_args, "--t-max", "10", "--n", "5", "--order", "3", "--json")
+    assert res.returncode == 0, res.stderr
+    data = json.loads(res.stdout)
+    assert data["attrs"]["restitution"] == kind and data["u"][-1] < 1.0
+
+
+def test_a_sweep_runs_a_power_law_grid_on_both_engines(tmp_path):
+    cfg = {
+        "engine": ["dsmc", "edmd"],
+        "law": {"kind": "power", "exponent": 0.234},
+        "grid": {"v_c": [0.05, 0.2], "n": [500], "phi": [0.05]},
+        "times": {"t_max": 2.0, "points": 3},
+    }
+    ds = sweep.run(cfg, tmp_path / "s.nc", scheduler="serial", progress=False)
+    assert ds.u.dims == ("engine", "v_c", "n", "phi", "seed", "t")
+    assert ds.attrs["members_finished"] == 4
+    u = ds.u.isel(t=-1, n=0, phi=0, seed=0)
+    # a smaller v_c dissipates more: the gas is colder, in both engines
+    assert np.all(u.sel(v_c=0.05).values < u.sel(v_c=0.2).values)
+    assert ds.attrs["restitution"] == "power" and ds.attrs["exponent"] == 0.234

@@ -198,7 +198,7 @@ def cmd_kinetics(args) -> int:
     if args.json:
         ds = sol.to_dataset()
         out = {
-            "attrs": {k: (v.item() if hasattr(v, "item") else v) for k, v in ds.attrs.items()},
+            "attrs": {k: (v.tolist() if hasattr(v, "tolist") else v) for k, v in ds.attrs.items()},
             "t": sol.t.tolist(),
             "u": sol.u.tolist(),
             "a2": sol.a2.tolist(),
