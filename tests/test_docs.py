@@ -35,7 +35,10 @@ def test_python_blocks_run(page, tmp_path, monkeypatch):
     monkeypatch.setenv("MPLBACKEND", "Agg")
     namespace = {"__name__": "__docs__"}
     for k, code in enumerate(_blocks(page.read_text(), "python")):
-        exec(compile(code, f"{page.name} (python block {k + 1})", "exec"), namespace)
+        # dont_inherit: the page's code without this file's ``from __future__ import annotations``
+        # (a dataclass defined on a page would otherwise see string annotations of no module)
+        block = compile(code, f"{page.name} (python block {k + 1})", "exec", dont_inherit=True)
+        exec(block, namespace)
 
 
 @pytest.mark.parametrize(
