@@ -154,3 +154,24 @@ def test_a_sweep_runs_a_power_law_grid_on_both_engines(tmp_path):
     # a smaller v_c dissipates more: the gas is colder, in both engines
     assert np.all(u.sel(v_c=0.05).values < u.sel(v_c=0.2).values)
     assert ds.attrs["restitution"] == "power" and ds.attrs["exponent"] == 0.234
+
+
+@pytest.mark.parametrize(
+    ("law", "grid"),
+    [
+        ({"kind": "constant"}, {"epsilon": [0.8]}),
+        ({"kind": "viscoelastic", "method": "pade"}, {"delta": [0.1]}),
+        ({"kind": "power", "v_c": 0.1}, {"exponent": [0.234]}),
+        ({"kind": "elastic_plastic"}, {"v_y": [0.3]}),
+        ({"kind": "table", "file": "eps.csv", "outside": "hold"}, {}),
+    ],
+    ids=lambda x: x.get("kind", "") if isinstance(x, dict) else "",
+)
+def test_every_kind_of_law_runs_in_a_sweep(law, grid, tmp_path):
+    (tmp_path / "eps.csv").write_text("v,epsilon\n0.0,1.0\n0.5,0.9\n2.0,0.7\n8.0,0.6\n")
+    law = {k: str(tmp_path / v) if k == "file" else v for k, v in law.items()}
+    cfg = {"engine": ["dsmc", "edmd"], "law": law, "grid": {**grid, "n": [300], "phi": [0.05]},
+           "times": {"t_max": 1.0, "points": 2}}  # fmt: skip
+    ds = sweep.run(cfg, tmp_path / "s.nc", scheduler="serial", progress=False)
+    assert ds.attrs["members_finished"] == 2 and ds.attrs["restitution"] == law["kind"]
+    assert np.all(ds.u.isel(t=-1).values < 1.0)
