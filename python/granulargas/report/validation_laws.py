@@ -23,6 +23,7 @@ from granulargas import checks, io, models
 from granulargas.analysis import laws
 from granulargas.analysis.common import pyplot, z_limit
 from granulargas.engines import dsmc
+from granulargas.report.context import jsonable
 from granulargas.theory import kinetics
 
 POWER = models.PowerLaw(0.1, 0.234)
@@ -152,19 +153,7 @@ def report_laws(out_dir, scale: str = "small") -> Path:
     data["sampled"] = {"interpolation_error": table.interpolation_error,
                        "table_error": table.core().max_error, "theory_u_rel": du,
                        "theory_a2_abs": da2, "dsmc_z": zs, "z_limit": bound}  # fmt: skip
-    (out / "laws.json").write_text(json.dumps(_plain(data), indent=1))
+    (out / "laws.json").write_text(json.dumps(jsonable(data), indent=1))
     path = out / "laws.md"
     path.write_text("\n".join(lines) + "\n")
     return path
-
-
-def _plain(x):
-    if isinstance(x, dict):
-        return {str(k): _plain(v) for k, v in x.items()}
-    if isinstance(x, (list, tuple)):
-        return [_plain(v) for v in x]
-    if isinstance(x, np.ndarray):
-        return x.tolist()
-    if isinstance(x, (np.floating, np.integer, np.bool_)):
-        return x.item()
-    return x
