@@ -108,7 +108,7 @@ class LawComparison:
         styles = ("-", "--", ":", "-.")
         for k, (order, values) in enumerate(sorted(theory.items())):
             ax.plot(self.collisions, values, styles[k % 4], label=f"theory, order {order}")
-        ax.set_xlabel("collisions per particle 𝒩")
+        ax.set_xlabel(r"collisions per particle $\mathcal{N}$")
         ax.set_ylabel("u = T/T0" if quantity == "u" else "a2")
         if quantity == "u":
             ax.set_yscale("log")
