@@ -291,3 +291,21 @@ def test_a_killed_table_law_run_resumes_bit_identically(engine, tmp_path):
     a.attrs.pop("git_revision")
     b.attrs.pop("git_revision")
     assert same_data(a, b)
+
+
+def test_the_benchmarks_time_the_table_law_paths():
+    from granulargas import bench
+
+    # the table law of Viscoelastic(0.1) itself: 8 panels per octave of w = v² over
+    # v in [2^-30, 2^10], and the one point w = 2^20 that starts a panel
+    table = bench.bench_law("table")
+    assert table.core().pieces == 8 * 2 * 40 + 1
+    v = np.geomspace(1e-6, 500.0, 2000)
+    exact = gg.Viscoelastic(0.1)(v)
+    assert np.max(np.abs(table.core().epsilon(v) - exact)) <= table.core().max_error
+    r = bench.dsmc(n=3000, law="tabulated", collisions_per_particle=0.5, repeat=1)
+    assert r["law"] == "tabulated" and r["table_pieces"] > r["table_max_error"] > 0
+    r = bench.edmd("viscoelastic_table", n=2000, collisions_per_particle=1.0)
+    assert r["table_pieces"] == table.core().pieces and r["collisions_per_second"] > 0
+    with pytest.raises(ValueError, match="law"):
+        bench.dsmc(n=3000, law="other")

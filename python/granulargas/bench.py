@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import os
 import platform
+from dataclasses import dataclass
 
 from granulargas import _core, checks, io, models
 
@@ -74,6 +75,43 @@ def kinetics(deltas=(1e-4, 1e-2, 0.1, 0.3), n_times: int = 400, repeat: int = 3)
     }
 
 
+@dataclass(frozen=True)
+class TableOfViscoelastic(models.Viscoelastic):
+    """``Viscoelastic(delta)`` as the engines evaluate a law that is not built in: through the
+    core's table law (``_core.Law.table``), sampled from the built-in law itself, without
+    breakpoints (the path of every smooth law, e.g. a power law above its v_c). For the
+    benchmarks' comparison of the two paths on the same law; not a law of its own (its dict
+    is the viscoelastic law's, and it is not registered)."""
+
+    def _build_core(self):
+        exact = models.Viscoelastic(self.delta, self.method, self.end).core()
+        v_min, v_max = self.table_range
+        return _core.Law.table(exact.epsilon, [], v_min, v_max, "hold")
+
+
+#: The restitution laws of ``bench.dsmc(law=...)`` and of the EDMD cases that time a law
+#: through a table: "viscoelastic" the built-in law (its own ε(v²) table); "table" the same
+#: law through the core's table law (:class:`TableOfViscoelastic`); "tabulated" a
+#: :class:`granulargas.models.Tabulated` law sampled from it by
+#: :func:`granulargas.models.from_callable` (32 points per octave of v on [1e-4, 100], each a
+#: breakpoint of the core's table, as a measured law's points are).
+BENCH_LAWS = ("viscoelastic", "table", "tabulated")
+
+
+def bench_law(law: str, delta: float = 0.1):
+    """The restitution law named ``law`` (one of :data:`BENCH_LAWS`) for δ = ``delta``, its
+    core law built (outside any timing)."""
+    checks.choice("law", law, BENCH_LAWS)
+    visco = models.Viscoelastic(delta)
+    out = {
+        "viscoelastic": lambda: visco,
+        "table": lambda: TableOfViscoelastic(delta),
+        "tabulated": lambda: models.from_callable(visco),
+    }[law]()
+    out.core()
+    return out
+
+
 def dsmc(
     n: int = 1_000_000,
     delta: float = 0.1,
@@ -81,13 +119,16 @@ def dsmc(
     repeat: int = 3,
     threads: int | None = None,
     seed: int = 1,
+    law: str = "viscoelastic",
 ) -> dict:
     """Accepted collisions per second of the DSMC engine with the exact viscoelastic ε
-    (δ = 0.1, fast table), all cores unless ``threads``: one warm-up collision per particle,
-    then ``repeat`` timed stretches of about ``collisions_per_particle`` each (at least 10⁷
+    (δ = 0.1; ``law`` says through which path, :data:`BENCH_LAWS`: the built-in fast table by
+    default), all cores unless ``threads``: one warm-up collision per particle, then
+    ``repeat`` timed stretches of about ``collisions_per_particle`` each (at least 10⁷
     collisions in all, so that small N is timed over enough work). Keys:
     ``collisions_per_second`` (the best stretch; ``runs`` lists all), ``bytes_per_particle``
-    (heap of the state), ``acceptance``, ``ns_per_collision_core``."""
+    (heap of the state), ``acceptance``, ``ns_per_collision_core``, and the core law's
+    ``table_pieces`` and ``table_max_error`` (0 for the built-in law)."""
     import time
 
     from granulargas.engines import dsmc as _dsmc
@@ -96,7 +137,8 @@ def dsmc(
     cpp = checks.scalar("collisions_per_particle", collisions_per_particle, low=0.1, high=1e4)
     repeat = checks.integer("repeat", repeat, low=1, high=100)
     cpp = max(cpp, 2e7 / n / repeat)
-    sim = _dsmc.Simulation(n, models.Viscoelastic(delta), seed, threads=threads)
+    restitution = bench_law(law, delta)
+    sim = _dsmc.Simulation(n, restitution, seed, threads=threads)
     sim.advance(1.0)
     c_start, k_start = sim.collisions, sim._engine.candidates
     runs = []
@@ -116,6 +158,9 @@ def dsmc(
         "n_particles": n,
         "delta": delta,
         "method": "exact",
+        "law": law,
+        "table_pieces": restitution.core().pieces,
+        "table_max_error": restitution.core().max_error,
         "threads": cores,
         "collisions_per_second": best,
         "collisions_per_second_mean": total_c / total_s,
@@ -134,6 +179,9 @@ def dsmc(
 #: collisions/s (ε = 0.9) and Smallenburg's EDMD ~4.6e5 (elastic) on it, one core.
 EDMD_REFERENCE = {"n": 97_556, "packing_fraction": 0.10, "collisions_per_particle": 20.0}
 EDMD_CASES = ("elastic", "constant", "viscoelastic")
+#: Further cases of :func:`edmd`: δ = 0.1 through the core's table law ("viscoelastic_table")
+#: or a tabulated law sampled from it ("viscoelastic_tabulated"), see :data:`BENCH_LAWS`.
+EDMD_TABLE_CASES = ("viscoelastic_table", "viscoelastic_tabulated")
 
 
 #: The clustered state of ``granulargas bench edmd --state clustered``: a gas of constant
@@ -155,7 +203,8 @@ def edmd(
     initial=None,
 ) -> dict:
     """Collisions per second of the EDMD engine (one core: the engine is serial): ``case``
-    'elastic', 'constant' (ε = 0.9) or 'viscoelastic' (δ = 0.1, exact ε), on an equilibrated
+    'elastic', 'constant' (ε = 0.9) or 'viscoelastic' (δ = 0.1, exact ε), or that law through
+    a table (:data:`EDMD_TABLE_CASES`), on an equilibrated
     gas (``state`` 'homogeneous') or on the clustered state of :data:`EDMD_CLUSTERED`
     ('clustered': its positions and velocities, rescaled to T0, restarted with the case's
     restitution). Neither the melt nor the clustering is timed; then
@@ -169,13 +218,16 @@ def edmd(
 
     from granulargas.engines import edmd as _edmd
 
-    case = checks.choice("case", case, EDMD_CASES)
+    case = checks.choice("case", case, EDMD_CASES + EDMD_TABLE_CASES)
     state = checks.choice("state", state, EDMD_STATES)
     model = {
-        "elastic": models.Constant(1.0),
-        "constant": models.Constant(0.9),
-        "viscoelastic": models.Viscoelastic(0.1),
-    }[case]
+        "elastic": lambda: models.Constant(1.0),
+        "constant": lambda: models.Constant(0.9),
+        "viscoelastic": lambda: models.Viscoelastic(0.1),
+        "viscoelastic_table": lambda: bench_law("table", 0.1),
+        "viscoelastic_tabulated": lambda: bench_law("tabulated", 0.1),
+    }[case]()
+    model.core()  # a table is built outside the timing
     n = checks.integer("n", n, low=2, high=2**31 - 1)
     cpp = checks.scalar("collisions_per_particle", collisions_per_particle, low=0.1, high=1e4)
     start = time.perf_counter()
@@ -198,6 +250,8 @@ def edmd(
         "benchmark": "edmd",
         "case": case,
         "restitution": repr(model),
+        "table_pieces": model.core().pieces,
+        "table_max_error": model.core().max_error,
         "n_particles": n,
         "packing_fraction": packing_fraction,
         "collisions": collisions,

@@ -4,11 +4,16 @@
 //! all cores (rayon's pool).
 //!
 //! `cargo run --release -p granulargas-core --example dsmc_quick -- [N] [cpp] [seed]`
-//! (defaults 10⁶, 10, 1). Prints the rate (accepted collisions/s), the time of the set-up
+//! (defaults 10⁶, 10, 1); `LAW=table` evaluates the same law through the table law
+//! (`LawTable`, sampled from it, no breakpoints), `LAW=knots` through a table split at 32
+//! breakpoints per octave of v on [10⁻⁴, 100] (as a tabulated law's points split it; see
+//! [`granulargas_core::restitution::law_table::table_of`]). Prints the rate
+//! (accepted collisions/s), the time of the set-up
 //! and two digests: a CRC-32 of the final particle state and one of an observation (equal
 //! digests: the same trajectory and the same observables, for checking that a change of the
 //! engine leaves them bit-identical). The benchmark of record is `granulargas bench dsmc`.
 use granulargas_core::dsmc::{Config, Dsmc};
+use granulargas_core::restitution::law_table::table_of;
 use granulargas_core::restitution::{End, Method, Model};
 use std::time::Instant;
 
@@ -20,6 +25,11 @@ fn main() {
     let arg = |i: usize, default: f64| a.get(i).copied().unwrap_or(default);
     let (n, cpp, seed) = (arg(0, 1e6) as usize, arg(1, 10.0), arg(2, 1.0) as u64);
     let model = Model::viscoelastic(0.1, Method::Exact, End::Force).unwrap();
+    let model = match std::env::var("LAW").as_deref() {
+        Ok("table") => table_of(&model, 0),
+        Ok("knots") => table_of(&model, 32),
+        _ => model,
+    };
     let t0 = Instant::now();
     let mut d = Dsmc::new(Config::new(n, model, seed)).unwrap();
     d.advance(1.0, u64::MAX).unwrap();

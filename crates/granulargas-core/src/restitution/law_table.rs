@@ -16,10 +16,14 @@
 //! The first piece of panel p is stored at index p, the further pieces of split panels after
 //! all panels, each piece naming the next one of its panel (the last names itself, with upper
 //! end +inf). An evaluation checks the range (two comparisons), takes the panel from the bits,
-//! takes one step to the next piece without a branch (a selection) if w >= the first piece's
-//! upper end, then steps on while w >= the upper end (never in a panel of at most one
-//! breakpoint), and evaluates the polynomial, clamped to [floor, 1] with floor the smallest
-//! value the law gave.
+//! steps to the next piece while w >= the current piece's upper end (a branch that is always
+//! predicted in a panel without a breakpoint; a selection instead of it measured slower, its
+//! wait for the upper end costing more than the branch's mispredictions in split panels), and
+//! evaluates the polynomial, clamped to [floor, 1] with floor the smallest value the law gave.
+//! Measured against the built-in viscoelastic path (its ε(v²) table) on the DSMC harness, one
+//! core: 0.99 of its rate for a law without breakpoints, 0.92 with 32 breakpoints per octave of
+//! v (32 panels per octave of w); 8 panels per octave with two or three pieces each gave 0.88,
+//! 128 panels 0.91 (docs/benchmarks-log.md).
 //!
 //! # Range
 //! Covered: w in [v_min², v_max²] (default v in [2^−30, 2^10]). Outside, as [`Outside`] says,
