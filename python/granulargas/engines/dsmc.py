@@ -198,7 +198,7 @@ class Simulation(driver.EngineRun):
             "collisions_per_step": cfg["collisions_per_step"],
             "block_size": cfg["block_size"],
             "law": self.restitution.to_dict(),
-            "law_max_error": self.restitution.core().max_error,
+            "law_max_error": self._engine.law().max_error,
             "bins": self.bins,
             "c_max": self.c_max,
         }

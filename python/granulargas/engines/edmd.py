@@ -295,7 +295,7 @@ class Simulation(driver.EngineRun):
             "cell": c["cell"],
             "equilibration": c["equilibration"],
             "law": self.restitution.to_dict(),
-            "law_max_error": self.restitution.core().max_error,
+            "law_max_error": self._engine.law().max_error,
             "bins": self.bins,
             "c_max": self.c_max,
             "structure": None if self.structure is None else self.structure.to_dict(),

@@ -53,6 +53,9 @@ pub const PANELS_PER_OCTAVE: usize = 8;
 pub const MAX_PANELS_PER_OCTAVE: usize = 128;
 /// The most pieces a table may have (the breakpoints of a law add one each).
 pub const MAX_PIECES: usize = 1 << 21;
+/// The largest Σ|c_k| a piece read from a file may have (a table's pieces have about 1): with
+/// |t| <= 1 no evaluation overflows.
+const COEF_SUM_LIMIT: f64 = 1048576.0;
 const MIN_PANEL_BITS: u32 = 3;
 const MAX_PANEL_BITS: u32 = 7;
 /// Check points per piece of the a-posteriori error.
@@ -569,6 +572,9 @@ impl LawTable {
             if (ends && nk != k) || (!ends && !onward) {
                 return Err(bad("a broken chain of pieces"));
             }
+            if coef.iter().map(|c| c.abs()).sum::<f64>() > COEF_SUM_LIMIT {
+                return Err(bad("a polynomial too large for ε"));
+            }
             pieces.push(Piece {
                 hi,
                 next: nk as u32,
@@ -576,6 +582,30 @@ impl LawTable {
                 inv_half,
                 coef,
             });
+        }
+        // every piece an evaluation reaches covers its part of the panel with |t| <= 1 (to
+        // rounding; <= 2 for a piece a few units of the last place wide, whose midpoint rounds
+        // to an end): with finite coefficients of bounded sum no evaluation overflows
+        for p in 0..n_panels {
+            let start = f64::from_bits((base + p as u64) << shift).max(w_lo);
+            let end = f64::from_bits((base + p as u64 + 1) << shift).min(w_hi);
+            let (mut k, mut a, mut steps) = (p, start, 0);
+            loop {
+                let c = &pieces[k];
+                let b = if c.hi.is_finite() { c.hi } else { end };
+                let t = |w: f64| ((w - c.mid) * c.inv_half).abs();
+                if !(a <= b && b <= end && t(a) <= 2.0 && t(b) <= 2.0) {
+                    return Err(bad("a piece that does not cover its part of the panel"));
+                }
+                if c.hi.is_infinite() {
+                    break;
+                }
+                steps += 1;
+                if steps > np {
+                    return Err(bad("a broken chain of pieces"));
+                }
+                (k, a) = (c.next as usize, b);
+            }
         }
         Ok(LawTable {
             pieces,
@@ -784,6 +814,22 @@ mod tests {
         assert!(t.eval(4.0 * (1.0 + 1e-15)).is_err());
         // a breakpoint on a panel boundary (v = 1, w = 1) splits nothing
         assert_eq!(t.pieces(), t.panels());
+        // one a few units of the last place above a boundary leaves a piece that narrow,
+        // which evaluates and survives the checkpoint form
+        let v = f64::from_bits(1.0f64.to_bits() + 1);
+        assert!(v * v > 1.0 && v * v < 1.0 + 1e-15);
+        let t = LawTable::build(&mut source(smooth), &[v], 0.5, 2.0, Outside::Refuse).unwrap();
+        assert_eq!(t.pieces(), t.panels() + 1);
+        for w in [1.0, v * v, 1.0 + 1e-14] {
+            assert!(
+                (t.eval(w).unwrap() - smooth(w.sqrt())).abs() <= t.max_error(),
+                "{w}"
+            );
+        }
+        let mut wr = Writer::new();
+        t.write(&mut wr);
+        let back = LawTable::read(&mut Reader::from_payload(wr.into_payload())).unwrap();
+        assert_eq!(back, t);
     }
 
     #[test]
@@ -918,6 +964,19 @@ mod tests {
             let e = LawTable::read(&mut Reader::from_payload(w.into_payload())).unwrap_err();
             assert!(e.to_string().contains("chain"), "{k} → {next}: {e}");
         }
+        // a piece moved off its part of the panel, or a polynomial that could overflow
+        let mut bad = t.clone();
+        bad.pieces[3].mid += 1.0;
+        let mut w = Writer::new();
+        bad.write(&mut w);
+        let e = LawTable::read(&mut Reader::from_payload(w.into_payload())).unwrap_err();
+        assert!(e.to_string().contains("does not cover"), "{e}");
+        let mut bad = t.clone();
+        bad.pieces[3].coef[8] = 1e300;
+        let mut w = Writer::new();
+        bad.write(&mut w);
+        let e = LawTable::read(&mut Reader::from_payload(w.into_payload())).unwrap_err();
+        assert!(e.to_string().contains("too large"), "{e}");
         // and a table of dense breakpoints (finer panels) comes back as well
         let knots = table_of(&Model::constant(0.5).unwrap(), 32);
         let Model::Table(ref kt) = knots else {
