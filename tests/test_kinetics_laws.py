@@ -75,9 +75,9 @@ def test_the_scaling_state_of_a_law():
     for law in (models.PowerLaw(0.1, 0.234), models.ElasticPlastic(0.2), models.Viscoelastic(0.1)):
         with pytest.raises(ValueError, match="no scaling state"):
             KT.scaling_state(law)
+    # a refusing table holds its first value below its first point too: ε(v → 0) = 0.8
     refuse = models.Tabulated([0.1, 1.0], [0.8, 0.6], outside="refuse")
-    with pytest.raises(ValueError, match="v → 0"):
-        KT.scaling_state(refuse)
+    assert hierarchy.scaling_epsilon(refuse) == 0.8
 
 
 # ---------------------------------------------------------------------------------------------

@@ -49,13 +49,14 @@ def test_a_table_law_is_built_from_one_call_of_a_vectorised_function():
     assert law.kind == "table" and law.outside == "refuse" and law.breakpoints == [0.1]
     assert law.v_range == (1e-3, 50.0)
     assert 0.0 < law.max_error < 1e-12
-    # vectorised, any shape, to its bound; outside the range refused, naming the speed
+    # vectorised, any shape, to its bound; above the range refused, naming the speed, below
+    # it held (a gas always has slower impacts than any v_min)
     v = np.geomspace(1e-3, 50.0, 600).reshape(20, 30)
     assert law.epsilon(v).shape == (20, 30)
     assert np.max(np.abs(law.epsilon(v) - eps(v.ravel()).reshape(v.shape))) <= law.max_error
-    for bad in (5e-4, 60.0):
-        with pytest.raises(ValueError, match=r"v_imp = .* allowed: \[0.001, 50\]"):
-            law.epsilon(np.array([bad]))
+    with pytest.raises(ValueError, match=r"v_imp = .* allowed: \[0, 50\]"):
+        law.epsilon(np.array([60.0]))
+    assert law.epsilon(np.array([5e-4, 0.0])).tolist() == [law.epsilon(np.array([1e-3]))[0]] * 2
     # holding the ends instead
     hold = _core.Law.table(eps, [0.1], 1e-3, 50.0, "hold")
     assert hold.epsilon(np.array([0.0, 1e9])).tolist() == [1.0, eps(np.array([50.0]))[0]]
@@ -171,9 +172,9 @@ def test_the_engines_evaluate_the_laws_values():
 def test_a_refusing_table_stops_a_run_naming_the_impact_speed():
     # measured on [0.05, 1]: a gas at T0 has impacts beyond 1 (T0/m)^{1/2}
     law = gg.Tabulated([0.05, 0.3, 1.0], [0.98, 0.9, 0.75], "refuse")
-    with pytest.raises(ValueError, match=r"v_imp = .* allowed: \[0.05, 1\]"):
+    with pytest.raises(ValueError, match=r"v_imp = .* allowed: \[0, 1\]"):
         dsmc.Simulation(2000, law, seed=1).advance(5.0)
-    with pytest.raises(ValueError, match=r"v_imp = .* allowed: \[0.05, 1\]"):
+    with pytest.raises(ValueError, match=r"v_imp = .* allowed: \[0, 1\]"):
         edmd.Simulation(800, 0.1, law, seed=1).advance(5.0)
 
 

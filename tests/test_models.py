@@ -187,8 +187,10 @@ def test_the_monotone_cubic_of_a_table():
     # outside: held, or refused naming the speed
     assert law(np.array([100.0])).tolist() == [0.65]
     refuse = gg.Tabulated(v[1:], eps[1:], outside="refuse")
-    with pytest.raises(ValueError, match=r"v_imp = 9.0 is outside the table; allowed: \[0.5"):
+    with pytest.raises(ValueError, match=r"v_imp = 9.0 is beyond the table; allowed: \[0, 8.0\]"):
         refuse(np.array([1.0, 9.0]))
+    # slower impacts than the first point are held, also by a refusing table
+    assert refuse(np.array([0.0, 0.1])).tolist() == [0.99, 0.99]
     assert law.breakpoints == tuple(v[1:]) and law.constant_epsilon is None
     assert gg.Tabulated([1, 2], [0.7, 0.7]).constant_epsilon == 0.7
 

@@ -123,8 +123,8 @@ class RestitutionLaw:
         else None."""
         return None
 
-    #: What the engines do with an impact beyond the speeds the law covers: "hold" the end
-    #: value, or "refuse" (an error naming the speed).
+    #: What the engines do with an impact faster than the law covers: "hold" the top end's
+    #: value, or "refuse" (an error naming the speed). Slower impacts are always held.
     outside: ClassVar[str] = "hold"
 
     @property
@@ -467,8 +467,10 @@ class Tabulated(RestitutionLaw):
     epsilon : array_like, shape (n,)
         ε at those speeds, finite, in (0, 1].
     outside : {"hold", "refuse"}
-        Beyond the points: hold the end values, or refuse the speed (a ``ValueError`` here, an
-        engine error naming the speed in a run).
+        Above the last point: hold its value, or refuse the speed (a ``ValueError`` here, an
+        engine error naming the speed in a run: a law measured up to some impact speed is not
+        extrapolated to faster ones). Below the first point the first value is held in either
+        case: a gas always has impacts slower than any measured one.
     interpolation_error : float, optional
         What is known of the table's error against the law it samples (set by
         :func:`from_callable`; None for measured points).
@@ -571,11 +573,11 @@ class Tabulated(RestitutionLaw):
         v = np.asarray(v, dtype=np.float64)
         lo, hi = self.v[0], self.v[-1]
         if self.outside == "refuse":
-            bad = (v < lo) | (v > hi)
+            bad = v > hi
             if np.any(bad):
                 raise ValueError(
-                    f"v_imp = {float(v[bad].flat[0])!r} is outside the table; allowed: "
-                    f"[{lo!r}, {hi!r}] (outside = 'refuse')"
+                    f"v_imp = {float(v[bad].flat[0])!r} is beyond the table; allowed: "
+                    f"[0, {hi!r}] (outside = 'refuse')"
                 )
         return self._interp(np.clip(v, lo, hi))
 

@@ -156,11 +156,12 @@ fn a_table_that_refuses_names_the_impact_speed_in_reduced_units() {
     match d.advance(10.0, u64::MAX) {
         Err(e @ Error::OutOfRange { name: "v_imp", .. }) => {
             let m = e.to_string();
-            assert!(m.contains("[0.001, 2]") && m.contains("refuses"), "{m}");
+            assert!(m.contains("[0, 2]") && m.contains("refuses"), "{m}");
             let Error::OutOfRange { value, .. } = e else {
                 unreachable!()
             };
-            assert!(!(1e-3..=2.0).contains(&value), "{value}");
+            // refused above the table only (slower impacts than 1e-3 are held)
+            assert!(value > 2.0, "{value}");
         }
         other => panic!("{other:?}"),
     }

@@ -120,8 +120,8 @@ impl Law {
     /// each, an array of the same shape; it is called once, here, with all the speeds the
     /// table needs (about 16 000 for the default range). `breakpoints`: the speeds where the
     /// law is not smooth (strictly increasing, > 0), where pieces end. `v_min`, `v_max`: the
-    /// range tabulated (default 2^-30 … 2^10). `outside`: 'hold' (the law's value at the
-    /// nearer end) or 'refuse' (an error naming v_imp) below v_min and above v_max.
+    /// range tabulated (default 2^-30 … 2^10); below v_min the table holds ε(v_min).
+    /// `outside`: above v_max, 'hold' (ε(v_max)) or 'refuse' (an error naming v_imp).
     /// Raises ValueError if `epsilon_fn` raises, returns another shape, NaN or values outside
     /// (0, 1] (naming the speed and the value), or for bad breakpoints or ranges.
     #[staticmethod]
@@ -183,7 +183,8 @@ impl Law {
     }
 
     /// The impact speeds (reduced units) on which the law is itself: a table's
-    /// (v_min, v_max), outside which it holds its end values or refuses (`outside`); for a
+    /// (v_min, v_max), below which it holds ε(v_min) and above which it holds ε(v_max) or
+    /// refuses (`outside`); for a
     /// constant law (0, inf); for a viscoelastic one (0, v) with v where β = δ v^{1/5}
     /// reaches its method's limit (inf for δ = 0).
     #[getter]

@@ -26,9 +26,11 @@
 //! 128 panels 0.91 (docs/benchmarks-log.md).
 //!
 //! # Range
-//! Covered: w in [v_min², v_max²] (default v in [2^−30, 2^10]). Outside, as [`Outside`] says,
-//! at both ends alike: [`Outside::Hold`] returns the law's value at the nearer end (ε(v_min)
-//! below, ε(v_max) above), [`Outside::Refuse`] an error naming v_imp, its value and the range.
+//! Covered: w in [v_min², v_max²] (default v in [2^−30, 2^10]). Below v_min every table holds
+//! ε(v_min): a gas always has impacts slower than any v_min > 0, and a run needs a value for
+//! them. Above v_max, as [`Outside`] says: [`Outside::Hold`] returns ε(v_max),
+//! [`Outside::Refuse`] an error naming v_imp, its value and the range (a law known only up to
+//! its fastest measured impact is not extrapolated to faster ones).
 //!
 //! # Error
 //! [`LawTable::max_error`] is measured, not proven: twice the largest |table − law| at 16
@@ -69,13 +71,14 @@ pub const V_MIN_LIMIT: f64 = 3.203_332_952_292_961_5e-145;
 /// Largest v_max allowed, 2^480.
 pub const V_MAX_LIMIT: f64 = 3.121_748_550_315_992_2e144;
 
-/// What a [`LawTable`] does with an impact speed outside its range [v_min, v_max].
+/// What a [`LawTable`] does with an impact speed above its range [v_min, v_max] (below it,
+/// every table holds ε(v_min)).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Outside {
-    /// The law's value at the nearer end: ε(v_min) below the range, ε(v_max) above.
+    /// The law's value at the top end, ε(v_max).
     Hold,
-    /// An error naming v_imp, its value and the range (a law known only on its range, e.g.
-    /// measured points).
+    /// An error naming v_imp, its value and the range (a law known only up to its fastest
+    /// measured impact).
     Refuse,
 }
 
@@ -419,7 +422,7 @@ impl LawTable {
     #[cold]
     #[inline(never)]
     fn beyond(&self, w: f64) -> Result<f64> {
-        if self.outside == Outside::Hold && w >= 0.0 {
+        if w >= 0.0 && (self.outside == Outside::Hold || w < self.w_lo) {
             return Ok(if w < self.w_lo {
                 self.eps_lo
             } else {
@@ -432,9 +435,9 @@ impl LawTable {
             allowed: match self.outside {
                 Outside::Hold => ">= 0".to_string(),
                 Outside::Refuse => format!(
-                    "[{}, {}] (T0/m)^(1/2), the range of this restitution law's table, which \
-                     refuses impacts outside it",
-                    number(self.v_min),
+                    "[0, {}] (T0/m)^(1/2): this restitution law's table ends at {} and \
+                     refuses faster impacts",
+                    number(self.v_max),
                     number(self.v_max)
                 ),
             },
@@ -761,7 +764,7 @@ mod tests {
     }
 
     #[test]
-    fn outside_the_range_hold_or_refuse_at_both_ends() {
+    fn below_the_range_held_above_it_held_or_refused() {
         let (lo, hi) = (0.05, 3.0);
         let hold = LawTable::build(&mut source(smooth), &[], lo, hi, Outside::Hold).unwrap();
         let refuse = LawTable::build(&mut source(smooth), &[], lo, hi, Outside::Refuse).unwrap();
@@ -775,11 +778,14 @@ mod tests {
             assert_eq!(a, b);
             assert!((a - smooth(w.sqrt())).abs() <= hold.max_error());
         }
-        for w in [0.0, 1e-3, 9.5, 1e300] {
+        // slower impacts than v_min are held by both (a gas always has them)
+        assert_eq!(refuse.eval(0.0).unwrap(), smooth(lo));
+        assert_eq!(refuse.eval(1e-3).unwrap(), smooth(lo));
+        for w in [9.5, 1e300] {
             match refuse.eval(w) {
                 Err(e @ Error::OutOfRange { name: "v_imp", .. }) => {
                     let m = e.to_string();
-                    assert!(m.contains("[0.05, 3]"), "{m}");
+                    assert!(m.contains("[0, 3]") && m.contains("ends at 3"), "{m}");
                     assert!(
                         m.starts_with(&format!("v_imp = {}", number(w.sqrt()))),
                         "{m}"
