@@ -469,7 +469,7 @@ def cmd_bench(args) -> int:
         return 0
     if args.what == "dsmc":
         ns = args.scaling if args.scaling else [args.n or 1_000_000]
-        results = [bench.dsmc(n=n, threads=args.threads) for n in ns]
+        results = [bench.dsmc(n=n, threads=args.threads, law=args.law) for n in ns]
         if args.json:
             print(json.dumps(results[0] if len(results) == 1 else results, indent=2))
         else:
@@ -638,8 +638,17 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument(
         "--case",
         action="append",
-        choices=["elastic", "constant", "viscoelastic"],
-        help="edmd: a case (repeatable; default all three: elastic, eps = 0.9, delta = 0.1)",
+        choices=[*bench.EDMD_CASES, *bench.EDMD_TABLE_CASES],
+        help="edmd: a case (repeatable; default the first three: elastic, eps = 0.9, delta = "
+        "0.1; viscoelastic_table, viscoelastic_tabulated: delta = 0.1 through the core's table "
+        "law)",
+    )
+    b.add_argument(
+        "--law",
+        choices=list(bench.BENCH_LAWS),
+        default="viscoelastic",
+        help="dsmc: delta = 0.1 built in (default), through the core's table law (table), or "
+        "as a Tabulated law sampled from it (tabulated)",
     )
     b.add_argument(
         "--state",
