@@ -99,9 +99,13 @@ def _rows(cmp, picks) -> list[str]:
     lines += [
         "",
         f"Tolerance for all {2 * cmp.collisions.size} points at once: |z| <= {bound:.1f} "
-        f"(Student's t of {cmp.runs} runs, Bonferroni). Order 3 "
-        + ("**agrees** at every point." if cmp.agrees(3) else "**differs** somewhere: ")
-        + ("" if cmp.agrees(3) else _worst(cmp, 3)),
+        f"(Student's t of {cmp.runs} runs, Bonferroni). "
+        + " ".join(
+            f"Order {k} "
+            + ("**agrees** at every point; " if cmp.agrees(k) else "**differs**: ")
+            + _worst(cmp, k)
+            for k in ORDERS
+        ),
     ]
     return lines
 
@@ -109,7 +113,7 @@ def _rows(cmp, picks) -> list[str]:
 def _worst(cmp, order) -> str:
     w = cmp.worst(order)
     return (
-        f"largest |z| of u {w['u']['z']:+.1f} at 𝒩 = {w['u']['collisions']:.1f}, of a2 "
+        f"its largest |z| of u {w['u']['z']:+.1f} at 𝒩 = {w['u']['collisions']:.1f}, of a2 "
         f"{w['a2']['z']:+.1f} at 𝒩 = {w['a2']['collisions']:.1f}."
     )
 
