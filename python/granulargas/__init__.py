@@ -10,8 +10,11 @@ only the ones below it (``ARCHITECTURE.md``):
   :class:`Viscoelastic`, :class:`PowerLaw`, :class:`Tabulated`, :class:`ElasticPlastic`, any
   function through :func:`~granulargas.models.from_callable`, one protocol
   :class:`~granulargas.models.RestitutionLaw`);
-* :mod:`granulargas.theory`: sonine, moments (the collision integral), constants, kinetics
-  (u(t), a2(t)), diffusion (self-diffusion), dense (dense-gas formulas);
+* :mod:`granulargas.theory`: constants, sonine, moments (the collision integral),
+  law_integrals and law_moments (the same for any restitution law), hierarchy (the moment
+  equations of order K, the scaling state), kinetics (u(t), a2(t), …, 𝒩(t)), diffusion and
+  chapman_enskog (self-diffusion), dense (dense-gas formulas), stability (the linear stability
+  of the cooling state);
 * :mod:`granulargas.engines`: dsmc and edmd (the simulation engines) and their driver;
 * :mod:`granulargas.analysis`: simulation against theory;
 * :mod:`granulargas.report`: the reproduction;

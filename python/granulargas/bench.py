@@ -175,7 +175,7 @@ def dsmc(
     }
 
 
-#: The reference workload of ``granulargas bench edmd`` (issue 5): DynamO measured ~7.8e4
+#: The reference workload of ``granulargas bench edmd``: DynamO measured ~7.8e4
 #: collisions/s (ε = 0.9) and Smallenburg's EDMD ~4.6e5 (elastic) on it, one core.
 EDMD_REFERENCE = {"n": 97_556, "packing_fraction": 0.10, "collisions_per_particle": 20.0}
 EDMD_CASES = ("elastic", "constant", "viscoelastic")

@@ -1,5 +1,5 @@
 """The ``granulargas`` command. Subcommands: ``restitution``, ``kinetics``, ``dsmc``, ``edmd``,
-``bench``, ``validate``, ``reproduce``."""
+``sweep``, ``bench``, ``validate``, ``reproduce``."""
 
 from __future__ import annotations
 

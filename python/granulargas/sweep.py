@@ -1238,7 +1238,7 @@ def run(
                 try:
                     # the moment its scheduler goes, the client's batched stream logs "Batched
                     # Comm Closed" with a traceback (INFO), before _run_dask sees the loss;
-                    # SchedulerLost says it once (seen in CI under load, 2026-12-18)
+                    # SchedulerLost says it once (seen in CI under load)
                     with _quiet_distributed(("distributed.batched",), logging.WARNING):
                         _run_dask(pending, compute, on_done, on_failed, client, address)
                 except _Lost:

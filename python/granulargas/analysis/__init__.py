@@ -6,7 +6,9 @@ analyses against the kinetic theory, each with its figures), :mod:`.sonine` (the
 beyond a2: the scaling state order by order, the δ′ collapse, f̃/φ, the amplitudes of
 ⟨Δr²⟩), :mod:`.clustering` (the inhomogeneous cooling state in EDMD: the numpy
 recomputation of the collective fields, the matched systems, the onsets of vortices and
-clusters and their dissolution, against the linear theory), :mod:`.plotting` (the styles and
+clusters and their dissolution, against the linear theory), :mod:`.laws` (any restitution
+law: DSMC against its kinetic theory at equal 𝒩, EDMD against DSMC), :mod:`.plotting` (the
+styles and
 legends every figure shares, and the figures of the mechanics and the theory), :mod:`.scales`
 (the sizes of the project's own runs, by scale).
 

@@ -99,7 +99,7 @@ SONINE_REPORT = {
 }
 
 
-#: The clustering study (issue 18; ``granulargas validate clustering`` and the report's part
+#: The clustering study (``granulargas validate clustering`` and the report's part
 #: ``clustering``), per scale: ``n`` particles at ``packing_fraction`` in ``ensemble`` runs of
 #: each system of ``epsilons`` (constant ε and the matched viscoelastic gas), to the time at
 #: which the homogeneous gas would have reached ``until`` (per kind: ("tau_T", 𝒯 = T0/T) or

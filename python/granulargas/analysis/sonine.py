@@ -1,4 +1,4 @@
-"""Simulation against the Sonine expansion beyond a2 (issue 17): the tables and measurements
+"""Simulation against the Sonine expansion beyond a2: the tables and measurements
 behind the report's section on it and ``docs/validation.md``.
 
 * :func:`scaling_table` — a2, a3, a4 of the constant-ε scaling state: DSMC (rows of

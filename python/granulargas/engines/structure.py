@@ -1,5 +1,5 @@
 """Observables of the inhomogeneous cooling state in EDMD: what clustering and vortices look
-like in the collective fields of the gas (issue 18; definitions in ``docs/clustering.md``).
+like in the collective fields of the gas (definitions in ``docs/clustering.md``).
 
 Pass ``structure=True`` (or a :class:`Structure`) to :func:`granulargas.engines.edmd.simulate`
 or :class:`granulargas.engines.edmd.Simulation`; every recorded time then adds

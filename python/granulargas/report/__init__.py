@@ -1,7 +1,15 @@
 """Layer 5, the reproduction: every figure and table of the paper, theory against simulation,
 in a report a researcher can read.
 
-:func:`reproduce` (in :mod:`.reproduction`) writes it.
+:func:`reproduce` (in :mod:`.reproduction`) writes it, from its parts: :mod:`.restitution`
+(section 2), :mod:`.kinetics` (sections 3–4, theory), :mod:`.sim` (DSMC and EDMD against the
+theory, the conclusion table), :mod:`.sonine` (the Sonine expansion beyond a2),
+:mod:`.clustering` (vortices and clusters in EDMD) and :mod:`.laws` (restitution laws beyond
+the paper's); with :mod:`.context` (the output folder and the cache of runs), :mod:`.render`
+(Markdown to one HTML page), :mod:`.equations` (the paper's equation numbers) and
+:mod:`.paper` (its printed values, for comparison). The validation documents of
+``granulargas validate``: :mod:`.validation_doc` (DSMC, EDMD), :mod:`.validation_clustering`
+and :mod:`.validation_laws`.
 
 May import every layer below. Only the CLI imports it.
 """

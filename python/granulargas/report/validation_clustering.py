@@ -1,5 +1,5 @@
 """``granulargas validate clustering``: EDMD of the inhomogeneous cooling state against the
-linear stability theory, and the clustering study (issue 18), as figures, ``clustering.json``
+linear stability theory, and the clustering study, as figures, ``clustering.json``
 and ``clustering.md``.
 
 1. The linear theory (:mod:`granulargas.theory.stability`): the critical box sides and their
@@ -180,7 +180,7 @@ def _markdown(scale, runs, limits) -> str:
     pk = peak(vis)
     again = vis["restabilisation"]
     lines = [
-        "# Validation: clustering in EDMD against the linear theory (issue 18)",
+        "# Validation: clustering in EDMD against the linear theory",
         "",
         f"Scale `{scale}` (`granulargas validate clustering --scale {scale}`), granulargas "
         f"{prov['granulargas_version']}, git {prov['git_revision']}. Sizes: "

@@ -105,7 +105,7 @@ def report_dsmc(out_dir, scale="small"):
     z = z_limit(sc["haff"][1], 2 * len(h))
     lines += [
         "",
-        "Beyond the first Sonine approximation (issue 17): the scaling state against the order-3 "
+        "Beyond the first Sonine approximation: the scaling state against the order-3 "
         "theory (quadratic) and a2 … a4; allowance = z σ + |S| (|a4| + z σ_a4), "
         f"z = {z:.2f}.",
         "",
@@ -208,7 +208,7 @@ def report_dsmc(out_dir, scale="small"):
 
 def _beyond_a2_tables(h, v) -> list[str]:
     """The δ′ minimum of a2, the amplitudes of ⟨Δr²⟩ (eq. ``dRasym``) and f̃/φ against the
-    Sonine series (issue 17), from the rows of :func:`haff` and :func:`viscoelastic`."""
+    Sonine series, from the rows of :func:`haff` and :func:`viscoelastic`."""
     lines = [
         "",
         "The minimum of a2 against δ′ = δ(2u)^{1/10} (DSMC: the ensemble mean, jackknife errors; "
