@@ -12,7 +12,8 @@ only the ones below it (``ARCHITECTURE.md``):
   :class:`~granulargas.models.RestitutionLaw`);
 * :mod:`granulargas.theory`: constants, sonine, moments (the collision integral),
   law_integrals and law_moments (the same for any restitution law), hierarchy (the moment
-  equations of order K, the scaling state), kinetics (u(t), a2(t), …, 𝒩(t)), diffusion and
+  equations of order K, the scaling state), kinetics (u(t), a2(t), …, 𝒩(t)), asymptotics (its
+  closed-form solutions), diffusion and
   chapman_enskog (self-diffusion), dense (dense-gas formulas), stability (the linear stability
   of the cooling state);
 * :mod:`granulargas.engines`: dsmc and edmd (the simulation engines) and their driver;

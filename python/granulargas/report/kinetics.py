@@ -10,7 +10,7 @@ import numpy as np
 
 from granulargas.analysis import plotting
 from granulargas.report import equations, paper
-from granulargas.theory import constants, diffusion, kinetics, moments
+from granulargas.theory import asymptotics, constants, diffusion, kinetics, moments
 
 #: Constants compared with the printed values (stored data, read by
 #: :func:`granulargas.report.paper.printed_values`): label → attribute of :mod:`constants`.
@@ -52,7 +52,7 @@ def figures(ctx) -> dict[str, str]:
             t = _lin(t_max)
             sol = kinetics.solve(d, t)
             plotting.plot_a2(sol, ax=ax, scale=1000, color=f"C{i}")
-            ax.plot(t, 1000 * kinetics.a2_linear(t, d), color=f"C{i}", ls="--", lw=1)
+            ax.plot(t, 1000 * asymptotics.a2_linear(t, d), color=f"C{i}", ls="--", lw=1)
     axes[0].set_title(r"$a_2 \times 1000$, linear theory dashed")
     axes[1].set_title("the same, larger times")
     solid = plotting.style_handle("numerical solution")
@@ -63,7 +63,7 @@ def figures(ctx) -> dict[str, str]:
         sol = kinetics.solve(d, t)
         plotting.plot_a2(sol, ax=axes[2], negative=True, color=f"C{i}")
         tl = t[t > kinetics.tau0(d)]
-        axes[2].plot(tl, -kinetics.a2_long_time(tl, d), color=f"C{i}", ls=":", lw=1)
+        axes[2].plot(tl, -asymptotics.a2_long_time(tl, d), color=f"C{i}", ls=":", lw=1)
     axes[2].set_title(r"$-a_2$ with $-h\delta(t/\tau_0)^{-1/6}$ dotted")
     plotting.legend(
         axes[2],
@@ -85,8 +85,8 @@ def figures(ctx) -> dict[str, str]:
             sol = kinetics.solve(d, t)
             plotting.plot_u(sol, ax=ax, logx=log, color=f"C{i}")
             tt = t[t > 0] if log else t
-            ax.plot(tt, kinetics.u_zero_order(tt, d), color=f"C{i}", ls=":", lw=1)
-            ax.plot(tt, kinetics.u_first_order(tt, d), color=f"C{i}", ls="--", lw=1)
+            ax.plot(tt, asymptotics.u_zero_order(tt, d), color=f"C{i}", ls=":", lw=1)
+            ax.plot(tt, asymptotics.u_first_order(tt, d), color=f"C{i}", ls="--", lw=1)
         plotting.legend(
             ax,
             plotting.style_handle("numerical solution"),

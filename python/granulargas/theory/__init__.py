@@ -9,7 +9,8 @@ law, split at its breakpoints, and their table along ln u), :mod:`.hierarchy` (t
 equations of order K, the scaling state of constant ε in each approximation),
 :mod:`.law_moments` (μ_p of any law and order along u), :mod:`.kinetics` (u(t), a2(t),
 a3(t), … and 𝒩(t) of any law: the paper's model, the Sonine models of any order, the
-Maxwellian estimate and the analytic solutions), :mod:`.diffusion`
+Maxwellian estimate), :mod:`.asymptotics` (the closed-form solutions: the orders in δ of
+u(t) and a2(t), the tail's rate, Haff's law), :mod:`.diffusion`
 (self-diffusion: τ_v, D(t), ⟨Δr²⟩), :mod:`.chapman_enskog` (self-diffusion from the
 tagged-particle Chapman–Enskog equation in several Sonine terms), :mod:`.dense` (the dense-gas
 formulas: g2, Z, the Enskog viscosity, the shear mode) and :mod:`.stability` (the linear
@@ -23,6 +24,7 @@ May import: the foundation (:mod:`granulargas.checks`, :mod:`granulargas.io`,
 """
 
 from granulargas.theory import (
+    asymptotics,
     chapman_enskog,
     constants,
     dense,
@@ -37,6 +39,7 @@ from granulargas.theory import (
 )
 
 __all__ = [
+    "asymptotics",
     "chapman_enskog",
     "constants",
     "dense",

@@ -24,7 +24,7 @@ Reduced units: m = 1, T0 = 1, time in units of the initial mean collision time �
   paper's tail f̃ ~ exp[−(b/δ) c (1 + t/τ0)^{1/6}]. Our own large-c balance
   (μ2/3) A + B^{-1} Ȧ = π gives half of it, ``B_TAIL_DERIVED`` (open, ``docs/errata.md`` N2).
 * u1 prefactor: for t ≫ τ0, a2 ≈ −h δ (t/τ0)^{-1/6} in the first-order equation for u1
-  (see :func:`granulargas.theory.kinetics.u_first_order`) gives
+  (see :func:`granulargas.theory.asymptotics.u_first_order`) gives
   u1 = (1+θ)^{-8/3}[(2/5)(6/5) h (1+θ)^{5/6} + 2 q1 (1+θ)^{5/6}] → ((12/25) h + 2 q1) θ^{-11/6}.
 * u1 prefactor (12/25) h + 2 q1 of u1(t) = (...)(t/τ0)^{-11/6}; D(t) prefactor
   4 q0 + q1 + (171/400) h (the paper prints (21/400) h in eq. ``Diffinal``; both are here).
