@@ -28,7 +28,7 @@ os.execvp("cargo", ["cargo", *sys.argv[1:]])
 endef
 export RECORD_CARGO_ENV
 
-.PHONY: all reproduce test lint rust-test py-test browser udunits validation validation-report bench clean
+.PHONY: all reproduce test check lint rust-test py-test browser udunits validation validation-report bench clean
 
 all: $(BUILT)
 
@@ -89,6 +89,13 @@ py-test: $(BUILT) browser udunits
 	$(BIN)/python -m pytest
 
 test: lint rust-test py-test
+
+# The fast inner loop (a few minutes): ruff and the tests that are neither validation runs nor
+# slow (-m slow: runs, subprocesses, long quadratures); `make test` is the whole suite.
+check: $(BUILT)
+	$(BIN)/ruff check python tests
+	$(BIN)/ruff format --check python tests
+	$(BIN)/python -m pytest -q -m "not validation and not slow"
 
 # The validation tier at full size (long).
 validation: $(BUILT)

@@ -87,6 +87,7 @@ def results(tmp_path_factory):
 
 
 @pytest.mark.parametrize("kind", ["dsmc", "edmd", "sweep", "kinetics"])
+@pytest.mark.slow
 def test_result_passes_the_cf_checker(results, kind):
     path = results[kind]
     found = check(path)

@@ -129,6 +129,7 @@ def _exact_elastic_collision(terms: int) -> list[list[Fraction]]:
     return out
 
 
+@pytest.mark.slow
 def test_elastic_terms_match_an_exact_independent_reduction():
     exact = _exact_elastic_collision(CE.MAX_TERMS)
     as_float = np.array([[float(v) for v in row] for row in exact])

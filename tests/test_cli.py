@@ -18,6 +18,7 @@ def run(*args):
 
 
 @pytest.mark.parametrize("args", [[], ["restitution"], ["bench"], ["reproduce"], ["kinetics"]])
+@pytest.mark.slow
 def test_help_everywhere(args):
     out = run(*args, "--help")
     assert out.returncode == 0 and "usage:" in out.stdout
@@ -63,6 +64,7 @@ def test_restitution_material_table_and_plot(tmp_path, capsys):
     assert fig.stat().st_size > 1000
 
 
+@pytest.mark.slow
 def test_restitution_bad_input_is_a_clear_error():
     out = run("restitution", "--beta", "-1")
     assert out.returncode == 2 and "beta" in out.stderr and "Traceback" not in out.stderr
@@ -70,6 +72,7 @@ def test_restitution_bad_input_is_a_clear_error():
     assert out.returncode == 2 and "--poisson" in out.stderr
 
 
+@pytest.mark.slow
 def test_bench_json():
     out = run("bench", "restitution", "--json", "--n", "100000")
     assert out.returncode == 0, out.stderr
@@ -77,6 +80,7 @@ def test_bench_json():
     assert data["evaluations_per_second"] > 0 and data["integrator_evaluations_per_second"] > 0
 
 
+@pytest.mark.slow
 def test_reproduce_writes_report(tmp_path, monkeypatch):
     monkeypatch.setenv("GRANULARGAS_PAPER", str(tmp_path / "no-paper"))  # the printed values
     out = run("reproduce", "--out", str(tmp_path), "--only", "restitution,kinetics")
@@ -121,12 +125,14 @@ def test_reproduce_writes_report(tmp_path, monkeypatch):
         (["reproduce", "--only", "md"], "only"),
     ],
 )
+@pytest.mark.slow
 def test_cli_errors_are_messages_not_tracebacks(args, message):
     out = run(*args)
     assert out.returncode == 2, out
     assert message in out.stderr and "Traceback" not in out.stderr
 
 
+@pytest.mark.slow
 def test_kinetics_cli(tmp_path):
     out = run("kinetics", "--delta", "0.16", "--t-max", "1e4", "--n", "300", "--json")
     assert out.returncode == 0, out.stderr
@@ -143,6 +149,7 @@ def test_kinetics_cli(tmp_path):
     assert bad.returncode == 2 and "not both" in bad.stderr
 
 
+@pytest.mark.slow
 def test_kinetics_cli_of_higher_order():
     out = run("kinetics", "--delta", "0.1", "--model", "full", "--order", "3", "--t-max", "100",
               "--n", "20", "--json")  # fmt: skip
@@ -159,6 +166,7 @@ def test_kinetics_cli_of_higher_order():
     assert bad.returncode == 2 and "order" in bad.stderr and "[2, 5]" in bad.stderr
 
 
+@pytest.mark.slow
 def test_reproduce_prints_progress_lines_into_a_log(tmp_path):
     """stderr a pipe (a log, CI): plain progress lines with the elapsed time, no bar."""
     out = run("reproduce", "--out", str(tmp_path), "--only", "restitution")

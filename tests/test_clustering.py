@@ -374,6 +374,7 @@ def test_systems_of_several_sizes_run_in_one_pool_costliest_first(tmp_path):
         study.config("small", "huge")
 
 
+@pytest.mark.slow
 def test_the_report_section_with_runs_in_a_larger_box(tmp_path, monkeypatch):
     import json
 

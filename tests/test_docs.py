@@ -30,6 +30,7 @@ def test_the_how_to_pages_have_code():
 
 
 @pytest.mark.parametrize("page", WITH_PYTHON, ids=lambda p: p.name)
+@pytest.mark.slow
 def test_python_blocks_run(page, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     monkeypatch.setenv("MPLBACKEND", "Agg")

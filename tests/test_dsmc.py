@@ -115,6 +115,7 @@ def test_simulate_interrupted_and_resumed_is_bit_identical(tmp_path):
         dsmc.simulate(6000, VISCO, times, checkpoint=ckpt, resume=True, **kw)
 
 
+@pytest.mark.slow
 def test_killed_process_resumes_bit_identical(tmp_path):
     """SIGKILL at an arbitrary moment (no chance to clean up), then --resume."""
     args = ["dsmc", "--delta", "0.1", "--n", "300000", "--t-max", "1e5", "--n-times", "10"]

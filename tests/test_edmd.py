@@ -152,6 +152,7 @@ def test_bad_checkpoints_are_refused(tmp_path):
         edmd.Simulation.load_checkpoint(dsmc_ckpt)
 
 
+@pytest.mark.slow
 def test_killed_process_resumes_bit_identical(tmp_path):
     """SIGKILL at an arbitrary moment (no chance to clean up), then --resume."""
     args = ["edmd", "--delta", "0.1", "--n", "50000", "--phi", "0.1", "--t-max", "300",

@@ -190,6 +190,7 @@ def _recorded_cargo_env(root):
 
 
 @pytest.mark.wheel
+@pytest.mark.slow
 def test_an_installed_wheel_reports_its_own_revision_and_errata(tmp_path):
     """A real wheel (maturin build: seconds when `make` has built the extension at this commit,
     else the extension crate is compiled again), installed into a folder inside a user's git

@@ -73,6 +73,7 @@ def test_bad_input(kwargs, match):
 
 
 @pytest.mark.parametrize("delta", [1e-4, 1e-3, 0.03, 0.3])
+@pytest.mark.slow
 def test_solution_against_a_different_integrator_to_1e8(delta):
     # LSODA (the solver) against Radau at tighter tolerance, over 0 … 1e8 τ_c(0)
     from scipy.integrate import solve_ivp

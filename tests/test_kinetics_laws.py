@@ -273,6 +273,7 @@ def test_diffusion_stability_and_chapman_enskog_of_a_flat_law_are_the_constants(
     )
 
 
+@pytest.mark.slow
 def test_the_theory_along_a_power_law_solution():
     law = models.PowerLaw(0.3, 0.234)
     t = np.concatenate([[0.0], np.logspace(-1, 4, 30)])

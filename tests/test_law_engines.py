@@ -263,6 +263,7 @@ ds.to_netcdf(out)
 
 
 @pytest.mark.parametrize("engine", ["dsmc", "edmd"])
+@pytest.mark.slow
 def test_a_killed_table_law_run_resumes_bit_identically(engine, tmp_path):
     """SIGKILL at an arbitrary moment (no chance to clean up), then the same call resumes."""
     script = tmp_path / "run.py"

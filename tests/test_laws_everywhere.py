@@ -115,6 +115,7 @@ LAW_ARGS = {
 
 
 @pytest.mark.parametrize("kind", sorted(LAW_ARGS))
+@pytest.mark.slow
 def test_every_law_runs_from_the_command_line(kind, tmp_path):
     import json
 

@@ -47,6 +47,7 @@ def _images(markdown_text):
     return re.findall(r"!\[[^\]]*\]\((figures/[^)]+\.png)\)", markdown_text)
 
 
+@pytest.mark.slow
 def test_layout_every_figure_has_png_pdf_and_data(small):
     out, _ = small
     md = (out / "report.md").read_text()
@@ -133,6 +134,7 @@ def test_contents_constants_errata_conclusion_provenance(small):
     assert all(r["key"] in md for r in prov["runs"])
 
 
+@pytest.mark.slow
 def test_rerun_reuses_finished_results(small, tmp_path):
     out, _ = small
     # a copy of the cache in a new folder: every simulation is found, nothing recomputed
@@ -164,6 +166,7 @@ def test_cache_key_is_content_addressed(monkeypatch):
     assert k_build != context.cache_key("dsmc", base)
 
 
+@pytest.mark.slow
 def test_only_restitution_runs_no_simulation(tmp_path):
     html = report.reproduce(tmp_path, scale="small", only=["restitution"], progress=False)
     md = (tmp_path / "report.md").read_text()
@@ -226,6 +229,7 @@ def _browser():
     return None
 
 
+@pytest.mark.slow
 def test_report_renders_in_headless_chromium(small, tmp_path):
     """Every figure decodes in a real browser and every table is present. Needs Debian's
     chromium (``make test`` installs it where it can)."""
@@ -352,6 +356,7 @@ _TARGET_SCRIPT = """JSON.stringify((function () {
 
 
 @pytest.mark.parametrize("anchor", ["verdict", "the-linear-theory-of-the-onset"])
+@pytest.mark.slow
 def test_deep_link_into_the_report_shows_its_section(small, anchor):
     """report.html#anchor in headless Chromium: the page is scrolled to the section (its
     heading at the top of the window, drawn there, visible) and the window is not blank. (The
@@ -429,6 +434,7 @@ def _fake_run(sol, msd, members=3):
     return ds
 
 
+@pytest.mark.slow
 def test_conclusion_measures_the_theory_when_fed_the_theory():
     """Every measured entry of the conclusion table, computed from runs that are the theory
     itself, equals the theory column: the fits, windows, abscissae and signs of measured and

@@ -16,6 +16,7 @@ from granulargas.theory import hierarchy, moments
 from granulargas.theory import sonine as sonine_theory
 
 
+@pytest.mark.slow
 def test_a2_depends_on_time_only_through_delta_prime():
     """An independent integration with δ′ itself as the variable: da/dδ′ =
     N^{-1}F(a; δ′) / (−δ′ μ2/15) contains no δ; from δ′_0 = 2^{1/10} δ, a = 0 it must give

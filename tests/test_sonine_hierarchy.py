@@ -60,12 +60,14 @@ def brute_force_kernel(p: int, order: int) -> dict:
 
 
 @pytest.mark.parametrize("p", [2, 4, 6, 8])
+@pytest.mark.slow
 def test_order_two_kernel_is_the_a2_kernel(p):
     expected = {((n,), j, m): v for (n, j, m), v in moments.kernel(p).items()}
     assert moments.sonine_kernel(p, 2) == expected
 
 
 @pytest.mark.parametrize(("p", "order"), [(2, 3), (4, 3)])
+@pytest.mark.slow
 def test_kernels_against_the_unfactorised_reduction(p, order):
     assert moments.sonine_kernel(p, order) == brute_force_kernel(p, order)
 
@@ -203,6 +205,7 @@ def test_higher_orders_converge_at_weak_dissipation():
     assert abs(states[0]) > abs(states[1]) > abs(states[2]) > abs(states[3])
 
 
+@pytest.mark.slow
 def test_time_evolution_of_order_three_against_another_integrator():
     delta = 0.1
     t = np.geomspace(0.01, 300.0, 8)

@@ -250,6 +250,7 @@ def _mu_by_direct_quadrature(p, dp):
     return np.array([base.sum(), (base * (s2a + s2b)).sum(), (base * s2a * s2b).sum()])
 
 
+@pytest.mark.slow
 def test_tables_by_direct_quadrature():
     # μ_p is a polynomial of degree 2 in a2 and 8 in δ' (ε^j, j <= 4, of the series ε): eleven
     # δ' values determine every coefficient, misprinted ones included.

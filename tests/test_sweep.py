@@ -490,6 +490,7 @@ def _kill_a_busy_worker(client, parts, total, report):
         time.sleep(0.02)
 
 
+@pytest.mark.slow
 def test_worker_killed_mid_run_gives_the_serial_result(cluster_client, slow_reference, tmp_path):
     out = tmp_path / "dist.nc"
     parts = sweep.parts_folder(out)
@@ -514,6 +515,7 @@ def _sweep_cli(*args):
     return [sys.executable, "-m", "granulargas", "sweep", *map(str, args)]
 
 
+@pytest.mark.slow
 def test_interrupted_sweep_resumes_without_recomputing(slow_reference, tmp_path):
     conf = tmp_path / "slow.toml"
     conf.write_text(toml_text(SLOW))
@@ -602,6 +604,7 @@ def test_failed_member_retried_recorded_and_resumed(small_reference, tmp_path):
     data_equal(xr.load_dataset(out), small_reference)
 
 
+@pytest.mark.slow
 def test_failed_member_on_dask_retried_once(cluster_client, tmp_path, caplog):
     logs = tmp_path / "calls"
     logs.mkdir()
@@ -637,6 +640,7 @@ def test_cli_exits_nonzero_when_members_fail(tmp_path, monkeypatch, capsys):
     assert saved.attrs["members_failed"] == 2
 
 
+@pytest.mark.slow
 def test_tls_cluster(small_reference, tmp_path):
     pytest.importorskip("cryptography")
     from distributed import LocalCluster
@@ -708,6 +712,7 @@ def test_both_engines_and_constant_restitution_on_one_grid(tmp_path):
     assert float(ds.equilibration.sel(engine="edmd").max()) == 5.0
 
 
+@pytest.mark.slow
 def test_cli_help_and_progress_bar(tmp_path, capsys):
     out = subprocess.run(_sweep_cli("--help"), capture_output=True, text=True)
     assert out.returncode == 0 and "--scheduler" in out.stdout and "--tls-ca-file" in out.stdout
@@ -720,6 +725,7 @@ def test_cli_help_and_progress_bar(tmp_path, capsys):
     assert f"wrote {tmp_path / 's.nc'}: 2 members" in captured.out
 
 
+@pytest.mark.slow
 def test_second_sweep_to_the_same_output_is_refused(tmp_path):
     """While one sweep runs to an output, another one to it is refused (it would delete the
     first one's temporary files as stale); the lock goes with the process that held it."""
@@ -876,6 +882,7 @@ def dask_worker(address):
     return dask_process("worker", address, "--nthreads", 1, "--no-nanny", "--no-dashboard")
 
 
+@pytest.mark.slow
 def test_lost_scheduler_reported_once_and_resumable(slow_reference, tmp_path):
     conf = tmp_path / "slow.toml"
     conf.write_text(toml_text(SLOW))
@@ -912,6 +919,7 @@ def test_lost_scheduler_reported_once_and_resumable(slow_reference, tmp_path):
     data_equal(xr.load_dataset(out), slow_reference)
 
 
+@pytest.mark.slow
 def test_scheduler_without_workers_warns_naming_it(small_reference, tmp_path):
     conf = tmp_path / "s.toml"
     conf.write_text(toml_text(SMALL))

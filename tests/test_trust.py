@@ -326,6 +326,7 @@ def test_kinetic_solution_dataset_follows_the_cf_conventions():
         assert var.attrs.get("long_name") and "units" in var.attrs, name
 
 
+@pytest.mark.slow
 def test_ctrl_c_of_a_real_process_says_how_to_resume(tmp_path):
     """SIGINT (Ctrl-C, as the README suggests) while the engine runs: exit 130, one line with
     the checkpoint and the command that resumes it, no traceback; that command finishes."""
