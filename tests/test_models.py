@@ -61,6 +61,15 @@ def test_the_short_forms_of_the_report_and_the_sweep():
     assert models.from_dict(d) == gg.Viscoelastic(0.05, "series", "overlap")
 
 
+def test_a_law_without_its_formula_cannot_be_built():
+    class Unfinished(models.RestitutionLaw):
+        def params(self):
+            return {}
+
+    with pytest.raises(TypeError, match=r"abstract method.*evaluate"):
+        Unfinished()
+
+
 def test_a_users_law_is_registered_and_a_taken_kind_refused():
     assert "test_linear" in models.kinds()
     with pytest.raises(ValueError, match="kind = 'power' is taken"):

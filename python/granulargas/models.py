@@ -27,6 +27,7 @@ imports only those and the foundation.
 
 from __future__ import annotations
 
+import abc
 import csv
 import inspect
 import math
@@ -53,7 +54,7 @@ _REGISTRY: dict[str, type] = {}
 OUTSIDE = ("hold", "refuse")
 
 
-class RestitutionLaw:
+class RestitutionLaw(abc.ABC):
     """The protocol of a restitution law ε(v_imp), and the base class of every law.
 
     A subclass sets the class attribute ``kind`` (its name in :func:`from_dict`; setting it
@@ -98,16 +99,16 @@ class RestitutionLaw:
 
     # -- what a law implements ----------------------------------------------------------------
 
+    @abc.abstractmethod
     def evaluate(self, v: np.ndarray) -> np.ndarray:
         """ε at impact speeds ``v`` (float64 array, finite, >= 0, reduced units), as an array
         of the same shape with values in (0, 1]. (Not named ``epsilon``: that is the
         parameter of :class:`Constant` and :class:`Tabulated`.)"""
-        raise NotImplementedError(f"{type(self).__name__} must implement evaluate(v)")
 
+    @abc.abstractmethod
     def params(self) -> dict:
         """The law's parameters as plain data (floats, strings, lists): its constructor's
         keyword arguments."""
-        raise NotImplementedError(f"{type(self).__name__} must implement params()")
 
     # -- what it may override -----------------------------------------------------------------
 
