@@ -485,3 +485,11 @@ def test_eps09_diagnosis_is_what_the_runs_give():
         f"{int((np.asarray(table['collisions_per_particle'])[0] >= 20).sum())}) give no smaller "
         f"error ({s_many:.6f})" in sec
     )
+
+
+def test_the_benchmarks_reference_stays_a_reference():
+    """docs/benchmarks.md holds the method, the targets and one current table per engine (at
+    most 250 lines); the history of what was tried goes to docs/benchmarks-log.md."""
+    lines = (DOCS / "benchmarks.md").read_text().splitlines()
+    assert len(lines) <= 250, len(lines)
+    assert not [ln for ln in lines if re.search(r"\bissue \d+", ln)]
