@@ -15,10 +15,7 @@ pytestmark = pytest.mark.validation
 
 N, ENSEMBLE, COLLISIONS = (100_000, 8, 80.0) if FULL else (5_000, 8, 20.0)
 POWER = gg.PowerLaw(0.1, 0.234)
-#: a measured-style table (illustrative): elastic at low speed, 0.6 at five thermal speeds
-TABLE = gg.Tabulated(
-    [0.0, 0.1, 0.3, 0.6, 1.0, 1.5, 2.5, 5.0], [1.0, 0.99, 0.95, 0.88, 0.8, 0.73, 0.66, 0.6]
-)
+TABLE = laws.MEASURED_STYLE
 
 
 @pytest.mark.parametrize(("law", "seed"), [(POWER, 81), (TABLE, 82)], ids=["power", "table"])

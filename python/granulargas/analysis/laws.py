@@ -27,6 +27,12 @@ from granulargas.analysis.common import Measured, across_members, member_values,
 from granulargas.engines import driver, dsmc
 from granulargas.theory import kinetics
 
+#: An illustrative table of the kind drop tests give (not a measurement): ε falls from elastic
+#: at low speed to 0.6 at five thermal speeds; the report and ``validate laws`` run it.
+MEASURED_STYLE = models.Tabulated(
+    [0.0, 0.1, 0.3, 0.6, 1.0, 1.5, 2.5, 5.0], [1.0, 0.99, 0.95, 0.88, 0.8, 0.73, 0.66, 0.6]
+)
+
 #: Points of the theory's dense solution per decade of t (its 𝒩 grid for interpolation).
 DENSE_PER_DECADE = 60
 

@@ -63,6 +63,15 @@ REPORT = {
 }
 
 
+#: ``granulargas validate laws``, per scale: DSMC (particles, runs, collisions per particle) of
+#: the power law and the table, EDMD (particles, runs, collisions per particle) against DSMC,
+#: and the DSMC of a table sampled from the viscoelastic law (particles, runs, t_max).
+LAWS_VALIDATION = {
+    "small": {"dsmc": (5_000, 8, 20.0), "edmd": (2_000, 8, 10.0), "sampled": (5_000, 8, 200.0)},
+    "full": {"dsmc": (200_000, 16, 80.0), "edmd": (20_000, 16, 40.0),
+             "sampled": (100_000, 8, 1e4)},
+}  # fmt: skip
+
 #: The report's section on other restitution laws, per scale: ``dsmc``: (particles, members,
 #: collisions per particle) of each law's DSMC run; ``points``: its output times.
 LAWS_REPORT = {

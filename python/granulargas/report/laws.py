@@ -19,10 +19,6 @@ from granulargas.engines import driver, dsmc
 #: The ring: ice grains of radius 1 cm and density 900 kg/m³ with a velocity dispersion of
 #: 1 mm/s per component; Bridges, Hatzes & Lin's v_c = 0.0077 cm/s, exponent 0.234.
 RING = {"radius": 0.01, "density": 900.0, "dispersion": 1e-3, "v_c": 7.7e-5, "exponent": 0.234}
-#: An illustrative table of the kind drop tests give (not a measurement): ε falls from
-#: elastic at low speed to 0.6 at five thermal speeds.
-TABLE = {"v": [0.0, 0.1, 0.3, 0.6, 1.0, 1.5, 2.5, 5.0],
-         "epsilon": [1.0, 0.99, 0.95, 0.88, 0.8, 0.73, 0.66, 0.6]}  # fmt: skip
 #: The orders of the Sonine expansion shown.
 ORDERS = (2, 3)
 
@@ -124,7 +120,7 @@ def section(ctx) -> list[str]:
     ice = ring_law()
     ice_cmp = _run(ctx, "laws_ice", ice, seed=71)
     ctx.say("laws: a tabulated law")
-    table = models.Tabulated(TABLE["v"], TABLE["epsilon"])
+    table = law_analysis.MEASURED_STYLE
     table_cmp = _run(ctx, "laws_table", table, seed=72)
     top = LAWS_REPORT[ctx.scale]["dsmc"][2]
     picks = [top / 8, top / 2, top]
@@ -163,9 +159,9 @@ def section(ctx) -> list[str]:
         "### A tabulated law",
         "",
         "An illustrative table of the kind drop tests give (v: "
-        + ", ".join(f"{v:g}" for v in TABLE["v"])
+        + ", ".join(f"{v:g}" for v in table.v)
         + "; ε: "
-        + ", ".join(f"{e:g}" for e in TABLE["epsilon"])
+        + ", ".join(f"{e:g}" for e in table.epsilon)
         + "), held constant beyond its last point.",
         "",
         _figure(ctx, table_cmp, "laws_table", "tabulated ε(v)"),

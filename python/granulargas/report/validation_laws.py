@@ -22,22 +22,13 @@ import numpy as np
 from granulargas import checks, io, models
 from granulargas.analysis import laws
 from granulargas.analysis.common import pyplot, z_limit
+from granulargas.analysis.scales import LAWS_VALIDATION
 from granulargas.engines import dsmc
 from granulargas.report.context import jsonable
 from granulargas.theory import kinetics
 
 POWER = models.PowerLaw(0.1, 0.234)
-#: An illustrative table of the kind drop tests give (not a measurement).
-TABLE = models.Tabulated(
-    [0.0, 0.1, 0.3, 0.6, 1.0, 1.5, 2.5, 5.0], [1.0, 0.99, 0.95, 0.88, 0.8, 0.73, 0.66, 0.6]
-)
-#: Sizes per scale: DSMC (particles, runs, collisions per particle), EDMD (particles, runs,
-#: collisions per particle), the sampled-viscoelastic DSMC (particles, runs, t_max).
-SCALES = {
-    "small": {"dsmc": (5_000, 8, 20.0), "edmd": (2_000, 8, 10.0), "sampled": (5_000, 8, 200.0)},
-    "full": {"dsmc": (200_000, 16, 80.0), "edmd": (20_000, 16, 40.0),
-             "sampled": (100_000, 8, 1e4)},
-}  # fmt: skip
+TABLE = laws.MEASURED_STYLE
 
 
 def _law_block(name, cmp, out: Path) -> tuple[list[str], dict]:
@@ -77,10 +68,11 @@ def _law_block(name, cmp, out: Path) -> tuple[list[str], dict]:
 
 
 def report_laws(out_dir, scale: str = "small") -> Path:
-    """Run the comparisons at ``scale`` (:data:`SCALES`) and write ``laws.md``, ``laws.json``
-    and the figures into ``out_dir``; returns the path of ``laws.md``."""
-    checks.choice("scale", scale, tuple(SCALES))
-    size = SCALES[scale]
+    """Run the comparisons at ``scale`` (:data:`granulargas.analysis.scales.LAWS_VALIDATION`)
+    and write ``laws.md``, ``laws.json`` and the figures into ``out_dir``; returns the path of
+    ``laws.md``."""
+    checks.choice("scale", scale, tuple(LAWS_VALIDATION))
+    size = LAWS_VALIDATION[scale]
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     n, runs, coll = size["dsmc"]
