@@ -6,7 +6,8 @@ in a report a researcher can read.
 theory, the conclusion table), :mod:`.sonine` (the Sonine expansion beyond a2),
 :mod:`.clustering` (vortices and clusters in EDMD) and :mod:`.laws` (restitution laws beyond
 the paper's); with :mod:`.context` (the output folder and the cache of runs), :mod:`.render`
-(Markdown to one HTML page), :mod:`.equations` (the paper's equation numbers) and
+(Markdown to one HTML page), :mod:`.tables` (the one Markdown table helper),
+:mod:`.equations` (the paper's equation numbers) and
 :mod:`.paper` (its printed values, for comparison). The validation documents of
 ``granulargas validate``: :mod:`.validation_doc` (DSMC, EDMD), :mod:`.validation_clustering`
 and :mod:`.validation_laws`.
