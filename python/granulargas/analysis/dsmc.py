@@ -47,8 +47,9 @@ SCALING_THEORIES = ((2, True), (2, False), (3, True), (3, False), (4, True), (4,
 def sonine_check(measured: Measured, predicted: float, sensitivity: float, a_next: Measured, z):
     """A measured coefficient against a prediction of order K: the allowance is
     z σ + |S| (|a_{K+1}| + z σ_{K+1}), the statistical error plus the first-order shift
-    S a_{K+1} of what the order neglects (:attr:`ScalingState.sensitivity`), with the next
-    coefficient as measured, its error included. Returns a dict: difference, allowance, its
+    S a_{K+1} of what the order neglects
+    (:attr:`~granulargas.theory.hierarchy.ScalingState.sensitivity`), with the next coefficient
+    as measured, its error included. Returns a dict: difference, allowance, its
     truncation part, the difference in standard errors, and ``within``."""
     bound = abs(sensitivity) * (abs(a_next.value) + z * a_next.stderr)
     diff = measured.value - predicted

@@ -167,7 +167,8 @@ def analyse_elastic(ds):
 
 def haff_grid(epsilon, collisions, n_early=12, n_late=50) -> np.ndarray:
     """Times for a constant-ε run: ``n_early`` log-spaced to 𝒩 = 8 (the relaxation of a2),
-    then ``n_late`` at equal steps of 𝒩 to ``collisions`` (Haff's 𝒩(t), :func:`haff_time`),
+    then ``n_late`` at equal steps of 𝒩 to ``collisions`` (Haff's 𝒩(t),
+    :func:`~granulargas.analysis.common.haff_time`),
     so that the scaling state is sampled about evenly per collision."""
     early = np.geomspace(0.05, 8.0, n_early)
     late = np.linspace(8.0, collisions, n_late + 1)[1:]

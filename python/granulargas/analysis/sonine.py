@@ -34,7 +34,8 @@ from granulargas.theory import diffusion, kinetics, sonine
 
 
 def scaling_table(haff_rows, z: float) -> list[dict]:
-    """One dict per ε: the measured a2, a3, a4 (:class:`Measured`), the theory's a_k for each
+    """One dict per ε: the measured a2, a3, a4
+    (:class:`~granulargas.analysis.common.Measured`), the theory's a_k for each
     approximation of the rows (keys "2 linear" … "4 quadratic"), and for order 3
     (quadratic) the :func:`granulargas.analysis.dsmc.sonine_check` of a2 and a3 at ``z``."""
     from granulargas.analysis import dsmc as dsmc_analysis
@@ -217,7 +218,8 @@ def msd_asymptotics(ds, delta, t_from=None, theory_msd=None) -> dict:
     5 τ0) to every later time, fitted per member by least squares to
     A Δ[(1 + x)^{1/6}] + B Δ[ln(1 + x)], x = t/τ0 (eq. ``dRasym``: the t^{1/6} term and the
     logarithmic correction; differences remove the ballistic offset). Returns the fitted
-    A/(36 τ0) and B/(6 τ0 δ) (:class:`Measured`; the asymptotic form predicts 1 and K_D), the
+    A/(36 τ0) and B/(6 τ0 δ) (:class:`~granulargas.analysis.common.Measured`; the asymptotic form
+    predicts 1 and K_D), the
     predictions for K_D (ours, the paper's printed one, and ours with the cooling term of
     errata N4), and the window used. With ``theory_msd`` (a theory's ⟨Δr²⟩ on ``ds.t``, e.g.
     :func:`granulargas.theory.chapman_enskog.msd_along`) the same fit of it on the same times

@@ -73,9 +73,9 @@ class EngineRun:
     """What the engines' ``Simulation`` classes share: the state read from the compiled
     engine ``self._engine``, observing, recording, advancing, checkpoints and the Dataset.
 
-    A subclass calls :meth:`_start_observing` first, sets ``n_particles``, and defines
+    A subclass calls ``_start_observing`` first, sets ``n_particles``, and defines
     ``ENGINE_NAME`` (for messages), ``RECORD_FORMAT`` (the name of its checkpoint records),
-    ``Observation``, ``_observe()`` (the observation first, then what :meth:`_remember`
+    ``Observation``, ``_observe()`` (the observation first, then what ``_remember``
     needs), ``_remember(raw)`` (keep the sums of this record for the next interval),
     ``_state_json()`` / ``_restore_state(d)`` (those sums in a checkpoint), ``parameters()``
     and ``_dataset(members, params, bins, c_max)``."""
@@ -132,7 +132,7 @@ class EngineRun:
         return self._observe()[0]
 
     def record(self):
-        """Observe, keep the observation in :attr:`records`, call the observers."""
+        """Observe, keep the observation in ``records``, call the observers."""
         obs, *raw = self._observe()
         self._remember(*raw)
         self.records.append(obs)
@@ -215,7 +215,7 @@ class ObservingCost:
     cost of stepping to it (a DSMC step ends on each output time; each advance has its
     overhead), whatever the collisions in between: ``--n-times 100000`` at N = 2·10⁵ made a
     run of hours. Warns once, naming the cost, when the projected cost of the output times
-    exceeds both the projected collisions and :data:`OBSERVING_MIN_WARN_SECONDS`.
+    exceeds both the projected collisions and ``OBSERVING_MIN_WARN_SECONDS``.
 
     Per output interval the advance's wall time w is fitted as α + β c (c its collisions per
     particle; least squares over the intervals so far, which a log grid spreads over decades
@@ -562,8 +562,8 @@ def member_seed(seed: int, member: int) -> int:
 
 def expected_collisions(restitution, t) -> float:
     """A prior estimate of 𝒩(t) for the progress bar's total (the work is ∝ 𝒩, not ∝ t) and
-    the horizon check: the Maxwellian cooling of :func:`granulargas.kinetics.estimate` (Haff's
-    law for a constant ε, t for an elastic gas)."""
+    the horizon check: the Maxwellian cooling of :func:`granulargas.theory.kinetics.estimate`
+    (Haff's law for a constant ε, t for an elastic gas)."""
     return float(_estimate(restitution, float(t))[1])
 
 
@@ -601,7 +601,7 @@ MIN_U = 1e-20
 
 def expected_u(restitution, t) -> float:
     """A prior estimate of u(t) = T/T0: the Maxwellian cooling of
-    :func:`granulargas.kinetics.estimate` (Haff's law (1 + t/τ)^{-2}, τ = 6/(1 − ε²), for a
+    :func:`granulargas.theory.kinetics.estimate` (Haff's law (1 + t/τ)^{-2}, τ = 6/(1 − ε²), for a
     constant ε; 1 for an elastic gas)."""
     return float(_estimate(restitution, float(t))[0])
 

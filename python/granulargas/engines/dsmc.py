@@ -12,7 +12,8 @@ packing fraction φ enters only the conversion to σ: the length unit (T0/m)^{1/
 * :func:`simulate`: runs on a time grid, ensembles, checkpoint/resume, an ``xarray.Dataset``.
 
 Observables at each time: u = T/T0; a2, a3, a4 from ⟨c⁴⟩, ⟨c⁶⟩, ⟨c⁸⟩
-(:func:`sonine.coefficients_from_moments`); ``collisions_per_particle`` 𝒩 = 2 C/N;
+(:func:`~granulargas.theory.sonine.coefficients_from_moments`); ``collisions_per_particle``
+𝒩 = 2 C/N;
 ``mean_epsilon``, the mean ε of the collisions since the previous time; ``msd``; the
 histogram of c = v/v0, v0 = (2T/m)^{1/2}.
 """
@@ -257,7 +258,8 @@ class Simulation(driver.EngineRun):
 
     @classmethod
     def load_checkpoint(cls, path, *, threads=None, with_payload=False):
-        """A simulation from a checkpoint written by :meth:`save_checkpoint`; a foreign,
+        """A simulation from a checkpoint written by
+        :meth:`~granulargas.engines.driver.EngineRun.save_checkpoint`; a foreign,
         truncated or corrupted file raises ``ValueError`` and nothing is loaded."""
         engine, extra = _core.Dsmc.load(os.fspath(path), threads=_threads(threads))
         return cls._from_extra(
@@ -314,7 +316,8 @@ def simulate(
     restitution : granulargas.models.RestitutionLaw
         Any restitution law (see :class:`Simulation`).
     times : 1-D array, τ_c(0)
-        Observation times, >= 0 and strictly increasing (see :func:`log_times`).
+        Observation times, >= 0 and strictly increasing (see
+        :func:`~granulargas.engines.driver.log_times`).
     seed : int
         Member m of the ensemble uses a seed derived from (seed, m); member 0 uses ``seed``.
     ensemble : int >= 1

@@ -450,7 +450,8 @@ class Simulation(driver.EngineRun):
 
     @classmethod
     def load_checkpoint(cls, path, *, with_payload=False):
-        """A simulation from a checkpoint written by :meth:`save_checkpoint`; a foreign,
+        """A simulation from a checkpoint written by
+        :meth:`~granulargas.engines.driver.EngineRun.save_checkpoint`; a foreign,
         truncated or corrupted file raises ``ValueError`` and nothing is loaded."""
         engine, extra = _core.Edmd.load(os.fspath(path))
 

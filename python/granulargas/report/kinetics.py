@@ -13,7 +13,8 @@ from granulargas.report import equations, paper
 from granulargas.theory import asymptotics, constants, diffusion, kinetics, moments
 
 #: Constants compared with the printed values (stored data, read by
-#: :func:`granulargas.report.paper.printed_values`): label → attribute of :mod:`constants`.
+#: :func:`granulargas.report.paper.printed_values`): label → attribute of
+#: :mod:`~granulargas.theory.constants`.
 COMPARED_CONSTANTS = {
     "omega0": "OMEGA0",
     "omega1": "OMEGA1",

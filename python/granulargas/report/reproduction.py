@@ -84,7 +84,7 @@ def _display(m) -> str:
 
 def section_errata() -> list[str]:
     """The misprints found in the paper (docs/errata.md), one heading level down; its
-    indented blocks, displayed formulas, as :func:`_display`."""
+    indented blocks, displayed formulas, as ``_display``."""
     path = _errata_path()
     if path is None:
         return ["## Errata", "", "docs/errata.md is missing from this installation."]

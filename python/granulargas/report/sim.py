@@ -428,7 +428,7 @@ def _theory_slope(x, y, keep) -> float:
 
 
 def conclusion_measurements(dsmc_res: dict, edmd_res: dict) -> dict:
-    """See :func:`_conclusion_measurements`; logs of the t = 0 entries (outside every fit
+    """See ``_conclusion_measurements``; logs of the t = 0 entries (outside every fit
     window) are silenced."""
     with np.errstate(divide="ignore", invalid="ignore"):
         return _conclusion_measurements(dsmc_res, edmd_res)

@@ -39,7 +39,8 @@ from granulargas.theory import chapman_enskog, diffusion, hierarchy, kinetics
 
 
 def report_dsmc(out_dir, scale="small"):
-    """Run :func:`haff` and :func:`viscoelastic` at ``scale`` and write figures, ``dsmc.json``
+    """Run :func:`~granulargas.analysis.dsmc.haff` and
+    :func:`~granulargas.analysis.dsmc.viscoelastic` at ``scale`` and write figures, ``dsmc.json``
     and ``dsmc.md`` into ``out_dir``. Returns the path of ``dsmc.md``."""
     import json
     from pathlib import Path
@@ -462,8 +463,11 @@ def _edmd_markdown(scale, elastic, haff_rows, visco) -> str:
 
 
 def report_edmd(out_dir, scale="small"):
-    """Run :func:`edmd_elastic`, :func:`edmd_haff` and :func:`edmd_viscoelastic` at ``scale``
-    (:data:`EDMD_VALIDATION`) and write figures, ``edmd.json`` and ``edmd.md`` into ``out_dir``
+    """Run :func:`~granulargas.analysis.edmd.edmd_elastic`,
+    :func:`~granulargas.analysis.edmd.edmd_haff` and
+    :func:`~granulargas.analysis.edmd.edmd_viscoelastic` at ``scale``
+    (:data:`~granulargas.analysis.scales.EDMD_VALIDATION`) and write figures, ``edmd.json`` and
+    ``edmd.md`` into ``out_dir``
     (:func:`write_edmd_report`). Returns the path of ``edmd.md``."""
     checks.choice("scale", scale, tuple(EDMD_VALIDATION))
     return write_edmd_report(out_dir, scale, *edmd_runs(scale))
@@ -471,7 +475,9 @@ def report_edmd(out_dir, scale="small"):
 
 def write_edmd_report(out_dir, scale, elastic, haff_rows, visco):
     """Figures, ``edmd.json`` and ``edmd.md`` from analysed runs (the rows of
-    :func:`analyse_elastic`, :func:`analyse_haff`, :func:`analyse_viscoelastic`)."""
+    :func:`~granulargas.analysis.edmd.analyse_elastic`,
+    :func:`~granulargas.analysis.edmd.analyse_haff`,
+    :func:`~granulargas.analysis.edmd.analyse_viscoelastic`)."""
     import json
     from pathlib import Path
 

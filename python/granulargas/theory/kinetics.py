@@ -23,7 +23,8 @@ of the truncated Sonine distribution:
   ``Constant(epsilon)`` solved as above.
 
 Besides, 𝒩(t), the collisions per particle, is integrated along: d𝒩/dt = u^{1/2} R(a), with
-R the collision-frequency ratio of the Sonine distribution (:func:`moments.frequency_ratio`).
+R the collision-frequency ratio of the Sonine distribution
+(:func:`~granulargas.theory.moments.frequency_ratio`).
 :func:`estimate` is the cheap Maxwellian (a = 0) form of u(t) and 𝒩(t) for any law.
 """
 

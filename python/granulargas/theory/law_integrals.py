@@ -12,9 +12,10 @@ v = g v0, v0 = (2u)^{1/2}. The moments need
     G_m = ∫_0^∞ g^{m+1} e^{−g²/2} dg = 2^{m/2} Γ(m/2 + 1)     (= 2^{m/2} (m/2)! for even m),
     ΔI_jm(u) = ∫_0^∞ g^{m+1} e^{−g²/2} (ε(g v0)^j − 1) dg  <= 0,
 
-the elastic part G_m exact and only the excess ΔI by quadrature (:func:`excess`); for a law
-with ``constant_epsilon`` ε the closed form ΔI_jm = (ε^j − 1) G_m. ε^j − 1 is evaluated as
-expm1(j log1p(ε − 1)), so that a nearly elastic law loses no digits to the subtraction.
+the elastic part G_m exact and only the excess ΔI by quadrature (:meth:`Integrals.excess`);
+for a law with ``constant_epsilon`` ε the closed form ΔI_jm = (ε^j − 1) G_m. ε^j − 1 is
+evaluated as expm1(j log1p(ε − 1)), so that a nearly elastic law loses no digits to the
+subtraction.
 
 Quadrature
 ----------
@@ -23,7 +24,7 @@ g_max = (m_max + 1)^{1/2} + 10, beyond which g^{m+1} e^{−g²/2} is below 1e-25
 for every m <= m_max; panels of length at most :data:`PANEL` in g, split at the law's
 breakpoints scaled to g (b/v0: a kink of ε is a panel edge, so every panel's integrand is
 smooth), and graded geometrically towards g = 0 by the ratio :data:`GRADING` over
-:data:`LEVELS` levels, where a law may be non-analytic (ε − 1 ∝ v^{1/5} for viscoelastic
+``LEVELS`` levels, where a law may be non-analytic (ε − 1 ∝ v^{1/5} for viscoelastic
 spheres): a singularity g^α at an edge costs a panel [a, a/q] a relative error of order
 ρ^{−2n}, ρ = (1 + q)/(1 − q) + ((1 + q)²/(1 − q)² − 1)^{1/2} (the Bernstein ellipse that
 reaches the singularity; ρ ≈ 3.4, ρ^{−32} ≈ 1e-17 for q = 0.3, n = 16), and the innermost
@@ -36,9 +37,9 @@ The solver needs ΔI at every step; :class:`ExcessTable` builds Chebyshev interp
 :attr:`ExcessTable.WIDTH` at a
 time where the solution goes, halving a panel while the last coefficients of any integral
 exceed ``TOL`` times its largest value on the panel (or, where it is tiny,
-:attr:`ExcessTable.FLOOR` G_m). ΔI is smooth in ln u even for a kinked law (the kink moves
+``FLOOR`` G_m). ΔI is smooth in ln u even for a kinked law (the kink moves
 with v0 through a smooth weight: ΔI(u) = v0^{-1} ∫ (v/v0)^{m+1} e^{−v²/(2v0²)} (ε(v)^j − 1) dv),
-so the panels converge geometrically; :attr:`ExcessTable.error` is the largest a-posteriori
+so the panels converge geometrically; ``ExcessTable.error`` is the largest a-posteriori
 estimate (the tail coefficients relative to that scale) of the panels built.
 
 Units: u = T/T0 (dimensionless), speeds in (T0/m)^{1/2}, g in thermal units.
@@ -57,7 +58,7 @@ from granulargas import checks, models
 
 #: The relative rounding of a float64 (2^-52).
 _EPS = float(np.finfo(float).eps)
-#: The most Gauss–Legendre nodes a panel (:func:`_node_counts`), and the relative error each
+#: The most Gauss–Legendre nodes a panel (``_node_counts``), and the relative error each
 #: panel's rule is chosen for.
 NODES = 16
 TARGET = 1e-17
@@ -120,7 +121,7 @@ def _node_counts(lo: np.ndarray, hi: np.ndarray, scale: float) -> np.ndarray:
 def nodes(v0: float, breakpoints, top: float, scale: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
     """(g, w): the composite Gauss–Legendre nodes and weights on [0, ``top``] (module
     docstring), split at ``breakpoints`` (impact speeds, reduced units) divided by the thermal
-    speed ``v0``, with :func:`_node_counts` nodes a panel for an integrand that varies on the
+    speed ``v0``, with ``_node_counts`` nodes a panel for an integrand that varies on the
     scale 1/``scale`` in g; float64 arrays of equal length."""
     edges = _base_edges(top)
     b = np.asarray(breakpoints, dtype=float) / v0
@@ -258,7 +259,7 @@ def _chebyshev(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 class ExcessTable:
     """ΔI_jm(u) of a law (:class:`Integrals`) as Chebyshev interpolants in ln u, built lazily
-    panel by panel (module docstring). Call it with u; :attr:`error` is the largest
+    panel by panel (module docstring). Call it with u; ``error`` is the largest
     a-posteriori relative error estimate of the panels built so far.
 
     On a panel where an integral is negative at every node (ε < 1 somewhere within reach)

@@ -151,7 +151,7 @@ class LawMoments:
 
     def coefficients(self, u: float) -> tuple[np.ndarray, ...]:
         """The coefficients of μ_2, μ_4, … as polynomials in a at u (one array per moment,
-        in the monomial order of :attr:`forms`)."""
+        in the monomial order of ``forms``)."""
         if self._fixed is not None:
             return self._fixed
         excess = self.table(u)

@@ -113,7 +113,7 @@ def kernel(p: int) -> dict[tuple[int, int, int], Fraction]:
 @cache
 def frequency_kernel() -> dict[tuple[int, int, int], Fraction]:
     """κ_{njm} of the collision frequency: ψ = 1 in place of Δ(c1^p + c2^p) (with the factor
-    −1/2 of :func:`_reduce` undone), so that the frequency relative to a Maxwellian is
+    −1/2 of ``_reduce`` undone), so that the frequency relative to a Maxwellian is
     Σ κ a2^n I_{j m} / Σ_{n=0} κ I (ε does not enter: j = 0)."""
     return {k: -2 * v for k, v in _reduce(_poly(1)).items()}
 
@@ -132,7 +132,7 @@ def frequency_ratio(a2) -> float:
 @cache
 def velocity_kernel() -> dict[tuple[int, int, int], Fraction]:
     """κ_{njm} of the velocity relaxation: ψ = c1·Δc1 in place of Δ(c1^p + c2^p) (with the
-    factor −1/2 of :func:`_reduce` undone); τ_v^{-1}/τ_E^{-1} = −Σ κ a2^n I_{jm} / 2
+    factor −1/2 of ``_reduce`` undone); τ_v^{-1}/τ_E^{-1} = −Σ κ a2^n I_{jm} / 2
     (:func:`tau_v_ratio`; = (1 + ε)/2 · (1 + 3a2/16 + 9a2²/1024) for constant ε)."""
     c1, _, c1s, _ = _velocities()
     dc1 = [c1s[i] - c1[i] for i in range(3)]
@@ -147,7 +147,7 @@ def tau_v_ratio(a2, restitution=None, v0: float = 1.0, n_nodes: int = 200) -> fl
 
     From −τ_v^{-1} = ⟨v1·(N−1) T12 v1⟩/⟨v1²⟩ (eq. ``vTv``) in the kinetic approximation:
     τ_v^{-1} = −(2/3) g2 σ² n v0 J with J = ∫∫∫ Θ |c·e| f̃ f̃ c1·Δc1, and
-    τ_E^{-1} = (2/3) 2√(2π) g2 σ² n v0; the prefactors of :func:`_reduce` make
+    τ_E^{-1} = (2/3) 2√(2π) g2 σ² n v0; the prefactors of ``_reduce`` make
     τ_E/τ_v = −Σ κ a2^n I_{jm} / 2."""
     a2 = checks.scalar("a2", a2)
     v0 = checks.scalar("v0", v0, low=0.0, low_open=True)
