@@ -180,6 +180,79 @@ def upward_imports(root: Path) -> list[str]:
     ]
 
 
+#: What formats text for a report: the report layer (its table helper
+#: ``granulargas.report.tables`` included) and the text-formatting libraries. The theory
+#: computes numbers; the report writes them.
+REPORT_FORMATTERS = (
+    "granulargas.report",
+    "granulargas.report.tables",
+    "markdown",
+    "tabulate",
+    "rich",
+    "jinja2",
+)
+
+
+def _formats(module: str) -> bool:
+    return any(module == p or module.startswith(p + ".") for p in REPORT_FORMATTERS)
+
+
+def report_text_in_theory(root: Path) -> list[str]:
+    """Where a module of ``root``'s ``theory`` formats text for a report: an import of a
+    :data:`REPORT_FORMATTERS` module (relative and lazy ones included), or a string constant
+    (f-strings' literal parts included) holding a Markdown table rule ``|---`` or starting
+    with ``| `` (a table row)."""
+    modules = package_modules(root)
+    bad = []
+    for path in sorted((root / "theory").rglob("*.py")):
+        me = module_name(path, root)
+        tree = ast.parse(path.read_text(encoding="utf-8"))
+        imported = [(src, line) for src, _, line in imports_of(path, me, modules)]
+        for node in ast.walk(tree):
+            if isinstance(node, ast.Import):
+                imported += [(a.name, node.lineno) for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and not node.level and node.module:
+                imported.append((node.module, node.lineno))
+            elif isinstance(node, ast.Constant) and isinstance(node.value, str):
+                if "|---" in node.value or node.value.startswith("| "):
+                    bad.append(f"{me}:{node.lineno} has Markdown table text {node.value[:40]!r}")
+        bad += sorted({f"{me}:{line} imports {src}" for src, line in imported if _formats(src)})
+    return bad
+
+
+def test_the_theory_never_formats_report_text():
+    """Tables and other report text are written in the report layer, from the numbers the
+    theory returns (stricter than the layers: no text-formatting library either)."""
+    assert report_text_in_theory(PACKAGE) == []
+
+
+def test_the_report_text_check_sees_imports_and_tables(tmp_path):
+    """The check is not blind: each way of formatting report text in theory is caught, and
+    numbers, pipes inside text and ordinary docstrings are not."""
+    root = tmp_path / "granulargas"
+    files = {
+        "__init__.py": "",
+        "report/__init__.py": "",
+        "report/tables.py": "def markdown(h, r):\n    return []\n",
+        "theory/__init__.py": "",
+        "theory/a.py": "from granulargas.report.tables import markdown\n",
+        "theory/b.py": "def f():\n    from ..report import tables\n",
+        "theory/c.py": "import markdown\nfrom rich.table import Table\n",
+        "theory/d.py": "def f(x):\n    return [f'| {x:g} |', '|---|']\n",
+        "theory/e.py": '"""ε in (0, 1]: a | b is fine."""\nX = " | ".join(["1", "2"])\n',
+    }
+    for name, text in files.items():
+        (root / name).parent.mkdir(parents=True, exist_ok=True)
+        (root / name).write_text(textwrap.dedent(text))
+    bad = report_text_in_theory(root)
+    assert "granulargas.theory.a:1 imports granulargas.report.tables" in bad
+    assert "granulargas.theory.b:2 imports granulargas.report.tables" in bad
+    assert "granulargas.theory.c:1 imports markdown" in bad
+    assert "granulargas.theory.c:2 imports rich.table" in bad
+    assert sum(b.startswith("granulargas.theory.d:2 has Markdown") for b in bad) == 2
+    assert not [b for b in bad if b.startswith("granulargas.theory.e")]
+
+
 def test_every_module_has_a_layer():
     unplaced = []
     for m in package_modules(PACKAGE):

@@ -11,6 +11,7 @@ from scipy import optimize
 from scipy.integrate import solve_ivp
 
 from granulargas import models
+from granulargas.report import stability as tables
 from granulargas.theory import dense, hierarchy, kinetics, moments
 from granulargas.theory import stability as S
 
@@ -475,4 +476,33 @@ def test_shear_energy_refuses_collisions_beyond_the_solution():
 
 def test_the_documented_table_is_the_computed_one():
     page = (Path(__file__).resolve().parents[1] / "docs" / "stability.md").read_text()
-    assert S.critical_table() in page
+    assert tables.critical_table() in page
+
+
+@pytest.mark.slow
+def test_the_documented_viscoelastic_table_is_the_computed_one():
+    page = (Path(__file__).resolve().parents[1] / "docs" / "stability.md").read_text()
+    assert tables.viscoelastic_table() in page
+
+
+def test_the_tables_are_the_numbers_of_the_theory():
+    # the report writes the theory's numbers: one row per (φ, ε), cells as documented
+    lines = tables.critical_table(epsilons=[0.8], packing_fractions=[0.2]).splitlines()
+    assert lines[1] == "|---|---|---|---|---|---|---|---|"
+    c = S.critical(0.8, 0.2)
+    assert lines[2] == (
+        f"| 0.2 | 0.8 | {c.k_shear:.4f} | {c.k_heat:.4f} | {c.L_shear:.2f} | {c.L_heat:.2f} | "
+        f"{c.N_shear:.4g} | {c.N_heat:.4g} |"
+    )
+    with pytest.raises(ValueError, match="packing_fractions"):
+        tables.critical_table(packing_fractions=[0.6])
+
+
+def test_stability_is_the_public_api_of_its_four_modules():
+    from granulargas.theory import fluctuations, hydrodynamics, quasistatic, transport
+
+    parts = (transport, hydrodynamics, quasistatic, fluctuations)
+    for name in S.__all__:
+        homes = [m for m in parts if name in m.__all__]
+        assert len(homes) == 1, name
+        assert getattr(S, name) is getattr(homes[0], name)

@@ -15,7 +15,7 @@ only the ones below it (``ARCHITECTURE.md``):
   equations of order K, the scaling state), kinetics (u(t), a2(t), …, 𝒩(t)), asymptotics (its
   closed-form solutions), diffusion and
   chapman_enskog (self-diffusion), dense (dense-gas formulas), stability (the linear stability
-  of the cooling state);
+  of the cooling state: transport, hydrodynamics, quasistatic, fluctuations);
 * :mod:`granulargas.engines`: dsmc and edmd (the simulation engines) and their driver;
 * :mod:`granulargas.analysis`: simulation against theory;
 * :mod:`granulargas.report`: the reproduction;

@@ -5,7 +5,8 @@ in a report a researcher can read.
 (section 2), :mod:`.kinetics` (sections 3–4, theory), :mod:`.sim` (DSMC and EDMD against the
 theory, the conclusion table), :mod:`.sonine` (the Sonine expansion beyond a2),
 :mod:`.clustering` (vortices and clusters in EDMD) and :mod:`.laws` (restitution laws beyond
-the paper's); with :mod:`.context` (the output folder and the cache of runs), :mod:`.render`
+the paper's); with :mod:`.stability` (the tables of the linear stability theory),
+:mod:`.context` (the output folder and the cache of runs), :mod:`.render`
 (Markdown to one HTML page), :mod:`.tables` (the one Markdown table helper),
 :mod:`.equations` (the paper's equation numbers) and
 :mod:`.paper` (its printed values, for comparison). The validation documents of

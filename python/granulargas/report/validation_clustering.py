@@ -27,6 +27,7 @@ from granulargas.analysis.scales import CLUSTERING
 from granulargas.report import clustering as study
 from granulargas.report import sim
 from granulargas.report.context import Context
+from granulargas.report.stability import critical_table
 from granulargas.theory import stability
 
 #: ε of the constant-ε boxes and the mean ε (at T0) of the viscoelastic one.
@@ -188,7 +189,7 @@ def _markdown(scale, runs, limits) -> str:
         "",
         "## 1. The linear theory",
         "",
-        stability.critical_table(),
+        critical_table(),
         "",
         f"Limits (computed): elastic spheres have L_⊥ = {limits['elastic_L_shear']} and "
         f"L_∥ = {limits['elastic_L_heat']} (no instability); at ε = 1 − 10⁻⁶ the ratio "

@@ -13,10 +13,13 @@ Maxwellian estimate), :mod:`.asymptotics` (the closed-form solutions: the orders
 u(t) and a2(t), the tail's rate, Haff's law), :mod:`.diffusion`
 (self-diffusion: τ_v, D(t), ⟨Δr²⟩), :mod:`.chapman_enskog` (self-diffusion from the
 tagged-particle Chapman–Enskog equation in several Sonine terms), :mod:`.dense` (the dense-gas
-formulas: g2, Z, the Enskog viscosity, the shear mode) and :mod:`.stability` (the linear
-stability of the homogeneous cooling state with the Enskog transport coefficients of Garzó &
-Dufty: the critical box sizes of the shear and heat modes, their growth, the return to
-stability of a cooling viscoelastic gas).
+formulas: g2, Z, the Enskog viscosity, the shear mode), then the linear stability of the
+homogeneous cooling state: :mod:`.transport` (the Enskog transport coefficients of Garzó &
+Dufty) → :mod:`.hydrodynamics` (the linearised hydrodynamic equations, their modes, the
+critical box sizes of the shear and heat modes at constant ε) → :mod:`.quasistatic` (the same
+along a cooling gas of any restitution law: the return to stability of a viscoelastic gas) →
+:mod:`.fluctuations` (the shear-mode energy grown from thermal noise), with :mod:`.stability`
+the one place of their public API.
 
 May import: the foundation (:mod:`granulargas.checks`, :mod:`granulargas.io`,
 ``granulargas._core``) and the mechanics (:mod:`granulargas.restitution`,
@@ -29,13 +32,17 @@ from granulargas.theory import (
     constants,
     dense,
     diffusion,
+    fluctuations,
     hierarchy,
+    hydrodynamics,
     kinetics,
     law_integrals,
     law_moments,
     moments,
+    quasistatic,
     sonine,
     stability,
+    transport,
 )
 
 __all__ = [
@@ -44,11 +51,15 @@ __all__ = [
     "constants",
     "dense",
     "diffusion",
+    "fluctuations",
     "hierarchy",
+    "hydrodynamics",
     "kinetics",
     "law_integrals",
     "law_moments",
     "moments",
+    "quasistatic",
     "sonine",
     "stability",
+    "transport",
 ]
