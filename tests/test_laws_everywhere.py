@@ -59,7 +59,7 @@ def test_a_sweep_grids_a_laws_parameters(tmp_path):
     laws = [gg.models.from_dict(m) for m in ms]
     assert laws == [gg.PowerLaw(0.05, 0.234), gg.PowerLaw(0.1, 0.234)]
     # the law's axes come after engine, as delta does
-    assert list(sweep._axes(sweep.validate(cfg))) == ["engine", "v_c", "n", "phi", "seed"]
+    assert list(sweep.grid.axes(sweep.validate(cfg))) == ["engine", "v_c", "n", "phi", "seed"]
     # a table law from a CSV file beside the config
     (tmp_path / "eps.csv").write_text("v,epsilon\n0.1,0.95\n1,0.8\n")
     (tmp_path / "s.toml").write_text(

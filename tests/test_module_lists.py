@@ -10,7 +10,7 @@ import pytest
 import granulargas
 from granulargas import cli
 
-SUBPACKAGES = ("theory", "engines", "analysis", "report")
+SUBPACKAGES = ("theory", "engines", "analysis", "report", "sweep")
 
 
 @pytest.mark.parametrize("name", SUBPACKAGES)

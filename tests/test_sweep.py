@@ -631,7 +631,7 @@ def test_cli_exits_nonzero_when_members_fail(tmp_path, monkeypatch, capsys):
         return original(member, threads)
 
     original = sweep.compute_member
-    monkeypatch.setattr(sweep, "compute_member", broken)
+    monkeypatch.setattr(sweep.runner, "compute_member", broken)
     assert cli.main(["sweep", str(conf), "--scheduler", "serial"]) == 2
     err = capsys.readouterr().err
     assert "granulargas: error: 2 of 4 sweep members failed after a retry" in err
@@ -734,7 +734,7 @@ def test_second_sweep_to_the_same_output_is_refused(tmp_path):
     parts.mkdir()
     tmp = parts / ".running.nc.tmp"
     tmp.write_bytes(b"a write in progress")
-    with sweep._exclusive(parts, out):
+    with sweep.store.exclusive(parts, out):
         with pytest.raises(RuntimeError, match=r"another sweep is running to this output"):
             sweep.run(SMALL, out, scheduler="serial")
         assert tmp.exists() and not any(parts.glob("*.nc")) and not out.exists()
@@ -744,7 +744,7 @@ def test_second_sweep_to_the_same_output_is_refused(tmp_path):
             sys.executable,
             "-c",
             "import sys, time; from pathlib import Path; from granulargas import sweep\n"
-            "with sweep._exclusive(Path(sys.argv[1]), Path(sys.argv[2])):\n"
+            "with sweep.store.exclusive(Path(sys.argv[1]), Path(sys.argv[2])):\n"
             "    print('held', flush=True); time.sleep(600)",
             str(parts),
             str(out),
@@ -926,7 +926,7 @@ def test_scheduler_without_workers_warns_naming_it(small_reference, tmp_path):
     out = tmp_path / "waited.nc"
     err_file = tmp_path / "stderr.txt"
     code = (
-        "import sys; from granulargas import cli, sweep; sweep.NO_WORKER_TIMEOUT = 0.5; "
+        "import sys; from granulargas import cli, sweep; sweep.runner.NO_WORKER_TIMEOUT = 0.5; "
         "sys.exit(cli.main(sys.argv[1:]))"
     )
     with dask_scheduler(tmp_path) as (_, address):
