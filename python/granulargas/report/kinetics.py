@@ -10,6 +10,7 @@ import numpy as np
 
 from granulargas.analysis import plotting
 from granulargas.report import equations, paper
+from granulargas.report.tables import markdown
 from granulargas.theory import asymptotics, constants, diffusion, kinetics, moments
 
 #: Constants compared with the printed values (stored data, read by
@@ -202,29 +203,28 @@ def section(ctx) -> list[str]:
         "",
         "### Coefficient tables A_kn, B_kn (units: A_0n, B_0n in √(2π); k = 1 in ω0; k = 2 in ω1)",
         "",
-        "| entry | computed | printed | agrees |",
-        "|---|---|---|---|",
     ]
+    entries = []
     for name, table in (("A", a_exact), ("B", b_exact)):
         printed = paper.printed_tables()[name]  # as fractions, the subject of the comparison
         for key in sorted(printed):
             mine = table[key]
             theirs = Fraction(printed[key])
-            lines.append(
-                f"| {name}{key[0]}{key[1]} | {mine} | {printed[key]} | "
-                f"{'yes' if mine == theirs else '**no**'} |"
-            )
+            agrees = "yes" if mine == theirs else "**no**"
+            entries.append([f"{name}{key[0]}{key[1]}", mine, printed[key], agrees])
+    lines += markdown(["entry", "computed", "printed", "agrees"], entries)
     lines += [
         "",
         "### Constants (closed forms)",
         "",
-        "| constant | computed | printed |",
-        "|---|---|---|",
     ]
     printed = paper.printed_values()
-    for label, attr in COMPARED_CONSTANTS.items():
-        lines.append(f"| {label} | {getattr(constants, attr):.7f} | {printed[attr]} |")
-    lines.append(f"| 4q0 + q1 + (171/400)h (our D prefactor) | {diffusion.K_D:.7f} | — |")
+    rows = [
+        [label, f"{getattr(constants, attr):.7f}", printed[attr]]
+        for label, attr in COMPARED_CONSTANTS.items()
+    ]
+    rows.append(["4q0 + q1 + (171/400)h (our D prefactor)", f"{diffusion.K_D:.7f}", "—"])
+    lines += markdown(["constant", "computed", "printed"], rows)
 
     feats = {}
     grid = np.concatenate([[0.0], np.logspace(-2, 8, 2000)])
@@ -237,16 +237,17 @@ def section(ctx) -> list[str]:
         "",
         "### The first extremum of a2 (t in τ_c(0))",
         "",
-        "| δ | paper: t, a2 | paper: sign change | full: t, a2 | full: sign change |",
-        "|---|---|---|---|---|",
     ]
+    rows = []
     for d in (0.1, 0.15, 0.16, 0.2, 0.3):
-        cells = []
+        cells = [d]
         for model in ("paper", "full"):
             first, changes = feats[(d, model)]
             cells.append(f"{first[0]:.3g}, {first[1]:+.3g} ({first[2]})" if first else "—")
             cells.append(", ".join(f"{c:.3g}" for c in changes) or "none")
-        lines.append(f"| {d} | " + " | ".join(cells) + " |")
+        rows.append(cells)
+    header = ["δ", "paper: t, a2", "paper: sign change", "full: t, a2", "full: sign change"]
+    lines += markdown(header, rows)
 
     tab = comparison_tables()
     lines += [
@@ -258,18 +259,35 @@ def section(ctx) -> list[str]:
         "cell). The paper's table gives T(𝒩) ∼ e^{−2(1−ε²)𝒩}; its text and Haff's law give "
         "e^{−2γ0𝒩}, γ0 = (1−ε²)/6 (docs/errata.md, E8).",
         "",
-        "| quantity | ε = const (fit) | ε = ε(v_imp) (fit) | paper |",
-        "|---|---|---|---|",
-        f"| T(𝒩) | d ln T/d𝒩 = {tab['const_lnT_per_N']:.5f} (theory with a2: "
-        f"{tab['const_lnT_per_N_theory_a2']:.5f}) | T ∝ 𝒩^{tab['visc_T_vs_N_exponent']:.4f} "
-        f"(local; zero-order form there: {tab['visc_T_vs_N_expected_local']:.4f}) | "
-        f"e^{{−2(1−ε²)𝒩}} = slope {tab['const_lnT_per_N_paper_table']:.3f} (text: −2γ0 = "
-        f"{tab['const_lnT_per_N_paper_text']:.5f}); 𝒩^{{−10}} |",
-        f"| ⟨Δr²⟩(𝒩) | linear, d⟨Δr²⟩/d𝒩 = {tab['const_r2_per_N']:.4f} | "
-        f"∝ 𝒩^{tab['visc_r2_vs_N_exponent']:.4f} | ∝ 𝒩 ; ∝ 𝒩 |",
-        f"| T(𝒯) | 1/𝒯 by definition | ∝ 𝒯^{tab['visc_T_vs_TT_exponent']:.4f} | 1/𝒯 ; 1/𝒯 |",
-        f"| ⟨Δr²⟩(𝒯) | linear in ln 𝒯, slope {tab['const_r2_per_lnTT']:.4f} | "
-        f"∝ 𝒯^{tab['visc_r2_vs_TT_exponent']:.4f} | log 𝒯 ; 𝒯^{{1/10}} |",
-        "",
     ]
-    return lines
+    rows = [
+        [
+            "T(𝒩)",
+            f"d ln T/d𝒩 = {tab['const_lnT_per_N']:.5f} (theory with a2: "
+            f"{tab['const_lnT_per_N_theory_a2']:.5f})",
+            f"T ∝ 𝒩^{tab['visc_T_vs_N_exponent']:.4f} "
+            f"(local; zero-order form there: {tab['visc_T_vs_N_expected_local']:.4f})",
+            f"e^{{−2(1−ε²)𝒩}} = slope {tab['const_lnT_per_N_paper_table']:.3f} (text: −2γ0 = "
+            f"{tab['const_lnT_per_N_paper_text']:.5f}); 𝒩^{{−10}}",
+        ],
+        [
+            "⟨Δr²⟩(𝒩)",
+            f"linear, d⟨Δr²⟩/d𝒩 = {tab['const_r2_per_N']:.4f}",
+            f"∝ 𝒩^{tab['visc_r2_vs_N_exponent']:.4f}",
+            "∝ 𝒩 ; ∝ 𝒩",
+        ],
+        [
+            "T(𝒯)",
+            "1/𝒯 by definition",
+            f"∝ 𝒯^{tab['visc_T_vs_TT_exponent']:.4f}",
+            "1/𝒯 ; 1/𝒯",
+        ],
+        [
+            "⟨Δr²⟩(𝒯)",
+            f"linear in ln 𝒯, slope {tab['const_r2_per_lnTT']:.4f}",
+            f"∝ 𝒯^{tab['visc_r2_vs_TT_exponent']:.4f}",
+            "log 𝒯 ; 𝒯^{1/10}",
+        ],
+    ]
+    header = ["quantity", "ε = const (fit)", "ε = ε(v_imp) (fit)", "paper"]
+    return [*lines, *markdown(header, rows, blank=True)]

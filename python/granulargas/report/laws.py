@@ -15,6 +15,7 @@ from granulargas.analysis import laws as law_analysis
 from granulargas.analysis.common import pyplot
 from granulargas.analysis.scales import LAWS_REPORT
 from granulargas.engines import driver, dsmc
+from granulargas.report.tables import markdown
 
 #: The ring: ice grains of radius 1 cm and density 900 kg/m³ with a velocity dispersion of
 #: 1 mm/s per component; Bridges, Hatzes & Lin's v_c = 0.0077 cm/s, exponent 0.234.
@@ -79,19 +80,32 @@ def _time_figure(ctx, cmp, stem: str, title: str) -> str:
 
 def _rows(cmp, picks) -> list[str]:
     bound = cmp.z_limit
-    lines = [
-        "| 𝒩 | u (DSMC) | u, order 2 | u, order 3 | a2 (DSMC) | a2, order 2 | a2, order 3 | "
-        "z of a2 (order 2 / 3) |",
-        "|---|---|---|---|---|---|---|---|",
+    header = [
+        "𝒩",
+        "u (DSMC)",
+        "u, order 2",
+        "u, order 3",
+        "a2 (DSMC)",
+        "a2, order 2",
+        "a2, order 3",
+        "z of a2 (order 2 / 3)",
     ]
+    rows = []
     for target in picks:
         i = min(range(cmp.collisions.size), key=lambda k: abs(cmp.collisions[k] - target))
-        lines.append(
-            f"| {cmp.collisions[i]:.1f} | {cmp.u[i]:.5g} ± {cmp.u_stderr[i]:.2g} | "
-            f"{cmp.u_theory[2][i]:.5g} | {cmp.u_theory[3][i]:.5g} | "
-            f"{cmp.a2[i]:+.5f} ± {cmp.a2_stderr[i]:.5f} | {cmp.a2_theory[2][i]:+.5f} | "
-            f"{cmp.a2_theory[3][i]:+.5f} | {cmp.z_a2[2][i]:+.1f} / {cmp.z_a2[3][i]:+.1f} |"
+        rows.append(
+            [
+                f"{cmp.collisions[i]:.1f}",
+                f"{cmp.u[i]:.5g} ± {cmp.u_stderr[i]:.2g}",
+                f"{cmp.u_theory[2][i]:.5g}",
+                f"{cmp.u_theory[3][i]:.5g}",
+                f"{cmp.a2[i]:+.5f} ± {cmp.a2_stderr[i]:.5f}",
+                f"{cmp.a2_theory[2][i]:+.5f}",
+                f"{cmp.a2_theory[3][i]:+.5f}",
+                f"{cmp.z_a2[2][i]:+.1f} / {cmp.z_a2[3][i]:+.1f}",
+            ]
         )
+    lines = markdown(header, rows)
     lines += [
         "",
         f"Tolerance for all {2 * cmp.collisions.size} points at once: |z| <= {bound:.1f} "
@@ -133,11 +147,18 @@ def section(ctx) -> list[str]:
         f"paper's, each from a Maxwellian, DSMC ({n} particles, {ens} runs) against the kinetic "
         "theory of Sonine order 2 and 3 at equal numbers of collisions per particle 𝒩.",
         "",
-        "| law | ε(v) | engine table's measured error |",
-        "|---|---|---|",
-        f"| {ice.label()} | min(1, (v/v_c)^−0.234) | {ice.core().max_error:.1e} |",
-        f"| {table.label()} | monotone cubic through the points | {table.core().max_error:.1e} |",
-        "",
+        *markdown(
+            ["law", "ε(v)", "engine table's measured error"],
+            [
+                [ice.label(), "min(1, (v/v_c)^−0.234)", f"{ice.core().max_error:.1e}"],
+                [
+                    table.label(),
+                    "monotone cubic through the points",
+                    f"{table.core().max_error:.1e}",
+                ],
+            ],
+            blank=True,
+        ),
         "### Ice in a planetary ring",
         "",
         f"Grains of radius {RING['radius'] * 100:g} cm and density {RING['density']:g} kg/m³ "

@@ -39,6 +39,7 @@ from granulargas.report import clustering, equations, kinetics, laws, sim, sonin
 from granulargas.report.context import Context, jsonable, short_params
 from granulargas.report.render import render_html
 from granulargas.report.restitution import section_restitution
+from granulargas.report.tables import markdown
 
 PARTS = ("restitution", "kinetics", "dsmc", "edmd", "sonine", "clustering", "laws")
 #: The report's sizes: :data:`granulargas.analysis.scales.REPORT`.
@@ -107,16 +108,28 @@ def section_provenance(ctx: Context, wall: float) -> list[str]:
         "",
     ]
     if ctx.runs:
-        lines += [
-            "| run | parameters | seed | cache key | computed / reused | wall when computed [s] |",
-            "|---|---|---|---|---|---|",
+        header = [
+            "run",
+            "parameters",
+            "seed",
+            "cache key",
+            "computed / reused",
+            "wall when computed [s]",
         ]
+        rows = []
         for r in ctx.runs:
             params = {k: v for k, v in r.params.items() if k not in ("times", "seed")}
-            lines.append(
-                f"| {r.name} | {short_params(params)} | {r.params.get('seed', '—')} | `{r.key}` | "
-                f"{'reused' if r.reused else 'computed'} | {r.wall_seconds:.1f} |"
+            rows.append(
+                [
+                    r.name,
+                    short_params(params),
+                    r.params.get("seed", "—"),
+                    f"`{r.key}`",
+                    "reused" if r.reused else "computed",
+                    f"{r.wall_seconds:.1f}",
+                ]
             )
+        lines += markdown(header, rows)
     return lines
 
 

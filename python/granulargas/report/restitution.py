@@ -18,6 +18,7 @@ from granulargas import contact, io, restitution
 from granulargas.analysis import plotting
 from granulargas.report import paper
 from granulargas.report.context import Context
+from granulargas.report.tables import markdown
 
 TABLE_BETA = (1e-4, 1e-3, 0.01, 0.03, 0.1, 0.3, 1.0, 3.0, 10.0)
 
@@ -131,14 +132,21 @@ def section_restitution(ctx: Context) -> list[str]:
         "",
         "### ε(β)",
         "",
-        "| β | series | Padé | exact (force) | exact (overlap) | table (force) |",
-        "|---|---|---|---|---|---|",
     ]
-    for r in rows:
-        lines.append(
-            f"| {r['beta']:g} | {r['series']:.8f} | {r['pade']:.8f} | {r['exact_force']:.10f} "
-            f"| {r['exact_overlap']:.10f} | {r['table_force']:.10f} |"
-        )
+    lines += markdown(
+        ["β", "series", "Padé", "exact (force)", "exact (overlap)", "table (force)"],
+        (
+            [
+                f"{r['beta']:g}",
+                f"{r['series']:.8f}",
+                f"{r['pade']:.8f}",
+                f"{r['exact_force']:.10f}",
+                f"{r['exact_overlap']:.10f}",
+                f"{r['table_force']:.10f}",
+            ]
+            for r in rows
+        ),
+    )
     lines += [
         "",
         "### Expansion coefficients from the exact solution",
@@ -149,14 +157,14 @@ def section_restitution(ctx: Context) -> list[str]:
         "(4/15) β^{5/2} ε^{3/2} and checked against the exact ε to O(β⁵). "
         "See the errata for the paper's C3, C4.",
         "",
-        "| term | closed form | exact, overlap | exact, force | Padé | paper |",
-        "|---|---|---|---|---|---|",
     ]
-    for r in coef:
-        lines.append(
-            f"| {r['term']} | {_fmt(r['closed_form'])} | {_fmt(r['overlap'])} | "
-            f"{_fmt(r['force'])} | {_fmt(r['pade'])} | {_fmt(r['paper'])} |"
-        )
+    lines += markdown(
+        ["term", "closed form", "exact, overlap", "exact, force", "Padé", "paper"],
+        (
+            [r["term"], *(_fmt(r[k]) for k in ("closed_form", "overlap", "force", "pade", "paper"))]
+            for r in coef
+        ),
+    )
     lines += [
         "",
         "### The dimensional argument",
@@ -177,11 +185,12 @@ def section_restitution(ctx: Context) -> list[str]:
         f"Y = 1e7 Pa, ν = 0.3, η1 = η2 = 1e3 Pa s, density 1e3 kg/m³, R = 1 cm: "
         f"A = {con.A:.4e} s, κ = {con.kappa:.4e} m^-1/2 s^-2.",
         "",
-        "| v_imp [m/s] | β | ε (exact, force) | duration [s] |",
-        "|---|---|---|---|",
     ]
-    for v in (0.01, 0.1, 1.0, 10.0):
-        lines.append(
-            f"| {v:g} | {con.beta(v):.5f} | {con.epsilon(v):.8f} | {con.duration(v):.4e} |"
-        )
+    lines += markdown(
+        ["v_imp [m/s]", "β", "ε (exact, force)", "duration [s]"],
+        (
+            [f"{v:g}", f"{con.beta(v):.5f}", f"{con.epsilon(v):.8f}", f"{con.duration(v):.4e}"]
+            for v in (0.01, 0.1, 1.0, 10.0)
+        ),
+    )
     return lines

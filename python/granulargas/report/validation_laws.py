@@ -25,6 +25,7 @@ from granulargas.analysis.common import pyplot, z_limit
 from granulargas.analysis.scales import LAWS_VALIDATION
 from granulargas.engines import dsmc
 from granulargas.report.context import jsonable
+from granulargas.report.tables import markdown
 from granulargas.theory import kinetics
 
 POWER = models.PowerLaw(0.1, 0.234)
@@ -39,18 +40,22 @@ def _law_block(name, cmp, out: Path) -> tuple[list[str], dict]:
     fig.suptitle(cmp.law.label())
     fig.savefig(out / f"laws_{name}.png", dpi=130, bbox_inches="tight")
     plt.close(fig)
-    lines = [
-        "| 𝒩 | u DSMC | u order 2 | u order 3 | a2 DSMC | a2 order 2 | a2 order 3 |",
-        "|---|---|---|---|---|---|---|",
-    ]
     step = max(1, cmp.collisions.size // 8)
-    for i in [*range(0, cmp.collisions.size - 1, step), cmp.collisions.size - 1]:
-        lines.append(
-            f"| {cmp.collisions[i]:.2f} | {cmp.u[i]:.5g} ± {cmp.u_stderr[i]:.1g} | "
-            f"{cmp.u_theory[2][i]:.5g} | {cmp.u_theory[3][i]:.5g} | "
-            f"{cmp.a2[i]:+.5f} ± {cmp.a2_stderr[i]:.5f} | {cmp.a2_theory[2][i]:+.5f} | "
-            f"{cmp.a2_theory[3][i]:+.5f} |"
-        )
+    lines = markdown(
+        ["𝒩", "u DSMC", "u order 2", "u order 3", "a2 DSMC", "a2 order 2", "a2 order 3"],
+        (
+            [
+                f"{cmp.collisions[i]:.2f}",
+                f"{cmp.u[i]:.5g} ± {cmp.u_stderr[i]:.1g}",
+                f"{cmp.u_theory[2][i]:.5g}",
+                f"{cmp.u_theory[3][i]:.5g}",
+                f"{cmp.a2[i]:+.5f} ± {cmp.a2_stderr[i]:.5f}",
+                f"{cmp.a2_theory[2][i]:+.5f}",
+                f"{cmp.a2_theory[3][i]:+.5f}",
+            ]
+            for i in [*range(0, cmp.collisions.size - 1, step), cmp.collisions.size - 1]
+        ),
+    )
     data = {"collisions": cmp.collisions, "u": cmp.u, "u_stderr": cmp.u_stderr, "a2": cmp.a2,
             "a2_stderr": cmp.a2_stderr, "z_limit": cmp.z_limit, "runs": cmp.runs}  # fmt: skip
     for order in (2, 3):
@@ -98,17 +103,23 @@ def report_laws(out_dir, scale: str = "small") -> Path:
         "",
         f"EDMD {n_md} particles, DSMC {4 * n_md}, {runs_md} runs each, to 𝒩 = {coll_md:g}.",
         "",
-        "| 𝒩 | u EDMD | u DSMC | z | a2 EDMD | a2 DSMC | z |",
-        "|---|---|---|---|---|---|---|",
     ]
-    for i in range(eng.collisions.size):
-        a, b = eng.edmd, eng.dsmc
-        lines.append(
-            f"| {eng.collisions[i]:.2f} | {a['u'][i]:.5g} ± {a['u_stderr'][i]:.1g} | "
-            f"{b['u'][i]:.5g} ± {b['u_stderr'][i]:.1g} | {eng.z['u'][i]:+.1f} | "
-            f"{a['a2'][i]:+.5f} ± {a['a2_stderr'][i]:.5f} | {b['a2'][i]:+.5f} ± "
-            f"{b['a2_stderr'][i]:.5f} | {eng.z['a2'][i]:+.1f} |"
-        )
+    a, b = eng.edmd, eng.dsmc
+    lines += markdown(
+        ["𝒩", "u EDMD", "u DSMC", "z", "a2 EDMD", "a2 DSMC", "z"],
+        (
+            [
+                f"{eng.collisions[i]:.2f}",
+                f"{a['u'][i]:.5g} ± {a['u_stderr'][i]:.1g}",
+                f"{b['u'][i]:.5g} ± {b['u_stderr'][i]:.1g}",
+                f"{eng.z['u'][i]:+.1f}",
+                f"{a['a2'][i]:+.5f} ± {a['a2_stderr'][i]:.5f}",
+                f"{b['a2'][i]:+.5f} ± {b['a2_stderr'][i]:.5f}",
+                f"{eng.z['a2'][i]:+.1f}",
+            ]
+            for i in range(eng.collisions.size)
+        ),
+    )
     lines += ["", f"Bound {eng.z_limit:.1f}: " + ("**agrees**." if eng.agrees() else
                                                  "**differs**."), ""]  # fmt: skip
     data["edmd"] = {"collisions": eng.collisions, "edmd": eng.edmd, "dsmc": eng.dsmc,
