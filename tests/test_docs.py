@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import itertools
 import re
+import shutil
 import tomllib
 from pathlib import Path
 
@@ -493,3 +494,72 @@ def test_the_benchmarks_reference_stays_a_reference():
     lines = (DOCS / "benchmarks.md").read_text().splitlines()
     assert len(lines) <= 250, len(lines)
     assert not [ln for ln in lines if re.search(r"\bissue \d+", ln)]
+
+
+# ---------------------------------------------------------------------------------------------
+# the package's text is for its users: what a thing is, not when or in which issue it happened
+# ---------------------------------------------------------------------------------------------
+
+PACKAGE = ROOT / "python" / "granulargas"
+_MONTHS = "January|February|March|April|May|June|July|August|September|October|November|December"
+#: Marks of a history in comments, docstrings and strings: an issue number ("issue 17",
+#: "issues 16 and 17", "#17"; not an HTML entity or a CSS colour like "#222"), an ISO date,
+#: a month with a year ("December 2026", "December 18, 2026").
+HISTORY = (
+    re.compile(r"\bissues? #?\d+", re.IGNORECASE),
+    re.compile(r"(?<![&\w])#\d{2}\b"),
+    re.compile(r"\b(?:19|20)\d\d-\d\d-\d\d\b"),
+    re.compile(rf"\b(?:{_MONTHS})(?: \d{{1,2}},?)? (?:19|20)\d\d\b"),
+)
+
+
+def history_marks(package: Path) -> list[str]:
+    """Every line of ``package``'s ``.py`` files (recursively) with a mark of :data:`HISTORY`,
+    as ``path:line: text`` with the path relative to the package's parent."""
+    hits = []
+    for path in sorted(package.rglob("*.py")):
+        for no, line in enumerate(path.read_text(encoding="utf-8").splitlines(), start=1):
+            if any(p.search(line) for p in HISTORY):
+                hits.append(f"{path.relative_to(package.parent)}:{no}: {line.strip()}")
+    return hits
+
+
+def check_no_history(package: Path) -> None:
+    """Fail naming every file and line of ``package`` with a mark of :data:`HISTORY`."""
+    hits = history_marks(package)
+    assert not hits, (
+        "issue numbers or dates in the package's text (say what the code is and does, the "
+        "history belongs to the commit messages):\n" + "\n".join(hits)
+    )
+
+
+def test_the_package_text_has_no_issue_numbers_or_dates():
+    check_no_history(PACKAGE)
+
+
+def test_the_history_scan_fails_naming_the_file_and_line_of_a_planted_mark(tmp_path):
+    copy = tmp_path / "granulargas"
+    shutil.copytree(PACKAGE, copy, ignore=shutil.ignore_patterns("__pycache__", "*.so", "data"))
+    check_no_history(copy)
+    target = copy / "models.py"
+    lines = target.read_text(encoding="utf-8").splitlines()
+    planted = [
+        "# the tail's rate as fixed in issue 17",
+        "# see #42 for the discussion",
+        '"""Measured 2026-12-22 on the shared machine."""',
+        "# first run in December 2026, rerun December 18, 2026",
+    ]
+    harmless = [
+        "STYLE = 'color:#222'  # a CSS colour",
+        "# Brilliantov & Pöschel, Lecture Notes in Physics 564 (2000); v_c of Bridges et al. 1984",
+        "TEMPLATE = '%Y-%m-%d'",
+    ]
+    target.write_text("\n".join([*lines, *planted, *harmless]) + "\n", encoding="utf-8")
+    expected = [
+        f"granulargas/models.py:{len(lines) + 1 + k}: {text}" for k, text in enumerate(planted)
+    ]
+    assert history_marks(copy) == expected
+    with pytest.raises(AssertionError) as failure:
+        check_no_history(copy)
+    for hit in expected:
+        assert hit in str(failure.value)

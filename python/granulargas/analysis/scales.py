@@ -1,13 +1,27 @@
 """The sizes of the project's own runs, by scale: the validation documents (``granulargas
-validate dsmc|edmd``: :data:`DSMC_VALIDATION`, :data:`EDMD_VALIDATION`; ``small`` runs in CI,
-``full`` for ``docs/validation.md``) and the reproduction report (:data:`REPORT`: ``small``,
-``default``, ``full``). One table per document, all in this file.
+validate dsmc|edmd|clustering|laws``: :data:`DSMC_VALIDATION`, :data:`EDMD_VALIDATION`,
+:data:`CLUSTERING`, :data:`LAWS_VALIDATION`) and the reproduction report (:data:`REPORT`,
+:data:`SONINE_REPORT`, :data:`LAWS_REPORT`, :data:`CLUSTERING`). One table per document, all
+in this file.
+
+The scales:
+
+* ``small``: the smallest sizes at which every comparison still means something (a few
+  thousand particles, a few runs); what the tests and CI run. The report at this scale takes
+  seconds to a minute or two, each validation document a minute or two.
+* ``default`` (the report only): sizes whose statistics resolve the paper's curves, within
+  about ten minutes on two cores (about 5½ minutes, 2½ of them the clustering part).
+* ``full``: publication statistics, the sizes of ``docs/validation.md``: on the 2-core
+  machine, ``validate dsmc`` about 10 minutes, ``validate edmd`` about 18 minutes of one core,
+  ``validate laws`` about 2 minutes, ``validate clustering`` about 47 minutes (its critical
+  path the viscoelastic run of N = 10⁶ on one core); the report at this scale, hours.
 
 Layer 4 (analysis): plain data, imports nothing.
 """
 
 #: DSMC validation: (particles, ensemble members) of the constant-ε (``haff``) and the
-#: viscoelastic (``visco``) runs, and the last time of the latter.
+#: viscoelastic (``visco``) runs, and the last time of the latter (τ_c(0)). ``full`` takes
+#: about 10 minutes on two cores.
 DSMC_VALIDATION = {
     "small": {"haff": (5_000, 16), "visco": (5_000, 16), "t_max": 1e4},
     "full": {"haff": (500_000, 8), "visco": (200_000, 8), "t_max": 1e6},
@@ -19,7 +33,7 @@ DSMC_VALIDATION = {
 #: (full) one above the shear instability's L_c ≈ 57 σ
 #: (:func:`granulargas.theory.dense.shear_mode`); ``visco``: (particles, members, t_max) for
 #: each δ of ``visco_deltas``; ``dsmc``: the DSMC references (particles, members). ``small``
-#: runs in CI (about two minutes on one core).
+#: takes about two minutes on one core, ``full`` about 18.
 EDMD_VALIDATION = {
     "small": {
         "elastic": (2_000, 16, 200.0),
@@ -65,7 +79,8 @@ REPORT = {
 
 #: ``granulargas validate laws``, per scale: DSMC (particles, runs, collisions per particle) of
 #: the power law and the table, EDMD (particles, runs, collisions per particle) against DSMC,
-#: and the DSMC of a table sampled from the viscoelastic law (particles, runs, t_max).
+#: and the DSMC of a table sampled from the viscoelastic law (particles, runs, t_max). About
+#: a minute (``small``) and two minutes (``full``) on two cores.
 LAWS_VALIDATION = {
     "small": {"dsmc": (5_000, 8, 20.0), "edmd": (2_000, 8, 10.0), "sampled": (5_000, 8, 200.0)},
     "full": {"dsmc": (200_000, 16, 80.0), "edmd": (20_000, 16, 40.0),
@@ -127,14 +142,15 @@ _CLUSTERING_DEFAULT = {
     "big": None,
     "boxes": ((0.8, 1.25), 16, 120.0),
 }
-#: The full scale's runs of N = 10⁶ (L = 138σ at φ = 0.2), one per system. Longer than the
-#: study's: in this box the linear theory has the viscoelastic heat mode stable again only at
-#: 𝒩 ≈ 2 000 of the homogeneous gas, and a first run to the zero order's 𝒩 = 400 (which the
-#: clustered gas, colliding more often, passes at 𝒩 ≈ 1 040) ended with the excess of its
-#: count variance at 60 % of the peak's, falling (docs/validation.md §7.4); 520 of the zero
-#: order is ≈ 4.8 times that time, 𝒩 ≈ 1 400 at the late rate measured there. The constant-ε
-#: gas to Haff's 𝒯 = 10⁸ (10 times the time of 𝒯 = 10⁶, where the first run ended at 𝒩 = 185
-#: with its clusters still growing).
+#: The full scale's runs of N = 10⁶ (L = 138σ at φ = 0.2), one per system, longer than the
+#: study's. In this box the linear theory has the viscoelastic heat mode stable again only at
+#: 𝒩 ≈ 2 000 of the homogeneous gas. At the zero order's 𝒩 = 400 (which the clustered gas,
+#: colliding more often, passes at 𝒩 ≈ 1 040) the excess of its count variance is still at
+#: 60 % of the peak's and falling (docs/validation.md §7.4); 520 of the zero order, ≈ 4.8
+#: times that time (𝒩 ≈ 1 400 at the late rate), reaches the dissolution of the clusters
+#: within the hour (about 47 minutes of one core), the end of the transient (𝒩 ≈ 2 100 to
+#: 2 900) does not. The constant-ε gas runs to Haff's 𝒯 = 10⁸, ten times the time of
+#: 𝒯 = 10⁶ (𝒩 ≈ 185), where its clusters are still growing.
 _CLUSTERING_BIG = {
     "n": 1_000_000,
     "ensemble": 1,
