@@ -1,8 +1,9 @@
 """The observables of the inhomogeneous cooling state (engines.structure) and the analysis of
-the crossover (analysis.clustering): the engine's collective fields against a numpy
-recomputation from the same snapshot, equipartition in an elastic fluid, cluster statistics
-of configurations whose clusters are known, the crossover of series whose crossing is known,
-the matched δ against the mean ε EDMD measures, and the engine kept exact in the clustered
+the crossover (analysis.onsets, analysis.clustering): the engine's collective fields against a
+numpy recomputation from the same snapshot (tests/reference_fields.py), equipartition in an
+elastic fluid, cluster statistics of configurations whose clusters are known, the crossover of
+series whose crossing is known, the matched δ against the mean ε EDMD measures, the pairing
+of the compared systems, and the engine kept exact in the clustered
 state (no overlaps, no lost collisions)."""
 
 import math
@@ -10,11 +11,13 @@ import re
 
 import numpy as np
 import pytest
+import reference_fields as ref
 import xarray as xr
 
 import granulargas as gg
 from granulargas import edmd
 from granulargas.analysis import clustering as cl
+from granulargas.analysis import onsets
 from granulargas.engines import structure as st
 from granulargas.theory import dense
 
@@ -47,13 +50,13 @@ def test_engine_fields_equal_numpy_recomputation_from_a_gsd_snapshot(clustered, 
     r_unwrapped = r + sim.images() * L
     grids = [1, 2, 4, 8, 16]
     eng = sim._engine.structure(16, grids)
-    ref = cl.structure_factor(r_unwrapped, v, L, 16)
-    np.testing.assert_array_equal(eng["n2"], ref["n2"])
-    np.testing.assert_array_equal(eng["vectors"], ref["vectors"])
+    sk = ref.structure_factor(r_unwrapped, v, L, 16)
+    np.testing.assert_array_equal(eng["n2"], sk["n2"])
+    np.testing.assert_array_equal(eng["vectors"], sk["vectors"])
     for k in ("s_k", "e_transverse", "e_longitudinal"):
         # the core's phases are powers of one sin_cos: rounding ~ |n| 1e-16 per particle
-        np.testing.assert_allclose(eng[k], ref[k], rtol=1e-10, err_msg=k)
-    flow = cl.flow_fields(r, v, L, grids)
+        np.testing.assert_allclose(eng[k], sk[k], rtol=1e-10, err_msg=k)
+    flow = ref.flow_fields(r, v, L, grids)
     np.testing.assert_array_equal(eng["occupied"], flow["occupied"])
     np.testing.assert_allclose(eng["density_variance"], flow["density_variance"], rtol=1e-12)
     np.testing.assert_allclose(eng["flow_fraction"][1:], flow["flow_fraction"][1:], rtol=1e-10)
@@ -63,11 +66,11 @@ def test_engine_fields_equal_numpy_recomputation_from_a_gsd_snapshot(clustered, 
 
 def test_shells_are_the_integer_vectors_of_the_ball():
     # r3(s)/2 for s = 1 … 9 (r3: the representations as a sum of three squares)
-    ref = cl.structure_factor(np.zeros((1, 3)), np.ones((1, 3)), 10.0, 9)
-    np.testing.assert_array_equal(ref["n2"], [1, 2, 3, 4, 5, 6, 8, 9])
-    np.testing.assert_array_equal(ref["vectors"], [3, 6, 4, 3, 12, 12, 6, 15])
+    sk = ref.structure_factor(np.zeros((1, 3)), np.ones((1, 3)), 10.0, 9)
+    np.testing.assert_array_equal(sk["n2"], [1, 2, 3, 4, 5, 6, 8, 9])
+    np.testing.assert_array_equal(sk["vectors"], [3, 6, 4, 3, 12, 12, 6, 15])
     # one particle: |ρ_k|² = 1 and S(k) = 1/N = 1 on every shell
-    np.testing.assert_allclose(ref["s_k"], 1.0)
+    np.testing.assert_allclose(sk["s_k"], 1.0)
 
 
 def test_elastic_fluid_is_at_equipartition():
@@ -175,7 +178,7 @@ def test_crossover_of_series_with_known_crossings():
         coords={"t": t, "n2": ("shell", n2)},
     )
     ds["e_transverse"] = ds.e_transverse_member.mean("member")
-    c = cl.crossover(ds, "e_transverse", 10.0)
+    c = onsets.crossover(ds, "e_transverse", 10.0)
     tc = math.log(10.0) / rates
     # e is exponential in t: the log-linear interpolation is exact
     np.testing.assert_allclose(c.per_member["t"], tc, rtol=1e-12)
@@ -183,26 +186,26 @@ def test_crossover_of_series_with_known_crossings():
     np.testing.assert_allclose(c.per_member["collisions"], 20 * np.log1p(tc / 20), rtol=2e-3)
     assert c.crossed == 3 and c.t.value == pytest.approx(tc.mean())
     assert c.t.stderr == pytest.approx(tc.std(ddof=1) / math.sqrt(3))
-    c2 = cl.crossover(ds, "e_transverse", 10.0, shell=2)
+    c2 = onsets.crossover(ds, "e_transverse", 10.0, shell=2)
     np.testing.assert_allclose(c2.per_member["t"], math.log(20.0) / rates, rtol=1e-12)
     # relative to a reference level, or to each member's first value (0.5 on shell 2)
-    c3 = cl.crossover(ds, "e_transverse", 5.0, reference=2.0)
+    c3 = onsets.crossover(ds, "e_transverse", 5.0, reference=2.0)
     np.testing.assert_allclose(c3.per_member["t"], tc, rtol=1e-12)
-    c4 = cl.crossover(ds, "e_transverse", 10.0, shell=2, reference="initial")
+    c4 = onsets.crossover(ds, "e_transverse", 10.0, shell=2, reference="initial")
     np.testing.assert_allclose(c4.per_member["t"], tc, rtol=1e-12)
     # 𝒯_c of two ensembles compared on the log scale: shell 2 crosses at ln 20/λ, shell 1 at
     # ln 10/λ, so the ratio of their 𝒯_c = (1 + t/20)² follows member by member
-    lr = cl.log_ratio(c2, c)
+    lr = onsets.log_ratio(c2, c)
     expect = np.log((1 + np.log(20.0) / rates / 20) ** 2 / (1 + tc / 20) ** 2)
     assert lr.value == pytest.approx(expect.mean(), rel=5e-3) and lr.runs == 3
-    never = cl.crossover(ds, "e_transverse", 1e9)
+    never = onsets.crossover(ds, "e_transverse", 1e9)
     assert never.crossed == 0 and math.isnan(never.t.value)
     with pytest.raises(ValueError, match="shell"):
-        cl.crossover(ds, "e_transverse", 10.0, shell=3)
+        onsets.crossover(ds, "e_transverse", 10.0, shell=3)
     with pytest.raises(ValueError, match="factor"):
-        cl.crossover(ds, "e_transverse", 0.5)
+        onsets.crossover(ds, "e_transverse", 0.5)
     with pytest.raises(ValueError, match="s_k"):
-        cl.crossover(ds, "s_k", 10.0)
+        onsets.crossover(ds, "s_k", 10.0)
 
 
 def test_a_dissolution_must_last_to_the_end_of_the_run():
@@ -228,7 +231,7 @@ def test_a_dissolution_must_last_to_the_end_of_the_run():
         coords={"t": coll / 10.0, "cell_edge": ("grid", [4.0, 8.0])},
     )
     ds["density_variance_grid"] = ds.density_variance_grid_member.mean("member")
-    tr = cl.transient(ds, "density_variance_grid", grid_edge=4.0, level=2.0)
+    tr = onsets.transient(ds, "density_variance_grid", grid_edge=4.0, level=2.0)
     assert tr.formed == 3 and tr.fell == 2, tr
     # after the running median of three (peak 4.5, so the threshold is 1 + 3.5/2 = 2.75):
     # members 1 and 2 are at 2.5 at 𝒩 = 517 and above 2.75 again from 𝒩 = 700; member 2 falls
@@ -240,7 +243,7 @@ def test_a_dissolution_must_last_to_the_end_of_the_run():
     ds2 = ds.copy()
     ds2["density_variance_grid_member"] = (("member", "t", "grid"),
                                            np.stack([last_only, last_only], -1))  # fmt: skip
-    assert cl.transient(ds2, "density_variance_grid", level=2.0).fell == 0
+    assert onsets.transient(ds2, "density_variance_grid", level=2.0).fell == 0
 
 
 def test_matched_delta_gives_the_mean_epsilon_edmd_measures():
@@ -297,7 +300,7 @@ def test_bad_structure_options_are_refused():
     with pytest.raises(ValueError, match="structure"):
         st.Structure.of("yes")
     with pytest.raises(ValueError, match="positions"):
-        cl.structure_factor(np.zeros((3, 2)), np.zeros((3, 2)), 5.0)
+        ref.structure_factor(np.zeros((3, 2)), np.zeros((3, 2)), 5.0)
     assert st.Structure().grids_for(37.4) == (2, 4, 8, 16)
 
 
@@ -360,10 +363,10 @@ def test_systems_of_several_sizes_run_in_one_pool_costliest_first(tmp_path):
     # the rows do not depend on what ran beside them, nor in which order
     alone = study.runs(_Context(tmp_path / "b"), long)
     for a, b in zip(both[1], alone, strict=True):
-        assert a["label"] == b["label"] and a["until"] == b["until"]
-        assert a["dataset"].collisions_per_particle.equals(b["dataset"].collisions_per_particle)
-        np.testing.assert_array_equal(a["dataset"].s_k.values, b["dataset"].s_k.values)
-    assert [r["n_particles"] for r in both[0]] == [600, 600]
+        assert a.label == b.label and a.until == b.until
+        assert a.dataset.collisions_per_particle.equals(b.dataset.collisions_per_particle)
+        np.testing.assert_array_equal(a.dataset.s_k.values, b.dataset.s_k.values)
+    assert [r.n_particles for r in both[0]] == [600, 600]
     # the full scale's runs of 10⁶ are the study's systems with the big sizes
     assert study.config("small", "big") is None
     big = study.config("full", "big")
@@ -413,3 +416,36 @@ def test_the_error_of_a_ratio_is_the_scatter_of_ratios():
     # the scatter of 3000 ratios is known to ±1.3 %; the first-order formula's bias is ≈ 0.1 %
     assert stated == pytest.approx(scatter, rel=0.05), (stated, scatter)
     assert np.mean([g.value for g in got]) == pytest.approx(2.0, rel=0.002)
+
+
+def test_pairs_are_matched_by_key_and_a_lone_system_is_refused():
+    """Each constant-ε run is paired with the viscoelastic run of the same ε by its key
+    (``index``), whatever the order of the runs; two of a kind, or one without a partner, is
+    an error that names the system."""
+    from types import SimpleNamespace
+
+    def system(label, index, visco):
+        return SimpleNamespace(label=label, index=index, viscoelastic=visco)
+
+    c9, v9 = system("constant ε = 0.9", 0, False), system("viscoelastic 0.9", 0, True)
+    c8, v8 = system("constant ε = 0.8", 1, False), system("viscoelastic 0.8", 1, True)
+    assert cl.pairs([c9, v9, c8, v8]) == [(c9, v9), (c8, v8)]
+    assert cl.pairs([v8, c9, c8, v9]) == [(c8, v8), (c9, v9)]
+    with pytest.raises(ValueError, match="no matched partner"):
+        cl.pairs([c9, v9, c8])
+    with pytest.raises(ValueError, match="two constant-ε runs"):
+        cl.pairs([c9, system("constant again", 0, False)])
+
+
+def test_the_panels_draw_on_the_axes_given_or_a_new_one():
+    """:func:`plot_slice` draws one panel and returns its Axes: the one given, or a new
+    figure's; a slice not taken is its reason written in the empty panel."""
+    import matplotlib.pyplot as plt
+
+    panel = cl.SlicePanel("a slice", np.ones((4, 4)), 20.0)
+    ax = cl.plot_slice(panel)
+    assert ax.get_title() == "a slice" and ax.images[0].get_extent() == [0, 20.0, 0, 20.0]
+    _, axes = plt.subplots(1, 2)
+    assert cl.plot_slice(cl.SlicePanel("not taken", None, 20.0, "the run ends"), axes[1]) is axes[1]
+    assert not axes[1].images and axes[1].texts[0].get_text() == "the run ends"
+    plt.close("all")

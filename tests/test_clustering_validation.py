@@ -13,6 +13,7 @@ import pytest
 from tests_support import FULL, z_limit
 
 from granulargas import cli
+from granulargas.analysis import clustering
 from granulargas.analysis.scales import CLUSTERING
 from granulargas.report import validation_clustering
 
@@ -38,17 +39,17 @@ def runs(out_dir):
 
 def test_a_box_below_the_critical_size_stays_near_the_predicted_level(runs):
     stable = runs["boxes"][0]
-    assert stable["factor"] < 1.0
-    m = stable["late_measured"]
+    assert stable.factor < 1.0
+    m = stable.late_measured
     # the stationary level 1/(1 − (L/L_⊥)²) of the noise-driven stable mode, reached from 1
-    assert abs(m.z(stable["late_theory"])) < z_limit(m.runs), (m, stable["late_theory"])
-    assert stable["late_theory"] < 1.0 / (1.0 - stable["factor"] ** 2)
+    assert abs(m.z(stable.late_theory)) < z_limit(m.runs), (m, stable.late_theory)
+    assert stable.late_theory < 1.0 / (1.0 - stable.factor**2)
 
 
 def test_a_box_above_it_grows_at_the_predicted_rate(runs):
     unstable = runs["boxes"][1]
-    assert unstable["factor"] > 1.0
-    slope, theory = unstable["slope_measured"], unstable["slope_theory"]
+    assert unstable.factor > 1.0
+    slope, theory = unstable.slope_measured, unstable.slope_theory
     assert theory > 0 and slope.value > 5.0 * slope.stderr
     assert abs(slope.value / theory - 1.0) < GROWTH_ACCURACY + z_limit(slope.runs) * (
         slope.stderr / theory
@@ -57,29 +58,30 @@ def test_a_box_above_it_grows_at_the_predicted_rate(runs):
 
 def test_a_cooling_viscoelastic_box_becomes_stable_again(runs):
     vis = runs["boxes"][2]
-    again = vis["restabilisation"]
+    again = vis.restabilisation
     assert again.unstable_initially and math.isfinite(again.collisions_per_particle)
-    pk = validation_clustering.peak(vis)
+    pk = vis.peak()
     # E_⊥ rises while the box is unstable and falls once L_⊥(t) > L: measured and predicted
     assert pk["theory"] > 3.0 and pk["last_theory"] < 0.5 * pk["theory"]
     assert pk["measured"] > 2.0 and pk["last"] < 0.6 * pk["measured"], pk
     # the measured mean over the last third against the theory's (both near 1.5)
-    m = vis["late_measured"]
-    assert abs(m.value - vis["late_theory"]) < z_limit(m.runs) * m.stderr + 0.15 * m.value
+    m = vis.late_measured
+    assert abs(m.value - vis.late_theory) < z_limit(m.runs) * m.stderr + 0.15 * m.value
 
 
 def test_the_study_sees_the_onset_where_the_theory_puts_it(runs):
     for row in runs["study"]:
-        sh = row["shear"]
-        assert sh.crossed == sh.members, row["label"]
+        sh = row.shear
+        assert sh.crossed == sh.members, row.label
         # 𝒩_c = ln(1 + r(F − 1)/c)/r: a growth rate off by GROWTH_ACCURACY shifts it alike,
         # and each run starts from its own random initial E_⊥ (about 0.3–1.3)
-        assert abs(sh.collisions.value / row["linear_onset"] - 1.0) < 0.5, (row["label"], sh)
-    const = [r for r in runs["study"] if not r["viscoelastic"]]
-    for row in const:
+        assert abs(sh.collisions.value / row.linear_onset - 1.0) < 0.5, (row.label, sh)
+    # each constant-ε run is paired with its matched viscoelastic run by key
+    for const, visco in clustering.pairs(runs["study"]):
+        assert not const.viscoelastic and visco.viscoelastic and const.index == visco.index
         # constant ε clusters and the clusters stay
-        tr = row["transient"]
-        assert tr.formed == tr.members and tr.fell == 0, (row["label"], tr)
+        tr = const.transient
+        assert tr.formed == tr.members and tr.fell == 0, (const.label, tr)
 
 
 def test_validate_clustering_writes_the_report(runs, tmp_path, monkeypatch, capsys):
@@ -113,6 +115,6 @@ def test_a_rerun_reads_the_finished_systems_back(runs, out_dir):
     assert runs["reused"] == 0 and again["reused"] == len(before)
     for a, b in zip(runs["study"], again["study"], strict=True):
         for name in ("s_k", "e_transverse", "density_variance_grid", "u"):
-            np.testing.assert_array_equal(a["dataset"][name].values, b["dataset"][name].values)
-        assert a["shear"].collisions.value == b["shear"].collisions.value
-        assert a["transient"].peak.value == b["transient"].peak.value
+            np.testing.assert_array_equal(a.dataset[name].values, b.dataset[name].values)
+        assert a.shear.collisions.value == b.shear.collisions.value
+        assert a.transient.peak.value == b.transient.peak.value

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import re
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -34,8 +35,8 @@ def test_perp_and_parallel_indices_are_subscripts():
 
 def test_clustering_table_headers_and_prose_render_the_indices(tmp_path):
     rows = [
-        {"packing_fraction": 0.2, "label": lab, "L_shear": 12.0, "L_heat": 30.0,
-         "box_length": 40.0, "restabilisation": None}
+        SimpleNamespace(packing_fraction=0.2, label=lab, L_shear=12.0, L_heat=30.0,
+                        box_length=40.0, restabilisation=None)
         for lab in ("constant ε = 0.8", "viscoelastic")
     ]  # fmt: skip
     body = _html_body("\n".join(study.theory_table(rows)), tmp_path)
@@ -87,7 +88,7 @@ def _sliced(label, collisions, end):
             "slice_tau_T": ("slice", [2.0 * c for c in collisions]),
         },
     )
-    return {"label": label, "dataset": ds, "box_length": box, "until": ("tau_T", 1e6)}
+    return SimpleNamespace(label=label, dataset=ds, box_length=box, until=("tau_T", 1e6))
 
 
 def test_every_system_has_a_panel_for_every_slice():
@@ -103,12 +104,12 @@ def test_every_system_has_a_panel_for_every_slice():
     assert "slice 4" in clustering.slice_panels(rows)[0][3][0]
     panels = clustering.slice_panels(rows, marks)
     assert [len(p) for p in panels] == [4, 4]
-    title, data, reason = panels[0][3]
+    title, data, _, reason = panels[0][3]
     assert data is None and "constant ε = 0.8" in title and "= 350" in title
     # where member 0's run ended: 𝒩 = 187, 𝒯 = 1/u = (1 + 10)²
     assert "not reached" in reason and "= 187" in reason and "= 121" in reason
-    assert all(d is not None for _, d, _ in panels[1])
-    fig = clustering.plot_density_slices(panels)
+    assert all(p.density is not None for p in panels[1])
+    fig = study.slices_figure(panels)
     ax = fig.axes[3]  # first row, last column
     assert ax.get_visible() and ax.axison
     assert any("not reached" in t.get_text() for t in ax.texts)
@@ -125,7 +126,7 @@ def test_every_system_has_a_panel_for_every_slice():
     short = [rows[0], _sliced("viscoelastic", [25.1, 60.4, 150.2, math.nan], end=200.0)]
     panels = clustering.slice_panels(short, marks)
     assert [len(p) for p in panels] == [3, 3]
-    assert all(d is not None for p in panels for _, d, _ in p)
+    assert all(q.density is not None for p in panels for q in p)
     assert study._unreached(short, panels) == ""
 
 
@@ -162,8 +163,9 @@ def _study_row(eps, label, onset):
         collisions_end=m, tau_T_end=m, fell=1, members=3, formed=3, level=2.0,
     )  # fmt: skip
     ds = xr.Dataset({"largest_cluster_fraction": ("t", [0.01, 0.2])})
-    return {"epsilon": eps, "label": label, "shear": onset, "density": onset,
-            "transient": transient, "dataset": ds}  # fmt: skip
+    return SimpleNamespace(epsilon=eps, label=label, shear=onset, density=onset,
+                           transient=transient, dataset=ds, index=0,
+                           viscoelastic=label.startswith("viscoelastic"))  # fmt: skip
 
 
 def test_verdict_lines_say_the_small_size_cannot_decide():

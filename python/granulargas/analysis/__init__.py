@@ -4,11 +4,11 @@
 fits, windows), :mod:`.dsmc` and :mod:`.edmd` (the validation runs of each engine and their
 analyses against the kinetic theory, each with its figures), :mod:`.sonine` (the measurements
 beyond a2: the scaling state order by order, the δ′ collapse, f̃/φ, the amplitudes of
-⟨Δr²⟩), :mod:`.clustering` (the inhomogeneous cooling state in EDMD: the numpy
-recomputation of the collective fields, the matched systems, the onsets of vortices and
-clusters and their dissolution, against the linear theory), :mod:`.laws` (any restitution
-law: DSMC against its kinetic theory at equal 𝒩, EDMD against DSMC), :mod:`.plotting` (the
-styles and
+⟨Δr²⟩), :mod:`.clustering` (the inhomogeneous cooling state in EDMD: the matched systems,
+the runs and their typed results against the linear theory, the figures' panels) and
+:mod:`.onsets` (the onsets of vortices and clusters and their dissolution),
+:mod:`.laws` (any restitution law: DSMC against its kinetic theory at equal 𝒩, EDMD against
+DSMC), :mod:`.plotting` (the styles and
 legends every figure shares, and the figures of the mechanics and the theory), :mod:`.scales`
 (the sizes of the project's own runs, by scale).
 

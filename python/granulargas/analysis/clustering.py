@@ -1,14 +1,21 @@
 """Clustering in EDMD: the paper's last claim (section 5: clustering may be retarded for
-viscoelastic particles, and the crossover happens at similar 𝒯_c = T0/T where 𝒩_c differs).
+viscoelastic particles, and the crossover happens at similar 𝒯_c = T0/T where 𝒩_c differs),
+as runs and their typed results.
 
-* Independent recomputations of the engine's collective fields with numpy from positions and
-  velocities (a snapshot, a GSD frame): :func:`structure_factor`, :func:`flow_fields`.
 * The matched systems: :func:`mean_first_epsilon` (the mean ε of the collisions of a
-  Maxwellian gas at T0) and :func:`matched_delta` (the δ whose viscoelastic gas starts at a
-  given mean ε).
-* The crossover from the homogeneous cooling state: :func:`crossover` (the first time a
-  variable exceeds a stated factor, per ensemble member, with 𝒩_c and 𝒯_c and their
-  standard errors over the members).
+  Maxwellian gas at T0), :func:`matched_delta` (the δ whose viscoelastic gas starts at a
+  given mean ε) and :func:`systems` (constant ε beside its matched viscoelastic gas).
+* The runs: :func:`run` (an EDMD ensemble with the collective fields, to a stated 𝒩 or 𝒯 of
+  the homogeneous gas, :func:`time_for_collisions`, :func:`time_for_temperature`; member 0
+  takes :func:`density_slice` s) and :func:`analyse` (a :class:`ClusteringRun`: its onsets
+  and transient, :mod:`granulargas.analysis.onsets`, against the linear theory);
+  :func:`pairs` pairs each constant-ε run with its matched viscoelastic one by key.
+* A box against the linear theory: :func:`box_check` (a :class:`BoxCheck`).
+* The panels of the figures, one Axes each (``ax=None``: a new figure; each returns the
+  Axes): :meth:`ClusteringRun.plot_onset`, :meth:`ClusteringRun.plot_structure_factor`,
+  :meth:`BoxCheck.plot` and :func:`plot_slice` of a :class:`SlicePanel`
+  (:func:`slice_panels`). The report (:mod:`granulargas.report.clustering`) composes them
+  into its figures.
 
 Layer 4 (analysis): imports the layers below (foundation, models, theory, engines).
 """
@@ -18,93 +25,25 @@ from __future__ import annotations
 import itertools
 import math
 from dataclasses import dataclass
+from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from scipy import integrate, optimize
 
 from granulargas import checks, io, models
-from granulargas.analysis.common import Measured, across_members, member_values
+from granulargas.analysis.common import Measured, across_members, member_values, pyplot
+from granulargas.analysis.onsets import (
+    SHEAR_ONSET,
+    Crossover,
+    Transient,
+    density_onset,
+    grid_index,
+    shear_onset,
+    transient,
+)
 from granulargas.engines import driver, edmd
-from granulargas.engines.structure import MAX_GRID, MAX_N2
 from granulargas.theory import dense, kinetics, stability
-
-# -- the collective fields, recomputed --------------------------------------------------------
-
-
-def _wave_vectors(n2_max: int) -> np.ndarray:
-    # written apart from the core's: every integer vector of the ball, then one of each ±n
-    m = math.isqrt(n2_max) + 1
-    r = np.arange(-m, m + 1)
-    n = np.stack(np.meshgrid(r, r, r, indexing="ij"), axis=-1).reshape(-1, 3)
-    n2 = (n * n).sum(axis=1)
-    first = np.where(n[:, 0] != 0, n[:, 0], np.where(n[:, 1] != 0, n[:, 1], n[:, 2]))
-    return n[(n2 >= 1) & (n2 <= n2_max) & (first > 0)]
-
-
-def structure_factor(positions, velocities, box_length, n2_max: int = 9) -> dict:
-    """S(k), E_⊥ and E_∥ on the shells of wave vectors 2π n/L with 0 < |n|² <= ``n2_max``
-    (the definitions of :mod:`granulargas.engines.structure`), by direct summation of
-    e^{−ik·r} in numpy.
-
-    positions : array (N, 3), σ; velocities : array (N, 3), any unit; box_length : L, σ.
-    Returns a dict of arrays over the shells: ``n2``, ``vectors``, ``s_k``, ``e_transverse``,
-    ``e_longitudinal``."""
-    r, v, box = _configuration(positions, velocities, box_length)
-    n2_max = checks.integer("n2_max", n2_max, low=1, high=MAX_N2)
-    ns = _wave_vectors(n2_max)
-    k = 2.0 * math.pi * ns / box
-    phase = np.exp(-1j * (r @ k.T))  # (N, K)
-    rho = phase.sum(axis=0)
-    j = v.T @ phase  # (3, K)
-    khat = (ns / np.linalg.norm(ns, axis=1)[:, None]).T  # (3, K)
-    jl = (khat * j).sum(axis=0)
-    n = r.shape[0]
-    temp = float((v * v).sum()) / (3.0 * n)
-    s = np.abs(rho) ** 2 / n
-    el = np.abs(jl) ** 2 / (n * temp)
-    et = ((np.abs(j) ** 2).sum(axis=0) - np.abs(jl) ** 2) / (2.0 * n * temp)
-    n2 = (ns * ns).sum(axis=1)
-    shells = np.unique(n2)
-    out = {"n2": shells, "vectors": np.array([(n2 == s_).sum() for s_ in shells])}
-    for name, x in (("s_k", s), ("e_transverse", et), ("e_longitudinal", el)):
-        out[name] = np.array([x[n2 == s_].mean() for s_ in shells])
-    return out
-
-
-def flow_fields(positions, velocities, box_length, grids) -> dict:
-    """On grids of m³ cells for each m of ``grids``: the density variance var/mean of the
-    counts, the fraction of the kinetic energy in the coarse-grained flow and the occupied
-    cells (the definitions of :mod:`granulargas.engines.structure`), with numpy's
-    histograms. Returns a dict of arrays over the grids."""
-    r, v, box = _configuration(positions, velocities, box_length)
-    grids = [checks.integer("grids", m, low=1, high=MAX_GRID) for m in np.ravel(grids)]
-    w = np.mod(r, box)
-    e_total = float((v * v).sum())
-    out = {"grids": np.array(grids), "density_variance": [], "flow_fraction": [],
-           "occupied": []}  # fmt: skip
-    for m in grids:
-        idx = np.minimum((w / box * m).astype(np.int64), m - 1)
-        flat = (idx[:, 2] * m + idx[:, 1]) * m + idx[:, 0]
-        count = np.bincount(flat, minlength=m**3).astype(float)
-        p = np.stack([np.bincount(flat, weights=v[:, a], minlength=m**3) for a in range(3)])
-        occ = count > 0
-        out["density_variance"].append(count.var() / count.mean())
-        out["flow_fraction"].append(((p[:, occ] ** 2).sum(axis=0) / count[occ]).sum() / e_total)
-        out["occupied"].append(int(occ.sum()))
-    return {k: np.asarray(x) for k, x in out.items()}
-
-
-def _configuration(positions, velocities, box_length):
-    r = checks.array("positions", positions, min_value=None)
-    v = checks.array("velocities", velocities, min_value=None)
-    if r.ndim != 2 or r.shape[1] != 3 or r.shape != v.shape or r.shape[0] < 1:
-        raise ValueError(
-            f"positions and velocities must both have shape (N, 3), N >= 1; got {r.shape} "
-            f"and {v.shape}"
-        )
-    box = checks.scalar("box_length", box_length, low=0.0, low_open=True)
-    return r, v, box
-
 
 # -- the matched systems ---------------------------------------------------------------------
 
@@ -148,227 +87,28 @@ def matched_delta(epsilon: float, *, method: str = "exact", end: str = "force") 
     return float(optimize.brentq(gap, 0.0, hi, xtol=1e-14, rtol=1e-13))
 
 
-# -- the crossover ----------------------------------------------------------------------------
+class System(NamedTuple):
+    """One system of the study: its ``label``, its ``restitution`` model and the mean ε at T0
+    (``epsilon``) it is matched at."""
+
+    label: str
+    restitution: object
+    epsilon: float
 
 
-@dataclass
-class Crossover:
-    """The crossover of an ensemble: the time ``t`` (τ_c(0)), the collisions per particle
-    ``collisions`` 𝒩_c and the temperature-based time ``tau_T`` 𝒯_c = T0/T at which
-    ``variable`` first reaches ``factor`` (× its value at t = 0 when ``relative``), each a
-    mean over the members that crossed with its standard error; ``crossed``: how many did,
-    of ``members``."""
-
-    variable: str
-    factor: float
-    relative: bool
-    t: Measured
-    collisions: Measured
-    tau_T: Measured
-    crossed: int
-    members: int
-    per_member: dict
-    #: the mean of ln 𝒯_c over the members (𝒯 spans decades: its geometric mean and the
-    #: factor e^{±stderr} describe it better than the arithmetic mean)
-    ln_tau_T: Measured | None = None
-
-    def to_dict(self) -> dict:
-        out = {"variable": self.variable, "factor": self.factor, "relative": self.relative,
-               "crossed": self.crossed, "members": self.members}  # fmt: skip
-        for k in ("t", "collisions", "tau_T", "ln_tau_T"):
-            m = getattr(self, k)
-            out[k], out[f"{k}_stderr"] = m.value, m.stderr
-        return out
-
-
-def crossing(t, y, level) -> float:
-    """The first time where the series ``y`` (on the times ``t``) reaches ``level``: the
-    crossing of the segment between the last time below and the first at or above, linear
-    in ln y against t; NaN if it never does (or is there at the first time: 0 is returned
-    then only if ``t[0]`` is the crossing)."""
-    t = checks.array("t", t, min_value=None, ndim=1)
-    y = np.asarray(y, dtype=float)
-    level = checks.scalar("level", level, low=0.0, low_open=True)
-    above = np.flatnonzero(y >= level)
-    if above.size == 0:
-        return math.nan
-    i = int(above[0])
-    if i == 0:
-        return float(t[0])
-    y0, y1 = y[i - 1], y[i]
-    if not (y0 > 0 and y1 > 0):
-        return float(t[i])
-    f = (math.log(level) - math.log(y0)) / (math.log(y1) - math.log(y0))
-    return float(t[i - 1] + f * (t[i] - t[i - 1]))
-
-
-def crossover(ds, variable: str = "e_transverse", factor: float = 10.0, *, shell: int = 1,
-              reference=1.0) -> Crossover:  # fmt: skip
-    """The crossover of an EDMD ensemble ``ds`` (with ``structure``): per member, the first
-    time at which ``variable`` (on the shell |n|² = ``shell`` for shell variables) reaches
-    ``factor`` × ``reference`` (a number, or ``"initial"``: the member's value at the first
-    time); 𝒩_c and 𝒯_c = 1/u at that time by linear interpolation of 𝒩 and ln u in t. The
-    project's definitions (:data:`SHEAR_ONSET`, :data:`DENSITY_ONSET`): the transverse flow
-    energy at the smallest wave number reaches 10 times equipartition (the default), and
-    S(2π/L) reaches 10 times Carnahan–Starling's S(0)."""
-    factor = checks.scalar("factor", factor, low=1.0, low_open=True)
-    relative = isinstance(reference, str)
-    if relative:
-        checks.choice("reference", reference, ("initial",))
-    else:
-        reference = checks.scalar("reference", reference, low=0.0, low_open=True)
-    if variable not in ds:
-        raise ValueError(f"variable {variable!r} is not in the dataset (run with structure)")
-    x = member_values(ds, variable)
-    if "shell" in ds[variable].dims:
-        n2 = ds.n2.values
-        if shell not in n2:
-            raise ValueError(f"shell = {shell} is out of range; allowed: one of {list(n2)}")
-        x = x[..., int(np.flatnonzero(n2 == shell)[0])]
-    elif x.ndim != 2:
-        raise ValueError(f"variable {variable!r} must be on (t,) or (t, shell)")
-    t = ds.t.values
-    coll = member_values(ds, "collisions_per_particle")
-    lnu = np.log(member_values(ds, "u"))
-    tc, nc, tt = [], [], []
-    for m in range(x.shape[0]):
-        level = factor * (x[m, 0] if relative else reference)
-        tm = crossing(t, x[m], level)
-        if math.isnan(tm):
-            continue
-        tc.append(tm)
-        nc.append(float(np.interp(tm, t, coll[m])))
-        tt.append(float(math.exp(-np.interp(tm, t, lnu[m]))))
-
-    def measured(vals):
-        if len(vals) >= 2:
-            return across_members(vals)
-        return Measured(vals[0] if vals else math.nan, math.nan, len(vals))
-
-    return Crossover(
-        variable=variable, factor=factor, relative=relative, t=measured(tc),
-        collisions=measured(nc), tau_T=measured(tt), crossed=len(tc), members=x.shape[0],
-        per_member={"t": tc, "collisions": nc, "tau_T": tt},
-        ln_tau_T=measured([math.log(x) for x in tt]),
-    )  # fmt: skip
-
-
-#: The onset of the shear instability: E_⊥ at the smallest wave number reaches 10 times
-#: equipartition (its homogeneous value is of order 1; the linear growth is exponential in 𝒩).
-SHEAR_ONSET = {"variable": "e_transverse", "factor": 10.0, "shell": 1}
-#: The onset of clustering: S(2π/L) reaches 10 times Carnahan–Starling's S(0) (the value of a
-#: homogeneous fluid at k → 0).
-DENSITY_ONSET = {"variable": "s_k", "factor": 10.0, "shell": 1}
-
-
-def density_onset(ds) -> Crossover:
-    """:data:`DENSITY_ONSET` of an EDMD ensemble (the reference S_CS(0) at its φ)."""
-    s0 = dense.s0_carnahan_starling(float(ds.attrs["packing_fraction"]))
-    return crossover(ds, **DENSITY_ONSET, reference=s0)
-
-
-def shear_onset(ds) -> Crossover:
-    """:data:`SHEAR_ONSET` of an EDMD ensemble."""
-    return crossover(ds, **SHEAR_ONSET)
-
-
-@dataclass
-class Transient:
-    """The rise and fall of a clustering indicator over an ensemble: per member the time of
-    its maximum and the time from which its excess over the initial value stays at or below
-    ``fraction`` of the excess at the maximum to the end of the run, over at least the last
-    two output times (NaN if there is none: a fall that rises again is no dissolution).
-    ``peak``, ``t_peak``, ``t_end``, ``collisions_end``, ``tau_T_end``: means with standard
-    errors over the members (``t_end`` … over those that fell, ``fell`` of ``members``)."""
-
-    variable: str
-    fraction: float
-    peak: Measured
-    t_peak: Measured
-    t_end: Measured
-    collisions_end: Measured
-    tau_T_end: Measured
-    fell: int
-    members: int
-    #: members whose peak reached ``level`` (the others formed no structure to dissolve)
-    formed: int = 0
-    level: float = 0.0
-
-
-def transient(ds, variable: str = "density_variance_grid", *, grid_edge: float = 4.0,
-              shell: int = 1, fraction: float = 0.5, level: float = 0.0) -> Transient:  # fmt: skip
-    """Whether the structures dissolve again (:class:`Transient`) in ``variable``: a grid
-    variable on the grid whose cell edge is nearest ``grid_edge`` (σ), or a shell variable on
-    the shell |n|² = ``shell``. The maximum is taken after a running median of three times
-    (one noisy point makes no peak); only members whose maximum reaches ``level`` formed a
-    structure, and only they can dissolve it. A member dissolved it where the (smoothed)
-    excess has fallen to ``fraction`` of the peak's and stays there for the rest of the run
-    (its last two output times at least): the first fall is not counted if the excess rises
-    above it again."""
-    level = checks.scalar("level", level, low=0.0)
-    fraction = checks.scalar("fraction", fraction, low=0.0, high=1.0, low_open=True,
-                             high_open=True)  # fmt: skip
-    if variable not in ds:
-        raise ValueError(f"variable {variable!r} is not in the dataset (run with structure)")
-    x = member_values(ds, variable)
-    dims = ds[variable].dims
-    if "grid" in dims:
-        j = int(np.argmin(np.abs(ds.cell_edge.values - grid_edge)))
-        x = x[..., j]
-    elif "shell" in dims:
-        n2 = ds.n2.values
-        if shell not in n2:
-            raise ValueError(f"shell = {shell} is out of range; allowed: one of {list(n2)}")
-        x = x[..., int(np.flatnonzero(n2 == shell)[0])]
-    t = ds.t.values
-    coll = member_values(ds, "collisions_per_particle")
-    lnu = np.log(member_values(ds, "u"))
-    peaks, tp, te, ne, tte = [], [], [], [], []
-    formed = 0
-    for m in range(x.shape[0]):
-        y = np.asarray(x[m], dtype=float)
-        smooth = y.copy()
-        smooth[1:-1] = np.median(np.stack([y[:-2], y[1:-1], y[2:]]), axis=0)
-        i = int(np.argmax(smooth))
-        excess = smooth[i] - smooth[0]
-        peaks.append(float(smooth[i]))
-        tp.append(float(t[i]))
-        if smooth[i] < level or not excess > 0:
-            continue
-        formed += 1
-        # the dissolved stretch: from after the last time above the threshold to the end
-        above = np.flatnonzero(smooth[i:] - smooth[0] > fraction * excess)
-        k = i + int(above[-1]) + 1
-        if k <= len(smooth) - 2:
-            te.append(float(t[k]))
-            ne.append(float(coll[m, k]))
-            tte.append(float(math.exp(-lnu[m, k])))
-
-    def measured(vals):
-        if len(vals) >= 2:
-            return across_members(vals)
-        return Measured(vals[0] if vals else math.nan, math.nan, len(vals))
-
-    return Transient(
-        variable=variable, fraction=fraction, peak=measured(peaks), t_peak=measured(tp),
-        t_end=measured(te), collisions_end=measured(ne), tau_T_end=measured(tte),
-        fell=len(te), members=x.shape[0], formed=formed, level=level,
-    )  # fmt: skip
-
-
-# -- the runs ---------------------------------------------------------------------------------
-
-
-def systems(epsilons=(0.9, 0.8)) -> list[tuple[str, object, float]]:
+def systems(epsilons=(0.9, 0.8)) -> list[System]:
     """The compared systems: for each ε, constant ε and the viscoelastic gas of the same mean
-    ε at T0 (:func:`matched_delta`): (label, restitution model, ε) each."""
+    ε at T0 (:func:`matched_delta`), in that order."""
     out = []
     for eps in epsilons:
         eps = checks.scalar("epsilon", eps, low=0.5, high=1.0, low_open=True, high_open=True)
-        out.append((f"constant ε = {eps:g}", models.Constant(eps), eps))
+        out.append(System(f"constant ε = {eps:g}", models.Constant(eps), eps))
         delta = matched_delta(eps)
-        out.append((f"viscoelastic δ = {delta:.4f}", models.Viscoelastic(delta), eps))
+        out.append(System(f"viscoelastic δ = {delta:.4f}", models.Viscoelastic(delta), eps))
     return out
+
+
+# -- the runs ---------------------------------------------------------------------------------
 
 
 def time_for_collisions(restitution, collisions: float) -> float:
@@ -401,6 +141,23 @@ def time_for_temperature(restitution, tau_T: float) -> float:
     if gap(top) > 0:
         raise ValueError(f"tau_T = {tt:g} is out of range: not reached by t = {kinetics.T_MAX:g}")
     return float(math.exp(optimize.brentq(gap, -20.0, top, xtol=1e-12)))
+
+
+def density_slice(positions, box_length, *, thickness: float = 0.25, bins: int | None = None):
+    """The particle density in the slab of relative ``thickness`` about z = L/2, on a
+    ``bins`` × ``bins`` grid in (x, y), over its mean: array (bins, bins). ``bins`` None:
+    about 8 particles per bin on average, (N · thickness/8)^{1/2} (at least 4)."""
+    r = checks.array("positions", positions, min_value=None)
+    box = checks.scalar("box_length", box_length, low=0.0, low_open=True)
+    thickness = checks.scalar("thickness", thickness, low=0.0, high=1.0, low_open=True)
+    if bins is None:
+        bins = max(4, round(math.sqrt(r.shape[0] * thickness / 8.0)))
+    bins = checks.integer("bins", bins, low=1, high=4096)
+    w = np.mod(r, box)
+    keep = np.abs(w[:, 2] - 0.5 * box) < 0.5 * thickness * box
+    h, _, _ = np.histogram2d(w[keep, 0], w[keep, 1], bins=bins, range=[[0, box], [0, box]])
+    mean = h.mean()
+    return h / mean if mean > 0 else h
 
 
 def run(restitution, n_particles, packing_fraction, collisions=None, *, tau_T=None,
@@ -467,18 +224,167 @@ def run(restitution, n_particles, packing_fraction, collisions=None, *, tau_T=No
     return ds
 
 
-def analyse(ds, restitution, epsilon: float, *, label: str = "", index: int = 0) -> dict:
+# -- the analysed run -------------------------------------------------------------------------
+
+
+@dataclass
+class LinearShear:
+    """The linear theory's shear energy E_⊥(2π/L) of a box with thermal noise
+    (:func:`granulargas.theory.fluctuations.shear_energy`) on a grid of 𝒩: float arrays of one
+    length."""
+
+    #: collisions per particle 𝒩 of the homogeneous gas
+    collisions: np.ndarray
+    #: 𝒯 = T0/T of the homogeneous gas at those 𝒩
+    tau_T: np.ndarray
+    #: E_⊥(2π/L) over equipartition
+    e_transverse: np.ndarray
+
+
+@dataclass
+class ClusteringRun:
+    """One system's run (:func:`run`) analysed against the linear theory (:func:`analyse`).
+    Lengths in σ; 𝒩 collisions per particle, 𝒯 = T0/T."""
+
+    #: the system's name (:class:`System`), the key the report shows and looks it up by
+    label: str
+    #: the index of its ε among the study's (its colour, and the key of its pair: :func:`pairs`)
+    index: int
+    #: the mean ε at T0 the system is matched at
+    epsilon: float
+    #: whether ε depends on the impact speed (the study's viscoelastic spheres)
+    viscoelastic: bool
+    #: the restitution model
+    restitution: object
+    #: the run: an ``xarray.Dataset`` of :func:`run`
+    dataset: object
+    box_length: float
+    n_particles: int
+    packing_fraction: float
+    #: the critical box sides of the shear (L_⊥) and heat (L_∥) modes at T0
+    L_shear: float
+    L_heat: float
+    #: the onsets (:func:`granulargas.analysis.onsets.shear_onset`, ``density_onset``)
+    shear: Crossover
+    density: Crossover
+    #: the rise and fall of the count variance on cells of ≈ 4σ
+    transient: Transient
+    #: the linear theory's E_⊥(2π/L) against 𝒩 and 𝒯
+    linear: LinearShear
+    #: the linear theory's 𝒩 of the shear onset (``stability.onset``)
+    linear_onset: float
+    #: mode ("shear", "heat") → when the box is stable again
+    #: (:class:`granulargas.theory.quasistatic.Restabilisation`); None for constant ε (never)
+    restabilisation: dict | None
+    #: the run's end as it was asked for: ("collisions", 𝒩) or ("tau_T", 𝒯) of the
+    #: homogeneous gas (None: not known)
+    until: tuple | None = None
+    #: the GSD file of member 0's frames at its slices (None: none written)
+    gsd: Path | None = None
+
+    def style(self) -> dict:
+        """The line style of the system: the colour of its ε, constant ε solid and the
+        viscoelastic gas dashed (matplotlib keywords)."""
+        return {"color": COLOURS[self.index % len(COLOURS)],
+                "ls": "--" if self.viscoelastic else "-"}  # fmt: skip
+
+    def plot_onset(self, panel: str, ax=None, *, against: str = "collisions",
+                   grid_edge: float = 4.0):  # fmt: skip
+        """One panel of the onset and the nonlinear stage: ``panel`` (one of
+        :data:`ONSET_PANELS`: E_⊥ at the smallest wave number, with the linear theory;
+        S(2π/L) over Carnahan–Starling's S(0); the kinetic-energy fraction in the flow on
+        cells of about ``grid_edge`` σ; the fraction of the particles in the largest cluster,
+        where the run has it) against ``against``: "collisions" (𝒩) or "tau_T" (𝒯), on log
+        axes, the ensemble mean from the first time after t = 0. Returns the Axes."""
+        checks.choice("panel", panel, ONSET_PANELS)
+        checks.choice("against", against, ("collisions", "tau_T"))
+        ax = _axes(ax)
+        ds = self.dataset
+        style = self.style()
+        x = ds.collisions_per_particle.values if against == "collisions" else 1.0 / ds.u.values
+        if panel == "e_transverse":
+            y = ds.e_transverse.values[:, 0]
+        elif panel == "s_k":
+            y = ds.s_k.values[:, 0] / dense.s0_carnahan_starling(self.packing_fraction)
+        elif panel == "flow_energy_fraction":
+            y = ds.flow_energy_fraction.values[:, grid_index(ds, grid_edge)]
+        else:
+            y = ds.largest_cluster_fraction.values if panel in ds else None
+        if y is not None:
+            ax.plot(x[1:], y[1:], label=self.label, **style)
+        if panel == "e_transverse" and self.linear is not None:
+            lin = self.linear
+            ax.plot(lin.collisions if against == "collisions" else lin.tau_T,
+                    lin.e_transverse, lw=0.9, color=style["color"],
+                    ls="-." if self.viscoelastic else ":",
+                    label=f"{self.label}: linear theory")  # fmt: skip
+        names = {
+            "e_transverse": r"$E_\perp(2\pi/L)$ (1: equipartition)",
+            "s_k": r"$S(2\pi/L)\,/\,S_{\rm CS}(0)$",
+            "flow_energy_fraction": (
+                f"kinetic energy fraction in the flow (cells ≈ {grid_edge:g} σ)"
+            ),
+            "largest_cluster_fraction": "fraction of particles in the largest cluster",
+        }
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(r"collisions per particle $\mathcal{N}$" if against == "collisions"
+                      else r"$\mathcal{T} = T_0/T$")  # fmt: skip
+        ax.set_ylabel(names[panel])
+        return ax
+
+    def plot_structure_factor(self, ax=None, *, times: int = 4):
+        """S(k) over the box's smallest shells at ``times`` times (log-spaced indices), with
+        Carnahan–Starling's S(0); log S. Returns the Axes."""
+        from granulargas.analysis import plotting
+
+        times = checks.integer("times", times, low=1)
+        ax = _axes(ax)
+        ds = self.dataset
+        nt = ds.t.size
+        picks = np.unique(np.geomspace(1, nt - 1, times).astype(int))
+        cmap = pyplot().get_cmap("viridis")
+        for q, i in enumerate(picks):
+            n_i = ds.collisions_per_particle.values[i]
+            ax.plot(ds.k.values, ds.s_k.values[i], "o-", ms=3,
+                    color=cmap(q / max(1, len(picks) - 1)),
+                    label=rf"$\mathcal{{N}}$ = {n_i:.0f}")  # fmt: skip
+        ax.axhline(dense.s0_carnahan_starling(self.packing_fraction), color="0.5", lw=0.8,
+                   label="S_CS(0)")  # fmt: skip
+        ax.set_yscale("log")
+        ax.set_xlabel(r"$k\sigma$")
+        ax.set_ylabel(r"$S(k)$")
+        plotting.legend(ax, frameon=True)
+        return ax
+
+
+#: The panels of :meth:`ClusteringRun.plot_onset`.
+ONSET_PANELS = ("e_transverse", "s_k", "flow_energy_fraction", "largest_cluster_fraction")
+#: Colour of each ε (:meth:`ClusteringRun.style`).
+COLOURS = ("C3", "C0", "C2", "C1")
+
+
+def _axes(ax):
+    if ax is None:
+        _, ax = pyplot().subplots(figsize=(5.5, 4.0))
+    return ax
+
+
+def analyse(ds, restitution, epsilon: float, *, label: str = "", index: int = 0,
+            until=None, gsd=None) -> ClusteringRun:  # fmt: skip
     """One system's run (:func:`run`) against the linear theory
-    (:mod:`granulargas.theory.stability`): the onsets (:func:`shear_onset`,
-    :func:`density_onset`), the rise and fall of the density variance on cells of ≈ 4 σ and
-    of S(2π/L) (:func:`transient`), the critical box sides at the start, the box's ratio to
-    them, the linear prediction of the shear energy E_⊥(2π/L) against 𝒩 and of its onset,
-    and, for viscoelastic spheres, when each mode is stable again in this box."""
+    (:mod:`granulargas.theory.stability`), as a :class:`ClusteringRun`: the onsets
+    (:func:`~granulargas.analysis.onsets.shear_onset`,
+    :func:`~granulargas.analysis.onsets.density_onset`), the rise and fall of the density
+    variance on cells of ≈ 4 σ (:func:`~granulargas.analysis.onsets.transient`), the critical
+    box sides at the start, the linear prediction of the shear energy E_⊥(2π/L) against 𝒩 and
+    of its onset, and, for viscoelastic spheres, when each mode is stable again in this box.
+    ``label``, ``index``, ``until`` and ``gsd`` are kept as given (:class:`ClusteringRun`)."""
     phi = float(ds.attrs["packing_fraction"])
     n = int(ds.attrs["n_particles"])
     box = (math.pi * n / (6.0 * phi)) ** (1.0 / 3.0)
-    # a law whose ε depends on the impact speed ("viscoelastic" in the row: the study's
-    # viscoelastic spheres) is followed along its kinetic solution; a constant ε in closed form
+    # a law whose ε depends on the impact speed ("viscoelastic": the study's viscoelastic
+    # spheres) is followed along its kinetic solution; a constant ε in closed form
     visco = models.check_law("restitution", restitution).constant_epsilon is None
     sizes = stability.unstable_sizes(restitution, phi)
     coll = ds.collisions_per_particle.values
@@ -489,12 +395,7 @@ def analyse(ds, restitution, epsilon: float, *, label: str = "", index: int = 0)
         sol = kinetics.solve(restitution, driver.log_times(4.0 * t_end, 400, 1e-3))
         grid = grid[grid <= sol.collisions_per_particle[-1]]
         source = sol
-        again = stability.restabilisation(restitution, phi, box, t_max=kinetics.T_MAX)
-        restab = {
-            m: {"collisions": r.collisions_per_particle, "tau_T": r.temperature_time,
-                "unstable_initially": r.unstable_initially}
-            for m, r in again.items()
-        }  # fmt: skip
+        restab = stability.restabilisation(restitution, phi, box, t_max=kinetics.T_MAX)
         u_grid = np.interp(grid, sol.collisions_per_particle, sol.u)
     else:
         source = restitution.constant_epsilon
@@ -504,43 +405,139 @@ def analyse(ds, restitution, epsilon: float, *, label: str = "", index: int = 0)
         u_grid = np.exp(-rate * grid)
     y = stability.shear_energy(source, phi, box, grid)
     onset_n = stability.onset(source, phi, box, factor=SHEAR_ONSET["factor"])
-    return {
-        "label": label,
-        "index": index,
-        "epsilon": float(epsilon),
-        "viscoelastic": visco,
-        "restitution": restitution,
-        "dataset": ds,
-        "box_length": box,
-        "n_particles": n,
-        "packing_fraction": phi,
-        "L_shear": sizes["shear"]["L"],
-        "L_heat": sizes["heat"]["L"],
-        "shear": shear_onset(ds),
-        "density": density_onset(ds),
+    return ClusteringRun(
+        label=label,
+        index=index,
+        epsilon=float(epsilon),
+        viscoelastic=visco,
+        restitution=restitution,
+        dataset=ds,
+        box_length=box,
+        n_particles=n,
+        packing_fraction=phi,
+        L_shear=sizes["shear"]["L"],
+        L_heat=sizes["heat"]["L"],
+        shear=shear_onset(ds),
+        density=density_onset(ds),
         # structures: the count variance on cells of ≈ 4σ at twice its homogeneous value
         # (S(2π/L) is no measure of dissolution: it falls also when clusters merge into one)
-        "transient": transient(
+        transient=transient(
             ds,
             "density_variance_grid",
             grid_edge=4.0,
-            level=2.0 * float(ds.density_variance_grid.values[0, _grid_index(ds, 4.0)]),
+            level=2.0 * float(ds.density_variance_grid.values[0, grid_index(ds, 4.0)]),
         ),
-        "linear": {"collisions": grid, "tau_T": 1.0 / u_grid, "e_transverse": y},
-        "linear_onset": float(onset_n),
-        "restabilisation": restab,
-    }
+        linear=LinearShear(collisions=grid, tau_T=1.0 / u_grid, e_transverse=y),
+        linear_onset=float(onset_n),
+        restabilisation=restab,
+        until=None if until is None else tuple(until),
+        gsd=gsd,
+    )
+
+
+def pairs(runs) -> list[tuple[ClusteringRun, ClusteringRun]]:
+    """(constant-ε run, viscoelastic run) for each ε of ``runs``, paired by their key
+    :attr:`ClusteringRun.index`, in the order of ``runs``. Raises ValueError where a key has
+    not exactly one run of each kind."""
+    by: dict[int, dict[bool, ClusteringRun]] = {}
+    for r in runs:
+        kinds = by.setdefault(r.index, {})
+        if r.viscoelastic in kinds:
+            raise ValueError(f"runs: two {'viscoelastic' if r.viscoelastic else 'constant-ε'} "
+                             f"runs of index {r.index} ({kinds[r.viscoelastic].label!r}, "
+                             f"{r.label!r})")  # fmt: skip
+        kinds[r.viscoelastic] = r
+    out = []
+    for k, kinds in by.items():
+        if len(kinds) != 2:
+            (only,) = kinds.values()
+            raise ValueError(f"runs: {only.label!r} (index {k}) has no matched partner")
+        out.append((kinds[False], kinds[True]))
+    return out
+
+
+# -- a box against the linear theory ----------------------------------------------------------
+
+
+@dataclass
+class BoxCheck:
+    """EDMD in one box against the linear theory's E_⊥(2π/L) (:func:`box_check`). Lengths in
+    σ; 𝒩 collisions per particle."""
+
+    #: the restitution model
+    restitution: object
+    #: the runs: an ``xarray.Dataset`` of :func:`granulargas.engines.edmd.simulate`
+    dataset: object
+    n_particles: int
+    box_length: float
+    #: the mean 𝒩 of the runs at each output time: float array (times,)
+    collisions: np.ndarray
+    #: the linear theory's E_⊥(2π/L) at those 𝒩: float array (times,)
+    theory: np.ndarray
+    #: E_⊥ over the last third of the times: measured (mean and standard error over the runs)
+    #: and the theory's mean there
+    late_measured: Measured
+    late_theory: float
+    #: for constant ε: the slope of ln E_⊥ in 𝒩 where the theory lies within the window,
+    #: measured per run (mean and standard error) and of the theory; None otherwise
+    slope_measured: Measured | None = None
+    slope_theory: float | None = None
+    #: the 𝒩 of the first and last times of the slopes' window (None without slopes)
+    window_collisions: tuple | None = None
+    #: the caller's name of the box's system
+    label: str = ""
+    #: the box side over the critical side the caller sized it from (NaN: not given)
+    factor: float = math.nan
+    #: when the box is stable again (:class:`granulargas.theory.quasistatic.Restabilisation`),
+    #: where the caller computed it
+    restabilisation: object | None = None
+
+    def peak(self) -> dict:
+        """The maximum of the ensemble-mean E_⊥ (``measured``, its ``measured_stderr``) and
+        its 𝒩 (``measured_collisions``), the same of the theory (``theory``,
+        ``theory_collisions``), and the last values (``last``, ``last_theory``)."""
+        ds = self.dataset
+        e = ds.e_transverse.values[:, 0]
+        i = int(np.argmax(e))
+        j = int(np.argmax(self.theory))
+        return {
+            "measured": float(e[i]),
+            "measured_stderr": float(ds.e_transverse_stderr.values[i, 0]),
+            "measured_collisions": float(self.collisions[i]),
+            "theory": float(self.theory[j]),
+            "theory_collisions": float(self.collisions[j]),
+            "last": float(e[-1]),
+            "last_theory": float(self.theory[-1]),
+        }
+
+    def plot(self, ax=None, *, color=None):
+        """E_⊥(2π/L) against 𝒩: EDMD (ensemble mean with its standard error, markers) and the
+        linear theory (a line), in ``color``, labelled with :attr:`label` and
+        :attr:`factor`; log axes. Returns the Axes."""
+        ax = _axes(ax)
+        ds = self.dataset
+        lab = f"{self.label}, L = {self.factor:g} L_⊥(T0)"
+        ax.errorbar(self.collisions[1:], ds.e_transverse.values[1:, 0],
+                    yerr=ds.e_transverse_stderr.values[1:, 0], fmt="o", ms=3, color=color,
+                    label=f"EDMD: {lab}")  # fmt: skip
+        ax.plot(self.collisions[1:], self.theory[1:], "-", color=color,
+                label=f"linear theory: {lab}")  # fmt: skip
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        ax.set_xlabel(r"collisions per particle $\mathcal{N}$")
+        ax.set_ylabel(r"$E_\perp(2\pi/L)$ (1: equipartition)")
+        return ax
 
 
 def box_check(restitution, packing_fraction, box_length, *, ensemble=16, collisions=120.0,
-              seed=0, points=40, window=(2.0, 12.0), progress=False) -> dict:  # fmt: skip
+              seed=0, points=40, window=(2.0, 12.0), progress=False) -> BoxCheck:  # fmt: skip
     """EDMD in a box of side ``box_length`` (σ; the particle number rounded from it) against
-    the linear theory's E_⊥(2π/L) (:func:`granulargas.theory.stability.shear_energy`, along the
-    kinetic solution for viscoelastic spheres). Measured: the mean of E_⊥ over the last third
-    of the times and, for constant ε (an exponential growth or a stationary level), per run
-    the slope of ln E_⊥ in 𝒩 where the theory lies within ``window``, each with its standard
-    error over the runs, beside the same numbers of the theory (its slope fitted the same
-    way)."""
+    the linear theory's E_⊥(2π/L) (:func:`granulargas.theory.fluctuations.shear_energy`, along the
+    kinetic solution for viscoelastic spheres), as a :class:`BoxCheck`. Measured: the mean of
+    E_⊥ over the last third of the times and, for constant ε (an exponential growth or a
+    stationary level), per run the slope of ln E_⊥ in 𝒩 where the theory lies within
+    ``window``, each with its standard error over the runs, beside the same numbers of the
+    theory (its slope fitted the same way)."""
     from granulargas.analysis.common import fit_slopes
 
     phi = checks.scalar("packing_fraction", packing_fraction, low=0.0, high=0.5, low_open=True,
@@ -565,179 +562,60 @@ def box_check(restitution, packing_fraction, box_length, *, ensemble=16, collisi
     y = stability.shear_energy(source, phi, box, nbar)
     keep = (y >= window[0]) & (y <= window[1])
     late = np.arange(nbar.size) >= (2 * nbar.size) // 3
-    out = {
-        "dataset": ds,
-        "restitution": restitution,
-        "n_particles": n,
-        "box_length": box,
-        "collisions": nbar,
-        "theory": y,
-        "late_measured": across_members(e[:, late].mean(axis=1)),
-        "late_theory": float(y[late].mean()),
-        "slope_measured": None,
-        "slope_theory": None,
-    }
+    out = BoxCheck(
+        restitution=restitution,
+        dataset=ds,
+        n_particles=n,
+        box_length=box,
+        collisions=nbar,
+        theory=y,
+        late_measured=across_members(e[:, late].mean(axis=1)),
+        late_theory=float(y[late].mean()),
+    )
     if keep.sum() >= 3 and not varying:
         slopes = [fit_slopes(coll[m, keep], np.log(e[m, keep]))[0] for m in range(e.shape[0])]
-        out["slope_measured"] = across_members(slopes)
-        out["slope_theory"] = float(fit_slopes(nbar[keep], np.log(y[keep]))[0])
-        out["window_collisions"] = (float(nbar[keep][0]), float(nbar[keep][-1]))
+        out.slope_measured = across_members(slopes)
+        out.slope_theory = float(fit_slopes(nbar[keep], np.log(y[keep]))[0])
+        out.window_collisions = (float(nbar[keep][0]), float(nbar[keep][-1]))
     return out
 
 
-def log_ratio(a: Crossover, b: Crossover) -> Measured:
-    """ln(𝒯_c of ``a`` / 𝒯_c of ``b``) of two independent ensembles, from their means of
-    ln 𝒯_c, with the standard errors in quadrature (the runs: the fewer that crossed)."""
-    return Measured(
-        a.ln_tau_T.value - b.ln_tau_T.value,
-        math.hypot(a.ln_tau_T.stderr, b.ln_tau_T.stderr),
-        min(a.crossed, b.crossed),
-    )
+# -- the density slices -----------------------------------------------------------------------
 
 
-# -- figures ----------------------------------------------------------------------------------
+class SlicePanel(NamedTuple):
+    """One panel of the density slices (:func:`slice_panels`, :func:`plot_slice`): its
+    ``title``, the slice (a :func:`density_slice`, or None for a slice not taken), the box
+    side ``box_length`` (σ), and for a slice not taken the ``reason``."""
 
-#: Colour of each ε; constant ε solid, viscoelastic dashed.
-_COLOURS = ("C3", "C0", "C2", "C1")
-
-
-def _style(k: int, viscoelastic: bool) -> dict:
-    return {"color": _COLOURS[k % len(_COLOURS)], "ls": "--" if viscoelastic else "-"}
-
-
-def _grid_index(ds, edge: float) -> int:
-    return int(np.argmin(np.abs(ds.cell_edge.values - edge)))
+    title: str
+    density: np.ndarray | None
+    box_length: float
+    reason: str = ""
 
 
-def plot_onset(rows, path=None, *, grid_edge: float = 4.0):
-    """The onset and the nonlinear stage against 𝒩 (top) and 𝒯 = T0/T (bottom): E_⊥ at the
-    smallest wave number (with the linear theory where ``row["linear"]`` holds it), S(2π/L)
-    over Carnahan–Starling's S(0), the kinetic-energy fraction in the flow on cells of about
-    ``grid_edge`` σ, and the fraction of the particles in the largest cluster. ``rows``: dicts
-    with ``label``, ``dataset``, ``viscoelastic``, ``index`` (the ε's colour)."""
-    from granulargas.analysis.common import pyplot
-
-    plt = pyplot()
-    fig, axes = plt.subplots(2, 4, figsize=(16, 8.8))
-    for row in rows:
-        ds = row["dataset"]
-        style = _style(row["index"], row["viscoelastic"])
-        s0 = dense.s0_carnahan_starling(float(ds.attrs["packing_fraction"]))
-        j = _grid_index(ds, grid_edge)
-        xs = (ds.collisions_per_particle.values, 1.0 / ds.u.values)
-        ys = (
-            ds.e_transverse.values[:, 0],
-            ds.s_k.values[:, 0] / s0,
-            ds.flow_energy_fraction.values[:, j],
-            ds.largest_cluster_fraction.values if "largest_cluster_fraction" in ds else None,
-        )
-        for r, x in enumerate(xs):
-            for c, y in enumerate(ys):
-                if y is not None:
-                    axes[r, c].plot(x[1:], y[1:], label=row["label"], **style)
-            lin = row.get("linear")
-            if lin is not None:
-                xl = lin["collisions"] if r == 0 else lin["tau_T"]
-                axes[r, 0].plot(xl, lin["e_transverse"], lw=0.9, color=style["color"],
-                                ls="-." if row["viscoelastic"] else ":",
-                                label=f"{row['label']}: linear theory")  # fmt: skip
-    names = (
-        r"$E_\perp(2\pi/L)$ (1: equipartition)",
-        r"$S(2\pi/L)\,/\,S_{\rm CS}(0)$",
-        f"kinetic energy fraction in the flow (cells ≈ {grid_edge:g} σ)",
-        "fraction of particles in the largest cluster",
-    )
-    for r, xlabel in enumerate((r"collisions per particle $\mathcal{N}$",
-                                r"$\mathcal{T} = T_0/T$")):  # fmt: skip
-        for c in range(4):
-            ax = axes[r, c]
-            ax.set_xscale("log")
-            ax.set_yscale("log")
-            ax.set_xlabel(xlabel)
-            ax.set_ylabel(names[c])
-    from granulargas.analysis import plotting
-
-    # one legend for the figure: every panel shows the same systems in the same styles
-    handles, labels = axes[0, 0].get_legend_handles_labels()
-    fig.tight_layout(rect=(0, 0.1, 1, 1))
-    fig.legend(handles, labels, loc="lower center", ncol=min(4, len(labels)), frameon=False,
-               fontsize=plotting.LEGEND_FONTSIZE)  # fmt: skip
-    if path is None:
-        return fig
-    fig.savefig(path, dpi=130)
-    pyplot().close(fig)
-    return None
-
-
-def plot_structure_factor(rows, path=None, *, times=4):
-    """S(k) over the box's smallest shells at ``times`` times (log-spaced indices) for each
-    system (one panel each), with Carnahan–Starling's S(0)."""
-    from granulargas.analysis import plotting
-    from granulargas.analysis.common import finish_figure, pyplot
-
-    plt = pyplot()
-    fig, axes = plt.subplots(1, len(rows), figsize=(4.5 * len(rows), 4.2), squeeze=False)
-    for ax, row in zip(axes[0], rows, strict=True):
-        ds = row["dataset"]
-        nt = ds.t.size
-        picks = np.unique(np.geomspace(1, nt - 1, times).astype(int))
-        cmap = plt.get_cmap("viridis")
-        for q, i in enumerate(picks):
-            n_i = ds.collisions_per_particle.values[i]
-            ax.plot(ds.k.values, ds.s_k.values[i], "o-", ms=3,
-                    color=cmap(q / max(1, len(picks) - 1)),
-                    label=rf"$\mathcal{{N}}$ = {n_i:.0f}")  # fmt: skip
-        ax.axhline(dense.s0_carnahan_starling(float(ds.attrs["packing_fraction"])),
-                   color="0.5", lw=0.8, label="S_CS(0)")  # fmt: skip
-        ax.set_yscale("log")
-        ax.set_xlabel(r"$k\sigma$")
-        ax.set_ylabel(r"$S(k)$")
-        ax.set_title(row["label"])
-        plotting.legend(ax, frameon=True)
-    return finish_figure(fig, path)
-
-
-def density_slice(positions, box_length, *, thickness: float = 0.25, bins: int | None = None):
-    """The particle density in the slab of relative ``thickness`` about z = L/2, on a
-    ``bins`` × ``bins`` grid in (x, y), over its mean: array (bins, bins). ``bins`` None:
-    about 8 particles per bin on average, (N · thickness/8)^{1/2} (at least 4)."""
-    r = checks.array("positions", positions, min_value=None)
-    box = checks.scalar("box_length", box_length, low=0.0, low_open=True)
-    thickness = checks.scalar("thickness", thickness, low=0.0, high=1.0, low_open=True)
-    if bins is None:
-        bins = max(4, round(math.sqrt(r.shape[0] * thickness / 8.0)))
-    bins = checks.integer("bins", bins, low=1, high=4096)
-    w = np.mod(r, box)
-    keep = np.abs(w[:, 2] - 0.5 * box) < 0.5 * thickness * box
-    h, _, _ = np.histogram2d(w[keep, 0], w[keep, 1], bins=bins, range=[[0, box], [0, box]])
-    mean = h.mean()
-    return h / mean if mean > 0 else h
-
-
-def slice_panels(rows, slices_at=None) -> list[list[tuple]]:
-    """The panels of :func:`plot_density_slices` from analysed rows (:func:`analyse` of runs
-    made with ``slices_at``): one row of panels per system, (title, slice, box length) at each
-    slice member 0 recorded; systems without slices are left out. Every row has a panel for
-    every slice that some system took: one that member 0 did not reach (its run ended first:
-    the constant-ε runs end at 𝒯 = 10⁶, after fewer collisions than the viscoelastic runs) is
-    (title, None, reason), the reason saying where the run ended; ``slices_at`` (the 𝒩 of the
-    slices, as given to :func:`run`) names the 𝒩 that was not reached."""
-    sliced = [r for r in rows if "density_slice" in r["dataset"]]
+def slice_panels(runs, slices_at=None) -> list[list[SlicePanel]]:
+    """The density-slice panels of analysed runs (:class:`ClusteringRun` of runs made with
+    ``slices_at``): one row of panels per system, a :class:`SlicePanel` at each slice member 0
+    recorded; systems without slices are left out. Every row has a panel for every slice that
+    some system took: one that member 0 did not reach (its run ended first: the constant-ε
+    runs end at 𝒯 = 10⁶, after fewer collisions than the viscoelastic runs) has no density
+    and a reason saying where the run ended; ``slices_at`` (the 𝒩 of the slices, as given to
+    :func:`run`) names the 𝒩 that was not reached."""
+    sliced = [r for r in runs if "density_slice" in r.dataset]
     # the slices some system took (one that none reached is no column)
-    taken = sorted({q for r in sliced for q in range(r["dataset"].slice.size)
-                    if math.isfinite(float(r["dataset"].slice_collisions.values[q]))})  # fmt: skip
+    taken = sorted({q for r in sliced for q in range(r.dataset.slice.size)
+                    if math.isfinite(float(r.dataset.slice_collisions.values[q]))})  # fmt: skip
     panels = []
     for r in sliced:
-        ds = r["dataset"]
+        ds = r.dataset
         row = []
         for q in taken:
             c = float(ds.slice_collisions.values[q]) if q < ds.slice.size else math.nan
             if math.isfinite(c):
                 tau = float(ds.slice_tau_T.values[q])
-                title = (
-                    f"{r['label']}\n" + rf"$\mathcal{{N}}$ = {c:.0f}, $\mathcal{{T}}$ = {tau:.3g}"
-                )
-                row.append((title, ds.density_slice.values[q], r["box_length"]))
+                title = f"{r.label}\n" + rf"$\mathcal{{N}}$ = {c:.0f}, $\mathcal{{T}}$ = {tau:.3g}"
+                row.append(SlicePanel(title, ds.density_slice.values[q], r.box_length))
             else:
                 which = (f"slice {q + 1}" if slices_at is None
                          else rf"$\mathcal{{N}}$ = {sorted(slices_at)[q]:g}")  # fmt: skip
@@ -747,41 +625,28 @@ def slice_panels(rows, slices_at=None) -> list[list[tuple]]:
                     f"not reached: the run ends\nat $\\mathcal{{N}}$ = {end_n:.0f}, "
                     rf"$\mathcal{{T}}$ = {end_tau:.3g}"
                 )
-                row.append((f"{r['label']}\n{which}", None, reason))
+                row.append(SlicePanel(f"{r.label}\n{which}", None, r.box_length, reason))
         panels.append(row)
     return panels
 
 
-def plot_density_slices(panels, path=None):
-    """Density slices side by side: ``panels`` is a list of rows (one per system) of
-    (title, slice, box_length) at increasing times, ``slice`` a :func:`density_slice`, or
-    (title, None, reason) for a slice not taken (the reason written in the empty panel)."""
-    from granulargas.analysis.common import pyplot
+#: The colour scale of :func:`plot_slice`: density over its mean from 0 to 4.
+SLICE_RANGE = (0.0, 4.0)
 
-    plt = pyplot()
-    nr, nc = len(panels), max(len(p) for p in panels)
-    fig, axes = plt.subplots(nr, nc, figsize=(3.3 * nc, 3.4 * nr), squeeze=False)
-    image = None
-    for r, row in enumerate(panels):
-        for c in range(nc):
-            ax = axes[r, c]
-            ax.set_xticks([])
-            ax.set_yticks([])
-            if c >= len(row):
-                ax.set_axis_off()
-                continue
-            title, d, box = row[c]
-            ax.set_title(title, fontsize=8)
-            if d is None:
-                ax.text(0.5, 0.5, box, ha="center", va="center", fontsize=9, color="0.3",
-                        transform=ax.transAxes)  # fmt: skip
-                continue
-            image = ax.imshow(np.asarray(d).T, origin="lower", cmap="magma", vmin=0.0, vmax=4.0,
-                              extent=(0, box, 0, box))  # fmt: skip
-    if image is not None:
-        fig.colorbar(image, ax=axes, shrink=0.8, label="density / mean (slab of L/4)")
-    if path is None:
-        return fig
-    fig.savefig(path, dpi=130)
-    pyplot().close(fig)
-    return None
+
+def plot_slice(panel: SlicePanel, ax=None):
+    """One density slice (a :class:`SlicePanel`) as an image over the box's (x, y) in σ, in
+    :data:`SLICE_RANGE`, without ticks, titled; a slice not taken as its reason written in the
+    empty panel. Returns the Axes."""
+    ax = _axes(ax)
+    ax.set_xticks([])
+    ax.set_yticks([])
+    ax.set_title(panel.title, fontsize=8)
+    if panel.density is None:
+        ax.text(0.5, 0.5, panel.reason, ha="center", va="center", fontsize=9, color="0.3",
+                transform=ax.transAxes)  # fmt: skip
+        return ax
+    box = panel.box_length
+    ax.imshow(np.asarray(panel.density).T, origin="lower", cmap="magma", vmin=SLICE_RANGE[0],
+              vmax=SLICE_RANGE[1], extent=(0, box, 0, box))  # fmt: skip
+    return ax

@@ -8,6 +8,13 @@ theory (:mod:`granulargas.theory.stability`) calls unstable; the onsets of the s
 density instabilities with their errors over independent runs, against 𝒩 and 𝒯, against the
 linear theory; whether the structures dissolve again; density slices and S(k, t). Sizes:
 :data:`granulargas.analysis.scales.CLUSTERING`.
+
+The runs are :class:`granulargas.analysis.clustering.ClusteringRun` s (:func:`runs_of`); the
+section's tables (:func:`theory_table`, :func:`onset_table`, :func:`transient_table`) and its
+verdict (:func:`verdict_lines`) are built here from them, and its figures composed here from
+their panels (:func:`onset_figure`, :func:`structure_factor_figure`, :func:`slices_figure`);
+``granulargas validate clustering`` (:mod:`granulargas.report.validation_clustering`) uses the
+same.
 """
 
 from __future__ import annotations
@@ -20,12 +27,14 @@ from typing import NamedTuple
 
 import numpy as np
 
-from granulargas.analysis import clustering
+from granulargas.analysis import clustering, onsets
+from granulargas.analysis.clustering import ClusteringRun
 from granulargas.analysis.common import Measured, ratio
 from granulargas.analysis.scales import CLUSTERING
 from granulargas.engines import driver
 from granulargas.report import sim
 from granulargas.report.context import cache_key, short_params
+from granulargas.report.tables import markdown
 
 #: The 𝒩 at which member 0 of each run adds a density slice (and a GSD frame).
 SLICES_AT = (25.0, 60.0, 150.0, 350.0)
@@ -106,8 +115,8 @@ def _compute(job: _Job):
     return ds, time.monotonic() - t0
 
 
-def runs_of(ctx, configs) -> list[list[dict]]:
-    """The analysed rows (:func:`granulargas.analysis.clustering.analyse`) of each system of
+def runs_of(ctx, configs) -> list[list[ClusteringRun]]:
+    """The analysed runs (:func:`granulargas.analysis.clustering.analyse`) of each system of
     each of ``configs`` (sizes as :func:`config` gives them), through the report's cache. The
     systems not in the cache run in one pool, :data:`WORKERS` at a time, the costliest first
     (by :func:`granulargas.engines.driver.expected_collisions` × N × ensemble: a longest-first
@@ -131,20 +140,20 @@ def runs_of(ctx, configs) -> list[list[dict]]:
                 ds, wall = future.result()
                 datasets[c, job.index] = ctx.dataset("edmd_clustering", job.params,
                                                      lambda d=ds: d, wall=wall)  # fmt: skip
-    out: list[list[dict]] = [[] for _ in configs]
+    out: list[list[ClusteringRun]] = [[] for _ in configs]
     for c, job in jobs:
         ds = datasets.get((c, job.index))
         if ds is None:
             ds = ctx.dataset("edmd_clustering", job.params, lambda j=job: _compute(j)[0])
-        row = clustering.analyse(ds, job.model, job.epsilon, label=job.label,
-                                 index=job.index // 2)  # fmt: skip
-        row["gsd"] = job.gsd if job.gsd.exists() else None
-        row["until"] = tuple(job.params["until"])
-        out[c].append(row)
+        run = clustering.analyse(
+            ds, job.model, job.epsilon, label=job.label, index=job.index // 2,
+            until=job.params["until"], gsd=job.gsd if job.gsd.exists() else None,
+        )  # fmt: skip
+        out[c].append(run)
     return out
 
 
-def runs(ctx, cfg=None, n=None, ensemble=None, epsilons=None) -> list[dict]:
+def runs(ctx, cfg=None, n=None, ensemble=None, epsilons=None) -> list[ClusteringRun]:
     """:func:`runs_of` of one config: the scale's study, or ``cfg``;
     ``n``/``ensemble``/``epsilons`` override its sizes."""
     cfg = dict(config(ctx.scale) if cfg is None else cfg)
@@ -172,7 +181,10 @@ def _m(x: Measured, spec: str = ".3g") -> str:
 
 
 def theory_table(rows) -> list[str]:
-    phi = rows[0]["packing_fraction"]
+    """The subsection on the linear theory of the onset: its prose and the table of each
+    run's critical box sides at T0, its box against them, and when each mode is stable again
+    (:class:`~granulargas.analysis.clustering.ClusteringRun` s ``rows``)."""
+    phi = rows[0].packing_fraction
     lines = [
         "### The linear theory of the onset",
         "",
@@ -185,78 +197,64 @@ def theory_table(rows) -> list[str]:
         "change as the gas cools; for viscoelastic spheres ε → 1 as T falls, L_c grows, and "
         "a box becomes stable again.",
         "",
-        f"| system (φ = {phi:g}) | L_⊥ at T0 [σ] | L_∥ at T0 [σ] | box L [σ] | L/L_⊥ | L/L_∥ | "
-        "shear stable again at 𝒩 (𝒯) | heat stable again at 𝒩 (𝒯) |",
-        "|---|---|---|---|---|---|---|---|",
     ]
 
     def again(r, mode):
-        if r["restabilisation"] is None:
+        if r.restabilisation is None:
             return "never (constant ε)"
-        x = r["restabilisation"][mode]
-        if not x["unstable_initially"]:
+        x = r.restabilisation[mode]
+        if not x.unstable_initially:
             return "stable from the start"
-        if not math.isfinite(x["collisions"]):
+        if not math.isfinite(x.collisions_per_particle):
             return "not before 10³⁰ τ_c(0)"
-        return f"{x['collisions']:.3g} ({x['tau_T']:.3g})"
+        return f"{x.collisions_per_particle:.3g} ({x.temperature_time:.3g})"
 
-    for r in rows:
-        lines.append(
-            f"| {r['label']} | {r['L_shear']:.3g} | {r['L_heat']:.3g} | {r['box_length']:.3g} "
-            f"| {r['box_length'] / r['L_shear']:.2f} | {r['box_length'] / r['L_heat']:.2f} | "
-            f"{again(r, 'shear')} | {again(r, 'heat')} |"
-        )
-    lines.append("")
-    return lines
+    header = (f"system (φ = {phi:g})", "L_⊥ at T0 [σ]", "L_∥ at T0 [σ]", "box L [σ]", "L/L_⊥",
+              "L/L_∥", "shear stable again at 𝒩 (𝒯)", "heat stable again at 𝒩 (𝒯)")  # fmt: skip
+    table = [
+        (r.label, f"{r.L_shear:.3g}", f"{r.L_heat:.3g}", f"{r.box_length:.3g}",
+         f"{r.box_length / r.L_shear:.2f}", f"{r.box_length / r.L_heat:.2f}",
+         again(r, "shear"), again(r, "heat"))
+        for r in rows
+    ]  # fmt: skip
+    return [*lines, *markdown(header, table, blank=True)]
 
 
 def onset_table(rows) -> list[str]:
-    lines = [
-        "| system | runs | shear onset 𝒩_c | shear onset 𝒯_c | linear theory 𝒩_c | "
-        "verdict | density onset 𝒩_c | density onset 𝒯_c |",
-        "|---|---|---|---|---|---|---|---|",
-    ]
+    """The table of each run's shear and density onsets, 𝒩_c and 𝒯_c, against the linear
+    theory's 𝒩_c."""
+    header = ("system", "runs", "shear onset 𝒩_c", "shear onset 𝒯_c", "linear theory 𝒩_c",
+              "verdict", "density onset 𝒩_c", "density onset 𝒯_c")  # fmt: skip
+    table = []
     for r in rows:
-        sh, de = r["shear"], r["density"]
-        v = sim.verdict(sh.collisions, r["linear_onset"]) if sh.crossed >= 2 else "—"
-        lines.append(
-            f"| {r['label']} | {sh.members} | {_m(sh.collisions)} ({sh.crossed}) | "
-            f"{_geo(sh.ln_tau_T)} | {r['linear_onset']:.3g} | {v} | {_m(de.collisions)} "
-            f"({de.crossed}) | {_geo(de.ln_tau_T)} |"
-        )
-    return [*lines, ""]
+        sh, de = r.shear, r.density
+        v = sim.verdict(sh.collisions, r.linear_onset) if sh.crossed >= 2 else "—"
+        table.append((r.label, sh.members, f"{_m(sh.collisions)} ({sh.crossed})",
+                      _geo(sh.ln_tau_T), f"{r.linear_onset:.3g}", v,
+                      f"{_m(de.collisions)} ({de.crossed})", _geo(de.ln_tau_T)))  # fmt: skip
+    return markdown(header, table, blank=True)
 
 
 def transient_table(rows) -> list[str]:
-    lines = [
-        "| system | runs with clusters (count variance, cells ≈ 4σ, ≥ 2 × initial) | its "
-        "peak / initial | 𝒩 at the peak … | … fallen to half its excess: runs | 𝒩 | 𝒯 | "
-        "largest cluster: at the peak of the count variance | at the end |",
-        "|---|---|---|---|---|---|---|---|---|",
-    ]
+    """The table of each run's clusters: how many runs formed them, their peak, whether they
+    fell back for good, and the largest cluster."""
+    header = ("system", "runs with clusters (count variance, cells ≈ 4σ, ≥ 2 × initial)",
+              "its peak / initial", "𝒩 at the peak …", "… fallen to half its excess: runs", "𝒩",
+              "𝒯", "largest cluster: at the peak of the count variance", "at the end")  # fmt: skip
+    table = []
     for r in rows:
-        tr = r["transient"]
-        ds = r["dataset"]
+        tr = r.transient
+        ds = r.dataset
         initial = tr.level / 2.0
         peak = Measured(tr.peak.value / initial, tr.peak.stderr / initial, tr.peak.runs)
         t = ds.t.values
         n_peak = float(np.interp(tr.t_peak.value, t, ds.collisions_per_particle.values))
         big = ds.largest_cluster_fraction.values
         big_peak = float(np.interp(tr.t_peak.value, t, big))
-        lines.append(
-            f"| {r['label']} | {tr.formed} of {tr.members} | {_m(peak)} | {n_peak:.3g} | "
-            f"{tr.fell} | {_m(tr.collisions_end)} | {_m(tr.tau_T_end)} | {big_peak:.3g} | "
-            f"{big[-1]:.3g} |"
-        )
-    return [*lines, ""]
-
-
-def _pairs(rows):
-    """(constant row, viscoelastic row) for each ε."""
-    out = []
-    for i in range(0, len(rows), 2):
-        out.append((rows[i], rows[i + 1]))
-    return out
+        table.append((r.label, f"{tr.formed} of {tr.members}", _m(peak), f"{n_peak:.3g}",
+                      tr.fell, _m(tr.collisions_end), _m(tr.tau_T_end), f"{big_peak:.3g}",
+                      f"{big[-1]:.3g}"))  # fmt: skip
+    return markdown(header, table, blank=True)
 
 
 #: The most runs per system :func:`runs_to_decide` looks at.
@@ -264,12 +262,11 @@ MAX_RUNS = 10_000
 
 
 def runs_to_decide(z: float, runs: int) -> int | None:
-    """The fewest runs per system at which a difference measured at ``z`` standard errors
-    from ``runs`` runs would pass the agreement bound (:func:`granulargas.report.sim.
-    agreement_bound`: Student's t with runs − 1 degrees of freedom at the 3σ probability), were
-    the difference and the run-to-run scatter as measured: the standard errors fall as
-    1/√runs, so z grows as √runs while the bound falls towards 3. None beyond
-    :data:`MAX_RUNS` (z = 0: never)."""
+    """The fewest runs per system at which a difference measured at ``z`` standard errors from
+    ``runs`` runs would pass the agreement bound (:func:`granulargas.report.sim.agreement_bound`:
+    Student's t with runs − 1 degrees of freedom at the 3σ probability), were the difference and the
+    run-to-run scatter as measured: the standard errors fall as 1/√runs, so z grows as √runs while
+    the bound falls towards 3. None beyond :data:`MAX_RUNS` (z = 0: never)."""
     if not math.isfinite(z) or runs < 2:
         return None
     k = runs
@@ -299,34 +296,38 @@ def difference(z: float, runs: int) -> str:
 
 
 def verdict_lines(rows) -> list[str]:
+    """The verdict: per ε the viscoelastic/constant ratios of the onsets' 𝒩_c and 𝒯_c
+    (:func:`difference`) and of the clusters, constant ε against constant ε, and the rule
+    (the runs paired by :func:`granulargas.analysis.clustering.pairs`)."""
     lines = ["### Verdict", ""]
-    for const, visco in _pairs(rows):
-        for name, key in (("shear", "shear"), ("density", "density")):
-            a, b = visco[key], const[key]
+    pairs = clustering.pairs(rows)
+    for const, visco in pairs:
+        for name in ("shear", "density"):
+            a, b = getattr(visco, name), getattr(const, name)
             if a.crossed < 2 or b.crossed < 2:
                 lines.append(
-                    f"* ε = {const['epsilon']:g}, {name} onset: too few runs crossed "
+                    f"* ε = {const.epsilon:g}, {name} onset: too few runs crossed "
                     f"({a.crossed} viscoelastic, {b.crossed} constant) for a ratio."
                 )
                 continue
             rn = ratio(a.collisions, b.collisions)
-            lr = clustering.log_ratio(a, b)
+            lr = onsets.log_ratio(a, b)
             m = min(a.crossed, b.crossed)
             zn = (rn.value - 1.0) / rn.stderr if rn.stderr > 0 else math.nan
             zt = lr.value / lr.stderr if lr.stderr > 0 else math.nan
             lines.append(
-                f"* ε = {const['epsilon']:g}, {name} onset: viscoelastic/constant "
+                f"* ε = {const.epsilon:g}, {name} onset: viscoelastic/constant "
                 f"𝒩_c ratio {_m(rn)} ({difference(zn, m)}); 𝒯_c ratio {_geo(lr)} "
                 f"({difference(zt, m)})."
             )
-        tv, tc = visco["transient"], const["transient"]
+        tv, tc = visco.transient, const.transient
         # the excess of the count variance over its initial value (level = 2 × initial)
         ev = Measured(tv.peak.value - tv.level / 2.0, tv.peak.stderr, tv.peak.runs)
         ec = Measured(tc.peak.value - tc.level / 2.0, tc.peak.stderr, tc.peak.runs)
-        big_v = float(visco["dataset"].largest_cluster_fraction.values[-1])
-        big_c = float(const["dataset"].largest_cluster_fraction.values[-1])
+        big_v = float(visco.dataset.largest_cluster_fraction.values[-1])
+        big_c = float(const.dataset.largest_cluster_fraction.values[-1])
         lines.append(
-            f"* ε = {const['epsilon']:g}, clusters: the peak excess of the count variance "
+            f"* ε = {const.epsilon:g}, clusters: the peak excess of the count variance "
             f"(cells ≈ 4σ) of the viscoelastic gas is {_m(ratio(ev, ec))} of the "
             f"constant-ε gas's; the largest cluster at the end holds {big_v:.3g} of the "
             f"particles against {big_c:.3g}. Clusters formed in {tc.formed} of {tc.members} "
@@ -334,14 +335,14 @@ def verdict_lines(rows) -> list[str]:
             f"run) in {tc.fell}; viscoelastic: formed in {tv.formed} of {tv.members}, fell "
             f"back for good in {tv.fell}."
         )
-    consts = [c for c, _ in _pairs(rows)]
-    if len(consts) >= 2 and all(c["shear"].crossed >= 2 for c in consts):
-        a, b = consts[0]["shear"], consts[1]["shear"]
+    consts = [c for c, _ in pairs]
+    if len(consts) >= 2 and all(c.shear.crossed >= 2 for c in consts):
+        a, b = consts[0].shear, consts[1].shear
         lines.append(
-            f"* Constant ε = {consts[0]['epsilon']:g} against {consts[1]['epsilon']:g} (the "
+            f"* Constant ε = {consts[0].epsilon:g} against {consts[1].epsilon:g} (the "
             f"paper's claim that 𝒯_c is similar where 𝒩_c differs): 𝒩_c ratio "
             f"{_m(ratio(a.collisions, b.collisions))}, 𝒯_c ratio "
-            f"{_geo(clustering.log_ratio(a, b))} (shear onset)."
+            f"{_geo(onsets.log_ratio(a, b))} (shear onset)."
         )
     lines += [
         "",
@@ -357,6 +358,73 @@ def verdict_lines(rows) -> list[str]:
     return lines
 
 
+# -- the figures, composed from the runs' panels -----------------------------------------------
+
+
+def onset_figure(rows, *, grid_edge: float = 4.0):
+    """The onset and the nonlinear stage of ``rows``
+    (:class:`~granulargas.analysis.clustering.ClusteringRun` s), 2 × 4 panels
+    (:meth:`~granulargas.analysis.clustering.ClusteringRun.plot_onset`): against 𝒩 (top) and
+    𝒯 = T0/T (bottom), E_⊥ at the smallest wave number with the linear theory, S(2π/L) over
+    Carnahan–Starling's S(0), the kinetic-energy fraction in the flow on cells of about
+    ``grid_edge`` σ and the fraction of the particles in the largest cluster; one legend below
+    (every panel shows the same systems in the same styles). Returns the Figure."""
+    from granulargas.analysis import plotting
+    from granulargas.analysis.common import pyplot
+
+    fig, axes = pyplot().subplots(2, 4, figsize=(16, 8.8))
+    for r, against in enumerate(("collisions", "tau_T")):
+        for c, panel in enumerate(clustering.ONSET_PANELS):
+            for run in rows:
+                run.plot_onset(panel, axes[r, c], against=against, grid_edge=grid_edge)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    fig.tight_layout(rect=(0, 0.1, 1, 1))
+    fig.legend(handles, labels, loc="lower center", ncol=min(4, len(labels)), frameon=False,
+               fontsize=plotting.LEGEND_FONTSIZE)  # fmt: skip
+    return fig
+
+
+def structure_factor_figure(rows, *, times: int = 4):
+    """S(k) at ``times`` times of each of ``rows``, one panel each
+    (:meth:`~granulargas.analysis.clustering.ClusteringRun.plot_structure_factor`), titled
+    with its system. Returns the Figure."""
+    from granulargas.analysis.common import pyplot
+
+    fig, axes = pyplot().subplots(1, len(rows), figsize=(4.5 * len(rows), 4.2), squeeze=False)
+    for ax, run in zip(axes[0], rows, strict=True):
+        run.plot_structure_factor(ax, times=times)
+        ax.set_title(run.label)
+    fig.tight_layout()
+    return fig
+
+
+def slices_figure(panels):
+    """Density slices side by side: ``panels``
+    (:func:`~granulargas.analysis.clustering.slice_panels`) a list of rows, one per system, of
+    :class:`~granulargas.analysis.clustering.SlicePanel` s at increasing times
+    (:func:`~granulargas.analysis.clustering.plot_slice` each), with one colour bar. Returns
+    the Figure."""
+    from granulargas.analysis.common import pyplot
+
+    nr, nc = len(panels), max(len(p) for p in panels)
+    fig, axes = pyplot().subplots(nr, nc, figsize=(3.3 * nc, 3.4 * nr), squeeze=False)
+    image = None
+    for r, row in enumerate(panels):
+        for c in range(nc):
+            ax = axes[r, c]
+            if c >= len(row):
+                ax.set_xticks([])
+                ax.set_yticks([])
+                ax.set_axis_off()
+                continue
+            clustering.plot_slice(row[c], ax)
+            if ax.images:
+                image = ax.images[-1]
+    if image is not None:
+        fig.colorbar(image, ax=axes, shrink=0.8, label="density / mean (slab of L/4)")
+    return fig
+
+
 def _until(until) -> str:
     """A run's end, ``("tau_T", 1e6)`` as "𝒯 = 10⁶", ``("collisions", 400.0)`` as "𝒩 = 400"."""
     key, value = until
@@ -369,14 +437,14 @@ def _until(until) -> str:
 
 def _unreached(rows, panels) -> str:
     """The sentence on the empty panels of :func:`_slices` (none: "")."""
-    sliced = [r for r in rows if "density_slice" in r["dataset"]]
-    short = [r for r, p in zip(sliced, panels, strict=True) if any(d is None for _, d, _ in p)]
+    sliced = [r for r in rows if "density_slice" in r.dataset]
+    short = [r for r, p in zip(sliced, panels, strict=True) if any(q.density is None for q in p)]
     if not short:
         return ""
     which = ", ".join(
-        f"{r['label']} (run to the time of {_until(r['until'])} of the homogeneous gas)"
-        if r.get("until")
-        else r["label"]
+        f"{r.label} (run to the time of {_until(r.until)} of the homogeneous gas)"
+        if r.until
+        else r.label
         for r in short
     )
     return (
@@ -392,16 +460,16 @@ def _slices(ctx, rows, stem) -> list[str]:
     if panels:
         import xarray as xr
 
-        fig = clustering.plot_density_slices(panels)
+        fig = slices_figure(panels)
         data = xr.Dataset(
             {
                 f"slice_{k}": (
                     ("slice", f"sx_{k}", f"sy_{k}"),
-                    r["dataset"].density_slice.values,
-                    {"long_name": r["label"]},
+                    r.dataset.density_slice.values,
+                    {"long_name": r.label},
                 )
                 for k, r in enumerate(rows)
-                if "density_slice" in r["dataset"]
+                if "density_slice" in r.dataset
             }
         )
         lines += [
@@ -412,9 +480,7 @@ def _slices(ctx, rows, stem) -> list[str]:
             f"({', '.join(f'{x:g}' for x in SLICES_AT)}).{_unreached(rows, panels)} GSD "
             "frames of the same moments, for OVITO: "
             + ", ".join(
-                f"`{r['gsd'].relative_to(ctx.out)}` ({r['label']})"
-                for r in rows
-                if r.get("gsd") is not None
+                f"`{r.gsd.relative_to(ctx.out)}` ({r.label})" for r in rows if r.gsd is not None
             )
             + ".",
             "",
@@ -445,8 +511,8 @@ def section(ctx) -> list[str]:
         "",
         "Definitions of the crossover: the **shear onset** is the first time the transverse "
         "flow energy at the smallest wave number, E_⊥(2π/L), reaches "
-        f"{clustering.SHEAR_ONSET['factor']:g} times equipartition; the **density onset** the "
-        f"first time S(2π/L) reaches {clustering.DENSITY_ONSET['factor']:g} times "
+        f"{onsets.SHEAR_ONSET['factor']:g} times equipartition; the **density onset** the "
+        f"first time S(2π/L) reaches {onsets.DENSITY_ONSET['factor']:g} times "
         "Carnahan–Starling's S(0); 𝒩_c and 𝒯_c = T0/T there, per run, then mean ± standard "
         "error over the runs that crossed (their number in brackets); 𝒯_c, which spans "
         "decades, as the geometric mean with its factor of error. (The paper writes "
@@ -457,7 +523,7 @@ def section(ctx) -> list[str]:
         "",
     ]
     lines += theory_table(rows)
-    fig = clustering.plot_onset(rows)
+    fig = onset_figure(rows)
     lines += [
         "### Onset and growth against 𝒩 and 𝒯",
         "",
@@ -469,7 +535,7 @@ def section(ctx) -> list[str]:
         "",
         *onset_table(rows),
     ]
-    fig = clustering.plot_structure_factor(rows)
+    fig = structure_factor_figure(rows)
     lines += [
         "### Structures",
         "",
@@ -491,8 +557,8 @@ def section(ctx) -> list[str]:
             "",
             f"{ens_big} run{'s' if ens_big > 1 else ''} of each system at ε = "
             f"{', '.join(f'{e:g}' for e in eps_big)}, the same φ, in a box of "
-            f"L = {big_rows[0]['box_length']:.3g} σ (L/L_∥ = "
-            f"{big_rows[0]['box_length'] / big_rows[0]['L_heat']:.2f} for constant ε).",
+            f"L = {big_rows[0].box_length:.3g} σ (L/L_∥ = "
+            f"{big_rows[0].box_length / big_rows[0].L_heat:.2f} for constant ε).",
             "",
             *onset_table(big_rows),
             *transient_table(big_rows),

@@ -14,6 +14,7 @@ and ``clustering.md``.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import time
@@ -23,23 +24,28 @@ import numpy as np
 
 from granulargas import checks, io, models
 from granulargas.analysis import clustering
+from granulargas.analysis.clustering import BoxCheck
+from granulargas.analysis.common import pyplot
 from granulargas.analysis.scales import CLUSTERING
 from granulargas.report import clustering as study
 from granulargas.report import sim
 from granulargas.report.context import Context
 from granulargas.report.stability import critical_table
+from granulargas.report.tables import markdown
 from granulargas.theory import stability
 
 #: ε of the constant-ε boxes and the mean ε (at T0) of the viscoelastic one.
 BOX_EPSILON = 0.9
 VISCO_BOX_EPSILON = 0.8
 #: The viscoelastic box in units of L_⊥(T0): unstable at first, stable again after ≈ 20
-#: collisions per particle at φ = 0.2 (:func:`granulargas.theory.stability.restabilisation`).
+#: collisions per particle at φ = 0.2 (:func:`granulargas.theory.quasistatic.restabilisation`).
 VISCO_BOX_FACTOR = 1.1
 
 
-def box_runs(scale: str) -> list[dict]:
-    """The boxes of section 2 at ``scale`` (:func:`granulargas.analysis.clustering.box_check`)."""
+def box_runs(scale: str) -> list[BoxCheck]:
+    """The boxes of section 2 at ``scale`` (:func:`granulargas.analysis.clustering.box_check`,
+    each with its ``label`` and ``factor``; the viscoelastic one also with its
+    ``restabilisation``)."""
     cfg = CLUSTERING[scale]
     phi = cfg["packing_fraction"]
     factors, ensemble, collisions = cfg["boxes"]
@@ -50,21 +56,23 @@ def box_runs(scale: str) -> list[dict]:
             models.Constant(BOX_EPSILON), phi, f * crit.L_shear, ensemble=ensemble,
             collisions=collisions, seed=301 + k,
         )  # fmt: skip
-        rows.append({**r, "factor": f, "label": f"constant ε = {BOX_EPSILON:g}", "mode": "shear"})
+        rows.append(dataclasses.replace(r, factor=f, label=f"constant ε = {BOX_EPSILON:g}"))
     delta = clustering.matched_delta(VISCO_BOX_EPSILON)
     visco = models.Viscoelastic(delta)
     l0 = stability.unstable_sizes(visco, phi)["shear"]["L"]
     r = clustering.box_check(visco, phi, VISCO_BOX_FACTOR * l0, ensemble=ensemble,
                              collisions=3.0 * collisions, seed=311)  # fmt: skip
-    again = stability.restabilisation(delta, phi, r["box_length"])["shear"]
-    rows.append({**r, "factor": VISCO_BOX_FACTOR, "label": f"viscoelastic δ = {delta:.4f}",
-                 "mode": "shear", "restabilisation": again})  # fmt: skip
+    again = stability.restabilisation(delta, phi, r.box_length)["shear"]
+    rows.append(dataclasses.replace(r, factor=VISCO_BOX_FACTOR,
+                                    label=f"viscoelastic δ = {delta:.4f}",
+                                    restabilisation=again))  # fmt: skip
     return rows
 
 
 def clustering_runs(scale: str, out_dir=None, *, fresh: bool = False) -> dict:
     """Every run of the document: ``boxes`` (:func:`box_runs`), ``study`` and, where the scale
-    has them, ``big`` (the rows of :func:`granulargas.report.clustering.runs_of`). Each
+    has them, ``big`` (the :class:`~granulargas.analysis.clustering.ClusteringRun` s of
+    :func:`granulargas.report.clustering.runs_of`). Each
     system's Dataset is kept under ``out_dir``/cache as the report keeps its runs
     (content-addressed netCDF, beside the GSD frames) and read back by a rerun with the same
     parameters and code unless ``fresh``: an interrupted full-size validation loses only the
@@ -91,86 +99,57 @@ def clustering_runs(scale: str, out_dir=None, *, fresh: bool = False) -> dict:
 def run_table(rows) -> list[str]:
     """Each system's run: its end in 𝒩 (mean of the runs) and T0/⟨T⟩ (of their mean T), and the
     wall time of all its runs."""
-    lines = [
-        "| system | N | runs | until (of the homogeneous gas) | end: 𝒩 | T0/⟨T⟩ | wall time |",
-        "|---|---|---|---|---|---|---|",
-    ]
+    header = ("system", "N", "runs", "until (of the homogeneous gas)", "end: 𝒩", "T0/⟨T⟩",
+              "wall time")  # fmt: skip
+    table = []
     for r in rows:
-        ds = r["dataset"]
-        key, value = r["until"]
+        ds = r.dataset
+        key, value = r.until
         name = "𝒩" if key == "collisions" else "𝒯"
-        lines.append(
-            f"| {r['label']} | {r['n_particles']} | {ds.attrs['ensemble']} | {name} = "
-            f"{value:g} | {float(ds.collisions_per_particle.values[-1]):.4g} | "
-            f"{1.0 / float(ds.u.values[-1]):.3g} | "
-            f"{float(ds.attrs['wall_seconds']) / 60.0:.1f} min |"
-        )
-    return [*lines, ""]
-
-
-def peak(row) -> dict:
-    """The maximum of the ensemble-mean E_⊥ of a box run and its 𝒩, the same of the theory,
-    and the last measured value."""
-    ds = row["dataset"]
-    e = ds.e_transverse.values[:, 0]
-    i = int(np.argmax(e))
-    j = int(np.argmax(row["theory"]))
-    return {
-        "measured": float(e[i]),
-        "measured_stderr": float(ds.e_transverse_stderr.values[i, 0]),
-        "measured_collisions": float(row["collisions"][i]),
-        "theory": float(row["theory"][j]),
-        "theory_collisions": float(row["collisions"][j]),
-        "last": float(e[-1]),
-        "last_theory": float(row["theory"][-1]),
-    }
+        table.append((r.label, r.n_particles, ds.attrs["ensemble"], f"{name} = {value:g}",
+                      f"{float(ds.collisions_per_particle.values[-1]):.4g}",
+                      f"{1.0 / float(ds.u.values[-1]):.3g}",
+                      f"{float(ds.attrs['wall_seconds']) / 60.0:.1f} min"))  # fmt: skip
+    return markdown(header, table, blank=True)
 
 
 def _box_table(boxes) -> list[str]:
-    lines = [
-        "| system | L/L_⊥(T0) | N | runs | E_⊥ over the last third: EDMD | theory | verdict | "
-        "growth of ln E_⊥ per collision: EDMD | theory | EDMD/theory |",
-        "|---|---|---|---|---|---|---|---|---|---|",
-    ]
+    """The table of section 2: each box's E_⊥ over the last third and its growth rate,
+    EDMD against the linear theory."""
+    header = ("system", "L/L_⊥(T0)", "N", "runs", "E_⊥ over the last third: EDMD", "theory",
+              "verdict", "growth of ln E_⊥ per collision: EDMD", "theory",
+              "EDMD/theory")  # fmt: skip
+    table = []
     for r in boxes:
-        lm = r["late_measured"]
-        slope = r["slope_measured"]
+        lm = r.late_measured
+        slope = r.slope_measured
         if slope is not None:
-            ratio = slope.value / r["slope_theory"]
-            s_cells = (f"{slope.value:.4f} ± {slope.stderr:.4f} (𝒩 = "
-                       f"{r['window_collisions'][0]:.3g}–{r['window_collisions'][1]:.3g}) | "
-                       f"{r['slope_theory']:.4f} | {ratio:.3f} ± "
-                       f"{slope.stderr / abs(r['slope_theory']):.3f}")  # fmt: skip
+            ratio = slope.value / r.slope_theory
+            lo, hi = r.window_collisions
+            s_cells = (f"{slope.value:.4f} ± {slope.stderr:.4f} (𝒩 = {lo:.3g}–{hi:.3g})",
+                       f"{r.slope_theory:.4f}",
+                       f"{ratio:.3f} ± {slope.stderr / abs(r.slope_theory):.3f}")  # fmt: skip
         else:
-            s_cells = "— | — | —"
-        lines.append(
-            f"| {r['label']} | {r['factor']:g} | {r['n_particles']} | {lm.runs} | "
-            f"{lm.value:.3g} ± {lm.stderr:.2g} | {r['late_theory']:.3g} | "
-            f"{sim.verdict(lm, r['late_theory'])} | {s_cells} |"
-        )
-    return [*lines, ""]
+            s_cells = ("—", "—", "—")
+        table.append((r.label, f"{r.factor:g}", r.n_particles, lm.runs,
+                      f"{lm.value:.3g} ± {lm.stderr:.2g}", f"{r.late_theory:.3g}",
+                      sim.verdict(lm, r.late_theory), *s_cells))  # fmt: skip
+    return markdown(header, table, blank=True)
 
 
-def _plot_boxes(boxes, path):
+def boxes_figure(boxes):
+    """E_⊥(2π/L) of each box of section 2 against 𝒩, EDMD and the linear theory in one panel
+    (:meth:`~granulargas.analysis.clustering.BoxCheck.plot`, colours C0, C1, …), with its
+    legend. Returns the Figure."""
     from granulargas.analysis import plotting
-    from granulargas.analysis.common import finish_figure, pyplot
+    from granulargas.analysis.common import pyplot
 
-    plt = pyplot()
-    fig, ax = plt.subplots(1, 1, figsize=(7.5, 5))
+    fig, ax = pyplot().subplots(1, 1, figsize=(7.5, 5))
     for k, r in enumerate(boxes):
-        ds = r["dataset"]
-        c = f"C{k}"
-        lab = f"{r['label']}, L = {r['factor']:g} L_⊥(T0)"
-        ax.errorbar(r["collisions"][1:], ds.e_transverse.values[1:, 0],
-                    yerr=ds.e_transverse_stderr.values[1:, 0], fmt="o", ms=3, color=c,
-                    label=f"EDMD: {lab}")  # fmt: skip
-        ax.plot(r["collisions"][1:], r["theory"][1:], "-", color=c, label=f"linear theory: {lab}")
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel(r"collisions per particle $\mathcal{N}$")
-    ax.set_ylabel(r"$E_\perp(2\pi/L)$ (1: equipartition)")
+        r.plot(ax, color=f"C{k}")
     plotting.legend(ax, frameon=True)
-    finish_figure(fig, path)
+    fig.tight_layout()
+    return fig
 
 
 def _markdown(scale, runs, limits) -> str:
@@ -178,8 +157,8 @@ def _markdown(scale, runs, limits) -> str:
     prov = io.provenance()
     cfg = CLUSTERING[scale]
     vis = boxes[-1]
-    pk = peak(vis)
-    again = vis["restabilisation"]
+    pk = vis.peak()
+    again = vis.restabilisation
     lines = [
         "# Validation: clustering in EDMD against the linear theory",
         "",
@@ -234,9 +213,9 @@ def _markdown(scale, runs, limits) -> str:
     if runs.get("big"):
         big = runs["big"]
         lines += [
-            f"### 3.1 N = {big[0]['n_particles']}",
+            f"### 3.1 N = {big[0].n_particles}",
             "",
-            f"{big[0]['shear'].members} run(s) per system, box L = {big[0]['box_length']:.3g} σ.",
+            f"{big[0].shear.members} run(s) per system, box L = {big[0].box_length:.3g} σ.",
             "",
             *run_table(big),
             *study.onset_table(big),
@@ -292,26 +271,21 @@ def write_report(out_dir, scale, runs) -> Path:
     """The figures, ``clustering.json`` and ``clustering.md`` from :func:`clustering_runs`."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    _plot_boxes(runs["boxes"], out / "clustering_boxes.png")
-    clustering.plot_onset(runs["study"], out / "clustering_onset.png")
+    figures = {"clustering_boxes": boxes_figure(runs["boxes"]),
+               "clustering_onset": study.onset_figure(runs["study"])}  # fmt: skip
     for part, stem in (("study", "clustering_slices"), ("big", "clustering_slices_big")):
         panels = clustering.slice_panels(runs.get(part, []), study.SLICES_AT)
         if panels:
-            clustering.plot_density_slices(panels, out / f"{stem}.png")
+            figures[stem] = study.slices_figure(panels)
+    for stem, fig in figures.items():
+        fig.savefig(out / f"{stem}.png", dpi=130)
+        pyplot().close(fig)
     lim = limits()
     data = {
         "scale": scale,
         "sizes": CLUSTERING[scale],
         "limits": lim,
-        "boxes": [
-            {
-                k: v
-                for k, v in r.items()
-                if k not in ("dataset", "restitution", "theory", "collisions")
-            }
-            | {"peak": peak(r)}
-            for r in runs["boxes"]
-        ],
+        "boxes": [_box_json(r) for r in runs["boxes"]],
         "study": [_study_json(r) for r in runs["study"]],
         "big": [_study_json(r) for r in runs.get("big", [])],
         "wall_seconds": runs.get("wall_seconds"),
@@ -323,19 +297,45 @@ def write_report(out_dir, scale, runs) -> Path:
     return path
 
 
-#: What clustering.json keeps of a study row (the datasets stay out).
+def _box_json(r: BoxCheck) -> dict:
+    """What clustering.json keeps of a box (the datasets and the series stay out; the window
+    of the slopes and the restabilisation where the box has them)."""
+    out = {"n_particles": r.n_particles, "box_length": r.box_length,
+           "late_measured": r.late_measured, "late_theory": r.late_theory,
+           "slope_measured": r.slope_measured, "slope_theory": r.slope_theory}  # fmt: skip
+    if r.window_collisions is not None:
+        out["window_collisions"] = r.window_collisions
+    out |= {"factor": r.factor, "label": r.label, "mode": "shear"}
+    if r.restabilisation is not None:
+        out["restabilisation"] = r.restabilisation
+    return out | {"peak": r.peak()}
+
+
+#: What clustering.json keeps of a study run (the datasets stay out).
 _STUDY_KEYS = ("label", "epsilon", "viscoelastic", "box_length", "n_particles", "L_shear",
                "L_heat", "linear_onset", "restabilisation", "until")  # fmt: skip
 
 
+def _restabilised(again) -> dict | None:
+    """A run's restabilisation as clustering.json writes it: mode → ``collisions``,
+    ``tau_T``, ``unstable_initially`` (None for constant ε)."""
+    if again is None:
+        return None
+    return {m: {"collisions": r.collisions_per_particle, "tau_T": r.temperature_time,
+                "unstable_initially": r.unstable_initially}
+            for m, r in again.items()}  # fmt: skip
+
+
 def _study_json(r) -> dict:
-    ds = r["dataset"]
-    out = {k: r[k] for k in _STUDY_KEYS} | {
+    ds = r.dataset
+    out = {k: getattr(r, k) for k in _STUDY_KEYS}
+    out["restabilisation"] = _restabilised(r.restabilisation)
+    out |= {
         "end_collisions": float(ds.collisions_per_particle.values[-1]),
         "end_tau_T": 1.0 / float(ds.u.values[-1]),
         "wall_seconds": float(ds.attrs["wall_seconds"]),
     }
-    return out | {k: r[k].__dict__ for k in ("shear", "density", "transient")}
+    return out | {k: getattr(r, k).__dict__ for k in ("shear", "density", "transient")}
 
 
 def _json(x):
