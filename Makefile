@@ -28,7 +28,7 @@ os.execvp("cargo", ["cargo", *sys.argv[1:]])
 endef
 export RECORD_CARGO_ENV
 
-.PHONY: all reproduce test check lint rust-test py-test browser udunits validation validation-report bench clean
+.PHONY: all reproduce test check lint rust-test py-test manual browser udunits validation validation-report bench clean
 
 all: $(BUILT)
 
@@ -38,6 +38,7 @@ $(BIN)/python:
 $(DEPS): $(BIN)/python requirements-dev.txt
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -r requirements-dev.txt
+	$(BIN)/python -m ipykernel install --sys-prefix --name python3 >/dev/null
 	touch $@
 
 $(BUILT): $(DEPS) $(RUST_SOURCES) pyproject.toml
@@ -88,7 +89,13 @@ udunits:
 py-test: $(BUILT) browser udunits
 	$(BIN)/python -m pytest
 
-test: lint rust-test py-test
+# The manual (docs/manual: the pages of docs/, the tutorials of notebooks/ as pages, the API
+# reference from the docstrings) into build/manual/index.html, nitpicky with warnings as
+# errors: a docstring's cross-reference to a name that is not documented fails the build.
+manual: $(BUILT)
+	$(BIN)/sphinx-build -E -n -W --keep-going -q -b html docs/manual build/manual
+
+test: lint rust-test py-test manual
 
 # The fast inner loop (a few minutes): ruff and the tests that are neither validation runs nor
 # slow (-m slow: runs, subprocesses, long quadratures); `make test` is the whole suite.

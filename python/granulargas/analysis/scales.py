@@ -109,6 +109,8 @@ _SONINE_DEFAULT = {
     "msd_grid": 1001,
     "max_order": 5,
 }
+#: The sizes of the report's Sonine section, per scale (the entries are described with the
+#: default scale's table just above in the source).
 SONINE_REPORT = {
     "small": {
         "haff": (4_000, 4, 40.0),
@@ -157,6 +159,8 @@ _CLUSTERING_BIG = {
     "epsilons": (0.8,),
     "until": {"constant": ("tau_T", 1e8), "viscoelastic": ("collisions", 520.0)},
 }
+#: The sizes of the clustering study, per scale (the entries are described with the default
+#: scale's table above in the source; ``full`` adds the runs of N = 10⁶ in ``big``).
 CLUSTERING = {
     "small": {
         **_CLUSTERING_DEFAULT,

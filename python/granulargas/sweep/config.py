@@ -19,8 +19,10 @@ from granulargas.engines import driver
 
 #: Part files and merged datasets carry this tag (``sweep_format`` attribute).
 FORMAT = "granulargas.sweep/1"
+#: The engines a sweep runs (``engine`` of the config).
 ENGINES = ("dsmc", "edmd")
-SEED_MAX = 2**63 - 1  # TOML integers are signed 64-bit
+#: The largest seed of ``[grid] seed`` (TOML integers are signed 64-bit).
+SEED_MAX = 2**63 - 1
 #: The largest ``times.t_max``, τ_c(0): finite, and a run to it ends (a run to ``t_max =
 #: 1e300`` would not); a viscoelastic gas reaches it in about 10^4 collisions per particle.
 T_MAX = 1e12
