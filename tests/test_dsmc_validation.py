@@ -37,7 +37,7 @@ def truncation_bound_u(a2_dsmc, a2_theory, u_theory, kind):
 @pytest.fixture(scope="module")
 def haff_rows():
     n, ens = SCALE["haff"]
-    return {r["epsilon"]: r for r in dsmc_analysis.haff(n=n, ensemble=ens)}
+    return dsmc_analysis.haff(n=n, ensemble=ens)
 
 
 @pytest.fixture(scope="module")
@@ -45,14 +45,13 @@ def visco_rows():
     n, ens = SCALE["visco"]
     # δ = 0.3 at full size only (CI time): the small runs cover 0.05 … 0.16
     deltas = (0.05, 0.1, 0.16, 0.3) if FULL else (0.05, 0.1, 0.16)
-    rows = dsmc_analysis.viscoelastic(deltas=deltas, n=n, ensemble=ens, t_max=SCALE["t_max"])
-    return {r["delta"]: r for r in rows}
+    return dsmc_analysis.viscoelastic(deltas=deltas, n=n, ensemble=ens, t_max=SCALE["t_max"])
 
 
 @pytest.mark.parametrize("eps", [0.95, 0.9, 0.8, 0.7, 0.6, 0.5])
 def test_haff_law_with_the_theory_of_a2(haff_rows, eps):
-    r = haff_rows[eps]
-    ds, th = r["dataset"], r["theory"]
+    r = haff_rows.at(epsilon=eps)
+    ds, th = r.dataset, r.theory
     u, err = ds.u.values[1:], ds.u_stderr.values[1:]
     z = z_limit(ds.attrs["ensemble"], u.size)
     bound = truncation_bound_u(ds.a2.values[1:], th.a2[1:], th.u[1:], "constant")
@@ -77,11 +76,13 @@ def test_scaling_state_against_the_second_sonine_approximation(haff_rows, eps):
     first order in a4, so it means something only where the coefficients decrease: ε >= 0.6,
     where the measured |a4| is at most a third of |a3| (asserted at full size below); at
     ε = 0.5 the expansion fails (next test)."""
-    r = haff_rows[eps]
-    state = r["sonine"]["3 quadratic"]
-    z = z_limit(r["dataset"].attrs["ensemble"], 2 * len(haff_rows))
+    r = haff_rows.at(epsilon=eps)
+    state = r.sonine["3 quadratic"]
+    z = z_limit(r.dataset.attrs["ensemble"], 2 * len(haff_rows))
     for k, name in enumerate(("a2", "a3")):
-        check = dsmc_analysis.sonine_check(r[name], state.a[k], state.sensitivity[k], r["a4"], z)
+        check = dsmc_analysis.sonine_check(
+            getattr(r, name), state.a[k], state.sensitivity[k], r.a4, z
+        )
         assert check["within"], (eps, name, check)
 
 
@@ -94,16 +95,16 @@ def test_the_first_sonine_a2_is_rejected_and_the_expansion_fails_at_strong_dissi
     decrease, |a4| < |a3|/3, from ε = 0.6 up, which the first-order bound of the previous test
     needs; at ε = 0.5 |a4| is as large as |a3| and neither order 3 nor order 4 gives a3 within
     statistics: the Sonine expansion of the scaling state fails there."""
-    z = z_limit(haff_rows[0.9]["dataset"].attrs["ensemble"], 2 * len(haff_rows))
-    for eps, r in haff_rows.items():
-        if eps <= 0.9:
-            assert abs(r["a2"].z(r["a2_first_sonine"])) > z, eps
-        if eps >= 0.6:
-            assert abs(r["a4"].value) < abs(r["a3"].value) / 3, eps
-    r = haff_rows[0.5]
-    assert abs(r["a4"].value) > 0.8 * abs(r["a3"].value)
+    z = z_limit(haff_rows.at(epsilon=0.9).dataset.attrs["ensemble"], 2 * len(haff_rows))
+    for r in haff_rows:
+        if r.epsilon <= 0.9:
+            assert abs(r.a2.z(r.a2_first_sonine)) > z, r.epsilon
+        if r.epsilon >= 0.6:
+            assert abs(r.a4.value) < abs(r.a3.value) / 3, r.epsilon
+    r = haff_rows.at(epsilon=0.5)
+    assert abs(r.a4.value) > 0.8 * abs(r.a3.value)
     for key in ("3 quadratic", "4 quadratic"):
-        assert abs(r["a3"].z(r["sonine"][key].a3)) > z, key
+        assert abs(r.a3.z(r.sonine[key].a3)) > z, key
 
 
 def test_a2_collapses_onto_one_curve_in_delta_prime(visco_rows):
@@ -115,31 +116,33 @@ def test_a2_collapses_onto_one_curve_in_delta_prime(visco_rows):
     from granulargas.analysis import sonine as sonine_analysis
 
     at = {}
-    for d, r in visco_rows.items():
-        m = sonine_analysis.at_delta_prime(r["dataset"], d, 0.05)
+    for r in visco_rows:
+        m = sonine_analysis.at_delta_prime(r.dataset, r.delta, 0.05)
         if m is not None:
-            at[d] = m
+            at[r.delta] = m
     assert len(at) >= 2, at
-    z = z_limit(next(iter(visco_rows.values()))["dataset"].attrs["ensemble"], len(at) ** 2)
+    z = z_limit(visco_rows.first.dataset.attrs["ensemble"], len(at) ** 2)
     for (d1, m1), (d2, m2) in itertools.combinations(at.items(), 2):
         assert abs(m1.value - m2.value) <= z * math.hypot(m1.stderr, m2.stderr), (d1, d2)
 
 
-@pytest.mark.parametrize(("rows", "key"), [("haff_rows", 0.9), ("visco_rows", 0.1)])
+@pytest.mark.parametrize(
+    ("rows", "key"), [("haff_rows", {"epsilon": 0.9}), ("visco_rows", {"delta": 0.1})]
+)
 def test_self_diffusion_against_the_corrected_theory(rows, key, request):
     """Constant ε = 0.9 (from 𝒩 = 20 on) and viscoelastic δ = 0.1 (from t = 100 τ_c(0) on):
     the increase of ⟨Δr²⟩ against 6∫D dt with the Chapman–Enskog D of 4 Sonine terms, the
     cooling term of errata N4 and the cooling state's a2, a3 (order-3 theory), within the
     statistical error plus the change from 3 to 4 terms."""
-    r = request.getfixturevalue(rows)[key]
-    m = r["msd_ratio_ce4"]
-    z = z_limit(r["dataset"].attrs["ensemble"], 2)
-    assert abs(m.value - 1.0) <= z * m.stderr + r["msd_ce_truncation"], m
+    r = request.getfixturevalue(rows).at(**key)
+    m = r.msd_ratio_ce4
+    z = z_limit(r.dataset.attrs["ensemble"], 2)
+    assert abs(m.value - 1.0) <= z * m.stderr + r.msd_ce_truncation, m
 
 
 def test_full_theory_follows_the_simulation(visco_rows):
-    for d, r in visco_rows.items():
-        ds, th = r["dataset"], r["full"]
+    for r in visco_rows:
+        d, ds, th = r.delta, r.dataset, r.full
         u = ds.u.values[1:]
         z = z_limit(ds.attrs["ensemble"], 2 * u.size * len(visco_rows))
         bound = truncation_bound_u(ds.a2.values[1:], th.a2[1:], th.u[1:], "viscoelastic")
@@ -151,11 +154,11 @@ def test_second_sonine_theory_follows_a2_and_a3(visco_rows):
     """a2(t) and a3(t) against the full theory of order 3 (exact ε, a2 and a3): within the
     statistical error plus the quasi-static shift S_k(t) a4(t) by the fourth coefficient as
     the simulation measures it, at every time (:func:`dsmc_analysis.series_check`)."""
-    for d, r in visco_rows.items():
-        ds = r["dataset"]
+    for r in visco_rows:
+        d, ds = r.delta, r.dataset
         z = z_limit(ds.attrs["ensemble"], 2 * (ds.sizes["t"] - 1) * len(visco_rows))
         for name in ("a2", "a3"):
-            check = dsmc_analysis.series_check(ds, r["full3"], r["full3_sensitivity"], z, name)
+            check = dsmc_analysis.series_check(ds, r.full3, r.full3_sensitivity, z, name)
             worst = np.max(np.abs(check["difference"]) / check["allowance"])
             assert check["within"], (d, name, worst)
 
@@ -166,12 +169,12 @@ def test_order_three_is_closer_to_the_simulated_a2_than_order_two(visco_rows):
     wide enough for order 2 as well; what tells the orders apart is the sum of squared
     deviations over the times, in standard errors: at full size order 3 brings it from 139,
     460, 637, 659 (δ = 0.05, 0.1, 0.16, 0.3; 60 times each) to 81, 114, 69, 57."""
-    for d, r in visco_rows.items():
-        ds = r["dataset"]
+    for r in visco_rows:
+        d, ds = r.delta, r.dataset
         err = ds.a2_stderr.values[1:]
         chi2 = {
             o: float(np.sum(((ds.a2.values[1:] - th.a2[1:]) / err) ** 2))
-            for o, th in ((2, r["full"]), (3, r["full3"]))
+            for o, th in ((2, r.full), (3, r.full3))
         }
         assert chi2[3] < 0.6 * chi2[2], (d, chi2)
 
@@ -180,8 +183,8 @@ def test_the_paper_equations_hold_at_small_delta_and_fail_at_large(visco_rows):
     """model="paper": at δ = 0.05 u follows the simulation as the full theory does (within
     statistics and the a2-difference bound); at δ = 0.16 it does not."""
     for d, expect in ((0.05, True), (0.16, False)):
-        r = visco_rows[d]
-        ds, th = r["dataset"], r["paper"]
+        r = visco_rows.at(delta=d)
+        ds, th = r.dataset, r.paper
         u = ds.u.values[1:]
         z = z_limit(ds.attrs["ensemble"], 2 * u.size)
         bound = truncation_bound_u(ds.a2.values[1:], th.a2[1:], th.u[1:], "viscoelastic")
@@ -193,16 +196,16 @@ def test_the_paper_positive_a2_maximum_is_not_in_the_simulated_gas(visco_rows):
     """δ = 0.16: the truncated equations (model="paper") predict a positive a2 maximum near
     t = 3.5 τ_c(0); the simulated gas has a2 < 0 there, many standard errors away, as the full
     theory says."""
-    r = visco_rows[0.16]
-    p = r["a2_at_paper_max"]
-    z = z_limit(r["dataset"].attrs["ensemble"], 2)
-    assert p["paper"] > 0.003
-    assert p["dsmc"].value < 0
-    assert p["dsmc"].z(p["paper"]) < -z
+    r = visco_rows.at(delta=0.16)
+    p = r.a2_at_paper_max
+    z = z_limit(r.dataset.attrs["ensemble"], 2)
+    assert p.paper > 0.003
+    assert p.dsmc.value < 0
+    assert p.dsmc.z(p.paper) < -z
     # the full theory of order 3, within statistics plus what a4 shifts
-    ds = r["dataset"]
-    i = int(np.argmin(np.abs(ds.t.values - p["t"])))
-    check = dsmc_analysis.series_check(ds, r["full3"], r["full3_sensitivity"], z, "a2", first=i)
+    ds = r.dataset
+    i = int(np.argmin(np.abs(ds.t.values - p.t)))
+    check = dsmc_analysis.series_check(ds, r.full3, r.full3_sensitivity, z, "a2", first=i)
     assert abs(check["difference"][0]) <= check["allowance"][0]
 
 
@@ -259,12 +262,12 @@ def test_self_diffusion_of_the_elastic_gas():
     r = dsmc_analysis.self_diffusion_elastic(n=n, ensemble=ens)
     z = z_limit(ens, 3)
     t = 0.01
-    assert abs(r["ballistic"].value - (1 - t / 4.5)) <= z * r["ballistic"].stderr + 1e-4
+    assert abs(r.ballistic.value - (1 - t / 4.5)) <= z * r.ballistic.stderr + 1e-4
     # the slope against the Chapman–Enskog D of 4 Sonine terms; the elastic sequence
     # increases with shrinking steps, so the step from 3 to 4 terms (2.1e-4) bounds what is
     # left (terms 5–8 add 5e-5)
-    d = r["D_over_D0"]
+    d = r.D_over_D0
     ce = chapman_enskog.convergence(None, max_terms=4)
     assert abs(d.value - ce[3]) <= z * d.stderr + (ce[3] - ce[2])
     # the intercept of the line fitted from t_max/3 on: −τ_v, up to the slope's 2 % correction
-    assert abs(r["tau_v"].value - 1.5) <= z * r["tau_v"].stderr + 0.05 * 1.5
+    assert abs(r.tau_v.value - 1.5) <= z * r.tau_v.stderr + 0.05 * 1.5

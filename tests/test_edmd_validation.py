@@ -39,7 +39,7 @@ def runs():
 
 @pytest.fixture(scope="module")
 def elastic(runs):
-    return {r["packing_fraction"]: r for r in runs[0]}
+    return runs[0]
 
 
 def test_time_is_in_enskog_collision_times():
@@ -66,11 +66,11 @@ def test_elastic_gas_collision_frequency_and_pressure_within_one_percent(elastic
     value g(σ), and Z = 1 + 4φ g(σ); Carnahan–Starling's g2 and Z are accurate to far better
     than 1 % for φ <= 0.3. Asserted: |ratio − 1| < 1 %, and the confidence half-width
     z·stderr below 0.5 %, so that a 1 % deviation could not pass unseen."""
-    r = elastic[phi]
-    ds = r["dataset"]
+    r = elastic.at(packing_fraction=phi)
+    ds = r.dataset
     z = z_limit(ds.attrs["ensemble"], 2 * len(PHIS))
     for key in ("frequency_ratio", "z_ratio"):
-        m = r[key]
+        m = getattr(r, key)
         assert z * m.stderr < 0.005, (key, m, z)
         assert abs(m.value - 1.0) < 0.01, (key, m)
     # the engine's interval frequency is the raw collision count: u = 1, so ν/ν_E = Δ𝒩/Δt
@@ -85,10 +85,10 @@ def test_elastic_virial_and_collision_count_obey_the_equilibrium_identity(elasti
     """Z − 1 = (ν/ν_E) 4φ g2: each collision transfers σ|Δp| = σ m g_n, and the collision-
     weighted ⟨g_n⟩ of a Maxwellian is (πT/m)^{1/2}, whatever g(σ) is. This ties the engine's
     virial sum to its collision count; it holds exactly up to statistics."""
-    z = z_limit(elastic[PHIS[0]]["dataset"].attrs["ensemble"], len(PHIS))
-    for phi, r in elastic.items():
-        m = r["virial_identity"]
-        assert abs(m.value - 1.0) <= z * m.stderr, (phi, m)
+    z = z_limit(elastic.at(packing_fraction=PHIS[0]).dataset.attrs["ensemble"], len(PHIS))
+    for r in elastic:
+        m = r.virial_identity
+        assert abs(m.value - 1.0) <= z * m.stderr, (r.packing_fraction, m)
 
 
 def test_shear_mode_indicator_and_the_homogeneous_regime():
@@ -130,12 +130,12 @@ def test_the_first_collisions_cool_as_the_kinetic_theory_says(runs, elastic):
     """The first collision per particle starts from an equilibrium fluid, where molecular chaos
     holds: the energy lost by 𝒩 = 1 is the theory's times the collision frequency the elastic
     gas measures at the same φ (within the errors of both)."""
-    f = elastic[0.05]["frequency_ratio"]
+    f = elastic.at(packing_fraction=0.05).frequency_ratio
     rows = [*runs[1], *runs[2]]
     for r in rows:
-        m = r["initial_cooling"]
-        z = z_limit(min(r["ensemble"], r["dataset"].attrs["ensemble"]), len(rows))
-        assert abs(m.value - f.value) <= z * math.hypot(m.stderr, f.stderr), (r["n_particles"], m)
+        m = r.initial_cooling
+        z = z_limit(min(r.ensemble, r.dataset.attrs["ensemble"]), len(rows))
+        assert abs(m.value - f.value) <= z * math.hypot(m.stderr, f.stderr), (r.n_particles, m)
 
 
 def test_shear_mode_against_linear_hydrodynamics(runs):
@@ -145,16 +145,16 @@ def test_shear_mode_against_linear_hydrodynamics(runs):
     neglected), so ±25 % is asserted (measured at full size: 5 % low for the enhancement, 7 %
     low for the growth rate, an effective ν 2–7 % larger; 16 % low at the small size)."""
     for r in runs[1]:
-        m = r["shear_mode"]
-        assert r["clustering_seen"] is (not m["stable"]), r["n_particles"]
-        if m["stable"]:
-            got = m["measured_enhancement"]
-            z = z_limit(r["ensemble"], 1)
+        m = r.shear_mode
+        assert r.clustering_seen is (not m.stable), r.n_particles
+        if m.stable:
+            got = m.measured_enhancement
+            z = z_limit(r.ensemble, 1)
             assert got.value - z * got.stderr > 1.0  # the HCS correlations are there
-            assert abs(got.value / m["enhancement"] - 1.0) < 0.25, (got, m["enhancement"])
+            assert abs(got.value / m.enhancement - 1.0) < 0.25, (got, m.enhancement)
         else:
-            got = m["measured_growth_per_collision"]
-            assert abs(got.value / m["growth_per_collision"] - 1.0) < 0.25, got
+            got = m.measured_growth_per_collision
+            assert abs(got.value / m.growth_per_collision - 1.0) < 0.25, got
 
 
 def test_haff_law_holds_in_the_homogeneous_regime(runs):
@@ -163,11 +163,11 @@ def test_haff_law_holds_in_the_homogeneous_regime(runs):
     falls by more than four decades in a box below L_c; the TC model made a negligible fraction
     of the collisions elastic."""
     for r in runs[1]:
-        ds = r["dataset"]
-        assert r["u_rel_max"] < 0.02, (r["n_particles"], r["u_rel_max"])
-        if r["shear_mode"]["stable"]:
-            assert r["u_last"] < 1e-4
-        assert r["tc_elastic_fraction"] < 1e-3
+        ds = r.dataset
+        assert r.u_rel_max < 0.02, (r.n_particles, r.u_rel_max)
+        if r.shear_mode.stable:
+            assert r.u_last < 1e-4
+        assert r.tc_elastic_fraction < 1e-3
         assert ds.attrs["tc"] > 0
 
 
@@ -176,15 +176,15 @@ def test_cooling_and_collision_rate_of_the_cooling_state_are_below_enskog(runs):
     molecular chaos neglects): in a box below L_c the cooling per collision −d ln u/d𝒩 and the
     collision frequency at given temperature are both below the theory's, by a fraction of a
     percent (measured −0.27 % and −0.45 %); asserted: significantly below, by less than 1 %."""
-    rows = [r for r in runs[1] if r["shear_mode"]["stable"]]
+    rows = [r for r in runs[1] if r.shear_mode.stable]
     assert rows
     for r in rows:
-        z = z_limit(r["ensemble"], 2 * len(rows))
+        z = z_limit(r.ensemble, 2 * len(rows))
         for key, ref in (
-            ("cooling_per_collision", r["cooling_per_collision_theory"]),
-            ("collision_frequency", r["collision_frequency_theory"]),
+            ("cooling_per_collision", r.cooling_per_collision_theory),
+            ("collision_frequency", r.collision_frequency_theory),
         ):
-            m = r[key]
+            m = getattr(r, key)
             assert ref - 0.01 * ref < m.value < ref - z * m.stderr, (key, m, ref)
 
 
@@ -193,8 +193,8 @@ def test_a2_of_the_scaling_state_against_dsmc(runs):
     than DSMC's at the same ε (measured by 9–10 %, 4–8σ at full size); asserted: the same sign at
     z σ, and |Δa2| <= 20 % of |a2_DSMC| plus statistics."""
     for r in runs[1]:
-        a, b = r["a2"], r["a2_dsmc"]
-        z = z_limit(min(r["ensemble"], r["dsmc"].attrs["ensemble"]), 2 * len(runs[1]))
+        a, b = r.a2, r.a2_dsmc
+        z = z_limit(min(r.ensemble, r.dsmc.attrs["ensemble"]), 2 * len(runs[1]))
         assert a.value + z * a.stderr < 0
         assert abs(a.value - b.value) <= 0.2 * abs(b.value) + z * math.hypot(a.stderr, b.stderr)
 
@@ -205,13 +205,13 @@ def test_viscoelastic_u_and_a2_follow_dsmc_and_the_full_theory(runs):
     act here too), and a2 follows DSMC within statistics plus the 20 % of |a2| of the
     constant-ε result."""
     for r in runs[2]:
-        ds, ref = r["dataset"], r["dsmc"]
-        h = r["homogeneous"] & (np.arange(ds.sizes["t"]) > 0)
-        assert r["u_vs_dsmc_rel_max"] < 0.02 and r["u_vs_full_rel_max"] < 0.02, r["delta"]
+        ds, ref = r.dataset, r.dsmc
+        h = r.homogeneous & (np.arange(ds.sizes["t"]) > 0)
+        assert r.u_vs_dsmc_rel_max < 0.02 and r.u_vs_full_rel_max < 0.02, r.delta
         z = z_limit(min(ds.attrs["ensemble"], ref.attrs["ensemble"]), h.sum() * len(runs[2]))
         da = np.abs(ds.a2.values - ref.a2.values)[h]
         err = np.hypot(ds.a2_stderr.values, ref.a2_stderr.values)[h]
-        assert np.all(da <= z * err + 0.2 * np.abs(ref.a2.values[h])), r["delta"]
+        assert np.all(da <= z * err + 0.2 * np.abs(ref.a2.values[h])), r.delta
 
 
 def test_msd_exponent_against_dsmc_and_the_theory(runs):
@@ -222,10 +222,10 @@ def test_msd_exponent_against_dsmc_and_the_theory(runs):
     of D fades as the collisions become elastic; asserted within 0.01), and all three are
     still well above the asymptotic 1/6 (the theory's exponent there lies in (1/6, 1/3))."""
     for r in runs[2]:
-        m, d, th = r["msd_exponent"], r["msd_exponent_dsmc"], r["msd_exponent_full"]
-        z = z_limit(min(r["ensemble"], r["dsmc"].attrs["ensemble"]), 3 * len(runs[2]))
-        assert abs(d.value - th) <= z * d.stderr, (r["delta"], d, th)
-        assert abs(m.value - th) < 0.01, (r["delta"], m, th)
+        m, d, th = r.msd_exponent, r.msd_exponent_dsmc, r.msd_exponent_full
+        z = z_limit(min(r.ensemble, r.dsmc.attrs["ensemble"]), 3 * len(runs[2]))
+        assert abs(d.value - th) <= z * d.stderr, (r.delta, d, th)
+        assert abs(m.value - th) < 0.01, (r.delta, m, th)
         assert m.value - z * m.stderr > 1.0 / 6.0
         assert 1.0 / 6.0 < th < 1.0 / 3.0
 
@@ -237,15 +237,15 @@ def test_msd_magnitude_against_dsmc_and_the_theory(runs):
     theory by its known few %. Asserted: EDMD/DSMC and DSMC/theory within [1, 1.1] up to
     statistics."""
     for r in runs[2]:
-        if "msd_ratio_dsmc" not in r:
+        if r.msd_ratio_dsmc is None:
             continue
-        z = z_limit(r["ensemble"], 2 * len(runs[2]))
+        z = z_limit(r.ensemble, 2 * len(runs[2]))
         for key in ("msd_ratio_dsmc", "msd_ratio_dsmc_full"):
-            m = r[key]
-            assert 1.0 - z * m.stderr <= m.value <= 1.1 + z * m.stderr, (r["delta"], key, m)
+            m = getattr(r, key)
+            assert 1.0 - z * m.stderr <= m.value <= 1.1 + z * m.stderr, (r.delta, key, m)
     for r in runs[1]:
-        z = z_limit(r["ensemble"], 2 * len(runs[1]))
-        m, d = r["msd_log_slope"], r["msd_log_slope_dsmc"]
+        z = z_limit(r.ensemble, 2 * len(runs[1]))
+        m, d = r.msd_log_slope, r.msd_log_slope_dsmc
         assert 1.0 - z * m.stderr / d.value <= m.value / d.value <= 1.1 + z * m.stderr / d.value
 
 
@@ -265,21 +265,21 @@ def test_constant_epsilon_msd_grows_as_log_t(runs):
     grows by some 40 % between the halves); and the theory's slope there lies within 10 % of
     its asymptote."""
     for r in runs[1]:
-        if not r["shear_mode"]["stable"]:
+        if not r.shear_mode.stable:
             continue
-        ds = r["dataset"]
+        ds = r.dataset
         t = ds.t.values
-        lo, hi = r["msd_window"]
+        lo, hi = r.msd_window
         idx = np.flatnonzero((t >= lo) & (t <= hi))
         a, mid, b = idx[0], idx[idx.size // 2], idx[-1]
         s1, s2 = _half_slopes(ds.msd_member.values, t, a, mid, b)
-        th1, th2 = _half_slopes(r["theory_msd"], t, a, mid, b)
+        th1, th2 = _half_slopes(r.theory_msd, t, a, mid, b)
         change = s2.mean() / s1.mean() - th2[0] / th1[0]
         m = ds.msd.values
         power_law = m[mid : b + 1].mean() / m[a : mid + 1].mean() - 1.0
         assert power_law > 0.3
         assert abs(change) < 0.1 * power_law, (change, power_law)
-        assert abs(r["msd_log_slope_theory"] / r["msd_log_slope_asymptotic_paper"] - 1) < 0.1
+        assert abs(r.msd_log_slope_theory / r.msd_log_slope_asymptotic_paper - 1) < 0.1
 
 
 def test_validate_edmd_writes_the_report(runs, tmp_path, monkeypatch, capsys):
@@ -333,14 +333,14 @@ def test_elastic_equation_of_state_is_the_virial_series(elastic):
     φ = 0.1 … 0.3, many standard errors at full size) are CS's own error: Z agrees with the
     virial series through B10 within statistics plus a bound on the terms left out, and so
     does ν/ν_E = (Z − 1)/(Z_CS − 1) (g(σ) from Z through Z − 1 = 4φ g(σ))."""
-    z = z_limit(elastic[PHIS[0]]["dataset"].attrs["ensemble"], 2 * len(PHIS))
-    for phi, r in elastic.items():
-        tail = r["z_virial_tail"]
-        m = r["z_minus_virial"]
+    z = z_limit(elastic.at(packing_fraction=PHIS[0]).dataset.attrs["ensemble"], 2 * len(PHIS))
+    for r in elastic:
+        phi, tail = r.packing_fraction, r.z_virial_tail
+        m = r.z_minus_virial
         assert abs(m.value) <= z * m.stderr + tail, (phi, m)
-        f = r["frequency_ratio"]
-        bound = z * f.stderr + tail / (r["z_carnahan_starling"] - 1.0)
-        assert abs(f.value - r["frequency_ratio_virial"]) <= bound, (phi, f)
+        f = r.frequency_ratio
+        bound = z * f.stderr + tail / (r.z_carnahan_starling - 1.0)
+        assert abs(f.value - r.frequency_ratio_virial) <= bound, (phi, f)
 
 
 def test_b4_from_its_closed_form_matches_the_published_value():

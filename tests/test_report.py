@@ -16,7 +16,7 @@ from scipy import stats
 
 from granulargas import io, report
 from granulargas.analysis.common import Measured
-from granulargas.report import context, paper, render, sim
+from granulargas.report import conclusion, context, paper, render, sim
 
 
 @pytest.fixture(scope="module")
@@ -192,17 +192,17 @@ def test_verdict_and_member_slopes():
     x = np.linspace(0.0, 2.0, 9)
     y = 0.7 * x + rng.normal(0, 0.1, (5, x.size))
     keep = x > 0.3
-    got = sim._member_slopes(x, y, keep)
+    got = conclusion.member_slopes(x, y, keep)
     per = [stats.linregress(x[keep], y[m, keep]).slope for m in range(5)]
     assert got.value == pytest.approx(np.mean(per), rel=1e-12)
     assert got.stderr == pytest.approx(np.std(per, ddof=1) / np.sqrt(5), rel=1e-12)
     # per-member abscissae
     xm = np.vstack([x * (1 + 0.1 * m) for m in range(5)])
-    got = sim._member_slopes(xm, y, keep)
+    got = conclusion.member_slopes(xm, y, keep)
     per = [stats.linregress(xm[m, keep], y[m, keep]).slope for m in range(5)]
     assert got.value == pytest.approx(np.mean(per), rel=1e-12)
-    assert sim._printed_verdict("1.15396", 1.1534489).startswith("**differs**")
-    assert sim._printed_verdict("1.15345", 1.1534489) == "**agrees**"
+    assert conclusion.printed_verdict("1.15396", 1.1534489).startswith("**differs**")
+    assert conclusion.printed_verdict("1.15345", 1.1534489) == "**agrees**"
 
 
 _CHECK_SCRIPT = """<script>
@@ -439,29 +439,39 @@ def test_conclusion_measures_the_theory_when_fed_the_theory():
     """Every measured entry of the conclusion table, computed from runs that are the theory
     itself, equals the theory column: the fits, windows, abscissae and signs of measured and
     predicted are the same. And the cooling correction of D is 2/(1+ε) for a Maxwellian."""
+    from types import SimpleNamespace
+
     from granulargas import diffusion, dsmc, kinetics
     from granulargas.analysis import edmd as edmd_analysis
+    from granulargas.analysis.common import Runs
+    from granulargas.report import dsmc as dsmc_report
+    from granulargas.report import edmd as edmd_report
 
     times = dsmc.log_times(1e3, 60, t_min=0.05)
     rows = []
-    for d in sim.DSMC_DELTAS:
+    for d in dsmc_report.DSMC_DELTAS:
         full = kinetics.solve(d, times, "full")
-        rows.append({"delta": d, "dataset": _fake_run(full, diffusion.msd(full)), "full": full})
+        fake_run = _fake_run(full, diffusion.msd(full))
+        rows.append(dsmc_report.DsmcRun(delta=d, dataset=fake_run, paper=full, full=full))
     eps = 0.9
     t_c = edmd_analysis.haff_grid(eps, 60.0)
     th = kinetics.solve(t=t_c, model="constant", epsilon=eps)
     th_msd = diffusion.msd(th)
     fake = _fake_run(th, th_msd)
     one = Measured(0.2, 0.01, 3)
-    haff = {
-        "epsilon": eps, "dataset": fake, "dsmc": fake, "theory": th, "theory_msd": th_msd,
-        "homogeneous": np.ones(t_c.size, bool), "scaling_from": 20.0,
-        "a2": Measured(float(th.a2[-1]), 1e-4, 3), "a2_dsmc": Measured(float(th.a2[-1]), 1e-4, 3),
-        "a2_theory": float(th.a2[-1]),
-    }  # fmt: skip
-    visco = {"msd_exponent": one, "msd_exponent_dsmc": one, "msd_exponent_full": 0.2}
-    m = sim.conclusion_measurements(
-        {"rows": rows, "times": times}, {"visco": [visco], "haff": haff}
+    # the fields of an EdmdHaffRun and an EdmdViscoelasticRun that the table reads
+    haff = SimpleNamespace(
+        epsilon=eps, dataset=fake, dsmc=fake, theory=th, theory_msd=th_msd,
+        homogeneous=np.ones(t_c.size, bool), scaling_from=20.0,
+        a2=Measured(float(th.a2[-1]), 1e-4, 3), a2_dsmc=Measured(float(th.a2[-1]), 1e-4, 3),
+        a2_theory=float(th.a2[-1]),
+    )  # fmt: skip
+    visco = SimpleNamespace(
+        delta=0.1, msd_exponent=one, msd_exponent_dsmc=one, msd_exponent_full=0.2
+    )
+    m = conclusion.conclusion_measurements(
+        dsmc_report.DsmcResults(runs=Runs("delta", rows), times=times),
+        edmd_report.EdmdResults(visco=Runs("delta", [visco]), haff=haff),
     )
     checked = 0
     for key, entry in m.items():

@@ -85,13 +85,13 @@ def test_distribution_ratio_of_a_known_sonine_distribution():
     a = (0.05, -0.02, 0.01)
     ds = _histogram_dataset(a)
     res = S.distribution_ratio(ds, np.ones(3, dtype=bool), theory=a)
-    good = res["counts"] > 1e4  # rounding to integer counts is negligible there
-    assert res["ratio"][good] == pytest.approx(res["theory"][good], rel=1e-4)
-    assert res["measured"] == pytest.approx(res["theory"], rel=1e-12)
+    good = res.counts > 1e4  # rounding to integer counts is negligible there
+    assert res.ratio[good] == pytest.approx(res.theory[good], rel=1e-4)
+    assert res.measured == pytest.approx(res.theory, rel=1e-12)
     # merged bins: every bin holds at least 25 counts, nothing is lost
-    assert np.all(res["counts"] >= 25)
-    assert res["counts"].sum() == ds.histogram.values.sum()
-    assert np.all(np.diff(res["edges"]) > 0)
+    assert np.all(res.counts >= 25)
+    assert res.counts.sum() == ds.histogram.values.sum()
+    assert np.all(np.diff(res.edges) > 0)
 
 
 def test_msd_asymptotics_recovers_known_amplitudes():
@@ -105,10 +105,10 @@ def test_msd_asymptotics_recovers_known_amplitudes():
     members = msd[None, :] + rng.normal(scale=1e-9, size=(4, t.size))
     ds = xr.Dataset({"msd_member": (("member", "t"), members)}, coords={"t": t})
     res = S.msd_asymptotics(ds, delta, theory_msd=msd)
-    assert res["A_over_36tau0"].value == pytest.approx(a_true, rel=1e-9)
-    assert res["B_over_6tau0_delta"].value == pytest.approx(b_true, rel=1e-8)
-    assert res["theory_A"] == pytest.approx(a_true, rel=1e-12)
-    assert res["window"][0] >= 5 * tau
+    assert res.A_over_36tau0.value == pytest.approx(a_true, rel=1e-9)
+    assert res.B_over_6tau0_delta.value == pytest.approx(b_true, rel=1e-8)
+    assert res.theory_A == pytest.approx(a_true, rel=1e-12)
+    assert res.window[0] >= 5 * tau
     with pytest.raises(ValueError, match="t_from"):
         S.msd_asymptotics(ds, delta, t_from=2e6)
 
@@ -125,5 +125,30 @@ def test_measured_minimum_of_a_known_curve():
         coords={"t": t},
     )
     res = S.measured_minimum(ds, 0.1)
-    assert abs(res["a2"].value - (-0.02)) < 5 * res["a2"].stderr + 1e-4
-    assert res["delta_prime"].value == pytest.approx(0.1 * 2**0.1)
+    assert abs(res.a2.value - (-0.02)) < 5 * res.a2.stderr + 1e-4
+    assert res.delta_prime.value == pytest.approx(0.1 * 2**0.1)
+
+
+def test_runs_are_looked_up_by_the_parameter_they_were_made_with():
+    """analysis.common.Runs, the collection every analysis returns: ordered, keyed by the exact
+    parameter, a missing key named with the keys there are; and a result's JSON form."""
+    from types import SimpleNamespace
+
+    from granulargas.analysis.common import Measured, Runs, jsonable
+
+    a, b = SimpleNamespace(delta=0.1), SimpleNamespace(delta=0.05)
+    runs = Runs("delta", [a, b])
+    assert runs.at(delta=0.1) is a and runs.first is a and list(runs) == [a, b]
+    assert len(runs) == 2 and runs.keys() == [0.1, 0.05] and 0.05 in runs
+    with pytest.raises(KeyError, match=r"delta = 0\.2; the runs have delta = 0\.1, 0\.05"):
+        runs.at(delta=0.2)
+    with pytest.raises(TypeError, match="delta="):
+        runs.at(epsilon=0.1)
+    with pytest.raises(ValueError, match="two runs"):
+        Runs("delta", [a, a])
+    more = runs + Runs("delta", [SimpleNamespace(delta=0.3)])
+    assert more.keys() == [0.1, 0.05, 0.3]
+    assert jsonable({"m": Measured(1.0, 0.5, 4), "t": (np.float64(2.0), 3)}) == {
+        "m": {"value": 1.0, "stderr": 0.5},
+        "t": [2.0, 3],
+    }

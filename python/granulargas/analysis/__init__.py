@@ -1,11 +1,12 @@
 """Layer 4, simulation against theory.
 
 :mod:`.common` (statistics across the members of an ensemble: means with standard errors,
-fits, windows), :mod:`.dsmc` and :mod:`.edmd` (the validation runs of each engine and their
-analyses against the kinetic theory, each with its figures), :mod:`.sonine` (the measurements
-beyond a2: the scaling state order by order, the δ′ collapse, f̃/φ, the amplitudes of
-⟨Δr²⟩), :mod:`.clustering` (the inhomogeneous cooling state in EDMD: the matched systems,
-the runs and their typed results against the linear theory, the figures' panels) and
+fits, windows; the keyed collection of an analysis's runs), :mod:`.dsmc` and :mod:`.edmd` (the
+validation runs of each engine and their analyses against the kinetic theory: typed results,
+each drawing its figures' panels), :mod:`.sonine` (the measurements beyond a2: the scaling
+state order by order, the δ′ collapse, f̃/φ, the amplitudes of ⟨Δr²⟩),
+:mod:`.clustering` (the inhomogeneous cooling state in EDMD: the matched systems, the runs and
+their typed results against the linear theory, the figures' panels) and
 :mod:`.onsets` (the onsets of vortices and clusters and their dissolution),
 :mod:`.laws` (any restitution law: DSMC against its kinetic theory at equal 𝒩, EDMD against
 DSMC), :mod:`.plotting` (the styles and

@@ -2,8 +2,10 @@
 in a report a researcher can read.
 
 :func:`reproduce` (in :mod:`.reproduction`) writes it, from its parts: :mod:`.restitution`
-(section 2), :mod:`.kinetics` (sections 3–4, theory), :mod:`.sim` (DSMC and EDMD against the
-theory, the conclusion table), :mod:`.sonine` (the Sonine expansion beyond a2),
+(section 2), :mod:`.kinetics` (sections 3–4, theory), :mod:`.dsmc` (the paper's figures with
+DSMC on top), :mod:`.edmd` (EDMD against DSMC and the theory), :mod:`.conclusion` (the paper's
+conclusion table, measured), :mod:`.sim` (what those share: verdicts, runs through the cache),
+:mod:`.sonine` (the Sonine expansion beyond a2),
 :mod:`.clustering` (vortices and clusters in EDMD) and :mod:`.laws` (restitution laws beyond
 the paper's); with :mod:`.stability` (the tables of the linear stability theory),
 :mod:`.context` (the output folder and the cache of runs), :mod:`.render`

@@ -35,7 +35,7 @@ from pathlib import Path
 
 from granulargas import checks, io
 from granulargas.analysis.scales import REPORT
-from granulargas.report import clustering, equations, kinetics, laws, sim, sonine
+from granulargas.report import clustering, conclusion, dsmc, edmd, equations, kinetics, laws, sonine
 from granulargas.report.context import Context, jsonable, short_params
 from granulargas.report.render import render_html
 from granulargas.report.restitution import section_restitution
@@ -185,14 +185,14 @@ def reproduce(
         ctx.say("kinetics")
         lines += [*kinetics.section(ctx), ""]
     if "dsmc" in parts:
-        sec, results["dsmc"] = sim.section_dsmc(ctx)
+        sec, results["dsmc"] = dsmc.section_dsmc(ctx)
         lines += [*sec, ""]
     if "edmd" in parts:
-        sec, results["edmd"] = sim.section_edmd(ctx)
+        sec, results["edmd"] = edmd.section_edmd(ctx)
         lines += [*sec, ""]
     if "dsmc" in results and "edmd" in results:
         ctx.say("conclusion table")
-        lines += [*sim.section_conclusion(ctx, results["dsmc"], results["edmd"]), ""]
+        lines += [*conclusion.section_conclusion(ctx, results["dsmc"], results["edmd"]), ""]
     if "sonine" in parts:
         ctx.say("sonine")
         lines += [*sonine.section(ctx), ""]

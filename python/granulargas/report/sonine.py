@@ -4,19 +4,26 @@
 The scaling state of constant ε in each approximation with the measured a2, a3, a4; the
 convergence of the Chapman–Enskog D with the number of Sonine terms; the δ′ collapse of a2(t)
 and its universal late minimum; the velocity distribution f̃(c)/φ(c) against the Sonine series;
-⟨Δr²⟩ in the window of eq. ``dRasym``. Verdicts as in :mod:`granulargas.report.sim`.
+⟨Δr²⟩ in the window of eq. ``dRasym``. Verdicts as in :mod:`granulargas.report.sim`. The
+table of the ⟨Δr²⟩ amplitudes (:func:`msd_amplitude_table`) is built here for the validation
+document too.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
 from granulargas.analysis import plotting
 from granulargas.analysis import sonine as sonine_analysis
-from granulargas.analysis.common import across_members, haff_time
+from granulargas.analysis.common import Runs, haff_time
 from granulargas.analysis.scales import REPORT, SONINE_REPORT
 from granulargas.engines import dsmc
 from granulargas.report import sim
+from granulargas.report.dsmc import DSMC_DELTAS
+from granulargas.report.tables import markdown
 from granulargas.theory import chapman_enskog, diffusion, hierarchy, kinetics
 
 #: The largest measured |a4/a3| for which the order-3 check is made: the truncation bound
@@ -32,33 +39,35 @@ def _label(order: int, linear: bool) -> str:
     return f"{names[order]}, {'linear' if linear else 'quadratic'}"
 
 
-def _scaling_runs(ctx):
+@dataclass(frozen=True)
+class ViscoRun:
+    """A viscoelastic DSMC ensemble of the section with the full theory of orders 2 and 3 on
+    its times (τ_c(0))."""
+
+    key: ClassVar[str] = "delta"
+
+    #: the dissipation parameter δ
+    delta: float
+    #: the DSMC result (variables on ``t``, members)
+    dataset: object = field(repr=False)
+    #: ``kinetics.solve(δ, t, "full")`` of order 2 and of order 3
+    full: object = field(repr=False)
+    full3: object = field(repr=False)
+
+
+def _scaling_runs(ctx) -> Runs[sonine_analysis.ScalingMeasurement]:
     n, ens, collisions = SONINE_REPORT[ctx.scale]["haff"]
     rows = []
     for k, eps in enumerate(SONINE_REPORT[ctx.scale]["epsilons"]):
         t_max = haff_time(eps, collisions)
         times = dsmc.log_times(t_max, 40, t_min=min(0.05, t_max / 10))
         ds = sim.dsmc_run(ctx, {"epsilon": eps}, n, ens, times, seed=101 + k, name="dsmc_const")
-        keep = ds["collisions_per_particle_member"].values >= collisions / 4
-        per = {
-            name: across_members(
-                [ds[f"{name}_member"].values[m][keep[m]].mean() for m in range(keep.shape[0])]
-            )
-            for name in ("a2", "a3", "a4")
-        }
         rows.append(
-            {
-                "epsilon": eps,
-                "dataset": ds,
-                "keep": keep.all(axis=0),
-                **per,
-                "sonine": {
-                    f"{o} {'linear' if lin else 'quadratic'}": kinetics.scaling_state(eps, o, lin)
-                    for o, lin in ((2, True), (3, True), (3, False), (4, True), (4, False))
-                },
-            }
+            sonine_analysis.measure_scaling_state(
+                ds, eps, collisions / 4, ((2, True), (3, True), (3, False), (4, True), (4, False))
+            )
         )
-    return rows
+    return Runs("epsilon", rows)
 
 
 def _scaling_part(ctx, rows) -> list[str]:
@@ -88,9 +97,10 @@ def _scaling_part(ctx, rows) -> list[str]:
             y = np.array([v[k] for v in vals], dtype=float)
             ax.plot(grid, y, label=_label(o, lin), **styles[(o, lin)])
             data[f"{name}_order{o}_{'linear' if lin else 'quadratic'}"] = ("epsilon", y)
-        eps = [r["epsilon"] for r in rows]
+        eps = [r.epsilon for r in rows]
         ax.errorbar(
-            eps, [r[name].value for r in rows], yerr=[r[name].stderr for r in rows],
+            eps, [getattr(r, name).value for r in rows],
+            yerr=[getattr(r, name).stderr for r in rows],
             fmt="ko", ms=4, capsize=2, label="DSMC ± s.e.",
         )  # fmt: skip
         ax.axhline(0.0, color="0.7", lw=0.5)
@@ -109,13 +119,13 @@ def _scaling_part(ctx, rows) -> list[str]:
             **{
                 f"dsmc_{name}{s}": (
                     "epsilon_dsmc",
-                    [getattr(r[name], "value" if s == "" else "stderr") for r in rows],
+                    [getattr(getattr(r, name), "value" if s == "" else "stderr") for r in rows],
                 )
                 for name in ("a2", "a3", "a4")
                 for s in ("", "_stderr")
             },
         },
-        coords={"epsilon": grid, "epsilon_dsmc": [r["epsilon"] for r in rows]},
+        coords={"epsilon": grid, "epsilon_dsmc": [r.epsilon for r in rows]},
     )
     img = ctx.figure(fig, "sonine_scaling", data=ds)
     z = sim.agreement_bound(ens)
@@ -131,34 +141,35 @@ def _scaling_part(ctx, rows) -> list[str]:
         "",
         img,
         "",
-        "| ε | a2 DSMC | a2 first Sonine | a2 second Sonine, linear / quadratic | a2, a2…a4 "
-        "| a3 DSMC | a3 second Sonine, linear / quadratic | a3, a2…a4 | a4 DSMC | a4, a2…a4 "
-        "| order 3 within stat. + a4 bound |",
-        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     # the bound is first order in a4: it means something only while the coefficients decrease
-    ratio = {r["epsilon"]: abs(r["a4"].value) / abs(r["a3"].value) for r in rows}
-    for r, t in zip(rows, table, strict=True):
-        th = t["theory"]
-        ok = all(c["within"] for c in t["order3"].values())
-        bound = max(c["truncation_bound"] for c in t["order3"].values())
-        verdict = f"{'yes' if ok else '**no**'} (bound {bound:.1e})"
-        if ratio[r["epsilon"]] > MAX_NEXT_RATIO:
-            verdict = f"no bound: abs(a4/a3) = {ratio[r['epsilon']]:.2f}"
-        lines.append(
-            f"| {r['epsilon']} | {r['a2']:.5f} | {th['2 linear'][0]:+.5f} | "
-            f"{th['3 linear'][0]:+.5f} / {th['3 quadratic'][0]:+.5f} | "
-            f"{th['4 quadratic'][0]:+.5f} | {r['a3']:.5f} | "
-            f"{th['3 linear'][1]:+.5f} / {th['3 quadratic'][1]:+.5f} | "
-            f"{th['4 quadratic'][1]:+.5f} | {r['a4']:.5f} | "
-            f"{th['4 quadratic'][2]:+.5f} | {verdict} |"
-        )
-    z_first = [abs(r["a2"].z(t["theory"]["2 linear"][0])) for r, t in zip(rows, table, strict=True)]
-    within = [
-        e["epsilon"]
-        for e in table
-        if all(c["within"] for c in e["order3"].values()) and ratio[e["epsilon"]] <= MAX_NEXT_RATIO
-    ]
+    ratio = {r.epsilon: abs(r.a4.value) / abs(r.a3.value) for r in rows}
+    cells = []
+    for t in table:
+        th = t.theory
+        verdict = f"{'yes' if t.within else '**no**'} (bound {t.truncation_bound:.1e})"
+        if ratio[t.epsilon] > MAX_NEXT_RATIO:
+            verdict = f"no bound: abs(a4/a3) = {ratio[t.epsilon]:.2f}"
+        cells.append(
+            [
+                t.epsilon, f"{t.a2:.5f}", f"{th['2 linear'][0]:+.5f}",
+                f"{th['3 linear'][0]:+.5f} / {th['3 quadratic'][0]:+.5f}",
+                f"{th['4 quadratic'][0]:+.5f}", f"{t.a3:.5f}",
+                f"{th['3 linear'][1]:+.5f} / {th['3 quadratic'][1]:+.5f}",
+                f"{th['4 quadratic'][1]:+.5f}", f"{t.a4:.5f}", f"{th['4 quadratic'][2]:+.5f}",
+                verdict,
+            ]
+        )  # fmt: skip
+    lines += markdown(
+        [
+            "ε", "a2 DSMC", "a2 first Sonine", "a2 second Sonine, linear / quadratic",
+            "a2, a2…a4", "a3 DSMC", "a3 second Sonine, linear / quadratic", "a3, a2…a4",
+            "a4 DSMC", "a4, a2…a4", "order 3 within stat. + a4 bound",
+        ],
+        cells,
+    )  # fmt: skip
+    z_first = [abs(t.a2.z(t.theory["2 linear"][0])) for t in table]
+    within = [t.epsilon for t in table if t.within and ratio[t.epsilon] <= MAX_NEXT_RATIO]
     lines += [
         "",
         f"The first-Sonine a2 is {min(z_first):.1f}–{max(z_first):.1f} standard errors from "
@@ -190,19 +201,15 @@ def _diffusion_part(ctx, visco_rows) -> list[str]:
         "cooling term of errata N4 (`granulargas.theory.chapman_enskog`), for 1 … 4 Sonine "
         "terms:",
         "",
-        "| gas | cooling term | 1 term | 2 terms | 3 terms | 4 terms |",
-        "|---|---|---|---|---|---|",
     ]
+    cells = []
     for name, eps, a in cases:
         for cooling in (True, False):
             if eps is None and not cooling:
                 continue
             vals = chapman_enskog.convergence(eps, a=a, max_terms=4, cooling=cooling)
-            lines.append(
-                f"| {name} | {'yes' if cooling else 'no'} | "
-                + " | ".join(f"{v:.5f}" for v in vals)
-                + " |"
-            )
+            cells.append([name, "yes" if cooling else "no", *(f"{v:.5f}" for v in vals)])
+    lines += markdown(["gas", "cooling term", "1 term", "2 terms", "3 terms", "4 terms"], cells)
     elastic = chapman_enskog.convergence(None, max_terms=4)
     lines += [
         "",
@@ -221,27 +228,8 @@ def _diffusion_part(ctx, visco_rows) -> list[str]:
         "asymptotic form has A = 36 τ0 and B = 6 τ0 δ K_D. The same fit of the theories' "
         "⟨Δr²⟩ on the same times gives what each predicts for this finite window:",
         "",
-        "| δ | A/(36τ0) DSMC | A/(36τ0) CE, 4 terms | A/(36τ0) paper's D | B/(6τ0δ) DSMC "
-        "| B/(6τ0δ) CE, 4 terms | B/(6τ0δ) paper's D | K_D ours / printed / with cooling |",
-        "|---|---|---|---|---|---|---|---|",
+        *msd_amplitude_table(visco_rows, SONINE_REPORT[ctx.scale]["msd_grid"]),
     ]
-    for r in visco_rows:
-        ds = r["dataset"]
-        n_grid = SONINE_REPORT[ctx.scale]["msd_grid"]
-        m4 = chapman_enskog.msd_along(r["full3"], 4, n_grid=n_grid)
-        m1 = diffusion.msd(r["full"], n_grid=n_grid)
-        a = sonine_analysis.msd_asymptotics(ds, r["delta"], theory_msd=m4)
-        b = sonine_analysis.msd_asymptotics(ds, r["delta"], theory_msd=m1)
-        if a["window"][1] < 20 * a["tau0"]:
-            continue
-        va = sim.verdict(a["A_over_36tau0"], a["theory_A"])
-        lines.append(
-            f"| {r['delta']} | {a['A_over_36tau0']:.4f} ({va}) | "
-            f"{a['theory_A']:.4f} | {b['theory_A']:.4f} | {a['B_over_6tau0_delta']:.3f} "
-            f"({sim.verdict(a['B_over_6tau0_delta'], a['theory_B'])}) | {a['theory_B']:.3f} | "
-            f"{b['theory_B']:.3f} | {a['K_D']:.3f} / {a['K_D_paper']:.3f} / "
-            f"{a['K_D_cooling']:.3f} |"
-        )
     lines += [
         "",
         "The paper's form predicts A/(36τ0) = 1 and B/(6τ0δ) = K_D; the fit of its own "
@@ -255,6 +243,60 @@ def _diffusion_part(ctx, visco_rows) -> list[str]:
     return lines
 
 
+def msd_amplitudes(run, n_grid: int):
+    """The fit of eq. ``dRasym`` (:func:`granulargas.analysis.sonine.msd_asymptotics`) of a
+    viscoelastic run (with ``delta``, ``dataset``, the order-2 and order-3 full theories
+    ``full`` and ``full3``), with the same fit of the Chapman–Enskog ⟨Δr²⟩ of 4 Sonine terms
+    along ``full3`` and of the paper's D along ``full`` (``n_grid`` points of their
+    integrals): (against CE 4 terms, against the paper's D). None where the window holds too
+    few times."""
+    m4 = chapman_enskog.msd_along(run.full3, 4, n_grid=n_grid)
+    m1 = diffusion.msd(run.full, n_grid=n_grid)
+    try:
+        a = sonine_analysis.msd_asymptotics(run.dataset, run.delta, theory_msd=m4)
+        b = sonine_analysis.msd_asymptotics(run.dataset, run.delta, theory_msd=m1)
+    except ValueError:
+        return None
+    return a, b
+
+
+def msd_amplitude_table(runs, n_grid: int, validation: bool = False) -> list[str]:
+    """The table of the ⟨Δr²⟩ amplitudes A/(36τ0) and B/(6τ0δ) (:func:`msd_amplitudes`) of the
+    viscoelastic ``runs``, DSMC beside the same fit of the two theories. The report's form:
+    with the verdicts against CE 4 terms and K_D, runs whose window ends before 20 τ0 left out;
+    ``validation``: the validation document's, with the fit window and without verdicts."""
+    if validation:
+        header = ["δ", "window", "A/(36τ0) DSMC", "CE 4 terms", "paper's D", "B/(6τ0δ) DSMC",
+                  "CE 4 terms", "paper's D"]  # fmt: skip
+    else:
+        header = ["δ", "A/(36τ0) DSMC", "A/(36τ0) CE, 4 terms", "A/(36τ0) paper's D",
+                  "B/(6τ0δ) DSMC", "B/(6τ0δ) CE, 4 terms", "B/(6τ0δ) paper's D",
+                  "K_D ours / printed / with cooling"]  # fmt: skip
+    cells = []
+    for r in runs:
+        fits = msd_amplitudes(r, n_grid)
+        if fits is None:
+            continue
+        a, b = fits
+        if validation:
+            cells.append([
+                r.delta, f"{a.window[0]:.3g} – {a.window[1]:.3g}", f"{a.A_over_36tau0:.4f}",
+                f"{a.theory_A:.4f}", f"{b.theory_A:.4f}", f"{a.B_over_6tau0_delta:.3f}",
+                f"{a.theory_B:.3f}", f"{b.theory_B:.3f}",
+            ])  # fmt: skip
+            continue
+        if a.window[1] < 20 * a.tau0:
+            continue
+        cells.append([
+            r.delta, f"{a.A_over_36tau0:.4f} ({sim.verdict(a.A_over_36tau0, a.theory_A)})",
+            f"{a.theory_A:.4f}", f"{b.theory_A:.4f}",
+            f"{a.B_over_6tau0_delta:.3f} ({sim.verdict(a.B_over_6tau0_delta, a.theory_B)})",
+            f"{a.theory_B:.3f}", f"{b.theory_B:.3f}",
+            f"{a.K_D:.3f} / {a.K_D_paper:.3f} / {a.K_D_cooling:.3f}",
+        ])  # fmt: skip
+    return markdown(header, cells)
+
+
 def _collapse_part(ctx, visco_rows, times) -> list[str]:
     import matplotlib.pyplot as plt
     import xarray as xr
@@ -264,11 +306,11 @@ def _collapse_part(ctx, visco_rows, times) -> list[str]:
     data = {}
     late = []
     for k, r in enumerate(visco_rows):
-        d = r["delta"]
+        d = r.delta
         th = kinetics.solve(d, grid, "full", order=3)
         dp = sonine_analysis.delta_prime(th.u, d)
         (line,) = ax.plot(dp, th.a2, "-", color=f"C{k}", lw=1.2)
-        ds = r["dataset"]
+        ds = r.dataset
         dps = sonine_analysis.delta_prime(ds.u.values[1:], d)
         ax.errorbar(
             dps, ds.a2.values[1:], yerr=ds.a2_stderr.values[1:], fmt="o", ms=3,
@@ -306,12 +348,15 @@ def _collapse_part(ctx, visco_rows, times) -> list[str]:
         "",
         img,
         "",
-        "| δ | theory: last minimum of a2 (δ′, a2) | DSMC: minimum (δ′, a2) ± s.e. |",
-        "|---|---|---|",
     ]
-    for d, th, ms in late:
-        cell = f"{th['delta_prime']:.4f}, {th['a2']:+.5f}" if th else "none"
-        lines.append(f"| {d} | {cell} | {ms['delta_prime']:.4f}, {ms['a2']:.5f} |")
+    lines += markdown(
+        ["δ", "theory: last minimum of a2 (δ′, a2)", "DSMC: minimum (δ′, a2) ± s.e."],
+        [
+            [d, f"{th['delta_prime']:.4f}, {th['a2']:+.5f}" if th else "none",
+             f"{ms.delta_prime:.4f}, {ms.a2:.5f}"]
+            for d, th, ms in late
+        ],
+    )  # fmt: skip
     # the universal point: the last minimum of the run that starts highest; the runs whose
     # start δ′_0 = 2^{1/10} δ lies above it reach it after forgetting their start
     ref = late[-1][1]
@@ -321,21 +366,21 @@ def _collapse_part(ctx, visco_rows, times) -> list[str]:
         "Where runs of different δ pass the same δ′, their a2 (DSMC, per run interpolated in "
         "ln δ′, ± the standard error) against the order-3 theory there:",
         "",
-        "| δ | " + " | ".join(f"a2 at δ′ = {x:g}: DSMC, theory" for x in common) + " |",
-        "|---|" + "---|" * len(common),
     ]
+    table = []
     for r in visco_rows:
-        d = r["delta"]
+        d = r.delta
         th = kinetics.solve(d, grid, "full", order=3)
         x_th = np.log(sonine_analysis.delta_prime(th.u, d))[::-1]
-        cells = []
+        cells = [d]
         for x in common:
-            m = sonine_analysis.at_delta_prime(r["dataset"], d, x)
+            m = sonine_analysis.at_delta_prime(r.dataset, d, x)
             if m is None or not x_th[0] <= np.log(x) <= x_th[-1]:
                 cells.append("not reached")
                 continue
             cells.append(f"{m:.5f}, {np.interp(np.log(x), x_th, th.a2[::-1]):+.5f}")
-        lines.append(f"| {d} | " + " | ".join(cells) + " |")
+        table.append(cells)
+    lines += markdown(["δ", *(f"a2 at δ′ = {x:g}: DSMC, theory" for x in common)], table)
     universal = [(d, th) for d, th, _ in late if th and ref and 2**0.1 * d > ref["delta_prime"]]
     lines.append("")
     if universal:
@@ -356,37 +401,26 @@ def _distribution_part(ctx, const_rows, visco_rows) -> list[str]:
     import matplotlib.pyplot as plt
     import xarray as xr
 
-    panels = [(f"ε = {r['epsilon']}", r["dataset"], r["keep"], r["sonine"]["4 quadratic"].a)
-              for r in const_rows if r["epsilon"] in (0.9, 0.5)]  # fmt: skip
+    panels = [(f"ε = {r.epsilon}", r.dataset, r.keep, r.sonine["4 quadratic"].a)
+              for r in const_rows if r.epsilon in (0.9, 0.5)]  # fmt: skip
+    last = list(visco_rows)[-1]
     for r in visco_rows:
-        if r["delta"] == 0.16 or (r is visco_rows[-1] and len(panels) < 3):
-            ds = r["dataset"]
+        if r.delta == 0.16 or (r is last and len(panels) < 3):
+            ds = r.dataset
             i = int(np.argmin(ds.a2.values[1:])) + 1
             keep = np.zeros(ds.sizes["t"], dtype=bool)
             keep[max(1, i - 2) : i + 3] = True
-            th = r["full3"]
+            th = r.full3
             a = (float(th.a2[keep].mean()), float(th.a3[keep].mean()))
-            panels.append((f"δ = {r['delta']}, t ≈ {ds.t.values[i]:.3g}", ds, keep, a))
+            panels.append((f"δ = {r.delta}, t ≈ {ds.t.values[i]:.3g}", ds, keep, a))
             break
     fig, axes = plt.subplots(1, len(panels), figsize=(5 * len(panels), 4.2), squeeze=False)
     data = {}
     for k, (title, ds, keep, theory) in enumerate(panels):
         res = sonine_analysis.distribution_ratio(ds, keep, theory=theory)
-        ax = axes[0, k]
-        ax.errorbar(
-            res["c"], res["ratio"], yerr=res["error"], xerr=0.5 * np.diff(res["edges"]),
-            fmt="ko", ms=3, label="DSMC ± Poisson error (bar: width of the bin)",
-        )  # fmt: skip
-        ax.plot(res["c"], res["measured"], "C0-", label="Sonine series, measured a2, a3, a4")
-        ax.plot(res["c"], res["theory"], "C1--", label="Sonine series, theory")
-        ax.axhline(1.0, color="0.7", lw=0.5)
-        ax.set_yscale("log")
-        ax.set_xlabel("c = v/v0")
-        ax.set_ylabel("f̃(c)/φ(c)")
-        ax.set_title(title)
-        ax.legend(fontsize=9)
+        res.plot(axes[0, k], title=title)
         for key in ("c", "ratio", "error", "measured", "theory"):
-            data[f"panel{k}_{key}"] = (f"bin{k}", res[key])
+            data[f"panel{k}_{key}"] = (f"bin{k}", getattr(res, key))
     fig.tight_layout()
     img = ctx.figure(fig, "sonine_distribution", data=xr.Dataset(data))
     return [
@@ -415,23 +449,17 @@ def section(ctx) -> list[str]:
     const_rows = _scaling_runs(ctx)
     n, ens, t_max = REPORT[ctx.scale]["dsmc"]
     times = dsmc.log_times(t_max, 60, t_min=0.05)
-    deltas = [d for d in sim.DSMC_DELTAS if d >= 0.05] + list(
-        SONINE_REPORT[ctx.scale]["extra_deltas"]
-    )
+    deltas = [d for d in DSMC_DELTAS if d >= 0.05] + list(SONINE_REPORT[ctx.scale]["extra_deltas"])
     visco = []
     for d in deltas:
         # the seeds of the report's DSMC section (11 + index) for its δ, so its runs are reused
-        seed = 11 + sim.DSMC_DELTAS.index(d) if d in sim.DSMC_DELTAS else 11 + round(100 * d)
+        seed = 11 + DSMC_DELTAS.index(d) if d in DSMC_DELTAS else 11 + round(100 * d)
         ds = sim.dsmc_run(ctx, {"delta": d}, n, ens, times, seed=seed)
         third = kinetics.solve(d, times, "full", order=3)
         visco.append(
-            {
-                "delta": d,
-                "dataset": ds,
-                "full": kinetics.solve(d, times, "full"),
-                "full3": third,
-            }
+            ViscoRun(delta=d, dataset=ds, full=kinetics.solve(d, times, "full"), full3=third)
         )
+    visco = Runs("delta", visco)
     ctx.say("sonine: theory and figures")
     lines = [
         "## Beyond the paper: the Sonine expansion to higher order",
