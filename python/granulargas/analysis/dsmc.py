@@ -14,14 +14,14 @@ members (never from correlated snapshots of one run; :mod:`granulargas.analysis.
   :class:`ViscoelasticRun` per δ.
 * :func:`self_diffusion_elastic` — D, τ_v and the ballistic start of the elastic gas
   (:class:`ElasticDiffusion`).
+* :func:`sonine_check` — a measured Sonine coefficient against the prediction of an order,
+  within the statistical error plus the bound of what the order neglects, from the next
+  coefficient as the simulation measures it.
 
 A set of runs is a :class:`~granulargas.analysis.common.Runs`, looked up by the parameter it
 was made with (``runs.at(delta=0.1)``). Each run draws its panels (``plot_u``, ``plot_a2``, …:
 one Axes each, returned); the report composes them into figures
 (:mod:`granulargas.report.dsmc`).
-* :func:`sonine_check` — a measured Sonine coefficient against the prediction of an order,
-  within the statistical error plus the bound of what the order neglects, from the next
-  coefficient as the simulation measures it.
 """
 
 from __future__ import annotations
