@@ -104,29 +104,45 @@ html_static_path: list[str] = []
 # The docstrings are written for ``help()`` too: a ``|`` in their prose is an absolute value or a
 # norm (|a2|, |z|, |ε_pade − ε_exact|), never a substitution, so it is escaped outside literals,
 # roles, literal blocks and directives before docutils reads it.
-_VERBATIM = re.compile(r"(``.+?``|:[\w:+-]+:`[^`]*`|`[^`]*`_{0,2})")
+_VERBATIM = re.compile(r"``.+?``|:[\w:+-]+:`[^`]*`|`[^`]*`_{0,2}", re.S)
 
 
 def escape_bars(lines: list[str]) -> list[str]:
-    """``lines`` with every ``|`` of prose escaped (``\\|``); literals and blocks untouched."""
-    out: list[str] = []
+    """``lines`` with every ``|`` of prose escaped (``\\|``); inline literals and roles (also
+    across lines), literal blocks, directives, doctests, tables and line blocks untouched."""
+    verbatim: list[bool] = []
     block_indent: int | None = None  # inside a literal block or a directive's body
     for line in lines:
         stripped = line.lstrip()
         indent = len(line) - len(stripped)
-        if block_indent is not None:
-            if stripped and indent <= block_indent:
-                block_indent = None
-            else:
-                out.append(line)
-                continue
-        if stripped.startswith((">>>", "+-", "+=")) or re.match(r"\|[ -=]", stripped):
-            out.append(line)  # a doctest, a grid table or a line block
-        else:
-            parts = _VERBATIM.split(line)
-            out.append("".join(p if i % 2 else p.replace("|", r"\|") for i, p in enumerate(parts)))
-        if stripped.startswith(".. ") or line.rstrip().endswith("::"):
+        if block_indent is not None and (not stripped or indent > block_indent):
+            verbatim.append(True)
+            continue
+        block_indent = None
+        directive = stripped.startswith(".. ")
+        verbatim.append(
+            directive
+            or stripped.startswith((">>>", "+-", "+="))
+            or re.match(r"\|[ -=]", stripped) is not None
+        )
+        if directive or line.rstrip().endswith("::"):
             block_indent = indent
+    out = list(lines)
+    start = 0
+    while start < len(lines):  # each run of prose lines as one text
+        if verbatim[start]:
+            start += 1
+            continue
+        end = start
+        while end < len(lines) and not verbatim[end]:
+            end += 1
+        parts = _VERBATIM.split("\n".join(lines[start:end]))
+        spans = _VERBATIM.findall("\n".join(lines[start:end]))
+        text = parts[0].replace("|", r"\|")
+        for span, part in zip(spans, parts[1:], strict=True):
+            text += span + part.replace("|", r"\|")
+        out[start:end] = text.split("\n")
+        start = end
     return out
 
 
