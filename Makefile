@@ -95,7 +95,9 @@ py-test: $(BUILT) browser udunits
 manual: $(BUILT)
 	$(BIN)/sphinx-build -E -n -W --keep-going -q -b html docs/manual build/manual
 
-test: lint rust-test py-test manual
+# make test builds the manual too: tests/test_manual.py builds it the same way (nitpicky,
+# warnings as errors) into a temporary folder.
+test: lint rust-test py-test
 
 # The fast inner loop (a few minutes): ruff and the tests that are neither validation runs nor
 # slow (-m slow: runs, subprocesses, long quadratures); `make test` is the whole suite.

@@ -15,14 +15,12 @@ from pathlib import Path
 
 import pytest
 
-pytest.importorskip("sphinx")
-pytest.importorskip("myst_parser")
-
 import granulargas
 
 ROOT = Path(__file__).resolve().parents[1]
 MANUAL = ROOT / "docs" / "manual"
 API = MANUAL / "api"
+REGENERATE = "run .venv/bin/python docs/manual/api_pages.py"
 
 
 def _build(src: Path, out: Path) -> subprocess.CompletedProcess:
@@ -49,10 +47,10 @@ def test_every_public_module_has_an_api_page():
     listed = set(re.findall(r"^(granulargas[\w.]*)$", index, re.M))
     for name in _public_modules():
         page = API / f"{name}.rst"
-        assert page.exists(), f"{name}: no docs/manual/api/{name}.rst"
+        assert page.exists(), f"{name}: no docs/manual/api/{name}.rst ({REGENERATE})"
         assert f".. automodule:: {name}\n" in page.read_text(), name
-        assert name in listed, f"{name}: not in docs/manual/api/index.md"
-    assert listed == {p.stem for p in API.glob("*.rst")}
+        assert name in listed, f"{name}: not in docs/manual/api/index.md ({REGENERATE})"
+    assert listed == {p.stem for p in API.glob("*.rst")}, REGENERATE
 
 
 def test_every_page_of_docs_is_in_the_manual():
