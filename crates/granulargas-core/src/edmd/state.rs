@@ -3,10 +3,8 @@
 //! the state's digest, and the per-particle arrays in particle order.
 
 use super::calendar::Calendar;
-use super::{
-    dot, unpack, Cand, Config, Edmd, Warm, CELL_BITS, CHECKPOINT_KIND, CONTACT_TOLERANCE, NIL,
-    OTHERS,
-};
+use super::prediction::{Cand, OTHERS};
+use super::{dot, unpack, Config, Edmd, Warm, CELL_BITS, CHECKPOINT_KIND, CONTACT_TOLERANCE, NIL};
 use crate::checkpoint::{Reader, Writer};
 use crate::error::{Error, Result};
 use crate::rules::Restitution;
