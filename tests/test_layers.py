@@ -4,7 +4,7 @@ The imports are read from the source (``ast``), lazy ones inside functions inclu
 shape is checked without importing anything. The layers, lowest first:
 
 0. foundation: ``_core`` (the compiled Rust core), ``checks``, ``io``
-1. mechanics: ``restitution``, ``contact``, ``models``
+1. mechanics: ``restitution``, ``contact``, ``models``, ``forcing``
 2. ``theory``
 3. ``engines``
 4. ``analysis``
@@ -28,7 +28,15 @@ PACKAGE = Path(granulargas.__file__).resolve().parent
 
 LAYERS = (
     ("foundation", ("granulargas._core", "granulargas.checks", "granulargas.io")),
-    ("mechanics", ("granulargas.restitution", "granulargas.contact", "granulargas.models")),
+    (
+        "mechanics",
+        (
+            "granulargas.restitution",
+            "granulargas.contact",
+            "granulargas.models",
+            "granulargas.forcing",
+        ),
+    ),
     ("theory", ("granulargas.theory",)),
     ("engines", ("granulargas.engines",)),
     ("analysis", ("granulargas.analysis",)),

@@ -30,6 +30,7 @@ LAYERS = (
             "granulargas.restitution",
             "granulargas.contact",
             "granulargas.models",
+            "granulargas.forcing",
         ),
     ),
     ("Theory", ("granulargas.theory*",)),

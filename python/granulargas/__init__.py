@@ -9,7 +9,9 @@ only the ones below it (``ARCHITECTURE.md``):
   and contacts in SI), :mod:`~granulargas.models` (the restitution laws: :class:`Constant`,
   :class:`Viscoelastic`, :class:`PowerLaw`, :class:`Tabulated`, :class:`ElasticPlastic`, any
   function through :func:`~granulargas.models.from_callable`, one protocol
-  :class:`~granulargas.models.RestitutionLaw`);
+  :class:`~granulargas.models.RestitutionLaw`), :mod:`~granulargas.forcing` (what keeps a
+  gas hot: :class:`~granulargas.forcing.WhiteNoise`, :class:`~granulargas.forcing.Langevin`,
+  one protocol :class:`~granulargas.forcing.Drive`);
 * :mod:`granulargas.theory`: constants, sonine, moments (the collision integral),
   law_integrals and law_moments (the same for any restitution law), hierarchy (the moment
   equations of order K, the scaling state), kinetics (u(t), a2(t), …, 𝒩(t)), asymptotics (its
@@ -23,11 +25,11 @@ only the ones below it (``ARCHITECTURE.md``):
   ``granulargas`` command).
 
 The modules users script against are also attributes of the package: ``gg.restitution``,
-``gg.contact``, ``gg.models``, ``gg.sonine``, ``gg.moments``, ``gg.constants``,
+``gg.contact``, ``gg.models``, ``gg.forcing``, ``gg.sonine``, ``gg.moments``, ``gg.constants``,
 ``gg.kinetics``, ``gg.diffusion``, ``gg.dsmc``, ``gg.edmd``, ``gg.sweep``, ``gg.io``.
 """
 
-from granulargas import contact, io, models, restitution, sweep
+from granulargas import contact, forcing, io, models, restitution, sweep
 from granulargas.contact import Contact, Material
 from granulargas.engines import dsmc, edmd
 from granulargas.io import version as _version
@@ -58,6 +60,7 @@ __all__ = [
     "diffusion",
     "dsmc",
     "edmd",
+    "forcing",
     "io",
     "kinetics",
     "models",
