@@ -5,13 +5,15 @@
 ``granulargas._core``; :mod:`.driver` is what they share: the run loop over ensemble members
 with checkpoints and resume, the progress bar, the time grid, the observation records and the
 ``xarray.Dataset`` they become; :mod:`.structure` the collective fields EDMD observes of the
-inhomogeneous cooling state (S(k), flow energies, coarse grids, clusters by freud).
+inhomogeneous cooling state (S(k), flow energies, coarse grids, clusters by freud);
+:mod:`.initial` the states a run starts from (Maxwellian, Sonine-shaped, given velocities,
+the final state of another run), sampled exactly.
 
 May import: the foundation, the mechanics and the theory (sonine for a2 and a3, dense for g2
 and the unit of length, kinetics for the horizon of a run and the size of its progress bar).
 Never the analysis, the report, the sweep or the CLI.
 """
 
-from granulargas.engines import driver, dsmc, edmd, structure
+from granulargas.engines import driver, dsmc, edmd, initial, structure
 
-__all__ = ["driver", "dsmc", "edmd", "structure"]
+__all__ = ["driver", "dsmc", "edmd", "initial", "structure"]
