@@ -14,8 +14,8 @@ only the ones below it (``ARCHITECTURE.md``):
   one protocol :class:`~granulargas.forcing.Drive`);
 * :mod:`granulargas.theory`: constants, sonine, moments (the collision integral),
   law_integrals and law_moments (the same for any restitution law), hierarchy (the moment
-  equations of order K, the scaling state), kinetics (u(t), a2(t), …, 𝒩(t)), asymptotics (its
-  closed-form solutions), diffusion and
+  equations of order K, the scaling state), kinetics (u(t), a2(t), …, 𝒩(t)), driven (a forcing's
+  terms, the steady state), asymptotics (its closed-form solutions), diffusion and
   chapman_enskog (self-diffusion), dense (dense-gas formulas), stability (the linear stability
   of the cooling state: transport, hydrodynamics, quasistatic, fluctuations);
 * :mod:`granulargas.engines`: dsmc and edmd (the simulation engines) and their driver;

@@ -9,8 +9,9 @@ law, split at its breakpoints, and their table along ln u), :mod:`.hierarchy` (t
 equations of order K, the scaling state of constant ε in each approximation),
 :mod:`.law_moments` (μ_p of any law and order along u), :mod:`.kinetics` (u(t), a2(t),
 a3(t), … and 𝒩(t) of any law: the paper's model, the Sonine models of any order, the
-Maxwellian estimate), :mod:`.asymptotics` (the closed-form solutions: the orders in δ of
-u(t) and a2(t), the tail's rate, Haff's law), :mod:`.diffusion`
+Maxwellian estimate, free or driven), :mod:`.driven` (a forcing's terms in the moment
+equations, the steady state of a driven gas), :mod:`.asymptotics` (the closed-form solutions:
+the orders in δ of u(t) and a2(t), the tail's rate, Haff's law), :mod:`.diffusion`
 (self-diffusion: τ_v, D(t), ⟨Δr²⟩), :mod:`.chapman_enskog` (self-diffusion from the
 tagged-particle Chapman–Enskog equation in several Sonine terms), :mod:`.dense` (the dense-gas
 formulas: g2, Z, the Enskog viscosity, the shear mode), then the linear stability of the
@@ -32,6 +33,7 @@ from granulargas.theory import (
     constants,
     dense,
     diffusion,
+    driven,
     fluctuations,
     hierarchy,
     hydrodynamics,
@@ -51,6 +53,7 @@ __all__ = [
     "constants",
     "dense",
     "diffusion",
+    "driven",
     "fluctuations",
     "hierarchy",
     "hydrodynamics",

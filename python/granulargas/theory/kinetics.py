@@ -26,6 +26,10 @@ Besides, 𝒩(t), the collisions per particle, is integrated along: d𝒩/dt = u
 R the collision-frequency ratio of the Sonine distribution
 (:func:`~granulargas.theory.moments.frequency_ratio`).
 :func:`estimate` is the cheap Maxwellian (a = 0) form of u(t) and 𝒩(t) for any law.
+
+A driven gas: ``solve(law, t, order=K, drive=...)`` adds a forcing's terms to the same
+equations, and :func:`steady_state` is the state where it balances the cooling
+(:mod:`granulargas.theory.driven`).
 """
 
 from __future__ import annotations
@@ -40,8 +44,8 @@ import numpy as np
 from numpy.polynomial import chebyshev
 from scipy.integrate import solve_ivp
 
-from granulargas import checks, io, models
-from granulargas.theory import hierarchy, law_moments, moments
+from granulargas import checks, forcing, io, models
+from granulargas.theory import driven, hierarchy, law_moments, moments
 
 # the closed-form solutions live in asymptotics; their names are also kinetics's
 from granulargas.theory.asymptotics import (
@@ -58,6 +62,7 @@ from granulargas.theory.asymptotics import (
     u_first_order,
     u_zero_order,
 )
+from granulargas.theory.driven import SteadyState, steady_state
 from granulargas.theory.moments import haff_a2, moment_coefficients
 
 #: (8π)^{-1/2}: B(t) = (8π)^{-1/2} τ_c(0)^{-1} u^{1/2}.
@@ -237,6 +242,8 @@ class KineticSolution:
     (a constant law's ε, else None), ``model`` ("paper"; "full" for a law whose ε depends on
     v, "constant" for a constant one), ``end``, ``order``. ``moments``: the tabulated
     :class:`~granulargas.theory.law_moments.LawMoments` the solver used (None for "paper").
+    ``drive``: the :class:`~granulargas.forcing.Drive` of a driven solution, None for free
+    cooling.
     """
 
     t: np.ndarray
@@ -254,6 +261,7 @@ class KineticSolution:
     order: int = 2
     a_higher: np.ndarray | None = None
     law: object = None
+    drive: object = None
 
     def coefficient(self, k: int) -> np.ndarray:
         """a_k(t) for k = 2 … order (float64, shape (len(t),))."""
@@ -333,6 +341,8 @@ def solve(
     a2_0: float = 0.0,
     rtol: float = 1e-12,
     order: int = 2,
+    drive=None,
+    a3_0: float = 0.0,
 ) -> KineticSolution:
     """Solve the kinetic equations for u(t), a2(t), …, 𝒩(t) of a restitution law (module
     docstring), in the Sonine approximation of ``order``.
@@ -352,19 +362,31 @@ def solve(
     end : {"force", "overlap"}, optional
         Legacy: the end condition of the viscoelastic collision (default "force").
     u0, a2_0 : float
-        Initial values u(0) > 0 and a2(0) in [−1, 1] (a3(0), … are 0).
+        Initial values u(0) > 0 and a2(0) in [−1, 1].
     rtol : float
         Relative tolerance of the integration, in [1e-14, 1e-3].
     order : int
         The Sonine approximation: 2 (a2 only; the paper's and the first-Sonine equations) to
         5 (a2 … a5); "paper" has order 2 only.
+    drive : granulargas.forcing.Drive, optional
+        A forcing (:mod:`granulargas.theory.driven`: d ln u/dt gains ξ0²/u − 2γ, da_k/dt
+        gains −k (ξ0²/u) a_k); None is free cooling.
+    a3_0 : float
+        Initial a3(0) in [−1, 1] (order >= 3; a4(0), … are 0).
 
     The equations are integrated in s = ln(1 + t) with y = (ln u, a2, …, 𝒩) by LSODA: the a_k
     relax on the collision time while u evolves on the cooling time, so the system is stiff at
-    late times, where LSODA switches to its implicit method. ``attrs["moment_table_error"]``
+    late times, where LSODA switches to its implicit method. With a drive they are integrated
+    in t itself (:func:`granulargas.theory.driven.with_drive`): the gas becomes steady, and in
+    s the factor dt/ds = 1 + t would magnify the rounding of its balanced rates.
+    ``attrs["moment_table_error"]``
     of a law's solution: the a-posteriori relative error of its tabulated moments.
     """
     order = checks.integer("order", order, low=2, high=moments.MAX_ORDER - 1)
+    extra = {"drive": forcing.as_drive(drive), "a3_0": checks.scalar("a3_0", a3_0, low=-1.0,
+                                                                       high=1.0)}  # fmt: skip
+    if order == 2 and extra["a3_0"] != 0.0:
+        raise ValueError(f"a3_0 = {a3_0!r} needs order >= 3 (order 2 has no a3)")
     if isinstance(law, models.RestitutionLaw):
         if model is not None or delta is not None or epsilon is not None or end is not None:
             raise ValueError(
@@ -372,7 +394,7 @@ def solve(
                 "model=...); a law is solved with its own ε(v): give solve(law, t, order=...)"
             )
         times, u0, a2_0, rtol = _request(t, u0, a2_0, rtol)
-        return _solve_law(law, times, order, u0, a2_0, rtol, _law_identity(law))
+        return _solve_law(law, times, order, u0, a2_0, rtol, _law_identity(law), **extra)
     if law is not None:
         if isinstance(law, bool) or not isinstance(law, numbers.Real):
             raise ValueError(
@@ -398,7 +420,8 @@ def solve(
             raise ValueError(f"delta is not used by model={model!r}; give epsilon only")
         epsilon = checks.scalar("epsilon", epsilon, low=0.0, high=1.0, low_open=True)
         identity = {"delta": None, "model": model, "epsilon": epsilon, "end": end}
-        return _solve_law(models.Constant(epsilon), times, order, u0, a2_0, rtol, identity)
+        law = models.Constant(epsilon)
+        return _solve_law(law, times, order, u0, a2_0, rtol, identity, **extra)
     if delta is None:
         raise ValueError(f"delta must be given for model={model!r}")
     if epsilon is not None:
@@ -410,8 +433,8 @@ def solve(
     identity = {"delta": delta_value, "model": model, "epsilon": None, "end": end}
     law = models.Viscoelastic(delta_value, end=end)
     if model == "paper":
-        return _solve_paper(law, times, u0, a2_0, rtol, identity)
-    return _solve_law(law, times, order, u0, a2_0, rtol, identity)
+        return _solve_paper(law, times, u0, a2_0, rtol, identity, extra["drive"])
+    return _solve_law(law, times, order, u0, a2_0, rtol, identity, **extra)
 
 
 def _request(t, u0, a2_0, rtol):
@@ -435,7 +458,7 @@ def _law_identity(law) -> dict:
     }
 
 
-def _solve_paper(law, times, u0, a2_0, rtol, identity) -> KineticSolution:
+def _solve_paper(law, times, u0, a2_0, rtol, identity, drive=None) -> KineticSolution:
     """The paper's model: μ2, μ4 from its tables at δ′ = δ (2u)^{1/10}."""
     delta = identity["delta"]
 
@@ -452,6 +475,7 @@ def _solve_paper(law, times, u0, a2_0, rtol, identity) -> KineticSolution:
         ]
 
     s_eval = np.log1p(times)
+    rhs, s_eval = _driven(rhs, drive, 2, s_eval, times)
     sol = _integrate(rhs, s_eval, [math.log(u0), a2_0, 0.0], rtol, [rtol, 1e-14, rtol])
     u = np.exp(sol.y[0])
     a2 = sol.y[1]
@@ -464,14 +488,18 @@ def _solve_paper(law, times, u0, a2_0, rtol, identity) -> KineticSolution:
         collisions_per_particle=sol.y[2],
         mu2=m2m4[:, 0],
         mu4=m2m4[:, 1],
-        attrs={"u0": u0, "a2_0": a2_0, "rtol": rtol},
+        attrs={"u0": u0, "a2_0": a2_0, "rtol": rtol, **driven.drive_attributes(drive)},
         law=law,
+        drive=None if drive is None or drive.is_free else drive,
         **identity,
     )
 
 
-def _solve_law(law, times, order, u0, a2_0, rtol, identity) -> KineticSolution:
-    """A law's equations of ``order``: y = (ln u, a2, …, aK, 𝒩) in s = ln(1 + t)."""
+def _solve_law(
+    law, times, order, u0, a2_0, rtol, identity, drive=None, a3_0=0.0
+) -> KineticSolution:
+    """A law's equations of ``order``: y = (ln u, a2, …, aK, 𝒩) in s = ln(1 + t), with the
+    terms of ``drive`` (None or a free drive: none)."""
     mom = law_moments.LawMoments(law, order, u_max=u0)
     if order == 2:
 
@@ -502,7 +530,8 @@ def _solve_law(law, times, order, u0, a2_0, rtol, identity) -> KineticSolution:
             ]
 
     s_eval = np.log1p(times)
-    y0 = [math.log(u0), a2_0, *([0.0] * (order - 2)), 0.0]
+    y0 = [math.log(u0), a2_0, *([a3_0] * (order > 2)), *([0.0] * (order - 3)), 0.0]
+    rhs, s_eval = _driven(rhs, drive, order, s_eval, times)
     sol = _integrate(rhs, s_eval, y0, rtol, [rtol, *([1e-14] * (order - 1)), rtol])
     u = np.exp(sol.y[0])
     coeffs = sol.y[1:order].T
@@ -511,6 +540,7 @@ def _solve_law(law, times, order, u0, a2_0, rtol, identity) -> KineticSolution:
     )
     attrs = {"u0": u0, "a2_0": a2_0, "rtol": rtol, **({"order": order} if order > 2 else {})}
     attrs["moment_table_error"] = mom.error
+    attrs.update({**({"a3_0": a3_0} if a3_0 != 0.0 else {}), **driven.drive_attributes(drive)})
     return KineticSolution(
         t=times,
         u=u,
@@ -523,13 +553,14 @@ def _solve_law(law, times, order, u0, a2_0, rtol, identity) -> KineticSolution:
         order=order,
         a_higher=coeffs[:, 1:].copy() if order > 2 else None,
         law=law,
+        drive=None if drive is None or drive.is_free else drive,
         **identity,
     )
 
 
 def resolve(solution: KineticSolution, t) -> KineticSolution:
-    """The same request as ``solution`` (law or paper model, order, u0, a2_0, rtol) solved at
-    other times ``t``."""
+    """The same request as ``solution`` (law or paper model, order, u0, a2_0, a3_0, rtol,
+    drive) solved at other times ``t``."""
     if not isinstance(solution, KineticSolution):
         raise ValueError("solution must be a granulargas.kinetics.KineticSolution")
     times, u0, a2_0, rtol = _request(
@@ -540,8 +571,16 @@ def resolve(solution: KineticSolution, t) -> KineticSolution:
     )
     identity = {k: getattr(solution, k) for k in ("delta", "model", "epsilon", "end")}
     if solution.model == "paper":
-        return _solve_paper(solution.law, times, u0, a2_0, rtol, identity)
-    return _solve_law(solution.law, times, solution.order, u0, a2_0, rtol, identity)
+        return _solve_paper(solution.law, times, u0, a2_0, rtol, identity, solution.drive)
+    return _solve_law(solution.law, times, solution.order, u0, a2_0, rtol, identity,
+                      solution.drive, solution.attrs.get("a3_0", 0.0))  # fmt: skip
+
+
+def _driven(rhs, drive, order, s_eval, times):
+    """(rhs, grid) to integrate: the equations in s on ``s_eval`` for free cooling, those of
+    :func:`granulargas.theory.driven.with_drive` in t on ``times`` for a drive."""
+    in_time = driven.with_drive(rhs, drive, order)
+    return (rhs, s_eval) if in_time is None else (in_time, times)
 
 
 def _integrate(rhs, s_eval, y0, rtol, atol):
@@ -550,7 +589,7 @@ def _integrate(rhs, s_eval, y0, rtol, atol):
     if s_eval[-1] <= 0.0:
         return _InitialState(np.asarray(y0, dtype=float)[:, None])
     sol = solve_ivp(rhs, (0.0, float(s_eval[-1])), y0, method="LSODA", t_eval=s_eval,
-                    rtol=rtol, atol=atol)  # fmt: skip
+                    rtol=rtol, atol=atol, jac=getattr(rhs, "jacobian", None))  # fmt: skip
     if not sol.success:
         raise RuntimeError(f"the kinetic equations could not be integrated: {sol.message}")
     return sol
@@ -672,6 +711,7 @@ __all__ = [  # noqa: RUF022
     "A2Features",
     "Estimate",
     "KineticSolution",
+    "SteadyState",
     "cooling_time",
     "estimate",
     "law_attributes",
@@ -683,6 +723,7 @@ __all__ = [  # noqa: RUF022
     "moment_coefficients",
     "solve",
     "scaling_state",
+    "steady_state",
     "tau0",
     "a2_linear",
     "a2_long_time",
