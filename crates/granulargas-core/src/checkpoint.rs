@@ -321,6 +321,10 @@ impl Reader {
             _ => return Err(bad("unknown restitution model code")),
         })
     }
+    /// Whether the whole payload has been read (an optional trailing field follows if not).
+    pub fn at_end(&self) -> bool {
+        self.pos == self.buf.len()
+    }
     /// Fail unless the whole payload was read.
     pub fn finish(self) -> Result<()> {
         if self.pos == self.buf.len() {

@@ -12,6 +12,7 @@ pub mod checkpoint;
 pub mod dsmc;
 pub mod edmd;
 pub mod error;
+pub mod forcing;
 mod mem;
 pub mod observables;
 pub mod restitution;

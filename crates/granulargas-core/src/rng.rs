@@ -21,6 +21,8 @@ pub mod purpose {
     pub const LATTICE: u64 = 4;
     /// The velocities that melt an EDMD initial lattice.
     pub const MELT: u64 = 5;
+    /// The forcing's kicks of one block (DSMC) or of one kick (EDMD).
+    pub const DRIVE: u64 = 6;
 }
 
 /// SplitMix64 finaliser (Steele, Lea & Flood 2014): a bijective 64-bit mixer.

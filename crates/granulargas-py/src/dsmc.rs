@@ -3,6 +3,7 @@
 
 use crate::{advance_in_slices, model_dict, observation_dict, rows, to_py, EngineItems, Law};
 use granulargas_core::dsmc::{self, Config};
+use granulargas_core::forcing::Drive;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
@@ -41,10 +42,11 @@ impl Dsmc {
 #[pymethods]
 impl Dsmc {
     /// New run of restitution law `law`: a Maxwellian at T0 (or `velocities`, shape (n, 3),
-    /// normalised to zero momentum and T0 when `normalise`).
+    /// normalised to zero momentum and T0 when `normalise`), driven by the friction γ and
+    /// the noise ξ0² (both 0: free cooling).
     #[new]
     #[pyo3(signature = (n, law, seed, collisions_per_step, block_size, threads = 0,
-                        velocities = None, normalise = true))]
+                        velocities = None, normalise = true, friction = 0.0, noise = 0.0))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -56,6 +58,8 @@ impl Dsmc {
         threads: usize,
         velocities: Option<PyReadonlyArray2<'_, f64>>,
         normalise: bool,
+        friction: f64,
+        noise: f64,
     ) -> PyResult<Dsmc> {
         let model = law.model.clone();
         let cfg = Config {
@@ -64,6 +68,7 @@ impl Dsmc {
             seed,
             collisions_per_step,
             block_size,
+            drive: Drive { friction, noise },
         };
         let pool = make_pool(threads)?;
         let vel = rows("velocities", velocities)?;
@@ -148,7 +153,8 @@ impl Dsmc {
         Array2::from_shape_fn((p.len(), 3), |(i, k)| p[i].r[k]).into_pyarray(py)
     }
 
-    /// The parameters: dict with n, seed, collisions_per_step, block_size, model.
+    /// The parameters: dict with n, seed, collisions_per_step, block_size, model, friction,
+    /// noise.
     fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let c = self.inner.config();
         let d = PyDict::new(py);
@@ -157,6 +163,8 @@ impl Dsmc {
         d.set_item("collisions_per_step", c.collisions_per_step)?;
         d.set_item("block_size", c.block_size)?;
         d.set_item("model", model_dict(py, &c.model)?)?;
+        d.set_item("friction", c.drive.friction)?;
+        d.set_item("noise", c.drive.noise)?;
         Ok(d)
     }
 
@@ -196,6 +204,10 @@ impl Dsmc {
     #[getter]
     fn bytes_per_particle(&self) -> f64 {
         self.inner.bytes_per_particle()
+    }
+    /// The length of the next step at the current temperature, τ_c(0).
+    fn step_length(&self) -> f64 {
+        self.inner.step_length()
     }
     /// Identity of the state: a CRC-32 of the particle data (for bit-identity tests).
     fn state_digest(&self) -> u32 {

@@ -43,6 +43,24 @@
 //! rescaled by vscale^{1/5} ([`Restitution::new`]). Stored velocities stay O(1) however far the
 //! gas cools, and the acceptance rate is independent of the temperature.
 //!
+//! # Driven gases
+//! A [`Drive`] (friction γ, noise ξ0²; [`crate::forcing`]) acts between the collisions by
+//! Strang splitting: in each step of length dt every block collides for dt/2, then each of
+//! its particles gets the exact Ornstein–Uhlenbeck update over dt (v ← a v + σ N(0, 1), the
+//! kicks' mean over the block removed and the variance restored, so that every block keeps
+//! its momentum to rounding and the heating is exactly ξ0² per τ_c(0) per component in
+//! expectation), then collides for dt/2 more (the candidates' Poisson process restarts at
+//! dt/2 with the majorant of the kicked velocities, exact by its lack of memory). The
+//! splitting error of a step is O(dt²) per unit time; the step follows the actual temperature
+//! (`collisions_per_step`/u^{1/2}) and, with a drive, is shortened until the drive alone
+//! changes u by at most [`DRIVE_PER_COLLISION`] × `collisions_per_step` in it, relative
+//! ((ξ0²/u + 2γ) dt: 1/4 with the default 4 collisions per step). The drive then changes the
+//! temperature in a step no more than the collisions do (in a steady state of white noise
+//! the heating per step equals the cooling per step), so halving `collisions_per_step`
+//! halves every step, and the splitting's error vanishes with it (tested). The kicks draw
+//! from their own stream (seed, drive, step, block); a free run draws nothing and takes
+//! exactly the free-cooling path.
+//!
 //! # Free flights
 //! Positions advance with the physical velocity vscale · v: at the start of a step every
 //! particle moves by vscale v dt, and a collision at time τ into the step corrects each
@@ -66,6 +84,7 @@
 mod state;
 
 use crate::error::{try_filled, Error, Result};
+use crate::forcing::{self, Drive};
 use crate::mem::prefetch;
 use crate::observables::{self, Sums, Totals};
 use crate::restitution::Model;
@@ -85,6 +104,10 @@ pub const DEFAULT_BLOCK: usize = 2048;
 pub const DEFAULT_COLLISIONS_PER_STEP: f64 = 4.0;
 /// Largest collisions_per_step / block_size allowed (see the module docs).
 pub const MAX_COLLISIONS_PER_BLOCK_PARTICLE: f64 = 0.005;
+/// The most the drive alone may change u in a step, relative, per collision per particle of
+/// the step (`collisions_per_step`): a step is shortened until
+/// (ξ0²/u + 2γ) dt <= DRIVE_PER_COLLISION · collisions_per_step (see the module docs).
+pub const DRIVE_PER_COLLISION: f64 = 1.0 / 16.0;
 /// Kind bytes of a DSMC checkpoint.
 pub const CHECKPOINT_KIND: &[u8; 8] = b"DSMC\0\0\0\0";
 const SQRT_PI: f64 = 1.772_453_850_905_516;
@@ -116,6 +139,8 @@ pub struct Config {
     pub collisions_per_step: f64,
     /// Target particles per block, >= 64.
     pub block_size: usize,
+    /// The forcing ([`Drive::FREE`]: free cooling); see the module docs, "Driven gases".
+    pub drive: Drive,
 }
 
 impl Config {
@@ -127,6 +152,7 @@ impl Config {
             seed,
             collisions_per_step: DEFAULT_COLLISIONS_PER_STEP,
             block_size: DEFAULT_BLOCK,
+            drive: Drive::FREE,
         }
     }
 
@@ -154,6 +180,7 @@ impl Config {
                 allowed: "<= block_size / 200 (blocks are closed systems during a step)",
             });
         }
+        self.drive.validate()?;
         self.model.validate()
     }
 
@@ -378,7 +405,7 @@ impl Dsmc {
             if taken == max_steps {
                 return Ok(false);
             }
-            let target = self.cfg.collisions_per_step / self.u().sqrt();
+            let target = self.step_length();
             let rem = t_target - self.t;
             let (dt, last) = if rem <= target {
                 (rem, true)
@@ -392,6 +419,19 @@ impl Dsmc {
             taken += 1;
         }
         Ok(true)
+    }
+
+    /// The length of the next step (τ_c(0)) at the current temperature: `collisions_per_step`
+    /// collisions per particle, shortened for a drive so that it changes u by at most
+    /// [`DRIVE_PER_COLLISION`] · `collisions_per_step` (relative) in the step.
+    pub fn step_length(&self) -> f64 {
+        let u = self.u();
+        let cps = self.cfg.collisions_per_step;
+        let free = cps / u.sqrt();
+        if self.cfg.drive.is_free() {
+            return free;
+        }
+        free.min(cps * DRIVE_PER_COLLISION / self.cfg.drive.relative_rate(u))
     }
 
     /// One step of length `dt` (τ_c(0)); `t` is not updated here.
@@ -448,6 +488,11 @@ impl Dsmc {
         }
         let src = &self.parts;
         let (seed, step) = (self.cfg.seed, self.step);
+        // the drive's update over dt, in stored units (after the rescaling by lambda)
+        let kick = (!self.cfg.drive.is_free()).then(|| {
+            let (a, s) = self.cfg.drive.ou(dt);
+            (a, s / vscale)
+        });
         let shuffle = n_blocks > 1;
         let stats: Vec<Result<BlockStats>> = jobs
             .into_par_iter()
@@ -458,7 +503,9 @@ impl Dsmc {
                     out.copy_from_slice(src);
                 }
                 let mut r = rng::stream(seed, purpose::BLOCK, step, b as u64);
-                collide_block(out, lambda, vscale, dt, &rest, &mut r)
+                let kick =
+                    kick.map(|(a, s)| (a, s, rng::stream(seed, purpose::DRIVE, step, b as u64)));
+                collide_block(out, lambda, vscale, dt, &rest, &mut r, kick)
             })
             .collect();
         let mut total = BlockStats::default();
@@ -583,41 +630,52 @@ fn insert_top2(a1: &mut f64, a2: &mut f64, s: f64) -> bool {
     }
 }
 
-/// Collide the particles of one block for a step of length `dt` (see the module docs).
-/// `lambda` rescales the stored velocities first; `vscale` is the unit after rescaling.
-fn collide_block(
-    out: &mut [Particle],
-    lambda: f64,
+/// The state of a block's collision loop.
+struct BlockRun<'a> {
+    out: &'a mut [Particle],
+    st: BlockStats,
+    /// The two largest squared speeds of the block.
+    a1: f64,
+    a2: f64,
+    dirs: [[f64; 3]; DIR_BATCH],
+    next_dir: usize,
     vscale: f64,
     dt: f64,
-    rest: &Restitution,
-    r: &mut rng::Rng,
-) -> Result<BlockStats> {
-    let mut st = BlockStats::default();
-    let (mut a1, mut a2) = (0.0f64, 0.0f64);
-    let flight = vscale * dt;
-    for p in out.iter_mut() {
-        for k in 0..3 {
-            p.v[k] *= lambda;
-            p.r[k] += flight * p.v[k];
+}
+
+impl BlockRun<'_> {
+    fn top2(&mut self) {
+        let (mut a1, mut a2) = (0.0f64, 0.0f64);
+        for p in self.out.iter() {
+            insert_top2(&mut a1, &mut a2, dot(p.v, p.v));
         }
-        insert_top2(&mut a1, &mut a2, dot(p.v, p.v));
+        (self.a1, self.a2) = (a1, a2);
     }
-    let m = out.len();
-    let rate_per_bound = m as f64 * SQRT_PI / 8.0 * vscale;
-    let mut bound = a1.sqrt() + a2.sqrt();
-    if m >= 2 && dt > 0.0 && bound > 0.0 {
+
+    /// The collisions of the step's interval [`from`, `until`) (times into the step).
+    fn collide(
+        &mut self,
+        from: f64,
+        until: f64,
+        rest: &Restitution,
+        r: &mut rng::Rng,
+    ) -> Result<()> {
+        let out = &mut *self.out;
+        let st = &mut self.st;
+        let (vscale, dt) = (self.vscale, self.dt);
+        let m = out.len();
+        let rate_per_bound = m as f64 * SQRT_PI / 8.0 * vscale;
+        let mut bound = self.a1.sqrt() + self.a2.sqrt();
+        if !(m >= 2 && until > from && bound > 0.0) {
+            return Ok(());
+        }
         let mut inv_rate = 1.0 / (rate_per_bound * bound);
-        let mut tau = 0.0;
+        let mut tau = from;
         let mu = m as u32;
-        // Directions are drawn ahead in batches (a loop of independent Marsaglia draws runs
-        // with more overlap than one draw inside the collision's dependency chain).
-        let mut dirs = [[0.0f64; 3]; DIR_BATCH];
-        let mut next_dir = DIR_BATCH;
         loop {
             let e: f64 = Exp1.sample(r);
             tau += e * inv_rate;
-            if tau >= dt {
+            if tau >= until {
                 break;
             }
             st.candidates += 1;
@@ -630,14 +688,16 @@ fn collide_block(
             if x * x >= g2 {
                 continue;
             }
-            if next_dir == DIR_BATCH {
-                for w in dirs.iter_mut() {
+            // Directions are drawn ahead in batches (a loop of independent Marsaglia draws
+            // runs with more overlap than one draw inside the collision's dependency chain).
+            if self.next_dir == DIR_BATCH {
+                for w in self.dirs.iter_mut() {
                     *w = rng::unit_vector(r);
                 }
-                next_dir = 0;
+                self.next_dir = 0;
             }
-            let w = dirs[next_dir];
-            next_dir += 1;
+            let w = self.dirs[self.next_dir];
+            self.next_dir += 1;
             let gn = rules::normal_part(g, g2.sqrt(), w);
             let vimp2 = dot(gn, gn);
             let eps = rest.epsilon_sq(vimp2)?;
@@ -653,14 +713,75 @@ fn collide_block(
             st.collisions += 1;
             st.epsilon_sum += eps;
             st.energy_lost += rules::energy_loss(eps, vimp2) * vscale * vscale;
-            let c1 = insert_top2(&mut a1, &mut a2, dot(wi, wi));
-            let c2 = insert_top2(&mut a1, &mut a2, dot(wj, wj));
+            let c1 = insert_top2(&mut self.a1, &mut self.a2, dot(wi, wi));
+            let c2 = insert_top2(&mut self.a1, &mut self.a2, dot(wj, wj));
             if c1 || c2 {
-                bound = a1.sqrt() + a2.sqrt();
+                bound = self.a1.sqrt() + self.a2.sqrt();
                 inv_rate = 1.0 / (rate_per_bound * bound);
             }
         }
+        Ok(())
     }
-    st.sum_v2 = out.iter().map(|p| dot(p.v, p.v)).sum();
+}
+
+/// Collide the particles of one block for a step of length `dt` (see the module docs).
+/// `lambda` rescales the stored velocities first; `vscale` is the unit after rescaling. With
+/// a drive, `kick` is its update over dt (a, σ in stored units, the block's stream of
+/// Gaussian numbers), applied at dt/2 (Strang splitting: collisions dt/2, drive dt,
+/// collisions dt/2).
+fn collide_block(
+    out: &mut [Particle],
+    lambda: f64,
+    vscale: f64,
+    dt: f64,
+    rest: &Restitution,
+    r: &mut rng::Rng,
+    kick: Option<(f64, f64, rng::Rng)>,
+) -> Result<BlockStats> {
+    let flight = vscale * dt;
+    let (mut a1, mut a2) = (0.0f64, 0.0f64);
+    for p in out.iter_mut() {
+        for k in 0..3 {
+            p.v[k] *= lambda;
+            p.r[k] += flight * p.v[k];
+        }
+        insert_top2(&mut a1, &mut a2, dot(p.v, p.v));
+    }
+    let mut run = BlockRun {
+        out,
+        st: BlockStats::default(),
+        a1,
+        a2,
+        dirs: [[0.0f64; 3]; DIR_BATCH],
+        next_dir: DIR_BATCH,
+        vscale,
+        dt,
+    };
+    match kick {
+        None => run.collide(0.0, dt, rest, r)?,
+        Some((a, sigma, mut kr)) => {
+            let half = 0.5 * dt;
+            run.collide(0.0, half, rest, r)?;
+            // a velocity change at dt/2 moves the particle by vscale dv dt/2 by the step's end
+            let lead = vscale * half;
+            forcing::kick(
+                run.out,
+                a,
+                sigma,
+                &mut kr,
+                |p| &mut p.v,
+                |p, dv| {
+                    for k in 0..3 {
+                        p.r[k] += lead * dv[k];
+                    }
+                },
+            );
+            // the candidates' process is memoryless: it restarts at dt/2 with the new bound
+            run.top2();
+            run.collide(half, dt, rest, r)?;
+        }
+    }
+    let mut st = run.st;
+    st.sum_v2 = run.out.iter().map(|p| dot(p.v, p.v)).sum();
     Ok(st)
 }

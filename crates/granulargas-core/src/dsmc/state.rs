@@ -5,6 +5,7 @@
 use super::{dot, ordered_sum, Config, Dsmc, Particle, CHECKPOINT_KIND, CHUNK};
 use crate::checkpoint::{Reader, Writer};
 use crate::error::{try_filled, Error, Result};
+use crate::forcing::Drive;
 use std::path::Path;
 
 impl Dsmc {
@@ -41,6 +42,12 @@ impl Dsmc {
             w.f64s(&p.v);
             w.f64s(&p.r);
         }
+        // the drive, after the particles and only where there is one: a free run's
+        // checkpoint is that of a granulargas without drives
+        if !self.cfg.drive.is_free() {
+            w.f64(self.cfg.drive.friction);
+            w.f64(self.cfg.drive.noise);
+        }
         w.save(path, CHECKPOINT_KIND)
     }
 
@@ -48,9 +55,7 @@ impl Dsmc {
     /// whole first (see [`crate::checkpoint::Reader`]); nothing half-read is returned.
     pub fn load(path: &Path) -> Result<(Dsmc, Vec<u8>)> {
         let mut r = Reader::open(path, CHECKPOINT_KIND)?;
-        let cfg = read_config(&mut r)?;
-        cfg.validate()
-            .map_err(|e| Error::Checkpoint(format!("invalid parameters: {e}")))?;
+        let mut cfg = read_config(&mut r)?;
         let step = r.u64()?;
         let t = r.f64()?;
         let vscale = r.f64()?;
@@ -60,8 +65,23 @@ impl Dsmc {
         let epsilon_sum = r.f64()?;
         let energy_lost = r.f64()?;
         let extra = r.bytes()?;
-        let raw = r.f64s(6 * cfg.n)?;
+        let raw = r.f64s(
+            cfg.n
+                .checked_mul(6)
+                .ok_or_else(|| Error::Checkpoint("the particle count exceeds the file".into()))?,
+        )?;
+        if !r.at_end() {
+            cfg.drive = Drive {
+                friction: r.f64()?,
+                noise: r.f64()?,
+            };
+            if cfg.drive.is_free() {
+                return Err(Error::Checkpoint("a stored drive that does nothing".into()));
+            }
+        }
         r.finish()?;
+        cfg.validate()
+            .map_err(|e| Error::Checkpoint(format!("invalid parameters: {e}")))?;
         let parts: Vec<Particle> = raw
             .chunks_exact(6)
             .map(|c| Particle {
@@ -134,5 +154,6 @@ fn read_config(r: &mut Reader) -> Result<Config> {
         seed,
         collisions_per_step,
         block_size,
+        drive: Drive::FREE,
     })
 }
