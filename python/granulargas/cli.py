@@ -367,9 +367,52 @@ def _simulate(simulate, *positional, **options):
         raise driver.CheckpointMismatch(exc.path, remedy) from None
 
 
+#: The options of each drive (``--drive``): option → the drive's parameter.
+_DRIVE_OPTIONS = {"--strength": "strength", "--friction": "friction",
+                  "--bath-temperature": "bath_temperature"}  # fmt: skip
+
+
+def _drive_arguments(p) -> None:
+    """The options that choose a forcing (``dsmc``, ``edmd``)."""
+    from granulargas import forcing
+
+    p.add_argument(
+        "--drive",
+        choices=[k for k in forcing.kinds() if k != "free"],
+        help="a forcing that keeps the gas hot (default: none, free cooling): white-noise "
+        "with --strength, or langevin with --friction and --bath-temperature",
+    )
+    p.add_argument("--strength", type=float, help="white-noise: xi0^2, (T0/m)/tau_c(0)")
+    p.add_argument("--friction", type=float, help="langevin: gamma, 1/tau_c(0)")
+    p.add_argument("--bath-temperature", type=float, help="langevin: T_b/T0")
+
+
+def _drive_from_args(args):
+    """The drive of the command line (None: free cooling); an option the drive does not take,
+    or one it needs and lacks, is refused naming it."""
+    from granulargas import forcing
+
+    given = {o: getattr(args, k) for o, k in _DRIVE_OPTIONS.items() if getattr(args, k) is not None}
+    if args.drive is None:
+        if given:
+            raise ValueError(f"{', '.join(given)} needs --drive")
+        return None
+    takes = {"white-noise": ("--strength",), "langevin": ("--friction", "--bath-temperature")}
+    wanted = takes[args.drive]
+    extra = sorted(set(given) - set(wanted))
+    if extra:
+        raise ValueError(f"{', '.join(extra)} does not apply to --drive {args.drive}")
+    missing = [o for o in wanted if o not in given]
+    if missing:
+        raise ValueError(f"--drive {args.drive} needs {', '.join(missing)}")
+    return forcing.from_dict({"drive": args.drive, **{_DRIVE_OPTIONS[o]: given[o] for o in given}})
+
+
 def _run_options(args, ckpt) -> dict:
     """The options of ``simulate`` that the ``dsmc`` and ``edmd`` commands share."""
+    drive = _drive_from_args(args)
     return {
+        **({} if drive is None else {"drive": drive}),
         "seed": args.seed,
         "ensemble": args.ensemble,
         "checkpoint": ckpt,
@@ -537,6 +580,7 @@ def _run_arguments(p) -> None:
     """The arguments of a simulation run shared by ``dsmc`` and ``edmd``: the restitution
     law, particles, time grid, seed, ensemble, output, checkpoint and progress."""
     _law_arguments(p)
+    _drive_arguments(p)
     p.add_argument("--n", type=_count, default=100_000, help="particles (default 1e5)")
     p.add_argument("--t-max", type=float, default=1e4, help="last time, tau_c(0) (default 1e4)")
     p.add_argument(

@@ -5,7 +5,9 @@
   (ensemble members one after another on a time grid, with a progress bar, periodic and
   Ctrl-C checkpoints, and a resume that continues bit-identically); :func:`member_seed`.
 * The time grid and its limits: :func:`log_times`, :func:`expected_collisions`,
-  :func:`expected_u` and :func:`check_horizon` (a last time that no run can reach is refused).
+  :func:`expected_u` and :func:`check_horizon` (a last time that no run can reach is refused);
+  for a driven gas (``drive=``) the estimates follow the Maxwellian energy balance of cooling
+  and drive, which holds a steady temperature instead of decaying.
 * The result: :func:`ensemble_dataset` (means, standard errors, members, the histogram and
   f̃(c) as an ``xarray.Dataset`` with CF attributes: :data:`LONG_NAMES`, :data:`CF_ATTRS`);
   :func:`length_unit` (the unit of length in σ).
@@ -25,8 +27,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from granulargas import checks, io, models
-from granulargas.theory import kinetics
+from granulargas import checks, forcing, io, models
+from granulargas.theory import kinetics, law_moments
 from granulargas.theory.dense import g2_carnahan_starling
 
 #: Where the drivers say what a resume found (the CLI prints it on stderr).
@@ -308,7 +310,7 @@ def run_members(simulation, request: Request, *, new, load, run_key: dict, setup
     checkpoint, resume, progress = request.checkpoint, request.resume, request.progress
     checkpoint_every = request.checkpoint_every
     # the expected 𝒩 at the end, for the progress bar
-    total = expected_collisions(request.restitution, times[-1])
+    total = expected_collisions(request.restitution, times[-1], request.drive)
     done: list = []
     sim = None
     wall = 0.0
@@ -560,11 +562,62 @@ def member_seed(seed: int, member: int) -> int:
     return int(np.random.SeedSequence([seed, member]).generate_state(1, dtype=np.uint64)[0])
 
 
-def expected_collisions(restitution, t) -> float:
+def expected_collisions(restitution, t, drive=None) -> float:
     """A prior estimate of 𝒩(t) for the progress bar's total (the work is ∝ 𝒩, not ∝ t) and
     the horizon check: the Maxwellian cooling of :func:`granulargas.theory.kinetics.estimate`
-    (Haff's law for a constant ε, t for an elastic gas)."""
+    (Haff's law for a constant ε, t for an elastic gas); with a ``drive``
+    (:class:`granulargas.forcing.Drive`), the Maxwellian balance of cooling and drive
+    (:func:`driven_estimate`)."""
+    drive = forcing.as_drive(drive)
+    if not drive.is_free:
+        return driven_estimate(restitution, drive, float(t))[1]
     return float(_estimate(restitution, float(t))[1])
+
+
+#: (8π)^{-1/2}: the Maxwellian cooling rate is u̇ = −(2/3) B0 u^{3/2} μ2(u, 0)
+#: (:func:`granulargas.theory.kinetics.estimate`).
+_B0 = 1.0 / math.sqrt(8.0 * math.pi)
+
+
+def driven_estimate(restitution, drive, t) -> tuple[float, float]:
+    """(u, 𝒩) at ``t`` [τ_c(0)] of a gas from u = 1 held Maxwellian under ``drive``:
+    u̇ = −(2/3)(8π)^{-1/2} u^{3/2} μ2(u, 0) + ξ0² − 2γu, d𝒩/dt = u^{1/2} (the estimate of
+    :func:`granulargas.theory.kinetics.estimate` with the drive's heating
+    :meth:`granulargas.forcing.Drive.heating`); it tends to the Maxwellian steady state, a
+    few per cent from the true one (the a2 terms). For planning a run only."""
+    from scipy.integrate import solve_ivp
+
+    law = models.check_law("restitution", restitution)
+    drive = forcing.as_drive(drive)
+    t = checks.scalar("t", t, low=0.0)
+    if t == 0.0:
+        return 1.0, 0.0
+    eps = law.constant_epsilon
+    if eps is not None:
+        c = (1.0 - eps * eps) / 3.0
+
+        def cooling(u):
+            return c * u**1.5
+    else:
+        # the table covers the hottest the gas can get: the bath's temperature, or the
+        # noise's heating without cooling
+        hot = drive.noise / (2.0 * drive.friction) if drive.friction > 0 else drive.noise * t
+        mu2 = law_moments.maxwell_mu2(law, u_max=1.0 + hot)
+
+        def cooling(u):
+            return 2.0 / 3.0 * _B0 * u**1.5 * mu2(u)
+
+    # in ln u and s = ln(1 + t): decades of t and of u in few steps
+    def rhs(s, y):
+        u = math.exp(y[0])
+        dt_ds = math.exp(s)
+        return [(drive.heating(u) - cooling(u)) / u * dt_ds, math.sqrt(u) * dt_ds]
+
+    sol = solve_ivp(rhs, (0.0, math.log1p(t)), [0.0, 0.0], method="LSODA", rtol=1e-8,
+                    atol=[1e-10, 1e-10])  # fmt: skip
+    if not sol.success:
+        raise RuntimeError(f"the driven Maxwellian balance could not be integrated: {sol.message}")
+    return float(math.exp(sol.y[0][-1])), float(sol.y[1][-1])
 
 
 def _estimate(law, t: float) -> tuple[float, float]:
@@ -599,29 +652,33 @@ MAX_COLLISIONS_PER_PARTICLE = 1e9
 MIN_U = 1e-20
 
 
-def expected_u(restitution, t) -> float:
+def expected_u(restitution, t, drive=None) -> float:
     """A prior estimate of u(t) = T/T0: the Maxwellian cooling of
     :func:`granulargas.theory.kinetics.estimate` (Haff's law (1 + t/τ)^{-2}, τ = 6/(1 − ε²), for a
-    constant ε; 1 for an elastic gas)."""
+    constant ε; 1 for an elastic gas); with a ``drive``, :func:`driven_estimate`."""
+    drive = forcing.as_drive(drive)
+    if not drive.is_free:
+        return driven_estimate(restitution, drive, float(t))[0]
     return float(_estimate(restitution, float(t))[0])
 
 
-def check_horizon(restitution, t_max) -> None:
+def check_horizon(restitution, t_max, drive=None) -> None:
     """Refuse, before any work, a last time ``t_max`` (τ_c(0)) that a run cannot reach: more
     than :data:`MAX_COLLISIONS_PER_PARTICLE` collisions per particle, or a gas cooled below
-    :data:`MIN_U` (the prior estimates :func:`expected_collisions`, :func:`expected_u`)."""
+    :data:`MIN_U` (the prior estimates :func:`expected_collisions`, :func:`expected_u`, which
+    follow the ``drive``: a driven gas holds its steady temperature)."""
     if not t_max <= kinetics.T_MAX:
         raise ValueError(
             f"times: the last time t = {t_max:g} is out of range; allowed: at most "
             f"{kinetics.T_MAX:g}"
         )
-    coll = expected_collisions(restitution, t_max)
+    coll = expected_collisions(restitution, t_max, drive)
     if not coll <= MAX_COLLISIONS_PER_PARTICLE:
         raise ValueError(
             f"times: the last time t = {t_max:g} would take about {coll:.3g} collisions per "
             f"particle; allowed: at most {MAX_COLLISIONS_PER_PARTICLE:g}"
         )
-    u = expected_u(restitution, t_max)
+    u = expected_u(restitution, t_max, drive)
     if not u >= MIN_U:
         reach = kinetics.cooling_time(restitution, MIN_U)
         raise ValueError(
@@ -646,12 +703,17 @@ class Request:
     checkpoint_every: float
     progress: object
     observers: tuple
+    #: the forcing (:class:`granulargas.forcing.Drive`; Free for free cooling)
+    drive: object = None
 
     def key(self, fmt: str, options: dict, **engine) -> dict:
         """What identifies the run for its checkpoint (a resume continues only the same run):
         the format ``fmt``, the engine's own parameters ``engine``, the model, the time grid,
         the seed, the ensemble, the options and the version (bit-identical resume is
-        promised within one version of the engine)."""
+        promised within one version of the engine); a drive's dict where there is one (a free
+        run's key is that of a granulargas without drives)."""
+        drive = forcing.as_drive(self.drive)
+        own = {} if drive.is_free else {"drive": drive.to_dict()}
         return {
             "format": fmt,
             **engine,
@@ -661,17 +723,19 @@ class Request:
             "ensemble": self.ensemble,
             "options": {k: options[k] for k in sorted(options)},
             "version": io.version(),
+            **own,
         }
 
 
 def check_run(
     restitution, times, seed, ensemble, *, checkpoint, resume, checkpoint_every, progress,
-    observers,
+    observers, drive=None,
 ) -> Request:  # fmt: skip
     """The arguments every ``simulate`` takes, checked, as a :class:`Request`: the times >= 0
     and strictly increasing, the model a restitution law that the core takes (its core law is
     built here, so that a law whose values are no restitution coefficients fails before any
-    run), and the last time one that a run can reach (:func:`check_horizon`)."""
+    run), the drive one of :mod:`granulargas.forcing` (or None: free cooling), and the last
+    time one that a run can reach (:func:`check_horizon`, under the drive)."""
     times = checks.array("times", times, min_value=0.0, ndim=1)
     if times.size == 0:
         raise ValueError("times must hold at least one time")
@@ -681,10 +745,11 @@ def check_run(
     seed = checks.integer("seed", seed, low=0, high=2**64 - 1)
     checkpoint_every = checks.scalar("checkpoint_every", checkpoint_every, low=0.0)
     models.check_law("restitution", restitution).core()
-    check_horizon(restitution, times[-1])
+    drive = forcing.as_drive(drive)
+    check_horizon(restitution, times[-1], drive)
     return Request(
         restitution, times, seed, ensemble, checkpoint, bool(resume), checkpoint_every,
-        progress, tuple(observers),
+        progress, tuple(observers), drive,
     )  # fmt: skip
 
 
@@ -693,8 +758,8 @@ def result_attrs(title: str, engine: str, params: dict, ensemble: int, determine
     """The attributes of a result: CF, the engine, N, the seed, the ensemble, the engine's
     ``own`` parameters, the restitution law (its dict, ``params["law"]``, item by item, and
     ``restitution_max_error``, the largest error of the engines' evaluation of it: 0 for the
-    built-in laws, a table law's measured bound), what determines the run, and the
-    provenance."""
+    built-in laws, a table law's measured bound), the drive (``params["drive"]``, its dict as
+    JSON; free cooling where absent), what determines the run, and the provenance."""
     return {
         **CF_ATTRS,
         "title": title,
@@ -705,6 +770,7 @@ def result_attrs(title: str, engine: str, params: dict, ensemble: int, determine
         **own,
         **params["law"],
         "restitution_max_error": float(params["law_max_error"]),
+        "drive": json.dumps(params.get("drive", forcing.Free().to_dict())),
         "determined_by": determined_by,
         **io.provenance(),
     }

@@ -11,6 +11,16 @@ packing fraction φ enters only the conversion to σ: the length unit (T0/m)^{1/
 * :class:`Simulation`: one run; ``advance``, ``observe``/``record``, observers, checkpoints.
 * :func:`simulate`: runs on a time grid, ensembles, checkpoint/resume, an ``xarray.Dataset``.
 
+A drive (``drive=``, :mod:`granulargas.forcing`: white noise, a Langevin bath) heats the gas
+between the collisions: the engine splits each step of dt (Strang: collisions dt/2, the exact
+Ornstein–Uhlenbeck update of the drive over dt, collisions dt/2), removes the kicks' mean in
+every block (the momentum stays zero) and restores their variance (the heating is exactly
+ξ0² per τ_c(0)). The step follows the actual temperature and is shortened, not refused, where
+the drive is strong: the drive alone changes u by at most ``collisions_per_step``/16
+(relative) in a step, so that it changes the temperature in a step no more than the
+collisions do and the splitting error, O(dt²), vanishes as ``collisions_per_step`` shrinks
+(``tests/test_drive_engines.py``).
+
 Observables at each time: u = T/T0; a2, a3, a4 from ⟨c⁴⟩, ⟨c⁶⟩, ⟨c⁸⟩
 (:func:`~granulargas.theory.sonine.coefficients_from_moments`); ``collisions_per_particle``
 𝒩 = 2 C/N;
@@ -27,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from granulargas import _core, checks, models
+from granulargas import _core, checks, forcing, models
 from granulargas.engines import driver
 from granulargas.engines.driver import (
     DEFAULT_BINS,
@@ -46,8 +56,8 @@ from granulargas.theory.dense import g2_carnahan_starling
 #: tested in tests/test_trust.py). Each step ends on an observation time, so the time grid is
 #: part of the run: another grid gives another trajectory of the same statistics.
 DETERMINED_BY = (
-    "seed, n_particles, the restitution law, collisions_per_step, block_size and the "
-    "observation times t (each step ends on one); not the number of threads"
+    "seed, n_particles, the restitution law, the drive, collisions_per_step, block_size and "
+    "the observation times t (each step ends on one); not the number of threads"
 )
 #: The public names; :func:`log_times` (the time grid both engines take) is the driver's.
 __all__ = [
@@ -134,6 +144,10 @@ class Simulation(driver.EngineRun):
         Initial velocities (T0/m)^{1/2}; None draws a Maxwellian. They are shifted to zero
         momentum and scaled to T = T0 unless ``normalise=False``.
     bins, c_max : histogram of c on [0, c_max) in ``bins`` bins.
+    drive : granulargas.forcing.Drive or None
+        The forcing (None: free cooling); the engine takes its friction γ and noise ξ0² only.
+        A strong drive shortens the step (see the module docstring); it is never refused for
+        its strength.
 
     ``observers`` (callables ``f(simulation, observation)``) are called at every
     :meth:`record`.
@@ -156,9 +170,11 @@ class Simulation(driver.EngineRun):
         c_max=DEFAULT_C_MAX,
         velocities=None,
         normalise=True,
+        drive=None,
         _engine=None,
     ):
         self._start_observing(bins, c_max)
+        self.drive = forcing.as_drive(drive)
         self._last = (0, 0.0)  # (collisions, epsilon_sum) at the previous observation
         if _engine is not None:
             # a loaded engine: the law is the one its checkpoint's records name
@@ -166,6 +182,8 @@ class Simulation(driver.EngineRun):
             cfg = _engine.config()
             self.restitution = models.check_law("restitution", restitution)
             self.n_particles, self.seed = cfg["n"], cfg["seed"]
+            if (cfg["friction"], cfg["noise"]) != (self.drive.friction, self.drive.noise):
+                raise ValueError("the engine's drive is not the one its records name")
             return
         self.n_particles = checks.integer("n_particles", n_particles, low=2, high=2**32 - 1)
         checks.memory("n_particles", self.n_particles, _core.Dsmc.peak_bytes_per_particle(), "DSMC")
@@ -186,7 +204,8 @@ class Simulation(driver.EngineRun):
                 )
         self._engine = _core.Dsmc(
             self.n_particles, law, self.seed, cps, block, threads=_threads(threads),
-            velocities=vel, normalise=bool(normalise),
+            velocities=vel, normalise=bool(normalise), friction=self.drive.friction,
+            noise=self.drive.noise,
         )  # fmt: skip
 
     # -- state --------------------------------------------------------------------------
@@ -200,6 +219,7 @@ class Simulation(driver.EngineRun):
             "block_size": cfg["block_size"],
             "law": self.restitution.to_dict(),
             "law_max_error": self._engine.law().max_error,
+            "drive": self.drive.to_dict(),
             "bins": self.bins,
             "c_max": self.c_max,
         }
@@ -250,8 +270,12 @@ class Simulation(driver.EngineRun):
         self._last = (o["collisions"], o["epsilon_sum"])
 
     # -- checkpoints --------------------------------------------------------------------
+    def step_length(self) -> float:
+        """The length of the next step at the current temperature, τ_c(0)."""
+        return self._engine.step_length()
+
     def _state_json(self) -> dict:
-        return {"last": list(self._last)}
+        return {"last": list(self._last), "drive": self.drive.to_dict()}
 
     def _restore_state(self, d) -> None:
         self._last = (int(d["last"][0]), float(d["last"][1]))
@@ -266,7 +290,12 @@ class Simulation(driver.EngineRun):
             path,
             extra,
             lambda d: cls(
-                None, models.from_dict(d["law"]), _engine=engine, bins=d["bins"], c_max=d["c_max"]
+                None,
+                models.from_dict(d["law"]),
+                _engine=engine,
+                bins=d["bins"],
+                c_max=d["c_max"],
+                drive=forcing.from_dict(d.get("drive", {})),
             ),
             with_payload,
         )
@@ -306,6 +335,7 @@ def simulate(
     progress=None,
     observers=(),
     threads=None,
+    drive=None,
     **options,
 ):
     """Run DSMC on the time grid ``times`` and return an ``xarray.Dataset``.
@@ -333,6 +363,9 @@ def simulate(
     progress : bool or None
         A progress bar (None: only on a terminal).
     observers : callables ``f(simulation, observation)`` called at each time.
+    drive : granulargas.forcing.Drive or None
+        The forcing (None: free cooling); its dict is the attribute ``drive`` (JSON) and part
+        of the checkpoint and of the run's identity.
     threads, **options : passed to :class:`Simulation` (collisions_per_step, block_size,
         bins, c_max; not ``velocities``).
 
@@ -345,6 +378,7 @@ def simulate(
     req = driver.check_run(
         restitution, times, seed, ensemble, checkpoint=checkpoint, resume=resume,
         checkpoint_every=checkpoint_every, progress=progress, observers=observers,
+        drive=drive,
     )  # fmt: skip
     n_particles = checks.integer("n_particles", n_particles, low=2, high=2**32 - 1)
     phi = checks.scalar(
@@ -356,7 +390,12 @@ def simulate(
         Simulation,
         req,
         new=lambda m: Simulation(
-            n_particles, restitution, member_seed(req.seed, m), threads=threads, **options
+            n_particles,
+            restitution,
+            member_seed(req.seed, m),
+            threads=threads,
+            drive=req.drive,
+            **options,
         ),
         load=lambda p: Simulation.load_checkpoint(p, threads=threads, with_payload=True),
         run_key=req.key(SIMULATE_FORMAT, options, n_particles=n_particles),
@@ -371,6 +410,7 @@ def simulate(
         "block_size": int(options.get("block_size", DEFAULT_BLOCK_SIZE)),
         "law": restitution.to_dict(),
         "law_max_error": restitution.core().max_error,
+        "drive": req.drive.to_dict(),
     }
     bins = options.get("bins", DEFAULT_BINS)
     c_max = options.get("c_max", DEFAULT_C_MAX)

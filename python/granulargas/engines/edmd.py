@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from granulargas import _core, checks, io, models
+from granulargas import _core, checks, forcing, io, models
 from granulargas.engines import driver
 from granulargas.engines import structure as structure_
 from granulargas.engines.driver import (
@@ -172,6 +172,8 @@ class Simulation(driver.EngineRun):
     structure : bool, :class:`granulargas.engines.structure.Structure`, dict or None
         Observe the collective fields (S(k), flow energies, coarse grids, clusters) at every
         record; True: the defaults. Passive, like every observation.
+    drive : None or granulargas.forcing.Free
+        A forcing is not yet supported by EDMD: anything else is refused (DSMC takes one).
 
     ``observers`` (callables ``f(simulation, observation)``) are called at every
     :meth:`record`.
@@ -197,8 +199,10 @@ class Simulation(driver.EngineRun):
         bins=DEFAULT_BINS,
         c_max=DEFAULT_C_MAX,
         structure=None,
+        drive=None,
         _engine=None,
     ):
+        _refuse_drive(drive)
         self._start_observing(bins, c_max)
         self.structure = structure_.Structure.of(structure)
         self._last = None  # raw sums at the previous record
@@ -552,6 +556,16 @@ def _keep_frames(path, k: int) -> None:
         io.write_atomic(path, write)
 
 
+def _refuse_drive(drive) -> None:
+    """EDMD takes no forcing yet: anything but None or :class:`granulargas.forcing.Free` is
+    refused, naming ``drive`` (a bad drive as :func:`granulargas.forcing.as_drive` says)."""
+    if not forcing.as_drive(drive).is_free:
+        raise ValueError(
+            "drive: a forcing is not yet supported by EDMD (only by DSMC: "
+            "granulargas.engines.dsmc.simulate(..., drive=...)); got " + repr(drive)
+        )
+
+
 def simulate(
     n_particles,
     packing_fraction,
@@ -567,6 +581,7 @@ def simulate(
     snapshot_every=1,
     progress=None,
     observers=(),
+    drive=None,
     **options,
 ):
     """Run EDMD on the time grid ``times`` and return an ``xarray.Dataset``.
@@ -602,6 +617,8 @@ def simulate(
     progress : bool or None
         A progress bar in collisions per particle (None: only on a terminal).
     observers : callables ``f(simulation, observation)`` called at each time.
+    drive : None or granulargas.forcing.Free
+        A forcing is not yet supported by EDMD (refused; DSMC takes one).
     **options : passed to :class:`Simulation` (tc, cell, equilibration, bins, c_max).
 
     Returns
@@ -611,6 +628,7 @@ def simulate(
     indicators, ... on ``t``, ``histogram`` and ``f_tilde`` on (``t``, ``c``); attributes hold
     the parameters, seeds, version, git revision and wall time.
     """
+    _refuse_drive(drive)
     req = driver.check_run(
         restitution, times, seed, ensemble, checkpoint=checkpoint, resume=resume,
         checkpoint_every=checkpoint_every, progress=progress, observers=observers,
