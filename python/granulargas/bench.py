@@ -120,6 +120,7 @@ def dsmc(
     threads: int | None = None,
     seed: int = 1,
     law: str = "viscoelastic",
+    drive: bool = False,
 ) -> dict:
     """Accepted collisions per second of the DSMC engine with the exact viscoelastic ε
     (δ = 0.1; ``law`` says through which path, :data:`BENCH_LAWS`: the built-in fast table by
@@ -128,7 +129,14 @@ def dsmc(
     collisions in all, so that small N is timed over enough work). Keys:
     ``collisions_per_second`` (the best stretch; ``runs`` lists all), ``bytes_per_particle``
     (heap of the state), ``acceptance``, ``ns_per_collision_core``, and the core law's
-    ``table_pieces`` and ``table_max_error`` (0 for the built-in law)."""
+    ``table_pieces`` and ``table_max_error`` (0 for the built-in law).
+
+    With ``drive``, the cost of a forcing: the same gas under white noise of the strength
+    that holds it at u = 1 (ξ0² = the Maxwellian cooling rate at u = 1,
+    :func:`granulargas.engines.driver.maxwellian_cooling`), timed in stretches interleaved
+    with the free run's (free, driven, free, …, so that a drift of the machine's speed falls
+    on both); adds ``drive``, ``driven_collisions_per_second`` (best stretch), its ``runs``
+    and ``driven_over_free`` (the ratio of the best stretches)."""
     import time
 
     from granulargas.engines import dsmc as _dsmc
@@ -141,15 +149,40 @@ def dsmc(
     sim = _dsmc.Simulation(n, restitution, seed, threads=threads)
     sim.advance(1.0)
     c_start, k_start = sim.collisions, sim._engine.candidates
-    runs = []
+    forced = None
+    if drive:
+        from granulargas import forcing
+        from granulargas.engines import driver
+
+        white = forcing.WhiteNoise(driver.maxwellian_cooling(restitution)(1.0))
+        forced = _dsmc.Simulation(n, restitution, seed, threads=threads, drive=white)
+        forced.advance(1.0)
+
+    def stretch(s):
+        c0, t0 = s.collisions, s.t
+        start = time.perf_counter()
+        s.advance(t0 + cpp / max(s.u, 1e-12) ** 0.5)
+        return {"collisions": s.collisions - c0, "seconds": time.perf_counter() - start}
+
+    runs, driven_runs = [], []
     # the gas cools slowly at δ = 0.1 (u ≈ 0.9 after 10 τ_c(0)): advance by cpp in time
     for _ in range(repeat):
-        c0, t0 = sim.collisions, sim.t
-        start = time.perf_counter()
-        sim.advance(t0 + cpp / max(sim.u, 1e-12) ** 0.5)
-        seconds = time.perf_counter() - start
-        runs.append({"collisions": sim.collisions - c0, "seconds": seconds})
+        runs.append(stretch(sim))
+        if forced is not None:
+            driven_runs.append(stretch(forced))
     best = max(r["collisions"] / r["seconds"] for r in runs)
+    extra = {}
+    if forced is not None:
+        best_driven = max(r["collisions"] / r["seconds"] for r in driven_runs)
+        extra = {
+            "drive": forced.drive.to_dict(),
+            "driven_collisions_per_second": best_driven,
+            "driven_runs": driven_runs,
+            "driven_over_free": best_driven / best,
+            "driven_u": forced.u,
+            "driven_steps_per_collision_per_particle": forced._engine.steps
+            / forced.collisions_per_particle,
+        }
     total_c = sum(r["collisions"] for r in runs)
     total_s = sum(r["seconds"] for r in runs)
     cores = threads or os.cpu_count() or 1
@@ -170,6 +203,7 @@ def dsmc(
         "bytes_per_particle": sim.bytes_per_particle,
         "collisions_per_step": _dsmc.DEFAULT_COLLISIONS_PER_STEP,
         "block_size": _dsmc.DEFAULT_BLOCK_SIZE,
+        **extra,
         **machine(),
         **io.provenance(),
     }

@@ -512,7 +512,9 @@ def cmd_bench(args) -> int:
         return 0
     if args.what == "dsmc":
         ns = args.scaling if args.scaling else [args.n or 1_000_000]
-        results = [bench.dsmc(n=n, threads=args.threads, law=args.law) for n in ns]
+        results = [
+            bench.dsmc(n=n, threads=args.threads, law=args.law, drive=args.drive) for n in ns
+        ]
         if args.json:
             print(json.dumps(results[0] if len(results) == 1 else results, indent=2))
         else:
@@ -522,6 +524,12 @@ def cmd_bench(args) -> int:
                     f"{r['ns_per_collision_core']:.0f} ns per collision and core, acceptance "
                     f"{r['acceptance']:.3f}, {r['bytes_per_particle']:.0f} bytes/particle"
                 )
+                if args.drive:
+                    print(
+                        f"  driven ({r['drive']}): {r['driven_collisions_per_second']:.3e} "
+                        f"collisions/s, {r['driven_over_free']:.3f} of free cooling "
+                        "(interleaved)"
+                    )
         return 0
     if args.what == "kinetics":
         result = bench.kinetics()
@@ -693,6 +701,12 @@ def build_parser() -> argparse.ArgumentParser:
         default="viscoelastic",
         help="dsmc: delta = 0.1 built in (default), through the core's table law (table), or "
         "as a Tabulated law sampled from it (tabulated)",
+    )
+    b.add_argument(
+        "--drive",
+        action="store_true",
+        help="dsmc: also time the gas under the white noise that holds it at u = 1, "
+        "interleaved with the free run",
     )
     b.add_argument(
         "--state",

@@ -579,6 +579,20 @@ def expected_collisions(restitution, t, drive=None) -> float:
 _B0 = 1.0 / math.sqrt(8.0 * math.pi)
 
 
+def maxwellian_cooling(restitution, u_max: float = 1.0):
+    """The cooling rate −u̇ [1/τ_c(0)] of a Maxwellian gas of ``restitution`` as a function of
+    u = T/T0 in (0, ``u_max``]: (2/3)(8π)^{-1/2} u^{3/2} μ2(u, 0)
+    (:func:`granulargas.theory.kinetics.estimate`); Haff's (1 − ε²)/3 · u^{3/2} for a constant
+    ε. What a drive must supply to hold the gas at u (white noise: ξ0² = this)."""
+    law = models.check_law("restitution", restitution)
+    eps = law.constant_epsilon
+    if eps is not None:
+        c = (1.0 - eps * eps) / 3.0
+        return lambda u: c * u**1.5
+    mu2 = law_moments.maxwell_mu2(law, u_max=checks.scalar("u_max", u_max, low=1.0))
+    return lambda u: 2.0 / 3.0 * _B0 * u**1.5 * mu2(u)
+
+
 def driven_estimate(restitution, drive, t) -> tuple[float, float]:
     """(u, 𝒩) at ``t`` [τ_c(0)] of a gas from u = 1 held Maxwellian under ``drive``:
     u̇ = −(2/3)(8π)^{-1/2} u^{3/2} μ2(u, 0) + ξ0² − 2γu, d𝒩/dt = u^{1/2} (the estimate of
@@ -592,20 +606,10 @@ def driven_estimate(restitution, drive, t) -> tuple[float, float]:
     t = checks.scalar("t", t, low=0.0)
     if t == 0.0:
         return 1.0, 0.0
-    eps = law.constant_epsilon
-    if eps is not None:
-        c = (1.0 - eps * eps) / 3.0
-
-        def cooling(u):
-            return c * u**1.5
-    else:
-        # the table covers the hottest the gas can get: the bath's temperature, or the
-        # noise's heating without cooling
-        hot = drive.noise / (2.0 * drive.friction) if drive.friction > 0 else drive.noise * t
-        mu2 = law_moments.maxwell_mu2(law, u_max=1.0 + hot)
-
-        def cooling(u):
-            return 2.0 / 3.0 * _B0 * u**1.5 * mu2(u)
+    # the cooling's table covers the hottest the gas can get: the bath's temperature, or the
+    # noise's heating without cooling
+    hot = drive.noise / (2.0 * drive.friction) if drive.friction > 0 else drive.noise * t
+    cooling = maxwellian_cooling(law, 1.0 + hot)
 
     # in ln u and s = ln(1 + t): decades of t and of u in few steps
     def rhs(s, y):
