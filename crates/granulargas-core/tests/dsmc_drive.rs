@@ -105,7 +105,7 @@ fn bad_drives_are_refused() {
 
 #[test]
 fn the_step_follows_the_temperature_and_the_drive() {
-    let mut d = Dsmc::new(driven(1000, 0.9, WHITE, 2)).unwrap();
+    let d = Dsmc::new(driven(1000, 0.9, WHITE, 2)).unwrap();
     // at u = 1: 4/√u = 4 against 4/16/(0.05/1) = 5: the collisions set the step
     assert!((d.step_length() - 4.0).abs() < 1e-12);
     let strong = Drive {
