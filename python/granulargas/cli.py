@@ -367,9 +367,52 @@ def _simulate(simulate, *positional, **options):
         raise driver.CheckpointMismatch(exc.path, remedy) from None
 
 
+#: The options of each drive (``--drive``): option → the drive's parameter.
+_DRIVE_OPTIONS = {"--strength": "strength", "--friction": "friction",
+                  "--bath-temperature": "bath_temperature"}  # fmt: skip
+
+
+def _drive_arguments(p) -> None:
+    """The options that choose a forcing (``dsmc``, ``edmd``)."""
+    from granulargas import forcing
+
+    p.add_argument(
+        "--drive",
+        choices=[k for k in forcing.kinds() if k != "free"],
+        help="a forcing that keeps the gas hot (default: none, free cooling): white-noise "
+        "with --strength, or langevin with --friction and --bath-temperature",
+    )
+    p.add_argument("--strength", type=float, help="white-noise: xi0^2, (T0/m)/tau_c(0)")
+    p.add_argument("--friction", type=float, help="langevin: gamma, 1/tau_c(0)")
+    p.add_argument("--bath-temperature", type=float, help="langevin: T_b/T0")
+
+
+def _drive_from_args(args):
+    """The drive of the command line (None: free cooling); an option the drive does not take,
+    or one it needs and lacks, is refused naming it."""
+    from granulargas import forcing
+
+    given = {o: getattr(args, k) for o, k in _DRIVE_OPTIONS.items() if getattr(args, k) is not None}
+    if args.drive is None:
+        if given:
+            raise ValueError(f"{', '.join(given)} needs --drive")
+        return None
+    takes = {"white-noise": ("--strength",), "langevin": ("--friction", "--bath-temperature")}
+    wanted = takes[args.drive]
+    extra = sorted(set(given) - set(wanted))
+    if extra:
+        raise ValueError(f"{', '.join(extra)} does not apply to --drive {args.drive}")
+    missing = [o for o in wanted if o not in given]
+    if missing:
+        raise ValueError(f"--drive {args.drive} needs {', '.join(missing)}")
+    return forcing.from_dict({"drive": args.drive, **{_DRIVE_OPTIONS[o]: given[o] for o in given}})
+
+
 def _run_options(args, ckpt) -> dict:
     """The options of ``simulate`` that the ``dsmc`` and ``edmd`` commands share."""
+    drive = _drive_from_args(args)
     return {
+        **({} if drive is None else {"drive": drive}),
         "seed": args.seed,
         "ensemble": args.ensemble,
         "checkpoint": ckpt,
@@ -469,7 +512,9 @@ def cmd_bench(args) -> int:
         return 0
     if args.what == "dsmc":
         ns = args.scaling if args.scaling else [args.n or 1_000_000]
-        results = [bench.dsmc(n=n, threads=args.threads, law=args.law) for n in ns]
+        results = [
+            bench.dsmc(n=n, threads=args.threads, law=args.law, drive=args.drive) for n in ns
+        ]
         if args.json:
             print(json.dumps(results[0] if len(results) == 1 else results, indent=2))
         else:
@@ -479,6 +524,12 @@ def cmd_bench(args) -> int:
                     f"{r['ns_per_collision_core']:.0f} ns per collision and core, acceptance "
                     f"{r['acceptance']:.3f}, {r['bytes_per_particle']:.0f} bytes/particle"
                 )
+                if args.drive:
+                    print(
+                        f"  driven ({r['drive']}): {r['driven_collisions_per_second']:.3e} "
+                        f"collisions/s, {r['driven_over_free']:.3f} of free cooling "
+                        "(interleaved)"
+                    )
         return 0
     if args.what == "kinetics":
         result = bench.kinetics()
@@ -537,6 +588,7 @@ def _run_arguments(p) -> None:
     """The arguments of a simulation run shared by ``dsmc`` and ``edmd``: the restitution
     law, particles, time grid, seed, ensemble, output, checkpoint and progress."""
     _law_arguments(p)
+    _drive_arguments(p)
     p.add_argument("--n", type=_count, default=100_000, help="particles (default 1e5)")
     p.add_argument("--t-max", type=float, default=1e4, help="last time, tau_c(0) (default 1e4)")
     p.add_argument(
@@ -649,6 +701,12 @@ def build_parser() -> argparse.ArgumentParser:
         default="viscoelastic",
         help="dsmc: delta = 0.1 built in (default), through the core's table law (table), or "
         "as a Tabulated law sampled from it (tabulated)",
+    )
+    b.add_argument(
+        "--drive",
+        action="store_true",
+        help="dsmc: also time the gas under the white noise that holds it at u = 1, "
+        "interleaved with the free run",
     )
     b.add_argument(
         "--state",
