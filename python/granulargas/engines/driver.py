@@ -28,6 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from granulargas import checks, forcing, io, models
+from granulargas.engines import initial as initial_states
 from granulargas.theory import kinetics, law_moments
 from granulargas.theory.dense import g2_carnahan_starling
 
@@ -709,15 +710,23 @@ class Request:
     observers: tuple
     #: the forcing (:class:`granulargas.forcing.Drive`; Free for free cooling)
     drive: object = None
+    #: the initial state (:class:`granulargas.engines.initial.InitialState`; None or a
+    #: native one: the engine's own Maxwellian at T0)
+    initial: object = None
 
     def key(self, fmt: str, options: dict, **engine) -> dict:
         """What identifies the run for its checkpoint (a resume continues only the same run):
         the format ``fmt``, the engine's own parameters ``engine``, the model, the time grid,
         the seed, the ensemble, the options and the version (bit-identical resume is
         promised within one version of the engine); a drive's dict where there is one (a free
-        run's key is that of a granulargas without drives)."""
+        run's key is that of a granulargas without drives), and the initial state's
+        :meth:`~granulargas.engines.initial.InitialState.key` where it is not the engine's
+        own Maxwellian (so that such a run's key is that of a granulargas without them)."""
         drive = forcing.as_drive(self.drive)
         own = {} if drive.is_free else {"drive": drive.to_dict()}
+        state = initial_states.as_initial(self.initial)
+        if not state.is_native:
+            own["initial"] = state.key()
         return {
             "format": fmt,
             **engine,
@@ -733,13 +742,14 @@ class Request:
 
 def check_run(
     restitution, times, seed, ensemble, *, checkpoint, resume, checkpoint_every, progress,
-    observers, drive=None,
+    observers, drive=None, initial=None,
 ) -> Request:  # fmt: skip
     """The arguments every ``simulate`` takes, checked, as a :class:`Request`: the times >= 0
     and strictly increasing, the model a restitution law that the core takes (its core law is
     built here, so that a law whose values are no restitution coefficients fails before any
-    run), the drive one of :mod:`granulargas.forcing` (or None: free cooling), and the last
-    time one that a run can reach (:func:`check_horizon`, under the drive)."""
+    run), the drive one of :mod:`granulargas.forcing` (or None: free cooling), the initial
+    state one of :mod:`granulargas.engines.initial` (or None: the engine's Maxwellian at T0),
+    and the last time one that a run can reach (:func:`check_horizon`, under the drive)."""
     times = checks.array("times", times, min_value=0.0, ndim=1)
     if times.size == 0:
         raise ValueError("times must hold at least one time")
@@ -750,11 +760,74 @@ def check_run(
     checkpoint_every = checks.scalar("checkpoint_every", checkpoint_every, low=0.0)
     models.check_law("restitution", restitution).core()
     drive = forcing.as_drive(drive)
+    state = initial_states.as_initial(initial)
     check_horizon(restitution, times[-1], drive)
     return Request(
         restitution, times, seed, ensemble, checkpoint, bool(resume), checkpoint_every,
-        progress, tuple(observers), drive,
+        progress, tuple(observers), drive, state,
     )  # fmt: skip
+
+
+#: How :func:`initial_state` names its parameters in messages by default (the command line
+#: passes its options' names instead).
+INITIAL_NAMES = {"kind": "kind", "a2": "a2", "a3": "a3", "u": "u", "path": "path"}
+
+
+def initial_state(kind=None, *, a2=None, a3=None, u=None, path=None, names=None):
+    """The initial state of a run from its options, checked together: ``kind`` "maxwellian"
+    (``u``), "sonine" (``a2``, optional ``a3``, ``u``), or ``path`` instead of ``kind`` (an
+    (N, 3) float64 ``.npy`` array of velocities, (T0/m)^{1/2}, as
+    :class:`~granulargas.engines.initial.Velocities`, or a checkpoint of either engine as
+    :class:`~granulargas.engines.initial.FinalState`; ``u`` rescales them). ``u`` is T/T0.
+    Nothing given: None (the engine's Maxwellian at T0). An option the state does not take,
+    or one it needs and lacks, is refused, naming it as ``names`` says (parameter → name;
+    :data:`INITIAL_NAMES` by default)."""
+    say = {**INITIAL_NAMES, **(names or {})}
+    given = [k for k, v in (("a2", a2), ("a3", a3), ("u", u)) if v is not None]
+    if u is not None:
+        u = checks.scalar(say["u"], u, low=0.0, low_open=True)
+    if path is not None:
+        if kind is not None:
+            raise ValueError(f"{say['path']} is the initial state: give it without {say['kind']}")
+        extra = [say[k] for k in given if k != "u"]
+        if extra:
+            raise ValueError(f"{', '.join(extra)} does not apply to {say['path']}")
+        return _initial_file(os.fspath(path), u, say["path"])
+    if kind is None:
+        if given:
+            raise ValueError(f"{', '.join(say[k] for k in given)} needs {say['kind']}")
+        return None
+    takes = {"maxwellian": ("u",), "sonine": ("a2", "a3", "u")}
+    if kind not in takes:
+        raise ValueError(f"{say['kind']} must be one of {', '.join(takes)}, got {kind!r}")
+    extra = [say[k] for k in given if k not in takes[kind]]
+    if extra:
+        raise ValueError(f"{', '.join(extra)} does not apply to {say['kind']} {kind}")
+    if kind == "sonine" and a2 is None:
+        raise ValueError(f"{say['kind']} sonine needs {say['a2']}")
+    params = {"a2": a2, "a3": a3, "u": u}
+    return initial_states.from_dict({"initial": kind, **{k: params[k] for k in given}})
+
+
+def _initial_file(path: str, u, name: str):
+    """The state held by the file ``path`` (see :func:`initial_state`)."""
+    try:
+        with open(path, "rb") as f:
+            head = f.read(8)
+    except OSError as exc:
+        raise ValueError(f"{name}: {path} cannot be read: {exc}") from exc
+    if head == b"GRANGAS\0":
+        return initial_states.FinalState.load(path, u=u)
+    try:
+        array = np.load(path, allow_pickle=False)
+    except (OSError, ValueError) as exc:
+        raise ValueError(
+            f"{name}: {path} is neither an .npy array of velocities nor a checkpoint: {exc}"
+        ) from exc
+    try:
+        return initial_states.Velocities(array, u=u)
+    except ValueError as exc:
+        raise ValueError(f"{name}: {path}: {exc}") from exc
 
 
 def result_attrs(title: str, engine: str, params: dict, ensemble: int, determined_by: str,

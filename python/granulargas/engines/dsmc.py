@@ -21,6 +21,12 @@ the drive is strong: the drive alone changes u by at most ``collisions_per_step`
 collisions do and the splitting error, O(dt²), vanishes as ``collisions_per_step`` shrinks
 (``tests/test_drive_engines.py``).
 
+An initial state (``initial=``, :mod:`granulargas.engines.initial`: a Sonine shape, a
+temperature u ≠ 1, a velocity array, the final state of another run) is sampled with each
+member's own seed and given to the engine as it is; the units stay those of T0, so that u(0)
+is the state's temperature and t is in τ_c(0) of T0, as in ``kinetics.solve(u0=...)``.
+``None`` and ``Maxwellian()`` are the engine's own Maxwellian, bit for bit.
+
 Observables at each time: u = T/T0; a2, a3, a4 from ⟨c⁴⟩, ⟨c⁶⟩, ⟨c⁸⟩
 (:func:`~granulargas.theory.sonine.coefficients_from_moments`); ``collisions_per_particle``
 𝒩 = 2 C/N;
@@ -39,6 +45,7 @@ import numpy as np
 
 from granulargas import _core, checks, forcing, models
 from granulargas.engines import driver
+from granulargas.engines import initial as initial_states
 from granulargas.engines.driver import (
     DEFAULT_BINS,
     DEFAULT_C_MAX,
@@ -56,8 +63,9 @@ from granulargas.theory.dense import g2_carnahan_starling
 #: tested in tests/test_trust.py). Each step ends on an observation time, so the time grid is
 #: part of the run: another grid gives another trajectory of the same statistics.
 DETERMINED_BY = (
-    "seed, n_particles, the restitution law, the drive, collisions_per_step, block_size and "
-    "the observation times t (each step ends on one); not the number of threads"
+    "seed, n_particles, the restitution law, the drive, the initial state, "
+    "collisions_per_step, block_size and the observation times t (each step ends on one); "
+    "not the number of threads"
 )
 #: The public names; :func:`log_times` (the time grid both engines take) is the driver's.
 __all__ = [
@@ -142,7 +150,14 @@ class Simulation(driver.EngineRun):
         Worker threads (None: all cores). Does not change results.
     velocities : array (n_particles, 3) or None
         Initial velocities (T0/m)^{1/2}; None draws a Maxwellian. They are shifted to zero
-        momentum and scaled to T = T0 unless ``normalise=False``.
+        momentum and scaled to T = T0 unless ``normalise=False``. Not with ``initial``.
+    initial : granulargas.engines.initial.InitialState or None
+        The initial state (None, ``Maxwellian()``: the engine's own Maxwellian at T0, bit for
+        bit). Any other is sampled by ``initial.velocities(n_particles, seed)`` and taken as
+        it is (zero momentum, temperature ``initial.temperature`` in T0): u(0) = that
+        temperature, and the time stays in τ_c(0) of T0, as in
+        ``kinetics.solve(u0=initial.temperature)`` (module docstring of
+        :mod:`granulargas.engines.initial`).
     bins, c_max : histogram of c on [0, c_max) in ``bins`` bins.
     drive : granulargas.forcing.Drive or None
         The forcing (None: free cooling); the engine takes its friction γ and noise ξ0² only.
@@ -171,10 +186,12 @@ class Simulation(driver.EngineRun):
         velocities=None,
         normalise=True,
         drive=None,
+        initial=None,
         _engine=None,
     ):
         self._start_observing(bins, c_max)
         self.drive = forcing.as_drive(drive)
+        self.initial = initial_states.as_initial(initial)
         self._last = (0, 0.0)  # (collisions, epsilon_sum) at the previous observation
         if _engine is not None:
             # a loaded engine: the law is the one its checkpoint's records name
@@ -196,7 +213,11 @@ class Simulation(driver.EngineRun):
         cps = checks.scalar("collisions_per_step", collisions_per_step, low=0.0, high=10.0,
                              low_open=True)  # fmt: skip
         vel = None
-        if velocities is not None:
+        if velocities is not None and not self.initial.is_native:
+            raise ValueError("initial and velocities: give one (initial=Velocities(array))")
+        if not self.initial.is_native:
+            vel, normalise = initial_velocities(self.initial, self.n_particles, self.seed), False
+        elif velocities is not None:
             vel = np.ascontiguousarray(checks.array("velocities", velocities, min_value=None))
             if vel.shape != (self.n_particles, 3):
                 raise ValueError(
@@ -220,6 +241,7 @@ class Simulation(driver.EngineRun):
             "law": self.restitution.to_dict(),
             "law_max_error": self._engine.law().max_error,
             "drive": self.drive.to_dict(),
+            "initial": self.initial.key(),
             "bins": self.bins,
             "c_max": self.c_max,
         }
@@ -275,7 +297,8 @@ class Simulation(driver.EngineRun):
         return self._engine.step_length()
 
     def _state_json(self) -> dict:
-        return {"last": list(self._last), "drive": self.drive.to_dict()}
+        own = {} if self.initial.is_native else {"initial": self.initial.key()}
+        return {"last": list(self._last), "drive": self.drive.to_dict(), **own}
 
     def _restore_state(self, d) -> None:
         self._last = (int(d["last"][0]), float(d["last"][1]))
@@ -296,6 +319,7 @@ class Simulation(driver.EngineRun):
                 bins=d["bins"],
                 c_max=d["c_max"],
                 drive=forcing.from_dict(d.get("drive", {})),
+                initial=recorded_initial(d.get("initial")),
             ),
             with_payload,
         )
@@ -303,6 +327,61 @@ class Simulation(driver.EngineRun):
     @staticmethod
     def _dataset(members, params, bins, c_max):
         return _records_dataset(members, params, bins, c_max)
+
+
+def initial_velocities(state, n_particles: int, seed: int) -> np.ndarray:
+    """The velocities a run of ``n_particles`` and engine seed ``seed`` starts from in the
+    initial state ``state`` (not native): ``state.velocities(n, seed)``, float64
+    (n_particles, 3), (T0/m)^{1/2}, zero mean, temperature ``state.temperature``; a state
+    that does not fit the run (a velocity array of another N) is refused naming
+    ``initial``."""
+    try:
+        return state.velocities(n_particles, seed)
+    except ValueError as exc:
+        raise ValueError(f"initial: {exc}") from exc
+
+
+def recorded_initial(key):
+    """The initial state of a checkpoint's records from its :meth:`key` (None: the native
+    Maxwellian). A state whose key is its whole dict is rebuilt; one that keeps only a
+    digest of an array (:class:`~granulargas.engines.initial.Velocities`,
+    :class:`~granulargas.engines.initial.FinalState`) cannot be, and a loaded run continues
+    from its checkpoint anyway: a :class:`RecordedInitial` then carries its key."""
+    if key is None:
+        return None
+    try:
+        state = initial_states.from_dict(key)
+    except (ValueError, TypeError):
+        return RecordedInitial(key)
+    return state if state.key() == key else RecordedInitial(key)
+
+
+class RecordedInitial(initial_states.InitialState):
+    """The initial state of a loaded run that only its key describes (a digest of its
+    velocity array): enough for the run's identity and attributes; it cannot be sampled."""
+
+    def __init__(self, key: dict):
+        self._key = dict(key)
+
+    def params(self) -> dict:
+        return dict(self._key)
+
+    def key(self) -> dict:
+        return dict(self._key)
+
+    def to_dict(self) -> dict:
+        return dict(self._key)
+
+    @property
+    def temperature(self) -> float:
+        u = self._key.get("u")
+        return math.nan if u is None else float(u)
+
+    def sample(self, n, rng, *, normalise=True) -> np.ndarray:
+        raise ValueError(
+            f"initial: the state {self._key.get('initial')!r} of a checkpoint is known by its "
+            "digest only and cannot be sampled again"
+        )
 
 
 def _records_dataset(members, params, bins, c_max, extra_attrs=None):
@@ -316,6 +395,7 @@ def _records_dataset(members, params, bins, c_max, extra_attrs=None):
         collisions_per_step=params["collisions_per_step"],
         block_size=params["block_size"],
     )
+    attrs["initial"] = json.dumps(params.get("initial", initial_states.Maxwellian().key()))
     attrs.update(extra_attrs or {})
     ds.attrs.update(attrs)
     return ds
@@ -336,6 +416,7 @@ def simulate(
     observers=(),
     threads=None,
     drive=None,
+    initial=None,
     **options,
 ):
     """Run DSMC on the time grid ``times`` and return an ``xarray.Dataset``.
@@ -366,6 +447,14 @@ def simulate(
     drive : granulargas.forcing.Drive or None
         The forcing (None: free cooling); its dict is the attribute ``drive`` (JSON) and part
         of the checkpoint and of the run's identity.
+    initial : granulargas.engines.initial.InitialState or None
+        The initial state (None: the engine's Maxwellian at T0). Member m samples it with its
+        own seed, ``initial.velocities(n_particles, member_seed(seed, m))``, so the seed
+        alone determines the run; a velocity array (:class:`~granulargas.engines.initial.
+        Velocities`) starts every member from the same velocities. Its
+        :meth:`~granulargas.engines.initial.InitialState.key` is the attribute ``initial``
+        (JSON) and, where it is not the native Maxwellian, part of the run's identity.
+        u(0) is its temperature, in T0; t stays in τ_c(0) of T0.
     threads, **options : passed to :class:`Simulation` (collisions_per_step, block_size,
         bins, c_max; not ``velocities``).
 
@@ -378,14 +467,19 @@ def simulate(
     req = driver.check_run(
         restitution, times, seed, ensemble, checkpoint=checkpoint, resume=resume,
         checkpoint_every=checkpoint_every, progress=progress, observers=observers,
-        drive=drive,
+        drive=drive, initial=initial,
     )  # fmt: skip
     n_particles = checks.integer("n_particles", n_particles, low=2, high=2**32 - 1)
     phi = checks.scalar(
         "packing_fraction", packing_fraction, low=0.0, high=0.5, low_open=True, high_open=True
     )
     if "velocities" in options:
-        raise ValueError("simulate draws Maxwellian initial states; use Simulation for velocities")
+        raise ValueError("simulate takes initial=Velocities(array), not velocities")
+    own_n = getattr(req.initial, "n_particles", n_particles)
+    if own_n != n_particles:  # refused before any run
+        raise ValueError(
+            f"initial: velocities has {own_n} rows but the run has n_particles = {n_particles}"
+        )
     done, wall_total = driver.run_members(
         Simulation,
         req,
@@ -395,6 +489,7 @@ def simulate(
             member_seed(req.seed, m),
             threads=threads,
             drive=req.drive,
+            initial=req.initial,
             **options,
         ),
         load=lambda p: Simulation.load_checkpoint(p, threads=threads, with_payload=True),
@@ -411,6 +506,7 @@ def simulate(
         "law": restitution.to_dict(),
         "law_max_error": restitution.core().max_error,
         "drive": req.drive.to_dict(),
+        "initial": req.initial.key(),
     }
     bins = options.get("bins", DEFAULT_BINS)
     c_max = options.get("c_max", DEFAULT_C_MAX)
