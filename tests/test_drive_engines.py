@@ -91,10 +91,10 @@ def test_white_noise_holds_the_steady_temperature_of_the_energy_balance():
 
 
 def test_the_splitting_error_vanishes_as_the_step_shrinks():
-    """ε = 0.5, ξ0² = 0.2 (a strong drive: the step is the drive's, (ξ0²/u) dt = cps/16): the
+    """ε = 0.5, ξ0² = 0.2 (a strong drive: the step is the drive's, (ξ0²/u) dt = cps/64): the
     steady temperature at 10, 5 and 2.5 collisions per particle per step agrees within the
-    statistics (measured: 0.8565, 0.8556, 0.8575, 0.8597 at cps 10, 5, 2.5, 1.25, ±0.0008)
-    and with the energy balance with the a2 correction. Each halving of cps halves the step."""
+    statistics and with the energy balance with the a2 correction. Each halving of cps halves
+    the step."""
     eps, drive = 0.5, forcing.WhiteNoise(0.2)
     u_sonine = maxwellian_steady_u(eps, drive) * (1 + 3 * van_noije_ernst_a2(eps) / 16) ** (-2 / 3)
     got, steps = {}, {}
@@ -109,6 +109,24 @@ def test_the_splitting_error_vanishes_as_the_step_shrinks():
     assert abs(u5 - u25) < 4 * math.hypot(e5, e25), got
     for u, e, _ in got.values():
         assert abs(u / u_sonine - 1) < 0.01 + 4 * e / u, (got, u_sonine)
+
+
+@pytest.mark.slow
+def test_the_default_step_holds_the_steady_temperature_of_a_strong_drive():
+    """ε = 0.7 under ξ0² = 0.34 (the drive replaces a sixth of the energy per collision): at the
+    default step the steady u agrees with the kinetic theory's (order 3, quadratic; a2 ≈ 0
+    here) within 0.05 % + 3 standard errors (members independent). Measured at N = 5·10⁴ × 8:
+    −0.06 % ± 0.06 %; with the former step bound, four times longer, −0.39 % (7 standard
+    errors: the splitting error, which falls as dt²)."""
+    from granulargas.theory import kinetics
+
+    law, drive = gg.Constant(0.7), forcing.WhiteNoise(0.34)
+    u_th = kinetics.steady_state(law, drive, order=3, linear=False).u
+    t = np.linspace(0.0, 60.0, 61)
+    ds = dsmc.simulate(50_000, law, t, seed=3, ensemble=8, drive=drive, progress=False)
+    per = ds.u_member.values[:, 25:].mean(axis=1)  # after 8 relaxation times
+    u, err = per.mean(), per.std(ddof=1) / math.sqrt(per.size)
+    assert abs(u / u_th - 1) < 5e-4 + 3 * err / u_th, (u, err, u_th)
 
 
 def test_a_langevin_bath_heats_an_elastic_gas_exactly():

@@ -54,7 +54,7 @@
 //! splitting error of a step is O(dt²) per unit time; the step follows the actual temperature
 //! (`collisions_per_step`/u^{1/2}) and, with a drive, is shortened until the drive alone
 //! changes u by at most [`DRIVE_PER_COLLISION`] × `collisions_per_step` in it, relative
-//! ((ξ0²/u + 2γ) dt: 1/4 with the default 4 collisions per step). The drive then changes the
+//! ((ξ0²/u + 2γ) dt: 1/16 with the default 4 collisions per step). The drive then changes the
 //! temperature in a step no more than the collisions do (in a steady state of white noise
 //! the heating per step equals the cooling per step), so halving `collisions_per_step`
 //! halves every step, and the splitting's error vanishes with it (tested). The kicks draw
@@ -106,8 +106,10 @@ pub const DEFAULT_COLLISIONS_PER_STEP: f64 = 4.0;
 pub const MAX_COLLISIONS_PER_BLOCK_PARTICLE: f64 = 0.005;
 /// The most the drive alone may change u in a step, relative, per collision per particle of
 /// the step (`collisions_per_step`): a step is shortened until
-/// (ξ0²/u + 2γ) dt <= DRIVE_PER_COLLISION · collisions_per_step (see the module docs).
-pub const DRIVE_PER_COLLISION: f64 = 1.0 / 16.0;
+/// (ξ0²/u + 2γ) dt <= DRIVE_PER_COLLISION · collisions_per_step (see the module docs). At
+/// 1/16 the steady temperature of ε = 0.7 under ξ0² = 0.34 came out 0.39 % low at the default
+/// step (7 standard errors), falling as dt² with the step; at 1/64 it is 16 times smaller.
+pub const DRIVE_PER_COLLISION: f64 = 1.0 / 64.0;
 /// Kind bytes of a DSMC checkpoint.
 pub const CHECKPOINT_KIND: &[u8; 8] = b"DSMC\0\0\0\0";
 const SQRT_PI: f64 = 1.772_453_850_905_516;
