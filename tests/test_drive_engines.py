@@ -91,8 +91,8 @@ def test_white_noise_holds_the_steady_temperature_of_the_energy_balance():
 
 
 def test_the_splitting_error_vanishes_as_the_step_shrinks():
-    """ε = 0.5, ξ0² = 0.2 (a strong drive: the step is the drive's, (ξ0²/u) dt = cps/64): the
-    steady temperature at 10, 5 and 2.5 collisions per particle per step agrees within the
+    """ε = 0.5, ξ0² = 0.2 (a strong drive: the step is the drive's, (ξ0²/u) dt = cps/16, in 4
+    kicks): the steady temperature at 10, 5 and 2.5 collisions per particle per step agrees within the
     statistics and with the energy balance with the a2 correction. Each halving of cps halves
     the step."""
     eps, drive = 0.5, forcing.WhiteNoise(0.2)
@@ -115,9 +115,9 @@ def test_the_splitting_error_vanishes_as_the_step_shrinks():
 def test_the_default_step_holds_the_steady_temperature_of_a_strong_drive():
     """ε = 0.7 under ξ0² = 0.34 (the drive replaces a sixth of the energy per collision): at the
     default step the steady u agrees with the kinetic theory's (order 3, quadratic; a2 ≈ 0
-    here) within 0.05 % + 3 standard errors (members independent). Measured at N = 5·10⁴ × 8:
-    −0.06 % ± 0.06 %; with the former step bound, four times longer, −0.39 % (7 standard
-    errors: the splitting error, which falls as dt²)."""
+    here) within 0.05 % + 3 standard errors (members independent). With one kick per step it
+    was −0.39 % (7 standard errors: the splitting error, which falls as the square of the kick
+    interval); with 4 kicks per step it is within the statistics."""
     from granulargas.theory import kinetics
 
     law, drive = gg.Constant(0.7), forcing.WhiteNoise(0.34)

@@ -123,3 +123,18 @@ def test_the_readme_states_the_size_of_its_edmd_example():
     text = " ".join(text.split())
     assert f"each of the {times.size} output times of the example above would be " in text
     assert f"would be {round(every / 1e6)} MB" in text
+
+
+def test_a_steady_state_on_an_even_grid_is_not_taken_for_stepping():
+    """A driven gas in its steady state, observed on an even time grid: every interval has the
+    same collisions but for noise (1 %), so their slope against the wall time says nothing;
+    the cost is then all counted as collisions, not as the output times' stepping (which had
+    a driven run of 100 even output times warn that its output times cost it everything)."""
+    rng = np.random.default_rng(0)
+    cost = driver.ObservingCost("DSMC", records_left=100, collisions_left=100.0)
+    for _ in range(20):
+        c = 1.0 + 0.01 * rng.standard_normal()
+        cost.interval(0.2 * (1.0 + 0.01 * rng.standard_normal()), c, 1e-3)
+    alpha, beta, _ = cost.fit()
+    assert alpha == 0.0 and beta > 0.19
+    assert not cost.warned

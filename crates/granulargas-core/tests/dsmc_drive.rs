@@ -106,14 +106,14 @@ fn bad_drives_are_refused() {
 #[test]
 fn the_step_follows_the_temperature_and_the_drive() {
     let d = Dsmc::new(driven(1000, 0.9, WHITE, 2)).unwrap();
-    // at u = 1: 4/√u = 4 against 4/64/(0.05/1) = 1.25: the drive sets the step
-    assert!((d.step_length() - 1.25).abs() < 1e-12);
+    // at u = 1: 4/√u = 4 against 4/16/(0.05/1) = 5: the collisions set the step
+    assert!((d.step_length() - 4.0).abs() < 1e-12);
     let strong = Drive {
         friction: 0.0,
         noise: 2.0,
     };
     let d2 = Dsmc::new(driven(1000, 0.9, strong, 2)).unwrap();
-    assert!((d2.step_length() - 0.0625 / 2.0).abs() < 1e-14);
+    assert!((d2.step_length() - 0.25 / 2.0).abs() < 1e-14);
     // heated towards u ≈ 2.1: the step follows the actual temperature
     let hot = Drive {
         friction: 0.0,
@@ -122,7 +122,7 @@ fn the_step_follows_the_temperature_and_the_drive() {
     let mut d = Dsmc::new(driven(1000, 0.9, hot, 2)).unwrap();
     d.advance(100.0, u64::MAX).unwrap();
     let u = d.u();
-    let want = (4.0 / u.sqrt()).min(0.0625 * u / 0.2);
+    let want = (4.0 / u.sqrt()).min(0.25 * u / 0.2);
     assert!(
         u > 1.5 && (d.step_length() / want - 1.0).abs() < 1e-12,
         "{u}"

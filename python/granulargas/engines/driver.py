@@ -212,6 +212,11 @@ OBSERVING_MIN_SECONDS = 1.0
 OBSERVING_MIN_WARN_SECONDS = 30.0
 
 
+#: The relative spread of the collisions per output interval below which
+#: :class:`ObservingCost` does not try to tell stepping from collisions.
+OBSERVING_MIN_SPREAD = 0.05
+
+
 class ObservingCost:
     """The wall time a run spends on its output times against the time its collisions take,
     projected over what remains of the run. An output time costs its observation and a fixed
@@ -250,10 +255,12 @@ class ObservingCost:
         n, sc, sw, scc, scw, sr = self.sums
         mc, mw = sc / n, sw / n
         var = scc / n - mc * mc
-        if var > 1e-12 * max(mc * mc, 1e-300):
+        # the fit needs intervals of different collisions: a steady state on an even grid has
+        # them equal but for noise (a spread of about 1 %), whose slope is meaningless
+        if var > (OBSERVING_MIN_SPREAD * mc) ** 2 and mc > 0:
             beta = max((scw / n - mc * mw) / var, 0.0)
             alpha = max(mw - beta * mc, 0.0)
-        else:  # equal intervals: stepping and collisions cannot be told apart
+        else:  # (nearly) equal intervals: stepping and collisions cannot be told apart
             beta, alpha = (sw / sc if sc > 0 else 0.0), 0.0
         return alpha, beta, sr / n
 

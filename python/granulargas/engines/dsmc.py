@@ -16,11 +16,13 @@ between the collisions: the engine splits each step of dt (Strang: collisions dt
 Ornstein–Uhlenbeck update of the drive over dt, collisions dt/2), removes the kicks' mean in
 every block (the momentum stays zero) and restores their variance (the heating is exactly
 ξ0² per τ_c(0)). The step follows the actual temperature and is shortened, not refused, where
-the drive is strong: the drive alone changes u by at most ``collisions_per_step``/64
-(relative) in a step. The splitting error of the steady temperature is O(dt²): at this bound
-and the default step it is below 0.05 % (ε = 0.7 under white noise; 0.4 % at a four times
-longer step), and it vanishes as ``collisions_per_step`` shrinks
-(``tests/test_drive_engines.py``).
+the drive is strong: the drive alone changes u by at most ``collisions_per_step``/16
+(relative) in a step, and it acts in up to 4 kicks per step, each changing u by at most
+``collisions_per_step``/64, with the block's collisions between them (no regrouping of the
+blocks, so the finer kicks cost little). The splitting error of the steady temperature falls
+as the square of the kick interval: at the default step it is below 0.05 % (ε = 0.7 under
+white noise; 0.4 % with one kick per step), and it vanishes as ``collisions_per_step``
+shrinks (``tests/test_drive_engines.py``).
 
 An initial state (``initial=``, :mod:`granulargas.engines.initial`: a Sonine shape, a
 temperature u ≠ 1, a velocity array, the final state of another run) is sampled with each

@@ -54,7 +54,9 @@
 //! splitting error of a step is O(dt²) per unit time; the step follows the actual temperature
 //! (`collisions_per_step`/u^{1/2}) and, with a drive, is shortened until the drive alone
 //! changes u by at most [`DRIVE_PER_COLLISION`] × `collisions_per_step` in it, relative
-//! ((ξ0²/u + 2γ) dt: 1/16 with the default 4 collisions per step). The drive then changes the
+//! ((ξ0²/u + 2γ) dt: 1/4 with the default 4 collisions per step), and the drive acts in up to
+//! 4 kicks per step ([`DRIVE_PER_KICK`]: at most 1/16 each), between which the block
+//! collides. The drive then changes the
 //! temperature in a step no more than the collisions do (in a steady state of white noise
 //! the heating per step equals the cooling per step), so halving `collisions_per_step`
 //! halves every step, and the splitting's error vanishes with it (tested). The kicks draw
@@ -106,10 +108,14 @@ pub const DEFAULT_COLLISIONS_PER_STEP: f64 = 4.0;
 pub const MAX_COLLISIONS_PER_BLOCK_PARTICLE: f64 = 0.005;
 /// The most the drive alone may change u in a step, relative, per collision per particle of
 /// the step (`collisions_per_step`): a step is shortened until
-/// (ξ0²/u + 2γ) dt <= DRIVE_PER_COLLISION · collisions_per_step (see the module docs). At
-/// 1/16 the steady temperature of ε = 0.7 under ξ0² = 0.34 came out 0.39 % low at the default
-/// step (7 standard errors), falling as dt² with the step; at 1/64 it is 16 times smaller.
-pub const DRIVE_PER_COLLISION: f64 = 1.0 / 64.0;
+/// (ξ0²/u + 2γ) dt <= DRIVE_PER_COLLISION · collisions_per_step (see the module docs).
+pub const DRIVE_PER_COLLISION: f64 = 1.0 / 16.0;
+/// The most the drive alone may change u between two of its kicks, relative, per collision
+/// per particle of the step: a step holds K = ⌈(ξ0²/u + 2γ) dt / (DRIVE_PER_KICK ·
+/// collisions_per_step)⌉ kicks (4 at most). With one kick per step of 1/16, the steady
+/// temperature of ε = 0.7 under ξ0² = 0.34 came out 0.39 % low at the default step (7
+/// standard errors; the Strang splitting's error, which falls as the square of the interval).
+pub const DRIVE_PER_KICK: f64 = 1.0 / 64.0;
 /// Kind bytes of a DSMC checkpoint.
 pub const CHECKPOINT_KIND: &[u8; 8] = b"DSMC\0\0\0\0";
 const SQRT_PI: f64 = 1.772_453_850_905_516;
@@ -490,10 +496,14 @@ impl Dsmc {
         }
         let src = &self.parts;
         let (seed, step) = (self.cfg.seed, self.step);
-        // the drive's update over dt, in stored units (after the rescaling by lambda)
+        // the drive's update over dt/K (K kicks in the step), in stored units (after the
+        // rescaling by lambda)
         let kick = (!self.cfg.drive.is_free()).then(|| {
-            let (a, s) = self.cfg.drive.ou(dt);
-            (a, s / vscale)
+            let change = self.cfg.drive.relative_rate(ts * self.vscale * self.vscale) * dt;
+            let per = DRIVE_PER_KICK * self.cfg.collisions_per_step;
+            let kicks = (change / per).ceil().clamp(1.0, 4.0) as u32;
+            let (a, s) = self.cfg.drive.ou(dt / f64::from(kicks));
+            (a, s / vscale, kicks)
         });
         let shuffle = n_blocks > 1;
         let stats: Vec<Result<BlockStats>> = jobs
@@ -505,8 +515,8 @@ impl Dsmc {
                     out.copy_from_slice(src);
                 }
                 let mut r = rng::stream(seed, purpose::BLOCK, step, b as u64);
-                let kick =
-                    kick.map(|(a, s)| (a, s, rng::stream(seed, purpose::DRIVE, step, b as u64)));
+                let kick = kick
+                    .map(|(a, s, k)| (a, s, k, rng::stream(seed, purpose::DRIVE, step, b as u64)));
                 collide_block(out, lambda, vscale, dt, &rest, &mut r, kick)
             })
             .collect();
@@ -728,9 +738,10 @@ impl BlockRun<'_> {
 
 /// Collide the particles of one block for a step of length `dt` (see the module docs).
 /// `lambda` rescales the stored velocities first; `vscale` is the unit after rescaling. With
-/// a drive, `kick` is its update over dt (a, σ in stored units, the block's stream of
-/// Gaussian numbers), applied at dt/2 (Strang splitting: collisions dt/2, drive dt,
-/// collisions dt/2).
+/// a drive, `kick` is its update over h = dt/K (a, σ in stored units, K, the block's stream
+/// of Gaussian numbers), applied at (k + 1/2) h for k = 0 … K − 1 (Strang splitting: the
+/// collisions of [0, h/2), a kick, the collisions of [h/2, 3h/2), …, the collisions of
+/// [dt − h/2, dt)).
 fn collide_block(
     out: &mut [Particle],
     lambda: f64,
@@ -738,7 +749,7 @@ fn collide_block(
     dt: f64,
     rest: &Restitution,
     r: &mut rng::Rng,
-    kick: Option<(f64, f64, rng::Rng)>,
+    kick: Option<(f64, f64, u32, rng::Rng)>,
 ) -> Result<BlockStats> {
     let flight = vscale * dt;
     let (mut a1, mut a2) = (0.0f64, 0.0f64);
@@ -761,26 +772,32 @@ fn collide_block(
     };
     match kick {
         None => run.collide(0.0, dt, rest, r)?,
-        Some((a, sigma, mut kr)) => {
-            let half = 0.5 * dt;
-            run.collide(0.0, half, rest, r)?;
-            // a velocity change at dt/2 moves the particle by vscale dv dt/2 by the step's end
-            let lead = vscale * half;
-            forcing::kick(
-                run.out,
-                a,
-                sigma,
-                &mut kr,
-                |p| &mut p.v,
-                |p, dv| {
-                    for k in 0..3 {
-                        p.r[k] += lead * dv[k];
-                    }
-                },
-            );
-            // the candidates' process is memoryless: it restarts at dt/2 with the new bound
-            run.top2();
-            run.collide(half, dt, rest, r)?;
+        Some((a, sigma, kicks, mut kr)) => {
+            let h = dt / f64::from(kicks);
+            let mut from = 0.0;
+            for k in 0..kicks {
+                let at = (f64::from(k) + 0.5) * h;
+                run.collide(from, at, rest, r)?;
+                // a velocity change at `at` moves the particle by vscale dv (dt − at) by the
+                // step's end
+                let lead = vscale * (dt - at);
+                forcing::kick(
+                    run.out,
+                    a,
+                    sigma,
+                    &mut kr,
+                    |p| &mut p.v,
+                    |p, dv| {
+                        for k in 0..3 {
+                            p.r[k] += lead * dv[k];
+                        }
+                    },
+                );
+                // the candidates' process is memoryless: it restarts at `at` with the new bound
+                run.top2();
+                from = at;
+            }
+            run.collide(from, dt, rest, r)?;
         }
     }
     let mut st = run.st;
