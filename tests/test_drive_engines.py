@@ -92,9 +92,9 @@ def test_white_noise_holds_the_steady_temperature_of_the_energy_balance():
 
 def test_the_splitting_error_vanishes_as_the_step_shrinks():
     """ε = 0.5, ξ0² = 0.2 (a strong drive: the step is the drive's, (ξ0²/u) dt = cps/16, in 4
-    kicks): the steady temperature at 10, 5 and 2.5 collisions per particle per step agrees within the
-    statistics and with the energy balance with the a2 correction. Each halving of cps halves
-    the step."""
+    kicks): the steady temperature at 10, 5 and 2.5 collisions per particle per step agrees
+    within the statistics and with the energy balance with the a2 correction. Each halving of
+    cps halves the step."""
     eps, drive = 0.5, forcing.WhiteNoise(0.2)
     u_sonine = maxwellian_steady_u(eps, drive) * (1 + 3 * van_noije_ernst_a2(eps) / 16) ** (-2 / 3)
     got, steps = {}, {}
