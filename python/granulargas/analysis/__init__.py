@@ -9,7 +9,8 @@ state order by order, the δ′ collapse, f̃/φ, the amplitudes of ⟨Δr²⟩)
 their typed results against the linear theory, the figures' panels) and
 :mod:`.onsets` (the onsets of vortices and clusters and their dissolution),
 :mod:`.laws` (any restitution law: DSMC against its kinetic theory at equal 𝒩, EDMD against
-DSMC), :mod:`.memory` (the memory effects from the kinetic theory: the
+DSMC), :mod:`.driven` (driven gases: DSMC steady states against the kinetic theory's, and
+their energy balance), :mod:`.memory` (the memory effects from the kinetic theory: the
 Mpemba crossings and their region, the Kovacs hump), :mod:`.plotting` (the styles and
 legends every figure shares, and the figures of the mechanics and the theory), :mod:`.scales`
 (the sizes of the project's own runs, by scale).
