@@ -454,6 +454,7 @@ def cmd_edmd(args) -> int:
         snapshots=args.snapshots,
         snapshot_every=args.snapshot_every,
         tc=args.tc,
+        **({} if args.kick_interval is None else {"kick_interval": args.kick_interval}),
         **({"structure": True} if args.structure else {}),
         **_run_options(args, ckpt),
     )
@@ -739,6 +740,13 @@ def build_parser() -> argparse.ArgumentParser:
     _run_arguments(e)
     e.add_argument("--phi", type=float, default=0.1, help="packing fraction (default 0.1)")
     e.add_argument("--tc", type=float, default=0.0, help="TC model time, tau_c(0) (default 0)")
+    e.add_argument(
+        "--kick-interval",
+        type=float,
+        default=None,
+        help="with --drive: the interval of the drive's kicks, tau_c(0) (default: a quarter of "
+        "the mean free time at the current temperature, shorter where the drive is strong)",
+    )
     e.add_argument(
         "--snapshots",
         help="GSD file with a frame at the output times (member 0); 88 bytes a particle a "

@@ -3,6 +3,7 @@
 
 use crate::{advance_in_slices, model_dict, observation_dict, rows, to_py, EngineItems, Law};
 use granulargas_core::edmd::{self, Config};
+use granulargas_core::forcing::Drive;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2};
 use pyo3::prelude::*;
@@ -24,10 +25,12 @@ fn to_array<'py>(py: Python<'py>, v: &[[f64; 3]]) -> Bound<'py, PyArray2<f64>> {
 impl Edmd {
     /// New run of restitution law `law`: an equilibrated hard-sphere fluid (or the given
     /// `positions` and `velocities`, shape (n, 3); velocities normalised to zero momentum and
-    /// T0 when `normalise`).
+    /// T0 when `normalise`), driven by the friction γ and the noise ξ0² (both 0: free
+    /// cooling) in kicks `kick_interval` apart (0: chosen from the temperature).
     #[new]
     #[pyo3(signature = (n, packing_fraction, law, seed, tc, cell, equilibration,
-                        positions = None, velocities = None, normalise = true))]
+                        positions = None, velocities = None, normalise = true,
+                        friction = 0.0, noise = 0.0, kick_interval = 0.0))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -41,6 +44,9 @@ impl Edmd {
         positions: Option<PyReadonlyArray2<'_, f64>>,
         velocities: Option<PyReadonlyArray2<'_, f64>>,
         normalise: bool,
+        friction: f64,
+        noise: f64,
+        kick_interval: f64,
     ) -> PyResult<Edmd> {
         let cfg = Config {
             n,
@@ -50,6 +56,8 @@ impl Edmd {
             tc,
             cell,
             equilibration,
+            drive: Drive { friction, noise },
+            kick_interval,
         };
         let pos = rows("positions", positions)?;
         let vel = rows("velocities", velocities)?;
@@ -165,7 +173,8 @@ impl Edmd {
         self.inner.min_distance()
     }
 
-    /// The parameters: dict with n, packing_fraction, seed, tc, cell, equilibration, model,
+    /// The parameters: dict with n, packing_fraction, seed, tc, cell, equilibration, friction,
+    /// noise, kick_interval, model,
     /// and the derived box_length, cells_per_axis, g2 and omega0.
     fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let c = self.inner.config();
@@ -176,6 +185,9 @@ impl Edmd {
         d.set_item("tc", c.tc)?;
         d.set_item("cell", c.cell)?;
         d.set_item("equilibration", c.equilibration)?;
+        d.set_item("friction", c.drive.friction)?;
+        d.set_item("noise", c.drive.noise)?;
+        d.set_item("kick_interval", c.kick_interval)?;
         d.set_item("model", model_dict(py, &c.model)?)?;
         d.set_item("box_length", self.inner.box_length())?;
         d.set_item("cells_per_axis", self.inner.cells_per_axis())?;
@@ -205,6 +217,20 @@ impl Edmd {
     #[getter]
     fn events(&self) -> u64 {
         self.inner.events()
+    }
+    /// The drive's kicks since t = 0.
+    #[getter]
+    fn kicks(&self) -> u64 {
+        self.inner.kicks()
+    }
+    /// The time of the drive's next kick, τ_c(0) (+inf without a drive).
+    #[getter]
+    fn next_kick(&self) -> f64 {
+        self.inner.next_kick()
+    }
+    /// The interval of a kick chosen at temperature `u`, τ_c(0).
+    fn kick_interval_at(&self, u: f64) -> f64 {
+        self.inner.kick_interval_at(u)
     }
     /// u = T/T0.
     #[getter]

@@ -16,6 +16,17 @@ that the three lie on the same axes. ``msd`` is in D0 τ_c(0) (the unit of
   GSD snapshots.
 * :func:`simulate`: runs on a time grid, ensembles, checkpoint/resume, an ``xarray.Dataset``.
 
+A drive (``drive=``, :mod:`granulargas.forcing`: white noise, a Langevin bath) heats the gas
+in kicks, events of all particles at once: at each kick time every particle is brought to
+that time, gets the exact Ornstein–Uhlenbeck update of the drive over the kick's interval
+(the kicks' mean removed in groups of about 1024 particles, so that the momentum stays zero,
+and their variance restored, so that the heating is exactly ξ0² per τ_c(0)), and every event
+is predicted afresh. The interval (``kick_interval``; by default chosen at each kick: a
+quarter of the mean free time at the current temperature, shortened until the drive alone
+changes u by at most 1/32 in it) is centred on its kick, so that the temperature's saw-tooth
+is unbiased; the steady temperature and a2 converge as it shrinks
+(``tests/test_drive_edmd.py``).
+
 Observables at each time (interval quantities refer to the interval since the previous
 time, NaN at the first): u, a2, a3, a4, ``collisions_per_particle`` 𝒩, ``mean_epsilon``, ``msd``;
 ``vacf`` ⟨v(t)·v(t_0)⟩/⟨v(t_0)²⟩ with t_0 the first time; ``collision_frequency`` per particle
@@ -57,8 +68,9 @@ from granulargas.theory.dense import carnahan_starling_z, g2_carnahan_starling
 #: moves no particle and schedules no event, so the time grid does not change the run. The
 #: cell size changes the order in which rounding happens, and with it the bits.
 DETERMINED_BY = (
-    "seed, n_particles, packing_fraction, the restitution law, tc, cell and equilibration; "
-    "not the observation times (observing is passive)"
+    "seed, n_particles, packing_fraction, the restitution law, the drive and its "
+    "kick_interval, tc, cell and equilibration; not the observation times (observing is "
+    "passive, and the kicks fall at times of their own)"
 )
 #: Checkpoint payload tag of :func:`simulate`.
 #: The public names (the time grid both engines take: :func:`granulargas.engines.dsmc.log_times`).
@@ -172,8 +184,12 @@ class Simulation(driver.EngineRun):
     structure : bool, :class:`granulargas.engines.structure.Structure`, dict or None
         Observe the collective fields (S(k), flow energies, coarse grids, clusters) at every
         record; True: the defaults. Passive, like every observation.
-    drive : None or granulargas.forcing.Free
-        A forcing is not yet supported by EDMD: anything else is refused (DSMC takes one).
+    drive : granulargas.forcing.Drive or None
+        The forcing (None: free cooling), in kicks of every particle (see the module
+        docstring); the engine takes its friction γ and noise ξ0² only.
+    kick_interval : float > 0 or None, τ_c(0)
+        The interval of the drive's kicks; None: chosen at each kick from the temperature
+        (see the module docstring). Only with a drive.
 
     ``observers`` (callables ``f(simulation, observation)``) are called at every
     :meth:`record`.
@@ -200,9 +216,10 @@ class Simulation(driver.EngineRun):
         c_max=DEFAULT_C_MAX,
         structure=None,
         drive=None,
+        kick_interval=None,
         _engine=None,
     ):
-        _refuse_drive(drive)
+        self.drive = forcing.as_drive(drive)
         self._start_observing(bins, c_max)
         self.structure = structure_.Structure.of(structure)
         self._last = None  # raw sums at the previous record
@@ -212,6 +229,11 @@ class Simulation(driver.EngineRun):
             self._engine = _engine
             self.restitution = models.check_law("restitution", restitution)
             self._cache_config()
+            if (self._cfg["friction"], self._cfg["noise"]) != (
+                self.drive.friction,
+                self.drive.noise,
+            ):
+                raise ValueError("the engine's drive is not the one its records name")
             return
         n = checks.integer("n_particles", n_particles, low=2, high=2**31 - 1)
         phi = checks.scalar(
@@ -228,6 +250,7 @@ class Simulation(driver.EngineRun):
         tc = checks.scalar("tc", tc, low=0.0)
         cell = checks.scalar("cell", cell, low=1.0, high=1e6)
         equilibration = checks.scalar("equilibration", equilibration, low=0.0, high=1e6)
+        kick = _kick_interval(kick_interval, self.drive)
         peak = _core.Edmd.peak_bytes_per_particle(n, phi, tc, cell)
         checks.memory("n_particles", n, peak, "EDMD")
         self.restitution = models.check_law("restitution", restitution)
@@ -238,7 +261,8 @@ class Simulation(driver.EngineRun):
             raise ValueError("positions and velocities must be given together")
         self._engine = _core.Edmd(
             n, phi, law, seed, tc, cell, equilibration, positions=pos, velocities=vel,
-            normalise=bool(normalise),
+            normalise=bool(normalise), friction=self.drive.friction, noise=self.drive.noise,
+            kick_interval=kick,
         )  # fmt: skip
         self._cache_config()
 
@@ -300,10 +324,26 @@ class Simulation(driver.EngineRun):
             "equilibration": c["equilibration"],
             "law": self.restitution.to_dict(),
             "law_max_error": self._engine.law().max_error,
+            "drive": self.drive.to_dict(),
+            "kick_interval": c["kick_interval"],
             "bins": self.bins,
             "c_max": self.c_max,
             "structure": None if self.structure is None else self.structure.to_dict(),
         }
+
+    @property
+    def kicks(self) -> int:
+        """The drive's kicks since t = 0."""
+        return self._engine.kicks
+
+    @property
+    def next_kick(self) -> float:
+        """The time of the drive's next kick, τ_c(0) (+inf without a drive)."""
+        return self._engine.next_kick
+
+    def kick_interval_at(self, u) -> float:
+        """The interval of a kick chosen at the temperature ``u`` (τ_c(0))."""
+        return self._engine.kick_interval_at(checks.scalar("u", u, low=0.0, low_open=True))
 
     def positions(self) -> np.ndarray:
         """Positions now, σ, in the box [0, L)³: float64 array (n_particles, 3)."""
@@ -436,7 +476,10 @@ class Simulation(driver.EngineRun):
         if self._v_ref is not None:
             v_ref = base64.b64encode(np.ascontiguousarray(self._v_ref).tobytes()).decode()
         spec = None if self.structure is None else self.structure.to_dict()
-        return {"last": self._last, "v_ref": v_ref, "structure": spec}
+        # the drive only where there is one: a free run's records are those of a granulargas
+        # without drives
+        own = {} if self.drive.is_free else {"drive": self.drive.to_dict()}
+        return {"last": self._last, "v_ref": v_ref, "structure": spec, **own}
 
     def _restore_state(self, d) -> None:
         last = d["last"]
@@ -461,7 +504,10 @@ class Simulation(driver.EngineRun):
 
         def make(d):
             law = models.from_dict(d["law"])
-            return cls(None, None, law, _engine=engine, bins=d["bins"], c_max=d["c_max"])
+            drive = forcing.from_dict(d.get("drive", {"drive": "free"}))
+            return cls(
+                None, None, law, _engine=engine, bins=d["bins"], c_max=d["c_max"], drive=drive
+            )
 
         return cls._from_extra(path, extra, make, with_payload)
 
@@ -556,14 +602,14 @@ def _keep_frames(path, k: int) -> None:
         io.write_atomic(path, write)
 
 
-def _refuse_drive(drive) -> None:
-    """EDMD takes no forcing yet: anything but None or :class:`granulargas.forcing.Free` is
-    refused, naming ``drive`` (a bad drive as :func:`granulargas.forcing.as_drive` says)."""
-    if not forcing.as_drive(drive).is_free:
-        raise ValueError(
-            "drive: a forcing is not yet supported by EDMD (only by DSMC: "
-            "granulargas.engines.dsmc.simulate(..., drive=...)); got " + repr(drive)
-        )
+def _kick_interval(kick_interval, drive) -> float:
+    """``kick_interval`` for the core: None → 0 (chosen from the temperature), else a float in
+    (0, 1e6] τ_c(0), and only with a drive."""
+    if kick_interval is None:
+        return 0.0
+    if drive.is_free:
+        raise ValueError("kick_interval needs a drive (a free gas has no kicks)")
+    return checks.scalar("kick_interval", kick_interval, low=0.0, high=1e6, low_open=True)
 
 
 def simulate(
@@ -617,9 +663,11 @@ def simulate(
     progress : bool or None
         A progress bar in collisions per particle (None: only on a terminal).
     observers : callables ``f(simulation, observation)`` called at each time.
-    drive : None or granulargas.forcing.Free
-        A forcing is not yet supported by EDMD (refused; DSMC takes one).
-    **options : passed to :class:`Simulation` (tc, cell, equilibration, bins, c_max).
+    drive : granulargas.forcing.Drive or None
+        The forcing (None: free cooling); its dict is the attribute ``drive`` (JSON) and part
+        of the checkpoint and of the run's identity.
+    **options : passed to :class:`Simulation` (tc, cell, equilibration, kick_interval, bins,
+        c_max).
 
     Returns
     -------
@@ -628,11 +676,12 @@ def simulate(
     indicators, ... on ``t``, ``histogram`` and ``f_tilde`` on (``t``, ``c``); attributes hold
     the parameters, seeds, version, git revision and wall time.
     """
-    _refuse_drive(drive)
     req = driver.check_run(
         restitution, times, seed, ensemble, checkpoint=checkpoint, resume=resume,
         checkpoint_every=checkpoint_every, progress=progress, observers=observers,
+        drive=drive,
     )  # fmt: skip
+    kick = _kick_interval(options.get("kick_interval"), req.drive)
     for k in ("positions", "velocities"):
         if k in options:
             raise ValueError(f"simulate builds its initial states; use Simulation for {k}")
@@ -657,8 +706,9 @@ def simulate(
 
     def new(member):
         return Simulation(
-            n_particles, packing_fraction, restitution, member_seed(req.seed, member), **options
-        )
+            n_particles, packing_fraction, restitution, member_seed(req.seed, member),
+            drive=req.drive, **options,
+        )  # fmt: skip
 
     def setup(sim, member):
         if snapshots is not None and member == 0:
@@ -695,6 +745,8 @@ def simulate(
         "equilibration": float(options.get("equilibration", DEFAULT_EQUILIBRATION)),
         "law": restitution.to_dict(),
         "law_max_error": restitution.core().max_error,
+        "drive": req.drive.to_dict(),
+        "kick_interval": kick,
         "bins": options.get("bins", DEFAULT_BINS),
         "c_max": options.get("c_max", DEFAULT_C_MAX),
         "structure": None if spec is None else spec.to_dict(),
@@ -703,4 +755,6 @@ def simulate(
         "member_seeds": json.dumps([member_seed(req.seed, m) for m in range(req.ensemble)]),
         "wall_seconds": wall,
     }
+    if not req.drive.is_free:
+        attrs["kick_interval"] = kick  # τ_c(0); 0: chosen at each kick from the temperature
     return _records_dataset(done, params, params["bins"], params["c_max"], attrs)

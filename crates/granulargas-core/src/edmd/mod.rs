@@ -61,6 +61,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub(crate) mod calendar;
+pub mod drive;
 mod occupancy;
 mod prediction;
 mod setup;
@@ -228,6 +229,8 @@ pub struct Edmd {
     melting: bool,
     /// The ε evaluator of the current velocity unit (derived; not part of the state).
     rest: Restitution,
+    /// The drive's next kick ([`drive::Kicks::NONE`] without a drive: at t = +inf).
+    kicks: drive::Kicks,
 }
 
 #[inline]
@@ -657,7 +660,17 @@ impl Edmd {
                 self.t_state = now.max(self.t_state).min(t_target);
                 return Ok(false);
             }
-            if !self.process(self.internal(t_target))? {
+            // a drive's kick due by t_target: the events up to it, then the kick (a free
+            // run's next kick is at +inf: the free-cooling path)
+            let kick_at = self.kicks.t;
+            if kick_at <= t_target {
+                if !self.process(self.internal(kick_at))? {
+                    self.kick();
+                    // a kick predicts every event afresh: the work of about N events
+                    done += self.cfg.n as u64;
+                    continue;
+                }
+            } else if !self.process(self.internal(t_target))? {
                 break;
             }
             done += 1;

@@ -14,6 +14,7 @@ use super::{
     MAX_CELLS_PER_AXIS, NIL,
 };
 use crate::error::{try_filled, Error, Result};
+use crate::forcing::Drive;
 use crate::restitution::Model;
 use crate::rng::{self, purpose};
 use crate::rules::Restitution;
@@ -39,6 +40,11 @@ pub struct Config {
     /// Elastic collisions per particle melting the initial lattice (ignored for a given
     /// initial state).
     pub equilibration: f64,
+    /// The forcing ([`Drive::FREE`]: free cooling); see [`super::drive`].
+    pub drive: Drive,
+    /// The interval of the drive's kicks, τ_c(0); 0: chosen at each kick from the
+    /// temperature ([`super::drive`]). Only with a drive.
+    pub kick_interval: f64,
 }
 
 impl Config {
@@ -52,6 +58,8 @@ impl Config {
             tc: 0.0,
             cell: DEFAULT_CELL,
             equilibration: DEFAULT_EQUILIBRATION,
+            drive: Drive::FREE,
+            kick_interval: 0.0,
         }
     }
 
@@ -109,6 +117,8 @@ impl Config {
                 allowed: "[0, 1e6] collisions per particle",
             });
         }
+        self.drive.validate()?;
+        super::drive::check_kick_interval(self.kick_interval, &self.drive)?;
         self.model.validate()
     }
 
@@ -234,6 +244,7 @@ impl Edmd {
             sqrt_u_time: 0.0,
             melting: false,
             rest,
+            kicks: super::drive::Kicks::NONE,
         })
     }
 
@@ -474,6 +485,7 @@ impl Edmd {
         self.since_sync = 0;
         self.sort_by_cell();
         self.rebuild_events();
+        self.start_kicks();
     }
 
     /// The smallest centre distance of any pair at the state's time, σ (>= 1 up to rounding

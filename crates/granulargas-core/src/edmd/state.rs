@@ -7,6 +7,7 @@ use super::prediction::{Cand, OTHERS};
 use super::{dot, unpack, Config, Edmd, Warm, CELL_BITS, CHECKPOINT_KIND, CONTACT_TOLERANCE, NIL};
 use crate::checkpoint::{Reader, Writer};
 use crate::error::{Error, Result};
+use crate::forcing::Drive;
 use crate::rules::Restitution;
 use std::path::Path;
 
@@ -113,6 +114,7 @@ impl Edmd {
         let im: Vec<u32> = self.image.iter().flatten().map(|&x| x as u32).collect();
         w.u32s(&im);
         w.u32s(&self.id);
+        self.write_drive(&mut w);
         w.save(path, CHECKPOINT_KIND)
     }
 
@@ -131,6 +133,8 @@ impl Edmd {
             cell: r.f64()?,
             equilibration: r.f64()?,
             model: r.model()?,
+            drive: Drive::FREE,
+            kick_interval: 0.0,
         };
         cfg.validate()
             .map_err(|e| Error::Checkpoint(format!("invalid parameters: {e}")))?;
@@ -152,7 +156,11 @@ impl Edmd {
         let pcount = r.u32s(n)?;
         let im = r.u32s(3 * n)?;
         let id = r.u32s(n)?;
+        let mut cfg = cfg;
+        let kicks = super::drive::read_drive(&mut r, &mut cfg, s[3])?;
         r.finish()?;
+        cfg.validate()
+            .map_err(|e| Error::Checkpoint(format!("invalid parameters: {e}")))?;
         // allocated only now: every array was present, so n is that of the file
         let mut e = Edmd::empty(cfg)?;
         let (width, nb) = (s[11], u[6] as usize);
@@ -225,6 +233,7 @@ impl Edmd {
         e.syncs = u[5];
         e.since_sync = u[8];
         e.id = id;
+        e.kicks = kicks;
         let check: f64 = e.hot.iter().map(|h| dot(h.v, h.v)).sum();
         if !(e.sum_v2 > 0.0 && ((check - e.sum_v2) / e.sum_v2).abs() < 1e-9) {
             return Err(bad("the stored temperature does not match the particles"));
