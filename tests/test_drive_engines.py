@@ -1,7 +1,7 @@
 """Driven gases in the engines (``drive=``): DSMC's exact Ornstein–Uhlenbeck kicks between the
 collisions (Strang splitting), the steady temperature against the energy balance, the
 splitting error as the step shrinks, momentum, determinism, checkpoints, attributes, the
-command line; EDMD's clear refusal (not yet supported)."""
+command line (EDMD's kicks: tests/test_drive_edmd.py)."""
 
 import json
 import math
@@ -13,7 +13,7 @@ from tests_support import kill_and_resume
 
 import granulargas as gg
 from granulargas import forcing
-from granulargas.engines import driver, dsmc, edmd
+from granulargas.engines import driver, dsmc
 
 
 def maxwellian_steady_u(eps: float, drive: forcing.Drive) -> float:
@@ -191,15 +191,6 @@ def test_the_estimates_of_a_driven_run_hold_its_steady_state():
     # viscoelastic, with a bath: u tends to a value below T_b
     u = driver.expected_u(gg.Viscoelastic(0.1), 1e3, forcing.Langevin(0.5, 2.0))
     assert 1.0 < u < 2.0
-
-
-def test_edmd_refuses_a_drive_as_not_yet_supported():
-    with pytest.raises(ValueError, match="not yet supported by EDMD"):
-        edmd.Simulation(100, 0.1, gg.Constant(0.9), drive=forcing.WhiteNoise(0.1))
-    with pytest.raises(ValueError, match="not yet supported by EDMD"):
-        edmd.simulate(100, 0.1, gg.Constant(0.9), [0.0, 1.0], drive=forcing.WhiteNoise(0.1))
-    with pytest.raises(ValueError, match="drive must be"):
-        edmd.simulate(100, 0.1, gg.Constant(0.9), [0.0, 1.0], drive="white-noise")
 
 
 @pytest.mark.parametrize(

@@ -235,6 +235,8 @@ def edmd(
     seed: int = 1,
     state: str = "homogeneous",
     initial=None,
+    drive: bool = False,
+    repeat: int = 3,
 ) -> dict:
     """Collisions per second of the EDMD engine (one core: the engine is serial): ``case``
     'elastic', 'constant' (ε = 0.9) or 'viscoelastic' (δ = 0.1, exact ε), or that law through
@@ -247,7 +249,17 @@ def edmd(
     ``ns_per_collision``, ``init_seconds``, and the state's ``s_k_min`` (S at k = 2π/L; ≈ 1 for
     the homogeneous fluid at φ = 0.1) and ``density_variance`` (≈ 4σ cells) before the timing.
     ``initial``: the (positions, velocities) of :func:`clustered_state`, computed once for
-    several cases (its melt and clustering are then not in ``init_seconds``)."""
+    several cases (its melt and clustering are then not in ``init_seconds``).
+
+    With ``drive``, the cost of a forcing: the same gas under the white noise that holds it at
+    u = 1 (ξ0² = the Maxwellian cooling rate at u = 1,
+    :func:`granulargas.engines.driver.maxwellian_cooling`; not for the elastic case, which
+    needs none), in kicks at the default interval; the free and the driven gas are timed in
+    ``repeat`` stretches each of ``collisions_per_particle``/``repeat``, interleaved (free,
+    driven, free, …, so that a drift of the machine's speed falls on both). Adds ``drive``,
+    ``driven_collisions_per_second`` (the best stretch; ``collisions_per_second`` is then the
+    free run's best), ``driven_runs``, ``runs``, ``driven_over_free`` (the ratio of the best
+    stretches), ``driven_u`` and ``kicks_per_collision_per_particle``."""
     import time
 
     from granulargas.engines import edmd as _edmd
@@ -275,11 +287,48 @@ def edmd(
     init = time.perf_counter() - start
     before = sim.observe()
     e0 = sim._engine.events
-    start = time.perf_counter()
-    _advance_collisions(sim, cpp)
-    seconds = time.perf_counter() - start
+    extra = {}
+    if drive:
+        from granulargas import forcing
+        from granulargas.engines import driver
+
+        if case == "elastic":
+            raise ValueError("drive: the elastic case does not cool, no drive holds it at u = 1")
+        repeat = checks.integer("repeat", repeat, low=1, high=100)
+        white = forcing.WhiteNoise(driver.maxwellian_cooling(model)(1.0))
+        forced = _edmd.Simulation(n, packing_fraction, model, seed, drive=white)
+
+        def stretch(s):
+            c0, k0 = s.collisions, s.kicks
+            t0 = time.perf_counter()
+            _advance_collisions(s, cpp / repeat)
+            dt = time.perf_counter() - t0
+            return {"collisions": s.collisions - c0, "seconds": dt, "kicks": s.kicks - k0}
+
+        runs, driven_runs = [], []
+        for _ in range(repeat):
+            runs.append(stretch(sim))
+            driven_runs.append(stretch(forced))
+        seconds = sum(r["seconds"] for r in runs)
+        rate = max(r["collisions"] / r["seconds"] for r in runs)
+        best_driven = max(r["collisions"] / r["seconds"] for r in driven_runs)
+        kicks = sum(r["kicks"] for r in driven_runs)
+        extra = {
+            "drive": white.to_dict(),
+            "runs": runs,
+            "driven_runs": driven_runs,
+            "driven_collisions_per_second": best_driven,
+            "driven_over_free": best_driven / rate,
+            "driven_u": forced.u,
+            "kicks_per_collision_per_particle": kicks
+            / (2.0 * sum(r["collisions"] for r in driven_runs) / n),
+        }
+    else:
+        start = time.perf_counter()
+        _advance_collisions(sim, cpp)
+        seconds = time.perf_counter() - start
+        rate = sim.collisions / seconds
     collisions = sim.collisions
-    rate = collisions / seconds
     return {
         "benchmark": "edmd",
         "case": case,
@@ -299,6 +348,7 @@ def edmd(
         "s_k_min": before.s_k_min,
         "density_variance": before.density_variance,
         "threads": 1,
+        **extra,
         **machine(),
         **io.provenance(),
     }

@@ -494,11 +494,13 @@ def cmd_sweep(args) -> int:
 def cmd_bench(args) -> int:
     if args.what == "edmd":
         cases = args.case or list(bench.EDMD_CASES)
+        if args.drive and not args.case:
+            cases = [c for c in cases if c != "elastic"]  # an elastic gas needs no drive
         ns = args.scaling if args.scaling else [args.n or bench.EDMD_REFERENCE["n"]]
         for n in ns:
             initial = bench.clustered_state(n) if args.state == "clustered" else None
             for case in cases:
-                r = bench.edmd(case=case, n=n, state=args.state, initial=initial)
+                r = bench.edmd(case=case, n=n, state=args.state, initial=initial, drive=args.drive)
                 if args.json:
                     # one JSON object per case and line
                     print(json.dumps(r), flush=True)
@@ -510,6 +512,15 @@ def cmd_bench(args) -> int:
                         f"{r['bytes_per_particle']:.0f} bytes/particle",
                         flush=True,
                     )
+                    if args.drive:
+                        print(
+                            f"  driven ({r['drive']}): "
+                            f"{r['driven_collisions_per_second']:.3e} collisions/s, "
+                            f"{r['driven_over_free']:.3f} of free cooling (interleaved), "
+                            f"{r['kicks_per_collision_per_particle']:.2f} kicks per collision "
+                            "per particle",
+                            flush=True,
+                        )
         return 0
     if args.what == "dsmc":
         ns = args.scaling if args.scaling else [args.n or 1_000_000]
@@ -706,8 +717,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument(
         "--drive",
         action="store_true",
-        help="dsmc: also time the gas under the white noise that holds it at u = 1, "
-        "interleaved with the free run",
+        help="dsmc, edmd: also time the gas under the white noise that holds it at u = 1, "
+        "interleaved with the free run (edmd: not the elastic case)",
     )
     b.add_argument(
         "--state",
