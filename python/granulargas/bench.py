@@ -354,6 +354,16 @@ def edmd(
     }
 
 
+def driven_summary(r: dict) -> str:
+    """The line of the command ``granulargas bench dsmc|edmd --drive`` for a driven result."""
+    line = (
+        f"  driven ({r['drive']}): {r['driven_collisions_per_second']:.3e} collisions/s, "
+        f"{r['driven_over_free']:.3f} of free cooling (interleaved)"
+    )
+    kicks = r.get("kicks_per_collision_per_particle")
+    return line if kicks is None else f"{line}, {kicks:.2f} kicks per collision per particle"
+
+
 def _advance_collisions(sim, collisions_per_particle: float) -> None:
     """Advance ``sim`` by ``collisions_per_particle`` collisions per particle."""
     n = sim.n_particles

@@ -513,14 +513,7 @@ def cmd_bench(args) -> int:
                         flush=True,
                     )
                     if args.drive:
-                        print(
-                            f"  driven ({r['drive']}): "
-                            f"{r['driven_collisions_per_second']:.3e} collisions/s, "
-                            f"{r['driven_over_free']:.3f} of free cooling (interleaved), "
-                            f"{r['kicks_per_collision_per_particle']:.2f} kicks per collision "
-                            "per particle",
-                            flush=True,
-                        )
+                        print(bench.driven_summary(r), flush=True)
         return 0
     if args.what == "dsmc":
         ns = args.scaling if args.scaling else [args.n or 1_000_000]
@@ -537,11 +530,7 @@ def cmd_bench(args) -> int:
                     f"{r['acceptance']:.3f}, {r['bytes_per_particle']:.0f} bytes/particle"
                 )
                 if args.drive:
-                    print(
-                        f"  driven ({r['drive']}): {r['driven_collisions_per_second']:.3e} "
-                        f"collisions/s, {r['driven_over_free']:.3f} of free cooling "
-                        "(interleaved)"
-                    )
+                    print(bench.driven_summary(r))
         return 0
     if args.what == "kinetics":
         result = bench.kinetics()
