@@ -462,6 +462,7 @@ def cmd_edmd(args) -> int:
         snapshots=args.snapshots,
         snapshot_every=args.snapshot_every,
         tc=args.tc,
+        **({} if args.kick_interval is None else {"kick_interval": args.kick_interval}),
         **({"structure": True} if args.structure else {}),
         **_run_options(args, ckpt),
     )
@@ -501,11 +502,13 @@ def cmd_sweep(args) -> int:
 def cmd_bench(args) -> int:
     if args.what == "edmd":
         cases = args.case or list(bench.EDMD_CASES)
+        if args.drive and not args.case:
+            cases = [c for c in cases if c != "elastic"]  # an elastic gas needs no drive
         ns = args.scaling if args.scaling else [args.n or bench.EDMD_REFERENCE["n"]]
         for n in ns:
             initial = bench.clustered_state(n) if args.state == "clustered" else None
             for case in cases:
-                r = bench.edmd(case=case, n=n, state=args.state, initial=initial)
+                r = bench.edmd(case=case, n=n, state=args.state, initial=initial, drive=args.drive)
                 if args.json:
                     # one JSON object per case and line
                     print(json.dumps(r), flush=True)
@@ -517,6 +520,8 @@ def cmd_bench(args) -> int:
                         f"{r['bytes_per_particle']:.0f} bytes/particle",
                         flush=True,
                     )
+                    if args.drive:
+                        print(bench.driven_summary(r), flush=True)
         return 0
     if args.what == "dsmc":
         ns = args.scaling if args.scaling else [args.n or 1_000_000]
@@ -533,11 +538,7 @@ def cmd_bench(args) -> int:
                     f"{r['acceptance']:.3f}, {r['bytes_per_particle']:.0f} bytes/particle"
                 )
                 if args.drive:
-                    print(
-                        f"  driven ({r['drive']}): {r['driven_collisions_per_second']:.3e} "
-                        f"collisions/s, {r['driven_over_free']:.3f} of free cooling "
-                        "(interleaved)"
-                    )
+                    print(bench.driven_summary(r))
         return 0
     if args.what == "kinetics":
         result = bench.kinetics()
@@ -713,8 +714,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument(
         "--drive",
         action="store_true",
-        help="dsmc: also time the gas under the white noise that holds it at u = 1, "
-        "interleaved with the free run",
+        help="dsmc, edmd: also time the gas under the white noise that holds it at u = 1, "
+        "interleaved with the free run (edmd: not the elastic case)",
     )
     b.add_argument(
         "--state",
@@ -753,6 +754,13 @@ def build_parser() -> argparse.ArgumentParser:
     _run_arguments(e)
     e.add_argument("--phi", type=float, default=0.1, help="packing fraction (default 0.1)")
     e.add_argument("--tc", type=float, default=0.0, help="TC model time, tau_c(0) (default 0)")
+    e.add_argument(
+        "--kick-interval",
+        type=float,
+        default=None,
+        help="with --drive: the interval of the drive's kicks, tau_c(0) (default: a quarter of "
+        "the mean free time at the current temperature, shorter where the drive is strong)",
+    )
     e.add_argument(
         "--snapshots",
         help="GSD file with a frame at the output times (member 0); 88 bytes a particle a "
