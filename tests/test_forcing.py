@@ -64,3 +64,49 @@ def test_dict_round_trip(drive):
 def test_bad_drives_are_refused_naming_the_parameter(build, match):
     with pytest.raises(ValueError, match=match):
         build()
+
+
+def test_build_names_what_a_kind_takes_and_lacks():
+    assert forcing.parameters("langevin") == ("friction", "bath_temperature")
+    assert forcing.parameters("free") == ()
+    got = forcing.build("white-noise", {"strength": 0.2})
+    assert got == forcing.WhiteNoise(0.2)
+    flag = {"strength": "--strength", "friction": "--friction"}.__getitem__
+    with pytest.raises(ValueError, match="--friction does not apply to --drive white-noise"):
+        forcing.build("white-noise", {"strength": 1, "friction": 1}, name=flag,
+                      what="--drive white-noise")  # fmt: skip
+    with pytest.raises(ValueError, match="drive 'langevin' needs friction, bath_temperature"):
+        forcing.build("langevin", {})
+    with pytest.raises(ValueError, match="drive must be one of"):
+        forcing.parameters("shaker")
+
+
+def test_no_module_switches_on_the_type_of_a_drive():
+    """The layers above take a drive by its friction and noise: no isinstance/issubclass or
+    type comparison against a drive class, and no comparison with a drive's kind string,
+    outside granulargas.forcing (an ast scan of the package)."""
+    import ast
+    from pathlib import Path
+
+    import granulargas
+
+    classes = {"Free", "WhiteNoise", "Langevin"}
+    kinds = set(forcing.kinds())
+    root = Path(granulargas.__file__).parent
+    hits = []
+    for path in root.rglob("*.py"):
+        if path.name == "forcing.py" and path.parent == root:
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.Call) and getattr(node.func, "id", "") in (
+                "isinstance", "issubclass"
+            ):  # fmt: skip
+                names = {getattr(n, "attr", getattr(n, "id", "")) for n in ast.walk(node.args[1])}
+                if names & classes:
+                    hits.append(f"{path.name}:{node.lineno}")
+            if isinstance(node, ast.Compare):
+                consts = {c.value for c in ast.walk(node) if isinstance(c, ast.Constant)}
+                names = {getattr(n, "attr", getattr(n, "id", "")) for n in ast.walk(node)}
+                if consts & kinds or names & classes:
+                    hits.append(f"{path.name}:{node.lineno}")
+    assert not hits, hits

@@ -378,7 +378,7 @@ def _drive_arguments(p) -> None:
 
     p.add_argument(
         "--drive",
-        choices=[k for k in forcing.kinds() if k != "free"],
+        choices=forcing.kinds(free=False),
         help="a forcing that keeps the gas hot (default: none, free cooling): white-noise "
         "with --strength, or langevin with --friction and --bath-temperature",
     )
@@ -392,20 +392,13 @@ def _drive_from_args(args):
     or one it needs and lacks, is refused naming it."""
     from granulargas import forcing
 
-    given = {o: getattr(args, k) for o, k in _DRIVE_OPTIONS.items() if getattr(args, k) is not None}
+    given = {k: getattr(args, k) for k in _DRIVE_OPTIONS.values() if getattr(args, k) is not None}
+    option = {k: o for o, k in _DRIVE_OPTIONS.items()}.__getitem__
     if args.drive is None:
         if given:
-            raise ValueError(f"{', '.join(given)} needs --drive")
+            raise ValueError(f"{', '.join(map(option, given))} needs --drive")
         return None
-    takes = {"white-noise": ("--strength",), "langevin": ("--friction", "--bath-temperature")}
-    wanted = takes[args.drive]
-    extra = sorted(set(given) - set(wanted))
-    if extra:
-        raise ValueError(f"{', '.join(extra)} does not apply to --drive {args.drive}")
-    missing = [o for o in wanted if o not in given]
-    if missing:
-        raise ValueError(f"--drive {args.drive} needs {', '.join(missing)}")
-    return forcing.from_dict({"drive": args.drive, **{_DRIVE_OPTIONS[o]: given[o] for o in given}})
+    return forcing.build(args.drive, given, name=option, what=f"--drive {args.drive}")
 
 
 def _run_options(args, ckpt) -> dict:

@@ -201,9 +201,32 @@ def as_drive(drive) -> Drive:
     return drive
 
 
-def kinds() -> tuple[str, ...]:
-    """The kinds :func:`from_dict` knows."""
-    return tuple(sorted(_REGISTRY))
+def kinds(*, free: bool = True) -> tuple[str, ...]:
+    """The kinds :func:`from_dict` knows; with ``free=False`` those that drive the gas."""
+    return tuple(sorted(k for k in _REGISTRY if free or k != Free.kind))
+
+
+def parameters(kind: str) -> tuple[str, ...]:
+    """The parameters a drive of ``kind`` takes, by the names of its constructor."""
+    cls = _REGISTRY.get(kind)
+    if cls is None:
+        raise ValueError(f"drive must be one of {', '.join(kinds())}, got {kind!r}")
+    return tuple(inspect.signature(cls).parameters)
+
+
+def build(kind: str, values: dict, *, name=str, what: str | None = None) -> Drive:
+    """The drive of ``kind`` with the parameters ``values``; a parameter the kind does not
+    take, or one it needs and lacks, is refused naming it as ``name(parameter)`` and the drive
+    as ``what`` (default ``drive 'kind'``; the command line's options, say)."""
+    accepted = parameters(kind)
+    what = f"drive {kind!r}" if what is None else what
+    unknown = [p for p in values if p not in accepted]
+    if unknown:
+        raise ValueError(f"{', '.join(map(name, unknown))} does not apply to {what}")
+    missing = [p for p in accepted if p not in values]
+    if missing:
+        raise ValueError(f"{what} needs {', '.join(map(name, missing))}")
+    return _REGISTRY[kind](**values)
 
 
 def from_dict(d: dict) -> Drive:
