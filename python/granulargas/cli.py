@@ -842,8 +842,8 @@ def build_parser() -> argparse.ArgumentParser:
         "--only",
         action="append",
         metavar="PARTS",
-        help="comma-separated parts: restitution, kinetics, dsmc, edmd, sonine, clustering, laws "
-        "(default all)",
+        help="comma-separated parts: restitution, kinetics, dsmc, edmd, sonine, clustering, laws, "
+        "driven (default all)",
     )
     rep.add_argument("--fresh", action="store_true", help="recompute cached simulations")
     _progress_argument(rep, "progress lines on stderr (default: on, also into a log)")

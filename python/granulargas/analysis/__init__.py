@@ -11,7 +11,8 @@ their typed results against the linear theory, the figures' panels) and
 :mod:`.laws` (any restitution law: DSMC against its kinetic theory at equal 𝒩, EDMD against
 DSMC), :mod:`.driven` (driven gases: DSMC steady states against the kinetic theory's, and
 their energy balance), :mod:`.memory` (the memory effects from the kinetic theory: the
-Mpemba crossings and their region, the Kovacs hump), :mod:`.plotting` (the styles and
+Mpemba crossings and their region, the Kovacs hump), :mod:`.memory_dsmc` (the same in DSMC,
+beside the theory), :mod:`.plotting` (the styles and
 legends every figure shares, and the figures of the mechanics and the theory), :mod:`.scales`
 (the sizes of the project's own runs, by scale).
 

@@ -1,8 +1,8 @@
 """The sizes of the project's own runs, by scale: the validation documents (``granulargas
 validate dsmc|edmd|clustering|laws``: :data:`DSMC_VALIDATION`, :data:`EDMD_VALIDATION`,
 :data:`CLUSTERING`, :data:`LAWS_VALIDATION`) and the reproduction report (:data:`REPORT`,
-:data:`SONINE_REPORT`, :data:`LAWS_REPORT`, :data:`CLUSTERING`). One table per document, all
-in this file.
+:data:`SONINE_REPORT`, :data:`LAWS_REPORT`, :data:`CLUSTERING`, :data:`DRIVEN`). One table per
+document, all in this file.
 
 The scales:
 
@@ -174,3 +174,17 @@ CLUSTERING = {
     "default": _CLUSTERING_DEFAULT,
     "full": {**_CLUSTERING_DEFAULT, "n": 100_000, "points": 48, "big": _CLUSTERING_BIG},
 }
+
+#: The report's section on driven gases (constant ε = ``epsilon`` under white noise), per
+#: scale: ``approach``: (particles, members) of the runs from a cold and a hot start to the
+#: steady state; ``mpemba``: (particles, members) of each of the two Mpemba ensembles;
+#: ``kovacs``: (particles, members) of the Kovacs protocol. ``default`` takes about a minute on
+#: two cores.
+DRIVEN = {
+    "small": {"epsilon": 0.3, "approach": (5_000, 3), "mpemba": (10_000, 8),
+              "kovacs": (10_000, 8)},
+    "default": {"epsilon": 0.3, "approach": (50_000, 4), "mpemba": (100_000, 24),
+                "kovacs": (100_000, 60)},
+    "full": {"epsilon": 0.3, "approach": (100_000, 8), "mpemba": (200_000, 64),
+             "kovacs": (200_000, 400)},
+}  # fmt: skip

@@ -15,8 +15,9 @@ Parts (``only=``): ``restitution`` (section 2), ``kinetics`` (sections 3–4, th
 theory, self-diffusion), ``sonine`` (the Sonine expansion beyond a2) and ``clustering`` (the
 paper's last claim tested by EDMD: the onset of vortices and clusters, constant ε against
 viscoelastic spheres) and ``laws`` (restitution laws beyond the paper's: ice in a planetary
-ring and a tabulated law, DSMC against the theory). The conclusion table of the paper, every
-entry measured, needs the ``dsmc`` and ``edmd`` parts.
+ring and a tabulated law, DSMC against the theory) and ``driven`` (white noise: the approach to
+the steady state, the Mpemba crossing and the Kovacs hump, DSMC against the theory). The
+conclusion table of the paper, every entry measured, needs the ``dsmc`` and ``edmd`` parts.
 
 Sizes (``scale=``): ``small`` (seconds; the test suite), ``default`` (at most 10 minutes on
 two cores), ``full`` (publication statistics, hours).
@@ -35,13 +36,23 @@ from pathlib import Path
 
 from granulargas import checks, io
 from granulargas.analysis.scales import REPORT
-from granulargas.report import clustering, conclusion, dsmc, edmd, equations, kinetics, laws, sonine
+from granulargas.report import (
+    clustering,
+    conclusion,
+    driven,
+    dsmc,
+    edmd,
+    equations,
+    kinetics,
+    laws,
+    sonine,
+)
 from granulargas.report.context import Context, jsonable, short_params
 from granulargas.report.render import render_html
 from granulargas.report.restitution import section_restitution
 from granulargas.report.tables import markdown
 
-PARTS = ("restitution", "kinetics", "dsmc", "edmd", "sonine", "clustering", "laws")
+PARTS = ("restitution", "kinetics", "dsmc", "edmd", "sonine", "clustering", "laws", "driven")
 #: The report's sizes: :data:`granulargas.analysis.scales.REPORT`.
 SCALES = tuple(REPORT)
 
@@ -144,7 +155,8 @@ def reproduce(
         Output folder (created).
     scale : {"small", "default", "full"}
         Simulation sizes (see the module docstring).
-    only : iterable of {"restitution", "kinetics", "dsmc", "edmd", "sonine", "clustering", "laws"}
+    only : iterable of {"restitution", "kinetics", "dsmc", "edmd", "sonine", "clustering", "laws",
+        "driven"}
         The parts to produce (default all; the conclusion table needs dsmc and edmd).
     fresh : bool
         Recompute simulations even when the cache holds them.
@@ -201,6 +213,8 @@ def reproduce(
         lines += [*clustering.section(ctx), ""]
     if "laws" in parts:
         lines += [*laws.section(ctx), ""]
+    if "driven" in parts:
+        lines += [*driven.section(ctx), ""]
     if "restitution" in parts or "kinetics" in parts:
         lines += [*section_errata(), ""]
     wall = time.monotonic() - ctx.started
