@@ -36,6 +36,15 @@ axes; a table law's points come from a CSV file (``file``, relative to the confi
     file = "drop_tests.csv"      # v, epsilon (models.Tabulated.from_csv)
     outside = "hold"
 
+A gas kept hot by a forcing (:mod:`granulargas.forcing`) comes in a ``[drive]`` table: its
+kind and its parameters, each a number (fixed) or a list (an axis of the result, after the
+law's); without the table the gas cools freely, and the members and their keys are those of
+a sweep without drives::
+
+    [drive]
+    drive = "white-noise"        # a kind of granulargas.forcing: white-noise, langevin
+    strength = [0.01, 0.1, 1.0]  # an axis: xi0^2 in (T0/m)/tau_c(0)
+
 Every list of ``[grid]`` (and ``engine``) is one axis of the result, always present, even
 with a single value: the merged Dataset has dims (``engine``, ``delta`` or ``epsilon``, ``n``,
 ``phi``, ``seed``, ``t``; ``c`` for the histograms), coordinates in the config's order, and

@@ -1,6 +1,7 @@
 """The sweep config: its JSON Schema (:data:`SCHEMA`), :func:`validate` with one message per
 problem naming the key path and the allowed range, :func:`load_config` for a TOML file, and
-the law a config describes (:func:`law_axes`, :func:`law_fixed`).
+the law a config describes (:func:`law_axes`, :func:`law_fixed`) and its drive
+(:func:`drive_axes`, :func:`drive_fixed`).
 
 The format is described in the package's docstring (:mod:`granulargas.sweep`) and in
 ``docs/sweep.md``; a config that passes :func:`validate` is one the engines accept.
@@ -14,7 +15,7 @@ import math
 import tomllib
 from pathlib import Path
 
-from granulargas import models
+from granulargas import forcing, models
 from granulargas.engines import driver
 
 #: Part files and merged datasets carry this tag (``sweep_format`` attribute).
@@ -72,6 +73,22 @@ _GRID_PROPERTIES = {
     "seed": _list(_SEED, _SEED["description"]),
 }
 
+_DRIVE_VALUE = _number("a drive parameter must be a real number")
+#: A ``[drive]`` table: its kind, and per parameter a number (fixed) or a list (an axis).
+_DRIVE = {
+    "type": "object",
+    "description": "drive must be a table with drive (a kind of forcing) and its parameters",
+    "required": ["drive"],
+    "properties": {"drive": _string("drive.drive must be a kind of drive (a string)")},
+    "additionalProperties": {
+        "type": ["number", "array"],
+        "description": "a drive parameter must be a real number or a list of them (an axis)",
+        "if": {"type": "array"},
+        "then": _list(_DRIVE_VALUE, "a grid axis of the drive must be a list of real numbers"),
+        "else": _DRIVE_VALUE,
+    },
+}
+
 #: The JSON Schema (draft 2020-12) of a sweep config; ``description`` holds the allowed range
 #: that error messages quote.
 SCHEMA: dict = {
@@ -116,6 +133,7 @@ SCHEMA: dict = {
             "required": ["kind"],
             "properties": {"kind": _string("law.kind must be a kind of restitution law")},
         },
+        "drive": _DRIVE,
         "grid": {
             "type": "object",
             "description": "grid must be a table with delta or epsilon (or the [law]'s "
@@ -291,7 +309,8 @@ def validate(config: dict) -> dict:
     checked with jsonschema) covers keys, types and ranges, with integers that are ints (not
     20000.0) and numbers that are finite; the rules between keys are checked here by hand, as
     a schema would only say "does not match oneOf": exactly one of ``grid.delta``/
-    ``grid.epsilon``, ``grid.phi`` given when an engine is edmd, t_min < t_max, the DSMC
+    ``grid.epsilon``, the ``[drive]`` table against its kind (:func:`check_drive_table`),
+    ``grid.phi`` given when an engine is edmd, t_min < t_max, the DSMC
     engine's collisions_per_step <= block_size/200, and EDMD's box of at least 3 σ
     (n >= 162 φ/π). A config that passes is one the engines accept."""
     if not isinstance(config, dict):
@@ -301,6 +320,8 @@ def validate(config: dict) -> dict:
         _fail(errors)
     cfg = copy.deepcopy(config)
     _normalise_grid(cfg)
+    if "drive" in cfg:
+        check_drive_table(cfg)
     _normalise_times(cfg["times"])
     cfg.setdefault("method", "exact")
     cfg.setdefault("end", "force")
@@ -386,16 +407,20 @@ def _check_horizons(cfg) -> None:
     """A last time no member can reach (too many collisions, a gas cooled past the rounding
     floor of u) is refused here, at every point of the law's axes, not in every member at run
     time (:func:`granulargas.engines.driver.check_horizon`)."""
-    grid = cfg["grid"]
     t_max = cfg["times"]["t_max"]
-    axes = law_axes(cfg)
+    # (table, axis, its values) of the law's and the drive's axes
+    axes = [("grid", a, cfg["grid"][a]) for a in law_axes(cfg)]
+    axes += [("drive", a, v) for a, v in drive_axes(cfg).items()]
     bad = []
-    for index in itertools.product(*(range(len(grid[a])) for a in axes)):
-        point = {a: grid[a][i] for a, i in zip(axes, index, strict=True)}
-        where = ", ".join(f"grid.{a}[{i}] = {point[a]!r}" for a, i in zip(axes, index, strict=True))
+    for index in itertools.product(*(range(len(v)) for _, _, v in axes)):
+        point = {a: v[i] for (_, a, v), i in zip(axes, index, strict=True)}
+        at = list(zip(axes, index, strict=True))
+        where = ", ".join(f"{t}.{a}[{i}] = {v[i]!r}" for (t, a, v), i in at)
+        law = {a: v[i] for (t, a, v), i in at if t == "grid"}
         try:
-            model = models.from_dict({**law_fixed(cfg), **point})
-            driver.check_horizon(model, t_max)
+            model = models.from_dict({**law_fixed(cfg), **law})
+            drive = member_drive(cfg, point)
+            driver.check_horizon(model, t_max, None if drive is None else forcing.from_dict(drive))
         except ValueError as exc:
             bad.append(f"{where} with times.t_max = {t_max!r}: {exc}")
     if bad:
@@ -435,6 +460,84 @@ def _check_law_table(cfg) -> None:
                  for k in missing]  # fmt: skip
     if problems:
         _fail(problems)
+
+
+def check_drive_table(cfg) -> None:
+    """The ``[drive]`` table against its kind (:mod:`granulargas.forcing`): a kind that drives
+    the gas (free cooling is no table), the parameters it takes and all it needs, named apart
+    from the grid's axes, and each value one the drive accepts (``drive.strength[1] = -0.1``
+    is refused naming it). A list is an axis of the sweep: it stays a list of floats, a
+    single number a float, in place."""
+    table = cfg["drive"]
+    kind = table["drive"]
+    allowed = forcing.kinds(free=False)
+    if kind not in allowed:
+        _fail(
+            f"drive.drive = {kind!r} is no kind of drive; allowed: {', '.join(allowed)} "
+            "(leave out the [drive] table for free cooling)"
+        )
+    params = forcing.parameters(kind)
+    given = [k for k in table if k != "drive"]
+    problems = [f"drive.{k} is no parameter of drive.drive = {kind!r}; allowed: "
+                f"{', '.join(params)}" for k in given if k not in params]  # fmt: skip
+    problems += [f"drive.drive = {kind!r} needs drive.{k} (a number, or a list of them: an "
+                 "axis)" for k in params if k not in table]  # fmt: skip
+    taken = {"engine", *GRID_KEYS, *law_axes(cfg)}
+    problems += [f"drive.{k}: an axis of that name is in [grid]; give it once"
+                 for k in given if k in taken and isinstance(table[k], list)]  # fmt: skip
+    if problems:
+        _fail(problems)
+    for k in given:
+        table[k] = [float(x) for x in table[k]] if isinstance(table[k], list) else float(table[k])
+    # every point of the drive's grid is built; a refusal names the parameter at fault (the
+    # constructor's checks start with its name), and is said once per value
+    values = {k: list(enumerate(v)) if isinstance(v, list) else [(None, v)]
+              for k, v in table.items() if k != "drive"}  # fmt: skip
+    for point in itertools.product(*values.values()):
+        at = dict(zip(values, point, strict=True))
+        try:
+            forcing.build(kind, {k: v for k, (_, v) in at.items()})
+        except ValueError as exc:
+            culprit = next((k for k in at if str(exc).startswith(f"{k} ")), None)
+            if culprit is None:  # a rule between the parameters: the whole point
+                where = ", ".join(_drive_key(k, i) + f" = {v!r}" for k, (i, v) in at.items())
+                problems.append(f"{where}: {exc}")
+            else:
+                i, v = at[culprit]
+                problems.append(f"{_drive_key(culprit, i)} = {v!r} is out of range: {exc}")
+    if problems:
+        _fail(list(dict.fromkeys(problems)))
+
+
+def _drive_key(name: str, index) -> str:
+    """The TOML key of a drive parameter's value: ``drive.strength`` or ``drive.strength[1]``."""
+    return f"drive.{name}" if index is None else f"drive.{name}[{index}]"
+
+
+def drive_axes(cfg) -> dict[str, list[float]]:
+    """The axes of the ``[drive]`` table (its lists), in the config's order; none without a
+    drive."""
+    table = cfg.get("drive", {})
+    return {k: v for k, v in table.items() if k != "drive" and isinstance(v, list)}
+
+
+def drive_fixed(cfg) -> dict | None:
+    """The ``[drive]`` table without its axes: ``{"drive": kind, **fixed parameters}``, or
+    None for free cooling (no table)."""
+    if "drive" not in cfg:
+        return None
+    return {k: v for k, v in cfg["drive"].items() if not isinstance(v, list)}
+
+
+def member_drive(cfg, point: dict) -> dict | None:
+    """The drive of one grid point (``point``: at least the drive's axes and their values) as
+    :meth:`granulargas.forcing.Drive.to_dict` writes it, ``{"drive": kind, **params}`` in the
+    kind's order of parameters; None for free cooling."""
+    fixed = drive_fixed(cfg)
+    if fixed is None:
+        return None
+    values = {**fixed, **{a: point[a] for a in drive_axes(cfg)}}
+    return {"drive": fixed["drive"], **{k: values[k] for k in forcing.parameters(fixed["drive"])}}
 
 
 def law_axes(cfg) -> list[str]:

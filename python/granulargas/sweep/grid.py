@@ -1,5 +1,5 @@
 """The grid of a sweep: its time grid (:func:`times`), axes (:func:`axes`), members
-(:func:`members`, one point of the grid each), the key naming a member's part
+(:func:`members`, one point of the grid each; :func:`coordinates`), the key naming a member's part
 (:func:`member_key`) and a member's label for messages (:func:`label`)."""
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from pathlib import Path
 
 from granulargas import io
 
-from .config import FORMAT, as_config, law_axes, law_fixed
+from .config import FORMAT, as_config, drive_axes, law_axes, law_fixed, member_drive
 
 #: The sweep's own modules (``sweep/<name>`` for :func:`granulargas.io.code_digest`): their
 #: source is part of every member's key, with the simulation modules'.
@@ -30,10 +30,11 @@ def times(config) -> list[float]:
 
 def axes(cfg) -> dict[str, list]:
     """The grid axes of a validated config and their values, in the merged Dataset's dim
-    order: engine, the law's axes, n, phi, seed."""
+    order: engine, the law's axes, the drive's axes (none without a ``[drive]`` table), n,
+    phi, seed."""
     g = cfg["grid"]
-    return {"engine": cfg["engine"], **{a: g[a] for a in law_axes(cfg)}, "n": g["n"],
-            "phi": g["phi"], "seed": g["seed"]}  # fmt: skip
+    return {"engine": cfg["engine"], **{a: g[a] for a in law_axes(cfg)}, **drive_axes(cfg),
+            "n": g["n"], "phi": g["phi"], "seed": g["seed"]}  # fmt: skip
 
 
 def members(config) -> list[dict]:
@@ -41,18 +42,33 @@ def members(config) -> list[dict]:
     axis, seed, fastest). Each is a dict ``{"engine", "delta" or "epsilon", "n", "phi",
     "seed", "method", "end", "times", "options"}`` (times in τ_c(0); options: the engine's
     table of the config), the arguments of
-    :func:`granulargas.sweep.runner.compute_member`."""
+    :func:`granulargas.sweep.runner.compute_member`. With a ``[drive]`` table a member also
+    has ``"drive"``: ``{"drive": kind, **params}`` (:meth:`granulargas.forcing.Drive.to_dict`,
+    the drive's axes at their values); without one it has no such key, so that a free-cooling
+    member and its key are what they were before sweeps had drives."""
     cfg = as_config(config)
     grid_axes = axes(cfg)
+    forced = drive_axes(cfg)
     t = times(cfg)
     out = []
     fixed = law_fixed(cfg)
     for values in itertools.product(*grid_axes.values()):
-        m = dict(zip(grid_axes, values, strict=True))
+        point = dict(zip(grid_axes, values, strict=True))
+        m = {a: v for a, v in point.items() if a not in forced}
         m.update(fixed, times=t)
+        drive = member_drive(cfg, point)
+        if drive is not None:
+            m["drive"] = drive
         m["options"] = dict(cfg[m["engine"]])
         out.append(m)
     return out
+
+
+def coordinates(grid_axes, member: dict) -> dict:
+    """A member's value on each of ``grid_axes`` (names, as :func:`axes` gives them): its own
+    key, or for an axis of the drive its drive's parameter."""
+    drive = member.get("drive", {})
+    return {a: member[a] if a in member else drive[a] for a in grid_axes}
 
 
 def member_key(member: dict) -> str:
@@ -72,9 +88,14 @@ def member_key(member: dict) -> str:
 
 def label(member: dict) -> str:
     """A member as text for messages: ``engine=dsmc, delta=0.1, n=2000, phi=0.1, seed=1``
-    (the law's numeric parameters between the engine and n)."""
+    (the law's numeric parameters between the engine and n; a drive after them, as
+    ``drive=white-noise, strength=0.1``)."""
     skip = ("engine", "n", "phi", "seed", "times", "options")
     law = ", ".join(f"{k}={v!r}" for k, v in member.items() if k not in skip and is_number(v))
+    if "drive" in member:
+        law += "".join(
+            f", {k}={v}" if k == "drive" else f", {k}={v!r}" for k, v in member["drive"].items()
+        )
     return (
         f"engine={member['engine']}, {law}, n={member['n']}, "
         f"phi={member['phi']!r}, seed={member['seed']}"

@@ -12,7 +12,7 @@ from granulargas import io
 
 from .config import FORMAT
 from .grid import axes as grid_axes
-from .grid import is_number
+from .grid import coordinates, is_number
 
 #: Member attributes that restate the member's coordinate on the grid (``engine`` as the
 #: engine's name): the axis holds them.
@@ -34,6 +34,16 @@ _AXIS_NAMES = {
     "n": "sweep axis n: the number of particles",
     "phi": "sweep axis phi: the packing fraction",
     "seed": "sweep axis seed: the seed of the member's first ensemble member",
+    "strength": "sweep axis strength: the drive's noise xi0^2, the growth of <v_x^2> per unit "
+    "time from the noise alone",
+    "friction": "sweep axis friction: the Langevin bath's friction gamma",
+    "bath_temperature": "sweep axis bath_temperature: the Langevin bath's temperature T_b/T0",
+}
+#: The reduced units of the axes that are not pure numbers (the drive's parameters).
+_AXIS_UNITS = {
+    "strength": "(T0/m)/tau_c(0)",
+    "friction": "1/tau_c(0)",
+    "bath_temperature": "T0",
 }
 #: Reduced units (:func:`granulargas.io.reduced_units`; "s" is seconds) and names of member
 #: attributes that become variables along the grid.
@@ -84,7 +94,8 @@ def member_attributes(axes, member_list, datasets):
     axis."""
     import numpy as np
 
-    done = [(m, ds.attrs) for m, ds in zip(member_list, datasets, strict=True) if ds is not None]
+    done = [(coordinates(axes, m) | m, ds.attrs)
+            for m, ds in zip(member_list, datasets, strict=True) if ds is not None]  # fmt: skip
     shape = tuple(len(v) for v in axes.values())
     position = {a: {v: i for i, v in enumerate(values)} for a, values in axes.items()}
     names = dict.fromkeys(k for _, attrs in done for k in attrs if k not in _PART_ATTRS)
@@ -126,7 +137,9 @@ def merge(cfg, member_list, datasets, failures):
 
     axes = grid_axes(cfg)
     done = [
-        ds.expand_dims("member").assign_coords({a: ("member", [m[a]]) for a in axes})
+        ds.expand_dims("member").assign_coords(
+            {a: ("member", [v]) for a, v in coordinates(axes, m).items()}
+        )
         for m, ds in zip(member_list, datasets, strict=True)
         if ds is not None
     ]
@@ -151,8 +164,13 @@ def merge(cfg, member_list, datasets, failures):
             a, f"sweep axis {a}: the restitution law's parameter {a}"
         )
         if a != "engine":
-            merged[a].attrs["units"] = "1"
+            merged[a].attrs.update(io.reduced_units(_AXIS_UNITS.get(a, "1")))
     constant, variables = member_attributes(axes, member_list, datasets)
+    if "drive" in cfg:
+        # each member's drive is its coordinates on the drive's axes; the result names the
+        # drive's table: its kind, fixed parameters and axes (lists)
+        variables.pop("drive", None)
+        constant["drive"] = json.dumps(cfg["drive"])
     merged = merged.assign(variables)
     merged.attrs = constant
     merged.attrs.update(

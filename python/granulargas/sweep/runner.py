@@ -17,7 +17,7 @@ import threading
 import time
 from pathlib import Path
 
-from granulargas import checks, io, models
+from granulargas import checks, forcing, io, models
 
 from .config import SweepError, as_config
 from .grid import label, member_key, members
@@ -39,12 +39,15 @@ class SchedulerLost(RuntimeError):
 def compute_member(member: dict, threads=None):
     """Run one member (a dict of :func:`members`) and return its ``xarray.Dataset`` (that of
     :func:`granulargas.engines.dsmc.simulate` or :func:`granulargas.engines.edmd.simulate`,
-    ensemble 1, on coordinate ``t`` in τ_c(0)). ``threads``: DSMC worker threads (None: all
-    cores; results do not depend on it)."""
+    ensemble 1, on coordinate ``t`` in τ_c(0)), driven by the member's ``"drive"``
+    (:func:`granulargas.forcing.from_dict`) when it has one, else cooling freely.
+    ``threads``: DSMC worker threads (None: all cores; results do not depend on it)."""
     from granulargas.engines import dsmc, edmd
 
     model = models.from_dict(member)
     opts = dict(member["options"])
+    if "drive" in member:
+        opts["drive"] = forcing.from_dict(member["drive"])
     if member["engine"] == "dsmc":
         return dsmc.simulate(
             member["n"],
