@@ -138,3 +138,18 @@ def test_a_steady_state_on_an_even_grid_is_not_taken_for_stepping():
     alpha, beta, _ = cost.fit()
     assert alpha == 0.0 and beta > 0.19
     assert not cost.warned
+
+
+def test_a_driven_run_is_not_taken_for_its_output_times(caplog, monkeypatch):
+    """A driven DSMC run relaxing to its steady state on an even grid: its steps follow the
+    drive (their number per interval grows with the interval, not with its collisions), which
+    the fit read as the cost of the output times; a driven run is not fitted, so no warning."""
+    from granulargas import forcing
+
+    caplog.set_level(logging.WARNING)
+    monkeypatch.setattr(driver, "OBSERVING_MIN_SECONDS", 0.0)  # a small run, judged at once
+    monkeypatch.setattr(driver, "OBSERVING_MIN_WARN_SECONDS", 0.0)
+    t = np.linspace(0.0, 30.0, 301)
+    dsmc.simulate(2000, gg.Constant(0.5), t, seed=1, drive=forcing.WhiteNoise(0.25),
+                  collisions_per_step=0.25, progress=False)  # fmt: skip
+    assert "will dominate" not in caplog.text

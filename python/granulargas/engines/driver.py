@@ -231,7 +231,10 @@ class ObservingCost:
     the observation's time, is the cost of an output time, β that of a collision per
     particle; the projection starts after 8 intervals. ``records_left``: the observations
     still to make (all members); ``collisions_left``: the collisions per particle still to
-    advance (all members, the estimate of the progress bar)."""
+    advance (all members, the estimate of the progress bar). A driven run is not fitted: the
+    drive shortens its steps by the time they take, not by their collisions, so that its wall
+    time per interval follows the interval's length, which the fit would read as the cost of
+    the output times."""
 
     def __init__(self, name: str, records_left: int, collisions_left: float):
         self.name = name
@@ -396,7 +399,10 @@ def run_members(simulation, request: Request, *, new, load, run_key: dict, setup
                 a = _time.perf_counter()
                 sim.record()
                 recording = _time.perf_counter() - a
-                if warm:  # the first interval of a member also builds its state
+                # the first interval of a member also builds its state; a driven run's steps
+                # follow the drive, not its collisions, so the fit does not hold for it
+                drive = getattr(sim, "drive", None)
+                if warm and (drive is None or drive.is_free):
                     cost.interval(advancing, sim.collisions_per_particle - n0, recording)
                 warm = True
                 periodic_save(sim, bar, c0, w0)
