@@ -57,7 +57,10 @@ def test_dict_round_trip(drive):
         (lambda: forcing.Langevin(0.1, 0.0), "bath_temperature"),
         (lambda: forcing.from_dict({"drive": "shaker"}), "drive must be one of"),
         (lambda: forcing.from_dict({"drive": "white-noise"}), "needs strength"),
-        (lambda: forcing.from_dict({"drive": "white-noise", "strength": 1, "g": 2}), "got g"),
+        (
+            lambda: forcing.from_dict({"drive": "white-noise", "strength": 1, "g": 2}),
+            "g does not apply",
+        ),
         (lambda: forcing.as_drive(0.3), "drive must be"),
     ],
 )

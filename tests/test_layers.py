@@ -3,7 +3,7 @@
 The imports are read from the source (``ast``), lazy ones inside functions included, so the
 shape is checked without importing anything. The layers, lowest first:
 
-0. foundation: ``_core`` (the compiled Rust core), ``checks``, ``io``
+0. foundation: ``_core`` (the compiled Rust core), ``checks``, ``io``, ``kinds``
 1. mechanics: ``restitution``, ``contact``, ``models``, ``forcing``
 2. ``theory``
 3. ``engines``
@@ -27,7 +27,10 @@ import granulargas
 PACKAGE = Path(granulargas.__file__).resolve().parent
 
 LAYERS = (
-    ("foundation", ("granulargas._core", "granulargas.checks", "granulargas.io")),
+    (
+        "foundation",
+        ("granulargas._core", "granulargas.checks", "granulargas.io", "granulargas.kinds"),
+    ),
     (
         "mechanics",
         (

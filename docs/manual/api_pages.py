@@ -27,6 +27,7 @@ LAYERS = (
         (
             "granulargas.checks",
             "granulargas.io",
+            "granulargas.kinds",
             "granulargas.restitution",
             "granulargas.contact",
             "granulargas.models",

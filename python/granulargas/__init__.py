@@ -4,7 +4,8 @@ Built from Brilliantov & Pöschel, "Granular Gases with Impact-velocity Dependen
 Coefficient", Lecture Notes in Physics 564 (2000). The package is in layers, each importing
 only the ones below it (``ARCHITECTURE.md``):
 
-* foundation: :mod:`~granulargas.checks`, :mod:`~granulargas.io` (provenance);
+* foundation: :mod:`~granulargas.checks`, :mod:`~granulargas.io` (provenance),
+  :mod:`~granulargas.kinds` (the registry of a protocol's kinds);
 * mechanics: :mod:`~granulargas.restitution` (ε(β)), :mod:`~granulargas.contact` (materials
   and contacts in SI), :mod:`~granulargas.models` (the restitution laws: :class:`Constant`,
   :class:`Viscoelastic`, :class:`PowerLaw`, :class:`Tabulated`, :class:`ElasticPlastic`, any

@@ -32,13 +32,13 @@ Layer 1 (mechanics): imports only the foundation.
 from __future__ import annotations
 
 import abc
-import inspect
 from typing import ClassVar
 
 from granulargas import checks
+from granulargas.kinds import Registry
 
-#: The kinds of drive :func:`from_dict` knows: kind → class.
-_REGISTRY: dict[str, type] = {}
+#: The kinds of drive :func:`from_dict` knows.
+_REGISTRY = Registry("drive", "drive")
 
 
 class Drive(abc.ABC):
@@ -49,18 +49,12 @@ class Drive(abc.ABC):
     properties :attr:`friction` and :attr:`noise`, from which the theory and the engines take
     all they need."""
 
-    #: The drive's name in :func:`from_dict` and in ``to_dict()["drive"]``.
+    #: The drive's name in :func:`~granulargas.forcing.from_dict` and in ``to_dict()["drive"]``.
     kind: ClassVar[str] = ""
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
-        kind = cls.__dict__.get("kind")
-        if not kind:
-            return
-        known = _REGISTRY.get(kind)
-        if known is not None and known.__qualname__ != cls.__qualname__:
-            raise ValueError(f"drive kind {kind!r} is taken by {known.__qualname__}")
-        _REGISTRY[kind] = cls
+        _REGISTRY.register(cls)
 
     @abc.abstractmethod
     def params(self) -> dict:
@@ -87,8 +81,8 @@ class Drive(abc.ABC):
         return self.noise - 2.0 * self.friction * u
 
     def to_dict(self) -> dict:
-        """``{"drive": kind, **params}``: the form :func:`from_dict` rebuilds and results
-        carry in their attributes."""
+        """``{"drive": kind, **params}``: the form :func:`~granulargas.forcing.from_dict`
+        rebuilds and results carry in their attributes."""
         return {"drive": self.kind, **self.params()}
 
     def label(self) -> str:
@@ -203,53 +197,25 @@ def as_drive(drive) -> Drive:
 
 def kinds(*, free: bool = True) -> tuple[str, ...]:
     """The kinds :func:`from_dict` knows; with ``free=False`` those that drive the gas."""
-    return tuple(sorted(k for k in _REGISTRY if free or k != Free.kind))
+    return tuple(k for k in _REGISTRY.names() if free or k != Free.kind)
 
 
 def parameters(kind: str) -> tuple[str, ...]:
     """The parameters a drive of ``kind`` takes, by the names of its constructor."""
-    cls = _REGISTRY.get(kind)
-    if cls is None:
-        raise ValueError(f"drive must be one of {', '.join(kinds())}, got {kind!r}")
-    return tuple(inspect.signature(cls).parameters)
+    return tuple(_REGISTRY.parameters(kind))
 
 
 def build(kind: str, values: dict, *, name=str, what: str | None = None) -> Drive:
     """The drive of ``kind`` with the parameters ``values``; a parameter the kind does not
     take, or one it needs and lacks, is refused naming it as ``name(parameter)`` and the drive
     as ``what`` (default ``drive 'kind'``; the command line's options, say)."""
-    accepted = parameters(kind)
-    what = f"drive {kind!r}" if what is None else what
-    unknown = [p for p in values if p not in accepted]
-    if unknown:
-        raise ValueError(f"{', '.join(map(name, unknown))} does not apply to {what}")
-    missing = [p for p in accepted if p not in values]
-    if missing:
-        raise ValueError(f"{what} needs {', '.join(map(name, missing))}")
-    return _REGISTRY[kind](**values)
+    return _REGISTRY.build(kind, values, name=name, what=what)
 
 
 def from_dict(d: dict) -> Drive:
     """The drive of ``{"drive": kind, **params}`` (:meth:`Drive.to_dict`); a missing
     ``"drive"`` key is free cooling."""
-    if not isinstance(d, dict):
-        raise ValueError(f"drive must be a table (dict), got {type(d).__name__}")
-    d = dict(d)
-    kind = d.pop("drive", "free")
-    cls = _REGISTRY.get(kind)
-    if cls is None:
-        raise ValueError(f"drive must be one of {', '.join(kinds())}, got {kind!r}")
-    accepted = set(inspect.signature(cls).parameters)
-    unknown = sorted(set(d) - accepted)
-    if unknown:
-        raise ValueError(
-            f"drive {kind!r} takes {', '.join(sorted(accepted)) or 'no parameters'}, "
-            f"got {', '.join(unknown)}"
-        )
-    missing = sorted(accepted - set(d))
-    if missing:
-        raise ValueError(f"drive {kind!r} needs {', '.join(missing)}")
-    return cls(**d)
+    return _REGISTRY.from_dict(d, Free.kind)
 
 
 def relaxation_rate(drive: Drive) -> float:

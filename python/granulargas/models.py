@@ -39,6 +39,7 @@ import numpy as np
 
 from granulargas import _core, checks
 from granulargas.contact import Contact
+from granulargas.kinds import Registry
 from granulargas.restitution import MODEL_METHODS
 
 #: Impact speeds a table law covers unless a law says otherwise (reduced units): from
@@ -48,8 +49,8 @@ from granulargas.restitution import MODEL_METHODS
 TABLE_V_MIN = 2.0**-30
 TABLE_V_MAX = 2.0**10
 
-#: The kinds of law :func:`from_dict` knows: kind → class.
-_REGISTRY: dict[str, type] = {}
+#: The kinds of law :func:`from_dict` knows.
+_REGISTRY = Registry("restitution", "law", identifier=True)
 
 OUTSIDE = ("hold", "refuse")
 
@@ -84,18 +85,7 @@ class RestitutionLaw(abc.ABC):
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
-        kind = cls.__dict__.get("kind")
-        if kind is None:
-            return
-        if not isinstance(kind, str) or not kind.isidentifier():
-            raise ValueError(f"kind must be an identifier string, got {kind!r}")
-        known = _REGISTRY.get(kind)
-        if known is not None and known.__qualname__ != cls.__qualname__:
-            raise ValueError(
-                f"kind = {kind!r} is taken by {known.__module__}.{known.__qualname__}; "
-                "give the law another kind"
-            )
-        _REGISTRY[kind] = cls
+        _REGISTRY.register(cls)
 
     # -- what a law implements ----------------------------------------------------------------
 
@@ -189,7 +179,7 @@ def _is_number(x) -> bool:
 
 def kinds() -> tuple[str, ...]:
     """The registered kinds of law (:func:`from_dict` knows them)."""
-    return tuple(sorted(_REGISTRY))
+    return _REGISTRY.names()
 
 
 def law_class(kind: str) -> type:
@@ -202,11 +192,8 @@ def law_class(kind: str) -> type:
 
 def law_parameters(kind: str) -> tuple[tuple[str, bool], ...]:
     """The parameters of a kind of law: (name, required) for each of its constructor's."""
-    return tuple(
-        (p.name, p.default is inspect.Parameter.empty)
-        for p in inspect.signature(law_class(kind)).parameters.values()
-        if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
-    )
+    law_class(kind)  # an unknown kind refused in the laws' words
+    return tuple(_REGISTRY.parameters(kind).items())
 
 
 def check_law(name: str, law) -> RestitutionLaw:

@@ -21,11 +21,11 @@ DSMC run at ``drive_0`` relaxes for ``t_relax`` and is then averaged over ``t_av
 (``points`` snapshots): u_st0 of the member. The target is u_st2 = u_st0 · r, r the theory's
 ratio u_st2/u_st0 (exact for a constant ε under white noise: T_st ∝ (ξ0²)^{2/3}, whatever the
 shape, so the DSMC's own steady temperature is the target, not the truncated theory's). Every
-member then continues, from its last velocities (:class:`~granulargas.engines.initial.
-FinalState`), at ``drive_1``, all in step, until the ensemble mean of u/u_st2 reaches 1 (a
-secant search on the mean; its last residual is recorded), and then at ``drive_2``, observed
-at ``times`` after the switch. The hump is (u − u_st2)/u_st2 per member, then mean and
-standard error across members. Its measure is its mean over the window [t_h/2, 2 t_h] around
+member then continues, from its last velocities
+(:class:`~granulargas.engines.initial.FinalState`), at ``drive_1``, all in step, until the
+ensemble mean of u/u_st2 reaches 1 (a secant search on the mean; its last residual is
+recorded), and then at ``drive_2``, observed at ``times`` after the switch. The hump is
+(u − u_st2)/u_st2 per member, then mean and standard error across members. Its measure is its mean over the window [t_h/2, 2 t_h] around
 the theory's hump time t_h (a window average: the per-member noise of u, ~(2/(3N))^{1/2}, is
 larger than the hump of ~1e-3 at ε = 0.3), against the theory's mean over the same times;
 the extremum of the ensemble mean is given too (biased away from zero by the noise).
@@ -51,6 +51,7 @@ from granulargas.theory import kinetics
 ORDERS = (2, 3)
 #: Secant steps of the Kovacs switch; it stops once |⟨u⟩/u_st2 − 1| < :data:`SWITCH_RTOL`.
 SWITCH_STEPS = 12
+#: The residual |⟨u⟩/u_st2 − 1| at which the Kovacs switch stops its secant search.
 SWITCH_RTOL = 1e-6
 
 

@@ -345,7 +345,8 @@ def initial_velocities(state, n_particles: int, seed: int) -> np.ndarray:
 
 
 def recorded_initial(key):
-    """The initial state of a checkpoint's records from its :meth:`key` (None: the native
+    """The initial state of a checkpoint's records from its
+    :meth:`~granulargas.engines.initial.InitialState.key` (None: the native
     Maxwellian). A state whose key is its whole dict is rebuilt; one that keeps only a
     digest of an array (:class:`~granulargas.engines.initial.Velocities`,
     :class:`~granulargas.engines.initial.FinalState`) cannot be, and a loaded run continues
@@ -453,10 +454,11 @@ def simulate(
     initial : granulargas.engines.initial.InitialState or None
         The initial state (None: the engine's Maxwellian at T0). Member m samples it with its
         own seed, ``initial.velocities(n_particles, member_seed(seed, m))``, so the seed
-        alone determines the run; a velocity array (:class:`~granulargas.engines.initial.
-        Velocities`) starts every member from the same velocities. Its
-        :meth:`~granulargas.engines.initial.InitialState.key` is the attribute ``initial``
-        (JSON) and, where it is not the native Maxwellian, part of the run's identity.
+        alone determines the run; a velocity array
+        (:class:`~granulargas.engines.initial.Velocities`) starts every member from the same
+        velocities. Its :meth:`~granulargas.engines.initial.InitialState.key` is the attribute
+        ``initial`` (JSON) and, where it is not the native Maxwellian, part of the run's
+        identity.
         u(0) is its temperature, in T0; t stays in τ_c(0) of T0.
     threads, **options : passed to :class:`Simulation` (collisions_per_step, block_size,
         bins, c_max; not ``velocities``).

@@ -41,7 +41,6 @@ from __future__ import annotations
 
 import abc
 import hashlib
-import inspect
 import itertools
 import math
 import os
@@ -52,10 +51,11 @@ import numpy as np
 from scipy import special
 
 from granulargas import _core, checks
+from granulargas.kinds import Registry
 from granulargas.theory import sonine
 
-#: The kinds of initial state :func:`from_dict` knows: kind → class.
-_REGISTRY: dict[str, type] = {}
+#: The kinds of initial state :func:`from_dict` knows.
+_REGISTRY = Registry("initial", "initial state")
 
 #: The word that, with the run's seed, seeds :func:`generator` (ASCII "init"), so that the
 #: initial state's stream is not the one the engines derive from the same seed.
@@ -106,7 +106,8 @@ class InitialState(abc.ABC):
     parameters, by the names of its constructor, JSON-serialisable), :attr:`temperature` and
     :meth:`sample`."""
 
-    #: The state's name in :func:`from_dict` and in ``to_dict()["initial"]``.
+    #: The state's name in :func:`~granulargas.engines.initial.from_dict` and in
+    #: ``to_dict()["initial"]``.
     kind: ClassVar[str] = ""
     #: EDMD positions, σ: float64 (N, 3), or None (the engine places the particles).
     positions: np.ndarray | None = None
@@ -115,13 +116,7 @@ class InitialState(abc.ABC):
 
     def __init_subclass__(cls, **kwargs):
         super().__init_subclass__(**kwargs)
-        kind = cls.__dict__.get("kind")
-        if not kind:
-            return
-        known = _REGISTRY.get(kind)
-        if known is not None and known.__qualname__ != cls.__qualname__:
-            raise ValueError(f"initial state kind {kind!r} is taken by {known.__qualname__}")
-        _REGISTRY[kind] = cls
+        _REGISTRY.register(cls)
 
     @abc.abstractmethod
     def params(self) -> dict:
@@ -154,7 +149,8 @@ class InitialState(abc.ABC):
         return self.sample(n, generator(seed))
 
     def to_dict(self) -> dict:
-        """``{"initial": kind, **params}``: the form :func:`from_dict` rebuilds."""
+        """``{"initial": kind, **params}``: the form
+        :func:`~granulargas.engines.initial.from_dict` rebuilds."""
         return {"initial": self.kind, **self.params()}
 
     def key(self) -> dict:
@@ -625,26 +621,10 @@ def as_initial(initial) -> InitialState:
 
 def kinds() -> tuple[str, ...]:
     """The kinds :func:`from_dict` knows."""
-    return tuple(sorted(_REGISTRY))
+    return _REGISTRY.names()
 
 
 def from_dict(d: dict) -> InitialState:
     """The state of ``{"initial": kind, **params}`` (:meth:`InitialState.to_dict`); a
     missing ``"initial"`` key is the Maxwellian."""
-    if not isinstance(d, dict):
-        raise ValueError(f"initial must be a table (dict), got {type(d).__name__}")
-    d = dict(d)
-    kind = d.pop("initial", "maxwellian")
-    cls = _REGISTRY.get(kind)
-    if cls is None:
-        raise ValueError(f"initial must be one of {', '.join(kinds())}, got {kind!r}")
-    sig = inspect.signature(cls).parameters
-    unknown = sorted(set(d) - set(sig))
-    if unknown:
-        raise ValueError(
-            f"initial state {kind!r} takes {', '.join(sorted(sig))}, got {', '.join(unknown)}"
-        )
-    missing = sorted(k for k, p in sig.items() if p.default is p.empty and k not in d)
-    if missing:
-        raise ValueError(f"initial state {kind!r} needs {', '.join(missing)}")
-    return cls(**d)
+    return _REGISTRY.from_dict(d, Maxwellian.kind)
