@@ -25,7 +25,8 @@ member then continues, from its last velocities
 (:class:`~granulargas.engines.initial.FinalState`), at ``drive_1``, all in step, until the
 ensemble mean of u/u_st2 reaches 1 (a secant search on the mean; its last residual is
 recorded), and then at ``drive_2``, observed at ``times`` after the switch. The hump is
-(u − u_st2)/u_st2 per member, then mean and standard error across members. Its measure is its mean over the window [t_h/2, 2 t_h] around
+(u − u_st2)/u_st2 per member, then mean and standard error across members.
+Its measure is its mean over the window [t_h/2, 2 t_h] around
 the theory's hump time t_h (a window average: the per-member noise of u, ~(2/(3N))^{1/2}, is
 larger than the hump of ~1e-3 at ε = 0.3), against the theory's mean over the same times;
 the extremum of the ensemble mean is given too (biased away from zero by the noise).
