@@ -211,7 +211,8 @@ def section(ctx) -> list[str]:
             "the DSMC **resolves** the hump."
             if resolved
             else "the DSMC does **not resolve** the hump at this scale (it is consistent with the "
-            "theory within its errors); the full scale's ensemble does."
+            "theory within its errors); a larger ensemble is needed (its standard error falls "
+            "as the inverse square root of the runs and particles)."
         ),
         "",
         _single(ctx, "driven_kovacs", kv, f"Kovacs hump, ε = {eps:g}"),
