@@ -53,8 +53,8 @@ def test_layout_every_figure_has_png_pdf_and_data(small):
     md = (out / "report.md").read_text()
     imgs = _images(md)
     # restitution 2, kinetics 4, dsmc 1, edmd 3 (one viscoelastic δ at small scale), sonine 3,
-    # clustering 3, laws 3
-    assert len(imgs) == 19 and len(set(imgs)) == 19
+    # clustering 3, laws 3, driven 3
+    assert len(imgs) == 22 and len(set(imgs)) == 22
     for ref in imgs:
         stem = ref.removeprefix("figures/").removesuffix(".png")
         assert (out / "figures" / f"{stem}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -110,6 +110,7 @@ def test_contents_constants_errata_conclusion_provenance(small):
         "## The conclusion table of the paper, measured",
         "## Beyond the paper: the Sonine expansion to higher order",
         "## Beyond the paper: other restitution laws",
+        "## Driven gases: steady state and memory effects",
         "## Errata: misprints of the paper found by recomputation",
         "## Provenance",
     ):
@@ -127,7 +128,8 @@ def test_contents_constants_errata_conclusion_provenance(small):
     prov = json.loads((out / "provenance.json").read_text())
     assert prov["git_revision"] == io.git_revision() and prov["scale"] == "small"
     assert {r["name"] for r in prov["runs"]} == {
-        "dsmc", "dsmc-ref", "edmd", "dsmc_const", "edmd_clustering", "laws_ice", "laws_table"
+        "dsmc", "dsmc-ref", "edmd", "dsmc_const", "edmd_clustering", "laws_ice", "laws_table",
+        "driven_cold", "driven_hot", "driven_mpemba", "driven_kovacs",
     }  # fmt: skip
     # the provenance names each law with its parameters
     assert "restitution=power, v_c=0.077" in md and "restitution=table, v=[" in md
@@ -614,5 +616,5 @@ def test_every_style_in_every_figure_is_in_a_legend_and_legible(small_run):
     """Each figure of the report, as it is saved: every line style and marker is explained by
     a legend and legend text is legible on the page."""
     _, _, audit = small_run
-    assert len(audit["stems"]) == 19
+    assert len(audit["stems"]) == 22
     assert not audit["problems"], "\n".join(audit["problems"])

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from granulargas import forcing, models
-from granulargas.analysis import memory_dsmc
+from granulargas.analysis import memory_dsmc, plotting
 from granulargas.analysis.common import pyplot
 from granulargas.analysis.scales import DRIVEN
 from granulargas.engines import driver, dsmc, initial
@@ -82,14 +82,28 @@ def _approach_figure(ctx, runs, theories, st) -> str:
                 keep = sol.t > 0
                 ax.plot(sol.t[keep], getattr(sol, var)[keep], ("-", "--")[k], color=f"C{c}",
                         lw=1, label=f"theory, order {order}" if c == 0 else None)  # fmt: skip
-    axes[0].axhline(st.u, color="0.5", ls=":", lw=0.8)
+    steady = "steady state, order 3"
+    axes[0].axhline(st.u, color="0.5", ls=":", lw=0.8, label=steady)
     axes[1].axhline(st.a2, color="0.5", ls=":", lw=0.8)
     for ax, lab in zip(axes, ("u = T/T0", "a2"), strict=True):
         ax.set_xscale("log")
         ax.set_xlabel("t / τ_c(0)")
         ax.set_ylabel(lab)
-    axes[0].legend(fontsize=7, frameon=False)
     fig.suptitle("Approach to the steady state under white noise")
+    # one legend for both panels (the same runs and theories in each), the theories' line
+    # styles shown in black: the colour is the start's
+    handles, labels = axes[0].get_legend_handles_labels()
+    order = [labels.index(x) for x in labels if x.startswith("DSMC")]
+    styles = [
+        plotting.style_handle(f"theory, order {o}", color="k", ls=("-", "--")[k], lw=1)
+        for k, o in enumerate(sorted(memory_dsmc.ORDERS))
+    ]
+    steady_handle = plotting.style_handle(steady, color="0.5", ls=":", lw=0.8)
+    fig.tight_layout(rect=(0, 0, 1, 0.86))
+    fig.legend(
+        handles=[*(handles[i] for i in order), *styles, steady_handle],
+        loc="upper center", bbox_to_anchor=(0.5, 0.93), ncol=5, frameon=False, fontsize=9,
+    )  # fmt: skip
     return ctx.figure(fig, "driven_approach")
 
 
