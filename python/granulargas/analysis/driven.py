@@ -1,11 +1,12 @@
-"""Driven gases in DSMC against the kinetic theory: the steady state of a gas held hot by a
-forcing (:mod:`granulargas.forcing`), the runs behind ``docs/validation.md`` "Driven gases:
-steady states".
+"""Driven gases in DSMC and EDMD against the kinetic theory: the steady state of a gas held
+hot by a forcing (:mod:`granulargas.forcing`), the runs behind ``docs/validation.md`` "Driven
+gases: steady states".
 
 Units as everywhere: m = 1, T0 = 1 (the initial temperature), u = T/T0, time in τ_c(0), the
 drive's noise ξ0² in (T0/m)/τ_c(0) and friction γ in 1/τ_c(0).
 
-* :func:`steady` — one DSMC ensemble from the Maxwellian at u = 1 to its steady state: u_st,
+* :func:`steady` — one DSMC (or EDMD: ``engine="edmd"`` at a ``packing_fraction``) ensemble
+  from the Maxwellian at u = 1 to its steady state: u_st,
   a2, a3, a4 measured (per member the mean over the snapshots from ``t_relax`` on, then the
   mean and standard error across the members: the snapshots of one member are correlated,
   the members are not) beside :func:`granulargas.theory.kinetics.steady_state` of orders 2 and
@@ -14,12 +15,19 @@ drive's noise ξ0² in (T0/m)/τ_c(0) and friction γ in 1/τ_c(0).
   strengths ξ0², keyed by ``strength``): sets of runs
   (:class:`~granulargas.analysis.common.Runs`); :func:`validation` runs both at the sizes of
   :data:`SIZES` and :meth:`DrivenValidation.to_dict` is ``docs/validation/driven.json``.
+* :func:`edmd_against_dsmc` — the actual dynamics against molecular chaos: EDMD at
+  φ = :data:`EDMD_PACKING_FRACTION` and DSMC of the same (law, drive) at the same sizes
+  (:data:`EDMD_SIZES`), each a :func:`steady` run, compared case by case
+  (:class:`EngineComparison`); :meth:`DrivenEdmd.to_dict` is
+  ``docs/validation/driven_edmd.json``. EDMD's τ_c(0) is Enskog's (Carnahan–Starling's g2(σ)
+  in it), so on these axes the Enskog theory's steady u and a2 are the dilute ones: what
+  EDMD and DSMC differ by are the velocity correlations molecular chaos leaves out.
 * :func:`steady_sensitivity` — what an order neglects: the shift of the steady a_k (and of
   ln u) per unit of the next coefficient, from which :meth:`SteadyRun.check` takes the
   truncation allowance with the next coefficient as measured (as
   :func:`granulargas.analysis.dsmc.sonine_check` does for the scaling state).
 
-The energy balance. The core counts the kinetic energy every collision takes out (the
+The energy balance. Both cores count the kinetic energy every collision takes out (the
 observation's ``energy_lost``, T0, summed collision by collision; not a Dataset variable, so
 :func:`steady` records it with an observer). Over the averaging window of a member the
 collisions' cooling rate is (2/(3N)) ΔE_lost/Δt (du/dt, 1/τ_c(0)); in the steady state its
@@ -32,7 +40,7 @@ at the member's measured coefficients (:attr:`SteadyRun.cooling_theory`), tests 
 μ2; :attr:`SteadyRun.u_balance` is the T_st that balance gives for the measured shape.
 
 May import every layer below (here the foundation, the mechanics' forcing and laws, the
-engines' DSMC and the theory).
+engines' DSMC and EDMD and the theory).
 """
 
 from __future__ import annotations
@@ -53,7 +61,7 @@ from granulargas.analysis.common import (
     fields_dict,
     z_limit,
 )
-from granulargas.engines import dsmc
+from granulargas.engines import dsmc, edmd
 from granulargas.theory import driven as driven_theory
 from granulargas.theory import hierarchy, kinetics, law_moments
 
@@ -82,6 +90,9 @@ SIZES = {
 #: size's statistics (at ε = 0.5 with the drive's earlier step bound, u changed by at most
 #: collisions_per_step/16 per step: +0.18 % at 4, +0.04 % at 1, +0.004 % at 0.5).
 COLLISIONS_PER_STEP = 0.5
+
+#: The engines of :func:`steady`.
+ENGINES = ("dsmc", "edmd")
 
 
 def _key(order: int, linear: bool) -> str:
@@ -145,7 +156,8 @@ def relaxation_time(law, drive, tolerance: float = 1e-4, t_max: float = 2000.0) 
 
 
 class _EnergyLog:
-    """An observer of :func:`granulargas.engines.dsmc.simulate`: per member (one list each, in
+    """An observer of :func:`granulargas.engines.dsmc.simulate` or
+    :func:`granulargas.engines.edmd.simulate`: per member (one list each, in
     the order the members run) the energy lost in collisions at each time, T0."""
 
     def __init__(self):
@@ -161,8 +173,8 @@ class _EnergyLog:
 
 @dataclass(frozen=True)
 class SteadyRun:
-    """A DSMC ensemble in the steady state of a drive, against the kinetic theory (one run of
-    :func:`steady`). Every :class:`~granulargas.analysis.common.Measured` is per member the
+    """A DSMC or EDMD ensemble in the steady state of a drive, against the kinetic theory (one
+    run of :func:`steady`). Every :class:`~granulargas.analysis.common.Measured` is per member the
     mean over the snapshots from ``t_relax`` on, then the mean and standard error across the
     members. Units: u = T/T0, rates in 1/τ_c(0), times in τ_c(0)."""
 
@@ -173,12 +185,14 @@ class SteadyRun:
     n_particles: int
     ensemble: int
     #: the DSMC step: mean collisions per particle per step at most (the engine shortens it
-    #: further under a strong drive: the drive changes u by at most this/16 in a step)
-    collisions_per_step: float
+    #: further under a strong drive: the drive changes u by at most this/16 in a step); None
+    #: for EDMD
+    collisions_per_step: float | None
     #: the start of the averaging window and its length, τ_c(0)
     t_relax: float
     t_average: float
-    #: the DSMC result (:func:`granulargas.engines.dsmc.simulate`)
+    #: the engine's result (:func:`granulargas.engines.dsmc.simulate` or
+    #: :func:`granulargas.engines.edmd.simulate`)
     dataset: object = field(repr=False)
     #: u_st and the Sonine coefficients measured in the steady state
     u: Measured
@@ -206,6 +220,18 @@ class SteadyRun:
     theory: dict = field(default_factory=dict, repr=False)
     #: per theory key: (∂a_k/∂a_{K+1} for k = 2 … K, ∂ln u/∂a_{K+1}) (:func:`steady_sensitivity`)
     sensitivity: dict = field(default_factory=dict, repr=False)
+    #: the engine (:data:`ENGINES`); for EDMD its packing fraction φ and the drive's kick
+    #: interval [τ_c(0)] (0: chosen at each kick from the temperature); None for DSMC
+    engine: str = "dsmc"
+    packing_fraction: float | None = None
+    kick_interval: float | None = None
+    #: EDMD observing its collective fields (``structure=`` with grids): per grid (cells per
+    #: axis ascending) the edge [σ] and the kinetic energy of the coarse-grained flow over the
+    #: whole in excess of its value for velocities independent of the positions
+    #: (``flow_energy_fraction − flow_energy_baseline``,
+    #: :mod:`granulargas.engines.structure`); empty otherwise
+    cell_edges: tuple = ()
+    flow_energy_excess: tuple = ()
 
     @property
     def epsilon(self) -> float | None:
@@ -293,7 +319,7 @@ class SteadyRun:
         return out
 
     def plot_a2(self, ax=None, color=None):
-        """a2(t): the DSMC ensemble mean with its standard error (band), the theories' steady
+        """a2(t): the ensemble mean with its standard error (band), the theories' steady
         a2 (order 2 linear dotted, order 3 quadratic dashed) and the start of the averaging
         window (grey). Returns the Axes."""
         ax = axes(ax)
@@ -310,7 +336,7 @@ class SteadyRun:
         return ax
 
     def plot_u(self, ax=None, color=None):
-        """u(t)/u_st of the order-3 quadratic theory: the DSMC ensemble mean with its standard
+        """u(t)/u_st of the order-3 quadratic theory: the ensemble mean with its standard
         error (band), 1 (the theory) and the start of the averaging window. Returns the Axes."""
         ax = axes(ax)
         ds, u_st = self.dataset, self.theory["3 quadratic"].u
@@ -341,14 +367,29 @@ def steady(
     t_relax: float | None = None,
     t_average: float = 100.0,
     points: int = 100,
+    *,
+    engine: str = "dsmc",
+    packing_fraction: float | None = None,
     **options,
 ) -> SteadyRun:
-    """A DSMC ensemble of ``law`` under ``drive`` (``n`` particles, ``ensemble`` members) from
-    the Maxwellian at u = 1 to ``t_relax`` + ``t_average`` [τ_c(0)], observed at ``points``
-    + 1 equally spaced times from ``t_relax`` on (and 10 before): the steady state measured
-    over those and compared with the theory (module docstring). ``t_relax`` None:
-    :func:`relaxation_time`. ``options`` go to :func:`granulargas.engines.dsmc.simulate`
-    (``collisions_per_step``, ``threads``, …)."""
+    """A DSMC (``engine="dsmc"``) or EDMD (``engine="edmd"``, at ``packing_fraction`` φ)
+    ensemble of ``law`` under ``drive`` (``n`` particles, ``ensemble`` members) from the
+    Maxwellian at u = 1 to ``t_relax`` + ``t_average`` [τ_c(0)], observed at ``points`` + 1
+    equally spaced times from ``t_relax`` on (and 10 before): the steady state measured over
+    those and compared with the theory (module docstring), the same statistics for both
+    engines. ``t_relax`` None: :func:`relaxation_time`. ``options`` go to
+    :func:`granulargas.engines.dsmc.simulate` (``collisions_per_step``, ``threads``, …) or
+    :func:`granulargas.engines.edmd.simulate` (``kick_interval``, ``tc``, …)."""
+    engine = checks.choice("engine", engine, ENGINES)
+    if engine == "edmd":
+        if packing_fraction is None:
+            raise ValueError("packing_fraction: EDMD needs one (in (0, 0.5))")
+        packing_fraction = checks.scalar(
+            "packing_fraction", packing_fraction, low=0.0, high=0.5, low_open=True,
+            high_open=True,
+        )  # fmt: skip
+    elif packing_fraction is not None:
+        raise ValueError("packing_fraction: DSMC has none; give it with engine='edmd'")
     law = models.check_law("law", law)
     drive = forcing.as_drive(drive)
     if drive.is_free:
@@ -362,14 +403,20 @@ def steady(
         [np.linspace(0.0, t_relax, 11)[:-1], np.linspace(t_relax, t_relax + t_average, points + 1)]
     )
     log = _EnergyLog()
-    ds = dsmc.simulate(
-        n, law, times, seed=seed, ensemble=ensemble, drive=drive, observers=(log,),
-        progress=False, **options,
-    )  # fmt: skip
+    run = {"seed": seed, "ensemble": ensemble, "drive": drive, "observers": (log,),
+           "progress": False, **options}  # fmt: skip
+    if engine == "edmd":
+        ds = edmd.simulate(n, packing_fraction, law, times, **run)
+    else:
+        ds = dsmc.simulate(n, law, times, **run)
     keep = times >= t_relax
     first, last = int(np.flatnonzero(keep)[0]), times.size - 1
     span = times[last] - times[first]
     u_m = _member_window(ds, "u", keep)
+    flow = ()
+    if "flow_energy_fraction_member" in ds:
+        excess = (ds["flow_energy_fraction_member"] - ds["flow_energy_baseline_member"]).values
+        flow = tuple(across_members(x) for x in excess[:, keep].mean(axis=1).T)
     a_m = {k: _member_window(ds, k, keep).mean(axis=1) for k in ("a2", "a3", "a4")}
     lost = np.array(log.members)
     if lost.shape != (ensemble, times.size):
@@ -405,7 +452,7 @@ def steady(
         drive=drive,
         n_particles=int(n),
         ensemble=int(ensemble),
-        collisions_per_step=float(ds.attrs["collisions_per_step"]),
+        collisions_per_step=(float(ds.attrs["collisions_per_step"]) if engine == "dsmc" else None),
         t_relax=float(t_relax),
         t_average=float(t_average),
         dataset=ds,
@@ -423,6 +470,11 @@ def steady(
         u_over_balance=across_members(u_m.mean(axis=1) / u_bal),
         theory=theory,
         sensitivity=sens,
+        engine=engine,
+        packing_fraction=packing_fraction,
+        kick_interval=float(ds.attrs["kick_interval"]) if engine == "edmd" else None,
+        cell_edges=tuple(float(x) for x in ds["cell_edge"].values) if flow else (),
+        flow_energy_excess=flow,
     )
 
 
@@ -522,4 +574,161 @@ def validation(scale: str = "small", threads=None) -> DrivenValidation:
         viscoelastic=ve,
         steps=Runs("collisions_per_step", steps),
         wall_seconds=time.perf_counter() - start,
+    )
+
+
+#: The packing fraction φ of the EDMD runs of :func:`edmd_against_dsmc`, the constant ε of its
+#: white-noise cases (ξ0² = (1 − ε²)/3), the strength ξ0² of its viscoelastic case (δ =
+#: :data:`DELTA`), and the lower φ at which its ε = 0.7 case runs again.
+EDMD_PACKING_FRACTION = 0.05
+EDMD_EPSILONS = (0.9, 0.7)
+EDMD_STRENGTH = 0.1
+EDMD_LOWER_PACKING_FRACTION = 0.02
+#: The middle cell edge [σ] of the coarse grids on which :func:`edmd_against_dsmc` observes
+#: EDMD's flow energy (:attr:`SteadyRun.flow_energy_excess`): the grids of about half, one and
+#: two of it.
+FLOW_CELL_EDGE = 4.0
+
+#: The sizes of :func:`edmd_against_dsmc` by scale, for both engines (as :data:`SIZES`):
+#: ``small`` (the CI test) takes about 20 s on one core, ``full`` (``docs/validation.md``)
+#: about 12 minutes, EDMD's about 1.5 µs per collision of a particle against DSMC's 0.3 µs.
+EDMD_SIZES = {
+    "small": {"n": 3_000, "ensemble": 8, "collisions": 40.0, "points": 40},
+    "full": {"n": 20_000, "ensemble": 16, "collisions": 200.0, "points": 200},
+}
+
+
+def edmd_cases() -> tuple:
+    """The (label, law, drive, φ) of :func:`edmd_against_dsmc`: at φ =
+    :data:`EDMD_PACKING_FRACTION` constant ε of :data:`EDMD_EPSILONS` under the white noise
+    (1 − ε²)/3 ("ε = 0.9", …) and viscoelastic δ = :data:`DELTA` under white noise of
+    :data:`EDMD_STRENGTH` ("δ = 0.1, ξ0² = 0.1"); then ε = 0.7 at φ =
+    :data:`EDMD_LOWER_PACKING_FRACTION` ("ε = 0.7, φ = 0.02")."""
+    phi, low = EDMD_PACKING_FRACTION, EDMD_LOWER_PACKING_FRACTION
+
+    def white(eps):
+        return models.Constant(eps), forcing.WhiteNoise(white_noise_strength(eps))
+
+    out = [(f"ε = {eps:g}", *white(eps), phi) for eps in EDMD_EPSILONS]
+    out.append((f"δ = {DELTA:g}, ξ0² = {EDMD_STRENGTH:g}", models.Viscoelastic(DELTA),
+                forcing.WhiteNoise(EDMD_STRENGTH), phi))  # fmt: skip
+    out.append((f"ε = 0.7, φ = {low:g}", *white(0.7), low))
+    return tuple(out)
+
+
+def flow_grids(n: int, packing_fraction: float) -> tuple:
+    """The cells per axis of the grids on which :func:`edmd_against_dsmc` observes the flow
+    energy of ``n`` particles at ``packing_fraction``: m = ⌊L/:data:`FLOW_CELL_EDGE`⌋, m/2
+    and 2m (those within 1 … 128), L the box edge [σ]."""
+    edge = (n * math.pi / (6.0 * packing_fraction)) ** (1.0 / 3.0)
+    m = max(1, int(edge // FLOW_CELL_EDGE))
+    return tuple(sorted({k for k in (m // 2, m, 2 * m) if 1 <= k <= 128}))
+
+
+@dataclass(frozen=True)
+class EngineComparison:
+    """One (law, drive) in EDMD at a packing fraction and in DSMC (molecular chaos) at the
+    same sizes (:func:`edmd_against_dsmc`), each a :class:`SteadyRun` with its theories.
+
+    :meth:`difference` is EDMD − DSMC: relative for u and the collision frequency
+    (EDMD/DSMC − 1), absolute for a2 and a3, with the standard error of the difference of
+    the two independent ensembles (each across its members) and z = difference/error."""
+
+    #: the case's label (:func:`edmd_cases`)
+    label: str
+    edmd: SteadyRun = field(repr=False)
+    dsmc: SteadyRun = field(repr=False)
+
+    def difference(self, name: str) -> dict:
+        """EDMD − DSMC of ``u``, ``a2``, ``a3`` or ``collision_frequency`` (collisions per
+        particle per τ_c(0)): {difference, stderr, z}."""
+        checks.choice("name", name, ("u", "a2", "a3", "collision_frequency"))
+        e, d = getattr(self.edmd, name), getattr(self.dsmc, name)
+        if name in ("u", "collision_frequency"):
+            diff = e.value / d.value - 1.0
+            err = e.value / d.value * math.hypot(e.stderr / e.value, d.stderr / d.value)
+        else:
+            diff, err = e.value - d.value, math.hypot(e.stderr, d.stderr)
+        return {"difference": diff, "stderr": err, "z": diff / err if err > 0 else math.inf}
+
+    def to_dict(self) -> dict:
+        """The case for ``driven_edmd.json``: both runs' :meth:`SteadyRun.to_dict`, the
+        differences of u, a2, a3 and the collision frequency, and each engine's checks of u
+        and a2 against order 3 (quadratic) at the Student-t bound for one point."""
+        z = z_limit(self.edmd.ensemble, 1)
+        names = ("u", "a2", "a3", "collision_frequency")
+        return {
+            "label": self.label,
+            "edmd_minus_dsmc": {n: self.difference(n) for n in names},
+            "order_3": {
+                engine: {n: run.check("3 quadratic", n, z) for n in ("u", "a2")}
+                for engine, run in (("edmd", self.edmd), ("dsmc", self.dsmc))
+            },
+            "edmd": self.edmd.to_dict(),
+            "dsmc": self.dsmc.to_dict(),
+        }
+
+
+@dataclass(frozen=True)
+class DrivenEdmd:
+    """EDMD against DSMC in the steady state of a drive (:func:`edmd_against_dsmc`): one
+    :class:`EngineComparison` per case of :func:`edmd_cases`, keyed by ``label``."""
+
+    #: the scale of :data:`EDMD_SIZES` and its sizes
+    scale: str
+    sizes: dict
+    #: EDMD's φ (of every case but the last, :func:`edmd_cases`)
+    packing_fraction: float
+    cases: Runs = field(repr=False)
+    #: wall-clock seconds of the whole and of each engine's runs
+    wall_seconds: float = 0.0
+    edmd_seconds: float = 0.0
+    dsmc_seconds: float = 0.0
+
+    def to_dict(self) -> dict:
+        """``driven_edmd.json``: the sizes, each case's :meth:`EngineComparison.to_dict` (keyed
+        by its label) and the provenance."""
+        return {
+            "scale": self.scale,
+            "sizes": dict(self.sizes),
+            "packing_fraction": self.packing_fraction,
+            "collisions_per_step": COLLISIONS_PER_STEP,
+            "cases": {c.label: c.to_dict() for c in self.cases},
+            "wall_seconds": self.wall_seconds,
+            "edmd_seconds": self.edmd_seconds,
+            "dsmc_seconds": self.dsmc_seconds,
+            **io.provenance(),
+        }
+
+
+def edmd_against_dsmc(scale: str = "small", threads=1, **edmd_options) -> DrivenEdmd:
+    """EDMD against DSMC for each case of :func:`edmd_cases`, both engines at the sizes of
+    :data:`EDMD_SIZES` (``scale``: "small" or "full"), the same relaxation
+    (:func:`relaxation_time`) and window (``collisions`` per particle at the theory's steady
+    collision frequency), independent seeds; DSMC at the step :data:`COLLISIONS_PER_STEP` on
+    ``threads``, EDMD with ``edmd_options`` (:func:`granulargas.engines.edmd.simulate`:
+    ``kick_interval``, …), observing its flow energy on the grids of :func:`flow_grids` (S(k)
+    on the 6 shortest wave vectors, no clusters; passive)."""
+    scale = checks.choice("scale", scale, tuple(EDMD_SIZES))
+    size = EDMD_SIZES[scale]
+    start = time.perf_counter()
+    out, wall = [], {"edmd": 0.0, "dsmc": 0.0}
+    for k, (label, law, drive, phi) in enumerate(edmd_cases()):
+        common = {"t_average": _window(law, drive, size["collisions"]), "points": size["points"]}
+        fields = {"n2_max": 1, "grids": flow_grids(size["n"], phi), "cluster_cutoff": None}
+        e = steady(law, drive, size["n"], size["ensemble"], seed=301 + k, engine="edmd",
+                   packing_fraction=phi, structure=fields, **common, **edmd_options)  # fmt: skip
+        d = steady(law, drive, size["n"], size["ensemble"], seed=401 + k, threads=threads,
+                   collisions_per_step=COLLISIONS_PER_STEP, **common)  # fmt: skip
+        for name, r in (("edmd", e), ("dsmc", d)):
+            wall[name] += float(r.dataset.attrs["wall_seconds"])
+        out.append(EngineComparison(label, e, d))
+    return DrivenEdmd(
+        scale=scale,
+        sizes=dict(size),
+        packing_fraction=EDMD_PACKING_FRACTION,
+        cases=Runs("label", out),
+        wall_seconds=time.perf_counter() - start,
+        edmd_seconds=wall["edmd"],
+        dsmc_seconds=wall["dsmc"],
     )
