@@ -403,9 +403,14 @@ def _drive_from_args(args):
 
 def _run_options(args, ckpt) -> dict:
     """The options of ``simulate`` that the ``dsmc`` and ``edmd`` commands share."""
+    from granulargas.engines import driver
+
     drive = _drive_from_args(args)
+    state = driver.initial_state(args.initial, a2=args.a2, a3=args.a3, u=args.u0,
+                                 path=args.initial_file, names=_INITIAL_NAMES)  # fmt: skip
     return {
         **({} if drive is None else {"drive": drive}),
+        **({} if state is None else {"initial": state}),
         "seed": args.seed,
         "ensemble": args.ensemble,
         "checkpoint": ckpt,
@@ -415,24 +420,21 @@ def _run_options(args, ckpt) -> dict:
     }
 
 
-#: The options of the initial state (``dsmc``), by the parameters of ``driver.initial_state``.
+#: The options of the initial state, by the parameters of ``driver.initial_state``.
 _INITIAL_NAMES = {"kind": "--initial", "a2": "--a2", "a3": "--a3", "u": "--u0",
                   "path": "--initial-file"}  # fmt: skip
 
 
 def cmd_dsmc(args) -> int:
-    from granulargas.engines import driver, dsmc
+    from granulargas.engines import dsmc
 
     model = _model_from_args(args)
-    state = driver.initial_state(args.initial, a2=args.a2, a3=args.a3, u=args.u0,
-                                 path=args.initial_file, names=_INITIAL_NAMES)  # fmt: skip
     times, out, ckpt = _times_and_checkpoint(args)
     ds = _simulate(
         dsmc.simulate,
         args.n,
         model,
         times,
-        **({} if state is None else {"initial": state}),
         packing_fraction=args.phi,
         threads=args.threads,
         **_run_options(args, ckpt),
@@ -588,7 +590,8 @@ def _progress_argument(p, text: str = "progress bar (default: on a terminal only
 
 def _run_arguments(p) -> None:
     """The arguments of a simulation run shared by ``dsmc`` and ``edmd``: the restitution
-    law, particles, time grid, seed, ensemble, output, checkpoint and progress."""
+    law, particles, time grid, seed, ensemble, output, checkpoint, progress and the initial
+    state (:data:`_INITIAL_NAMES`)."""
     _law_arguments(p)
     _drive_arguments(p)
     p.add_argument("--n", type=_count, default=100_000, help="particles (default 1e5)")
@@ -613,6 +616,12 @@ def _run_arguments(p) -> None:
         "--checkpoint-every", type=float, default=60.0, help="seconds between checkpoints (60)"
     )
     _progress_argument(p)
+    p.add_argument("--initial", choices=["maxwellian", "sonine"],
+                   help="the initial state (default: Maxwellian at T0)")  # fmt: skip
+    p.add_argument("--initial-file", help="initial velocities: an (N, 3) .npy, or a checkpoint")
+    p.add_argument("--a2", type=float, help="sonine: a2 of the initial state")
+    p.add_argument("--a3", type=float, help="sonine: a3 of the initial state (default 0)")
+    p.add_argument("--u0", type=float, help="initial T/T0 (default 1, or the file's own)")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -729,12 +738,6 @@ def build_parser() -> argparse.ArgumentParser:
     _run_arguments(d)
     d.add_argument("--phi", type=float, default=0.1, help="packing fraction, for units (0.1)")
     d.add_argument("--threads", type=_count, default=None, help="threads (default all)")
-    d.add_argument("--initial", choices=["maxwellian", "sonine"],
-                   help="the initial state (default: Maxwellian at T0)")  # fmt: skip
-    d.add_argument("--initial-file", help="initial velocities: an (N, 3) .npy, or a checkpoint")
-    d.add_argument("--a2", type=float, help="sonine: a2 of the initial state")
-    d.add_argument("--a3", type=float, help="sonine: a3 of the initial state (default 0)")
-    d.add_argument("--u0", type=float, help="initial T/T0 (default 1, or the file's own)")
     d.set_defaults(func=cmd_dsmc)
 
     e = sub.add_parser(

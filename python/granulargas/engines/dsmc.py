@@ -59,6 +59,7 @@ from granulargas.engines.driver import (
     log_times,
     member_seed,
 )
+from granulargas.engines.initial import initial_velocities, recorded_initial
 from granulargas.theory import sonine
 from granulargas.theory.dense import g2_carnahan_starling
 
@@ -330,62 +331,6 @@ class Simulation(driver.EngineRun):
     @staticmethod
     def _dataset(members, params, bins, c_max):
         return _records_dataset(members, params, bins, c_max)
-
-
-def initial_velocities(state, n_particles: int, seed: int) -> np.ndarray:
-    """The velocities a run of ``n_particles`` and engine seed ``seed`` starts from in the
-    initial state ``state`` (not native): ``state.velocities(n, seed)``, float64
-    (n_particles, 3), (T0/m)^{1/2}, zero mean, temperature ``state.temperature``; a state
-    that does not fit the run (a velocity array of another N) is refused naming
-    ``initial``."""
-    try:
-        return state.velocities(n_particles, seed)
-    except ValueError as exc:
-        raise ValueError(f"initial: {exc}") from exc
-
-
-def recorded_initial(key):
-    """The initial state of a checkpoint's records from its
-    :meth:`~granulargas.engines.initial.InitialState.key` (None: the native
-    Maxwellian). A state whose key is its whole dict is rebuilt; one that keeps only a
-    digest of an array (:class:`~granulargas.engines.initial.Velocities`,
-    :class:`~granulargas.engines.initial.FinalState`) cannot be, and a loaded run continues
-    from its checkpoint anyway: a :class:`RecordedInitial` then carries its key."""
-    if key is None:
-        return None
-    try:
-        state = initial_states.from_dict(key)
-    except (ValueError, TypeError):
-        return RecordedInitial(key)
-    return state if state.key() == key else RecordedInitial(key)
-
-
-class RecordedInitial(initial_states.InitialState):
-    """The initial state of a loaded run that only its key describes (a digest of its
-    velocity array): enough for the run's identity and attributes; it cannot be sampled."""
-
-    def __init__(self, key: dict):
-        self._key = dict(key)
-
-    def params(self) -> dict:
-        return dict(self._key)
-
-    def key(self) -> dict:
-        return dict(self._key)
-
-    def to_dict(self) -> dict:
-        return dict(self._key)
-
-    @property
-    def temperature(self) -> float:
-        u = self._key.get("u")
-        return math.nan if u is None else float(u)
-
-    def sample(self, n, rng, *, normalise=True) -> np.ndarray:
-        raise ValueError(
-            f"initial: the state {self._key.get('initial')!r} of a checkpoint is known by its "
-            "digest only and cannot be sampled again"
-        )
 
 
 def _records_dataset(members, params, bins, c_max, extra_attrs=None):

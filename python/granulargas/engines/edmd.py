@@ -27,6 +27,14 @@ changes u by at most 1/32 in it) is centred on its kick, so that the temperature
 is unbiased; the steady temperature and a2 converge as it shrinks
 (``tests/test_drive_edmd.py``).
 
+An initial state (``initial=``, :mod:`granulargas.engines.initial`: a Sonine shape, a
+temperature u ≠ 1, a velocity array, the final state of another run) gives the velocities,
+sampled with each member's own seed and given to the engine as they are; the positions are
+the engine's own melted lattice, or those of an EDMD final state of the same box. The units
+stay those of T0, so that u(0) is the state's temperature and t is in τ_c(0) of T0, as in
+``kinetics.solve(u0=...)``. ``None`` and ``Maxwellian()`` are the engine's own equilibrated
+state, bit for bit.
+
 Observables at each time (interval quantities refer to the interval since the previous
 time, NaN at the first): u, a2, a3, a4, ``collisions_per_particle`` 𝒩, ``mean_epsilon``, ``msd``;
 ``vacf`` ⟨v(t)·v(t_0)⟩/⟨v(t_0)²⟩ with t_0 the first time; ``collision_frequency`` per particle
@@ -51,6 +59,7 @@ import numpy as np
 
 from granulargas import _core, checks, forcing, io, models
 from granulargas.engines import driver
+from granulargas.engines import initial as initial_states
 from granulargas.engines import structure as structure_
 from granulargas.engines.driver import (
     DEFAULT_BINS,
@@ -60,6 +69,7 @@ from granulargas.engines.driver import (
     length_unit,
     member_seed,
 )
+from granulargas.engines.initial import initial_velocities, recorded_initial
 from granulargas.theory import sonine
 from granulargas.theory.dense import carnahan_starling_z, g2_carnahan_starling
 
@@ -69,8 +79,8 @@ from granulargas.theory.dense import carnahan_starling_z, g2_carnahan_starling
 #: cell size changes the order in which rounding happens, and with it the bits.
 DETERMINED_BY = (
     "seed, n_particles, packing_fraction, the restitution law, the drive and its "
-    "kick_interval, tc, cell and equilibration; not the observation times (observing is "
-    "passive, and the kicks fall at times of their own)"
+    "kick_interval, the initial state, tc, cell and equilibration; not the observation times "
+    "(observing is passive, and the kicks fall at times of their own)"
 )
 #: Checkpoint payload tag of :func:`simulate`.
 #: The public names (the time grid both engines take: :func:`granulargas.engines.dsmc.log_times`).
@@ -179,7 +189,20 @@ class Simulation(driver.EngineRun):
         Elastic collisions per particle that melt the initial lattice.
     positions, velocities : arrays (n_particles, 3) or None
         An initial state instead (σ and (T0/m)^{1/2}); velocities are shifted to zero
-        momentum and scaled to T0 unless ``normalise=False``. See :meth:`from_gsd`.
+        momentum and scaled to T0 unless ``normalise=False``. See :meth:`from_gsd`. Not with
+        ``initial``.
+    initial : granulargas.engines.initial.InitialState or None
+        The initial state (None, ``Maxwellian()``: the engine's own equilibrated state at T0,
+        bit for bit). Any other gives the velocities, ``initial.velocities(n_particles,
+        seed)``, taken as they are (zero momentum, temperature ``initial.temperature`` in
+        T0): u(0) = that temperature, and the time stays in τ_c(0) of T0, as in
+        ``kinetics.solve(u0=initial.temperature)``. The positions are the engine's own (the
+        lattice melted by ``equilibration`` elastic collisions per particle, as without
+        ``initial``), except for a state that carries positions of a box of the same
+        n_particles and box length (:meth:`FinalState.of
+        <granulargas.engines.initial.FinalState.of>` an EDMD run of the same N and φ): its
+        own, with no equilibration. A state of another box, or one without positions (from
+        DSMC), gives only its velocities.
     bins, c_max : histogram of c on [0, c_max) in ``bins`` bins.
     structure : bool, :class:`granulargas.engines.structure.Structure`, dict or None
         Observe the collective fields (S(k), flow energies, coarse grids, clusters) at every
@@ -217,9 +240,11 @@ class Simulation(driver.EngineRun):
         structure=None,
         drive=None,
         kick_interval=None,
+        initial=None,
         _engine=None,
     ):
         self.drive = forcing.as_drive(drive)
+        self.initial = initial_states.as_initial(initial)
         self._start_observing(bins, c_max)
         self.structure = structure_.Structure.of(structure)
         self._last = None  # raw sums at the previous record
@@ -259,11 +284,21 @@ class Simulation(driver.EngineRun):
         vel = _rows("velocities", velocities, n)
         if (pos is None) != (vel is None):
             raise ValueError("positions and velocities must be given together")
+        args = (n, phi, law, seed, tc, cell, equilibration)
+        core = {"friction": self.drive.friction, "noise": self.drive.noise, "kick_interval": kick}
+        if not self.initial.is_native:
+            if pos is not None:
+                raise ValueError(
+                    "initial and positions/velocities: give one (initial=Velocities(array), "
+                    "or initial=FinalState(velocities, positions, box_length))"
+                )
+            vel, normalise = initial_velocities(self.initial, n, seed), False
+            pos = _own_positions(self.initial, n, phi)
+            if pos is None:  # the engine's own melted lattice
+                pos = _core.Edmd(*args, **core).positions()
         self._engine = _core.Edmd(
-            n, phi, law, seed, tc, cell, equilibration, positions=pos, velocities=vel,
-            normalise=bool(normalise), friction=self.drive.friction, noise=self.drive.noise,
-            kick_interval=kick,
-        )  # fmt: skip
+            *args, positions=pos, velocities=vel, normalise=bool(normalise), **core
+        )
         self._cache_config()
 
     def _cache_config(self):
@@ -326,6 +361,7 @@ class Simulation(driver.EngineRun):
             "law_max_error": self._engine.law().max_error,
             "drive": self.drive.to_dict(),
             "kick_interval": c["kick_interval"],
+            "initial": self.initial.key(),
             "bins": self.bins,
             "c_max": self.c_max,
             "structure": None if self.structure is None else self.structure.to_dict(),
@@ -479,6 +515,8 @@ class Simulation(driver.EngineRun):
         # the drive only where there is one: a free run's records are those of a granulargas
         # without drives
         own = {} if self.drive.is_free else {"drive": self.drive.to_dict()}
+        if not self.initial.is_native:  # likewise the initial state
+            own["initial"] = self.initial.key()
         return {"last": self._last, "v_ref": v_ref, "structure": spec, **own}
 
     def _restore_state(self, d) -> None:
@@ -506,8 +544,9 @@ class Simulation(driver.EngineRun):
             law = models.from_dict(d["law"])
             drive = forcing.from_dict(d.get("drive", {"drive": "free"}))
             return cls(
-                None, None, law, _engine=engine, bins=d["bins"], c_max=d["c_max"], drive=drive
-            )
+                None, None, law, _engine=engine, bins=d["bins"], c_max=d["c_max"], drive=drive,
+                initial=recorded_initial(d.get("initial")),
+            )  # fmt: skip
 
         return cls._from_extra(path, extra, make, with_payload)
 
@@ -533,6 +572,7 @@ def _records_dataset(members, params, bins, c_max, extra_attrs=None):
         z_carnahan_starling=carnahan_starling_z(phi),
         length_unit_sigma=length_unit(phi),
     )
+    attrs["initial"] = json.dumps(params.get("initial", initial_states.Maxwellian().key()))
     attrs.update(extra_attrs or {})
     ds.attrs.update(attrs)
     spec = structure_.Structure.of(params.get("structure"))
@@ -546,6 +586,17 @@ def _records_dataset(members, params, bins, c_max, extra_attrs=None):
         ds = ds.assign_coords(xr.Dataset(coords=coords).coords).assign(data)
         ds.attrs["structure"] = json.dumps(spec.to_dict())
     return ds
+
+
+def _own_positions(state, n: int, packing_fraction: float):
+    """The positions (σ, float64 (n, 3)) of an initial state that carries those of a box of
+    ``n`` particles at ``packing_fraction`` (an EDMD final state of the same N and box
+    length), or None: the engine places the particles."""
+    pos, box = state.positions, state.box_length
+    if pos is None or pos.shape != (n, 3):
+        return None
+    own = length_of({"n_particles": n, "packing_fraction": packing_fraction})
+    return np.ascontiguousarray(pos) if math.isclose(box, own, rel_tol=1e-12) else None
 
 
 def length_of(params) -> float:
@@ -628,6 +679,7 @@ def simulate(
     progress=None,
     observers=(),
     drive=None,
+    initial=None,
     **options,
 ):
     """Run EDMD on the time grid ``times`` and return an ``xarray.Dataset``.
@@ -666,8 +718,17 @@ def simulate(
     drive : granulargas.forcing.Drive or None
         The forcing (None: free cooling); its dict is the attribute ``drive`` (JSON) and part
         of the checkpoint and of the run's identity.
+    initial : granulargas.engines.initial.InitialState or None
+        The initial state (None: the engine's equilibrated Maxwellian at T0; see
+        :class:`Simulation` for the positions). Member m samples it with its own seed,
+        ``initial.velocities(n_particles, member_seed(seed, m))``, so the seed alone
+        determines the run; a velocity array
+        (:class:`~granulargas.engines.initial.Velocities`) starts every member from the same
+        velocities. Its :meth:`~granulargas.engines.initial.InitialState.key` is the attribute
+        ``initial`` (JSON) and, where it is not the native Maxwellian, part of the run's
+        identity. u(0) is its temperature, in T0; t stays in τ_c(0) of T0.
     **options : passed to :class:`Simulation` (tc, cell, equilibration, kick_interval, bins,
-        c_max).
+        c_max; not ``positions``, ``velocities``).
 
     Returns
     -------
@@ -679,12 +740,20 @@ def simulate(
     req = driver.check_run(
         restitution, times, seed, ensemble, checkpoint=checkpoint, resume=resume,
         checkpoint_every=checkpoint_every, progress=progress, observers=observers,
-        drive=drive,
+        drive=drive, initial=initial,
     )  # fmt: skip
     kick = _kick_interval(options.get("kick_interval"), req.drive)
     for k in ("positions", "velocities"):
         if k in options:
-            raise ValueError(f"simulate builds its initial states; use Simulation for {k}")
+            raise ValueError(
+                f"simulate builds its initial states: pass initial= (Velocities, FinalState), "
+                f"not {k}"
+            )
+    own_n = getattr(req.initial, "n_particles", None)
+    if own_n is not None and own_n != n_particles:  # refused before any run
+        raise ValueError(
+            f"initial: velocities has {own_n} rows but the run has n_particles = {n_particles}"
+        )
     every = checks.integer("snapshot_every", snapshot_every, low=1, high=2**31 - 1)
     frames = snapshot_indices(len(req.times), every)
     if snapshots is not None:
@@ -707,7 +776,7 @@ def simulate(
     def new(member):
         return Simulation(
             n_particles, packing_fraction, restitution, member_seed(req.seed, member),
-            drive=req.drive, **options,
+            drive=req.drive, initial=req.initial, **options,
         )  # fmt: skip
 
     def setup(sim, member):
@@ -747,6 +816,7 @@ def simulate(
         "law_max_error": restitution.core().max_error,
         "drive": req.drive.to_dict(),
         "kick_interval": kick,
+        "initial": req.initial.key(),
         "bins": options.get("bins", DEFAULT_BINS),
         "c_max": options.get("c_max", DEFAULT_C_MAX),
         "structure": None if spec is None else spec.to_dict(),

@@ -21,6 +21,10 @@ temperature T0 that fixes the engines' unit of time τ_c(0).
   EDMD's positions. :func:`from_dataset` is the Sonine state with the final u, a2, a3 of a
   run's ``xarray.Dataset`` (a Dataset holds no particle velocities).
 
+What the engines share: :func:`initial_velocities` (a state's velocities for a run of N
+particles and engine seed, refused naming ``initial``) and :func:`recorded_initial` (the state
+of a checkpoint's records, or a :class:`RecordedInitial` where only its digest is known).
+
 How the velocities are made (:meth:`InitialState.sample`): N independent draws from f at the
 temperature u, then, as DSMC and MD codes do, the mean velocity is subtracted (zero total
 momentum) and the velocities are rescaled so that the temperature Σ|v|²/(3N) is exactly u.
@@ -617,6 +621,62 @@ def as_initial(initial) -> InitialState:
             f"Velocities, FinalState) or None, got {type(initial).__name__}"
         )
     return initial
+
+
+def initial_velocities(state, n_particles: int, seed: int) -> np.ndarray:
+    """The velocities a run of ``n_particles`` and engine seed ``seed`` starts from in the
+    initial state ``state`` (not native; both engines use it): ``state.velocities(n, seed)``,
+    float64 (n_particles, 3), (T0/m)^{1/2}, zero mean, temperature ``state.temperature``; a
+    state that does not fit the run (a velocity array of another N) is refused naming
+    ``initial``."""
+    try:
+        return state.velocities(n_particles, seed)
+    except ValueError as exc:
+        raise ValueError(f"initial: {exc}") from exc
+
+
+def recorded_initial(key):
+    """The initial state of a checkpoint's records (either engine's) from its
+    :meth:`~granulargas.engines.initial.InitialState.key` (None: the native
+    Maxwellian). A state whose key is its whole dict is rebuilt; one that keeps only a
+    digest of an array (:class:`~granulargas.engines.initial.Velocities`,
+    :class:`~granulargas.engines.initial.FinalState`) cannot be, and a loaded run continues
+    from its checkpoint anyway: a :class:`RecordedInitial` then carries its key."""
+    if key is None:
+        return None
+    try:
+        state = from_dict(key)
+    except (ValueError, TypeError):
+        return RecordedInitial(key)
+    return state if state.key() == key else RecordedInitial(key)
+
+
+class RecordedInitial(InitialState):
+    """The initial state of a loaded run that only its key describes (a digest of its
+    velocity array): enough for the run's identity and attributes; it cannot be sampled."""
+
+    def __init__(self, key: dict):
+        self._key = dict(key)
+
+    def params(self) -> dict:
+        return dict(self._key)
+
+    def key(self) -> dict:
+        return dict(self._key)
+
+    def to_dict(self) -> dict:
+        return dict(self._key)
+
+    @property
+    def temperature(self) -> float:
+        u = self._key.get("u")
+        return math.nan if u is None else float(u)
+
+    def sample(self, n, rng, *, normalise=True) -> np.ndarray:
+        raise ValueError(
+            f"initial: the state {self._key.get('initial')!r} of a checkpoint is known by its "
+            "digest only and cannot be sampled again"
+        )
 
 
 def kinds() -> tuple[str, ...]:
