@@ -86,8 +86,16 @@ udunits:
 	      libudunits2-0 >/dev/null) || echo "note: UDUNITS-2 could not be installed: test skipped"; \
 	  else echo "note: UDUNITS-2 is not installed and apt-get is not usable: test skipped"; fi; }
 
+# pytest in PYTEST_WORKERS processes (pytest-xdist; CI has 2 cores): much of the suite is
+# single-threaded Python (quadratures, the manual's build, EDMD, subprocesses), so two workers
+# nearly halve its wall time. Each file runs whole in one worker (--dist loadfile), so that a
+# module's fixtures are computed once and its tests keep their order; PYTEST_WORKERS=0 runs
+# them in this process.
+PYTEST_WORKERS ?= 2
+PYTEST := $(BIN)/python -m pytest -n $(PYTEST_WORKERS) --dist loadfile
+
 py-test: $(BUILT) browser udunits
-	$(BIN)/python -m pytest
+	$(PYTEST)
 
 # The manual (docs/manual: the pages of docs/, the tutorials of notebooks/ as pages, the API
 # reference from the docstrings) into build/manual/index.html, nitpicky with warnings as
@@ -104,11 +112,11 @@ test: lint rust-test py-test
 check: $(BUILT)
 	$(BIN)/ruff check python tests
 	$(BIN)/ruff format --check python tests
-	$(BIN)/python -m pytest -q -m "not validation and not slow"
+	$(PYTEST) -q -m "not validation and not slow"
 
 # The validation tier at full size (long).
 validation: $(BUILT)
-	GG_FULL=1 $(BIN)/python -m pytest -m validation
+	GG_FULL=1 $(PYTEST) -m validation
 
 # The runs behind docs/validation.md (full size: DSMC about 10 minutes on 2 cores, EDMD
 # about 20 minutes on one core).
