@@ -14,7 +14,7 @@ from tests_support import kill_and_resume
 
 import granulargas as gg
 from granulargas import forcing
-from granulargas.engines import dsmc, edmd
+from granulargas.engines import dsmc, edmd, initial
 from granulargas.theory import kinetics
 
 WHITE = forcing.WhiteNoise(0.05)
@@ -49,6 +49,29 @@ def test_bad_drive_and_kick_interval_are_refused_naming_them():
     for bad in (0.0, -1.0, math.nan, math.inf, 2e6):
         with pytest.raises(ValueError, match="kick_interval"):
             edmd.Simulation(500, 0.05, law, drive=WHITE, kick_interval=bad)
+
+
+def test_a_kick_interval_too_long_for_the_drive_is_refused_naming_the_longest_allowed():
+    """A fixed interval over which the drive alone changes u by more than
+    MAX_DRIVE_PER_KICK: at the initial temperature (ξ0² = 10: u = 1 gains 10 per unit time)
+    and at the steady one (a hot start, u0 = 100, of ε = 0.5 under ξ0² = 0.5: u_st ≈ 0.63,
+    where the drive's rate ξ0²/u_st is 100 times that at the start); the bound itself passes."""
+    law = gg.Constant(0.5)
+    strong = forcing.WhiteNoise(10.0)
+    bound = edmd.MAX_DRIVE_PER_KICK / 10.0
+    edmd.Simulation(500, 0.05, law, drive=strong, kick_interval=bound)
+    with pytest.raises(ValueError, match=r"kick_interval = 0.1 is out of range.*0\.05\]"):
+        edmd.Simulation(500, 0.05, law, drive=strong, kick_interval=2 * bound)
+    mild = forcing.WhiteNoise(0.5)
+    u_st = kinetics.steady_state(law, mild, order=2).u
+    hot = initial.Maxwellian(100.0)
+    longest = edmd.MAX_DRIVE_PER_KICK * u_st / 0.5
+    assert 0.5 * 1.1 * longest / 100.0 < edmd.MAX_DRIVE_PER_KICK  # fine at the start
+    with pytest.raises(ValueError, match="kick_interval"):
+        edmd.Simulation(500, 0.05, law, drive=mild, kick_interval=1.1 * longest, initial=hot)
+    with pytest.raises(ValueError, match="kick_interval"):
+        edmd.simulate(500, 0.05, law, [0.0, 1.0], drive=strong, kick_interval=1.0,
+                      progress=False)  # fmt: skip
 
 
 def test_no_drive_is_free_cooling_bit_for_bit():

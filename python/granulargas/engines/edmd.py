@@ -70,7 +70,7 @@ from granulargas.engines.driver import (
     member_seed,
 )
 from granulargas.engines.initial import initial_velocities, recorded_initial
-from granulargas.theory import sonine
+from granulargas.theory import kinetics, sonine
 from granulargas.theory.dense import carnahan_starling_z, g2_carnahan_starling
 
 #: What fixes an EDMD trajectory bit for bit (the attribute ``determined_by`` of every result;
@@ -88,8 +88,10 @@ __all__ = [
     "DEFAULT_CELL",
     "DEFAULT_EQUILIBRATION",
     "DETERMINED_BY",
+    "MAX_DRIVE_PER_KICK",
     "Observation",
     "Simulation",
+    "check_kick_interval",
     "simulate",
     "snapshot_bytes",
     "snapshot_indices",
@@ -102,6 +104,10 @@ SIMULATE_FORMAT = "granulargas.edmd.simulate/1"
 #: changes the speed; the equilibration only the initial configuration's history).
 DEFAULT_CELL = 1.0
 DEFAULT_EQUILIBRATION = 20.0
+#: The largest change of u, relative, that the drive alone may make in one kick of a fixed
+#: ``kick_interval`` (:func:`check_kick_interval`); the interval chosen at each kick keeps it
+#: at 1/32 or less.
+MAX_DRIVE_PER_KICK = 0.5
 
 #: The engine's sums kept from the previous record (the interval quantities need them).
 _LAST_KEYS = (
@@ -212,7 +218,9 @@ class Simulation(driver.EngineRun):
         docstring); the engine takes its friction γ and noise ξ0² only.
     kick_interval : float > 0 or None, τ_c(0)
         The interval of the drive's kicks; None: chosen at each kick from the temperature
-        (see the module docstring). Only with a drive.
+        (see the module docstring). Only with a drive; one over which the drive alone would
+        change u by more than :data:`MAX_DRIVE_PER_KICK` (at the initial or the theory's
+        steady temperature) is refused, naming the longest allowed (:func:`check_kick_interval`).
 
     ``observers`` (callables ``f(simulation, observation)``) are called at every
     :meth:`record`.
@@ -282,6 +290,10 @@ class Simulation(driver.EngineRun):
         law = self.restitution.core()
         pos = _rows("positions", positions, n)
         vel = _rows("velocities", velocities, n)
+        u0 = self.initial.temperature
+        if vel is not None and not normalise:
+            u0 = float(np.mean(np.square(vel)))  # T/T0 = <v_x^2> (m = 1)
+        check_kick_interval(kick, self.drive, self.restitution, u0)
         if (pos is None) != (vel is None):
             raise ValueError("positions and velocities must be given together")
         args = (n, phi, law, seed, tc, cell, equilibration)
@@ -661,6 +673,31 @@ def _kick_interval(kick_interval, drive) -> float:
     if drive.is_free:
         raise ValueError("kick_interval needs a drive (a free gas has no kicks)")
     return checks.scalar("kick_interval", kick_interval, low=0.0, high=1e6, low_open=True)
+
+
+def check_kick_interval(kick_interval: float, drive, law, u0: float = 1.0) -> None:
+    """Refuse a fixed ``kick_interval`` (τ_c(0); 0, the interval chosen at each kick, passes)
+    too long for ``drive``: one over which the drive alone would change u by more than
+    :data:`MAX_DRIVE_PER_KICK` at the initial temperature ``u0`` or at the steady temperature
+    of the kinetic theory (order 2, where ``law`` under ``drive`` has one). The drive's gross
+    relative rate is ξ0²/u + 2γ; the splitting of kicks and collisions is accurate to
+    O((rate × interval)²) (``tests/test_drive_edmd.py``), so an interval near the bound is a
+    different dynamics, not a coarse one."""
+    if kick_interval == 0.0 or drive.is_free:
+        return
+    temperatures = [u0]
+    try:
+        temperatures.append(kinetics.steady_state(law, drive, order=2).u)
+    except ValueError:  # no steady state (a gas that does not cool heats without bound)
+        pass
+    rate = max(drive.noise / u + 2.0 * drive.friction for u in temperatures)
+    if rate * kick_interval > MAX_DRIVE_PER_KICK:
+        raise ValueError(
+            f"kick_interval = {kick_interval:g} is out of range for {drive.label()}: the drive "
+            f"alone would change u by {rate * kick_interval:.3g} of itself per kick; allowed: "
+            f"(0, {MAX_DRIVE_PER_KICK / rate:.3g}] τ_c(0) (a change of at most "
+            f"{MAX_DRIVE_PER_KICK:g}), or None (chosen at each kick)"
+        )
 
 
 def simulate(
