@@ -63,8 +63,9 @@ VISCO_POINTS = 50
 
 #: The sizes by scale, (particles, runs per gas): ``mpemba`` (constant ε), ``viscoelastic``
 #: (each of the four Mpemba pairs) and ``kovacs``. ``small`` (the CI test) takes about 25 s on
-#: one core; ``full`` (``docs/validation.md``) about 17 minutes and 7 GB (the Kovacs runs are
-#: advanced in step, so all are held at once: about 30 MB per run of 2·10⁵ particles).
+#: one core; ``full`` (``docs/validation.md``) about 15 minutes on one core of a shared
+#: machine and 6 GB (the Kovacs runs are advanced in step, so all are held at once: about
+#: 30 MB per run of 2·10⁵ particles).
 SIZES = {
     "small": {"mpemba": (50_000, 8), "viscoelastic": (25_000, 8), "kovacs": (20_000, 16)},
     "full": {"mpemba": (200_000, 64), "viscoelastic": (200_000, 48),
