@@ -1,6 +1,7 @@
-"""Driven gases in DSMC against the kinetic theory's steady states (validation tier: small in
-CI, GG_FULL=1 for the full size of ``docs/validation.md`` "Driven gases: steady states"), and
-that section's table against ``docs/validation/driven.json`` (always).
+"""Driven gases in DSMC against the kinetic theory's steady states, and EDMD at φ = 0.05 against
+DSMC (validation tier: small in CI, GG_FULL=1 for the full size of ``docs/validation.md``
+"Driven gases: steady states"), and that section's tables against
+``docs/validation/driven.json`` and ``docs/validation/driven_edmd.json`` (always).
 
 Every measured number is per member the mean over the steady snapshots, then the mean and
 standard error across the members (:mod:`granulargas.analysis.driven`). The tolerances are the
@@ -9,6 +10,7 @@ Student-t quantile of the ensemble, Bonferroni-corrected over the comparisons of
 shift by the next Sonine coefficient as measured (:meth:`SteadyRun.check`)."""
 
 import json
+import math
 from pathlib import Path
 
 import pytest
@@ -197,3 +199,121 @@ def test_the_docs_section_shows_the_stored_numbers():
             assert line in section, line
     n = data["sizes"]["n"]
     assert f"N = {n:,}".replace(",", " ") in section
+
+
+# ---------------------------------------------------------------------------------------------
+# EDMD against DSMC (docs/validation.md 9.1, docs/validation/driven_edmd.json)
+# ---------------------------------------------------------------------------------------------
+
+EDMD_JSON = DOCS / "validation" / "driven_edmd.json"
+EDMD_SECTION = "### 9.1 EDMD against DSMC at φ = 0.05"
+
+
+@pytest.fixture(scope="module")
+def edmd_runs():
+    return driven.edmd_against_dsmc(SCALE)
+
+
+def _bound(case) -> float:
+    """φ (1 − ε²), ε the effective ε of the case's steady state (order 3): the order of what
+    velocity correlations can change in a steady state (test below)."""
+    eps = case.edmd.theory["3 quadratic"].epsilon_effective
+    return case.edmd.packing_fraction * (1.0 - eps * eps)
+
+
+@pytest.mark.validation
+def test_edmd_is_heated_by_exactly_the_drives_noise(edmd_runs):
+    """EDMD's kicks restore the variance of the noise, so the heating is ξ0² per τ_c(0)
+    exactly: the collisions' measured cooling rate (the core's energy_lost over the window)
+    equals it within the statistics in every case, and the DSMC of the same sizes holds the
+    order-3 theory's u and a2 (within the statistics plus the truncation shift): the
+    reference of the comparison below is the kinetic theory's steady state."""
+    cases = list(edmd_runs.cases)
+    z = z_limit(edmd_runs.sizes["ensemble"], 3 * len(cases))
+    for c in cases:
+        assert c.edmd.energy_check(z)["cooling_over_heating"]["within"], c.label
+        for name in ("u", "a2"):
+            assert c.dsmc.check("3 quadratic", name, z)["within"], (c.label, name)
+
+
+@pytest.mark.validation
+def test_edmd_departs_from_molecular_chaos_within_the_order_of_its_correlations(edmd_runs):
+    """EDMD is not molecular chaos. On EDMD's time axis (τ_c(0) with Carnahan–Starling's
+    g2(σ)) the Enskog theory's steady u and a2 are DSMC's, so what EDMD differs by is the
+    velocity correlations that the drive builds up: the noise heats every mode alike, but
+    the collisions conserve momentum, so the correlated (collective) motion of neighbours is
+    damped by viscosity only, while the relative motion loses (1 − ε²) of its energy in every
+    collision. Those correlations vanish at ε = 1 (the stationary state is then an
+    equilibrium, without velocity correlations) and as φ → 0 at fixed τ_c(0) (where molecular
+    chaos is exact), so their effect on u/u_DSMC and on a2 is of order φ (1 − ε²). Asserted:
+    EDMD − DSMC in u (relative) and in a2 is not below zero beyond the statistics and not
+    above φ (1 − ε_eff²) beyond them. Measured at full size (docs/validation.md 9.1): u +0.42 %
+    (7.9σ), +1.29 % (32σ), +0.33 % (5.7σ) at ε = 0.9, 0.7, δ = 0.1 (φ = 0.05) and +0.46 %
+    (11σ) at ε = 0.7, φ = 0.02, about 0.5 φ (1 − ε²) for constant ε; a2 +0.0008 to +0.0030.
+    At full size also: EDMD is hotter than DSMC beyond the statistics in every case, and the
+    excess at ε = 0.7 falls with φ."""
+    cases = list(edmd_runs.cases)
+    z = z_limit(edmd_runs.sizes["ensemble"], 2 * len(cases))
+    for c in cases:
+        for name in ("u", "a2"):
+            d = c.difference(name)
+            assert -z * d["stderr"] <= d["difference"] <= _bound(c) + z * d["stderr"], (
+                c.label, name, d, _bound(c))  # fmt: skip
+    if FULL:
+        for c in cases:
+            assert c.difference("u")["z"] > z, c.label
+        hi = edmd_runs.cases.at(label="ε = 0.7").difference("u")
+        lo = edmd_runs.cases.at(label="ε = 0.7, φ = 0.02").difference("u")
+        gap = hi["difference"] - lo["difference"]
+        assert gap > z * math.hypot(hi["stderr"], lo["stderr"]), (hi, lo)
+
+
+def _dz(d: dict, digits: int, scale: float = 1.0) -> str:
+    return f"{d['difference'] * scale:+.{digits}f} ({_fz(d['z'])})".replace("-", "−")
+
+
+def edmd_doc_tables(data: dict) -> list[str]:
+    """The tables of section 9.1, from driven_edmd.json: steady u and a2 of EDMD, DSMC and
+    order 3 (quadratic) with the differences; then the collision frequency, EDMD's energy
+    balance and its flow energy."""
+    rows = []
+    for label, c in data["cases"].items():
+        e, d, dd = c["edmd"], c["dsmc"], c["edmd_minus_dsmc"]
+        th = e["theory"]["3 quadratic"]
+        rows.append([label, _pm(e["u"], 5), _pm(d["u"], 5), f"{th['u']:.5f}",
+                     _dz(dd["u"], 3, 100.0), _pm(e["a2"], 5), _pm(d["a2"], 5),
+                     f"{th['a2']:+.5f}".replace("-", "−"), _dz(dd["a2"], 5)])  # fmt: skip
+    head = ["case", "u EDMD", "u DSMC", "u order 3", "EDMD/DSMC − 1, % (z)", "a2 EDMD",
+            "a2 DSMC", "a2 order 3", "EDMD − DSMC (z)"]  # fmt: skip
+    lines = markdown(head, rows, blank=True)
+    rows = []
+    for label, c in data["cases"].items():
+        e, dd = c["edmd"], c["edmd_minus_dsmc"]
+        ec = e["energy_checks"]
+        flow = zip(e["cell_edges"], e["flow_energy_excess"], strict=True)
+        flow = "; ".join(f"{edge:.1f}σ: {_pm(m, 5)}" for edge, m in flow)
+        rows.append([label, _dz(dd["collision_frequency"], 3, 100.0),
+                     _dz(ec["cooling_over_heating"], 3, 100.0),
+                     _dz(ec["cooling_over_theory"], 3, 100.0), flow])  # fmt: skip
+    head = ["case", "collision frequency EDMD/DSMC − 1, % (z)", "EDMD cooling/heating − 1, % (z)",
+            "EDMD cooling/theory − 1, % (z)", "EDMD flow energy excess by cell edge"]  # fmt: skip
+    lines += markdown(head, rows)
+    return lines
+
+
+def test_the_edmd_section_shows_the_stored_numbers():
+    """docs/validation.md section 9.1 holds exactly the tables built from driven_edmd.json,
+    which is a full-size run, and names its sizes."""
+    data = json.loads(EDMD_JSON.read_text())
+    assert data["scale"] == "full"
+    text = (DOCS / "validation.md").read_text()
+    start = text.index(EDMD_SECTION)
+    end = text.find("\n## ", start)
+    nxt = text.find("\n### ", start + len(EDMD_SECTION))
+    ends = [x for x in (end, nxt) if x >= 0]
+    section = text[start : min(ends) if ends else None]
+    for line in edmd_doc_tables(data):
+        if line:
+            assert line in section, line
+    n, ens = data["sizes"]["n"], data["sizes"]["ensemble"]
+    assert f"N = {n:,}".replace(",", " ") + f" particles × {ens} runs" in section

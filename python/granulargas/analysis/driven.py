@@ -590,8 +590,9 @@ EDMD_LOWER_PACKING_FRACTION = 0.02
 FLOW_CELL_EDGE = 4.0
 
 #: The sizes of :func:`edmd_against_dsmc` by scale, for both engines (as :data:`SIZES`):
-#: ``small`` (the CI test) takes about 20 s on one core, ``full`` (``docs/validation.md``)
-#: about 12 minutes, EDMD's about 1.5 µs per collision of a particle against DSMC's 0.3 µs.
+#: ``small`` (the CI test) takes about 25 s on one core, ``full`` (``docs/validation.md``)
+#: about 15 minutes of one core (EDMD's about 1.5 µs per collision of a particle, 85 % of
+#: it, against DSMC's 0.3 µs).
 EDMD_SIZES = {
     "small": {"n": 3_000, "ensemble": 8, "collisions": 40.0, "points": 40},
     "full": {"n": 20_000, "ensemble": 16, "collisions": 200.0, "points": 200},
