@@ -4,7 +4,7 @@ The imports are read from the source (``ast``), lazy ones inside functions inclu
 shape is checked without importing anything. The layers, lowest first:
 
 0. foundation: ``_core`` (the compiled Rust core), ``checks``, ``io``, ``kinds``
-1. mechanics: ``restitution``, ``contact``, ``models``, ``forcing``
+1. mechanics: ``restitution``, ``contact``, ``models``, ``forcing``, ``mixture``
 2. ``theory``
 3. ``engines``
 4. ``analysis``
@@ -38,6 +38,7 @@ LAYERS = (
             "granulargas.contact",
             "granulargas.models",
             "granulargas.forcing",
+            "granulargas.mixture",
         ),
     ),
     ("theory", ("granulargas.theory",)),

@@ -32,6 +32,7 @@ LAYERS = (
             "granulargas.contact",
             "granulargas.models",
             "granulargas.forcing",
+            "granulargas.mixture",
         ),
     ),
     ("Theory", ("granulargas.theory*",)),

@@ -80,16 +80,31 @@ class Material:
 
 @dataclass(frozen=True)
 class Contact:
-    """The contact of two spheres of one material, radii ``radius1`` and ``radius2`` [m]
-    (``radius2`` defaults to ``radius1``); masses follow from the density."""
+    """The contact of two spheres, radii ``radius1`` and ``radius2`` [m] (``radius2`` defaults
+    to ``radius1``), of one material, or sphere 2 of ``material2``; masses follow from the
+    densities.
+
+    Two materials (``material2`` given and different): the Hertz constant takes the effective
+    modulus, ρ = (4/3) E* √R_eff with 1/E* = D1 + D2, D_k = (1 − ν_k²)/Y_k (Johnson, *Contact
+    Mechanics* (1985), §4.2; for one material E* = Y/(2(1 − ν²)) and ρ is eq. ``Hertzlaw``),
+    and κ = (3/2)^{5/2} ρ/m_eff. The dissipative constant is the compliance-weighted mean
+    A = (D1 A1 + D2 A2)/(D1 + D2): in Hertz's contact the bodies' approaches divide as
+    ξ_k = ξ D_k/(D1 + D2); in the quasi-static approximation each body's dissipative stress is
+    A_k times the rate of its elastic one (Brilliantov, Spahn, Hertzsch & Pöschel, PRE 53, 5382
+    (1996)), so that to first order in A_k the approach under a force F is
+    ξ = ξ_H(F − A Ḟ), ξ_H the elastic approach, and F = ρ ξ^{3/2} + (3/2) A ρ ξ^{1/2} ξ̇:
+    the one-material force with that A. One material gives back its own A."""
 
     material: Material
     radius1: float
     radius2: float | None = None
+    material2: Material | None = None
 
     def __post_init__(self):
         if not isinstance(self.material, Material):
             raise ValueError("material must be a granulargas.contact.Material")
+        if self.material2 is not None and not isinstance(self.material2, Material):
+            raise ValueError("material2 must be a granulargas.contact.Material or None")
         r1 = checks.scalar("radius1", self.radius1, low=0.0, low_open=True)
         r2 = r1 if self.radius2 is None else self.radius2
         r2 = checks.scalar("radius2", r2, low=0.0, low_open=True)
@@ -111,7 +126,23 @@ class Contact:
     @property
     def mass2(self) -> float:
         """Mass of sphere 2 [kg]."""
-        return 4.0 / 3.0 * math.pi * self.radius2**3 * self.material.density
+        return 4.0 / 3.0 * math.pi * self.radius2**3 * self.second.density
+
+    @property
+    def second(self) -> Material:
+        """The material of sphere 2 (``material2``, or ``material``)."""
+        return self.material if self.material2 is None else self.material2
+
+    @property
+    def one_material(self) -> bool:
+        """Whether both spheres are of one material."""
+        return self.material2 is None or self.material2 == self.material
+
+    @property
+    def effective_modulus(self) -> float:
+        """E* = 1/(D1 + D2) [Pa], D_k = (1 − ν_k²)/Y_k (= Y/(2(1 − ν²)) for one material)."""
+        m1, m2 = self.material, self.second
+        return 1.0 / ((1.0 - m1.poisson**2) / m1.young + (1.0 - m2.poisson**2) / m2.young)
 
     @property
     def R_eff(self) -> float:
@@ -125,18 +156,29 @@ class Contact:
 
     @property
     def rho(self) -> float:
-        """Hertz constant ρ = 2Y √R_eff / (3(1 − ν²)) [N m^{-3/2}] (eq. ``Hertzlaw``)."""
+        """Hertz constant ρ = 2Y √R_eff / (3(1 − ν²)) [N m^{-3/2}] (eq. ``Hertzlaw``); for two
+        materials (4/3) E* √R_eff."""
+        if not self.one_material:
+            return 4.0 / 3.0 * self.effective_modulus * math.sqrt(self.R_eff)
         m = self.material
         return 2.0 * m.young * math.sqrt(self.R_eff) / (3.0 * (1.0 - m.poisson**2))
 
     @property
     def A(self) -> float:
-        """Dissipative constant A [s] of the material."""
-        return self.material.A
+        """Dissipative constant A [s] of the material; for two materials the
+        compliance-weighted mean (D1 A1 + D2 A2)/(D1 + D2) (class docstring)."""
+        if self.one_material:
+            return self.material.A
+        m1, m2 = self.material, self.second
+        d1, d2 = (1.0 - m1.poisson**2) / m1.young, (1.0 - m2.poisson**2) / m2.young
+        return (d1 * m1.A + d2 * m2.A) / (d1 + d2)
 
     @property
     def kappa(self) -> float:
-        """κ = (3/2)^{3/2} Y √R_eff / (m_eff (1 − ν²)) [m^{-1/2} s^{-2}]."""
+        """κ = (3/2)^{3/2} Y √R_eff / (m_eff (1 − ν²)) [m^{-1/2} s^{-2}]; for two materials
+        (3/2)^{5/2} ρ/m_eff."""
+        if not self.one_material:
+            return 1.5**2.5 * self.rho / self.m_eff
         m = self.material
         return 1.5**1.5 * m.young * math.sqrt(self.R_eff) / (self.m_eff * (1.0 - m.poisson**2))
 

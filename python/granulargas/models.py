@@ -282,6 +282,11 @@ class Viscoelastic(RestitutionLaw):
             raise ValueError(
                 "radius1 and radius2 must be equal: a viscoelastic gas model is monodisperse"
             )
+        if not contact.one_material:
+            raise ValueError(
+                "material2 must be material (or None): a viscoelastic gas model is of one "
+                "material (granulargas.mixture.Mixture takes a law per pair)"
+            )
         delta = contact.A * contact.kappa**0.4 * (T0 / contact.mass1) ** 0.1
         return cls(
             checks.finite("delta", float(delta), "T0 or the contact", positive=False), method, end
