@@ -12,10 +12,12 @@ only the ones below it (``ARCHITECTURE.md``):
   function through :func:`~granulargas.models.from_callable`, one protocol
   :class:`~granulargas.models.RestitutionLaw`), :mod:`~granulargas.forcing` (what keeps a
   gas hot: :class:`~granulargas.forcing.WhiteNoise`, :class:`~granulargas.forcing.Langevin`,
-  one protocol :class:`~granulargas.forcing.Drive`);
+  one protocol :class:`~granulargas.forcing.Drive`), :mod:`~granulargas.mixture` (species
+  of different mass, size and material, and a restitution law per pair);
 * :mod:`granulargas.theory`: constants, sonine, moments (the collision integral),
   law_integrals and law_moments (the same for any restitution law), hierarchy (the moment
-  equations of order K, the scaling state), kinetics (u(t), a2(t), …, 𝒩(t)), driven (a forcing's
+  equations of order K, the scaling state), mixture (the species' temperatures of a
+  mixture), kinetics (u(t), a2(t), …, 𝒩(t)), driven (a forcing's
   terms, the steady state), asymptotics (its closed-form solutions), diffusion and
   chapman_enskog (self-diffusion), dense (dense-gas formulas), stability (the linear stability
   of the cooling state: transport, hydrodynamics, quasistatic, fluctuations);

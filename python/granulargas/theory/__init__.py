@@ -7,11 +7,13 @@ model, the coefficient tables, the collision frequency, and the Sonine expansion
 :mod:`.law_integrals` (the integrals over the normal relative speed for any restitution
 law, split at its breakpoints, and their table along ln u), :mod:`.hierarchy` (the moment
 equations of order K, the scaling state of constant ε in each approximation),
-:mod:`.law_moments` (μ_p of any law and order along u), :mod:`.kinetics` (u(t), a2(t),
-a3(t), … and 𝒩(t) of any law: the paper's model, the Sonine models of any order, the
-Maxwellian estimate, free or driven), :mod:`.driven` (a forcing's terms in the moment
-equations, the steady state of a driven gas), :mod:`.asymptotics` (the closed-form solutions:
-the orders in δ of u(t) and a2(t), the tail's rate, Haff's law), :mod:`.diffusion`
+:mod:`.law_moments` (μ_p of any law and order along u), :mod:`.mixture` (the species'
+temperatures of a granular mixture in the Maxwellian approximation, any restitution law per
+pair), :mod:`.kinetics` (u(t), a2(t), a3(t), … and 𝒩(t) of any law: the paper's model, the
+Sonine models of any order, the Maxwellian estimate, free or driven), :mod:`.driven` (a
+forcing's terms in the moment equations, the steady state of a driven gas),
+:mod:`.asymptotics` (the closed-form solutions: the orders in δ of u(t) and a2(t), the tail's
+rate, Haff's law), :mod:`.diffusion`
 (self-diffusion: τ_v, D(t), ⟨Δr²⟩), :mod:`.chapman_enskog` (self-diffusion from the
 tagged-particle Chapman–Enskog equation in several Sonine terms), :mod:`.dense` (the dense-gas
 formulas: g2, Z, the Enskog viscosity, the shear mode), then the linear stability of the
@@ -24,7 +26,8 @@ the one place of their public API.
 
 May import: the foundation (:mod:`granulargas.checks`, :mod:`granulargas.io`,
 ``granulargas._core``) and the mechanics (:mod:`granulargas.restitution`,
-:mod:`granulargas.contact`, :mod:`granulargas.models`). Never the engines or anything above.
+:mod:`granulargas.contact`, :mod:`granulargas.models`, :mod:`granulargas.mixture`). Never the
+engines or anything above.
 """
 
 from granulargas.theory import (
@@ -40,6 +43,7 @@ from granulargas.theory import (
     kinetics,
     law_integrals,
     law_moments,
+    mixture,
     moments,
     quasistatic,
     sonine,
@@ -60,6 +64,7 @@ __all__ = [
     "kinetics",
     "law_integrals",
     "law_moments",
+    "mixture",
     "moments",
     "quasistatic",
     "sonine",

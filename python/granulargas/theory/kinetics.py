@@ -63,6 +63,7 @@ from granulargas.theory.asymptotics import (
     u_zero_order,
 )
 from granulargas.theory.driven import SteadyState, steady_state
+from granulargas.theory.mixture import temperature_ratios  # a mixture's scaling state
 from granulargas.theory.moments import haff_a2, moment_coefficients
 
 #: (8π)^{-1/2}: B(t) = (8π)^{-1/2} τ_c(0)^{-1} u^{1/2}.
@@ -725,6 +726,7 @@ __all__ = [  # noqa: RUF022
     "scaling_state",
     "steady_state",
     "tau0",
+    "temperature_ratios",
     "a2_linear",
     "a2_long_time",
     "a2_short_time",
