@@ -297,3 +297,23 @@ def test_bad_input_is_named():
         tm.cooling_rates(models.Constant(0.9), [1.0])
     with pytest.raises(ValueError, match="i = 3"):
         tm.solve(mix, [0.0, 1.0]).ratio(3, 0)
+
+
+def test_the_docs_table_is_the_theory():
+    """docs/mixtures.md's table of T1/T2 (x1 = 1/2 and x1 → 0) is what the theory gives."""
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "mixtures.md").read_text()
+    rows = [
+        [c.strip() for c in line.strip().strip("|").split("|")]
+        for line in text.splitlines()
+        if line.startswith("| ") and line[2].isdigit()
+    ]
+    assert len(rows) == 4
+    for row in rows:
+        mr, sr = float(row[0]), float(row[1])
+        for k, alpha in enumerate((0.9, 0.8)):
+            mix = Mixture([Species(mr, sr, 0.5), Species(1.0, 1.0, 0.5)], models.Constant(alpha))
+            r = tm.temperature_ratios(mix)
+            assert row[2 + 2 * k] == f"{r[0] / r[1]:.4f}", (row, alpha)
+            assert row[3 + 2 * k] == f"{tm.tracer_ratios(mix)[0]:.4f}", (row, alpha)

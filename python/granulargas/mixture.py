@@ -308,10 +308,12 @@ class Mixture:
 
     @property
     def species(self) -> tuple[Species, ...]:
+        """The species, in their order (their indices i are the pairs')."""
         return self._species
 
     @property
     def n_species(self) -> int:
+        """How many species."""
         return len(self._species)
 
     @property

@@ -24,6 +24,7 @@ angular integral gives 4π and, with g_n = x s_ij^{1/2},
 
     ζ_i = −(1/T_i) dT_i/dt = (2/(3 T_i)) Σ_j n_j σ_ij² (8π)^{1/2} μ_ij s_ij^{3/2}
           × [w_i M1_ij − (1/2) μ_ji M2_ij],
+
     M_k,ij = ∫_0^∞ x³ e^{−x²/2} (1 + ε_ij(x s_ij^{1/2}))^k dx,
 
 μ_ij = m_i m_j/(m_i + m_j) the reduced mass (m_i μ_ji). With the excess integrals of
@@ -32,13 +33,13 @@ dg at u = s_ij/2 (tabulated along ln u by
 :class:`~granulargas.theory.law_integrals.ExcessTable`, as the monodisperse theory does),
 M1 = 4 + ΔI_12 and M2 = 8 + 2 ΔI_12 + ΔI_22, so that
 
-    w_i M1 − μ_ji M2/2 = (w_i − μ_ji)(4 + ΔI_12)  −  μ_ji ΔI_22/2,
-                         exchange                  dissipation
+    w_i M1 − μ_ji M2/2 = (w_i − μ_ji)(4 + ΔI_12) − μ_ji ΔI_22/2:
 
-The exchange term drives the temperatures together and conserves energy (x_i T_i times it,
-summed over the pair (i, j) and (j, i), vanishes: w_i + w_j = μ_ji + μ_ij = 1); the
-dissipation term is (1 − ε²) of the pair's energy lost, shared in proportion to μ_ji. In the
-reduced units, dividing by ν0 = n (T0/m̄)^{1/2} Σ_kl x_k x_l σ_kl² (8π/μ_kl)^{1/2}
+the exchange term, then the dissipation term. The exchange term drives the temperatures
+together and conserves energy (x_i T_i times it, summed over the pair (i, j) and (j, i),
+vanishes: w_i + w_j = μ_ji + μ_ij = 1); the dissipation term is (1 − ε²) of the pair's
+energy lost, shared in proportion to μ_ji. In the reduced units, dividing by
+ν0 = n (T0/m̄)^{1/2} Σ_kl x_k x_l σ_kl² (8π/μ_kl)^{1/2}
 (:meth:`granulargas.mixture.Mixture.frequency_factor`), every n and scale cancels.
 
 A constant ε_ij = α_ij has M1 = 2(1 + α), M2 = 2(1 + α)², and this is Garzó & Dufty's
