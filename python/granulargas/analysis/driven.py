@@ -69,10 +69,11 @@ from granulargas.theory import hierarchy, kinetics, law_moments
 #: "2 linear" … "3 quadratic" in :attr:`SteadyRun.theory`.
 THEORIES = ((2, True), (2, False), (3, True), (3, False))
 
-#: The constant ε of the white-noise runs and the viscoelastic δ and strengths ξ0² of
-#: :func:`validation`.
+#: The constant ε of the white-noise runs of :func:`validation`.
 EPSILONS = (0.9, 0.7, 0.5)
+#: The viscoelastic δ of the runs of :func:`validation`.
 DELTA = 0.1
+#: The strengths ξ0² [(T0/m)/τ_c(0)] of the viscoelastic runs of :func:`validation`.
 STRENGTHS = (0.01, 0.1, 1.0)
 
 #: The sizes of :func:`validation`, by scale: ``n`` particles, ``ensemble`` members, the
@@ -577,12 +578,13 @@ def validation(scale: str = "small", threads=None) -> DrivenValidation:
     )
 
 
-#: The packing fraction φ of the EDMD runs of :func:`edmd_against_dsmc`, the constant ε of its
-#: white-noise cases (ξ0² = (1 − ε²)/3), the strength ξ0² of its viscoelastic case (δ =
-#: :data:`DELTA`), and the lower φ at which its ε = 0.7 case runs again.
+#: The packing fraction φ of the EDMD runs of :func:`edmd_against_dsmc`.
 EDMD_PACKING_FRACTION = 0.05
+#: The constant ε of the white-noise cases of :func:`edmd_against_dsmc` (ξ0² = (1 − ε²)/3).
 EDMD_EPSILONS = (0.9, 0.7)
+#: The strength ξ0² of the viscoelastic case of :func:`edmd_against_dsmc` (δ = :data:`DELTA`).
 EDMD_STRENGTH = 0.1
+#: The lower φ at which the ε = 0.7 case of :func:`edmd_against_dsmc` runs again.
 EDMD_LOWER_PACKING_FRACTION = 0.02
 #: The middle cell edge [σ] of the coarse grids on which :func:`edmd_against_dsmc` observes
 #: EDMD's flow energy (:attr:`SteadyRun.flow_energy_excess`): the grids of about half, one and
@@ -619,8 +621,8 @@ def edmd_cases() -> tuple:
 
 def flow_grids(n: int, packing_fraction: float) -> tuple:
     """The cells per axis of the grids on which :func:`edmd_against_dsmc` observes the flow
-    energy of ``n`` particles at ``packing_fraction``: m = ⌊L/:data:`FLOW_CELL_EDGE`⌋, m/2
-    and 2m (those within 1 … 128), L the box edge [σ]."""
+    energy of ``n`` particles at ``packing_fraction``: m = ⌊L/e⌋, m/2 and 2m (those within
+    1 … 128), L the box edge [σ], e the edge :data:`FLOW_CELL_EDGE`."""
     edge = (n * math.pi / (6.0 * packing_fraction)) ** (1.0 / 3.0)
     m = max(1, int(edge // FLOW_CELL_EDGE))
     return tuple(sorted({k for k in (m // 2, m, 2 * m) if 1 <= k <= 128}))
