@@ -11,8 +11,8 @@ bootstrap error of a crossing and its window measure of a hump), compared with
   :data:`KOVACS_TIMES`): the Mpemba crossing and the Kovacs hump.
 * Viscoelastic spheres of δ = :data:`DELTA` under white noise of each of :data:`STRENGTHS`
   (ξ0²), and beside each a constant ε equal to the viscoelastic gas's ε_eff at its steady
-  temperature (the constant ε of the same Maxwellian cooling,
-  :attr:`granulargas.theory.driven.SteadyState.epsilon_effective`), each with its own steady
+  temperature (the constant ε of the same Maxwellian cooling, ``epsilon_effective`` of
+  :class:`granulargas.theory.driven.SteadyState`), each with its own steady
   u_st (:func:`granulargas.theory.kinetics.steady_state`, order 2, quadratic): gas B starts at
   1.2 u_st with a2 = 0, gas A at 1.21 u_st with a2 = 0.5 (the protocol of ``docs/driven.md``
   "Mpemba, viscoelastic" with Δa2 = 0.5, but from a2 = 0: a Sonine initial state with a3 = 0
@@ -39,30 +39,36 @@ import numpy as np
 
 from granulargas import checks, forcing, io, models
 from granulargas.analysis import memory, memory_dsmc
+from granulargas.analysis.memory_dsmc import KovacsDSMC, MpembaDSMC
 from granulargas.theory import kinetics
 
-#: The constant ε of the report's protocols, and the steady u = T_st/T0 (of a Maxwellian) of
-#: its Mpemba drive.
+#: The constant ε of the report's protocols.
 EPSILON = 0.3
+#: The steady u = T_st/T0 (of a Maxwellian) of the constant-ε Mpemba drive.
 U_STEADY = 0.5
-#: The constant-ε Mpemba gases (u [T0], a2): A hotter by 2 % with a2 = 0.5, B a Maxwellian;
-#: observed at :data:`MPEMBA_TIMES` [τ_c(0)].
+#: The constant-ε Mpemba gases (u [T0], a2): A hotter by 2 % with a2 = 0.5, B a Maxwellian.
 HOT, COLD = (1.02, 0.5), (1.0, 0.0)
+#: The constant-ε Mpemba observation times [τ_c(0)].
 MPEMBA_TIMES = np.linspace(0.0, 2.4, 49)
 #: The Kovacs observation times after the switch [τ_c(0)].
 KOVACS_TIMES = np.geomspace(10**-1.5, 10.0, 20)
-#: The viscoelastic runs: δ, the strengths ξ0² [(T0/m)/τ_c(0)], the initial temperatures of
-#: A and B in units of the gas's u_st, their a2, and the observation: ``VISCO_POINTS``
-#: intervals up to ``VISCO_SPAN`` times the theory's (order 2) crossing of the ε_eff gas.
+#: The viscoelastic runs' δ.
 DELTA = 0.1
+#: The viscoelastic runs' strengths ξ0² [(T0/m)/τ_c(0)].
 STRENGTHS = (0.1, 1.0)
+#: The initial temperatures of the viscoelastic runs' gases A and B, in units of the gas's
+#: steady u_st.
 VISCO_U = (1.21, 1.2)
+#: The initial a2 of the viscoelastic runs' gases A and B.
 VISCO_A2 = (0.5, 0.0)
+#: The viscoelastic runs' last time, in units of the theory's (order 2) crossing of the ε_eff
+#: gas.
 VISCO_SPAN = 2.5
+#: The viscoelastic runs' observation intervals (from t = 0 to the last time).
 VISCO_POINTS = 50
 
 #: The sizes by scale, (particles, runs per gas): ``mpemba`` (constant ε), ``viscoelastic``
-#: (each of the four Mpemba pairs) and ``kovacs``. ``small`` (the CI test) takes about 25 s on
+#: (each of the four Mpemba pairs) and ``kovacs``. ``small`` (the CI test) takes about 20 s on
 #: one core; ``full`` (``docs/validation.md``) about 15 minutes on one core of a shared
 #: machine and 6 GB (the Kovacs runs are advanced in step, so all are held at once: about
 #: 30 MB per run of 2·10⁵ particles).
@@ -86,7 +92,7 @@ def constant_drives(epsilon: float = EPSILON) -> dict:
             "1": None, "2": forcing.WhiteNoise(xi0 / 2.0)}  # fmt: skip
 
 
-def mpemba_dict(m: memory_dsmc.MpembaDSMC) -> dict:
+def mpemba_dict(m: MpembaDSMC) -> dict:
     """A :class:`~granulargas.analysis.memory_dsmc.MpembaDSMC` as plain data: the DSMC
     crossing [τ_c(0)], its bootstrap error and crossing fraction, the theory's crossing and z
     by order, the initial states (u [T0], a2) and the sizes."""
@@ -104,7 +110,7 @@ def mpemba_dict(m: memory_dsmc.MpembaDSMC) -> dict:
     }
 
 
-def kovacs_dict(k: memory_dsmc.KovacsDSMC) -> dict:
+def kovacs_dict(k: KovacsDSMC) -> dict:
     """A :class:`~granulargas.analysis.memory_dsmc.KovacsDSMC` as plain data: the window
     [τ_c(0)] and the hump's mean over it (DSMC with its error, theory, z, and its distance from
     zero in errors), the extremum, the switch time t_w [τ_c(0)] of the DSMC and of the theory,
@@ -142,8 +148,8 @@ class ViscoPair:
     u_steady: float
     u_steady_effective: float
     #: the crossings (:class:`~granulargas.analysis.memory_dsmc.MpembaDSMC`)
-    viscoelastic: memory_dsmc.MpembaDSMC = field(repr=False)
-    effective: memory_dsmc.MpembaDSMC = field(repr=False)
+    viscoelastic: MpembaDSMC = field(repr=False)
+    effective: MpembaDSMC = field(repr=False)
 
     @property
     def difference(self) -> float:
@@ -189,7 +195,7 @@ class ViscoPair:
         }
 
 
-def _mpemba(law, drive, hot, cold, times, size, seed, threads) -> memory_dsmc.MpembaDSMC:
+def _mpemba(law, drive, hot, cold, times, size, seed, threads) -> MpembaDSMC:
     n, ens = size
     ds = memory_dsmc.mpemba_run(law, drive, hot, cold, times, n, ens, seed=seed, threads=threads)
     return memory_dsmc.mpemba_crossing(ds, law, drive, resamples=RESAMPLES, seed=seed)
@@ -225,9 +231,9 @@ class MemoryValidation:
     #: the scale of :data:`SIZES` and its sizes
     scale: str
     sizes: dict
-    mpemba: memory_dsmc.MpembaDSMC = field(repr=False)
+    mpemba: MpembaDSMC = field(repr=False)
     viscoelastic: dict = field(repr=False)
-    kovacs: memory_dsmc.KovacsDSMC = field(repr=False)
+    kovacs: KovacsDSMC = field(repr=False)
     #: wall-clock seconds of each part and of the whole
     wall_seconds: dict = field(default_factory=dict)
 
