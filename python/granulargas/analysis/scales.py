@@ -178,13 +178,15 @@ CLUSTERING = {
 #: The report's section on driven gases (constant ε = ``epsilon`` under white noise), per
 #: scale: ``approach``: (particles, members) of the runs from a cold and a hot start to the
 #: steady state; ``mpemba``: (particles, members) of each of the two Mpemba ensembles;
-#: ``kovacs``: (particles, members) of the Kovacs protocol. ``default`` takes about a minute on
-#: two cores.
+#: ``kovacs``: (particles, members) of the Kovacs protocol, whose members are held in memory
+#: together (they are switched in step: about 30 MB each at 2·10⁵ particles, so ``full`` needs
+#: about 6 GB; the validation's run of the same size resolves the hump at 4.7σ). ``default``
+#: takes about a minute on two cores.
 DRIVEN = {
     "small": {"epsilon": 0.3, "approach": (5_000, 3), "mpemba": (10_000, 8),
               "kovacs": (10_000, 8)},
     "default": {"epsilon": 0.3, "approach": (50_000, 4), "mpemba": (100_000, 24),
                 "kovacs": (100_000, 60)},
     "full": {"epsilon": 0.3, "approach": (100_000, 8), "mpemba": (200_000, 64),
-             "kovacs": (200_000, 400)},
+             "kovacs": (200_000, 200)},
 }  # fmt: skip
