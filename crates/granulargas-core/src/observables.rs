@@ -167,6 +167,31 @@ impl Sums {
     }
 }
 
+impl Sums {
+    /// Add one particle of mass `m` (in the mean mass of a mixture): c² = m v² times the
+    /// speed scale (c of the mixture's temperature) and the momentum m v; with m = 1 exactly
+    /// [`Sums::add`].
+    #[inline]
+    pub fn add_mass(&mut self, v: [f64; 3], m: f64, r2: f64, speeds: &Speeds) {
+        let c2 = m * (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]) * speeds.inv_v0sq;
+        let c4 = c2 * c2;
+        self.m[0] += c2;
+        self.m[1] += c4;
+        self.m[2] += c4 * c2;
+        self.m[3] += c4 * c4;
+        self.r2 += r2;
+        for k in 0..3 {
+            self.p[k] += m * v[k];
+        }
+        let bin = (c2.sqrt() / speeds.width) as usize;
+        if bin < speeds.bins {
+            self.hist[bin] += 1;
+        } else {
+            self.over += 1;
+        }
+    }
+}
+
 /// The sums of two sets of particles (the DSMC segments, added in order); the default, with
 /// no histogram, is the neutral element.
 impl std::ops::AddAssign for Sums {

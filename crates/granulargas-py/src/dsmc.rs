@@ -69,6 +69,7 @@ impl Dsmc {
             collisions_per_step,
             block_size,
             drive: Drive { friction, noise },
+            mixture: None,
         };
         let pool = make_pool(threads)?;
         let vel = rows("velocities", velocities)?;

@@ -75,15 +75,26 @@
 //! a function of the seed alone, whatever the number of threads; a checkpoint holds the whole
 //! state and no generator state.
 //!
+//! # Mixtures
+//! With [`Config::mixture`] the particles belong to species of their own mass and diameter,
+//! with a law per pair of species ([`Mixture`], built by [`Dsmc::with_species`]): the same
+//! process with a pair's acceptance factor and the masses in the collision, taken by a block
+//! function of its own chosen once per step (`species`), so that the monodisperse loop is
+//! untouched.
+//!
 //! # Layout
 //! This file holds [`Config`], the state, the step (blocks, collisions, cooling) and the
 //! observables; checkpoints, the parameters' part of them and the state's digest are written
-//! and read in `state`.
+//! and read in `state`; the mixture's parameters, initial state, block loop and per-species
+//! observables in `species`.
 
 // Three-vector arithmetic reads best with an index over the components.
 #![allow(clippy::needless_range_loop)]
 
+mod species;
 mod state;
+
+pub use species::{Mixture, SpeciesObservation, MAX_SPECIES, SUM_TOLERANCE};
 
 use crate::error::{try_filled, Error, Result};
 use crate::forcing::{self, Drive};
@@ -149,6 +160,9 @@ pub struct Config {
     pub block_size: usize,
     /// The forcing ([`Drive::FREE`]: free cooling); see the module docs, "Driven gases".
     pub drive: Drive,
+    /// The species and their pair laws (None: one species, `model`); see the module docs,
+    /// "Mixtures". With a mixture, `model` is unused and the drive must be free.
+    pub mixture: Option<Mixture>,
 }
 
 impl Config {
@@ -161,6 +175,7 @@ impl Config {
             collisions_per_step: DEFAULT_COLLISIONS_PER_STEP,
             block_size: DEFAULT_BLOCK,
             drive: Drive::FREE,
+            mixture: None,
         }
     }
 
@@ -189,7 +204,30 @@ impl Config {
             });
         }
         self.drive.validate()?;
+        if let Some(mix) = &self.mixture {
+            if !self.drive.is_free() {
+                return Err(Error::InvalidParameter {
+                    name: "drive",
+                    value: self.drive.friction.max(self.drive.noise),
+                    allowed: "none (free cooling) for a mixture: a drive of a mixture is not \
+                              supported yet",
+                });
+            }
+            mix.validate()?;
+        }
         self.model.validate()
+    }
+
+    /// Refuse a mixture where a monodisperse gas is built.
+    fn one_species(&self) -> Result<()> {
+        match self.mixture {
+            None => Ok(()),
+            Some(_) => Err(Error::InvalidParameter {
+                name: "mixture",
+                value: 1.0,
+                allowed: "none here (a mixture is built by Dsmc::with_species)",
+            }),
+        }
     }
 
     fn n_blocks(&self) -> usize {
@@ -234,6 +272,8 @@ pub struct Dsmc {
     /// The ε evaluator of the current velocity unit (derived, rebuilt when the unit changes;
     /// not part of the state).
     rest: Option<(f64, Restitution)>,
+    /// The species' part of the state (None: one species).
+    mix: Option<species::MixState>,
 }
 
 fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
@@ -260,6 +300,7 @@ impl Dsmc {
     /// mean is removed and the temperature set to exactly T0 (up to rounding).
     pub fn new(cfg: Config) -> Result<Dsmc> {
         cfg.validate()?;
+        cfg.one_species()?;
         let mut parts = try_filled("the DSMC particles", cfg.n, Particle::default())?;
         parts
             .par_chunks_mut(CHUNK)
@@ -284,6 +325,7 @@ impl Dsmc {
     /// `normalise`, the mean velocity is removed and the temperature set to T0.
     pub fn from_velocities(cfg: Config, velocities: &[[f64; 3]], normalise: bool) -> Result<Dsmc> {
         cfg.validate()?;
+        cfg.one_species()?;
         if velocities.len() != cfg.n {
             return Err(Error::InvalidParameter {
                 name: "velocities",
@@ -352,6 +394,7 @@ impl Dsmc {
             epsilon_sum: 0.0,
             energy_lost: 0.0,
             rest: None,
+            mix: None,
         })
     }
 
@@ -458,14 +501,6 @@ impl Dsmc {
             lambda = 2f64.powi(-k);
         }
         let vscale = self.vscale / lambda;
-        let rest = match &self.rest {
-            Some((s, r)) if *s == vscale => r.clone(),
-            _ => {
-                let r = Restitution::new(&self.cfg.model, vscale);
-                self.rest = Some((vscale, r.clone()));
-                r
-            }
-        };
         let n_blocks = self.cfg.n_blocks();
         let n_chunks = self.perm.len();
         if n_blocks > 1 {
@@ -506,23 +541,45 @@ impl Dsmc {
             (a, s / vscale, kicks)
         });
         let shuffle = n_blocks > 1;
-        let stats: Vec<Result<BlockStats>> = jobs
-            .into_par_iter()
-            .map(|(b, out, chunks)| {
-                if shuffle {
-                    gather_transposed(out, chunks, src, n_chunks, n);
-                } else {
-                    out.copy_from_slice(src);
+        let (stats, pairs) = if let (Some(ms), Some(mix)) = (&mut self.mix, &self.cfg.mixture) {
+            let (s, p) = species::run_blocks(
+                ms, mix, jobs, src, n_chunks, shuffle, lambda, vscale, dt, seed, step,
+            )?;
+            (s, Some(p))
+        } else {
+            let rest = match &self.rest {
+                Some((s, r)) if *s == vscale => r.clone(),
+                _ => {
+                    let r = Restitution::new(&self.cfg.model, vscale);
+                    self.rest = Some((vscale, r.clone()));
+                    r
                 }
-                let mut r = rng::stream(seed, purpose::BLOCK, step, b as u64);
-                let kick = kick
-                    .map(|(a, s, k)| (a, s, k, rng::stream(seed, purpose::DRIVE, step, b as u64)));
-                collide_block(out, lambda, vscale, dt, &rest, &mut r, kick)
-            })
-            .collect();
+            };
+            let stats: Vec<BlockStats> = jobs
+                .into_par_iter()
+                .map(|(b, out, chunks)| {
+                    if shuffle {
+                        gather_transposed(out, chunks, src, n_chunks, n);
+                    } else {
+                        out.copy_from_slice(src);
+                    }
+                    let mut r = rng::stream(seed, purpose::BLOCK, step, b as u64);
+                    let kick = kick.map(|(a, s, k)| {
+                        (a, s, k, rng::stream(seed, purpose::DRIVE, step, b as u64))
+                    });
+                    collide_block(out, lambda, vscale, dt, &rest, &mut r, kick)
+                })
+                .collect::<Result<Vec<_>>>()?;
+            (stats, None)
+        };
+        if let (Some(ms), Some(p)) = (&mut self.mix, pairs) {
+            std::mem::swap(&mut ms.species, &mut ms.spare);
+            for (a, b) in ms.pair_collisions.iter_mut().zip(p) {
+                *a += b;
+            }
+        }
         let mut total = BlockStats::default();
         for s in stats {
-            let s = s?;
             total.collisions += s.collisions;
             total.candidates += s.candidates;
             total.epsilon_sum += s.epsilon_sum;
@@ -552,13 +609,35 @@ impl Dsmc {
             energy_lost: self.energy_lost,
         };
         let speeds = totals.speeds(bins, c_max)?;
-        let sums = ordered_sum(&self.parts, |s| {
-            let mut a = Sums::new(&speeds);
-            for p in s {
-                a.add(p.v, dot(p.r, p.r), &speeds);
+        let sums = match (&self.mix, &self.cfg.mixture) {
+            // c² = m v²/(2T) of every particle, the momentum Σ m v
+            (Some(ms), Some(mix)) => {
+                let partial: Vec<Sums> = self
+                    .parts
+                    .par_chunks(SEGMENT)
+                    .zip(ms.species.par_chunks(SEGMENT))
+                    .map(|(ps, ss)| {
+                        let mut a = Sums::new(&speeds);
+                        for (p, &s) in ps.iter().zip(ss) {
+                            a.add_mass(p.v, mix.masses[s as usize], dot(p.r, p.r), &speeds);
+                        }
+                        a
+                    })
+                    .collect();
+                let mut total = Sums::default();
+                for p in partial {
+                    total += p;
+                }
+                total
             }
-            a
-        });
+            _ => ordered_sum(&self.parts, |s| {
+                let mut a = Sums::new(&speeds);
+                for p in s {
+                    a.add(p.v, dot(p.r, p.r), &speeds);
+                }
+                a
+            }),
+        };
         let engine = Extras {
             candidates: self.candidates,
         };
@@ -591,13 +670,7 @@ fn sum_v(s: &[Particle]) -> [f64; 3] {
 /// block has it) to the end. The next step's chunks, 16 consecutive positions, then hold
 /// particles of 16 different chunks of this step: with the random chunk permutation this
 /// regroups the gas every step without a per-particle shuffle.
-fn gather_transposed(
-    out: &mut [Particle],
-    chunks: &[u32],
-    src: &[Particle],
-    n_chunks: usize,
-    n: usize,
-) {
+fn gather_transposed<T: Copy>(out: &mut [T], chunks: &[u32], src: &[T], n_chunks: usize, n: usize) {
     let partial = n % CHUNK != 0;
     let is_partial = |c: u32| partial && c as usize == n_chunks - 1;
     let kf = chunks.iter().filter(|&&c| !is_partial(c)).count();

@@ -1,7 +1,16 @@
 //! The state of a DSMC run in and out: checkpoints (the whole state, written and read back
 //! bit for bit, and checked on loading), the parameters' part of a checkpoint, and the state's
 //! digest.
+//!
+//! A mixture's checkpoint holds, after the particles, the tag [`MIXTURE_TAG`] (the bits of a
+//! NaN, which no drive's friction is), the number of species S, the masses, diameters and
+//! fractions (S f64 each), the S (S + 1)/2 pair laws, the species of the particles (a byte
+//! string) and the collisions of each pair (u64). A monodisperse checkpoint is unchanged.
 
+/// The tag of a checkpoint's mixture section (a quiet NaN's bits, "MIXTUR").
+pub const MIXTURE_TAG: u64 = 0x7ff8_4d49_5854_5552;
+
+use super::species::{check_species, MixState, Mixture};
 use super::{dot, ordered_sum, Config, Dsmc, Particle, CHECKPOINT_KIND, CHUNK};
 use crate::checkpoint::{Reader, Writer};
 use crate::error::{try_filled, Error, Result};
@@ -48,6 +57,20 @@ impl Dsmc {
             w.f64(self.cfg.drive.friction);
             w.f64(self.cfg.drive.noise);
         }
+        if let (Some(ms), Some(mix)) = (&self.mix, &self.cfg.mixture) {
+            w.u64(MIXTURE_TAG);
+            w.u64(mix.n_species() as u64);
+            w.f64s(&mix.masses);
+            w.f64s(&mix.diameters);
+            w.f64s(&mix.fractions);
+            for law in &mix.laws {
+                w.model(law);
+            }
+            w.bytes(&ms.species);
+            for &c in &ms.pair_collisions {
+                w.u64(c);
+            }
+        }
         w.save(path, CHECKPOINT_KIND)
     }
 
@@ -70,13 +93,21 @@ impl Dsmc {
                 .checked_mul(6)
                 .ok_or_else(|| Error::Checkpoint("the particle count exceeds the file".into()))?,
         )?;
+        let mut mix_state = None;
         if !r.at_end() {
-            cfg.drive = Drive {
-                friction: r.f64()?,
-                noise: r.f64()?,
-            };
-            if cfg.drive.is_free() {
-                return Err(Error::Checkpoint("a stored drive that does nothing".into()));
+            let bits = r.u64()?;
+            if bits == MIXTURE_TAG {
+                let (mix, species, pairs) = read_mixture(&mut r, cfg.n)?;
+                cfg.mixture = Some(mix);
+                mix_state = Some((species, pairs));
+            } else {
+                cfg.drive = Drive {
+                    friction: f64::from_bits(bits),
+                    noise: r.f64()?,
+                };
+                if cfg.drive.is_free() {
+                    return Err(Error::Checkpoint("a stored drive that does nothing".into()));
+                }
             }
         }
         r.finish()?;
@@ -100,7 +131,23 @@ impl Dsmc {
         {
             return Err(Error::Checkpoint("non-finite velocity or position".into()));
         }
-        let check = ordered_sum(&parts, |s| s.iter().map(|p| dot(p.v, p.v)).sum::<f64>());
+        let check = match (&cfg.mixture, &mix_state) {
+            (Some(mix), Some((species, pairs))) => {
+                check_species(mix, species, cfg.n)
+                    .map_err(|e| Error::Checkpoint(format!("invalid species: {e}")))?;
+                if pairs.iter().sum::<u64>() != collisions {
+                    return Err(Error::Checkpoint(
+                        "the pairs' collisions do not add up to the collisions".into(),
+                    ));
+                }
+                parts
+                    .iter()
+                    .zip(species)
+                    .map(|(p, &s)| mix.masses[s as usize] * dot(p.v, p.v))
+                    .sum::<f64>()
+            }
+            _ => ordered_sum(&parts, |s| s.iter().map(|p| dot(p.v, p.v)).sum::<f64>()),
+        };
         if !(sum_v2 > 0.0 && ((check - sum_v2) / sum_v2).abs() < 1e-9) {
             return Err(Error::Checkpoint(
                 "the stored temperature does not match the particles".into(),
@@ -129,6 +176,10 @@ impl Dsmc {
             epsilon_sum,
             energy_lost,
             rest: None,
+            mix: match mix_state {
+                Some((species, pairs)) => Some(MixState::new(species, pairs)?),
+                None => None,
+            },
         };
         Ok((d, extra))
     }
@@ -155,5 +206,39 @@ fn read_config(r: &mut Reader) -> Result<Config> {
         collisions_per_step,
         block_size,
         drive: Drive::FREE,
+        mixture: None,
     })
+}
+
+/// The mixture section after the tag: the mixture, the particles' species and the pairs'
+/// collisions (checked by the caller against the particles).
+fn read_mixture(r: &mut Reader, n: usize) -> Result<(Mixture, Vec<u8>, Vec<u64>)> {
+    let s = r.u64()? as usize;
+    if s == 0 || s > super::MAX_SPECIES {
+        return Err(Error::Checkpoint(format!("{s} species (allowed: 1 to 32)")));
+    }
+    let masses = r.f64s(s)?;
+    let diameters = r.f64s(s)?;
+    let fractions = r.f64s(s)?;
+    let mut laws = Vec::with_capacity(s * (s + 1) / 2);
+    for _ in 0..s * (s + 1) / 2 {
+        laws.push(r.model()?);
+    }
+    let species = r.bytes()?;
+    if species.len() != n {
+        return Err(Error::Checkpoint(
+            "the species array does not match the particles".into(),
+        ));
+    }
+    let mut pairs = Vec::with_capacity(laws.len());
+    for _ in 0..laws.len() {
+        pairs.push(r.u64()?);
+    }
+    let mix = Mixture {
+        masses,
+        diameters,
+        fractions,
+        laws,
+    };
+    Ok((mix, species, pairs))
 }

@@ -1,0 +1,677 @@
+//! DSMC of a granular mixture: particles of several species, with their masses, diameters
+//! and one restitution [`Model`] per unordered pair of species.
+//!
+//! # Units
+//! Those of the Python `granulargas.mixture`: masses m_i in the mean mass m̄ = Σ x_i m_i,
+//! velocities in (T0/m̄)^{1/2}, T0 the initial temperature of the mixture
+//! (T = Σ_i x_i T_i, T_i = m_i⟨v_i²⟩/3), diameters in any one unit of length, and time in
+//! τ_c(0) = 1/ν0 with the dilute mixture's mean collision frequency at T0 (all T_i = T0)
+//!
+//!   ν0 = n Σ_ij x_i x_j σ_ij² (8π T0/μ_ij)^{1/2},  σ_ij = (σ_i + σ_j)/2,
+//!   μ_ij = m_i m_j/(m_i + m_j),
+//!
+//! (x_i the mixture's fractions). The engine stores Σ_p m_p v_p² where the monodisperse one
+//! stores Σ v², so that u = T/T0, the thermal rescaling by powers of two and the step length
+//! are the monodisperse ones; each pair's law is rescaled with the velocity unit as the
+//! single law is.
+//!
+//! # The stochastic process
+//! A pair (p, q) of species (i, j) collides at rate k_pq = C s_ij |v_p − v_q| / (M − 1) in a
+//! block of M particles, s_ij = σ_ij²/σ_max² <= 1, with
+//! C = π σ_max² n/ν0 = (π^{1/2}/4) / Σ_ij x_i x_j s_ij (2 μ_ij)^{-1/2}: a particle of species
+//! i at T0 then collides with species j at ν_ij/ν0 per τ_c(0), and the mixture once per
+//! particle per τ_c(0). Candidates arrive at the majorant rate Λ = M (C/2) g_max (g_max the
+//! sum of the block's two largest speeds, an exact bound of every |v_p − v_q|, raised at once
+//! as in the monodisperse engine) and are accepted with probability s_ij |g|/g_max. For one
+//! species of mass 1, C = π^{1/2}/4 exactly and every operation of the collision loop is the
+//! monodisperse one, bit for bit. The collision
+//!
+//!   v_p' = v_p − μ_ji (1 + ε_ij) g_n,  v_q' = v_q + μ_ij (1 + ε_ij) g_n,
+//!   μ_ji = m_j/(m_i + m_j),
+//!
+//! conserves the momentum to rounding and loses (1 − ε²) (μ_ij^red/2) g_n² of kinetic energy
+//! (μ^red the reduced mass), summed collision by collision. A drive is refused for a mixture
+//! (its mass scaling is not decided).
+//!
+//! # State
+//! The species index of each particle (u8) travels with it through the blocks' regrouping;
+//! the collisions of each pair class are counted. Checkpoints hold the mixture and these
+//! arrays after the particles (see `state`).
+
+// Three-vector arithmetic reads best with an index over the components.
+#![allow(clippy::needless_range_loop)]
+
+use super::{
+    dot, insert_top2, BlockStats, Config, Dsmc, Particle, CHUNK, DIR_BATCH, SEGMENT, SQRT_PI,
+};
+use crate::error::{try_filled, Error, Result};
+use crate::observables::{Sums, Totals};
+use crate::restitution::Model;
+use crate::rng::{self, purpose};
+use crate::rules::{self, Restitution};
+use rand_distr::{Distribution, Exp1, StandardNormal};
+use rayon::prelude::*;
+
+/// The most species a mixture may have.
+pub const MAX_SPECIES: usize = 32;
+/// How far Σ x_i and Σ x_i m_i may be from 1 (relative).
+pub const SUM_TOLERANCE: f64 = 1e-9;
+
+/// The species of a mixture and the law of each pair (see the module docs for the units).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mixture {
+    /// m_i/m̄, > 0, with Σ x_i m_i = 1.
+    pub masses: Vec<f64>,
+    /// σ_i in any one unit of length, > 0.
+    pub diameters: Vec<f64>,
+    /// x_i in (0, 1], summing to 1 (they normalise the collision rate; the particles'
+    /// species are given apart).
+    pub fractions: Vec<f64>,
+    /// One law per unordered pair (i, j), i <= j, in the order (0, 0), (0, 1), …,
+    /// (0, S − 1), (1, 1), … ([`Mixture::pair_index`]).
+    pub laws: Vec<Model>,
+}
+
+/// What the collision loop needs of an ordered pair of species (i, j).
+#[derive(Clone, Copy, Debug)]
+struct PairConst {
+    /// s_ij² (σ_ij²/σ_max² squared: the acceptance compares squares, x² < s_ij² g²).
+    s_sq: f64,
+    /// μ_ji = m_j/(m_i + m_j): the share of the exchange the first particle takes.
+    wi: f64,
+    /// μ_ij = m_i/(m_i + m_j).
+    wj: f64,
+    /// Half the reduced mass, m_i m_j/(2 (m_i + m_j)).
+    half_mred: f64,
+    /// The unordered pair's index.
+    pair: usize,
+}
+
+fn bad(name: &'static str, value: f64, allowed: &'static str) -> Error {
+    Error::InvalidParameter {
+        name,
+        value,
+        allowed,
+    }
+}
+
+impl Mixture {
+    /// Number of species.
+    pub fn n_species(&self) -> usize {
+        self.masses.len()
+    }
+
+    /// Number of unordered pairs, S (S + 1)/2.
+    pub fn n_pairs(&self) -> usize {
+        let s = self.n_species();
+        s * (s + 1) / 2
+    }
+
+    /// The index of the unordered pair (i, j) in [`Mixture::laws`].
+    pub fn pair_index(&self, i: usize, j: usize) -> usize {
+        let (i, j) = (i.min(j), i.max(j));
+        i * (2 * self.n_species() - i + 1) / 2 + (j - i)
+    }
+
+    pub(super) fn validate(&self) -> Result<()> {
+        let s = self.n_species();
+        if s == 0 || s > MAX_SPECIES {
+            return Err(bad("masses", s as f64, "1 to 32 species"));
+        }
+        if self.diameters.len() != s {
+            return Err(bad(
+                "diameters",
+                self.diameters.len() as f64,
+                "one per species",
+            ));
+        }
+        if self.fractions.len() != s {
+            return Err(bad(
+                "fractions",
+                self.fractions.len() as f64,
+                "one per species",
+            ));
+        }
+        if self.laws.len() != self.n_pairs() {
+            return Err(bad(
+                "pair_laws",
+                self.laws.len() as f64,
+                "one law per unordered pair, S (S + 1)/2",
+            ));
+        }
+        for &m in &self.masses {
+            if !(m.is_finite() && m > 0.0) {
+                return Err(bad("masses", m, "finite and > 0"));
+            }
+        }
+        for &d in &self.diameters {
+            if !(d.is_finite() && d > 0.0) {
+                return Err(bad("diameters", d, "finite and > 0"));
+            }
+        }
+        for &x in &self.fractions {
+            if !(x.is_finite() && x > 0.0 && x <= 1.0) {
+                return Err(bad("fractions", x, "(0, 1]"));
+            }
+        }
+        let sx: f64 = self.fractions.iter().sum();
+        if (sx - 1.0).abs() > SUM_TOLERANCE {
+            return Err(bad("fractions", sx, "summing to 1 (within 1e-9)"));
+        }
+        let sm: f64 = self
+            .fractions
+            .iter()
+            .zip(&self.masses)
+            .map(|(x, m)| x * m)
+            .sum();
+        if (sm - 1.0).abs() > SUM_TOLERANCE {
+            return Err(bad(
+                "masses",
+                sm,
+                "in the mean mass: Σ x_i m_i = 1 (within 1e-9)",
+            ));
+        }
+        for law in &self.laws {
+            law.validate()?;
+        }
+        Ok(())
+    }
+
+    fn sigma_max(&self) -> f64 {
+        self.diameters.iter().cloned().fold(0.0, f64::max)
+    }
+
+    /// s_ij = σ_ij²/σ_max².
+    fn s(&self, i: usize, j: usize) -> f64 {
+        let sij = 0.5 * (self.diameters[i] + self.diameters[j]) / self.sigma_max();
+        sij * sij
+    }
+
+    /// The rate constant C of the module docs (π^{1/2}/4 exactly for one species of mass 1).
+    pub fn rate_constant(&self) -> f64 {
+        let s = self.n_species();
+        let mut den = 0.0;
+        for i in 0..s {
+            for j in 0..s {
+                let (mi, mj) = (self.masses[i], self.masses[j]);
+                let mred = mi * mj / (mi + mj);
+                den += self.fractions[i]
+                    * self.fractions[j]
+                    * self.s(i, j)
+                    * (1.0 / (2.0 * mred)).sqrt();
+            }
+        }
+        SQRT_PI / 4.0 / den
+    }
+
+    /// The collision frequency ν_ij/ν0 of a particle of species i with those of species j
+    /// at T0 (all T_i = T0), in 1/τ_c(0): C x_j s_ij (8/(π μ_ij))^{1/2}, μ_ij the reduced
+    /// mass (Σ_ij x_i ν_ij/ν0 = 1).
+    pub fn frequency(&self, i: usize, j: usize) -> f64 {
+        let (mi, mj) = (self.masses[i], self.masses[j]);
+        let mred = mi * mj / (mi + mj);
+        // ν_ij = n x_j π σ_ij² (8/(π μ))^{1/2}; in n π σ_max² units times C/(π σ_max² n/ν0)
+        self.rate_constant()
+            * self.fractions[j]
+            * self.s(i, j)
+            * (8.0 / (std::f64::consts::PI * mred)).sqrt()
+    }
+
+    fn pair_consts(&self) -> Vec<PairConst> {
+        let s = self.n_species();
+        let mut out = Vec::with_capacity(s * s);
+        for i in 0..s {
+            for j in 0..s {
+                let (mi, mj) = (self.masses[i], self.masses[j]);
+                let tot = mi + mj;
+                let s = self.s(i, j);
+                out.push(PairConst {
+                    s_sq: s * s,
+                    wi: mj / tot,
+                    wj: mi / tot,
+                    half_mred: 0.5 * (mi * mj / tot),
+                    pair: self.pair_index(i, j),
+                });
+            }
+        }
+        out
+    }
+}
+
+/// The species' part of a DSMC state.
+#[derive(Clone, Debug)]
+pub(super) struct MixState {
+    /// The species of each particle, in the order of the particles.
+    pub species: Vec<u8>,
+    /// The second buffer of the regrouping.
+    pub spare: Vec<u8>,
+    /// Accepted collisions of each unordered pair since t = 0.
+    pub pair_collisions: Vec<u64>,
+    /// The pairs' ε evaluators of the current velocity unit (derived; not part of the state).
+    pub rest: Option<(f64, Vec<Restitution>)>,
+}
+
+impl MixState {
+    pub(super) fn new(species: Vec<u8>, pair_collisions: Vec<u64>) -> Result<MixState> {
+        let spare = try_filled("the DSMC species' second buffer", species.len(), 0u8)?;
+        Ok(MixState {
+            species,
+            spare,
+            pair_collisions,
+            rest: None,
+        })
+    }
+}
+
+/// The per-species observables of a mixture at one instant.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SpeciesObservation {
+    /// Particles of each species.
+    pub counts: Vec<u64>,
+    /// T_i/T0, T_i = m_i⟨v_i²⟩/3.
+    pub u: Vec<f64>,
+    /// ⟨c^2⟩, ⟨c^4⟩, ⟨c^6⟩, ⟨c^8⟩ of each species with c = v/v0_i, v0_i = (2T_i/m_i)^{1/2}.
+    pub c_moments: Vec<[f64; 4]>,
+    /// The histogram of c = v/v0_i of each species on [0, c_max) in equal bins.
+    pub histograms: Vec<Vec<u64>>,
+    /// Particles of each species with c >= c_max.
+    pub overflow: Vec<u64>,
+    /// Accepted collisions of each unordered pair since t = 0 (order of [`Mixture::laws`]).
+    pub pair_collisions: Vec<u64>,
+}
+
+/// Σ m v (stored units) and Σ m v² of particles with species masses.
+fn mass_sums(parts: &[Particle], sp: &[u8], masses: &[f64]) -> ([f64; 3], f64, f64) {
+    let partial: Vec<([f64; 3], f64, f64)> = parts
+        .par_chunks(SEGMENT)
+        .zip(sp.par_chunks(SEGMENT))
+        .map(|(ps, ss)| {
+            let (mut p, mut e, mut mt) = ([0.0; 3], 0.0, 0.0);
+            for (q, &s) in ps.iter().zip(ss) {
+                let m = masses[s as usize];
+                for k in 0..3 {
+                    p[k] += m * q.v[k];
+                }
+                e += m * dot(q.v, q.v);
+                mt += m;
+            }
+            (p, e, mt)
+        })
+        .collect();
+    let (mut p, mut e, mut mt) = ([0.0; 3], 0.0, 0.0);
+    for (a, b, c) in partial {
+        for k in 0..3 {
+            p[k] += a[k];
+        }
+        e += b;
+        mt += c;
+    }
+    (p, e, mt)
+}
+
+impl Dsmc {
+    /// A mixture at T = T0: particle p of species `species[p]` (each species present at
+    /// least once), its velocity drawn from the Maxwellian of its mass at T0 (from the
+    /// monodisperse engine's streams, divided by m^{1/2}), then the centre-of-mass velocity
+    /// removed and the temperature set to exactly T0 (up to rounding). `cfg.mixture` must be
+    /// given. For one species of mass 1 this is [`Dsmc::new`], bit for bit.
+    pub fn with_species(cfg: Config, species: Vec<u8>) -> Result<Dsmc> {
+        cfg.validate()?;
+        let Some(mix) = cfg.mixture.clone() else {
+            return Err(bad("mixture", 0.0, "given (Dsmc::new runs one species)"));
+        };
+        check_species(&mix, &species, cfg.n)?;
+        let inv_root: Vec<f64> = mix.masses.iter().map(|m| 1.0 / m.sqrt()).collect();
+        let mut parts = try_filled("the DSMC particles", cfg.n, Particle::default())?;
+        parts
+            .par_chunks_mut(CHUNK)
+            .zip(species.par_chunks(CHUNK))
+            .enumerate()
+            .for_each(|(c, (chunk, sp))| {
+                let mut r = rng::stream(cfg.seed, purpose::INIT, 0, c as u64);
+                for (p, &s) in chunk.iter_mut().zip(sp) {
+                    for k in 0..3 {
+                        let x: f64 = StandardNormal.sample(&mut r);
+                        p.v[k] = x * inv_root[s as usize];
+                    }
+                }
+            });
+        let nf = cfg.n as f64;
+        let check = |sum: f64| -> Result<()> {
+            if sum.is_finite() && sum / nf >= 1e-200 && sum / nf <= 1e200 {
+                Ok(())
+            } else {
+                Err(bad(
+                    "velocities",
+                    sum / nf,
+                    "a mean m v² (3T) in [1e-200, 1e200]",
+                ))
+            }
+        };
+        let (p, _, mt) = mass_sums(&parts, &species, &mix.masses);
+        let mean = p.map(|x| x / mt);
+        parts.par_iter_mut().for_each(|q| {
+            for k in 0..3 {
+                q.v[k] -= mean[k];
+            }
+        });
+        let (_, s2, _) = mass_sums(&parts, &species, &mix.masses);
+        check(s2)?;
+        let f = (3.0 * nf / s2).sqrt();
+        parts.par_iter_mut().for_each(|q| q.v = q.v.map(|x| x * f));
+        let (_, sum_v2, _) = mass_sums(&parts, &species, &mix.masses);
+        let spare = try_filled(
+            "the DSMC particles' second buffer",
+            cfg.n,
+            Particle::default(),
+        )?;
+        let pairs = vec![0; mix.n_pairs()];
+        let n_chunks = cfg.n.div_ceil(CHUNK);
+        Ok(Dsmc {
+            cfg,
+            spare,
+            perm: (0..n_chunks as u32).collect(),
+            parts,
+            t: 0.0,
+            step: 0,
+            vscale: 1.0,
+            sum_v2,
+            collisions: 0,
+            candidates: 0,
+            epsilon_sum: 0.0,
+            energy_lost: 0.0,
+            rest: None,
+            mix: Some(MixState::new(species, pairs)?),
+        })
+    }
+
+    /// The species of each particle (None for a monodisperse gas).
+    pub fn species(&self) -> Option<&[u8]> {
+        self.mix.as_ref().map(|m| m.species.as_slice())
+    }
+
+    /// The per-species observables (None for a monodisperse gas); the histograms have
+    /// `bins` equal bins of c = v/v0_i on [0, `c_max`).
+    pub fn observe_species(&self, bins: usize, c_max: f64) -> Result<Option<SpeciesObservation>> {
+        let (Some(ms), Some(mix)) = (&self.mix, &self.cfg.mixture) else {
+            return Ok(None);
+        };
+        let ns = mix.n_species();
+        let sp = &ms.species;
+        let mut counts = vec![0u64; ns];
+        let mut s2 = vec![0.0f64; ns];
+        for (p, &s) in self.parts.iter().zip(sp) {
+            counts[s as usize] += 1;
+            s2[s as usize] += dot(p.v, p.v);
+        }
+        let mut out = SpeciesObservation {
+            pair_collisions: ms.pair_collisions.clone(),
+            ..SpeciesObservation::default()
+        };
+        let mut speeds = Vec::with_capacity(ns);
+        for i in 0..ns {
+            let tot = Totals {
+                t: self.t,
+                n: counts[i] as usize,
+                vscale: self.vscale,
+                sum_v2: s2[i],
+                collisions: 0,
+                epsilon_sum: 0.0,
+                energy_lost: 0.0,
+            };
+            speeds.push(tot.speeds(bins, c_max)?);
+            out.u.push(mix.masses[i] * tot.u());
+        }
+        let partial: Vec<Vec<Sums>> = self
+            .parts
+            .par_chunks(SEGMENT)
+            .zip(sp.par_chunks(SEGMENT))
+            .map(|(ps, ss)| {
+                let mut a: Vec<Sums> = speeds.iter().map(Sums::new).collect();
+                for (p, &s) in ps.iter().zip(ss) {
+                    let s = s as usize;
+                    a[s].add(p.v, 0.0, &speeds[s]);
+                }
+                a
+            })
+            .collect();
+        let mut total: Vec<Sums> = (0..ns).map(|_| Sums::default()).collect();
+        for seg in partial {
+            for (t, s) in total.iter_mut().zip(seg) {
+                *t += s;
+            }
+        }
+        for (i, sums) in total.into_iter().enumerate() {
+            let o = Totals {
+                t: self.t,
+                n: counts[i] as usize,
+                vscale: self.vscale,
+                sum_v2: s2[i],
+                collisions: 0,
+                epsilon_sum: 0.0,
+                energy_lost: 0.0,
+            }
+            .observation(sums, ());
+            out.c_moments.push(o.c_moments);
+            out.histograms.push(o.histogram);
+            out.overflow.push(o.overflow);
+        }
+        out.counts = counts;
+        Ok(Some(out))
+    }
+}
+
+/// Every particle's species is one of the mixture's, each species present.
+pub(super) fn check_species(mix: &Mixture, species: &[u8], n: usize) -> Result<()> {
+    if species.len() != n {
+        return Err(bad(
+            "species",
+            species.len() as f64,
+            "one species index per particle",
+        ));
+    }
+    let ns = mix.n_species();
+    let mut seen = vec![false; ns];
+    for &s in species {
+        if s as usize >= ns {
+            return Err(bad(
+                "species",
+                f64::from(s),
+                "a species index in [0, S − 1]",
+            ));
+        }
+        seen[s as usize] = true;
+    }
+    if let Some(i) = seen.iter().position(|&x| !x) {
+        return Err(bad(
+            "species",
+            i as f64,
+            "every species with at least one particle",
+        ));
+    }
+    Ok(())
+}
+
+/// The pairs' ε evaluators for the velocity unit `vscale`, cached in `ms`.
+pub(super) fn evaluators(ms: &mut MixState, mix: &Mixture, vscale: f64) -> Vec<Restitution> {
+    match &ms.rest {
+        Some((s, r)) if *s == vscale => r.clone(),
+        _ => {
+            let r: Vec<Restitution> = mix
+                .laws
+                .iter()
+                .map(|m| Restitution::new(m, vscale))
+                .collect();
+            ms.rest = Some((vscale, r.clone()));
+            r
+        }
+    }
+}
+
+/// The blocks of one step of a mixture: each block's particles (`jobs`, already split of
+/// the particles' second buffer) with their species gathered alongside into `ms.spare`, then
+/// collided ([`collide_block`]). Returns the blocks' statistics and the pair counts of the
+/// step; `ms` is not changed otherwise (the caller swaps the buffers on success).
+#[allow(clippy::too_many_arguments)]
+pub(super) fn run_blocks(
+    ms: &mut MixState,
+    mix: &Mixture,
+    jobs: Vec<(usize, &mut [Particle], &[u32])>,
+    src: &[Particle],
+    n_chunks: usize,
+    shuffle: bool,
+    lambda: f64,
+    vscale: f64,
+    dt: f64,
+    seed: u64,
+    step: u64,
+) -> Result<(Vec<BlockStats>, Vec<u64>)> {
+    let rests = evaluators(ms, mix, vscale);
+    let consts = mix.pair_consts();
+    let ns = mix.n_species();
+    let rate = mix.rate_constant();
+    let n = src.len();
+    let mut sjobs = Vec::with_capacity(jobs.len());
+    let mut rest_out: &mut [u8] = &mut ms.spare;
+    for (b, out, chunks) in jobs {
+        let (head, tail) = std::mem::take(&mut rest_out).split_at_mut(out.len());
+        sjobs.push((b, out, head, chunks));
+        rest_out = tail;
+    }
+    let ssrc = &ms.species;
+    let res: Vec<(BlockStats, Vec<u64>)> = sjobs
+        .into_par_iter()
+        .map(|(b, out, sout, chunks)| {
+            if shuffle {
+                super::gather_transposed(out, chunks, src, n_chunks, n);
+                super::gather_transposed(sout, chunks, ssrc, n_chunks, n);
+            } else {
+                out.copy_from_slice(src);
+                sout.copy_from_slice(ssrc);
+            }
+            let mut r = rng::stream(seed, purpose::BLOCK, step, b as u64);
+            let env = Env {
+                consts: &consts,
+                ns,
+                rests: &rests,
+                masses: &mix.masses,
+                rate,
+                npairs: mix.n_pairs(),
+            };
+            collide_block(out, sout, lambda, vscale, dt, &env, &mut r)
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let mut pairs = vec![0u64; mix.n_pairs()];
+    let mut stats = Vec::with_capacity(res.len());
+    for (s, p) in res {
+        for (a, b) in pairs.iter_mut().zip(p) {
+            *a += b;
+        }
+        stats.push(s);
+    }
+    Ok((stats, pairs))
+}
+
+/// What a block's collisions need of the mixture.
+struct Env<'a> {
+    consts: &'a [PairConst],
+    ns: usize,
+    rests: &'a [Restitution],
+    masses: &'a [f64],
+    rate: f64,
+    npairs: usize,
+}
+
+/// Collide one block of a mixture for a step of length `dt` (the monodisperse block's loop
+/// with the pair's acceptance factor s_ij, its law and the masses; module docs).
+fn collide_block(
+    out: &mut [Particle],
+    sp: &[u8],
+    lambda: f64,
+    vscale: f64,
+    dt: f64,
+    env: &Env,
+    r: &mut rng::Rng,
+) -> Result<(BlockStats, Vec<u64>)> {
+    let flight = vscale * dt;
+    let (mut a1, mut a2) = (0.0f64, 0.0f64);
+    for p in out.iter_mut() {
+        for k in 0..3 {
+            p.v[k] *= lambda;
+            p.r[k] += flight * p.v[k];
+        }
+        insert_top2(&mut a1, &mut a2, dot(p.v, p.v));
+    }
+    let mut st = BlockStats::default();
+    let mut pairs = vec![0u64; env.npairs];
+    let m = out.len();
+    let rate_per_bound = m as f64 * env.rate / 2.0 * vscale;
+    let mut bound = a1.sqrt() + a2.sqrt();
+    if m >= 2 && dt > 0.0 && bound > 0.0 {
+        let mut dirs = [[0.0f64; 3]; DIR_BATCH];
+        let mut next_dir = DIR_BATCH;
+        let mut inv_rate = 1.0 / (rate_per_bound * bound);
+        let mut tau = 0.0;
+        let mu = m as u32;
+        loop {
+            let e: f64 = Exp1.sample(r);
+            tau += e * inv_rate;
+            if tau >= dt {
+                break;
+            }
+            st.candidates += 1;
+            let (i, j) = rng::pair(r, mu);
+            let (i, j) = (i as usize, j as usize);
+            let (vi, vj) = (out[i].v, out[j].v);
+            let pc = env.consts[sp[i] as usize * env.ns + sp[j] as usize];
+            let g = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
+            let g2 = dot(g, g);
+            let x = rng::uniform(r) * bound;
+            if x * x >= pc.s_sq * g2 {
+                continue;
+            }
+            if next_dir == DIR_BATCH {
+                for w in dirs.iter_mut() {
+                    *w = rng::unit_vector(r);
+                }
+                next_dir = 0;
+            }
+            let w = dirs[next_dir];
+            next_dir += 1;
+            let gn = rules::normal_part(g, g2.sqrt(), w);
+            let vimp2 = dot(gn, gn);
+            let eps = env.rests[pc.pair].epsilon_sq(vimp2)?;
+            let (fi, fj) = (pc.wi * (1.0 + eps), pc.wj * (1.0 + eps));
+            let di = [fi * gn[0], fi * gn[1], fi * gn[2]];
+            let dj = [fj * gn[0], fj * gn[1], fj * gn[2]];
+            let (mut wi, mut wj) = (vi, vj);
+            for k in 0..3 {
+                wi[k] -= di[k];
+                wj[k] += dj[k];
+            }
+            let lag = vscale * (dt - tau);
+            out[i].v = wi;
+            out[j].v = wj;
+            for k in 0..3 {
+                out[i].r[k] -= lag * di[k];
+                out[j].r[k] += lag * dj[k];
+            }
+            st.collisions += 1;
+            pairs[pc.pair] += 1;
+            st.epsilon_sum += eps;
+            st.energy_lost += pc.half_mred * (1.0 - eps * eps) * vimp2 * vscale * vscale;
+            let c1 = insert_top2(&mut a1, &mut a2, dot(wi, wi));
+            let c2 = insert_top2(&mut a1, &mut a2, dot(wj, wj));
+            if c1 || c2 {
+                bound = a1.sqrt() + a2.sqrt();
+                inv_rate = 1.0 / (rate_per_bound * bound);
+            }
+        }
+    }
+    st.sum_v2 = out
+        .iter()
+        .zip(sp)
+        .map(|(p, &s)| env.masses[s as usize] * dot(p.v, p.v))
+        .sum();
+    Ok((st, pairs))
+}
