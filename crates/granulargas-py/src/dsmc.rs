@@ -2,10 +2,10 @@
 //! layer (`granulargas.engines.dsmc`) validates and documents; this only converts.
 
 use crate::{advance_in_slices, model_dict, observation_dict, rows, to_py, EngineItems, Law};
-use granulargas_core::dsmc::{self, Config};
+use granulargas_core::dsmc::{self, Config, Mixture};
 use granulargas_core::forcing::Drive;
 use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
@@ -84,6 +84,81 @@ impl Dsmc {
             })
             .map_err(to_py)?;
         Ok(Dsmc { inner, pool })
+    }
+
+    /// New run of a mixture: particle p of species `species[p]` (uint8), the species'
+    /// `masses` (in the mean mass), `diameters` and `fractions`, and `laws`, one per
+    /// unordered pair (0, 0), (0, 1), …, (1, 1), …; a Maxwellian of each species at T0.
+    #[staticmethod]
+    #[pyo3(signature = (species, masses, diameters, fractions, laws, seed,
+                        collisions_per_step, block_size, threads = 0))]
+    #[allow(clippy::too_many_arguments)]
+    fn mixture(
+        py: Python<'_>,
+        species: PyReadonlyArray1<'_, u8>,
+        masses: Vec<f64>,
+        diameters: Vec<f64>,
+        fractions: Vec<f64>,
+        laws: Vec<PyRef<'_, Law>>,
+        seed: u64,
+        collisions_per_step: f64,
+        block_size: usize,
+        threads: usize,
+    ) -> PyResult<Dsmc> {
+        let species: Vec<u8> = species.as_array().iter().copied().collect();
+        let laws: Vec<_> = laws.iter().map(|l| l.model.clone()).collect();
+        let Some(first) = laws.first().cloned() else {
+            return Err(PyValueError::new_err("laws: one law per pair, none given"));
+        };
+        let mut cfg = Config::new(species.len(), first, seed);
+        cfg.collisions_per_step = collisions_per_step;
+        cfg.block_size = block_size;
+        cfg.mixture = Some(Mixture {
+            masses,
+            diameters,
+            fractions,
+            laws,
+        });
+        let pool = make_pool(threads)?;
+        let build = || dsmc::Dsmc::with_species(cfg, species);
+        let inner = py
+            .detach(|| match &pool {
+                Some(p) => p.install(build),
+                None => build(),
+            })
+            .map_err(to_py)?;
+        Ok(Dsmc { inner, pool })
+    }
+
+    /// The species of each particle (uint8, shape (n,)), or None for one species.
+    fn species<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<u8>>> {
+        self.inner.species().map(|s| s.to_vec().into_pyarray(py))
+    }
+
+    /// The per-species observables (None for one species): a dict of `counts`, `u`
+    /// (T_i/T0), `c_moments` (shape (S, 4)), `histograms` (shape (S, bins)), `overflow` and
+    /// `pair_collisions` (one per unordered pair).
+    fn observe_species<'py>(
+        &mut self,
+        py: Python<'py>,
+        bins: usize,
+        c_max: f64,
+    ) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let o = py
+            .detach(|| self.run(|d| d.observe_species(bins, c_max)))
+            .map_err(to_py)?;
+        let Some(o) = o else { return Ok(None) };
+        let d = PyDict::new(py);
+        let ns = o.counts.len();
+        d.set_item("counts", o.counts.into_pyarray(py))?;
+        d.set_item("u", o.u.into_pyarray(py))?;
+        let cm = Array2::from_shape_fn((ns, 4), |(i, k)| o.c_moments[i][k]);
+        d.set_item("c_moments", cm.into_pyarray(py))?;
+        let h = Array2::from_shape_fn((ns, bins), |(i, k)| o.histograms[i][k]);
+        d.set_item("histograms", h.into_pyarray(py))?;
+        d.set_item("overflow", o.overflow.into_pyarray(py))?;
+        d.set_item("pair_collisions", o.pair_collisions.into_pyarray(py))?;
+        Ok(Some(d))
     }
 
     /// Heap bytes per particle while a gas is built (the most a run holds at once).
@@ -166,6 +241,18 @@ impl Dsmc {
         d.set_item("model", model_dict(py, &c.model)?)?;
         d.set_item("friction", c.drive.friction)?;
         d.set_item("noise", c.drive.noise)?;
+        match &c.mixture {
+            None => d.set_item("mixture", py.None())?,
+            Some(m) => {
+                let md = PyDict::new(py);
+                md.set_item("masses", m.masses.clone())?;
+                md.set_item("diameters", m.diameters.clone())?;
+                md.set_item("fractions", m.fractions.clone())?;
+                let laws: PyResult<Vec<_>> = m.laws.iter().map(|l| model_dict(py, l)).collect();
+                md.set_item("laws", laws?)?;
+                d.set_item("mixture", md)?;
+            }
+        }
         Ok(d)
     }
 

@@ -20,11 +20,18 @@
 //! block of M particles, s_ij = σ_ij²/σ_max² <= 1, with
 //! C = π σ_max² n/ν0 = (π^{1/2}/4) / Σ_ij x_i x_j s_ij (2 μ_ij)^{-1/2}: a particle of species
 //! i at T0 then collides with species j at ν_ij/ν0 per τ_c(0), and the mixture once per
-//! particle per τ_c(0). Candidates arrive at the majorant rate Λ = M (C/2) g_max (g_max the
-//! sum of the block's two largest speeds, an exact bound of every |v_p − v_q|, raised at once
-//! as in the monodisperse engine) and are accepted with probability s_ij |g|/g_max. For one
-//! species of mass 1, C = π^{1/2}/4 exactly and every operation of the collision loop is the
-//! monodisperse one, bit for bit. The collision
+//! particle per τ_c(0). The candidates are drawn per class of pairs (a, b), a <= b, each
+//! with its own exact majorant: class (a, b) has P_ab pairs in the block (N_a N_b, or
+//! N_a (N_a − 1)/2) and the rate Λ_ab = (2 P_ab/(M − 1)) s_ab (C/2) G_ab, G_ab the largest
+//! speed of species a plus that of b (the two largest of a for a = b), an exact bound of its
+//! |v_p − v_q| raised at once when a collision creates a faster particle, as in the
+//! monodisperse engine. A candidate's class is drawn with probability Λ_ab/Σ Λ, its pair
+//! uniformly in the class, and it is accepted with probability |g|/G_ab: every pair then
+//! collides at k_pq. With s_ab in the rate and G_ab of the class's own species, the
+//! acceptance stays that of a monodisperse gas however different the diameters and masses
+//! (one bound σ_max² g_max over all pairs lost 60 % of it at σ1/σ2 = 2, m1/m2 = 8). For one
+//! species of mass 1 there is one class, no class is drawn, C = π^{1/2}/4 exactly and every
+//! operation of the collision loop is the monodisperse one, bit for bit. The collision
 //!
 //!   v_p' = v_p − μ_ji (1 + ε_ij) g_n,  v_q' = v_q + μ_ij (1 + ε_ij) g_n,
 //!   μ_ji = m_j/(m_i + m_j),
@@ -75,8 +82,8 @@ pub struct Mixture {
 /// What the collision loop needs of an ordered pair of species (i, j).
 #[derive(Clone, Copy, Debug)]
 struct PairConst {
-    /// s_ij² (σ_ij²/σ_max² squared: the acceptance compares squares, x² < s_ij² g²).
-    s_sq: f64,
+    /// s_ij = σ_ij²/σ_max² (in the rate of the pair's class).
+    s: f64,
     /// μ_ji = m_j/(m_i + m_j): the share of the exchange the first particle takes.
     wi: f64,
     /// μ_ij = m_i/(m_i + m_j).
@@ -224,9 +231,8 @@ impl Mixture {
             for j in 0..s {
                 let (mi, mj) = (self.masses[i], self.masses[j]);
                 let tot = mi + mj;
-                let s = self.s(i, j);
                 out.push(PairConst {
-                    s_sq: s * s,
+                    s: self.s(i, j),
                     wi: mj / tot,
                     wj: mi / tot,
                     half_mred: 0.5 * (mi * mj / tot),
@@ -582,37 +588,144 @@ struct Env<'a> {
     npairs: usize,
 }
 
-/// Collide one block of a mixture for a step of length `dt` (the monodisperse block's loop
-/// with the pair's acceptance factor s_ij, its law and the masses; module docs).
+/// A class of candidate pairs in a block: the pairs of species (a, b), a <= b.
+struct Class {
+    a: usize,
+    b: usize,
+    /// The first positions of species a and b in the block, and their numbers.
+    oa: usize,
+    ob: usize,
+    na: u32,
+    nb: u32,
+    /// The majorant's rate per unit bound: (2 P/(M − 1)) s_ab (C/2) vscale, P the class's
+    /// pairs (the monodisperse M (π^{1/2}/8) vscale for one species).
+    rate_per_bound: f64,
+    /// Its rate now, rate_per_bound × its bound.
+    rate: f64,
+    /// Its bound of |v_p − v_q|: the largest speed of a plus that of b (the two largest of a
+    /// where a = b).
+    bound: f64,
+}
+
+/// Two independent uniform indices in [0, `na`) and [0, `nb`) from one 64-bit draw where
+/// possible (Lemire's method on each half, redrawn on rejection; as [`rng::pair`]).
+#[inline]
+fn two_below(r: &mut rng::Rng, na: u32, nb: u32) -> (u32, u32) {
+    use rand_core::RngCore;
+    let x = r.next_u64();
+    let mut mi = (x >> 32) * na as u64;
+    let mut mj = (x & 0xffff_ffff) * nb as u64;
+    if (mi as u32) < na {
+        let threshold = na.wrapping_neg() % na;
+        while (mi as u32) < threshold {
+            mi = r.next_u32() as u64 * na as u64;
+        }
+    }
+    if (mj as u32) < nb {
+        let threshold = nb.wrapping_neg() % nb;
+        while (mj as u32) < threshold {
+            mj = r.next_u32() as u64 * nb as u64;
+        }
+    }
+    ((mi >> 32) as u32, (mj >> 32) as u32)
+}
+
+/// The bound of class `c` from the species' two largest squared speeds.
+#[inline]
+fn class_bound(c: &Class, t1: &[f64], t2: &[f64]) -> f64 {
+    if c.a == c.b {
+        t1[c.a].sqrt() + t2[c.a].sqrt()
+    } else {
+        t1[c.a].sqrt() + t1[c.b].sqrt()
+    }
+}
+
+/// Collide one block of a mixture for a step of length `dt`: candidates per class of pairs
+/// (a, b) with the class's own majorant (its acceptance factor s_ab in its rate, its bound
+/// from the largest speeds of its two species), so that the acceptance |g|/bound does not
+/// fall with the spread of the diameters and masses; the class of a candidate drawn by the
+/// classes' rates (no draw for one class: one species is the monodisperse loop, bit for bit).
 fn collide_block(
     out: &mut [Particle],
-    sp: &[u8],
+    sp: &mut [u8],
     lambda: f64,
     vscale: f64,
     dt: f64,
     env: &Env,
     r: &mut rng::Rng,
 ) -> Result<(BlockStats, Vec<u64>)> {
+    let ns = env.ns;
     let flight = vscale * dt;
-    let (mut a1, mut a2) = (0.0f64, 0.0f64);
-    for p in out.iter_mut() {
+    let (mut t1, mut t2) = (vec![0.0f64; ns], vec![0.0f64; ns]);
+    let mut counts = vec![0usize; ns];
+    for (p, &s) in out.iter_mut().zip(sp.iter()) {
         for k in 0..3 {
             p.v[k] *= lambda;
             p.r[k] += flight * p.v[k];
         }
-        insert_top2(&mut a1, &mut a2, dot(p.v, p.v));
+        let s = s as usize;
+        insert_top2(&mut t1[s], &mut t2[s], dot(p.v, p.v));
+        counts[s] += 1;
     }
+    // the block's particles grouped by species in place (a stable counting sort; the
+    // identity for one species), so that a class's particles are a range
+    let mut off = vec![0usize; ns + 1];
+    for s in 0..ns {
+        off[s + 1] = off[s] + counts[s];
+    }
+    if ns > 1 {
+        let mut fill = off.clone();
+        let mut sorted = vec![Particle::default(); out.len()];
+        for (p, &s) in out.iter().zip(sp.iter()) {
+            sorted[fill[s as usize]] = *p;
+            fill[s as usize] += 1;
+        }
+        out.copy_from_slice(&sorted);
+        for s in 0..ns {
+            sp[off[s]..off[s + 1]].fill(s as u8);
+        }
+    }
+    let m = out.len();
     let mut st = BlockStats::default();
     let mut pairs = vec![0u64; env.npairs];
-    let m = out.len();
-    let rate_per_bound = m as f64 * env.rate / 2.0 * vscale;
-    let mut bound = a1.sqrt() + a2.sqrt();
-    if m >= 2 && dt > 0.0 && bound > 0.0 {
+    let mf = m as f64;
+    let mut classes = Vec::with_capacity(env.npairs);
+    for a in 0..ns {
+        for b in a..ns {
+            let (na, nb) = (counts[a] as f64, counts[b] as f64);
+            let p = if a == b {
+                na * (na - 1.0) / 2.0
+            } else {
+                na * nb
+            };
+            if p <= 0.0 || m < 2 {
+                continue;
+            }
+            let s = env.consts[a * ns + b].s;
+            let mut c = Class {
+                a,
+                b,
+                oa: off[a],
+                ob: off[b],
+                na: counts[a] as u32,
+                nb: counts[b] as u32,
+                rate_per_bound: (2.0 * p / (mf - 1.0) * s) * env.rate / 2.0 * vscale,
+                rate: 0.0,
+                bound: 0.0,
+            };
+            c.bound = class_bound(&c, &t1, &t2);
+            c.rate = c.rate_per_bound * c.bound;
+            classes.push(c);
+        }
+    }
+    let total = |cl: &[Class]| cl.iter().map(|c| c.rate).sum::<f64>();
+    let mut lam = total(&classes);
+    if dt > 0.0 && lam > 0.0 {
+        let one = classes.len() == 1;
         let mut dirs = [[0.0f64; 3]; DIR_BATCH];
         let mut next_dir = DIR_BATCH;
-        let mut inv_rate = 1.0 / (rate_per_bound * bound);
+        let mut inv_rate = 1.0 / lam;
         let mut tau = 0.0;
-        let mu = m as u32;
         loop {
             let e: f64 = Exp1.sample(r);
             tau += e * inv_rate;
@@ -620,16 +733,33 @@ fn collide_block(
                 break;
             }
             st.candidates += 1;
-            let (i, j) = rng::pair(r, mu);
-            let (i, j) = (i as usize, j as usize);
+            let k = if one {
+                0
+            } else {
+                let mut x = rng::uniform(r) * lam;
+                let mut k = 0;
+                while k + 1 < classes.len() && x >= classes[k].rate {
+                    x -= classes[k].rate;
+                    k += 1;
+                }
+                k
+            };
+            let c = &classes[k];
+            let (i, j) = if c.a == c.b {
+                let (i, j) = rng::pair(r, c.na);
+                (c.oa + i as usize, c.oa + j as usize)
+            } else {
+                let (i, j) = two_below(r, c.na, c.nb);
+                (c.oa + i as usize, c.ob + j as usize)
+            };
             let (vi, vj) = (out[i].v, out[j].v);
-            let pc = env.consts[sp[i] as usize * env.ns + sp[j] as usize];
             let g = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
             let g2 = dot(g, g);
-            let x = rng::uniform(r) * bound;
-            if x * x >= pc.s_sq * g2 {
+            let x = rng::uniform(r) * c.bound;
+            if x * x >= g2 {
                 continue;
             }
+            let pc = env.consts[c.a * ns + c.b];
             if next_dir == DIR_BATCH {
                 for w in dirs.iter_mut() {
                     *w = rng::unit_vector(r);
@@ -660,17 +790,22 @@ fn collide_block(
             pairs[pc.pair] += 1;
             st.epsilon_sum += eps;
             st.energy_lost += pc.half_mred * (1.0 - eps * eps) * vimp2 * vscale * vscale;
-            let c1 = insert_top2(&mut a1, &mut a2, dot(wi, wi));
-            let c2 = insert_top2(&mut a1, &mut a2, dot(wj, wj));
+            let (a, b) = (c.a, c.b);
+            let c1 = insert_top2(&mut t1[a], &mut t2[a], dot(wi, wi));
+            let c2 = insert_top2(&mut t1[b], &mut t2[b], dot(wj, wj));
             if c1 || c2 {
-                bound = a1.sqrt() + a2.sqrt();
-                inv_rate = 1.0 / (rate_per_bound * bound);
+                for c in classes.iter_mut() {
+                    c.bound = class_bound(c, &t1, &t2);
+                    c.rate = c.rate_per_bound * c.bound;
+                }
+                lam = total(&classes);
+                inv_rate = 1.0 / lam;
             }
         }
     }
     st.sum_v2 = out
         .iter()
-        .zip(sp)
+        .zip(sp.iter())
         .map(|(p, &s)| env.masses[s as usize] * dot(p.v, p.v))
         .sum();
     Ok((st, pairs))
