@@ -608,7 +608,8 @@ struct Class {
 }
 
 /// Two independent uniform indices in [0, `na`) and [0, `nb`) from one 64-bit draw where
-/// possible (Lemire's method on each half, redrawn on rejection; as [`rng::pair`]).
+/// possible (Lemire's method on each half, redrawn on rejection; for nb = na − 1 exactly
+/// the draws of [`rng::pair`]).
 #[inline]
 fn two_below(r: &mut rng::Rng, na: u32, nb: u32) -> (u32, u32) {
     use rand_core::RngCore;
@@ -720,6 +721,17 @@ fn collide_block(
     }
     let total = |cl: &[Class]| cl.iter().map(|c| c.rate).sum::<f64>();
     let mut lam = total(&classes);
+    // the cumulative rates that end the classes but the last
+    let cumulate = |cl: &[Class], cum: &mut Vec<f64>| {
+        cum.clear();
+        let mut acc = 0.0;
+        for c in &cl[..cl.len().saturating_sub(1)] {
+            acc += c.rate;
+            cum.push(acc);
+        }
+    };
+    let mut cum = Vec::with_capacity(classes.len());
+    cumulate(&classes, &mut cum);
     if dt > 0.0 && lam > 0.0 {
         let one = classes.len() == 1;
         let mut dirs = [[0.0f64; 3]; DIR_BATCH];
@@ -733,25 +745,22 @@ fn collide_block(
                 break;
             }
             st.candidates += 1;
+            // the class by its rate: the number of cumulative rates below a uniform point of
+            // [0, Λ), counted without branches (the classes' choice is unpredictable)
             let k = if one {
                 0
             } else {
-                let mut x = rng::uniform(r) * lam;
-                let mut k = 0;
-                while k + 1 < classes.len() && x >= classes[k].rate {
-                    x -= classes[k].rate;
-                    k += 1;
-                }
-                k
+                let x = rng::uniform(r) * lam;
+                let below = cum.iter().map(|&c| usize::from(x >= c)).sum::<usize>();
+                below.min(classes.len() - 1)
             };
             let c = &classes[k];
-            let (i, j) = if c.a == c.b {
-                let (i, j) = rng::pair(r, c.na);
-                (c.oa + i as usize, c.oa + j as usize)
-            } else {
-                let (i, j) = two_below(r, c.na, c.nb);
-                (c.oa + i as usize, c.ob + j as usize)
-            };
+            // one draw for both kinds of class (no branch on the kind): for a = b the second
+            // index is drawn among the N_a − 1 others, as rng::pair does
+            let same = c.a == c.b;
+            let (i, j) = two_below(r, c.na, if same { c.na - 1 } else { c.nb });
+            let j = j + u32::from(same & (j >= i));
+            let (i, j) = (c.oa + i as usize, c.ob + j as usize);
             let (vi, vj) = (out[i].v, out[j].v);
             let g = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
             let g2 = dot(g, g);
@@ -799,6 +808,7 @@ fn collide_block(
                     c.rate = c.rate_per_bound * c.bound;
                 }
                 lam = total(&classes);
+                cumulate(&classes, &mut cum);
                 inv_rate = 1.0 / lam;
             }
         }
