@@ -7,13 +7,14 @@ with checkpoints and resume, the progress bar, the time grid, the observation re
 ``xarray.Dataset`` they become; :mod:`.structure` the collective fields EDMD observes of the
 inhomogeneous cooling state (S(k), flow energies, coarse grids, clusters by freud);
 :mod:`.initial` the states a run starts from (Maxwellian, Sonine-shaped, given velocities,
-the final state of another run), sampled exactly.
+the final state of another run), sampled exactly; :mod:`.species` the species of a DSMC
+mixture (their assignment, the per-species observables and variables).
 
 May import: the foundation, the mechanics and the theory (sonine for a2 and a3, dense for g2
 and the unit of length, kinetics for the horizon of a run and the size of its progress bar).
 Never the analysis, the report, the sweep or the CLI.
 """
 
-from granulargas.engines import driver, dsmc, edmd, initial, structure
+from granulargas.engines import driver, dsmc, edmd, initial, species, structure
 
-__all__ = ["driver", "dsmc", "edmd", "initial", "structure"]
+__all__ = ["driver", "dsmc", "edmd", "initial", "species", "structure"]

@@ -148,7 +148,7 @@ class EngineRun:
         engine itself stores the law as it evaluates it), as the checkpoint's extra bytes."""
         d = {
             "format": self.RECORD_FORMAT,
-            "law": self.restitution.to_dict(),
+            "law": None if self.restitution is None else self.restitution.to_dict(),
             "bins": self.bins,
             "c_max": self.c_max,
             **self._state_json(),

@@ -35,6 +35,18 @@ Observables at each time: u = T/T0; a2, a3, a4 from ⟨c⁴⟩, ⟨c⁶⟩, ⟨c
 𝒩 = 2 C/N;
 ``mean_epsilon``, the mean ε of the collisions since the previous time; ``msd``; the
 histogram of c = v/v0, v0 = (2T/m)^{1/2}.
+
+A mixture (``mixture=``, :class:`granulargas.mixture.Mixture`; the species' part in
+:mod:`granulargas.engines.species`) has species of their own mass and diameter and a law per
+pair of species, in the mixture's units (masses in the mean mass m̄, velocities in
+(T0/m̄)^{1/2}, τ_c(0) = 1/ν0 of the mixture): the species are assigned by the fractions
+(n_i = round(x_i N), exactly N in all, spread evenly and deterministically), every species
+starts Maxwellian at T0 with zero total momentum and T = T0 exactly, and the result adds
+``u_species``, ``a2_species``, ``histogram_species`` on a ``species`` dimension and
+``pair_collisions_per_particle`` on ``pair``. The whole-gas u, a2 and histogram are those of
+the mixture's temperature (c² = m v²/(2T)). Free cooling only (a drive of a mixture is
+refused), from the engine's Maxwellian only. A mixture of one species is the monodisperse run
+bit for bit.
 """
 
 from __future__ import annotations
@@ -49,6 +61,7 @@ import numpy as np
 from granulargas import _core, checks, forcing, models
 from granulargas.engines import driver
 from granulargas.engines import initial as initial_states
+from granulargas.engines import species as mixtures
 from granulargas.engines.driver import (
     DEFAULT_BINS,
     DEFAULT_C_MAX,
@@ -60,6 +73,7 @@ from granulargas.engines.driver import (
     member_seed,
 )
 from granulargas.engines.initial import initial_velocities, recorded_initial
+from granulargas.mixture import Mixture
 from granulargas.theory import sonine
 from granulargas.theory.dense import g2_carnahan_starling
 
@@ -67,7 +81,7 @@ from granulargas.theory.dense import g2_carnahan_starling
 #: tested in tests/test_trust.py). Each step ends on an observation time, so the time grid is
 #: part of the run: another grid gives another trajectory of the same statistics.
 DETERMINED_BY = (
-    "seed, n_particles, the restitution law, the drive, the initial state, "
+    "seed, n_particles, the restitution law (or the mixture), the drive, the initial state, "
     "collisions_per_step, block_size and the observation times t (each step ends on one); "
     "not the number of threads"
 )
@@ -126,10 +140,22 @@ def _threads(threads):
 
 @dataclass(kw_only=True)
 class Observation(driver.Observation):
-    """The observables of one instant (see the module docstring for units): the shared ones
-    and the acceptance of the collision candidates."""
+    """The observables of one instant (see the module docstring for units): the shared ones,
+    the acceptance of the collision candidates and, for a mixture, those of each species
+    (:func:`granulargas.engines.species.observed`; None for one species)."""
 
     acceptance: float
+    u_species: tuple | None = None
+    a2_species: tuple | None = None
+    histogram_species: np.ndarray | None = None
+    pair_collisions_per_particle: tuple | None = None
+
+    def to_json(self) -> dict:
+        return mixtures.to_json(super().to_json())
+
+    @classmethod
+    def from_json(cls, d):
+        return super().from_json(mixtures.from_json(d))
 
 
 class Simulation(driver.EngineRun):
@@ -166,7 +192,11 @@ class Simulation(driver.EngineRun):
     drive : granulargas.forcing.Drive or None
         The forcing (None: free cooling); the engine takes its friction γ and noise ξ0² only.
         A strong drive shortens the step (see the module docstring); it is never refused for
-        its strength.
+        its strength. Not with a mixture.
+    mixture : granulargas.mixture.Mixture or None
+        The species and their pair laws (module docstring); ``restitution`` must then be
+        None (the mixture holds the laws), and neither ``velocities``, ``initial`` nor
+        ``drive`` be given.
 
     ``observers`` (callables ``f(simulation, observation)``) are called at every
     :meth:`record`.
@@ -191,17 +221,25 @@ class Simulation(driver.EngineRun):
         normalise=True,
         drive=None,
         initial=None,
+        mixture=None,
         _engine=None,
     ):
         self._start_observing(bins, c_max)
         self.drive = forcing.as_drive(drive)
         self.initial = initial_states.as_initial(initial)
         self._last = (0, 0.0)  # (collisions, epsilon_sum) at the previous observation
+        self.mixture = None
+        if mixture is not None:
+            self.mixture = _check_mixture_run(mixture, restitution, self.drive, self.initial,
+                                              velocities)  # fmt: skip
         if _engine is not None:
             # a loaded engine: the law is the one its checkpoint's records name
             self._engine = _engine
             cfg = _engine.config()
-            self.restitution = models.check_law("restitution", restitution)
+            if self.mixture is None:
+                self.restitution = models.check_law("restitution", restitution)
+            else:
+                self.restitution = None
             self.n_particles, self.seed = cfg["n"], cfg["seed"]
             if (cfg["friction"], cfg["noise"]) != (self.drive.friction, self.drive.noise):
                 raise ValueError("the engine's drive is not the one its records name")
@@ -209,13 +247,22 @@ class Simulation(driver.EngineRun):
         self.n_particles = checks.integer("n_particles", n_particles, low=2, high=2**32 - 1)
         checks.memory("n_particles", self.n_particles, _core.Dsmc.peak_bytes_per_particle(), "DSMC")
         self.seed = checks.integer("seed", seed, low=0, high=2**64 - 1)
-        self.restitution = models.check_law("restitution", restitution)
-        law = self.restitution.core()
         block = checks.integer("block_size", block_size, low=64, high=2**32 - 1)
         if collisions_per_step is None:
             collisions_per_step = default_collisions_per_step(block)
         cps = checks.scalar("collisions_per_step", collisions_per_step, low=0.0, high=10.0,
                              low_open=True)  # fmt: skip
+        if self.mixture is not None:
+            self.restitution = None
+            mix = self.mixture
+            self._engine = _core.Dsmc.mixture(
+                mixtures.assign_species(mix, self.n_particles), mix.masses.tolist(),
+                mix.diameters.tolist(), mix.fractions.tolist(), mixtures.core_laws(mix),
+                self.seed, cps, block, threads=_threads(threads),
+            )  # fmt: skip
+            return
+        self.restitution = models.check_law("restitution", restitution)
+        law = self.restitution.core()
         vel = None
         if velocities is not None and not self.initial.is_native:
             raise ValueError("initial and velocities: give one (initial=Velocities(array))")
@@ -242,8 +289,7 @@ class Simulation(driver.EngineRun):
             "seed": cfg["seed"],
             "collisions_per_step": cfg["collisions_per_step"],
             "block_size": cfg["block_size"],
-            "law": self.restitution.to_dict(),
-            "law_max_error": self._engine.law().max_error,
+            **_law_params(self.restitution, self.mixture),
             "drive": self.drive.to_dict(),
             "initial": self.initial.key(),
             "bins": self.bins,
@@ -275,6 +321,10 @@ class Simulation(driver.EngineRun):
         a4 = float(sonine.coefficients_from_moments(np.array(c[:4]))[3])
         dc = o["collisions"] - self._last[0]
         de = o["epsilon_sum"] - self._last[1]
+        own = {}
+        if self.mixture is not None:
+            raw = self._engine.observe_species(self.bins, self.c_max)
+            own = mixtures.observed(raw, self.n_particles)
         return Observation(
             t=o["t"],
             u=o["u"],
@@ -290,6 +340,7 @@ class Simulation(driver.EngineRun):
             acceptance=o["collisions"] / o["candidates"] if o["candidates"] else math.nan,
             histogram=np.asarray(o["histogram"], dtype=np.int64),
             histogram_overflow=int(o["overflow"]),
+            **own,
         ), o
 
     def _remember(self, o) -> None:
@@ -302,6 +353,8 @@ class Simulation(driver.EngineRun):
 
     def _state_json(self) -> dict:
         own = {} if self.initial.is_native else {"initial": self.initial.key()}
+        if self.mixture is not None:
+            own["mixture"] = self.mixture.to_dict()
         return {"last": list(self._last), "drive": self.drive.to_dict(), **own}
 
     def _restore_state(self, d) -> None:
@@ -318,7 +371,8 @@ class Simulation(driver.EngineRun):
             extra,
             lambda d: cls(
                 None,
-                models.from_dict(d["law"]),
+                None if d.get("mixture") else models.from_dict(d["law"]),
+                mixture=Mixture.from_dict(d["mixture"]) if d.get("mixture") else None,
                 _engine=engine,
                 bins=d["bins"],
                 c_max=d["c_max"],
@@ -333,8 +387,39 @@ class Simulation(driver.EngineRun):
         return _records_dataset(members, params, bins, c_max)
 
 
+def _check_mixture_run(mixture, restitution, drive, initial, velocities) -> Mixture:
+    """The mixture of a run, refusing what a mixture's run does not take."""
+    mixture = mixtures.check_mixture(mixture)
+    if restitution is not None:
+        raise ValueError(
+            "restitution must be None with a mixture: the mixture holds the law of each pair "
+            "(Mixture(species, restitution=...))"
+        )
+    if not drive.is_free:
+        raise ValueError("drive: a driven mixture is not supported yet (free cooling only)")
+    if velocities is not None or not initial.is_native:
+        raise ValueError(
+            "initial and velocities: a mixture starts from the engine's Maxwellian of each "
+            "species at T0 only"
+        )
+    return mixture
+
+
+def _law_params(restitution, mixture) -> dict:
+    """The parameters' law items: the law's dict and error bound, or for a mixture no law,
+    the pairs' largest error bound and the mixture's dict."""
+    if mixture is None:
+        return {"law": restitution.to_dict(), "law_max_error": restitution.core().max_error}
+    return {"law": {}, "law_max_error": mixtures.max_law_error(mixture),
+            "mixture": mixture.to_dict()}  # fmt: skip
+
+
 def _records_dataset(members, params, bins, c_max, extra_attrs=None):
     ds = ensemble_dataset(members, UNITS, LONG_NAMES, params["n_particles"], bins, c_max)
+    if params.get("mixture") is not None:
+        mix = Mixture.from_dict(params["mixture"])
+        variables, coords = mixtures.species_variables(members, mix)
+        ds = ds.assign_coords(coords).assign(variables)
     attrs = driver.result_attrs(
         "granulargas: DSMC of the homogeneous cooling state",
         "granulargas DSMC",
@@ -345,6 +430,8 @@ def _records_dataset(members, params, bins, c_max, extra_attrs=None):
         block_size=params["block_size"],
     )
     attrs["initial"] = json.dumps(params.get("initial", initial_states.Maxwellian().key()))
+    if params.get("mixture") is not None:
+        attrs["mixture"] = json.dumps(params["mixture"])
     attrs.update(extra_attrs or {})
     ds.attrs.update(attrs)
     return ds
@@ -366,6 +453,7 @@ def simulate(
     threads=None,
     drive=None,
     initial=None,
+    mixture=None,
     **options,
 ):
     """Run DSMC on the time grid ``times`` and return an ``xarray.Dataset``.
@@ -405,6 +493,10 @@ def simulate(
         ``initial`` (JSON) and, where it is not the native Maxwellian, part of the run's
         identity.
         u(0) is its temperature, in T0; t stays in τ_c(0) of T0.
+    mixture : granulargas.mixture.Mixture or None
+        A mixture (module docstring); ``restitution`` must then be None. Its dict is the
+        attribute ``mixture`` (JSON) and part of the run's identity; the result adds the
+        per-species variables (:mod:`granulargas.engines.species`).
     threads, **options : passed to :class:`Simulation` (collisions_per_step, block_size,
         bins, c_max; not ``velocities``).
 
@@ -414,6 +506,15 @@ def simulate(
     ``msd`` on ``t``, ``histogram`` and ``f_tilde`` on (``t``, ``c``); attributes hold the
     parameters, seeds, version, git revision and wall time.
     """
+    own = {}
+    if mixture is not None:
+        mixture = _check_mixture_run(mixture, restitution, forcing.as_drive(drive),
+                                     initial_states.as_initial(initial), None)  # fmt: skip
+        # the horizon of every pair's law, and the progress bar's of the first pair's
+        for law in list(mixture.laws.values())[1:]:
+            driver.check_horizon(law, checks.array("times", times, ndim=1)[-1])
+        restitution = mixture.law(0, 0)
+        own["mixture"] = mixture.to_dict()
     req = driver.check_run(
         restitution, times, seed, ensemble, checkpoint=checkpoint, resume=resume,
         checkpoint_every=checkpoint_every, progress=progress, observers=observers,
@@ -435,15 +536,16 @@ def simulate(
         req,
         new=lambda m: Simulation(
             n_particles,
-            restitution,
+            None if mixture is not None else restitution,
             member_seed(req.seed, m),
             threads=threads,
             drive=req.drive,
             initial=req.initial,
+            mixture=mixture,
             **options,
         ),
         load=lambda p: Simulation.load_checkpoint(p, threads=threads, with_payload=True),
-        run_key=req.key(SIMULATE_FORMAT, options, n_particles=n_particles),
+        run_key=req.key(SIMULATE_FORMAT, options, n_particles=n_particles, **own),
     )
     params = {
         "n_particles": n_particles,
@@ -453,8 +555,7 @@ def simulate(
             or default_collisions_per_step(options.get("block_size", DEFAULT_BLOCK_SIZE))
         ),
         "block_size": int(options.get("block_size", DEFAULT_BLOCK_SIZE)),
-        "law": restitution.to_dict(),
-        "law_max_error": restitution.core().max_error,
+        **_law_params(None if mixture is not None else restitution, mixture),
         "drive": req.drive.to_dict(),
         "initial": req.initial.key(),
     }
