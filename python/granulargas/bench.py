@@ -121,6 +121,7 @@ def dsmc(
     seed: int = 1,
     law: str = "viscoelastic",
     drive: bool = False,
+    mixture: bool = False,
 ) -> dict:
     """Accepted collisions per second of the DSMC engine with the exact viscoelastic ε
     (δ = 0.1; ``law`` says through which path, :data:`BENCH_LAWS`: the built-in fast table by
@@ -136,7 +137,13 @@ def dsmc(
     :func:`granulargas.engines.driver.maxwellian_cooling`), timed in stretches interleaved
     with the free run's (free, driven, free, …, so that a drift of the machine's speed falls
     on both); adds ``drive``, ``driven_collisions_per_second`` (best stretch), its ``runs``
-    and ``driven_over_free`` (the ratio of the best stretches)."""
+    and ``driven_over_free`` (the ratio of the best stretches).
+
+    With ``mixture``, the cost of species: a binary of the same law for every pair at the same
+    N (:func:`bench_mixture`: σ1/σ2 = 2, one density, so m1/m2 = 8, x1 = 1/2), its stretches
+    interleaved with the monodisperse run's in the same way; adds ``mixture`` (its dict),
+    ``mixture_collisions_per_second`` (best stretch), ``mixture_runs``,
+    ``mixture_acceptance`` and ``mixture_over_monodisperse``."""
     import time
 
     from granulargas.engines import dsmc as _dsmc
@@ -157,6 +164,11 @@ def dsmc(
         white = forcing.WhiteNoise(driver.maxwellian_cooling(restitution)(1.0))
         forced = _dsmc.Simulation(n, restitution, seed, threads=threads, drive=white)
         forced.advance(1.0)
+    mixed = None
+    if mixture:
+        mixed = _dsmc.Simulation(n, None, seed, threads=threads, mixture=bench_mixture(restitution))
+        mixed.advance(1.0)
+        cm, km = mixed.collisions, mixed._engine.candidates
 
     def stretch(s):
         c0, t0 = s.collisions, s.t
@@ -164,12 +176,14 @@ def dsmc(
         s.advance(t0 + cpp / max(s.u, 1e-12) ** 0.5)
         return {"collisions": s.collisions - c0, "seconds": time.perf_counter() - start}
 
-    runs, driven_runs = [], []
+    runs, driven_runs, mixed_runs = [], [], []
     # the gas cools slowly at δ = 0.1 (u ≈ 0.9 after 10 τ_c(0)): advance by cpp in time
     for _ in range(repeat):
         runs.append(stretch(sim))
         if forced is not None:
             driven_runs.append(stretch(forced))
+        if mixed is not None:
+            mixed_runs.append(stretch(mixed))
     best = max(r["collisions"] / r["seconds"] for r in runs)
     extra = {}
     if forced is not None:
@@ -182,6 +196,15 @@ def dsmc(
             "driven_u": forced.u,
             "driven_steps_per_collision_per_particle": forced._engine.steps
             / forced.collisions_per_particle,
+        }
+    if mixed is not None:
+        best_mixed = max(r["collisions"] / r["seconds"] for r in mixed_runs)
+        extra |= {
+            "mixture": mixed.mixture.to_dict(),
+            "mixture_collisions_per_second": best_mixed,
+            "mixture_runs": mixed_runs,
+            "mixture_acceptance": (mixed.collisions - cm) / (mixed._engine.candidates - km),
+            "mixture_over_monodisperse": best_mixed / best,
         }
     total_c = sum(r["collisions"] for r in runs)
     total_s = sum(r["seconds"] for r in runs)
@@ -207,6 +230,42 @@ def dsmc(
         **machine(),
         **io.provenance(),
     }
+
+
+def bench_mixture(restitution):
+    """The binary of ``bench.dsmc(mixture=True)``: σ1/σ2 = 2 of one density (m1/m2 = 8),
+    x1 = 1/2, ``restitution`` for every pair."""
+    from granulargas.mixture import Mixture, Species
+
+    return Mixture([Species(8.0, 2.0, 0.5, name="large"), Species(1.0, 1.0, 0.5, name="small")],
+                   restitution)  # fmt: skip
+
+
+def summaries(r: dict) -> list[str]:
+    """The lines of ``granulargas bench dsmc --drive``/``--mixture`` after a result's own:
+    :func:`driven_summary` and :func:`mixture_summary` where ``r`` holds them."""
+    lines = []
+    if "driven_collisions_per_second" in r:
+        lines.append(driven_summary(r))
+    if "mixture_collisions_per_second" in r:
+        lines.append(mixture_summary(r))
+    return lines
+
+
+#: The help of ``granulargas bench dsmc --mixture``.
+MIXTURE_HELP = (
+    "dsmc: also time a binary mixture (sigma1/sigma2 = 2, m1/m2 = 8, the same law for every "
+    "pair) interleaved with the monodisperse run"
+)
+
+
+def mixture_summary(r: dict) -> str:
+    """The line of ``granulargas bench dsmc --mixture`` for a result with a mixture."""
+    return (
+        f"  mixture (sigma1/sigma2 = 2, m1/m2 = 8): {r['mixture_collisions_per_second']:.3e} "
+        f"collisions/s, acceptance {r['mixture_acceptance']:.3f}, "
+        f"{r['mixture_over_monodisperse']:.3f} x the monodisperse"
+    )
 
 
 #: The reference workload of ``granulargas bench edmd``: DynamO measured ~7.8e4

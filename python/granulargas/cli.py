@@ -520,9 +520,8 @@ def cmd_bench(args) -> int:
         return 0
     if args.what == "dsmc":
         ns = args.scaling if args.scaling else [args.n or 1_000_000]
-        results = [
-            bench.dsmc(n=n, threads=args.threads, law=args.law, drive=args.drive) for n in ns
-        ]
+        own = {"law": args.law, "drive": args.drive, "mixture": args.mixture}
+        results = [bench.dsmc(n=n, threads=args.threads, **own) for n in ns]
         if args.json:
             print(json.dumps(results[0] if len(results) == 1 else results, indent=2))
         else:
@@ -532,8 +531,8 @@ def cmd_bench(args) -> int:
                     f"{r['ns_per_collision_core']:.0f} ns per collision and core, acceptance "
                     f"{r['acceptance']:.3f}, {r['bytes_per_particle']:.0f} bytes/particle"
                 )
-                if args.drive:
-                    print(bench.driven_summary(r))
+                for line in bench.summaries(r):
+                    print(line)
         return 0
     if args.what == "kinetics":
         result = bench.kinetics()
@@ -719,6 +718,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="dsmc, edmd: also time the gas under the white noise that holds it at u = 1, "
         "interleaved with the free run (edmd: not the elastic case)",
     )
+    b.add_argument("--mixture", action="store_true", help=bench.MIXTURE_HELP)
     b.add_argument(
         "--state",
         choices=list(bench.EDMD_STATES),
