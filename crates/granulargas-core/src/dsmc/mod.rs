@@ -379,8 +379,20 @@ impl Dsmc {
             let p = ordered_sum(&parts, |s| Vec3(sum_v(s))).0;
             crate::error::check_zero_mean(p, sum_v2, cfg.n)?;
         }
+        Ok(Dsmc::at_start(cfg, parts, spare, sum_v2, None))
+    }
+
+    /// A run at t = 0 with the particles `parts` (Σ v² = `sum_v2`, stored units), the second
+    /// buffer `spare`, and the species' state of a mixture (None: monodisperse).
+    fn at_start(
+        cfg: Config,
+        parts: Vec<Particle>,
+        spare: Vec<Particle>,
+        sum_v2: f64,
+        mix: Option<species::MixState>,
+    ) -> Dsmc {
         let n_chunks = cfg.n.div_ceil(CHUNK);
-        Ok(Dsmc {
+        Dsmc {
             cfg,
             spare,
             perm: (0..n_chunks as u32).collect(),
@@ -394,8 +406,8 @@ impl Dsmc {
             epsilon_sum: 0.0,
             energy_lost: 0.0,
             rest: None,
-            mix: None,
-        })
+            mix,
+        }
     }
 
     /// The run's parameters.

@@ -372,23 +372,8 @@ impl Dsmc {
             Particle::default(),
         )?;
         let pairs = vec![0; mix.n_pairs()];
-        let n_chunks = cfg.n.div_ceil(CHUNK);
-        Ok(Dsmc {
-            cfg,
-            spare,
-            perm: (0..n_chunks as u32).collect(),
-            parts,
-            t: 0.0,
-            step: 0,
-            vscale: 1.0,
-            sum_v2,
-            collisions: 0,
-            candidates: 0,
-            epsilon_sum: 0.0,
-            energy_lost: 0.0,
-            rest: None,
-            mix: Some(MixState::new(species, pairs)?),
-        })
+        let mix = Some(MixState::new(species, pairs)?);
+        Ok(Dsmc::at_start(cfg, parts, spare, sum_v2, mix))
     }
 
     /// The species of each particle (None for a monodisperse gas).
@@ -414,9 +399,8 @@ impl Dsmc {
             pair_collisions: ms.pair_collisions.clone(),
             ..SpeciesObservation::default()
         };
-        let mut speeds = Vec::with_capacity(ns);
-        for i in 0..ns {
-            let tot = Totals {
+        let totals: Vec<Totals> = (0..ns)
+            .map(|i| Totals {
                 t: self.t,
                 n: counts[i] as usize,
                 vscale: self.vscale,
@@ -424,9 +408,12 @@ impl Dsmc {
                 collisions: 0,
                 epsilon_sum: 0.0,
                 energy_lost: 0.0,
-            };
+            })
+            .collect();
+        let mut speeds = Vec::with_capacity(ns);
+        for (tot, m) in totals.iter().zip(&mix.masses) {
             speeds.push(tot.speeds(bins, c_max)?);
-            out.u.push(mix.masses[i] * tot.u());
+            out.u.push(m * tot.u());
         }
         let partial: Vec<Vec<Sums>> = self
             .parts
@@ -447,17 +434,8 @@ impl Dsmc {
                 *t += s;
             }
         }
-        for (i, sums) in total.into_iter().enumerate() {
-            let o = Totals {
-                t: self.t,
-                n: counts[i] as usize,
-                vscale: self.vscale,
-                sum_v2: s2[i],
-                collisions: 0,
-                epsilon_sum: 0.0,
-                energy_lost: 0.0,
-            }
-            .observation(sums, ());
+        for (tot, sums) in totals.iter().zip(total) {
+            let o = tot.observation(sums, ());
             out.c_moments.push(o.c_moments);
             out.histograms.push(o.histogram);
             out.overflow.push(o.overflow);
