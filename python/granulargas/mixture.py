@@ -377,6 +377,24 @@ class Mixture:
         n = checks.scalar("density", density, low=0.0, low_open=True)
         return 1.0 / (n * self.frequency_factor())
 
+    def contact_values(self, packing_fraction: float) -> np.ndarray:
+        """χ_ij, the pair correlation at contact of species i and j in a hard-sphere fluid
+        mixture of packing fraction φ = (π/6) n Σ x_k σ_k³ (Boublík; Mansoori, Carnahan,
+        Starling & Leland, BMCSL):
+
+            χ_ij = 1/(1 − φ) + 3 ξ2 d_ij/(1 − φ)² + 2 ξ2² d_ij²/(1 − φ)³,
+            ξ2 = φ Σ x_k σ_k²/Σ x_k σ_k³,  d_ij = σ_i σ_j/(σ_i + σ_j),
+
+        the Enskog factor of the pair's collision rate; for one species the Carnahan–Starling
+        (1 − φ/2)/(1 − φ)³. float64, shape (n_species, n_species); φ in [0, 1)."""
+        phi = checks.scalar("packing_fraction", packing_fraction, low=0.0, high=1.0,
+                            high_open=True)  # fmt: skip
+        x, s = self._fractions, self.diameters
+        xi2 = phi * float(x @ s**2) / float(x @ s**3)
+        d = s[:, None] * s[None, :] / (s[:, None] + s[None, :])
+        g = 1.0 - phi
+        return 1.0 / g + 3.0 * xi2 * d / g**2 + 2.0 * xi2**2 * d**2 / g**3
+
     # -- serialised form ----------------------------------------------------------------------
 
     def to_dict(self) -> dict:

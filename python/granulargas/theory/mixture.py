@@ -128,15 +128,20 @@ class CoolingRates:
     with the temperatures u_i = T_i/T0 (shape (n_species,)) for ζ_i [1/τ_c(0)].
 
     ``u_max``: the highest temperature expected (the tables extend above it on demand).
+    ``packing_fraction``: φ of a dense gas (Enskog): each pair's collisions, and ν0 of the
+    time unit, carry the pair's contact value χ_ij
+    (:meth:`granulargas.mixture.Mixture.contact_values`); 0, the default, is the dilute gas.
     """
 
-    def __init__(self, mixture, u_max: float = 1.0):
+    def __init__(self, mixture, u_max: float = 1.0, packing_fraction: float = 0.0):
         self.mixture = check_mixture(mixture)
         u_max = checks.scalar("u_max", u_max, low=0.0, low_open=True)
         mix, n = self.mixture, self.mixture.n_species
         m = mix.masses
         self._m = m
+        chi = mix.contact_values(packing_fraction)
         self._sigma2 = np.array([[mix.sigma(i, j) ** 2 for j in range(n)] for i in range(n)])
+        self._sigma2 = self._sigma2 * chi
         self._mu = m[:, None] * m[None, :] / (m[:, None] + m[None, :])
         self._share = m[None, :] / (m[:, None] + m[None, :])  # μ_ji at [i, j]
         tables: dict = {}
@@ -264,14 +269,15 @@ def _scaling_state(rates: CoolingRates, fractions: np.ndarray) -> np.ndarray:
     return temperatures(sol.x)
 
 
-def temperature_ratios(mixture) -> np.ndarray:
+def temperature_ratios(mixture, packing_fraction: float = 0.0) -> np.ndarray:
     """The scaling state's T_i/T of a mixture whose pair laws are all constant, T = Σ x_i T_i
     the mixture's temperature (so Σ x_i T_i/T = 1), where ζ_1 = ζ_2 = … in the Maxwellian
     approximation (module docstring); float64, shape (n_species,). A law that depends on the
-    impact speed is refused (its ratios evolve: :func:`solve`)."""
+    impact speed is refused (its ratios evolve: :func:`solve`). ``packing_fraction``: φ of
+    the Enskog gas (:class:`CoolingRates`), 0 the dilute one."""
     mix = check_mixture(mixture)
     _constant_laws(mix, "temperature_ratios")
-    return _scaling_state(CoolingRates(mix), mix.fractions)
+    return _scaling_state(CoolingRates(mix, packing_fraction=packing_fraction), mix.fractions)
 
 
 def tracer_ratios(mixture, tracer: int = 0) -> np.ndarray:
@@ -356,7 +362,9 @@ def _times(t) -> np.ndarray:
     return arr
 
 
-def solve(mixture, t, u0=None, rtol: float = 1e-10) -> MixtureSolution:
+def solve(
+    mixture, t, u0=None, rtol: float = 1e-10, packing_fraction: float = 0.0
+) -> MixtureSolution:
     """T_i(t)/T0 of a mixture cooling freely (du_i/dt = −ζ_i u_i, module docstring).
 
     Parameters
@@ -369,6 +377,8 @@ def solve(mixture, t, u0=None, rtol: float = 1e-10) -> MixtureSolution:
         initial temperature); default all 1.
     rtol : float
         The integrator's relative tolerance (in [1e-13, 1e-4]).
+    packing_fraction : float
+        φ of the Enskog gas (:class:`CoolingRates`; time in its τ_c(0)); 0, the dilute gas.
     """
     mix = check_mixture(mixture)
     times = _times(t)
@@ -381,7 +391,7 @@ def solve(mixture, t, u0=None, rtol: float = 1e-10) -> MixtureSolution:
             f"mixture's initial temperature), got {total!r}"
         )
     rtol = checks.scalar("rtol", rtol, low=1e-13, high=1e-4)
-    rates = CoolingRates(mix, u_max=float(u_init.max()))
+    rates = CoolingRates(mix, u_max=float(u_init.max()), packing_fraction=packing_fraction)
     s_eval = np.log1p(times)
 
     def rhs(s, y):  # y = ln u_i, s = ln(1 + t)
