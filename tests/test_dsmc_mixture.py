@@ -1,9 +1,9 @@
 """DSMC of a mixture (``dsmc.Simulation(..., mixture=)``, ``dsmc.simulate(..., mixture=)``):
 one species is the monodisperse run bit for bit, the species' assignment, momentum and energy
 with unequal masses, the pairs' collision frequencies at T0 against granulargas.mixture's
-ν_ij, the scaling state's T1/T2 of a constant-α binary and T_i(t) of a viscoelastic one
-against the Maxwellian theory (granulargas.theory.mixture), kill -9 and resume, and the
-refusals."""
+ν_ij, the scaling state's T1/T2 and a2_i of a constant-α binary against the first Sonine
+theory (granulargas.theory.mixture_sonine), T_i(t) of a viscoelastic one against the
+Maxwellian theory (granulargas.theory.mixture), kill -9 and resume, and the refusals."""
 
 from __future__ import annotations
 
@@ -21,6 +21,7 @@ from granulargas import forcing, models
 from granulargas.engines import dsmc, species
 from granulargas.mixture import Mixture, Species
 from granulargas.theory import mixture as theory
+from granulargas.theory import mixture_sonine as sonine
 
 ALPHA = models.Constant(0.9)
 
@@ -109,45 +110,60 @@ def test_pair_collision_frequencies_at_t0_are_those_of_the_mixture(mass_ratio, d
     np.testing.assert_array_less(np.abs(got - want), 5.0 * 2.0 / n * np.sqrt(counts) + 2e-3 * want)
 
 
-#: How far DSMC's scaling-state T1/T2 may lie from the Maxwellian theory's: measured (N =
-#: 50000, 2 members, α = 0.9, x1 = 1/2) 0.6 % below it at m1/m2 = 2, σ1/σ2 = 1; 0.7 % at 2, 2;
-#: 0.9 % at 8, 1; 1.7 % at 8, 2, each beyond the statistics (±0.1 %): the theory neglects
-#: each species' a2 (a result, not a tolerance to tune).
-MAXWELLIAN_GAP = 0.025
-
-
-def scaling_ratio(mix, n, t_max, ensemble, seed=0):
-    """T1/T2 of DSMC averaged over t > t_max/3 (the scaling state: its ratios settle within
-    a few collisions per particle), per member."""
+def scaling_members(mix, n, t_max, ensemble, seed=0, after=None):
+    """T1/T2 and the species' a2 of DSMC per member, averaged over t > t_max/3 or, with
+    ``after``, over the times past ``after`` collisions per particle (the scaling state: the
+    ratios settle within a few collisions per particle, a heavy species' in tens): arrays
+    (ensemble,) and (ensemble, 2)."""
     times = np.linspace(0.0, t_max, 31)
     ds = dsmc.simulate(n, None, times, seed=seed, ensemble=ensemble, mixture=mix, progress=False)
     us = ds.u_species_member.values if ensemble > 1 else ds.u_species.values[None]
-    late = times > t_max / 3.0
-    return (us[:, late, 0] / us[:, late, 1]).mean(axis=1)
+    a2 = ds.a2_species_member.values if ensemble > 1 else ds.a2_species.values[None]
+    if after is None:
+        late = times > t_max / 3.0
+    else:
+        late = ds.collisions_per_particle.values > after
+    return (us[:, late, 0] / us[:, late, 1]).mean(axis=1), a2[:, late].mean(axis=1)
+
+
+def sonine_bound(mix):
+    """(T1/T2 of the first Sonine theory, the bound on what it leaves out). The bound: the
+    first Sonine correction itself, |T1/T2_Sonine − T1/T2_Maxwell| — the remainder of the
+    Sonine expansion (the higher coefficients a3, …, the products of a2) taken to be no larger
+    than its first term (measured at α = 0.9 and 0.8, x1 = 1/2, N = 2·10^5, 8 members: 2 to
+    83 % of it, beyond the statistics in five of the eight cases: docs/mixtures.md)."""
+    maxw = theory.temperature_ratios(mix)
+    state = sonine.scaling_state(mix)
+    return state.ratio(0, 1), abs(state.ratio(0, 1) - maxw[0] / maxw[1]), state.a2
 
 
 def test_scaling_state_temperature_ratio_of_a_constant_alpha_binary():
-    # m1/m2 = 2, σ1/σ2 = 2, α = 0.9, x1 = 1/2: the Maxwellian theory within ~1 % (measured
-    # 0.7 % below it at N = 50000)
+    # m1/m2 = 2, σ1/σ2 = 2, α = 0.9, x1 = 1/2: DSMC (N = 2·10^5) 0.67 % below the Maxwellian
+    # theory, 0.22 % below the first Sonine theory, whose correction is 0.45 %
     mix = binary(2.0, 2.0)
-    want = theory.temperature_ratios(mix)
-    want = want[0] / want[1]
-    got = scaling_ratio(mix, 20000, 90.0, 2)
+    want, bound, _ = sonine_bound(mix)
+    got, _ = scaling_members(mix, 20000, 90.0, 2)
     err = max(got.std(ddof=1) / math.sqrt(len(got)), 2e-3)
-    assert abs(got.mean() / want - 1.0) < MAXWELLIAN_GAP + 4.0 * err / want, (got, want)
+    assert abs(got.mean() - want) < bound + 4.0 * err, (got, want, bound)
 
 
 @pytest.mark.validation
+@pytest.mark.parametrize("alpha", [0.9, 0.8])
 @pytest.mark.parametrize("mass_ratio, diameter_ratio", [(2, 1), (2, 2), (8, 1), (8, 2)])
-def test_scaling_state_temperature_ratios_against_the_maxwellian_theory(mass_ratio, diameter_ratio):
+def test_scaling_state_against_the_first_sonine_theory(mass_ratio, diameter_ratio, alpha):
     full = os.environ.get("GG_FULL") == "1"
-    mix = binary(mass_ratio, diameter_ratio)
-    want = theory.temperature_ratios(mix)
-    want = want[0] / want[1]
-    got = scaling_ratio(mix, 100000 if full else 20000, 120.0, 4 if full else 2, seed=3)
-    err = max(got.std(ddof=1) / math.sqrt(len(got)), 1e-3)
-    # the Maxwellian approximation neglects a2 of each species
-    assert abs(got.mean() / want - 1.0) < MAXWELLIAN_GAP + 4.0 * err / want, (got, want)
+    mix = binary(mass_ratio, diameter_ratio, models.Constant(alpha))
+    want, bound, a2 = sonine_bound(mix)
+    n, members = (100000, 4) if full else (20000, 2)
+    # past 40 collisions per particle: the heavy species of m1/m2 = 8 settles by then
+    got, got_a2 = scaling_members(mix, n, 300.0, members, seed=3, after=40.0)
+    err = max(got.std(ddof=1) / math.sqrt(members), 1e-3)
+    assert abs(got.mean() - want) < bound + 4.0 * err, (got, want, bound)
+    # each species' a2 within the same kind of bound: the remainder no larger than a2 itself
+    # (measured: DSMC's a2 more negative by 0.04 to 0.21 |a2| for species 1, by 0.10 to 0.26
+    # |a2| for species 2)
+    a2_err = np.maximum(got_a2.std(axis=0, ddof=1) / math.sqrt(members), 1e-3)
+    np.testing.assert_array_less(np.abs(got_a2.mean(axis=0) - a2), np.abs(a2) + 4.0 * a2_err)
 
 
 def test_species_temperatures_of_a_viscoelastic_binary_follow_the_theory_early_on():

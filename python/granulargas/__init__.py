@@ -17,7 +17,7 @@ only the ones below it (``ARCHITECTURE.md``):
 * :mod:`granulargas.theory`: constants, sonine, moments (the collision integral),
   law_integrals and law_moments (the same for any restitution law), hierarchy (the moment
   equations of order K, the scaling state), mixture (the species' temperatures of a
-  mixture), kinetics (u(t), a2(t), …, 𝒩(t)), driven (a forcing's
+  mixture), mixture_sonine (their a2), kinetics (u(t), a2(t), …, 𝒩(t)), driven (a forcing's
   terms, the steady state), asymptotics (its closed-form solutions), diffusion and
   chapman_enskog (self-diffusion), dense (dense-gas formulas), stability (the linear stability
   of the cooling state: transport, hydrodynamics, quasistatic, fluctuations);

@@ -9,7 +9,8 @@ law, split at its breakpoints, and their table along ln u), :mod:`.hierarchy` (t
 equations of order K, the scaling state of constant ε in each approximation),
 :mod:`.law_moments` (μ_p of any law and order along u), :mod:`.mixture` (the species'
 temperatures of a granular mixture in the Maxwellian approximation, any restitution law per
-pair), :mod:`.kinetics` (u(t), a2(t), a3(t), … and 𝒩(t) of any law: the paper's model, the
+pair), :mod:`.mixture_sonine` (the same with the first Sonine correction a2 of each species),
+:mod:`.kinetics` (u(t), a2(t), a3(t), … and 𝒩(t) of any law: the paper's model, the
 Sonine models of any order, the Maxwellian estimate, free or driven), :mod:`.driven` (a
 forcing's terms in the moment equations, the steady state of a driven gas),
 :mod:`.asymptotics` (the closed-form solutions: the orders in δ of u(t) and a2(t), the tail's
