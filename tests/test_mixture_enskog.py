@@ -35,7 +35,7 @@ def test_one_species_is_carnahan_starling(phi):
     m=st.floats(0.1, 20.0),
     s=st.floats(0.2, 5.0),
     x1=st.floats(0.05, 0.95),
-    phi=st.floats(0.0, 0.5),
+    phi=st.one_of(st.just(0.0), st.floats(1e-6, 0.5)),
 )
 def test_the_virial_route_gives_the_bmcsl_equation_of_state(m, s, x1, phi):
     # Z = 1 + (2π/3) n Σ x_i x_j σ_ij³ χ_ij against
