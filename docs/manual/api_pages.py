@@ -21,7 +21,7 @@ API = Path(__file__).resolve().parent / "api"
 #: The toctrees of the index, by layer (ARCHITECTURE.md): caption → the packages and modules
 #: listed in it (a package brings its modules after it).
 LAYERS = (
-    ("Top", ("granulargas", "granulargas.sweep*", "granulargas.bench", "granulargas.cli")),
+    ("Top", ("granulargas", "granulargas.sweep*", "granulargas.bench", "granulargas.cli*")),
     (
         "Foundation and mechanics",
         (

@@ -455,3 +455,240 @@ class Mixture:
 
 
 __all__ = ["FRACTION_TOLERANCE", "MASS_TOLERANCE", "MATERIALS", "Mixture", "Species"]
+
+
+# ---------------------------------------------------------------------------------------------
+# the TOML form
+# ---------------------------------------------------------------------------------------------
+
+#: The keys of a mixture's TOML table (:func:`from_toml`) and of each of its species' tables.
+TOML_KEYS = ("species", "restitution", "pairs", "T0", "length")
+TOML_SPECIES_KEYS = ("name", "mass", "diameter", "fraction", "material")
+#: A species' name in the TOML form: it names the species in the pair keys (``"big-small"``)
+#: and in a sweep's axes (``mass_big``).
+TOML_NAME = r"[A-Za-z][A-Za-z0-9_]*"
+
+
+def _keyed(where: str, exc: Exception, names) -> ValueError:
+    """``exc`` as a ``ValueError`` naming its key: ``where.name ...`` when the message starts
+    with one of ``names`` (the checks name their parameter first), else ``where: ...``."""
+    text = str(exc)
+    head = next((n for n in names if text.startswith((f"{n} ", f"{n}:"))), None)
+    return ValueError(f"{where}.{text}" if head else f"{where}: {text}")
+
+
+def law_from_toml(where: str, table, base=None) -> models.RestitutionLaw:
+    """The restitution law of a TOML law table at key ``where`` (for messages): ``kind`` (a
+    registered kind, :func:`granulargas.models.kinds`) and the kind's parameters, as a sweep's
+    ``[law]`` table, or the short forms ``{epsilon = ε}`` (constant) and ``{delta = δ}``
+    (viscoelastic, with optional ``method``, ``end``); a table law's points may come from
+    ``file``, a CSV of v, epsilon (:meth:`granulargas.models.Tabulated.from_csv`; relative to
+    ``base``, a folder). A key the kind does not take, or one it lacks, is refused naming it."""
+    if not isinstance(table, Mapping):
+        raise ValueError(
+            f'{where} must be a law table such as {{kind = "constant", epsilon = 0.9}}, '
+            f"got {table!r}"
+        )
+    d = dict(table)
+    kind = d.pop("kind", None)
+    if kind is None:
+        if ("delta" in d) == ("epsilon" in d):
+            raise ValueError(
+                f"{where} needs kind (a restitution law: {', '.join(models.kinds())}), or "
+                "exactly one of delta (viscoelastic) and epsilon (constant)"
+            )
+        kind = "viscoelastic" if "delta" in d else "constant"
+    try:
+        params = dict(models.law_parameters(kind))
+    except ValueError as exc:
+        raise ValueError(f"{where}.kind: {exc}") from None
+    if "file" in d:
+        if not {"v", "epsilon"} <= set(params):
+            raise ValueError(f"{where}.file is for a table law; kind = {kind!r} takes no points")
+        if "v" in d or "epsilon" in d:
+            raise ValueError(f"{where}.file gives the points: not also v, epsilon")
+        from pathlib import Path
+
+        path = Path(d.pop("file"))
+        path = path if base is None or path.is_absolute() else Path(base) / path
+        try:
+            points = models.Tabulated.from_csv(path, d.get("outside", "hold"))
+        except (ValueError, OSError) as exc:
+            raise ValueError(f"{where}.file: {exc}") from None
+        d.update(v=list(points.v), epsilon=list(points.epsilon))
+    extra = [k for k in d if k not in params]
+    if extra:
+        raise ValueError(
+            f"{where}.{extra[0]} is no parameter of kind = {kind!r}; allowed: {', '.join(params)}"
+        )
+    missing = [k for k, required in params.items() if required and k not in d]
+    if missing:
+        raise ValueError(f"{where}: kind = {kind!r} needs {', '.join(missing)}")
+    try:
+        return models.from_dict({"restitution": kind, **d})
+    except (ValueError, TypeError) as exc:
+        raise _keyed(where, exc, params) from None
+
+
+def _species_from_toml(where: str, table) -> Species:
+    if not isinstance(table, Mapping):
+        raise ValueError(f"{where} must be a species table ([[mixture.species]]), got {table!r}")
+    extra = [k for k in table if k not in TOML_SPECIES_KEYS]
+    if extra:
+        raise ValueError(
+            f"{where}.{extra[0]} is no key of a species; allowed: {', '.join(TOML_SPECIES_KEYS)}"
+        )
+    name = table.get("name")
+    if name is not None:
+        import re
+
+        if not (isinstance(name, str) and re.fullmatch(TOML_NAME, name)):
+            raise ValueError(
+                f"{where}.name = {name!r} is not allowed: a name is letters, digits and _, "
+                "starting with a letter (it names the species in pair keys and sweep axes)"
+            )
+    for k in ("diameter", "fraction"):
+        if k not in table:
+            raise ValueError(f"{where} needs {k}")
+    material = table.get("material")
+    if material is not None:
+        fields = [f.name for f in dataclasses.fields(Material)]
+        if not isinstance(material, Mapping):
+            raise ValueError(
+                f"{where}.material must be a table of {', '.join(fields)}, got {material!r}"
+            )
+        extra = [k for k in material if k not in fields]
+        lacking = [k for k in fields if k not in material]
+        if extra or lacking:
+            raise ValueError(
+                f"{where}.material takes {', '.join(fields)}"
+                + (f"; {', '.join(extra)} is none of them" if extra else "")
+                + (f"; missing {', '.join(lacking)}" if lacking else "")
+            )
+        try:
+            material = Material(**material)
+        except ValueError as exc:
+            raise _keyed(f"{where}.material", exc, fields) from None
+    try:
+        if "mass" not in table:
+            if material is None:
+                raise ValueError(
+                    f"{where} needs mass (> 0), or a material (its mass is then "
+                    "(pi/6) density diameter^3)"
+                )
+            return Species.of_material(material, table["diameter"], table["fraction"], name)
+        return Species(table["mass"], table["diameter"], table["fraction"], material, name)
+    except ValueError as exc:
+        if str(exc).startswith(where):
+            raise
+        raise _keyed(where, exc, ("mass", "diameter", "fraction")) from None
+
+
+def from_toml(table, *, key: str = "mixture", base=None) -> Mixture:
+    """The mixture of its TOML table (a dict as ``tomllib`` reads the ``[mixture]`` table;
+    ``key`` names it in messages, ``base`` is the folder of relative law files)::
+
+        [mixture]
+        restitution = {kind = "constant", epsilon = 0.9}   # one law for every pair, or
+        # restitution = "materials" with T0 [J] and length [m]: the laws from the materials
+        [[mixture.species]]
+        name = "big"                   # optional: letters, digits, _; unique
+        mass = 8.0                     # > 0 (any unit); optional with a material
+        diameter = 2.0                 # > 0
+        fraction = 0.5                 # the number fraction; the fractions sum to 1
+        # material = {young = 6.3e10, poisson = 0.24, eta1 = 1e3, eta2 = 1e3, density = 2500}
+        [[mixture.species]]
+        name = "small"
+        mass = 1.0
+        diameter = 1.0
+        fraction = 0.5
+
+    or, instead of ``restitution``, a law per unordered pair of species, each key two species'
+    names (or indices) joined by ``-``::
+
+        [mixture.pairs]
+        big-big = {epsilon = 0.9}
+        big-small = {kind = "power", v_c = 0.5, exponent = 0.2}
+        small-small = {delta = 0.1}
+
+    A law table is :func:`law_from_toml`'s. Every problem is a ``ValueError`` naming its key
+    (``mixture.species[1].mass = -1.0 is out of range; ...``): an unknown key, a mass or
+    diameter <= 0, fractions not summing to 1, a pair law missing or given twice, a pair key
+    naming no species, a name used twice."""
+    if not isinstance(table, Mapping):
+        raise ValueError(f"{key} must be a table ([{key}]), got {type(table).__name__}")
+    extra = [k for k in table if k not in TOML_KEYS]
+    if extra:
+        raise ValueError(
+            f"{key}.{extra[0]} is no key of a mixture; allowed: {', '.join(TOML_KEYS)}"
+        )
+    raw = table.get("species")
+    if not raw or isinstance(raw, (str, Mapping)) or not isinstance(raw, Sequence):
+        raise ValueError(f"{key} needs species: one [[{key}.species]] table per species")
+    species = [_species_from_toml(f"{key}.species[{k}]", s) for k, s in enumerate(raw)]
+    labels = [s.name or str(k) for k, s in enumerate(species)]
+    names = [s.name for s in species if s.name is not None]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise ValueError(f"{key}.species: the name {twice[0]!r} is given twice; names are unique")
+    total = math.fsum(s.fraction for s in species)
+    if abs(total - 1.0) > FRACTION_TOLERANCE:
+        raise ValueError(
+            f"{key}.species[*].fraction: the fractions must sum to 1, got {total!r} "
+            f"({' + '.join(repr(s.fraction) for s in species)})"
+        )
+    if ("restitution" in table) == ("pairs" in table):
+        raise ValueError(
+            f'{key} needs exactly one of restitution (one law for every pair, or "materials") '
+            f"and [{key}.pairs] (a law per pair)"
+        )
+    if "pairs" in table:
+        restitution = _pairs_from_toml(f"{key}.pairs", table["pairs"], labels, base)
+    elif isinstance(table["restitution"], str):
+        if table["restitution"] != MATERIALS:
+            raise ValueError(
+                f"{key}.restitution = {table['restitution']!r} is not allowed; allowed: a law "
+                f"table, or {MATERIALS!r} (the laws from the species' materials)"
+            )
+        restitution = MATERIALS
+    else:
+        restitution = law_from_toml(f"{key}.restitution", table["restitution"], base)
+    try:
+        return Mixture(species, restitution, T0=table.get("T0"), length=table.get("length"))
+    except ValueError as exc:
+        raise _keyed(key, exc, ("T0", "length", "restitution")) from None
+
+
+def _pairs_from_toml(where: str, table, labels, base) -> dict:
+    if not isinstance(table, Mapping):
+        raise ValueError(f"{where} must be a table of pair = law, got {table!r}")
+    import re
+
+    index = {label: k for k, label in enumerate(labels)}
+    index.update({str(k): k for k in range(len(labels))})
+    laws: dict = {}
+    for pair_key, law in table.items():
+        at = f"{where}.{pair_key}" if re.fullmatch(r"[\w-]+", pair_key) else f"{where}.{pair_key!r}"
+        parts = pair_key.split("-")
+        if len(parts) != 2:
+            raise ValueError(
+                f"{at}: a pair's key is two species joined by '-', such as {labels[0]}-{labels[-1]}"
+            )
+        unknown = [p for p in parts if p not in index]
+        if unknown:
+            raise ValueError(f"{at}: no species {unknown[0]!r}; species: {', '.join(labels)}")
+        i, j = sorted(index[p] for p in parts)
+        if (i, j) in laws:
+            raise ValueError(f"{at}: the pair {labels[i]}-{labels[j]} is given twice")
+        laws[(i, j)] = law_from_toml(f"{at}", law, base)
+    every = itertools.combinations_with_replacement(range(len(labels)), 2)
+    missing = [f"{labels[i]}-{labels[j]}" for i, j in every if (i, j) not in laws]
+    if missing:
+        raise ValueError(
+            f"{where}: no law for the pair{'s' if len(missing) > 1 else ''} {', '.join(missing)}; "
+            "give one for every pair of species (each with itself too)"
+        )
+    return laws
+
+
+__all__ += ["TOML_KEYS", "TOML_NAME", "TOML_SPECIES_KEYS", "from_toml", "law_from_toml"]

@@ -1,38 +1,42 @@
 """The ``granulargas`` command. Subcommands: ``restitution``, ``kinetics``, ``dsmc``, ``edmd``,
-``sweep``, ``bench``, ``validate``, ``reproduce``."""
+``sweep``, ``bench``, ``validate``, ``reproduce``.
+
+The parser (:func:`build_parser`), :func:`main` and the commands but the runs are here; the
+rest in its modules:
+
+* :mod:`.options`: the argument types and the options of a restitution law, shared;
+* :mod:`.runs`: the simulation commands ``dsmc`` and ``edmd``;
+* :mod:`.mixtures`: ``--mixture FILE`` (a TOML ``[mixture]`` table) for ``dsmc``, ``edmd`` and
+  ``kinetics``.
+"""
 
 from __future__ import annotations
 
 import argparse
 import json
 import logging
-import math
 import shlex
 import sys
 
 import numpy as np
 
-from granulargas import bench, checks, contact, io, models, restitution
+from granulargas import bench, checks, contact, io, restitution
+from granulargas.cli import mixtures, runs
+from granulargas.cli.options import (
+    KINETICS_MAX_TIMES,
+    count,
+    floats,
+    kinetics_times,
+    law_arguments,
+    model_from_args,
+    progress_argument,
+)
+from granulargas.cli.runs import cmd_dsmc, cmd_edmd
 
-
-def _floats(text: str) -> list[float]:
-    try:
-        values = [float(x) for x in text.split(",") if x.strip()]
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"expected comma-separated numbers, got {text!r}") from exc
-    if not values:
-        raise argparse.ArgumentTypeError(f"expected at least one number, got {text!r}")
-    return values
-
-
-def _count(text: str) -> int:
-    try:
-        n = float(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from exc
-    if not (1 <= n <= 1e10 and n == int(n)):
-        raise argparse.ArgumentTypeError(f"expected an integer in [1, 1e10], got {text!r}")
-    return int(n)
+#: The law and the drive of the command line (:func:`granulargas.cli.options.model_from_args`,
+#: :func:`granulargas.cli.runs.drive_from_args`) by their former names.
+_model_from_args = model_from_args
+_drive_from_args = runs.drive_from_args
 
 
 MATERIAL_FLAGS = ("young", "poisson", "eta1", "eta2", "density", "radius", "radius2")
@@ -117,29 +121,12 @@ def cmd_restitution(args) -> int:
     return 0
 
 
-#: The most output times of ``granulargas kinetics``: the solution varies on the scale of
-#: ln t, so that 10^5 log-spaced times resolve it far beyond any figure or table, while each
-#: time costs an evaluation of the moments (about 0.3 ms with --model full).
-KINETICS_MAX_TIMES = 100_000
-
-#: The first log-spaced time of a run (τ_c(0)) where ``--t-min`` is not given.
-DEFAULT_T_MIN = 0.01
-
-
 def _kinetics_request(args):
     """The solve that ``granulargas kinetics`` asks for, every argument checked before any
     work: (keyword arguments of :func:`kinetics.solve` without ``t``, the output times)."""
     from granulargas.theory import kinetics
 
-    if not (0.01 < args.t_max <= kinetics.T_MAX):
-        raise ValueError(
-            f"--t-max = {args.t_max} is out of range; allowed: (0.01, {kinetics.T_MAX:g}]"
-        )
-    if args.n > KINETICS_MAX_TIMES:
-        raise ValueError(
-            f"--n = {args.n} output times is out of range; allowed: [1, {KINETICS_MAX_TIMES}] "
-            "(more resolve nothing the solution has, and each costs a moment evaluation)"
-        )
+    t = kinetics_times(args, kinetics.T_MAX)
     by_law = (
         args.law is not None
         or args.law_file is not None
@@ -148,7 +135,7 @@ def _kinetics_request(args):
     if by_law or args.epsilon is not None:
         if args.model is not None:
             raise ValueError("--model applies to --delta alone; a --law is solved as it is")
-        request = {"law": _model_from_args(args), "order": args.order}
+        request = {"law": model_from_args(args), "order": args.order}
     else:
         if args.delta is None:
             raise ValueError(
@@ -159,14 +146,15 @@ def _kinetics_request(args):
             raise ValueError("--order 3 or more needs --model full (or --epsilon, --law)")
         request = {"delta": args.delta, "model": args.model or "paper",
                    "end": args.end or "force", "order": args.order}  # fmt: skip
-    # (the grid is cheap at this size; solve checks the model's parameters before any work)
-    t = np.concatenate([[0.0], np.logspace(-2, np.log10(args.t_max), args.n)])
+    # (solve checks the model's parameters before any work)
     return request, t
 
 
 def cmd_kinetics(args) -> int:
     from granulargas.theory import kinetics
 
+    if args.mixture is not None:
+        return mixtures.cmd_kinetics(args)
     request, t = _kinetics_request(args)
     law = request.pop("law", None)
     sol = kinetics.solve(t=t, **request) if law is None else kinetics.solve(law, t, **request)
@@ -220,248 +208,6 @@ def cmd_kinetics(args) -> int:
             )
         for te, ae, kind in feats.extrema:
             print(f"a2 {kind} at t = {te:.5g}: {ae:.6g}")
-    return 0
-
-
-#: The command-line options of the laws' parameters: option → the parameter it sets.
-LAW_OPTIONS = {
-    "--delta": "delta",
-    "--epsilon": "epsilon",
-    "--v-c": "v_c",
-    "--exponent": "exponent",
-    "--v-y": "v_y",
-    "--method": "method",
-    "--end": "end",
-    "--outside": "outside",
-}
-
-
-def _law_arguments(p, *, method_end: bool = True) -> None:
-    """The options that choose a restitution law (``dsmc``, ``edmd``, ``kinetics``)."""
-    p.add_argument(
-        "--law",
-        choices=models.kinds(),
-        help="the restitution law (default: viscoelastic with --delta, constant with --epsilon)",
-    )
-    p.add_argument("--delta", type=float, help="viscoelastic: dissipative parameter delta >= 0")
-    p.add_argument("--epsilon", type=float, help="constant restitution coefficient in (0, 1]")
-    p.add_argument("--v-c", type=float, help="power: elastic below v_c > 0 (units (T0/m)^1/2)")
-    p.add_argument("--exponent", type=float, help="power: eps = (v/v_c)^-exponent, exponent >= 0")
-    p.add_argument("--v-y", type=float, help="elastic_plastic: yield velocity v_y > 0")
-    p.add_argument(
-        "--law-file",
-        metavar="CSV",
-        help="a table of measured points: two columns, v (units (T0/m)^1/2) and epsilon",
-    )
-    p.add_argument(
-        "--outside",
-        choices=list(models.OUTSIDE),
-        default=None,
-        help="a table beyond its points: hold the end values (default) or refuse",
-    )
-    if method_end:
-        p.add_argument("--method", default=None, choices=["exact", "pade", "series"])
-        p.add_argument("--end", default=None, choices=["force", "overlap"])
-
-
-def _model_from_args(args):
-    """The restitution law of the command line: ``--law`` with its parameters, ``--law-file``
-    (a table), or the short forms ``--delta`` (viscoelastic) and ``--epsilon`` (constant).
-    An option the law does not take is refused, naming it."""
-    given = {
-        opt: getattr(args, param, None)
-        for opt, param in LAW_OPTIONS.items()
-        if getattr(args, param, None) is not None
-    }
-    if args.law_file is not None:
-        if args.law is not None or set(given) - {"--outside"}:
-            raise ValueError("--law-file is the law: give it without --law and its parameters")
-        return models.Tabulated.from_csv(args.law_file, given.get("--outside", "hold"))
-    kind = args.law
-    if kind is None:
-        if "--delta" in given and "--epsilon" in given:
-            raise ValueError("give exactly one of --delta (viscoelastic) or --epsilon, not both")
-        if "--delta" not in given and "--epsilon" not in given:
-            raise ValueError(
-                "give --law with its parameters, --law-file, or exactly one of --delta "
-                "(viscoelastic) or --epsilon (constant)"
-            )
-        kind = "viscoelastic" if "--delta" in given else "constant"
-    params = dict(models.law_parameters(kind))
-    options = {param: opt for opt, param in LAW_OPTIONS.items()}
-    extra = [opt for opt in given if LAW_OPTIONS[opt] not in params]
-    if extra:
-        raise ValueError(f"{', '.join(extra)} does not apply to --law {kind}")
-    missing = [options.get(p, p) for p, required in params.items() if required and
-               options.get(p, p) not in given]  # fmt: skip
-    if missing:
-        raise ValueError(f"--law {kind} needs {', '.join(missing)}")
-    return models.from_dict({"restitution": kind, **{LAW_OPTIONS[o]: v for o, v in given.items()}})
-
-
-def _times_and_checkpoint(args):
-    """The time grid and the output paths of a run, every path checked before any work:
-    ``--out`` and ``--snapshots`` are not replaced without ``--overwrite`` (a resumed run
-    continues its own snapshots file), and a checkpoint is continued only with ``--resume``
-    and never replaced. ``--t-min`` must lie below
-    ``--t-max``; left out, it is 0.01 or t_max/10, whichever is smaller."""
-    from granulargas.engines import dsmc
-
-    if not (math.isfinite(args.t_max) and args.t_max > 0):
-        raise ValueError(f"--t-max = {args.t_max} is out of range; allowed: (0, inf)")
-    t_min = args.t_min
-    if t_min is None:
-        t_min = min(DEFAULT_T_MIN, args.t_max / 10)
-    elif args.n_times > 1 and not (math.isfinite(t_min) and 0 < t_min < args.t_max):
-        raise ValueError(
-            f"--t-min = {t_min} is out of range; allowed: (0, --t-max = {args.t_max}), "
-            "the first of the log-spaced times after t = 0"
-        )
-    times = dsmc.log_times(args.t_max, args.n_times, t_min=t_min)
-    out = checks.output_path("--out", args.out, overwrite=args.overwrite)
-    ckpt = out.with_name(out.name + ".ckpt") if not args.checkpoint else args.checkpoint
-    ckpt = checks.output_path("--checkpoint", ckpt)
-    if ckpt.exists() and not args.resume:
-        # a checkpoint may hold hours of a run: --overwrite replaces results, never it
-        raise ValueError(
-            f"checkpoint {ckpt} exists: pass --resume to continue it, or remove it "
-            "(--overwrite replaces --out and --snapshots, not a checkpoint)"
-        )
-    if getattr(args, "snapshots", None):
-        resuming = args.resume and ckpt.exists()
-        checks.output_path("--snapshots", args.snapshots, overwrite=args.overwrite or resuming)
-    args.checkpoint_path = ckpt  # for the message on Ctrl-C
-    return times, out, ckpt
-
-
-def _write_run(ds, out, ckpt, argv) -> None:
-    import datetime
-
-    from granulargas import io
-
-    # CF history: when, and the command line that made the file
-    now = datetime.datetime.now(datetime.UTC).strftime("%Y-%m-%dT%H:%M:%SZ")
-    ds.attrs["history"] = f"{now}: granulargas {shlex.join(argv)}"
-    io.write_netcdf(ds, out)
-    ckpt.unlink(missing_ok=True)
-    last = ds.isel(t=-1)
-    print(
-        f"wrote {out}: t = {float(last.t):.6g}, u = {float(last.u):.6g}, "
-        f"a2 = {float(last.a2):.5g}, collisions/particle = "
-        f"{float(last.collisions_per_particle):.6g}, {ds.attrs['wall_seconds']:.1f} s"
-    )
-
-
-def _simulate(simulate, *positional, **options):
-    """``simulate(*positional, **options)``, a checkpoint of another run refused in the
-    command line's words (the API's names ``resume=False``)."""
-    from granulargas.engines import driver
-
-    try:
-        return simulate(*positional, **options)
-    except driver.CheckpointMismatch as exc:
-        remedy = (
-            "--resume continues only the run that wrote it: remove it, or give this run "
-            "another --checkpoint (--overwrite replaces results, not a checkpoint)"
-        )
-        raise driver.CheckpointMismatch(exc.path, remedy) from None
-
-
-#: The options of each drive (``--drive``): option → the drive's parameter.
-_DRIVE_OPTIONS = {"--strength": "strength", "--friction": "friction",
-                  "--bath-temperature": "bath_temperature"}  # fmt: skip
-
-
-def _drive_arguments(p) -> None:
-    """The options that choose a forcing (``dsmc``, ``edmd``)."""
-    from granulargas import forcing
-
-    p.add_argument(
-        "--drive",
-        choices=forcing.kinds(free=False),
-        help="a forcing that keeps the gas hot (default: none, free cooling): white-noise "
-        "with --strength, or langevin with --friction and --bath-temperature",
-    )
-    p.add_argument("--strength", type=float, help="white-noise: xi0^2, (T0/m)/tau_c(0)")
-    p.add_argument("--friction", type=float, help="langevin: gamma, 1/tau_c(0)")
-    p.add_argument("--bath-temperature", type=float, help="langevin: T_b/T0")
-
-
-def _drive_from_args(args):
-    """The drive of the command line (None: free cooling); an option the drive does not take,
-    or one it needs and lacks, is refused naming it."""
-    from granulargas import forcing
-
-    given = {k: getattr(args, k) for k in _DRIVE_OPTIONS.values() if getattr(args, k) is not None}
-    option = {k: o for o, k in _DRIVE_OPTIONS.items()}.__getitem__
-    if args.drive is None:
-        if given:
-            raise ValueError(f"{', '.join(map(option, given))} needs --drive")
-        return None
-    return forcing.build(args.drive, given, name=option, what=f"--drive {args.drive}")
-
-
-def _run_options(args, ckpt) -> dict:
-    """The options of ``simulate`` that the ``dsmc`` and ``edmd`` commands share."""
-    from granulargas.engines import driver
-
-    drive = _drive_from_args(args)
-    state = driver.initial_state(args.initial, a2=args.a2, a3=args.a3, u=args.u0,
-                                 path=args.initial_file, names=_INITIAL_NAMES)  # fmt: skip
-    return {
-        **({} if drive is None else {"drive": drive}),
-        **({} if state is None else {"initial": state}),
-        "seed": args.seed,
-        "ensemble": args.ensemble,
-        "checkpoint": ckpt,
-        "resume": args.resume,
-        "checkpoint_every": args.checkpoint_every,
-        "progress": args.progress,
-    }
-
-
-#: The options of the initial state, by the parameters of ``driver.initial_state``.
-_INITIAL_NAMES = {"kind": "--initial", "a2": "--a2", "a3": "--a3", "u": "--u0",
-                  "path": "--initial-file"}  # fmt: skip
-
-
-def cmd_dsmc(args) -> int:
-    from granulargas.engines import dsmc
-
-    model = _model_from_args(args)
-    times, out, ckpt = _times_and_checkpoint(args)
-    ds = _simulate(
-        dsmc.simulate,
-        args.n,
-        model,
-        times,
-        packing_fraction=args.phi,
-        threads=args.threads,
-        **_run_options(args, ckpt),
-    )
-    _write_run(ds, out, ckpt, args.argv)
-    return 0
-
-
-def cmd_edmd(args) -> int:
-    from granulargas.engines import edmd
-
-    model = _model_from_args(args)
-    times, out, ckpt = _times_and_checkpoint(args)
-    ds = _simulate(
-        edmd.simulate,
-        args.n,
-        args.phi,
-        model,
-        times,
-        snapshots=args.snapshots,
-        snapshot_every=args.snapshot_every,
-        tc=args.tc,
-        **({} if args.kick_interval is None else {"kick_interval": args.kick_interval}),
-        **({"structure": True} if args.structure else {}),
-        **_run_options(args, ckpt),
-    )
-    _write_run(ds, out, ckpt, args.argv)
     return 0
 
 
@@ -583,46 +329,6 @@ def cmd_reproduce(args) -> int:
     return 0
 
 
-def _progress_argument(p, text: str = "progress bar (default: on a terminal only)") -> None:
-    p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None, help=text)
-
-
-def _run_arguments(p) -> None:
-    """The arguments of a simulation run shared by ``dsmc`` and ``edmd``: the restitution
-    law, particles, time grid, seed, ensemble, output, checkpoint, progress and the initial
-    state (:data:`_INITIAL_NAMES`)."""
-    _law_arguments(p)
-    _drive_arguments(p)
-    p.add_argument("--n", type=_count, default=100_000, help="particles (default 1e5)")
-    p.add_argument("--t-max", type=float, default=1e4, help="last time, tau_c(0) (default 1e4)")
-    p.add_argument(
-        "--t-min",
-        type=float,
-        help=f"first time > 0, below --t-max (default {DEFAULT_T_MIN} or t_max/10 if smaller)",
-    )
-    p.add_argument("--n-times", type=_count, default=60, help="log-spaced times (default 60)")
-    p.add_argument("--seed", type=int, default=0, help="seed (default 0)")
-    p.add_argument("--ensemble", type=_count, default=1, help="independent runs (default 1)")
-    p.add_argument("--out", required=True, help="output netCDF file")
-    p.add_argument("--resume", action="store_true", help="continue from the checkpoint")
-    p.add_argument(
-        "--overwrite",
-        action="store_true",
-        help="replace an existing --out (and --snapshots); a checkpoint is never replaced",
-    )
-    p.add_argument("--checkpoint", help="checkpoint path (default OUT.ckpt)")
-    p.add_argument(
-        "--checkpoint-every", type=float, default=60.0, help="seconds between checkpoints (60)"
-    )
-    _progress_argument(p)
-    p.add_argument("--initial", choices=["maxwellian", "sonine"],
-                   help="the initial state (default: Maxwellian at T0)")  # fmt: skip
-    p.add_argument("--initial-file", help="initial velocities: an (N, 3) .npy, or a checkpoint")
-    p.add_argument("--a2", type=float, help="sonine: a2 of the initial state")
-    p.add_argument("--a3", type=float, help="sonine: a3 of the initial state (default 0)")
-    p.add_argument("--u0", type=float, help="initial T/T0 (default 1, or the file's own)")
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(
         prog="granulargas",
@@ -637,8 +343,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Coefficient of normal restitution by series, Padé and exact integration. "
         "Give --beta values, or the material (--young ... --radius) and --v velocities.",
     )
-    r.add_argument("--beta", type=_floats, help="comma-separated β = A κ^{2/5} v^{1/5} values")
-    r.add_argument("--v", type=_floats, help="comma-separated impact velocities [m/s]")
+    r.add_argument("--beta", type=floats, help="comma-separated β = A κ^{2/5} v^{1/5} values")
+    r.add_argument("--v", type=floats, help="comma-separated impact velocities [m/s]")
     r.add_argument("--young", type=float, help="Young's modulus Y [Pa]")
     r.add_argument("--poisson", type=float, help="Poisson ratio ν in (-1, 0.5), not 0")
     r.add_argument("--eta1", type=float, help="viscous constant η1 [Pa s]")
@@ -655,9 +361,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="u(t), a2(t) of the homogeneous cooling state",
         description="Solve the kinetic equations for u(t) = T/T0 and a2(t); time in tau_c(0).",
     )
-    _law_arguments(k, method_end=False)
+    law_arguments(k, method_end=False)
+    mixtures.add_argument(k)
     k.add_argument("--t-max", type=float, default=1e6, help="last time (default 1e6)")
-    k.add_argument("--n", type=_count, default=200, help="number of log-spaced times")
+    k.add_argument("--n", type=count, default=200, help="number of log-spaced times")
     k.add_argument(
         "--model",
         choices=["paper", "full"],
@@ -687,16 +394,16 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="print JSON")
     b.add_argument(
         "--n",
-        type=_count,
+        type=count,
         default=None,
         help="restitution: evaluations (default 1e7); dsmc: particles (default 1e6)",
     )
     b.add_argument(
         "--scaling",
-        type=lambda x: [_count(v) for v in x.split(",")],
+        type=lambda x: [count(v) for v in x.split(",")],
         help="dsmc: comma-separated particle numbers, e.g. 1e4,1e5,1e6,1e7",
     )
-    b.add_argument("--threads", type=_count, default=None, help="dsmc: threads (default all)")
+    b.add_argument("--threads", type=count, default=None, help="dsmc: threads (default all)")
     b.add_argument(
         "--case",
         action="append",
@@ -728,53 +435,8 @@ def build_parser() -> argparse.ArgumentParser:
     )
     b.set_defaults(func=cmd_bench)
 
-    d = sub.add_parser(
-        "dsmc",
-        help="DSMC of the homogeneous cooling state",
-        description="Simulate the cooling gas by DSMC on a log-spaced time grid and write "
-        "an xarray Dataset as netCDF. A checkpoint OUT.ckpt is kept while running; rerun "
-        "with --resume after an interruption.",
-    )
-    _run_arguments(d)
-    d.add_argument("--phi", type=float, default=0.1, help="packing fraction, for units (0.1)")
-    d.add_argument("--threads", type=_count, default=None, help="threads (default all)")
-    d.set_defaults(func=cmd_dsmc)
-
-    e = sub.add_parser(
-        "edmd",
-        help="event-driven molecular dynamics of viscoelastic hard spheres",
-        description="Simulate N hard spheres in a periodic box by EDMD on a log-spaced time "
-        "grid and write an xarray Dataset as netCDF. A checkpoint OUT.ckpt is kept while "
-        "running; rerun with --resume after an interruption.",
-    )
-    _run_arguments(e)
-    e.add_argument("--phi", type=float, default=0.1, help="packing fraction (default 0.1)")
-    e.add_argument("--tc", type=float, default=0.0, help="TC model time, tau_c(0) (default 0)")
-    e.add_argument(
-        "--kick-interval",
-        type=float,
-        default=None,
-        help="with --drive: the interval of the drive's kicks, tau_c(0) (default: a quarter of "
-        "the mean free time at the current temperature, shorter where the drive is strong)",
-    )
-    e.add_argument(
-        "--snapshots",
-        help="GSD file with a frame at the output times (member 0); 88 bytes a particle a "
-        "frame: 8.8 MB a frame at --n 1e5",
-    )
-    e.add_argument(
-        "--snapshot-every",
-        type=_count,
-        default=1,
-        help="a frame at every K-th output time, and the last (default 1: all)",
-    )
-    e.add_argument(
-        "--structure",
-        action="store_true",
-        help="observe the collective fields at every time: S(k), transverse and longitudinal "
-        "flow energies, coarse grids, clusters (docs/clustering.md)",
-    )
-    e.set_defaults(func=cmd_edmd)
+    runs.add_dsmc(sub)
+    runs.add_edmd(sub)
 
     sw = sub.add_parser(
         "sweep",
@@ -795,11 +457,11 @@ def build_parser() -> argparse.ArgumentParser:
     sw.add_argument(
         "--scheduler", help="'serial', or a Dask scheduler address (tcp://, tls://HOST:PORT)"
     )
-    sw.add_argument("--workers", type=_count, help="local cluster workers (default: cores)")
+    sw.add_argument("--workers", type=count, help="local cluster workers (default: cores)")
     sw.add_argument("--tls-ca-file", help="TLS: CA certificate (PEM)")
     sw.add_argument("--tls-cert", help="TLS: client certificate (PEM)")
     sw.add_argument("--tls-key", help="TLS: client key (PEM; omit when in --tls-cert)")
-    _progress_argument(sw)
+    progress_argument(sw)
     sw.set_defaults(func=cmd_sweep)
 
     v = sub.add_parser(
@@ -849,7 +511,7 @@ def build_parser() -> argparse.ArgumentParser:
         "driven (default all)",
     )
     rep.add_argument("--fresh", action="store_true", help="recompute cached simulations")
-    _progress_argument(rep, "progress lines on stderr (default: on, also into a log)")
+    progress_argument(rep, "progress lines on stderr (default: on, also into a log)")
     rep.set_defaults(func=cmd_reproduce)
     return p
 
@@ -896,5 +558,16 @@ def main(argv=None) -> int:
         logger.removeHandler(handler)
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+__all__ = [
+    "KINETICS_MAX_TIMES",
+    "build_parser",
+    "cmd_bench",
+    "cmd_dsmc",
+    "cmd_edmd",
+    "cmd_kinetics",
+    "cmd_reproduce",
+    "cmd_restitution",
+    "cmd_sweep",
+    "cmd_validate",
+    "main",
+]
