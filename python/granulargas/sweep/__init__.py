@@ -45,6 +45,26 @@ a sweep without drives::
     drive = "white-noise"        # a kind of granulargas.forcing: white-noise, langevin
     strength = [0.01, 0.1, 1.0]  # an axis: xi0^2 in (T0/m)/tau_c(0)
 
+A granular mixture (DSMC; :mod:`granulargas.mixture`) comes in a ``[mixture]`` table, the
+form of ``granulargas dsmc --mixture FILE`` (:func:`granulargas.mixture.from_toml`); it holds
+the law of each pair, so that ``[grid]`` has no law axes and there is no ``[law]`` or
+``[drive]`` table. A species' ``mass`` or ``diameter`` given as a list is an axis named
+``<key>_<species>`` (:mod:`.species`); the merged Dataset keeps the ``species`` and ``pair``
+dims of the members::
+
+    [mixture]
+    restitution = {kind = "constant", epsilon = 0.9}
+    [[mixture.species]]
+    name = "big"
+    mass = [2.0, 8.0]            # an axis: mass_big
+    diameter = 1.0
+    fraction = 0.5
+    [[mixture.species]]
+    name = "small"
+    mass = 1.0
+    diameter = 1.0
+    fraction = 0.5
+
 Every list of ``[grid]`` (and ``engine``) is one axis of the result, always present, even
 with a single value: the merged Dataset has dims (``engine``, ``delta`` or ``epsilon``, ``n``,
 ``phi``, ``seed``, ``t``; ``c`` for the histograms), coordinates in the config's order, and
@@ -78,6 +98,8 @@ The modules, one job each:
 * :mod:`.config`: the config's JSON Schema (:data:`SCHEMA`), :func:`validate` with its
   messages, :func:`load_config` for a TOML file, the constants (:data:`FORMAT`,
   :data:`ENGINES`, :data:`SEED_MAX`, :data:`T_MAX`, ...) and :class:`SweepError`;
+* :mod:`.species`: a mixture's sweep: the species' axes, the mixture of each member, the
+  checks of the ``[mixture]`` table;
 * :mod:`.grid`: the grid of members: :func:`times`, its axes, :func:`members`,
   :func:`member_key` (the name of a member's part) and a member's label;
 * :mod:`.store`: the part store ``OUT.parts`` (:func:`parts_folder`, writing and reading a

@@ -18,6 +18,8 @@ from pathlib import Path
 from granulargas import forcing, models
 from granulargas.engines import driver
 
+from . import species
+
 #: Part files and merged datasets carry this tag (``sweep_format`` attribute).
 FORMAT = "granulargas.sweep/1"
 #: The engines a sweep runs (``engine`` of the config).
@@ -134,6 +136,11 @@ SCHEMA: dict = {
             "properties": {"kind": _string("law.kind must be a kind of restitution law")},
         },
         "drive": _DRIVE,
+        "mixture": {
+            "type": "object",
+            "description": "mixture must be a table of species and their pairs' restitution "
+            "laws (docs/mixtures.md)",
+        },
         "grid": {
             "type": "object",
             "description": "grid must be a table with delta or epsilon (or the [law]'s "
@@ -319,12 +326,18 @@ def validate(config: dict) -> dict:
     if errors:
         _fail(errors)
     cfg = copy.deepcopy(config)
+    if "mixture" in cfg:
+        _normalise_times(cfg["times"])
+        problems = species.check(cfg, cfg["times"]["t_max"])
+        if problems:
+            _fail(problems)
     _normalise_grid(cfg)
     if "drive" in cfg:
         check_drive_table(cfg)
     _normalise_times(cfg["times"])
-    cfg.setdefault("method", "exact")
-    cfg.setdefault("end", "force")
+    if "mixture" not in cfg:
+        cfg.setdefault("method", "exact")
+        cfg.setdefault("end", "force")
     for k in ("dsmc", "edmd", "dask"):
         cfg.setdefault(k, {})
     _check_dsmc_options(cfg["dsmc"])
@@ -341,6 +354,8 @@ def _normalise_grid(cfg) -> None:
     grid = cfg["grid"]
     if "law" in cfg:
         _check_law_table(cfg)
+    elif "mixture" in cfg:
+        pass  # the mixture holds the laws (checked by species.check)
     elif ("delta" in grid) == ("epsilon" in grid):
         _fail(
             "grid must have exactly one of grid.delta (viscoelastic, delta >= 0) or "
@@ -407,6 +422,8 @@ def _check_horizons(cfg) -> None:
     """A last time no member can reach (too many collisions, a gas cooled past the rounding
     floor of u) is refused here, at every point of the law's axes, not in every member at run
     time (:func:`granulargas.engines.driver.check_horizon`)."""
+    if "mixture" in cfg:
+        return  # every pair's law at every point of the mixture's axes: species.check
     t_max = cfg["times"]["t_max"]
     # (table, axis, its values) of the law's and the drive's axes
     axes = [("grid", a, cfg["grid"][a]) for a in law_axes(cfg)]
@@ -541,7 +558,10 @@ def member_drive(cfg, point: dict) -> dict | None:
 
 
 def law_axes(cfg) -> list[str]:
-    """The axes of ``[grid]`` that are parameters of the law, in the config's order."""
+    """The axes of ``[grid]`` that are parameters of the law, in the config's order (none
+    for a ``[mixture]``: it holds the laws)."""
+    if "mixture" in cfg:
+        return []
     if "law" not in cfg:
         return ["delta" if "delta" in cfg["grid"] else "epsilon"]
     return [k for k in cfg["grid"] if k not in GRID_KEYS]
@@ -549,7 +569,10 @@ def law_axes(cfg) -> list[str]:
 
 def law_fixed(cfg) -> dict:
     """What a member's law takes besides its axes: the ``[law]`` table (kind and fixed
-    parameters), or for the short forms the viscoelastic ``method`` and ``end``."""
+    parameters), or for the short forms the viscoelastic ``method`` and ``end``; nothing for a
+    ``[mixture]`` (a member carries its mixture instead)."""
+    if "mixture" in cfg:
+        return {}
     if "law" not in cfg:
         return {"method": cfg["method"], "end": cfg["end"]}
     law = dict(cfg["law"])
@@ -569,6 +592,7 @@ def load_config(path) -> dict:
     law = raw.get("law")
     if isinstance(law, dict) and isinstance(law.get("file"), str):
         law["file"] = str(base / law["file"])  # read into the config by validate
+    species.resolve_files(raw, base)  # the mixture's law files, likewise
     cfg = validate(raw)
     if "out" in cfg:
         cfg["out"] = str(base / cfg["out"])

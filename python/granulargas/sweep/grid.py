@@ -12,6 +12,7 @@ from pathlib import Path
 
 from granulargas import io
 
+from . import species
 from .config import FORMAT, as_config, drive_axes, law_axes, law_fixed, member_drive
 
 #: The sweep's own modules (``sweep/<name>`` for :func:`granulargas.io.code_digest`): their
@@ -30,11 +31,12 @@ def times(config) -> list[float]:
 
 def axes(cfg) -> dict[str, list]:
     """The grid axes of a validated config and their values, in the merged Dataset's dim
-    order: engine, the law's axes, the drive's axes (none without a ``[drive]`` table), n,
+    order: engine, the law's axes, the drive's axes (none without a ``[drive]`` table), the
+    mixture's (none without a ``[mixture]``, :func:`granulargas.sweep.species.axes`), n,
     phi, seed."""
     g = cfg["grid"]
     return {"engine": cfg["engine"], **{a: g[a] for a in law_axes(cfg)}, **drive_axes(cfg),
-            "n": g["n"], "phi": g["phi"], "seed": g["seed"]}  # fmt: skip
+            **species.axes(cfg), "n": g["n"], "phi": g["phi"], "seed": g["seed"]}  # fmt: skip
 
 
 def members(config) -> list[dict]:
@@ -45,10 +47,13 @@ def members(config) -> list[dict]:
     :func:`granulargas.sweep.runner.compute_member`. With a ``[drive]`` table a member also
     has ``"drive"``: ``{"drive": kind, **params}`` (:meth:`granulargas.forcing.Drive.to_dict`,
     the drive's axes at their values); without one it has no such key, so that a free-cooling
-    member and its key are what they were before sweeps had drives."""
+    member and its key are what they were before sweeps had drives. With a ``[mixture]`` a
+    member has no law's keys but ``"mixture"``, the dict of
+    :meth:`granulargas.mixture.Mixture.to_dict` at the point (the mixture's axes at their
+    values, :func:`granulargas.sweep.species.member_mixture`)."""
     cfg = as_config(config)
     grid_axes = axes(cfg)
-    forced = drive_axes(cfg)
+    forced = {**drive_axes(cfg), **species.axes(cfg)}
     t = times(cfg)
     out = []
     fixed = law_fixed(cfg)
@@ -59,6 +64,8 @@ def members(config) -> list[dict]:
         drive = member_drive(cfg, point)
         if drive is not None:
             m["drive"] = drive
+        if "mixture" in cfg:
+            m["mixture"] = species.member_mixture(cfg, point)
         m["options"] = dict(cfg[m["engine"]])
         out.append(m)
     return out
@@ -66,9 +73,12 @@ def members(config) -> list[dict]:
 
 def coordinates(grid_axes, member: dict) -> dict:
     """A member's value on each of ``grid_axes`` (names, as :func:`axes` gives them): its own
-    key, or for an axis of the drive its drive's parameter."""
-    drive = member.get("drive", {})
-    return {a: member[a] if a in member else drive[a] for a in grid_axes}
+    key, for an axis of the drive its drive's parameter, for an axis of the mixture its
+    species' value (:func:`granulargas.sweep.species.coordinates_of`)."""
+    other = dict(member.get("drive", {}))
+    if "mixture" in member:
+        other.update(species.coordinates_of(member["mixture"]))
+    return {a: member[a] if a in member else other[a] for a in grid_axes}
 
 
 def member_key(member: dict) -> str:
@@ -89,9 +99,12 @@ def member_key(member: dict) -> str:
 def label(member: dict) -> str:
     """A member as text for messages: ``engine=dsmc, delta=0.1, n=2000, phi=0.1, seed=1``
     (the law's numeric parameters between the engine and n; a drive after them, as
-    ``drive=white-noise, strength=0.1``)."""
+    ``drive=white-noise, strength=0.1``; a mixture's species as ``mass_big=8.0, ...``)."""
     skip = ("engine", "n", "phi", "seed", "times", "options")
     law = ", ".join(f"{k}={v!r}" for k, v in member.items() if k not in skip and is_number(v))
+    if "mixture" in member:
+        own = species.coordinates_of(member["mixture"]).items()
+        law = ", ".join([*([law] if law else []), *(f"{k}={v!r}" for k, v in own)])
     if "drive" in member:
         law += "".join(
             f", {k}={v}" if k == "drive" else f", {k}={v!r}" for k, v in member["drive"].items()

@@ -13,6 +13,7 @@ from granulargas import io
 from .config import FORMAT
 from .grid import axes as grid_axes
 from .grid import coordinates, is_number
+from .species import long_names as species_long_names
 
 #: Member attributes that restate the member's coordinate on the grid (``engine`` as the
 #: engine's name): the axis holds them.
@@ -159,8 +160,9 @@ def merge(cfg, member_list, datasets, failures):
         merged = xr.Dataset(coords=axes)
     # the parts' on-disk encodings (int64 histograms) must not apply to NaN-filled grids
     merged = merged.drop_encoding()
+    own_names = {**_AXIS_NAMES, **species_long_names(cfg)}
     for a in axes:
-        merged[a].attrs["long_name"] = _AXIS_NAMES.get(
+        merged[a].attrs["long_name"] = own_names.get(
             a, f"sweep axis {a}: the restitution law's parameter {a}"
         )
         if a != "engine":

@@ -18,6 +18,7 @@ import time
 from pathlib import Path
 
 from granulargas import checks, forcing, io, models
+from granulargas.mixture import Mixture
 
 from .config import SweepError, as_config
 from .grid import label, member_key, members
@@ -40,12 +41,17 @@ def compute_member(member: dict, threads=None):
     """Run one member (a dict of :func:`members`) and return its ``xarray.Dataset`` (that of
     :func:`granulargas.engines.dsmc.simulate` or :func:`granulargas.engines.edmd.simulate`,
     ensemble 1, on coordinate ``t`` in τ_c(0)), driven by the member's ``"drive"``
-    (:func:`granulargas.forcing.from_dict`) when it has one, else cooling freely.
+    (:func:`granulargas.forcing.from_dict`) when it has one, else cooling freely; a member
+    with a ``"mixture"`` (:meth:`granulargas.mixture.Mixture.from_dict`) runs that mixture.
     ``threads``: DSMC worker threads (None: all cores; results do not depend on it)."""
     from granulargas.engines import dsmc, edmd
 
-    model = models.from_dict(member)
     opts = dict(member["options"])
+    if "mixture" in member:
+        model = None  # the mixture holds the laws
+        opts["mixture"] = Mixture.from_dict(member["mixture"])
+    else:
+        model = models.from_dict(member)
     if "drive" in member:
         opts["drive"] = forcing.from_dict(member["drive"])
     if member["engine"] == "dsmc":
