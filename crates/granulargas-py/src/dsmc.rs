@@ -147,18 +147,7 @@ impl Dsmc {
         let o = py
             .detach(|| self.run(|d| d.observe_species(bins, c_max)))
             .map_err(to_py)?;
-        let Some(o) = o else { return Ok(None) };
-        let d = PyDict::new(py);
-        let ns = o.counts.len();
-        d.set_item("counts", o.counts.into_pyarray(py))?;
-        d.set_item("u", o.u.into_pyarray(py))?;
-        let cm = Array2::from_shape_fn((ns, 4), |(i, k)| o.c_moments[i][k]);
-        d.set_item("c_moments", cm.into_pyarray(py))?;
-        let h = Array2::from_shape_fn((ns, bins), |(i, k)| o.histograms[i][k]);
-        d.set_item("histograms", h.into_pyarray(py))?;
-        d.set_item("overflow", o.overflow.into_pyarray(py))?;
-        d.set_item("pair_collisions", o.pair_collisions.into_pyarray(py))?;
-        Ok(Some(d))
+        o.map(|o| species_dict(py, o, bins)).transpose()
     }
 
     /// Heap bytes per particle while a gas is built (the most a run holds at once).
@@ -241,18 +230,7 @@ impl Dsmc {
         d.set_item("model", model_dict(py, &c.model)?)?;
         d.set_item("friction", c.drive.friction)?;
         d.set_item("noise", c.drive.noise)?;
-        match &c.mixture {
-            None => d.set_item("mixture", py.None())?,
-            Some(m) => {
-                let md = PyDict::new(py);
-                md.set_item("masses", m.masses.clone())?;
-                md.set_item("diameters", m.diameters.clone())?;
-                md.set_item("fractions", m.fractions.clone())?;
-                let laws: PyResult<Vec<_>> = m.laws.iter().map(|l| model_dict(py, l)).collect();
-                md.set_item("laws", laws?)?;
-                d.set_item("mixture", md)?;
-            }
-        }
+        d.set_item("mixture", mixture_dict(py, c.mixture.as_ref())?)?;
         Ok(d)
     }
 
@@ -307,4 +285,42 @@ impl EngineItems for dsmc::Extras {
     fn set_items(&self, d: &Bound<'_, PyDict>) -> PyResult<()> {
         d.set_item("candidates", self.candidates)
     }
+}
+
+/// The per-species observables as a dict of `counts`, `u` (T_i/T0), `c_moments` (shape
+/// (S, 4)), `histograms` (shape (S, bins)), `overflow` and `pair_collisions` (one per
+/// unordered pair).
+pub(crate) fn species_dict<'py>(
+    py: Python<'py>,
+    o: dsmc::SpeciesObservation,
+    bins: usize,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let ns = o.counts.len();
+    d.set_item("counts", o.counts.into_pyarray(py))?;
+    d.set_item("u", o.u.into_pyarray(py))?;
+    let cm = Array2::from_shape_fn((ns, 4), |(i, k)| o.c_moments[i][k]);
+    d.set_item("c_moments", cm.into_pyarray(py))?;
+    let h = Array2::from_shape_fn((ns, bins), |(i, k)| o.histograms[i][k]);
+    d.set_item("histograms", h.into_pyarray(py))?;
+    d.set_item("overflow", o.overflow.into_pyarray(py))?;
+    d.set_item("pair_collisions", o.pair_collisions.into_pyarray(py))?;
+    Ok(d)
+}
+
+/// A mixture as a dict of `masses`, `diameters`, `fractions` and `laws` (None: no mixture).
+pub(crate) fn mixture_dict<'py>(
+    py: Python<'py>,
+    m: Option<&Mixture>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let Some(m) = m else {
+        return Ok(py.None().into_bound(py));
+    };
+    let md = PyDict::new(py);
+    md.set_item("masses", m.masses.clone())?;
+    md.set_item("diameters", m.diameters.clone())?;
+    md.set_item("fractions", m.fractions.clone())?;
+    let laws: PyResult<Vec<_>> = m.laws.iter().map(|l| model_dict(py, l)).collect();
+    md.set_item("laws", laws?)?;
+    Ok(md.into_any())
 }

@@ -1,11 +1,14 @@
 //! `granulargas._core.Edmd`: a thin wrapper of `granulargas_core::edmd::Edmd`. The Python
 //! layer (`granulargas.engines.edmd`) validates and documents; this only converts.
 
+use crate::dsmc::{mixture_dict, species_dict};
 use crate::{advance_in_slices, model_dict, observation_dict, rows, to_py, EngineItems, Law};
+use granulargas_core::dsmc::Mixture;
 use granulargas_core::edmd::{self, Config};
 use granulargas_core::forcing::Drive;
 use numpy::ndarray::Array2;
-use numpy::{IntoPyArray, PyArray2, PyReadonlyArray2};
+use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
+use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 use std::path::PathBuf;
@@ -58,6 +61,7 @@ impl Edmd {
             equilibration,
             drive: Drive { friction, noise },
             kick_interval,
+            mixture: None,
         };
         let pos = rows("positions", positions)?;
         let vel = rows("velocities", velocities)?;
@@ -68,6 +72,69 @@ impl Edmd {
             })
             .map_err(to_py)?;
         Ok(Edmd { inner })
+    }
+
+    /// New run of a mixture: particle p of species `species[p]` (uint8), the species'
+    /// `masses` (in the mean mass), `diameters` (any unit; the engine's length unit is the
+    /// largest) and `fractions`, and `laws`, one per unordered pair (0, 0), (0, 1), …,
+    /// (1, 1), …; the lattice melted, then a Maxwellian of each species at T0.
+    #[staticmethod]
+    #[pyo3(signature = (species, masses, diameters, fractions, laws, packing_fraction, seed,
+                        tc, cell, equilibration))]
+    #[allow(clippy::too_many_arguments)]
+    fn mixture(
+        py: Python<'_>,
+        species: PyReadonlyArray1<'_, u8>,
+        masses: Vec<f64>,
+        diameters: Vec<f64>,
+        fractions: Vec<f64>,
+        laws: Vec<PyRef<'_, Law>>,
+        packing_fraction: f64,
+        seed: u64,
+        tc: f64,
+        cell: f64,
+        equilibration: f64,
+    ) -> PyResult<Edmd> {
+        let species: Vec<u8> = species.as_array().iter().copied().collect();
+        let laws: Vec<_> = laws.iter().map(|l| l.model.clone()).collect();
+        let Some(first) = laws.first().cloned() else {
+            return Err(PyValueError::new_err("laws: one law per pair, none given"));
+        };
+        let mut cfg = Config::new(species.len(), packing_fraction, first, seed);
+        cfg.tc = tc;
+        cfg.cell = cell;
+        cfg.equilibration = equilibration;
+        cfg.mixture = Some(Mixture {
+            masses,
+            diameters,
+            fractions,
+            laws,
+        });
+        let inner = py
+            .detach(|| edmd::Edmd::with_species(cfg, species))
+            .map_err(to_py)?;
+        Ok(Edmd { inner })
+    }
+
+    /// The species of each particle (uint8, shape (n,)), or None for one species.
+    fn species<'py>(&self, py: Python<'py>) -> Option<Bound<'py, PyArray1<u8>>> {
+        self.inner.species().map(|s| s.into_pyarray(py))
+    }
+
+    /// The per-species observables (None for one species): a dict of `counts`, `u`
+    /// (T_i/T0), `c_moments` (shape (S, 4)), `histograms` (shape (S, bins)), `overflow` and
+    /// `pair_collisions` (one per unordered pair).
+    fn observe_species<'py>(
+        &self,
+        py: Python<'py>,
+        bins: usize,
+        c_max: f64,
+    ) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let inner = &self.inner;
+        let o = py
+            .detach(|| inner.observe_species(bins, c_max))
+            .map_err(to_py)?;
+        o.map(|o| species_dict(py, o, bins)).transpose()
     }
 
     /// Heap bytes per particle while a gas of these parameters is built (an estimate).
@@ -193,6 +260,7 @@ impl Edmd {
         d.set_item("cells_per_axis", self.inner.cells_per_axis())?;
         d.set_item("g2", c.g2())?;
         d.set_item("omega0", c.omega0())?;
+        d.set_item("mixture", mixture_dict(py, c.mixture.as_ref())?)?;
         Ok(d)
     }
 

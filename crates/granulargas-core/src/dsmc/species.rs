@@ -120,7 +120,7 @@ impl Mixture {
         i * (2 * self.n_species() - i + 1) / 2 + (j - i)
     }
 
-    pub(super) fn validate(&self) -> Result<()> {
+    pub(crate) fn validate(&self) -> Result<()> {
         let s = self.n_species();
         if s == 0 || s > MAX_SPECIES {
             return Err(bad("masses", s as f64, "1 to 32 species"));
@@ -446,7 +446,7 @@ impl Dsmc {
 }
 
 /// Every particle's species is one of the mixture's, each species present.
-pub(super) fn check_species(mix: &Mixture, species: &[u8], n: usize) -> Result<()> {
+pub(crate) fn check_species(mix: &Mixture, species: &[u8], n: usize) -> Result<()> {
     if species.len() != n {
         return Err(bad(
             "species",

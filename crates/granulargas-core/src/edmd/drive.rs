@@ -175,14 +175,17 @@ impl Edmd {
     }
 }
 
-/// Read what [`Edmd::write_drive`] wrote, if anything is left: the drive and the interval
-/// into `cfg`, and the next kick (checked against the state's time `t_state`).
-pub(super) fn read_drive(r: &mut Reader, cfg: &mut Config, t_state: f64) -> Result<Kicks> {
-    if r.at_end() {
-        return Ok(Kicks::NONE);
-    }
+/// Read the rest of what [`Edmd::write_drive`] wrote after its first word, the friction: the
+/// drive and the interval into `cfg`, and the next kick (checked against the state's time
+/// `t_state`).
+pub(super) fn read_drive(
+    r: &mut Reader,
+    cfg: &mut Config,
+    t_state: f64,
+    friction: f64,
+) -> Result<Kicks> {
     cfg.drive = Drive {
-        friction: r.f64()?,
+        friction,
         noise: r.f64()?,
     };
     cfg.kick_interval = r.f64()?;

@@ -65,6 +65,7 @@ pub mod drive;
 mod occupancy;
 mod prediction;
 mod setup;
+pub mod species;
 mod state;
 pub mod structure;
 
@@ -231,6 +232,8 @@ pub struct Edmd {
     rest: Restitution,
     /// The drive's next kick ([`drive::Kicks::NONE`] without a drive: at t = +inf).
     kicks: drive::Kicks,
+    /// The species' part of a mixture (None: one species).
+    mix: Option<species::Mix>,
 }
 
 #[inline]
@@ -321,6 +324,9 @@ impl Edmd {
         permute(&mut self.r0, &slot);
         permute(&mut self.last, &slot);
         permute(&mut self.id, &slot);
+        if let Some(m) = &mut self.mix {
+            permute(&mut m.species, &slot);
+        }
         self.rebuild_cell_lists();
     }
 
@@ -450,23 +456,56 @@ impl Edmd {
             let tc = self.cfg.tc / self.omega0 * self.vs;
             t - self.last[i] < tc || t - self.last[j] < tc
         };
-        let eps = if elastic_tc {
-            1.0
-        } else {
-            self.rest.epsilon_sq(v_imp_sq)?
-        };
-        self.clock = t;
         let mut vi = self.hot[i].v;
         let mut vj = self.hot[j].v;
-        let before = dot(vi, vi) + dot(vj, vj);
-        rules::collide(&mut vi, &mut vj, e.map(|x| x * gne), eps);
-        let after = dot(vi, vi) + dot(vj, vj);
+        let gn = e.map(|x| x * gne);
+        let vs = self.vs;
+        // (ε, the change of Σ m v², the energy lost, the virial's term)
+        let (eps, change, lost, virial) = if let Some(m) = &mut self.mix {
+            let pc = m.pairs[m.species[i] as usize * m.ns + m.species[j] as usize];
+            let eps = if elastic_tc {
+                1.0
+            } else {
+                m.rests[pc.pair].epsilon_sq(v_imp_sq)?
+            };
+            let (mi, mj) = (m.mass(i), m.mass(j));
+            let before = mi * dot(vi, vi) + mj * dot(vj, vj);
+            let (fi, fj) = (pc.wi * (1.0 + eps), pc.wj * (1.0 + eps));
+            for k in 0..3 {
+                vi[k] -= fi * gn[k];
+                vj[k] += fj * gn[k];
+            }
+            let after = mi * dot(vi, vi) + mj * dot(vj, vj);
+            m.pair_collisions[pc.pair] += 1;
+            (
+                eps,
+                after - before,
+                vs * vs * (pc.half_mred * (1.0 - eps * eps) * v_imp_sq),
+                vs * pc.mred * (1.0 + eps) * gne * pc.sigma,
+            )
+        } else {
+            let eps = if elastic_tc {
+                1.0
+            } else {
+                self.rest.epsilon_sq(v_imp_sq)?
+            };
+            let before = dot(vi, vi) + dot(vj, vj);
+            rules::collide(&mut vi, &mut vj, gn, eps);
+            let after = dot(vi, vi) + dot(vj, vj);
+            (
+                eps,
+                after - before,
+                vs * vs * rules::energy_loss(eps, v_imp_sq),
+                vs * 0.5 * (1.0 + eps) * gne,
+            )
+        };
+        self.clock = t;
         // ∫E dt and ∫u^{1/2} dt up to now, then the energy change
         self.integrate_to(t);
-        self.sum_v2 += after - before;
-        self.energy_lost += self.vs * self.vs * rules::energy_loss(eps, v_imp_sq);
+        self.sum_v2 += change;
+        self.energy_lost += lost;
         self.epsilon_sum += eps;
-        self.virial += self.vs * 0.5 * (1.0 + eps) * gne;
+        self.virial += virial;
         self.collisions += 1;
         self.tc_elastic += elastic_tc as u64;
         for (k, r, v) in [(i, ri, vi), (j, rj, vj)] {
@@ -611,7 +650,7 @@ impl Edmd {
         }
         self.t_base += c / self.vs;
         let n = self.cfg.n as f64;
-        let mut sum_v2: f64 = self.hot.iter().map(|h| dot(h.v, h.v)).sum();
+        let mut sum_v2 = self.sum_mv2();
         let mut lambda = 1.0;
         while sum_v2 * lambda * lambda < 0.75 * n && lambda < 2f64.powi(500) {
             lambda *= 2.0;
@@ -624,9 +663,9 @@ impl Edmd {
                 h.v = h.v.map(|x| x * lambda);
             }
             self.vs /= lambda;
-            sum_v2 = self.hot.iter().map(|h| dot(h.v, h.v)).sum();
+            sum_v2 = self.sum_mv2();
             if !self.melting {
-                self.rest = Restitution::new(&self.cfg.model, self.vs);
+                self.set_laws();
             }
         }
         for x in &mut self.last {
@@ -639,6 +678,39 @@ impl Edmd {
         self.since_sync = 0;
         self.sort_by_cell();
         self.rebuild_events();
+    }
+
+    /// Σ m v² in stored units (Σ v² for one species).
+    fn sum_mv2(&self) -> f64 {
+        match &self.mix {
+            None => self.hot.iter().map(|h| dot(h.v, h.v)).sum(),
+            Some(m) => self
+                .hot
+                .iter()
+                .zip(&m.species)
+                .map(|(h, &s)| m.masses[s as usize] * dot(h.v, h.v))
+                .sum(),
+        }
+    }
+
+    /// The ε evaluators of the law (and of each pair's) for the current velocity unit.
+    fn set_laws(&mut self) {
+        self.rest = Restitution::new(&self.cfg.model, self.vs);
+        if let (Some(m), Some(mix)) = (&mut self.mix, &self.cfg.mixture) {
+            m.rests = mix
+                .laws
+                .iter()
+                .map(|l| Restitution::new(l, self.vs))
+                .collect();
+        }
+    }
+
+    /// Elastic collisions for the melting of the lattice.
+    fn set_elastic(&mut self) {
+        self.rest = Restitution::Constant(1.0);
+        if let Some(m) = &mut self.mix {
+            m.rests.iter_mut().for_each(|r| *r = Restitution::Constant(1.0));
+        }
     }
 
     /// Internal time of τ_c(0)-time `t`.
@@ -724,6 +796,7 @@ impl Edmd {
             + (self.cell_head.capacity() + self.id.capacity()) * 4
             + self.occupied.bytes()
             + self.last.capacity() * 8
+            + self.mix.as_ref().map_or(0, |m| m.species.capacity())
             + self.r0.capacity() * 24
             + self.queue.bytes();
         b as f64 / self.cfg.n as f64
@@ -760,7 +833,10 @@ impl Edmd {
                 sk[k][0] += c;
                 sk[k][1] += s;
             }
-            sums.add(self.hot[i].v, d2, &speeds);
+            match &self.mix {
+                None => sums.add(self.hot[i].v, d2, &speeds),
+                Some(m) => sums.add_mass(self.hot[i].v, m.mass(i), d2, &speeds),
+            }
             if mg >= 2 {
                 let g = x.map(|y| {
                     let w = y.rem_euclid(l);

@@ -118,16 +118,23 @@ impl Edmd {
         )
     }
 
-    /// Collision time of i (at `ri`, `vi` at `now`) with j (data `h`, image `shift`): >= now,
-    /// or +inf.
+    /// Collision time of i (at `ri`, `vi` at `now`) with j (data `h`, image `shift`) at the
+    /// contact distance σ_ij = `contact2`^{1/2} (1 for one species): >= now, or +inf.
     #[inline]
-    fn predict(h: &Hot, ri: [f64; 3], vi: [f64; 3], shift: [f64; 3], now: f64) -> f64 {
+    fn predict(
+        h: &Hot,
+        ri: [f64; 3],
+        vi: [f64; 3],
+        shift: [f64; 3],
+        now: f64,
+        contact2: f64,
+    ) -> f64 {
         let (dr, dv) = Self::relative(h, ri, vi, shift, now);
         // Computed whole and selected at the end: whether a pair approaches is a coin toss
         // for the branch predictor. Approaching (b < 0) with D = b² − v² s > 0: the first
         // root s/(√D − b); overlapping by rounding (s <= 0): now.
         let b = dot(dr, dv);
-        let s = dot(dr, dr) - 1.0;
+        let s = dot(dr, dr) - contact2;
         let v2 = dot(dv, dv);
         let disc = b * b - v2 * s;
         let t = now + (s / (disc.max(0.0).sqrt() - b)).max(0.0);
@@ -142,28 +149,62 @@ impl Edmd {
     /// than `best`.
     #[inline]
     fn scan_full(&self, i: usize, now: f64, best: Best) -> Best {
-        self.scan::<3, 0>(i, now, best)
+        if self.mix.is_some() {
+            self.scan::<3, 0, true>(i, now, best)
+        } else {
+            self.scan::<3, 0, false>(i, now, best)
+        }
     }
 
     /// Earliest collision of i with the particles of the 9 cells at offset `dir` (±1) along
     /// `axis` from its cell (those that became adjacent when it entered), better than `best`.
     #[inline]
     pub(super) fn scan_slab(&self, i: usize, now: f64, axis: usize, dir: i32, best: Best) -> Best {
+        if self.mix.is_some() {
+            self.scan_slab_of::<true>(i, now, axis, dir, best)
+        } else {
+            self.scan_slab_of::<false>(i, now, axis, dir, best)
+        }
+    }
+
+    #[inline(always)]
+    fn scan_slab_of<const MIX: bool>(
+        &self,
+        i: usize,
+        now: f64,
+        axis: usize,
+        dir: i32,
+        best: Best,
+    ) -> Best {
         // one instance per slab, so that each has its ranges as constants
         match (axis, dir > 0) {
-            (0, false) => self.scan::<0, -1>(i, now, best),
-            (0, true) => self.scan::<0, 1>(i, now, best),
-            (1, false) => self.scan::<1, -1>(i, now, best),
-            (1, true) => self.scan::<1, 1>(i, now, best),
-            (_, false) => self.scan::<2, -1>(i, now, best),
-            (_, true) => self.scan::<2, 1>(i, now, best),
+            (0, false) => self.scan::<0, -1, MIX>(i, now, best),
+            (0, true) => self.scan::<0, 1, MIX>(i, now, best),
+            (1, false) => self.scan::<1, -1, MIX>(i, now, best),
+            (1, true) => self.scan::<1, 1, MIX>(i, now, best),
+            (_, false) => self.scan::<2, -1, MIX>(i, now, best),
+            (_, true) => self.scan::<2, 1, MIX>(i, now, best),
         }
     }
 
     /// Earliest collision of i with the particles of the cells around its own, better than
-    /// `best`: all 27 for `AXIS` = 3, else the 9 at offset `DIR` along `AXIS`.
+    /// `best`: all 27 for `AXIS` = 3, else the 9 at offset `DIR` along `AXIS`; with `MIX`
+    /// each pair at its own contact distance (the mixture's species), else at σ.
     #[inline(always)]
-    fn scan<const AXIS: usize, const DIR: i32>(&self, i: usize, now: f64, mut best: Best) -> Best {
+    fn scan<const AXIS: usize, const DIR: i32, const MIX: bool>(
+        &self,
+        i: usize,
+        now: f64,
+        mut best: Best,
+    ) -> Best {
+        // a mixture's row of σ_ij² for i's species, and the slots' species
+        let (row, species): (&[f64], &[u8]) = match (&self.mix, MIX) {
+            (Some(m), true) => {
+                let s = m.species[i] as usize * m.ns;
+                (&m.contact2[s..s + m.ns], &m.species)
+            }
+            _ => (&[], &[]),
+        };
         let range = |k: usize| -> (usize, usize) {
             if AXIS == k {
                 ((DIR + 1) as usize, (DIR + 1) as usize)
@@ -231,7 +272,12 @@ impl Edmd {
             while j != NIL {
                 let h = &self.hot[j as usize];
                 if AXIS != 3 || j as usize != i {
-                    best.offer((Self::predict(h, ri, vi, shift, now), j));
+                    let c2 = if MIX {
+                        row[species[j as usize] as usize]
+                    } else {
+                        1.0
+                    };
+                    best.offer((Self::predict(h, ri, vi, shift, now, c2), j));
                 }
                 j = h.next;
             }

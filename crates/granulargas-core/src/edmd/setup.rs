@@ -14,6 +14,7 @@ use super::{
     MAX_CELLS_PER_AXIS, NIL,
 };
 use crate::error::{try_filled, Error, Result};
+use crate::dsmc::Mixture;
 use crate::forcing::Drive;
 use crate::restitution::Model;
 use crate::rng::{self, purpose};
@@ -45,6 +46,9 @@ pub struct Config {
     /// The interval of the drive's kicks, τ_c(0); 0: chosen at each kick from the
     /// temperature ([`super::drive`]). Only with a drive.
     pub kick_interval: f64,
+    /// The species and their pair laws (None: one species of diameter σ and mass m); see
+    /// [`super::species`] for the units. Built with [`Edmd::with_species`].
+    pub mixture: Option<Mixture>,
 }
 
 impl Config {
@@ -60,28 +64,47 @@ impl Config {
             equilibration: DEFAULT_EQUILIBRATION,
             drive: Drive::FREE,
             kick_interval: 0.0,
+            mixture: None,
         }
     }
 
-    /// Box edge L, σ: (N π / (6 φ))^{1/3}.
+    /// Σ x_i σ_i³ of the mixture in σ_max³ (1 for one species).
+    fn third_moment(&self) -> f64 {
+        self.mixture.as_ref().map_or(1.0, |m| super::species::moment(m, 3))
+    }
+
+    /// Box edge L, σ (σ_max for a mixture): (N π Σ x_i σ_i³ / (6 φ))^{1/3}.
     pub fn box_length(&self) -> f64 {
-        (self.n as f64 * PI / (6.0 * self.packing_fraction)).cbrt()
+        (self.n as f64 * PI * self.third_moment() / (6.0 * self.packing_fraction)).cbrt()
     }
 
-    /// Number density n σ³ = 6 φ / π.
+    /// Number density n σ³ = 6 φ / π (n σ_max³ = 6 φ/(π Σ x_i σ_i³) for a mixture).
     pub fn density(&self) -> f64 {
-        6.0 * self.packing_fraction / PI
+        6.0 * self.packing_fraction / (PI * self.third_moment())
     }
 
-    /// Carnahan–Starling contact value g2(σ) = (1 − φ/2)/(1 − φ)³.
+    /// Carnahan–Starling contact value g2(σ) = (1 − φ/2)/(1 − φ)³ (for a mixture the BMCSL
+    /// value of the pair of the largest species, [`super::species::contact_value`]).
     pub fn g2(&self) -> f64 {
-        let p = self.packing_fraction;
-        (1.0 - 0.5 * p) / (1.0 - p).powi(3)
+        match &self.mixture {
+            None => carnahan_starling(self.packing_fraction),
+            Some(m) => {
+                let big = super::species::largest(m);
+                super::species::contact_value(m, self.packing_fraction, big, big)
+            }
+        }
     }
 
-    /// ω0 = 1/τ_c(0) = 4 π^{1/2} g2 n σ², in (T0/m)^{1/2}/σ.
+    /// ω0 = 1/τ_c(0) = 4 π^{1/2} g2 n σ², in (T0/m)^{1/2}/σ; for a mixture the Enskog
+    /// frequency of [`super::species`] in (T0/m̄)^{1/2}/σ_max.
     pub fn omega0(&self) -> f64 {
-        4.0 * PI.sqrt() * self.g2() * self.density()
+        match &self.mixture {
+            None => 4.0 * PI.sqrt() * self.g2() * self.density(),
+            Some(m) => {
+                4.0 * PI.sqrt() * super::species::frequency_sum(m, self.packing_fraction)
+                    * self.density()
+            }
+        }
     }
 
     /// Check every parameter: the errors name the parameter and its allowed range.
@@ -119,6 +142,9 @@ impl Config {
         }
         self.drive.validate()?;
         super::drive::check_kick_interval(self.kick_interval, &self.drive)?;
+        if let Some(m) = &self.mixture {
+            super::species::validate(m, self)?;
+        }
         self.model.validate()
     }
 
@@ -151,10 +177,21 @@ impl Config {
     }
 }
 
+/// Carnahan–Starling contact value (1 − φ/2)/(1 − φ)³.
+pub(super) fn carnahan_starling(p: f64) -> f64 {
+    (1.0 - 0.5 * p) / (1.0 - p).powi(3)
+}
+
 /// The smallest centre distance of any pair of `pos` (σ) in a periodic box of edge `l`, on a
 /// grid of `nc`³ cells of its own (so that it checks the engine's cell bookkeeping rather
-/// than relying on it); +inf when no two particles are in neighbouring cells.
-pub(super) fn min_distance_of(pos: &[[f64; 3]], l: f64, nc: usize) -> f64 {
+/// than relying on it), in units of the pair's contact distance (`contact2(i, j)` its
+/// square); +inf when no two particles are in neighbouring cells.
+pub(super) fn min_distance_of(
+    pos: &[[f64; 3]],
+    l: f64,
+    nc: usize,
+    contact2: impl Fn(usize, usize) -> f64,
+) -> f64 {
     let cell = |x: [f64; 3]| -> [usize; 3] {
         x.map(|y| ((y.rem_euclid(l) / l * nc as f64) as usize).min(nc - 1))
     };
@@ -183,7 +220,7 @@ pub(super) fn min_distance_of(pos: &[[f64; 3]], l: f64, nc: usize) -> f64 {
                                 d -= l * (d / l).round();
                                 d2 += d * d;
                             }
-                            best = best.min(d2);
+                            best = best.min(d2 / contact2(i, ju));
                         }
                         j = next[ju];
                     }
@@ -245,6 +282,7 @@ impl Edmd {
             melting: false,
             rest,
             kicks: super::drive::Kicks::NONE,
+            mix: None,
         })
     }
 
@@ -253,8 +291,21 @@ impl Edmd {
     /// melted by `cfg.equilibration` elastic collisions per particle, and then given fresh
     /// Maxwellian velocities with zero momentum and T = T0; t = 0 from there.
     pub fn new(cfg: Config) -> Result<Edmd> {
+        if cfg.mixture.is_some() {
+            return Err(Error::InvalidParameter {
+                name: "mixture",
+                value: 0.0,
+                allowed: "none (a mixture is built with Edmd::with_species)",
+            });
+        }
+        Edmd::build(cfg, None)
+    }
+
+    /// [`Edmd::new`], with the species' part `mix` of a mixture.
+    pub(super) fn build(cfg: Config, mix: Option<super::species::Mix>) -> Result<Edmd> {
         let target = (cfg.equilibration * cfg.n as f64 / 2.0).ceil() as u64;
         let mut e = Edmd::empty(cfg)?;
+        e.mix = mix;
         let pos = e.lattice()?;
         for (h, p) in e.hot.iter_mut().zip(&pos) {
             h.r = *p;
@@ -262,7 +313,7 @@ impl Edmd {
         e.maxwellian(purpose::MELT);
         e.assign_cells();
         e.melting = true;
-        e.rest = Restitution::Constant(1.0);
+        e.set_elastic();
         e.rebuild_events();
         while e.collisions < target {
             if !e.process(f64::INFINITY)? {
@@ -285,6 +336,13 @@ impl Edmd {
         normalise: bool,
     ) -> Result<Edmd> {
         let n = cfg.n;
+        if cfg.mixture.is_some() {
+            return Err(Error::InvalidParameter {
+                name: "positions",
+                value: n as f64,
+                allowed: "none with a mixture (it starts from the engine's own lattice)",
+            });
+        }
         let mut e = Edmd::empty(cfg)?;
         if positions.len() != n || velocities.len() != n {
             return Err(Error::InvalidParameter {
@@ -364,6 +422,19 @@ impl Edmd {
         }
         let (gap, k, m) = best.expect("three lattices were tried");
         if gap < 1.0 + 1e-6 {
+            if let Some(mix) = &self.cfg.mixture {
+                return Err(Error::OutOfRange {
+                    name: "packing_fraction",
+                    value: self.cfg.packing_fraction,
+                    allowed: format!(
+                        "below {} for this mixture and n_particles (its spheres of the \
+                         largest diameter must fit a lattice in the box; the limit of many \
+                         particles is {})",
+                        crate::error::number(self.cfg.packing_fraction * gap.powi(3)),
+                        crate::error::number(super::species::lattice_limit(mix))
+                    ),
+                });
+            }
             return Err(Error::InvalidParameter {
                 name: "packing_fraction",
                 value: self.cfg.packing_fraction,
@@ -406,29 +477,55 @@ impl Edmd {
                 }
             }
         }
+        // a mixture's: the draws divided by m_i^{1/2} (each species at T0)
+        if let Some(m) = &self.mix {
+            let inv_root: Vec<f64> = m.masses.iter().map(|x| 1.0 / x.sqrt()).collect();
+            for (h, &s) in self.hot.iter_mut().zip(&m.species) {
+                let f = inv_root[s as usize];
+                h.v = h.v.map(|x| x * f);
+            }
+        }
         self.normalise_velocities()
             .expect("Gaussian velocities have a positive temperature");
     }
 
+    /// Σ m v (stored units; Σ v for one species).
     fn momentum_sum(&self) -> [f64; 3] {
         let mut p = [0.0; 3];
-        for h in &self.hot {
-            for k in 0..3 {
-                p[k] += h.v[k];
+        match &self.mix {
+            None => {
+                for h in &self.hot {
+                    for k in 0..3 {
+                        p[k] += h.v[k];
+                    }
+                }
+            }
+            Some(m) => {
+                for (i, h) in self.hot.iter().enumerate() {
+                    let w = m.mass(i);
+                    for k in 0..3 {
+                        p[k] += w * h.v[k];
+                    }
+                }
             }
         }
         p
     }
 
+    /// The centre-of-mass velocity removed, Σ m v² set to 3N (T = T0).
     fn normalise_velocities(&mut self) -> Result<()> {
         let nf = self.cfg.n as f64;
-        let p = self.momentum_sum().map(|x| x / nf);
+        let total_mass = match &self.mix {
+            None => nf,
+            Some(m) => (0..self.cfg.n).map(|i| m.mass(i)).sum(),
+        };
+        let p = self.momentum_sum().map(|x| x / total_mass);
         for h in &mut self.hot {
             for k in 0..3 {
                 h.v[k] -= p[k];
             }
         }
-        let s2: f64 = self.hot.iter().map(|h| dot(h.v, h.v)).sum();
+        let s2 = self.sum_mv2();
         if !(s2.is_finite() && s2 / nf >= 1e-200) {
             return Err(Error::InvalidParameter {
                 name: "velocities",
@@ -466,7 +563,7 @@ impl Edmd {
         self.t_base = 0.0;
         self.t_state = 0.0;
         self.et_mark = 0.0;
-        self.sum_v2 = self.hot.iter().map(|h| dot(h.v, h.v)).sum();
+        self.sum_v2 = self.sum_mv2();
         self.collisions = 0;
         self.tc_elastic = 0;
         self.events = 0;
@@ -481,7 +578,10 @@ impl Edmd {
         for x in &mut self.last {
             *x = f64::NEG_INFINITY;
         }
-        self.rest = Restitution::new(&self.cfg.model, 1.0);
+        if let Some(m) = &mut self.mix {
+            m.pair_collisions.iter_mut().for_each(|c| *c = 0);
+        }
+        self.set_laws();
         self.since_sync = 0;
         self.sort_by_cell();
         self.rebuild_events();
@@ -489,10 +589,16 @@ impl Edmd {
     }
 
     /// The smallest centre distance of any pair at the state's time, σ (>= 1 up to rounding
-    /// in a valid state; +inf when no two particles are in neighbouring cells).
+    /// in a valid state; +inf when no two particles are in neighbouring cells); for a mixture
+    /// the smallest ratio of a pair's centre distance to its contact distance σ_ij.
     pub fn min_distance(&self) -> f64 {
         let now = self.internal(self.t_state).max(self.clock);
         let pos: Vec<[f64; 3]> = (0..self.cfg.n).map(|i| self.position_at(i, now)).collect();
-        min_distance_of(&pos, self.l, self.nc)
+        match &self.mix {
+            None => min_distance_of(&pos, self.l, self.nc, |_, _| 1.0),
+            Some(m) => min_distance_of(&pos, self.l, self.nc, |i, j| {
+                m.contact2[m.species[i] as usize * m.ns + m.species[j] as usize]
+            }),
+        }
     }
 }

@@ -4,11 +4,12 @@
 
 use super::calendar::Calendar;
 use super::prediction::{Cand, OTHERS};
-use super::{dot, unpack, Config, Edmd, Warm, CELL_BITS, CHECKPOINT_KIND, CONTACT_TOLERANCE, NIL};
+use super::species::{read_mixture, Mix, MIXTURE_TAG};
+use super::{unpack, Config, Edmd, Warm, CELL_BITS, CHECKPOINT_KIND, CONTACT_TOLERANCE, NIL};
+use crate::dsmc::check_species;
 use crate::checkpoint::{Reader, Writer};
 use crate::error::{Error, Result};
 use crate::forcing::Drive;
-use crate::rules::Restitution;
 use std::path::Path;
 
 impl Edmd {
@@ -29,7 +30,7 @@ impl Edmd {
     }
 
     /// Per-particle values in particle order (the input order), from storage slots.
-    fn by_id<T: Copy + Default>(&self, f: impl Fn(usize) -> T) -> Vec<T> {
+    pub(super) fn by_id<T: Copy + Default>(&self, f: impl Fn(usize) -> T) -> Vec<T> {
         let mut out = vec![T::default(); self.cfg.n];
         for (s, &i) in self.id.iter().enumerate() {
             out[i as usize] = f(s);
@@ -114,7 +115,12 @@ impl Edmd {
         let im: Vec<u32> = self.image.iter().flatten().map(|&x| x as u32).collect();
         w.u32s(&im);
         w.u32s(&self.id);
-        self.write_drive(&mut w);
+        // a mixture has no drive: its section, or the drive's (each only where there is one)
+        if self.mix.is_some() {
+            self.write_mixture(&mut w);
+        } else {
+            self.write_drive(&mut w);
+        }
         w.save(path, CHECKPOINT_KIND)
     }
 
@@ -135,13 +141,11 @@ impl Edmd {
             model: r.model()?,
             drive: Drive::FREE,
             kick_interval: 0.0,
+            mixture: None,
         };
         cfg.validate()
             .map_err(|e| Error::Checkpoint(format!("invalid parameters: {e}")))?;
         let nc = r.u64()? as usize;
-        if nc != cfg.cells_per_axis() {
-            return Err(bad("the cell grid does not match the parameters"));
-        }
         let s: Vec<f64> = (0..12).map(|_| r.f64()).collect::<Result<_>>()?;
         let u: Vec<u64> = (0..9).map(|_| r.u64()).collect::<Result<_>>()?;
         let extra = r.bytes()?;
@@ -157,12 +161,35 @@ impl Edmd {
         let im = r.u32s(3 * n)?;
         let id = r.u32s(n)?;
         let mut cfg = cfg;
-        let kicks = super::drive::read_drive(&mut r, &mut cfg, s[3])?;
+        let mut kicks = super::drive::Kicks::NONE;
+        let mut mix_state = None;
+        if !r.at_end() {
+            let bits = r.u64()?;
+            if bits == MIXTURE_TAG {
+                let (mix, species, pairs) = read_mixture(&mut r, n)?;
+                cfg.mixture = Some(mix);
+                mix_state = Some((species, pairs));
+            } else {
+                kicks = super::drive::read_drive(&mut r, &mut cfg, s[3], f64::from_bits(bits))?;
+            }
+        }
         r.finish()?;
         cfg.validate()
             .map_err(|e| Error::Checkpoint(format!("invalid parameters: {e}")))?;
+        if nc != cfg.cells_per_axis() {
+            return Err(bad("the cell grid does not match the parameters"));
+        }
         // allocated only now: every array was present, so n is that of the file
         let mut e = Edmd::empty(cfg)?;
+        if let (Some(mix), Some((species, pairs))) = (&e.cfg.mixture, mix_state) {
+            check_species(mix, &species, n).map_err(|x| bad(&format!("{x}")))?;
+            if pairs.len() != mix.n_pairs() {
+                return Err(bad("the pairs' collisions do not match the mixture"));
+            }
+            let mut m = Mix::new(mix, species, 1.0);
+            m.pair_collisions = pairs;
+            e.mix = Some(m);
+        }
         let (width, nb) = (s[11], u[6] as usize);
         let pow2 = |x: f64| x > 0.0 && x.is_finite() && x.log2().fract() == 0.0;
         if !(pow2(s[1])
@@ -234,7 +261,7 @@ impl Edmd {
         e.since_sync = u[8];
         e.id = id;
         e.kicks = kicks;
-        let check: f64 = e.hot.iter().map(|h| dot(h.v, h.v)).sum();
+        let check = e.sum_mv2();
         if !(e.sum_v2 > 0.0 && ((check - e.sum_v2) / e.sum_v2).abs() < 1e-9) {
             return Err(bad("the stored temperature does not match the particles"));
         }
@@ -276,7 +303,7 @@ impl Edmd {
         for (i, &t) in times.iter().enumerate() {
             e.queue.set(i, t);
         }
-        e.rest = Restitution::new(&e.cfg.model, e.vs);
+        e.set_laws();
         if e.min_distance() < 1.0 - CONTACT_TOLERANCE {
             return Err(bad("two spheres overlap"));
         }
