@@ -241,8 +241,8 @@ impl Edmd {
     }
 
     /// The parameters: dict with n, packing_fraction, seed, tc, cell, equilibration, friction,
-    /// noise, kick_interval, model,
-    /// and the derived box_length, cells_per_axis, g2 and omega0.
+    /// noise, kick_interval, model, mixture (None or its dict), and the derived box_length,
+    /// cells_per_axis, g2, omega0 and density (n σ³; σ the largest diameter of a mixture).
     fn config<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let c = self.inner.config();
         let d = PyDict::new(py);
@@ -260,6 +260,7 @@ impl Edmd {
         d.set_item("cells_per_axis", self.inner.cells_per_axis())?;
         d.set_item("g2", c.g2())?;
         d.set_item("omega0", c.omega0())?;
+        d.set_item("density", c.density())?;
         d.set_item("mixture", mixture_dict(py, c.mixture.as_ref())?)?;
         Ok(d)
     }

@@ -44,6 +44,13 @@ Maxwellian gas whose pair correlation at contact is Carnahan–Starling's);
 the clustering indicators ``density_variance`` (variance/mean of counts on a coarse grid of
 ≈ 4σ cells; ≈ S(0) in a homogeneous gas) and ``s_k_min`` (S(k) at k = 2π/L);
 ``tc_elastic_fraction``; the histogram of c = v/v0.
+
+A mixture (``mixture=``, :class:`granulargas.mixture.Mixture`; its part in
+:mod:`granulargas.engines.edmd_species`) has spheres of their own diameter and mass and a law
+per pair, in its units (lengths in the largest diameter σ_max, masses in the mean mass,
+τ_c(0) of the mixture's Enskog frequency with the BMCSL contact values); the result adds
+``u_species``, ``a2_species``, ``histogram_species`` and ``pair_collisions_per_particle`` on
+a ``species`` dimension, as DSMC's (:mod:`granulargas.engines.species`).
 """
 
 from __future__ import annotations
@@ -57,9 +64,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from granulargas import _core, checks, forcing, io, models
-from granulargas.engines import driver
+from granulargas import _core, checks, forcing, models
+from granulargas.engines import driver, edmd_species
 from granulargas.engines import initial as initial_states
+from granulargas.engines import species as mixtures
 from granulargas.engines import structure as structure_
 from granulargas.engines.driver import (
     DEFAULT_BINS,
@@ -70,6 +78,8 @@ from granulargas.engines.driver import (
     member_seed,
 )
 from granulargas.engines.initial import initial_velocities, recorded_initial
+from granulargas.engines.snapshots import keep_frames, snapshot_bytes, snapshot_indices
+from granulargas.mixture import Mixture
 from granulargas.theory import kinetics, sonine
 from granulargas.theory.dense import carnahan_starling_z, g2_carnahan_starling
 
@@ -157,6 +167,18 @@ class Observation(driver.Observation):
     events: int
     #: the collective fields (:mod:`granulargas.engines.structure`), if observed
     structure: dict | None = None
+    #: a mixture's per-species fields (:func:`granulargas.engines.species.observed`)
+    u_species: tuple | None = None
+    a2_species: tuple | None = None
+    histogram_species: np.ndarray | None = None
+    pair_collisions_per_particle: tuple | None = None
+
+    def to_json(self) -> dict:
+        return mixtures.to_json(super().to_json())
+
+    @classmethod
+    def from_json(cls, d):
+        return super().from_json(mixtures.from_json(d))
 
 
 def _rows(name, a, n):
@@ -221,6 +243,10 @@ class Simulation(driver.EngineRun):
         (see the module docstring). Only with a drive; one over which the drive alone would
         change u by more than :data:`MAX_DRIVE_PER_KICK` (at the initial or the theory's
         steady temperature) is refused, naming the longest allowed (:func:`check_kick_interval`).
+    mixture : granulargas.mixture.Mixture or None
+        The species and their pair laws (module docstring, :mod:`.edmd_species`);
+        ``restitution`` must then be None, and no drive, ``initial``, ``positions`` or
+        ``velocities`` be given.
 
     ``observers`` (callables ``f(simulation, observation)``) are called at every
     :meth:`record`.
@@ -249,10 +275,16 @@ class Simulation(driver.EngineRun):
         drive=None,
         kick_interval=None,
         initial=None,
+        mixture=None,
         _engine=None,
     ):
         self.drive = forcing.as_drive(drive)
         self.initial = initial_states.as_initial(initial)
+        self.mixture = mixture
+        if mixture is not None:
+            self.mixture = edmd_species.check_run(
+                mixture, restitution, self.drive, self.initial, positions, velocities
+            )
         self._start_observing(bins, c_max)
         self.structure = structure_.Structure.of(structure)
         self._last = None  # raw sums at the previous record
@@ -260,7 +292,9 @@ class Simulation(driver.EngineRun):
         if _engine is not None:
             # a loaded engine: the law is the one its checkpoint's records name
             self._engine = _engine
-            self.restitution = models.check_law("restitution", restitution)
+            self.restitution = None
+            if mixture is None:
+                self.restitution = models.check_law("restitution", restitution)
             self._cache_config()
             if (self._cfg["friction"], self._cfg["noise"]) != (
                 self.drive.friction,
@@ -286,6 +320,10 @@ class Simulation(driver.EngineRun):
         kick = _kick_interval(kick_interval, self.drive)
         peak = _core.Edmd.peak_bytes_per_particle(n, phi, tc, cell)
         checks.memory("n_particles", n, peak, "EDMD")
+        if self.mixture is not None:
+            self.restitution = None
+            self._engine = edmd_species.engine(self.mixture, n, phi, seed, tc, cell, equilibration)
+            return self._cache_config()
         self.restitution = models.check_law("restitution", restitution)
         law = self.restitution.core()
         pos = _rows("positions", positions, n)
@@ -369,8 +407,7 @@ class Simulation(driver.EngineRun):
             "tc": c["tc"],
             "cell": c["cell"],
             "equilibration": c["equilibration"],
-            "law": self.restitution.to_dict(),
-            "law_max_error": self._engine.law().max_error,
+            **edmd_species.law_params(self.restitution, self.mixture),
             "drive": self.drive.to_dict(),
             "kick_interval": c["kick_interval"],
             "initial": self.initial.key(),
@@ -423,7 +460,6 @@ class Simulation(driver.EngineRun):
         # a4 from ⟨c⁸⟩ apart, so that a2 and a3 keep the bits of the 3 × 3 solve
         a4 = float(sonine.coefficients_from_moments(np.array(c[:4]))[3])
         n = self.n_particles
-        phi = self.packing_fraction
         omega0 = self._cfg["omega0"]
         v = self._engine.velocities()
         v_ref = self._v_ref if self._v_ref is not None else v
@@ -441,7 +477,7 @@ class Simulation(driver.EngineRun):
                 z = 1.0 + (o["virial"] - last["virial"]) / (2.0 * de_t)
                 # n ⟨T⟩ Z with ⟨T⟩ = (2/3) ∫E dt / (N Δt), Δt in natural units
                 t_mean = (2.0 / 3.0) * de_t / (n * dt / omega0)
-                p = 6.0 * phi / math.pi * t_mean * z
+                p = self._cfg["density"] * t_mean * z
             if dc > 0:
                 me = (o["epsilon_sum"] - last["epsilon_sum"]) / dc
                 tcf = (o["tc_elastic"] - last["tc_elastic"]) / dc
@@ -477,6 +513,7 @@ class Simulation(driver.EngineRun):
                 histogram=np.asarray(o["histogram"], dtype=np.int64),
                 histogram_overflow=int(o["overflow"]),
                 structure=fields,
+                **edmd_species.observed(self._engine, self.bins, self.c_max, n),
             ),
             o,
             v,
@@ -510,6 +547,8 @@ class Simulation(driver.EngineRun):
         frame.particles.velocity = self.velocities().astype(np.float32)
         frame.particles.image = self.images()
         frame.particles.diameter = np.ones(self.n_particles, dtype=np.float32)
+        if self.mixture is not None:  # types, typeid, diameters (σ_max) and masses (m̄)
+            edmd_species.snapshot_particles(frame, self.mixture, self._engine.species())
         frame.log["granulargas/t"] = np.array([self.t])
         # float64 copies, from which from_gsd restarts exactly
         frame.log["granulargas/position"] = self.positions()
@@ -529,6 +568,8 @@ class Simulation(driver.EngineRun):
         own = {} if self.drive.is_free else {"drive": self.drive.to_dict()}
         if not self.initial.is_native:  # likewise the initial state
             own["initial"] = self.initial.key()
+        if self.mixture is not None:
+            own["mixture"] = self.mixture.to_dict()
         return {"last": self._last, "v_ref": v_ref, "structure": spec, **own}
 
     def _restore_state(self, d) -> None:
@@ -553,11 +594,12 @@ class Simulation(driver.EngineRun):
         engine, extra = _core.Edmd.load(os.fspath(path))
 
         def make(d):
-            law = models.from_dict(d["law"])
+            mix = Mixture.from_dict(d["mixture"]) if d.get("mixture") else None
+            law = None if mix is not None else models.from_dict(d["law"])
             drive = forcing.from_dict(d.get("drive", {"drive": "free"}))
             return cls(
                 None, None, law, _engine=engine, bins=d["bins"], c_max=d["c_max"], drive=drive,
-                initial=recorded_initial(d.get("initial")),
+                initial=recorded_initial(d.get("initial")), mixture=mix,
             )  # fmt: skip
 
         return cls._from_extra(path, extra, make, with_payload)
@@ -587,6 +629,7 @@ def _records_dataset(members, params, bins, c_max, extra_attrs=None):
     attrs["initial"] = json.dumps(params.get("initial", initial_states.Maxwellian().key()))
     attrs.update(extra_attrs or {})
     ds.attrs.update(attrs)
+    ds = edmd_species.dataset(ds, members, params)
     spec = structure_.Structure.of(params.get("structure"))
     if spec is not None and members[0] and members[0][0].structure is not None:
         import xarray as xr
@@ -614,55 +657,6 @@ def _own_positions(state, n: int, packing_fraction: float):
 def length_of(params) -> float:
     """Box edge L (σ) of a run's parameters: (π N/(6 φ))^{1/3}."""
     return (math.pi * params["n_particles"] / (6.0 * params["packing_fraction"])) ** (1.0 / 3.0)
-
-
-def snapshot_bytes(n_particles: int) -> int:
-    """The bytes of one GSD frame of ``n_particles`` as :meth:`Simulation.write_snapshot`
-    writes it, at most (the particle arrays; the box and the logged time are a few hundred
-    more, and GSD leaves out of a later frame the arrays equal to the first frame's: the
-    diameters, and the images while no particle has crossed the box):
-    float32 positions, velocities and int32 images (3 × 4 bytes each), float32 diameters
-    (4), and the float64 positions and velocities of an exact restart (3 × 8 each)."""
-    per_particle = 3 * 4 + 3 * 4 + 3 * 4 + 4 + 3 * 8 + 3 * 8
-    return per_particle * int(n_particles)
-
-
-def snapshot_indices(n_times: int, every: int) -> np.ndarray:
-    """The indices of the output times that get a frame: every ``every``-th from the first,
-    and the last. int64 array, increasing."""
-    idx = np.arange(0, n_times, every)
-    return idx if idx[-1] == n_times - 1 else np.append(idx, n_times - 1)
-
-
-def _keep_frames(path, k: int) -> None:
-    """Cut the GSD file ``path`` to its first ``k`` frames (atomically; nothing to do for
-    ``k = 0``, where the first snapshot starts a new file). Fewer than ``k`` frames: the file
-    is not the one this checkpoint wrote to, and ``ValueError`` says so."""
-    import gsd.hoomd
-
-    if k == 0:
-        return
-    if not os.path.exists(path):
-        raise ValueError(
-            f"snapshots {path} is missing: the checkpoint continues a run that wrote {k} "
-            "frames there; restore the file or start the run anew"
-        )
-    with gsd.hoomd.open(os.fspath(path), "r") as f:
-        n = len(f)
-        if n < k:
-            raise ValueError(
-                f"snapshots {path} holds {n} frames, the checkpoint continues from {k}: it "
-                "is not the file this run wrote; restore it or start the run anew"
-            )
-        if n == k:
-            return
-
-        def write(tmp):
-            with gsd.hoomd.open(os.fspath(tmp), "w") as g:
-                for i in range(k):  # one frame at a time: a long file need not fit in memory
-                    g.append(f[i])
-
-        io.write_atomic(path, write)
 
 
 def _kick_interval(kick_interval, drive) -> float:
@@ -717,6 +711,7 @@ def simulate(
     observers=(),
     drive=None,
     initial=None,
+    mixture=None,
     **options,
 ):
     """Run EDMD on the time grid ``times`` and return an ``xarray.Dataset``.
@@ -764,6 +759,10 @@ def simulate(
         velocities. Its :meth:`~granulargas.engines.initial.InitialState.key` is the attribute
         ``initial`` (JSON) and, where it is not the native Maxwellian, part of the run's
         identity. u(0) is its temperature, in T0; t stays in τ_c(0) of T0.
+    mixture : granulargas.mixture.Mixture or None
+        A mixture (:class:`Simulation`); ``restitution`` must then be None. Its dict is the
+        attribute ``mixture`` (JSON) and part of the run's identity; the result adds the
+        per-species variables (:mod:`granulargas.engines.species`).
     **options : passed to :class:`Simulation` (tc, cell, equilibration, kick_interval, bins,
         c_max; not ``positions``, ``velocities``).
 
@@ -774,6 +773,15 @@ def simulate(
     indicators, ... on ``t``, ``histogram`` and ``f_tilde`` on (``t``, ``c``); attributes hold
     the parameters, seeds, version, git revision and wall time.
     """
+    own, law = {}, restitution
+    if mixture is not None:
+        as_initial = initial_states.as_initial(initial)
+        mixture = edmd_species.check_run(
+            mixture, restitution, forcing.as_drive(drive), as_initial, None, None
+        )
+        for pair_law in list(mixture.laws.values())[1:]:  # every pair's horizon
+            driver.check_horizon(pair_law, checks.array("times", times, ndim=1)[-1])
+        restitution, own = mixture.law(0, 0), {"mixture": mixture.to_dict()}
     req = driver.check_run(
         restitution, times, seed, ensemble, checkpoint=checkpoint, resume=resume,
         checkpoint_every=checkpoint_every, progress=progress, observers=observers,
@@ -812,15 +820,15 @@ def simulate(
 
     def new(member):
         return Simulation(
-            n_particles, packing_fraction, restitution, member_seed(req.seed, member),
-            drive=req.drive, initial=req.initial, **options,
+            n_particles, packing_fraction, law, member_seed(req.seed, member),
+            drive=req.drive, initial=req.initial, mixture=mixture, **options,
         )  # fmt: skip
 
     def setup(sim, member):
         if snapshots is not None and member == 0:
             # a resumed member 0 continues the trajectory file from its checkpoint: frames
             # written after the checkpoint (a kill between the two) are dropped, not repeated
-            _keep_frames(snapshots, int(np.count_nonzero(frames < len(sim.records))))
+            keep_frames(snapshots, int(np.count_nonzero(frames < len(sim.records))))
             chosen = set(frames.tolist())
 
             def snap(s, _obs):
@@ -839,6 +847,7 @@ def simulate(
             key_options,
             n_particles=int(n_particles),
             packing_fraction=float(packing_fraction),
+            **own,
         ),
         setup=setup,
     )
@@ -849,8 +858,7 @@ def simulate(
         "tc": float(options.get("tc", 0.0)),
         "cell": float(options.get("cell", DEFAULT_CELL)),
         "equilibration": float(options.get("equilibration", DEFAULT_EQUILIBRATION)),
-        "law": restitution.to_dict(),
-        "law_max_error": restitution.core().max_error,
+        **edmd_species.law_params(law, mixture),
         "drive": req.drive.to_dict(),
         "kick_interval": kick,
         "initial": req.initial.key(),

@@ -177,7 +177,10 @@ impl Config {
     }
 }
 
-/// Carnahan–Starling contact value (1 − φ/2)/(1 − φ)³.
+/// Carnahan–Starling contact value (1 − φ/2)/(1 − φ)³. Never inlined: the one code of the
+/// monodisperse g2 and of a one-species mixture's (a `powi` folded at compile time may round
+/// otherwise than the run-time one).
+#[inline(never)]
 pub(super) fn carnahan_starling(p: f64) -> f64 {
     (1.0 - 0.5 * p) / (1.0 - p).powi(3)
 }
