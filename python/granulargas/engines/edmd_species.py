@@ -18,8 +18,8 @@ largest diameter), and the engine's own initial state only (no drive, ``initial`
 (:mod:`granulargas.engines.structure`) are those of the mixture as a whole, every particle
 counted alike, lengths in σ_max.
 
-Layer 3 (engines): imports the foundation, the mechanics (:mod:`granulargas.mixture`) and
-:mod:`granulargas.engines.species`.
+Layer 3 (engines): imports the foundation, the mechanics (:mod:`granulargas.mixture`), the
+theory (:mod:`granulargas.theory.dense`) and :mod:`granulargas.engines.species`.
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ import numpy as np
 from granulargas import _core
 from granulargas.engines import species as mixtures
 from granulargas.mixture import Mixture
+from granulargas.theory.dense import g2_carnahan_starling
 
 #: The largest diameter ratio σ_max/σ_min (the engine's ``MAX_DIAMETER_RATIO``: the cells
 #: are sized by σ_max, so a cell holds up to (σ_max/σ_min)³ times as many small spheres as a
@@ -54,8 +55,11 @@ def lattice_limit(mixture: Mixture) -> float:
 def bmcsl(mixture: Mixture, packing_fraction: float) -> np.ndarray:
     """The BMCSL contact values χ_ij (shape (S, S)): with ξ_k = (π/6) n Σ x_l σ_l^k
     (ξ3 = φ) and d = σ_i σ_j/(σ_i + σ_j), χ_ij = 1/(1 − ξ3) + 3 ξ2 d/(1 − ξ3)²
-    + 2 ξ2² d²/(1 − ξ3)³; for equal diameters the Carnahan–Starling (1 − φ/2)/(1 − φ)³."""
+    + 2 ξ2² d²/(1 − ξ3)³; for equal diameters the Carnahan–Starling (1 − φ/2)/(1 − φ)³ it
+    equals, computed as that (as the engine does)."""
     s = reduced_diameters(mixture)
+    if np.all(s == 1.0):
+        return np.full((s.size, s.size), g2_carnahan_starling(packing_fraction))
     x = mixture.fractions
     phi = float(packing_fraction)
     xi2 = phi * float(np.dot(x, s**2)) / float(np.dot(x, s**3))
