@@ -233,8 +233,8 @@ def dsmc(
 
 
 def bench_mixture(restitution):
-    """The binary of ``bench.dsmc(mixture=True)``: σ1/σ2 = 2 of one density (m1/m2 = 8),
-    x1 = 1/2, ``restitution`` for every pair."""
+    """The binary of ``bench.dsmc(mixture=True)`` and ``bench.edmd(mixture=True)``:
+    σ1/σ2 = 2 of one density (m1/m2 = 8), x1 = 1/2, ``restitution`` for every pair."""
     from granulargas.mixture import Mixture, Species
 
     return Mixture([Species(8.0, 2.0, 0.5, name="large"), Species(1.0, 1.0, 0.5, name="small")],
@@ -252,20 +252,31 @@ def summaries(r: dict) -> list[str]:
     return lines
 
 
-#: The help of ``granulargas bench dsmc --mixture``.
+#: The help of ``granulargas bench dsmc --mixture`` and ``bench edmd --mixture``.
 MIXTURE_HELP = (
-    "dsmc: also time a binary mixture (sigma1/sigma2 = 2, m1/m2 = 8, the same law for every "
-    "pair) interleaved with the monodisperse run"
+    "dsmc, edmd: also time a binary mixture (sigma1/sigma2 = 2, m1/m2 = 8, the same law for "
+    "every pair) interleaved with the monodisperse run at the same N (edmd: and phi)"
 )
 
 
 def mixture_summary(r: dict) -> str:
-    """The line of ``granulargas bench dsmc --mixture`` for a result with a mixture."""
+    """The line of ``granulargas bench dsmc --mixture`` (or ``edmd --mixture``) for a result
+    with a mixture."""
+    own = (
+        f"acceptance {r['mixture_acceptance']:.3f}"
+        if "mixture_acceptance" in r
+        else f"{r['mixture_events_per_collision']:.2f} events/collision"
+    )
     return (
         f"  mixture (sigma1/sigma2 = 2, m1/m2 = 8): {r['mixture_collisions_per_second']:.3e} "
-        f"collisions/s, acceptance {r['mixture_acceptance']:.3f}, "
-        f"{r['mixture_over_monodisperse']:.3f} x the monodisperse"
+        f"collisions/s, {own}, {r['mixture_over_monodisperse']:.3f} x the monodisperse"
     )
+
+
+def edmd_options(args) -> dict:
+    """The options of :func:`edmd` from ``granulargas bench edmd``'s arguments: ``state``,
+    ``drive`` and ``mixture``."""
+    return {"state": args.state, "drive": args.drive, "mixture": args.mixture}
 
 
 #: The reference workload of ``granulargas bench edmd``: DynamO measured ~7.8e4
@@ -296,6 +307,7 @@ def edmd(
     initial=None,
     drive: bool = False,
     repeat: int = 3,
+    mixture: bool = False,
 ) -> dict:
     """Collisions per second of the EDMD engine (one core: the engine is serial): ``case``
     'elastic', 'constant' (ε = 0.9) or 'viscoelastic' (δ = 0.1, exact ε), or that law through
@@ -318,7 +330,13 @@ def edmd(
     driven, free, …, so that a drift of the machine's speed falls on both). Adds ``drive``,
     ``driven_collisions_per_second`` (the best stretch; ``collisions_per_second`` is then the
     free run's best), ``driven_runs``, ``runs``, ``driven_over_free`` (the ratio of the best
-    stretches), ``driven_u`` and ``kicks_per_collision_per_particle``."""
+    stretches), ``driven_u`` and ``kicks_per_collision_per_particle``.
+
+    With ``mixture``, the cost of species: the binary of :func:`bench_mixture` (σ1/σ2 = 2,
+    m1/m2 = 8, x1 = 1/2, the case's law for every pair) at the same N and φ, its stretches
+    interleaved with the monodisperse run's in the same way (homogeneous state only); adds
+    ``mixture`` (its dict), ``mixture_collisions_per_second`` (best stretch),
+    ``mixture_runs``, ``mixture_events_per_collision`` and ``mixture_over_monodisperse``."""
     import time
 
     from granulargas.engines import edmd as _edmd
@@ -347,15 +365,22 @@ def edmd(
     before = sim.observe()
     e0 = sim._engine.events
     extra = {}
-    if drive:
+    if mixture and state == "clustered":
+        raise ValueError("mixture: the homogeneous state only (a mixture melts its own lattice)")
+    if drive or mixture:
         from granulargas import forcing
         from granulargas.engines import driver
 
-        if case == "elastic":
+        if drive and case == "elastic":
             raise ValueError("drive: the elastic case does not cool, no drive holds it at u = 1")
         repeat = checks.integer("repeat", repeat, low=1, high=100)
-        white = forcing.WhiteNoise(driver.maxwellian_cooling(model)(1.0))
-        forced = _edmd.Simulation(n, packing_fraction, model, seed, drive=white)
+        if drive:
+            white = forcing.WhiteNoise(driver.maxwellian_cooling(model)(1.0))
+            forced = _edmd.Simulation(n, packing_fraction, model, seed, drive=white)
+        if mixture:
+            mix = bench_mixture(model)
+            mixed = _edmd.Simulation(n, packing_fraction, None, seed, mixture=mix)
+            me0 = mixed._engine.events
 
         def stretch(s):
             c0, k0 = s.collisions, s.kicks
@@ -364,24 +389,38 @@ def edmd(
             dt = time.perf_counter() - t0
             return {"collisions": s.collisions - c0, "seconds": dt, "kicks": s.kicks - k0}
 
-        runs, driven_runs = [], []
+        runs, driven_runs, mixed_runs = [], [], []
         for _ in range(repeat):
             runs.append(stretch(sim))
-            driven_runs.append(stretch(forced))
+            if drive:
+                driven_runs.append(stretch(forced))
+            if mixture:
+                mixed_runs.append(stretch(mixed))
         seconds = sum(r["seconds"] for r in runs)
         rate = max(r["collisions"] / r["seconds"] for r in runs)
-        best_driven = max(r["collisions"] / r["seconds"] for r in driven_runs)
-        kicks = sum(r["kicks"] for r in driven_runs)
-        extra = {
-            "drive": white.to_dict(),
-            "runs": runs,
-            "driven_runs": driven_runs,
-            "driven_collisions_per_second": best_driven,
-            "driven_over_free": best_driven / rate,
-            "driven_u": forced.u,
-            "kicks_per_collision_per_particle": kicks
-            / (2.0 * sum(r["collisions"] for r in driven_runs) / n),
-        }
+        extra = {"runs": runs}
+        if drive:
+            best_driven = max(r["collisions"] / r["seconds"] for r in driven_runs)
+            kicks = sum(r["kicks"] for r in driven_runs)
+            extra |= {
+                "drive": white.to_dict(),
+                "driven_runs": driven_runs,
+                "driven_collisions_per_second": best_driven,
+                "driven_over_free": best_driven / rate,
+                "driven_u": forced.u,
+                "kicks_per_collision_per_particle": kicks
+                / (2.0 * sum(r["collisions"] for r in driven_runs) / n),
+            }
+        if mixture:
+            best_mixed = max(r["collisions"] / r["seconds"] for r in mixed_runs)
+            extra |= {
+                "mixture": mix.to_dict(),
+                "mixture_runs": mixed_runs,
+                "mixture_collisions_per_second": best_mixed,
+                "mixture_events_per_collision": (mixed._engine.events - me0)
+                / sum(r["collisions"] for r in mixed_runs),
+                "mixture_over_monodisperse": best_mixed / rate,
+            }
     else:
         start = time.perf_counter()
         _advance_collisions(sim, cpp)

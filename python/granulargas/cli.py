@@ -503,7 +503,7 @@ def cmd_bench(args) -> int:
         for n in ns:
             initial = bench.clustered_state(n) if args.state == "clustered" else None
             for case in cases:
-                r = bench.edmd(case=case, n=n, state=args.state, initial=initial, drive=args.drive)
+                r = bench.edmd(case=case, n=n, initial=initial, **bench.edmd_options(args))
                 if args.json:
                     # one JSON object per case and line
                     print(json.dumps(r), flush=True)
@@ -515,8 +515,8 @@ def cmd_bench(args) -> int:
                         f"{r['bytes_per_particle']:.0f} bytes/particle",
                         flush=True,
                     )
-                    if args.drive:
-                        print(bench.driven_summary(r), flush=True)
+                    for line in bench.summaries(r):
+                        print(line, flush=True)
         return 0
     if args.what == "dsmc":
         ns = args.scaling if args.scaling else [args.n or 1_000_000]
