@@ -86,7 +86,11 @@ fn momentum_and_energy_balance_with_unequal_masses() {
     assert!((e.u() - 1.0).abs() < 1e-13);
     let s0 = e.observe_species(10, 4.0).unwrap().unwrap();
     // T = Σ x_i T_i = T0
-    assert!((0.5 * (s0.u[0] + s0.u[1]) - 1.0).abs() < 1e-12, "{:?}", s0.u);
+    assert!(
+        (0.5 * (s0.u[0] + s0.u[1]) - 1.0).abs() < 1e-12,
+        "{:?}",
+        s0.u
+    );
     e.advance(30.0, u64::MAX).unwrap();
     let o = e.observe(10, 4.0).unwrap();
     let p: f64 = o.momentum.iter().map(|x| x.abs()).sum();
@@ -115,7 +119,10 @@ fn no_overlaps_at_diameter_ratio_two() {
     for t in [1.0, 10.0, 100.0] {
         e.advance(t, u64::MAX).unwrap();
         let d = e.min_distance();
-        assert!(d >= 1.0 - 1e-9, "t = {t}: a pair at {d} of its contact distance");
+        assert!(
+            d >= 1.0 - 1e-9,
+            "t = {t}: a pair at {d} of its contact distance"
+        );
         assert!(d < 1.2, "pairs do touch: {d}");
     }
     assert!(e.events() > 50_000, "{} events", e.events());
@@ -125,7 +132,11 @@ fn no_overlaps_at_diameter_ratio_two() {
 /// collision frequencies are in the Enskog proportions.
 #[test]
 fn species_start_at_t0_and_collide_at_the_enskog_rates() {
-    let mix = binary(8.0, [2.0, 1.0], [constant(1.0), constant(1.0), constant(1.0)]);
+    let mix = binary(
+        8.0,
+        [2.0, 1.0],
+        [constant(1.0), constant(1.0), constant(1.0)],
+    );
     let mut e = mixed(4000, 0.05, mix.clone(), 2);
     let s = e.observe_species(10, 4.0).unwrap().unwrap();
     for u in &s.u {
@@ -147,13 +158,9 @@ fn species_start_at_t0_and_collide_at_the_enskog_rates() {
     let expect = [w(0, 0, 1.0), w(0, 1, 2.0), w(1, 1, 1.0)];
     let tot: f64 = expect.iter().sum();
     let got: u64 = s.pair_collisions.iter().sum();
-    for k in 0..3 {
-        let f = s.pair_collisions[k] as f64 / got as f64;
-        assert!(
-            (f - expect[k] / tot).abs() < 0.02,
-            "pair {k}: {f} vs {}",
-            expect[k] / tot
-        );
+    for (k, (&c, &w)) in s.pair_collisions.iter().zip(&expect).enumerate() {
+        let f = c as f64 / got as f64;
+        assert!((f - w / tot).abs() < 0.02, "pair {k}: {f} vs {}", w / tot);
     }
 }
 
@@ -197,16 +204,27 @@ fn refused(cfg: Config, species: Vec<u8>) -> String {
 /// Bad mixtures are refused with the parameter named and its range.
 #[test]
 fn refusals_name_the_parameter() {
-    let ok = binary(2.0, [2.0, 1.0], [constant(0.9), constant(0.9), constant(0.9)]);
+    let ok = binary(
+        2.0,
+        [2.0, 1.0],
+        [constant(0.9), constant(0.9), constant(0.9)],
+    );
     let n = 1000;
-    let wide = binary(2.0, [4.5, 1.0], [constant(0.9), constant(0.9), constant(0.9)]);
-    assert!(4.5 > MAX_DIAMETER_RATIO);
+    let wide = binary(
+        2.0,
+        [4.5, 1.0],
+        [constant(0.9), constant(0.9), constant(0.9)],
+    );
+    const { assert!(4.5 > MAX_DIAMETER_RATIO) };
     let e = refused(config(n, 0.1, wide, 0), half_half(n));
     assert!(e.contains("diameters") && e.contains("at most 4"), "{e}");
     let limit = lattice_limit(&ok);
     assert!(limit < 0.5);
     let e = refused(config(n, 0.45, ok.clone(), 0), half_half(n));
-    assert!(e.contains("packing_fraction") && e.contains("for this mixture"), "{e}");
+    assert!(
+        e.contains("packing_fraction") && e.contains("for this mixture"),
+        "{e}"
+    );
     let mut driven = config(n, 0.1, ok.clone(), 0);
     driven.drive = Drive {
         friction: 0.0,

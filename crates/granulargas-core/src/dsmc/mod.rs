@@ -94,8 +94,8 @@
 mod species;
 mod state;
 
-pub use species::{Mixture, SpeciesObservation, MAX_SPECIES, SUM_TOLERANCE};
 pub(crate) use species::check_species;
+pub use species::{Mixture, SpeciesObservation, MAX_SPECIES, SUM_TOLERANCE};
 
 use crate::error::{try_filled, Error, Result};
 use crate::forcing::{self, Drive};

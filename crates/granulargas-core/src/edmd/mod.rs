@@ -1,6 +1,6 @@
-//! Event-driven molecular dynamics (EDMD) of N monodisperse viscoelastic hard spheres in a
-//! periodic cubic box: the actual dynamics of the gas, without the molecular chaos DSMC and
-//! the kinetic theory assume.
+//! Event-driven molecular dynamics (EDMD) of N viscoelastic hard spheres, of one species or a
+//! mixture, in a periodic cubic box: the actual dynamics of the gas, without the molecular chaos
+//! DSMC and the kinetic theory assume.
 //!
 //! # Units
 //! Lengths in σ, masses m = 1, velocities in (T0/m)^{1/2}: the "natural" time unit is
@@ -8,6 +8,16 @@
 //! initial state, τ_c(0)^{-1} = ω0 = 4 π^{1/2} g2(σ) n σ² (T0/m)^{1/2} with the
 //! Carnahan–Starling g2(σ) = (1 − φ/2)/(1 − φ)³ (as in [`crate::dsmc`] and the kinetic theory),
 //! so that results of the three lie on the same axes.
+//!
+//! # Mixtures
+//! [`Edmd::with_species`] runs spheres of several species ([`species`]): lengths in the
+//! largest diameter σ_max (the cells, sized by it, keep this scheme), masses in the mean mass
+//! m̄, velocities in (T0/m̄)^{1/2}, time in τ_c(0) of the mixture's Enskog frequency with the
+//! BMCSL contact values; each pair touches at σ_ij and collides with its own law and the
+//! masses' shares of the momentum exchange; the engine stores Σ m v² where one species stores
+//! Σ v². The species of each storage slot is looked up per prediction (one byte per particle,
+//! beside the cache line of `Hot`, which is full). A one-species mixture is this engine, bit
+//! for bit.
 //!
 //! # Algorithm
 //! * **Cells**: the box is cut into nc³ cubic cells of edge ≥ σ (target [`Config::cell`]);
@@ -709,7 +719,9 @@ impl Edmd {
     fn set_elastic(&mut self) {
         self.rest = Restitution::Constant(1.0);
         if let Some(m) = &mut self.mix {
-            m.rests.iter_mut().for_each(|r| *r = Restitution::Constant(1.0));
+            m.rests
+                .iter_mut()
+                .for_each(|r| *r = Restitution::Constant(1.0));
         }
     }
 

@@ -13,8 +13,8 @@ use super::{
     dot, Edmd, Hot, Warm, CONTACT_TOLERANCE, DEFAULT_CELL, DEFAULT_EQUILIBRATION,
     MAX_CELLS_PER_AXIS, NIL,
 };
-use crate::error::{try_filled, Error, Result};
 use crate::dsmc::Mixture;
+use crate::error::{try_filled, Error, Result};
 use crate::forcing::Drive;
 use crate::restitution::Model;
 use crate::rng::{self, purpose};
@@ -70,7 +70,9 @@ impl Config {
 
     /// Σ x_i σ_i³ of the mixture in σ_max³ (1 for one species).
     fn third_moment(&self) -> f64 {
-        self.mixture.as_ref().map_or(1.0, |m| super::species::moment(m, 3))
+        self.mixture
+            .as_ref()
+            .map_or(1.0, |m| super::species::moment(m, 3))
     }
 
     /// Box edge L, σ (σ_max for a mixture): (N π Σ x_i σ_i³ / (6 φ))^{1/3}.
@@ -101,7 +103,8 @@ impl Config {
         match &self.mixture {
             None => 4.0 * PI.sqrt() * self.g2() * self.density(),
             Some(m) => {
-                4.0 * PI.sqrt() * super::species::frequency_sum(m, self.packing_fraction)
+                4.0 * PI.sqrt()
+                    * super::species::frequency_sum(m, self.packing_fraction)
                     * self.density()
             }
         }

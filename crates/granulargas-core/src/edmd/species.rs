@@ -411,7 +411,10 @@ mod tests {
         for phi in [1e-3, 0.05, 0.2, 0.4, 0.49] {
             let cs = super::super::setup::carnahan_starling(phi);
             let b = bmcsl(&one, phi, 0, 0);
-            assert!((b - cs).abs() <= 4.0 * f64::EPSILON * cs, "φ {phi}: {b} vs {cs}");
+            assert!(
+                (b - cs).abs() <= 4.0 * f64::EPSILON * cs,
+                "φ {phi}: {b} vs {cs}"
+            );
             assert_eq!(contact_value(&one, phi, 0, 0), cs);
             assert!((bmcsl(&two, phi, 0, 1) - cs).abs() <= 4.0 * f64::EPSILON * cs);
             assert_eq!(frequency_sum(&one, phi), cs);
@@ -422,7 +425,11 @@ mod tests {
     #[test]
     fn bmcsl_orders_the_pairs_by_size() {
         let m = mixture(vec![2.0, 1.0], vec![1.6, 0.4], vec![0.5, 0.5]);
-        let (a, b, c) = (bmcsl(&m, 0.2, 0, 0), bmcsl(&m, 0.2, 0, 1), bmcsl(&m, 0.2, 1, 1));
+        let (a, b, c) = (
+            bmcsl(&m, 0.2, 0, 0),
+            bmcsl(&m, 0.2, 0, 1),
+            bmcsl(&m, 0.2, 1, 1),
+        );
         assert!(a > b && b > c && c > 1.0, "{a} {b} {c}");
     }
 }
