@@ -52,11 +52,9 @@ def test_enskog_frequency_and_bmcsl_of_the_engine():
     sim = edmd.Simulation(1000, 0.1, None, 1, mixture=mix)
     cfg = sim._engine.config()
     assert math.isclose(cfg["omega0"], edmd_species.enskog_frequency(mix, 0.1), rel_tol=1e-13)
-    assert math.isclose(cfg["g2"], edmd_species.bmcsl(mix, 0.1)[0, 0], rel_tol=1e-13)
+    assert math.isclose(cfg["g2"], mix.contact_values(0.1)[0, 0], rel_tol=1e-13)
     one = Mixture([Species(1.0, 1.0, 1.0)], ALPHA)
-    assert math.isclose(
-        edmd_species.bmcsl(one, 0.3)[0, 0], g2_carnahan_starling(0.3), rel_tol=1e-14
-    )
+    assert math.isclose(one.contact_values(0.3)[0, 0], g2_carnahan_starling(0.3), rel_tol=1e-14)
     # the box of φ = (π/6) n Σ x_i σ_i³ in σ_max
     s3 = 0.5 * (1.0 + 1.0 / 8.0)
     assert math.isclose(sim.box_length, (1000 * math.pi * s3 / 0.6) ** (1 / 3), rel_tol=1e-13)

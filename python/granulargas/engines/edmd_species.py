@@ -8,8 +8,8 @@ Units (the engine's, ``granulargas-core::edmd::species``): lengths in the larges
 T_i = m_i⟨v_i²⟩/3), the packing fraction φ = (π/6) n Σ x_i σ_i³, and time in τ_c(0) = 1/ν0
 with the Enskog frequency of the mixture at T0, ν0 = n Σ_ij x_i x_j χ_ij σ_ij²
 (8π T0/μ_ij)^{1/2} (:func:`enskog_frequency`), χ_ij the BMCSL contact value
-(:func:`bmcsl`). One species: the monodisperse units (the Carnahan–Starling g2), and the run
-is the monodisperse one bit for bit.
+(:meth:`granulargas.mixture.Mixture.contact_values`). One species: the monodisperse units
+(the Carnahan–Starling g2), and the run is the monodisperse one bit for bit.
 
 Limits: a diameter ratio σ_max/σ_min of at most :data:`MAX_DIAMETER_RATIO`, φ below the close
 packing of spheres of σ_max, :func:`lattice_limit` (the initial lattice holds spheres of the
@@ -31,7 +31,6 @@ import numpy as np
 from granulargas import _core
 from granulargas.engines import species as mixtures
 from granulargas.mixture import Mixture
-from granulargas.theory.dense import g2_carnahan_starling
 
 #: The largest diameter ratio σ_max/σ_min (the engine's ``MAX_DIAMETER_RATIO``: the cells
 #: are sized by σ_max, so a cell holds up to (σ_max/σ_min)³ times as many small spheres as a
@@ -52,22 +51,6 @@ def lattice_limit(mixture: Mixture) -> float:
     return math.pi * math.sqrt(2.0) / 6.0 * float(np.dot(mixture.fractions, s**3))
 
 
-def bmcsl(mixture: Mixture, packing_fraction: float) -> np.ndarray:
-    """The BMCSL contact values χ_ij (shape (S, S)): with ξ_k = (π/6) n Σ x_l σ_l^k
-    (ξ3 = φ) and d = σ_i σ_j/(σ_i + σ_j), χ_ij = 1/(1 − ξ3) + 3 ξ2 d/(1 − ξ3)²
-    + 2 ξ2² d²/(1 − ξ3)³; for equal diameters the Carnahan–Starling (1 − φ/2)/(1 − φ)³ it
-    equals, computed as that (as the engine does)."""
-    s = reduced_diameters(mixture)
-    if np.all(s == 1.0):
-        return np.full((s.size, s.size), g2_carnahan_starling(packing_fraction))
-    x = mixture.fractions
-    phi = float(packing_fraction)
-    xi2 = phi * float(np.dot(x, s**2)) / float(np.dot(x, s**3))
-    d = np.outer(s, s) / np.add.outer(s, s)
-    w = 1.0 - phi
-    return 1.0 / w + 3.0 * xi2 * d / w**2 + 2.0 * xi2**2 * d**2 / w**3
-
-
 def enskog_frequency(mixture: Mixture, packing_fraction: float) -> float:
     """ν0 = 1/τ_c(0) in (T0/m̄)^{1/2}/σ_max: n Σ_ij x_i x_j χ_ij σ_ij² (8π/μ_ij)^{1/2} with
     n σ_max³ = 6 φ/(π Σ x_i σ_i³)."""
@@ -76,7 +59,7 @@ def enskog_frequency(mixture: Mixture, packing_fraction: float) -> float:
     n = 6.0 * packing_fraction / (math.pi * float(np.dot(x, s**3)))
     sij = 0.5 * np.add.outer(s, s)
     mu = np.outer(m, m) / np.add.outer(m, m)
-    chi = bmcsl(mixture, packing_fraction)
+    chi = mixture.contact_values(packing_fraction)
     return n * float(np.sum(np.outer(x, x) * chi * sij**2 * np.sqrt(8.0 * math.pi / mu)))
 
 
@@ -170,14 +153,13 @@ def dataset(ds, members, params):
     phi = params["packing_fraction"]
     big = int(np.argmax(mix.diameters))
     ds.attrs["mixture"] = json.dumps(params["mixture"])
-    ds.attrs["g2"] = float(bmcsl(mix, phi)[big, big])
+    ds.attrs["g2"] = float(mix.contact_values(phi)[big, big])
     ds.attrs["length_unit_sigma"] = 1.0 / enskog_frequency(mix, phi)
     return ds
 
 
 __all__ = [
     "MAX_DIAMETER_RATIO",
-    "bmcsl",
     "check_packing_fraction",
     "check_run",
     "dataset",
