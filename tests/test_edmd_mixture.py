@@ -175,3 +175,12 @@ def test_scaling_state_temperature_ratio_against_dsmc():
     gap = abs(e.mean() / d.mean() - 1.0)
     assert gap < 0.03 + 4.0 * err / d.mean(), (e, d)
     assert 1.1 < d.mean() < 1.3, d
+
+
+def test_too_few_particles_for_the_box_name_the_mixture_s_limit():
+    # σ1/σ2 = 2 at x1 = 1/2: Σ x_i σ_i³/σ_max³ = 9/16, so the box edge of 3 σ_max needs
+    # N >= 162 φ/(π 9/16); at φ = 0.3, 28 particles (15 for one species of σ_max)
+    mix = Mixture([Species(8.0, 2.0, 0.5), Species(1.0, 1.0, 0.5)], ALPHA)
+    want = math.ceil(162.0 * 0.3 / (math.pi * 9.0 / 16.0))
+    with pytest.raises(ValueError, match=f"n_particles = {want - 1} .*>= 162 φ/\\(π Σ x_i σ_i³\\)"):
+        edmd.Simulation(want - 1, 0.3, None, 1, mixture=mix)

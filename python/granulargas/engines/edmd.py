@@ -307,11 +307,15 @@ class Simulation(driver.EngineRun):
             "packing_fraction", packing_fraction, low=0.0, high=0.5, low_open=True,
             high_open=True,
         )  # fmt: skip
-        min_n = math.ceil(162.0 * phi / math.pi)
+        # the box edge L = (N π v/(6 φ))^{1/3} >= 3 (σ_max), v = Σ x_i σ_i³/σ_max³ (1: one species)
+        v = 1.0 if self.mixture is None else edmd_species.volume_fraction_factor(self.mixture)
+        min_n = math.ceil(162.0 * phi / (math.pi * v))
         if n < min_n:
+            rule = "162 φ/π" if self.mixture is None else f"162 φ/(π Σ x_i σ_i³) with Σ = {v:.4g}"
             raise ValueError(
-                f"n_particles = {n} is out of range; allowed: >= 162 φ/π = {min_n} at "
-                f"packing_fraction = {phi} (a box edge of at least 3 σ)"
+                f"n_particles = {n} is out of range; allowed: >= {rule} = {min_n} at "
+                f"packing_fraction = {phi} (a box edge of at least 3 σ"
+                f"{'' if self.mixture is None else '_max'})"
             )
         seed = checks.integer("seed", seed, low=0, high=2**64 - 1)
         tc = checks.scalar("tc", tc, low=0.0)
@@ -443,7 +447,8 @@ class Simulation(driver.EngineRun):
         return self.positions() + self.images() * self.box_length
 
     def min_distance(self) -> float:
-        """The smallest centre distance of any pair now, σ (>= 1 up to rounding)."""
+        """The smallest centre distance of any pair now, σ (>= 1 up to rounding); for a
+        mixture the smallest distance over the pair's contact distance σ_ij."""
         return self._engine.min_distance()
 
     # -- dynamics -----------------------------------------------------------------------

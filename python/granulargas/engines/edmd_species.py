@@ -44,6 +44,12 @@ def reduced_diameters(mixture: Mixture) -> np.ndarray:
     return d / d.max()
 
 
+def volume_fraction_factor(mixture: Mixture) -> float:
+    """Σ x_i σ_i³/σ_max³, the mean volume of a sphere over that of the largest (1 for one
+    species): φ = (π/6) n σ_max³ times it."""
+    return float(np.dot(mixture.fractions, reduced_diameters(mixture) ** 3))
+
+
 def lattice_limit(mixture: Mixture) -> float:
     """The highest φ at which the initial lattice can hold spheres of σ_max: their close
     packing, (π √2/6) Σ x_i σ_i³/σ_max³ (the lattices of a few particles reach less)."""
@@ -170,4 +176,5 @@ __all__ = [
     "observed",
     "reduced_diameters",
     "snapshot_particles",
+    "volume_fraction_factor",
 ]

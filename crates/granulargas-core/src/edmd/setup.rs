@@ -125,7 +125,8 @@ impl Config {
             return Err(Error::InvalidParameter {
                 name: "n_particles",
                 value: self.n as f64,
-                allowed: "at least 162 φ/π particles (a box edge of 3 σ or more)",
+                allowed: "at least 162 φ/(π v) particles, v = Σ x_i σ_i³/σ_max³ (1 for one \
+                          species): a box edge of 3 σ_max or more",
             });
         }
         crate::error::check_nonnegative("tc", self.tc)?;
