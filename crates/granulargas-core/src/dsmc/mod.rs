@@ -94,6 +94,7 @@
 mod species;
 mod state;
 
+pub(crate) use species::check_species;
 pub use species::{Mixture, SpeciesObservation, MAX_SPECIES, SUM_TOLERANCE};
 
 use crate::error::{try_filled, Error, Result};
