@@ -372,12 +372,22 @@ def test_dsmc_refuses_with_a_mixture_what_it_holds_or_does_not_take(
     assert not out.exists()
 
 
-def test_edmd_with_a_mixture_is_refused_until_its_engine_takes_one(tmp_path, capsys, monkeypatch):
+def test_edmd_runs_the_mixture_of_a_file(tmp_path, capsys):
+    out = tmp_path / "e.nc"
+    argv = ["edmd", "--mixture", write(tmp_path, BINARY), "--n", "600", "--t-max", "2",
+            "--n-times", "4", "--seed", "5", "--out", str(out)]  # fmt: skip
+    assert cli.main(argv) == 0
+    ds = xr.load_dataset(out)
+    mix = from_toml(table(BINARY))
+    alone = edmd.simulate(600, 0.1, None, ds.t.values, seed=5, mixture=mix, progress=False)
+    np.testing.assert_array_equal(ds.u_species.values, alone.u_species.values)
+    assert Mixture.from_dict(json.loads(ds.attrs["mixture"])) == mix
+    assert "T_i/T0: big" in capsys.readouterr().out
+
+
+def test_edmd_passes_the_file_s_mixture_and_no_law(tmp_path, capsys, monkeypatch):
     argv = ["edmd", "--mixture", write(tmp_path, BINARY), "--n", "500", "--t-max", "1",
             "--out", str(tmp_path / "e.nc")]  # fmt: skip
-    if "mixture" not in __import__("inspect").signature(edmd.simulate).parameters:
-        assert cli.main(argv) == 2
-        assert "EDMD mixtures not available in this build" in capsys.readouterr().err
     # the hook: an edmd.simulate that takes mixture= gets the file's, and no law
     seen = {}
 

@@ -13,10 +13,9 @@ import pytest
 import xarray as xr
 
 from granulargas import cli, sweep
-from granulargas.engines import dsmc
+from granulargas.engines import dsmc, edmd
 from granulargas.mixture import Mixture, from_toml
 from granulargas.sweep import grid
-from granulargas.sweep import species as sweep_species
 
 SPECIES = [
     {"name": "big", "mass": [2.0, 8.0], "diameter": 1.0, "fraction": 0.5},
@@ -209,13 +208,27 @@ def test_what_a_mixture_sweep_does_not_take_is_refused_naming_its_key(cfg, messa
     assert str(err.value).startswith("sweep config: ")
 
 
-def test_edmd_sweeps_a_mixture_only_where_its_engine_takes_one():
-    cfg = _changed(engine=["dsmc", "edmd"])
-    if sweep_species.edmd_takes_mixture():
-        assert len(sweep.members(sweep.validate(cfg))) == 4
-    else:
-        with pytest.raises(ValueError, match="engine edmd: EDMD mixtures not available in this"):
-            sweep.validate(cfg)
+def test_edmd_sweeps_a_mixture_too(tmp_path):
+    cfg = _changed(engine=["dsmc", "edmd"], grid__phi=[0.1])
+    members = sweep.members(sweep.validate(cfg))
+    seen = {(m["engine"], Mixture.from_dict(m["mixture"]).species[0].mass) for m in members}
+    assert seen == {(e, mass) for e in ("dsmc", "edmd") for mass in (2.0, 8.0)}
+    # end to end: an EDMD member is the EDMD run of its mixture, bit for bit
+    path = tmp_path / "edmd_sweep.toml"
+    path.write_text(TOML.replace('engine = "dsmc"', 'engine = "edmd"').replace(
+        "seed = [3]", "seed = [3]\nphi = [0.1]"))  # fmt: skip
+    out = tmp_path / "edmd_sweep.nc"
+    argv = ["sweep", str(path), "--scheduler", "serial", "--out", str(out), "--no-progress"]
+    assert cli.main(argv) == 0
+    ds = xr.load_dataset(out)
+    point = copy.deepcopy(MIXED["mixture"])
+    point["species"][0]["mass"] = 8.0
+    times = sweep.times(sweep.load_config(path))
+    alone = edmd.simulate(500, 0.1, None, times, seed=3, mixture=from_toml(point),
+                          progress=False)  # fmt: skip
+    member = ds.sel(engine="edmd", mass_big=8.0, n=500, phi=0.1, seed=3)
+    for k in ("u", "u_species", "a2_species"):
+        np.testing.assert_array_equal(member[k].values, alone[k].values, err_msg=k)
 
 
 def test_a_sweep_without_a_mixture_is_what_it_was():

@@ -14,7 +14,6 @@ prints or writes T_i(t)/T0 and T_i/T of the Maxwellian theory
 
 from __future__ import annotations
 
-import inspect
 import json
 import sys
 import tomllib
@@ -86,21 +85,15 @@ def refuse(args, flags: dict, why: str) -> None:
         raise ValueError(f"--mixture {why}: give it without {', '.join(given)}")
 
 
-def for_run(args, simulate, engine: str):
+def for_run(args):
     """The mixture of a ``dsmc`` or ``edmd`` command line (None without ``--mixture``), the
-    options it does not take refused first; ``simulate`` is the engine's, which must take
-    ``mixture=`` (else ``ValueError``: "<engine> mixtures not available in this build")."""
+    options it does not take refused first."""
     if getattr(args, "mixture", None) is None:
         return None
     refuse(args, LAW_FLAGS, "holds the restitution law of each pair of species")
     for option, (dest, reason) in RUN_FLAGS.items():
         if getattr(args, dest, None) is not None:
             raise ValueError(f"{option}: {reason}; give --mixture without it")
-    if "mixture" not in inspect.signature(simulate).parameters:
-        raise ValueError(
-            f"{engine} mixtures not available in this build ({engine.lower()}.simulate takes "
-            "no mixture); dsmc --mixture runs the same mixture"
-        )
     return read(args.mixture)
 
 

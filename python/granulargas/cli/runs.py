@@ -151,7 +151,7 @@ def cmd_dsmc(args) -> int:
     """``granulargas dsmc``: a DSMC run of the law, or of ``--mixture``, written as netCDF."""
     from granulargas.engines import dsmc
 
-    mixture = mixtures.for_run(args, dsmc.simulate, "DSMC")
+    mixture = mixtures.for_run(args)
     model = model_from_args(args) if mixture is None else None
     times, out, ckpt = times_and_checkpoint(args)
     ds = simulate_run(
@@ -169,12 +169,10 @@ def cmd_dsmc(args) -> int:
 
 
 def cmd_edmd(args) -> int:
-    """``granulargas edmd``: an EDMD run of the law, or of ``--mixture`` where the engine
-    takes one, written as netCDF."""
+    """``granulargas edmd``: an EDMD run of the law, or of ``--mixture``, written as netCDF."""
     from granulargas.engines import edmd
 
-    # edmd.simulate takes mixture= as dsmc.simulate does; until then for_run refuses it
-    mixture = mixtures.for_run(args, edmd.simulate, "EDMD")
+    mixture = mixtures.for_run(args)
     model = model_from_args(args) if mixture is None else None
     times, out, ckpt = times_and_checkpoint(args)
     ds = simulate_run(

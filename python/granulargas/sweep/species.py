@@ -25,7 +25,6 @@ rest of the config (:func:`check`, one message per problem naming its key).
 from __future__ import annotations
 
 import copy
-import inspect
 import itertools
 import math
 import numbers
@@ -115,14 +114,6 @@ def resolve_files(raw: dict, base: Path) -> None:
             law["file"] = str(base / law["file"])
 
 
-def edmd_takes_mixture() -> bool:
-    """Whether this build's EDMD engine takes ``mixture=``
-    (:func:`granulargas.engines.edmd.simulate`)."""
-    from granulargas.engines import edmd
-
-    return "mixture" in inspect.signature(edmd.simulate).parameters
-
-
 def _number(value) -> bool:
     return isinstance(value, numbers.Real) and not isinstance(value, bool)
 
@@ -179,9 +170,6 @@ def _check_rest(cfg) -> list[str]:
     ]
     if "drive" in cfg:
         problems.append("drive: a driven mixture is not supported yet (free cooling only)")
-    engines = [cfg["engine"]] if isinstance(cfg["engine"], str) else cfg["engine"]
-    if "edmd" in engines and not edmd_takes_mixture():
-        problems.append("engine edmd: EDMD mixtures not available in this build")
     return problems
 
 
