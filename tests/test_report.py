@@ -53,8 +53,8 @@ def test_layout_every_figure_has_png_pdf_and_data(small):
     md = (out / "report.md").read_text()
     imgs = _images(md)
     # restitution 2, kinetics 4, dsmc 1, edmd 3 (one viscoelastic δ at small scale), sonine 3,
-    # clustering 3, laws 3, driven 3
-    assert len(imgs) == 22 and len(set(imgs)) == 22
+    # clustering 3, laws 3, driven 3, mixtures 2
+    assert len(imgs) == 24 and len(set(imgs)) == 24
     for ref in imgs:
         stem = ref.removeprefix("figures/").removesuffix(".png")
         assert (out / "figures" / f"{stem}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
@@ -111,6 +111,7 @@ def test_contents_constants_errata_conclusion_provenance(small):
         "## Beyond the paper: the Sonine expansion to higher order",
         "## Beyond the paper: other restitution laws",
         "## Driven gases: steady state and memory effects",
+        "## Granular mixtures: species temperatures, theory against DSMC",
         "## Errata: misprints of the paper found by recomputation",
         "## Provenance",
     ):
@@ -129,7 +130,8 @@ def test_contents_constants_errata_conclusion_provenance(small):
     assert prov["git_revision"] == io.git_revision() and prov["scale"] == "small"
     assert {r["name"] for r in prov["runs"]} == {
         "dsmc", "dsmc-ref", "edmd", "dsmc_const", "edmd_clustering", "laws_ice", "laws_table",
-        "driven_cold", "driven_hot", "driven_mpemba", "driven_kovacs",
+        "driven_cold", "driven_hot", "driven_mpemba", "driven_kovacs", "mixture_constant",
+        "mixture_viscoelastic", "mixture_edmd",
     }  # fmt: skip
     # the provenance names each law with its parameters
     assert "restitution=power, v_c=0.077" in md and "restitution=table, v=[" in md
@@ -616,5 +618,33 @@ def test_every_style_in_every_figure_is_in_a_legend_and_legible(small_run):
     """Each figure of the report, as it is saved: every line style and marker is explained by
     a legend and legend text is legible on the page."""
     _, _, audit = small_run
-    assert len(audit["stems"]) == 22
+    assert len(audit["stems"]) == 24
     assert not audit["problems"], "\n".join(audit["problems"])
+
+
+def test_the_mixtures_section_holds_its_runs_numbers(small):
+    """The mixtures part: one row per constant-α case of the analysis, each with DSMC ± its
+    error and both theories, the theories' numbers recomputed here; the viscoelastic binary's
+    fade measured from its cached run."""
+    import json as _json
+
+    from granulargas.analysis import mixture_validation as mv
+    from granulargas.mixture import Mixture
+    from granulargas.theory import mixture_sonine
+
+    out, _ = small
+    md = (out / "report.md").read_text()
+    sec = md.split("## Granular mixtures: species temperatures, theory against DSMC")[1]
+    sec = sec.split("\n## ")[0]
+    rows = [r for r in sec.splitlines() if r.startswith("| ") and "±" in r and " % " in r]
+    assert len(rows) == len(mv.CASES)
+    for row, (m, s, a) in zip(rows, mv.CASES, strict=True):
+        cells = [c.strip() for c in row.strip("|").split("|")]
+        assert cells[:3] == [f"{m:g}", f"{s:g}", f"{a:g}"]
+        st = mixture_sonine.scaling_state(mv.binary(m, s, a))
+        assert cells[7] == f"{st.ratio(0, 1):.4f}"
+    (visco,) = sorted((out / "cache").glob("mixture_viscoelastic-*.nc"))
+    with xr.open_dataset(visco) as ds:
+        v = mv.visco_of(ds.load())
+    assert Mixture.from_dict(_json.loads(ds.attrs["mixture"])) == mv.viscoelastic_mixture()
+    assert f"falls by {v.fade.value:.4f} ± {v.fade.stderr:.4f}" in sec

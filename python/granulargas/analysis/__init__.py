@@ -13,7 +13,8 @@ DSMC), :mod:`.driven` (driven gases: DSMC steady states against the kinetic theo
 their energy balance), :mod:`.memory` (the memory effects from the kinetic theory: the
 Mpemba crossings and their region, the Kovacs hump), :mod:`.memory_dsmc` (the same in DSMC,
 beside the theory), :mod:`.memory_validation` (their validation runs: constant ε, and
-viscoelastic against its effective constant ε), :mod:`.plotting` (the styles and
+viscoelastic against its effective constant ε), :mod:`.mixture_validation` (granular
+mixtures: DSMC's species temperatures against the theory), :mod:`.plotting` (the styles and
 legends every figure shares, and the figures of the mechanics and the theory), :mod:`.scales`
 (the sizes of the project's own runs, by scale).
 

@@ -1,8 +1,8 @@
 """The sizes of the project's own runs, by scale: the validation documents (``granulargas
 validate dsmc|edmd|clustering|laws``: :data:`DSMC_VALIDATION`, :data:`EDMD_VALIDATION`,
 :data:`CLUSTERING`, :data:`LAWS_VALIDATION`) and the reproduction report (:data:`REPORT`,
-:data:`SONINE_REPORT`, :data:`LAWS_REPORT`, :data:`CLUSTERING`, :data:`DRIVEN`). One table per
-document, all in this file.
+:data:`SONINE_REPORT`, :data:`LAWS_REPORT`, :data:`CLUSTERING`, :data:`DRIVEN`,
+:data:`MIXTURES`). One table per document, all in this file.
 
 The scales:
 
@@ -190,3 +190,14 @@ DRIVEN = {
     "full": {"epsilon": 0.3, "approach": (100_000, 8), "mpemba": (200_000, 64),
              "kovacs": (200_000, 200)},
 }  # fmt: skip
+
+
+#: The mixtures (report part ``mixtures``, :mod:`granulargas.analysis.mixture_validation`'s
+#: runs): (particles, members) of each constant-α case, of the viscoelastic binary and of the
+#: EDMD binary. The
+#: validation document's sizes are :data:`granulargas.analysis.mixture_validation.SIZES`.
+MIXTURES = {
+    "small": {"constant": (10_000, 4), "viscoelastic": (10_000, 4), "edmd": (3_000, 4)},
+    "default": {"constant": (100_000, 4), "viscoelastic": (50_000, 4), "edmd": (20_000, 4)},
+    "full": {"constant": (400_000, 8), "viscoelastic": (200_000, 8), "edmd": (50_000, 16)},
+}

@@ -7,7 +7,8 @@ DSMC on top), :mod:`.edmd` (EDMD against DSMC and the theory), :mod:`.conclusion
 conclusion table, measured), :mod:`.sim` (what those share: verdicts, runs through the cache),
 :mod:`.sonine` (the Sonine expansion beyond a2),
 :mod:`.clustering` (vortices and clusters in EDMD) and :mod:`.laws` (restitution laws beyond
-the paper's), :mod:`.driven` (driven gases: the memory effects in DSMC); with
+the paper's), :mod:`.driven` (driven gases: the memory effects in DSMC), :mod:`.mixtures` (granular
+mixtures: the species temperatures in DSMC against the theory); with
 :mod:`.stability` (the tables of the linear stability theory),
 :mod:`.context` (the output folder and the cache of runs), :mod:`.render`
 (Markdown to one HTML page), :mod:`.tables` (the one Markdown table helper),

@@ -16,7 +16,8 @@ theory, self-diffusion), ``sonine`` (the Sonine expansion beyond a2) and ``clust
 paper's last claim tested by EDMD: the onset of vortices and clusters, constant ε against
 viscoelastic spheres) and ``laws`` (restitution laws beyond the paper's: ice in a planetary
 ring and a tabulated law, DSMC against the theory) and ``driven`` (white noise: the approach to
-the steady state, the Mpemba crossing and the Kovacs hump, DSMC against the theory). The
+the steady state, the Mpemba crossing and the Kovacs hump, DSMC against the theory) and
+``mixtures`` (binary granular mixtures: the species temperatures, DSMC against the theory). The
 conclusion table of the paper, every entry measured, needs the ``dsmc`` and ``edmd`` parts.
 
 Sizes (``scale=``): ``small`` (seconds; the test suite), ``default`` (at most 10 minutes on
@@ -45,6 +46,7 @@ from granulargas.report import (
     equations,
     kinetics,
     laws,
+    mixtures,
     sonine,
 )
 from granulargas.report.context import Context, jsonable, short_params
@@ -52,7 +54,17 @@ from granulargas.report.render import render_html
 from granulargas.report.restitution import section_restitution
 from granulargas.report.tables import markdown
 
-PARTS = ("restitution", "kinetics", "dsmc", "edmd", "sonine", "clustering", "laws", "driven")
+PARTS = (
+    "restitution",
+    "kinetics",
+    "dsmc",
+    "edmd",
+    "sonine",
+    "clustering",
+    "laws",
+    "driven",
+    "mixtures",
+)
 #: The report's sizes: :data:`granulargas.analysis.scales.REPORT`.
 SCALES = tuple(REPORT)
 
@@ -156,7 +168,7 @@ def reproduce(
     scale : {"small", "default", "full"}
         Simulation sizes (see the module docstring).
     only : iterable of {"restitution", "kinetics", "dsmc", "edmd", "sonine", "clustering", "laws",
-        "driven"}
+        "driven", "mixtures"}
         The parts to produce (default all; the conclusion table needs dsmc and edmd).
     fresh : bool
         Recompute simulations even when the cache holds them.
@@ -215,6 +227,8 @@ def reproduce(
         lines += [*laws.section(ctx), ""]
     if "driven" in parts:
         lines += [*driven.section(ctx), ""]
+    if "mixtures" in parts:
+        lines += [*mixtures.section(ctx), ""]
     if "restitution" in parts or "kinetics" in parts:
         lines += [*section_errata(), ""]
     wall = time.monotonic() - ctx.started
