@@ -481,3 +481,18 @@ def test_kinetics_and_dsmc_without_a_mixture_are_unchanged(tmp_path, capsys):
     assert cli.main(argv) == 0
     said = capsys.readouterr().out
     assert "T_i/T0" not in said and "mixture" not in xr.load_dataset(out).attrs
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("engine", ["edmd", "dsmc"])
+def test_a_killed_mixture_run_resumes_bit_identically(tmp_path, engine):
+    """SIGKILL at an arbitrary moment, then --resume: a mixture's run of either engine, from
+    its TOML file, is the uninterrupted one bit for bit."""
+    from test_dsmc import same_data
+    from tests_support import kill_and_resume
+
+    path = write(tmp_path, BINARY)
+    size = ["--n", "40000", "--phi", "0.1"] if engine == "edmd" else ["--n", "400000"]
+    args = [engine, "--mixture", path, *size, "--t-max", "60", "--n-times", "6"]
+    ref, out = kill_and_resume(args, tmp_path, settle=0.2)
+    assert "u_species" in out and same_data(ref, out)
