@@ -570,11 +570,15 @@ struct Env<'a> {
 struct Class {
     a: usize,
     b: usize,
-    /// The first positions of species a and b in the block, and their numbers.
+    /// The first positions of species a and b in the block, and the number of a.
     oa: usize,
     ob: usize,
     na: u32,
-    nb: u32,
+    /// The number the second index is drawn below: N_b, or N_a − 1 for a = b.
+    nj: u32,
+    /// 1 for a = b (the second index skips the first), else 0: an integer, not a bool, so
+    /// that the pair's draw has no branch on the class's kind (its choice is unpredictable).
+    skip: u32,
     /// The majorant's rate per unit bound: (2 P/(M − 1)) s_ab (C/2) vscale, P the class's
     /// pairs (the monodisperse M (π^{1/2}/8) vscale for one species).
     rate_per_bound: f64,
@@ -687,7 +691,12 @@ fn collide_block(
                 oa: off[a],
                 ob: off[b],
                 na: counts[a] as u32,
-                nb: counts[b] as u32,
+                nj: if a == b {
+                    counts[a] as u32 - 1
+                } else {
+                    counts[b] as u32
+                },
+                skip: u32::from(a == b),
                 rate_per_bound: (2.0 * p / (mf - 1.0) * s) * env.rate / 2.0 * vscale,
                 rate: 0.0,
                 bound: 0.0,
@@ -735,9 +744,8 @@ fn collide_block(
             let c = &classes[k];
             // one draw for both kinds of class (no branch on the kind): for a = b the second
             // index is drawn among the N_a − 1 others, as rng::pair does
-            let same = c.a == c.b;
-            let (i, j) = two_below(r, c.na, if same { c.na - 1 } else { c.nb });
-            let j = j + u32::from(same & (j >= i));
+            let (i, j) = two_below(r, c.na, c.nj);
+            let j = j + (c.skip & u32::from(j >= i));
             let (i, j) = (c.oa + i as usize, c.ob + j as usize);
             let (vi, vj) = (out[i].v, out[j].v);
             let g = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
