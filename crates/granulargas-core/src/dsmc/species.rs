@@ -566,8 +566,9 @@ struct Env<'a> {
     npairs: usize,
 }
 
-/// A class of candidate pairs in a block: the pairs of species (a, b), a <= b.
-struct Class {
+/// A class of candidate pairs in a block: the pairs of species (a, b), a <= b, with all that
+/// a candidate and a collision of the class read (no lookup by species in the loop).
+struct Class<'a> {
     a: usize,
     b: usize,
     /// The first positions of species a and b in the block, and the number of a.
@@ -580,13 +581,25 @@ struct Class {
     /// that the pair's draw has no branch on the class's kind (its choice is unpredictable).
     skip: u32,
     /// The majorant's rate per unit bound: (2 P/(M − 1)) s_ab (C/2) vscale, P the class's
-    /// pairs (the monodisperse M (π^{1/2}/8) vscale for one species).
+    /// pairs (the monodisperse M (π^{1/2}/8) vscale for one species), and its inverse.
     rate_per_bound: f64,
+    inv_rate_per_bound: f64,
     /// Its rate now, rate_per_bound × its bound.
     rate: f64,
+    /// The total rate of the classes before it (where its share of [0, Λ) begins).
+    start: f64,
     /// Its bound of |v_p − v_q|: the largest speed of a plus that of b (the two largest of a
     /// where a = b).
     bound: f64,
+    /// The pair's μ_ji, μ_ij and half reduced mass ([`PairConst`]), its ε evaluator and
+    /// its index.
+    wi: f64,
+    wj: f64,
+    half_mred: f64,
+    rest: &'a Restitution,
+    pair: usize,
+    /// Accepted collisions of the class in this block.
+    collisions: u64,
 }
 
 /// Two independent uniform indices in [0, `na`) and [0, `nb`) from one 64-bit draw where
@@ -621,6 +634,24 @@ fn class_bound(c: &Class, t1: &[f64], t2: &[f64]) -> f64 {
     } else {
         t1[c.a].sqrt() + t1[c.b].sqrt()
     }
+}
+
+/// The classes' rates from their bounds, where each begins in [0, Λ), and the cumulative
+/// rates that end every class but the last (`cum`); returns Λ.
+fn rates(classes: &mut [Class], t1: &[f64], t2: &[f64], cum: &mut Vec<f64>) -> f64 {
+    for c in classes.iter_mut() {
+        c.bound = class_bound(c, t1, t2);
+        c.rate = c.rate_per_bound * c.bound;
+    }
+    cum.clear();
+    let mut acc = 0.0;
+    for c in classes.iter_mut() {
+        c.start = acc;
+        acc += c.rate;
+        cum.push(acc);
+    }
+    cum.pop();
+    classes.iter().map(|c| c.rate).sum::<f64>()
 }
 
 /// Collide one block of a mixture for a step of length `dt`: candidates per class of pairs
@@ -670,7 +701,6 @@ fn collide_block(
     }
     let m = out.len();
     let mut st = BlockStats::default();
-    let mut pairs = vec![0u64; env.npairs];
     let mf = m as f64;
     let mut classes = Vec::with_capacity(env.npairs);
     for a in 0..ns {
@@ -684,8 +714,9 @@ fn collide_block(
             if p <= 0.0 || m < 2 {
                 continue;
             }
-            let s = env.consts[a * ns + b].s;
-            let mut c = Class {
+            let pc = env.consts[a * ns + b];
+            let rate_per_bound = (2.0 * p / (mf - 1.0) * pc.s) * env.rate / 2.0 * vscale;
+            classes.push(Class {
                 a,
                 b,
                 oa: off[a],
@@ -697,33 +728,81 @@ fn collide_block(
                     counts[b] as u32
                 },
                 skip: u32::from(a == b),
-                rate_per_bound: (2.0 * p / (mf - 1.0) * s) * env.rate / 2.0 * vscale,
+                rate_per_bound,
+                inv_rate_per_bound: 1.0 / rate_per_bound,
                 rate: 0.0,
+                start: 0.0,
                 bound: 0.0,
-            };
-            c.bound = class_bound(&c, &t1, &t2);
-            c.rate = c.rate_per_bound * c.bound;
-            classes.push(c);
+                wi: pc.wi,
+                wj: pc.wj,
+                half_mred: pc.half_mred,
+                rest: &env.rests[pc.pair],
+                pair: pc.pair,
+                collisions: 0,
+            });
         }
     }
-    let total = |cl: &[Class]| cl.iter().map(|c| c.rate).sum::<f64>();
-    let mut lam = total(&classes);
-    // the cumulative rates that end the classes but the last
-    let cumulate = |cl: &[Class], cum: &mut Vec<f64>| {
-        cum.clear();
-        let mut acc = 0.0;
-        for c in &cl[..cl.len().saturating_sub(1)] {
-            acc += c.rate;
-            cum.push(acc);
-        }
-    };
     let mut cum = Vec::with_capacity(classes.len());
-    cumulate(&classes, &mut cum);
+    let lam = rates(&mut classes, &t1, &t2, &mut cum);
     if dt > 0.0 && lam > 0.0 {
-        let one = classes.len() == 1;
+        let mut run = Run {
+            out,
+            classes: &mut classes,
+            cum,
+            t1: &mut t1,
+            t2: &mut t2,
+            lam,
+            vscale,
+            dt,
+            st: &mut st,
+        };
+        if run.classes.len() == 1 {
+            run.collide::<true>(r)?;
+        } else {
+            run.collide::<false>(r)?;
+        }
+    }
+    let mut pairs = vec![0u64; env.npairs];
+    for c in &classes {
+        pairs[c.pair] += c.collisions;
+    }
+    st.sum_v2 = out
+        .iter()
+        .zip(sp.iter())
+        .map(|(p, &s)| env.masses[s as usize] * dot(p.v, p.v))
+        .sum();
+    Ok((st, pairs))
+}
+
+/// A block's collision loop over its classes.
+struct Run<'a, 'b> {
+    out: &'a mut [Particle],
+    classes: &'a mut [Class<'b>],
+    cum: Vec<f64>,
+    t1: &'a mut [f64],
+    t2: &'a mut [f64],
+    lam: f64,
+    vscale: f64,
+    dt: f64,
+    st: &'a mut BlockStats,
+}
+
+impl Run<'_, '_> {
+    /// The candidates of the step and their collisions. `ONE`: a single class, no class
+    /// drawn and the draws of the monodisperse loop in its order (one species is the
+    /// monodisperse run bit for bit). Otherwise one uniform point u of [0, Λ) picks the class
+    /// (the number of cumulative rates below it, counted without branches) and is also the
+    /// candidate's acceptance draw: given the class k, u − start_k is uniform on [0, Λ_k),
+    /// so x = (u − start_k)/rate_per_bound_k is uniform on [0, G_k) and independent of
+    /// everything else drawn for the candidate, the law of a fresh uniform times G_k (to
+    /// within 2⁻⁵³ Λ/Λ_k of resolution), one generator call fewer per candidate.
+    fn collide<const ONE: bool>(&mut self, r: &mut rng::Rng) -> Result<()> {
+        let out = &mut *self.out;
+        let (vscale, dt) = (self.vscale, self.dt);
+        let last = self.classes.len() - 1;
         let mut dirs = [[0.0f64; 3]; DIR_BATCH];
         let mut next_dir = DIR_BATCH;
-        let mut inv_rate = 1.0 / lam;
+        let mut inv_rate = 1.0 / self.lam;
         let mut tau = 0.0;
         loop {
             let e: f64 = Exp1.sample(r);
@@ -731,17 +810,15 @@ fn collide_block(
             if tau >= dt {
                 break;
             }
-            st.candidates += 1;
-            // the class by its rate: the number of cumulative rates below a uniform point of
-            // [0, Λ), counted without branches (the classes' choice is unpredictable)
-            let k = if one {
-                0
+            self.st.candidates += 1;
+            let (k, u) = if ONE {
+                (0, 0.0)
             } else {
-                let x = rng::uniform(r) * lam;
-                let below = cum.iter().map(|&c| usize::from(x >= c)).sum::<usize>();
-                below.min(classes.len() - 1)
+                let u = rng::uniform(r) * self.lam;
+                let below = self.cum.iter().map(|&c| usize::from(u >= c)).sum::<usize>();
+                (below.min(last), u)
             };
-            let c = &classes[k];
+            let c = &self.classes[k];
             // one draw for both kinds of class (no branch on the kind): for a = b the second
             // index is drawn among the N_a − 1 others, as rng::pair does
             let (i, j) = two_below(r, c.na, c.nj);
@@ -750,11 +827,14 @@ fn collide_block(
             let (vi, vj) = (out[i].v, out[j].v);
             let g = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
             let g2 = dot(g, g);
-            let x = rng::uniform(r) * c.bound;
+            let x = if ONE {
+                rng::uniform(r) * c.bound
+            } else {
+                (u - c.start) * c.inv_rate_per_bound
+            };
             if x * x >= g2 {
                 continue;
             }
-            let pc = env.consts[c.a * ns + c.b];
             if next_dir == DIR_BATCH {
                 for w in dirs.iter_mut() {
                     *w = rng::unit_vector(r);
@@ -765,8 +845,8 @@ fn collide_block(
             next_dir += 1;
             let gn = rules::normal_part(g, g2.sqrt(), w);
             let vimp2 = dot(gn, gn);
-            let eps = env.rests[pc.pair].epsilon_sq(vimp2)?;
-            let (fi, fj) = (pc.wi * (1.0 + eps), pc.wj * (1.0 + eps));
+            let eps = c.rest.epsilon_sq(vimp2)?;
+            let (fi, fj) = (c.wi * (1.0 + eps), c.wj * (1.0 + eps));
             let di = [fi * gn[0], fi * gn[1], fi * gn[2]];
             let dj = [fj * gn[0], fj * gn[1], fj * gn[2]];
             let (mut wi, mut wj) = (vi, vj);
@@ -781,28 +861,18 @@ fn collide_block(
                 out[i].r[k] -= lag * di[k];
                 out[j].r[k] += lag * dj[k];
             }
-            st.collisions += 1;
-            pairs[pc.pair] += 1;
-            st.epsilon_sum += eps;
-            st.energy_lost += pc.half_mred * (1.0 - eps * eps) * vimp2 * vscale * vscale;
+            self.st.collisions += 1;
+            self.st.epsilon_sum += eps;
+            self.st.energy_lost += c.half_mred * (1.0 - eps * eps) * vimp2 * vscale * vscale;
             let (a, b) = (c.a, c.b);
-            let c1 = insert_top2(&mut t1[a], &mut t2[a], dot(wi, wi));
-            let c2 = insert_top2(&mut t1[b], &mut t2[b], dot(wj, wj));
+            self.classes[k].collisions += 1;
+            let c1 = insert_top2(&mut self.t1[a], &mut self.t2[a], dot(wi, wi));
+            let c2 = insert_top2(&mut self.t1[b], &mut self.t2[b], dot(wj, wj));
             if c1 || c2 {
-                for c in classes.iter_mut() {
-                    c.bound = class_bound(c, &t1, &t2);
-                    c.rate = c.rate_per_bound * c.bound;
-                }
-                lam = total(&classes);
-                cumulate(&classes, &mut cum);
-                inv_rate = 1.0 / lam;
+                self.lam = rates(self.classes, self.t1, self.t2, &mut self.cum);
+                inv_rate = 1.0 / self.lam;
             }
         }
+        Ok(())
     }
-    st.sum_v2 = out
-        .iter()
-        .zip(sp.iter())
-        .map(|(p, &s)| env.masses[s as usize] * dot(p.v, p.v))
-        .sum();
-    Ok((st, pairs))
 }
