@@ -683,6 +683,19 @@ fn sum_v(s: &[Particle]) -> [f64; 3] {
 /// particles of 16 different chunks of this step: with the random chunk permutation this
 /// regroups the gas every step without a per-particle shuffle.
 fn gather_transposed<T: Copy>(out: &mut [T], chunks: &[u32], src: &[T], n_chunks: usize, n: usize) {
+    place_transposed(chunks, src, n_chunks, n, |pos, x| out[pos] = x);
+}
+
+/// The order of [`gather_transposed`]: `put(pos, x)` for every element x of the block's
+/// chunks in `src` and its position pos in the gathered block.
+#[inline(always)]
+fn place_transposed<T: Copy>(
+    chunks: &[u32],
+    src: &[T],
+    n_chunks: usize,
+    n: usize,
+    mut put: impl FnMut(usize, T),
+) {
     let partial = n % CHUNK != 0;
     let is_partial = |c: u32| partial && c as usize == n_chunks - 1;
     let kf = chunks.iter().filter(|&&c| !is_partial(c)).count();
@@ -701,13 +714,15 @@ fn gather_transposed<T: Copy>(out: &mut [T], chunks: &[u32], src: &[T], n_chunks
         }
         let s = c as usize * CHUNK;
         for (k, p) in src[s..s + CHUNK].iter().enumerate() {
-            out[k * kf + ci] = *p;
+            put(k * kf + ci, *p);
         }
         ci += 1;
     }
     if let Some(c) = tail {
         let s = c as usize * CHUNK;
-        out[kf * CHUNK..].copy_from_slice(&src[s..n]);
+        for (t, p) in src[s..n].iter().enumerate() {
+            put(kf * CHUNK + t, *p);
+        }
     }
 }
 

@@ -49,7 +49,8 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::{
-    dot, insert_top2, BlockStats, Config, Dsmc, Particle, CHUNK, DIR_BATCH, SEGMENT, SQRT_PI,
+    dot, insert_top2, place_transposed, BlockStats, Config, Dsmc, Particle, CHUNK, DIR_BATCH,
+    SEGMENT, SQRT_PI,
 };
 use crate::error::{try_filled, Error, Result};
 use crate::observables::{Sums, Totals};
@@ -514,7 +515,6 @@ pub(super) fn run_blocks(
     let consts = mix.pair_consts();
     let ns = mix.n_species();
     let rate = mix.rate_constant();
-    let n = src.len();
     let mut sjobs = Vec::with_capacity(jobs.len());
     let mut rest_out: &mut [u8] = &mut ms.spare;
     for (b, out, chunks) in jobs {
@@ -526,13 +526,8 @@ pub(super) fn run_blocks(
     let res: Vec<(BlockStats, Vec<u64>)> = sjobs
         .into_par_iter()
         .map(|(b, out, sout, chunks)| {
-            if shuffle {
-                super::gather_transposed(out, chunks, src, n_chunks, n);
-                super::gather_transposed(sout, chunks, ssrc, n_chunks, n);
-            } else {
-                out.copy_from_slice(src);
-                sout.copy_from_slice(ssrc);
-            }
+            let chunks = shuffle.then_some(chunks);
+            let off = gather_grouped(out, sout, chunks, (src, ssrc), n_chunks, ns);
             let mut r = rng::stream(seed, purpose::BLOCK, step, b as u64);
             let env = Env {
                 consts: &consts,
@@ -542,7 +537,7 @@ pub(super) fn run_blocks(
                 rate,
                 npairs: mix.n_pairs(),
             };
-            collide_block(out, sout, lambda, vscale, dt, &env, &mut r)
+            collide_block(out, sout, &off, lambda, vscale, dt, &env, &mut r)
         })
         .collect::<Result<Vec<_>>>()?;
     let mut pairs = vec![0u64; mix.n_pairs()];
@@ -554,6 +549,63 @@ pub(super) fn run_blocks(
         stats.push(s);
     }
     Ok((stats, pairs))
+}
+
+/// Gather a block's particles and species where [`super::gather_transposed`] puts them
+/// (`chunks` None: the arrays as they are, a single block), then grouped by species, stably
+/// (so that a class's particles are a range): the species first, and from them each
+/// position's place, then every particle straight to its place (one pass over the particles,
+/// as for one species). Returns the species' first positions in the block (S + 1).
+fn gather_grouped(
+    out: &mut [Particle],
+    sout: &mut [u8],
+    chunks: Option<&[u32]>,
+    (src, ssrc): (&[Particle], &[u8]),
+    n_chunks: usize,
+    ns: usize,
+) -> Vec<usize> {
+    let n = src.len();
+    match chunks {
+        Some(c) => place_transposed(c, ssrc, n_chunks, n, |pos, s| sout[pos] = s),
+        None => sout.copy_from_slice(ssrc),
+    }
+    let mut off = vec![0usize; ns + 1];
+    for &s in sout.iter() {
+        off[s as usize + 1] += 1;
+    }
+    for s in 0..ns {
+        off[s + 1] += off[s];
+    }
+    if ns == 1 {
+        match chunks {
+            Some(c) => place_transposed(c, src, n_chunks, n, |pos, p| out[pos] = p),
+            None => out.copy_from_slice(src),
+        }
+        return off;
+    }
+    let mut fill = off.clone();
+    let place: Vec<u32> = sout
+        .iter()
+        .map(|&s| {
+            let d = fill[s as usize];
+            fill[s as usize] += 1;
+            d as u32
+        })
+        .collect();
+    match chunks {
+        Some(c) => place_transposed(c, src, n_chunks, n, |pos, p| {
+            out[place[pos] as usize] = p;
+        }),
+        None => {
+            for (&d, p) in place.iter().zip(src) {
+                out[d as usize] = *p;
+            }
+        }
+    }
+    for s in 0..ns {
+        sout[off[s]..off[s + 1]].fill(s as u8);
+    }
+    off
 }
 
 /// What a block's collisions need of the mixture.
@@ -659,9 +711,11 @@ fn rates(classes: &mut [Class], t1: &[f64], t2: &[f64], cum: &mut Vec<f64>) -> f
 /// from the largest speeds of its two species), so that the acceptance |g|/bound does not
 /// fall with the spread of the diameters and masses; the class of a candidate drawn by the
 /// classes' rates (no draw for one class: one species is the monodisperse loop, bit for bit).
+#[allow(clippy::too_many_arguments)]
 fn collide_block(
     out: &mut [Particle],
-    sp: &mut [u8],
+    sp: &[u8],
+    off: &[usize],
     lambda: f64,
     vscale: f64,
     dt: f64,
@@ -671,7 +725,7 @@ fn collide_block(
     let ns = env.ns;
     let flight = vscale * dt;
     let (mut t1, mut t2) = (vec![0.0f64; ns], vec![0.0f64; ns]);
-    let mut counts = vec![0usize; ns];
+    let counts: Vec<usize> = off.windows(2).map(|w| w[1] - w[0]).collect();
     for (p, &s) in out.iter_mut().zip(sp.iter()) {
         for k in 0..3 {
             p.v[k] *= lambda;
@@ -679,25 +733,6 @@ fn collide_block(
         }
         let s = s as usize;
         insert_top2(&mut t1[s], &mut t2[s], dot(p.v, p.v));
-        counts[s] += 1;
-    }
-    // the block's particles grouped by species in place (a stable counting sort; the
-    // identity for one species), so that a class's particles are a range
-    let mut off = vec![0usize; ns + 1];
-    for s in 0..ns {
-        off[s + 1] = off[s] + counts[s];
-    }
-    if ns > 1 {
-        let mut fill = off.clone();
-        let mut sorted = vec![Particle::default(); out.len()];
-        for (p, &s) in out.iter().zip(sp.iter()) {
-            sorted[fill[s as usize]] = *p;
-            fill[s as usize] += 1;
-        }
-        out.copy_from_slice(&sorted);
-        for s in 0..ns {
-            sp[off[s]..off[s + 1]].fill(s as u8);
-        }
     }
     let m = out.len();
     let mut st = BlockStats::default();
