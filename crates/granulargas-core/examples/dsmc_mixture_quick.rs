@@ -7,19 +7,46 @@
 //! `cargo run --release -p granulargas-core --example dsmc_mixture_quick -- [N] [cpp]
 //! [rounds] [seed]` (defaults 10⁶, 10, 3, 1); `ONE=1` runs a one-species mixture (the
 //! species path of one species) in place of the binary. Prints each round's two rates and
-//! their ratio, the best-over-best ratio (the bench's `mixture_over_monodisperse`), the
+//! their ratio, and the ratio of the rates per CPU second (the threads' run time from /proc,
+//! steadier than the wall clock on a shared machine), the best-over-best ratio (the bench's `mixture_over_monodisperse`), the
 //! binary's acceptance, and a CRC-32 of the binary's final particles and species (equal
 //! digests: the same trajectory).
 use granulargas_core::dsmc::{Config, Dsmc, Mixture};
 use granulargas_core::restitution::{End, Method, Model};
 use std::time::Instant;
 
-fn stretch(d: &mut Dsmc, cpp: f64) -> f64 {
+/// The CPU time of all the process's threads so far (s; Linux, from /proc: the time they
+/// ran, not the time they waited for a core, so less sensitive to other jobs than the wall
+/// clock), 0 where unavailable.
+fn cpu_seconds() -> f64 {
+    let Ok(tasks) = std::fs::read_dir("/proc/self/task") else {
+        return 0.0;
+    };
+    let mut ns = 0u64;
+    for t in tasks.flatten() {
+        if let Ok(s) = std::fs::read_to_string(t.path().join("schedstat")) {
+            ns += s
+                .split_whitespace()
+                .next()
+                .and_then(|x| x.parse().ok())
+                .unwrap_or(0);
+        }
+    }
+    ns as f64 * 1e-9
+}
+
+/// Collisions per wall-clock second and per CPU second of a stretch of `cpp`.
+fn stretch(d: &mut Dsmc, cpp: f64) -> (f64, f64) {
     let c0 = d.collisions();
     let t = d.time() + cpp / d.u().sqrt();
-    let t0 = Instant::now();
+    let (t0, c_0) = (Instant::now(), cpu_seconds());
     d.advance(t, u64::MAX).unwrap();
-    (d.collisions() - c0) as f64 / t0.elapsed().as_secs_f64()
+    let (s, cs) = (t0.elapsed().as_secs_f64(), cpu_seconds() - c_0);
+    let c = (d.collisions() - c0) as f64;
+    if std::env::var("VERBOSE").is_ok() {
+        println!("  {c} collisions in {s:.3} s, {cs:.3} CPU s");
+    }
+    (c / s, c / cs)
 }
 
 fn main() {
@@ -71,12 +98,21 @@ fn main() {
         only.is_empty() || only == "mixture",
     );
     for k in 0..rounds {
-        let rm = if do_m { stretch(&mut mono, cpp) } else { 1.0 };
-        let rb = if do_b { stretch(&mut bin, cpp) } else { 1.0 };
+        let (rm, cm) = if do_m {
+            stretch(&mut mono, cpp)
+        } else {
+            (1.0, 1.0)
+        };
+        let (rb, cb) = if do_b {
+            stretch(&mut bin, cpp)
+        } else {
+            (1.0, 1.0)
+        };
         best_m = best_m.max(rm);
         best_b = best_b.max(rb);
         println!(
-            "round {k} mono {rm:.4e} mixture {rb:.4e} ratio {:.3}",
+            "round {k} mono {rm:.4e} mixture {rb:.4e} cpu_ratio {:.3} ratio {:.3}",
+            cb / cm,
             rb / rm
         );
     }

@@ -482,11 +482,15 @@ pub(super) fn evaluators(ms: &mut MixState, mix: &Mixture, vscale: f64) -> Vec<R
     match &ms.rest {
         Some((s, r)) if *s == vscale => r.clone(),
         _ => {
-            let r: Vec<Restitution> = mix
-                .laws
-                .iter()
-                .map(|m| Restitution::new(m, vscale))
-                .collect();
+            // one evaluator per distinct law, shared by the pairs of that law (one table in
+            // the cache where every pair has the same law; the same values)
+            let mut r: Vec<Restitution> = Vec::with_capacity(mix.laws.len());
+            for (k, m) in mix.laws.iter().enumerate() {
+                r.push(match mix.laws[..k].iter().position(|x| x == m) {
+                    Some(i) => r[i].clone(),
+                    None => Restitution::new(m, vscale),
+                });
+            }
             ms.rest = Some((vscale, r.clone()));
             r
         }
@@ -832,12 +836,20 @@ impl Run<'_, '_> {
     /// everything else drawn for the candidate, the law of a fresh uniform times G_k (to
     /// within 2⁻⁵³ Λ/Λ_k of resolution), one generator call fewer per candidate.
     fn collide<const ONE: bool>(&mut self, r: &mut rng::Rng) -> Result<()> {
+        // the loop's state in locals (kept in registers: through `self` the compiler stored
+        // the generator's state, τ and the counts to memory on every candidate)
         let out = &mut *self.out;
+        let classes = &mut *self.classes;
+        let (t1, t2) = (&mut *self.t1, &mut *self.t2);
+        let cum = &mut self.cum;
         let (vscale, dt) = (self.vscale, self.dt);
-        let last = self.classes.len() - 1;
+        let mut lam = self.lam;
+        let last = classes.len() - 1;
+        let (mut candidates, mut collisions) = (0u64, 0u64);
+        let (mut epsilon_sum, mut energy_lost) = (0.0f64, 0.0f64);
         let mut dirs = [[0.0f64; 3]; DIR_BATCH];
         let mut next_dir = DIR_BATCH;
-        let mut inv_rate = 1.0 / self.lam;
+        let mut inv_rate = 1.0 / lam;
         let mut tau = 0.0;
         loop {
             let e: f64 = Exp1.sample(r);
@@ -845,15 +857,15 @@ impl Run<'_, '_> {
             if tau >= dt {
                 break;
             }
-            self.st.candidates += 1;
+            candidates += 1;
             let (k, u) = if ONE {
                 (0, 0.0)
             } else {
-                let u = rng::uniform(r) * self.lam;
-                let below = self.cum.iter().map(|&c| usize::from(u >= c)).sum::<usize>();
+                let u = rng::uniform(r) * lam;
+                let below = cum.iter().map(|&c| usize::from(u >= c)).sum::<usize>();
                 (below.min(last), u)
             };
-            let c = &self.classes[k];
+            let c = &classes[k];
             // one draw for both kinds of class (no branch on the kind): for a = b the second
             // index is drawn among the N_a − 1 others, as rng::pair does
             let (i, j) = two_below(r, c.na, c.nj);
@@ -896,18 +908,23 @@ impl Run<'_, '_> {
                 out[i].r[k] -= lag * di[k];
                 out[j].r[k] += lag * dj[k];
             }
-            self.st.collisions += 1;
-            self.st.epsilon_sum += eps;
-            self.st.energy_lost += c.half_mred * (1.0 - eps * eps) * vimp2 * vscale * vscale;
+            collisions += 1;
+            epsilon_sum += eps;
+            energy_lost += c.half_mred * (1.0 - eps * eps) * vimp2 * vscale * vscale;
             let (a, b) = (c.a, c.b);
-            self.classes[k].collisions += 1;
-            let c1 = insert_top2(&mut self.t1[a], &mut self.t2[a], dot(wi, wi));
-            let c2 = insert_top2(&mut self.t1[b], &mut self.t2[b], dot(wj, wj));
+            classes[k].collisions += 1;
+            let c1 = insert_top2(&mut t1[a], &mut t2[a], dot(wi, wi));
+            let c2 = insert_top2(&mut t1[b], &mut t2[b], dot(wj, wj));
             if c1 || c2 {
-                self.lam = rates(self.classes, self.t1, self.t2, &mut self.cum);
-                inv_rate = 1.0 / self.lam;
+                lam = rates(classes, t1, t2, cum);
+                inv_rate = 1.0 / lam;
             }
         }
+        self.lam = lam;
+        self.st.candidates += candidates;
+        self.st.collisions += collisions;
+        self.st.epsilon_sum += epsilon_sum;
+        self.st.energy_lost += energy_lost;
         Ok(())
     }
 }
