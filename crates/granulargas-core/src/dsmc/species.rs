@@ -637,13 +637,15 @@ struct Class<'a> {
     /// that the pair's draw has no branch on the class's kind (its choice is unpredictable).
     skip: u32,
     /// The majorant's rate per unit bound: (2 P/(M − 1)) s_ab (C/2) vscale, P the class's
-    /// pairs (the monodisperse M (π^{1/2}/8) vscale for one species), and its inverse.
+    /// pairs (the monodisperse M (π^{1/2}/8) vscale for one species).
     rate_per_bound: f64,
-    inv_rate_per_bound: f64,
     /// Its rate now, rate_per_bound × its bound.
     rate: f64,
-    /// The total rate of the classes before it (where its share of [0, Λ) begins).
-    start: f64,
+    /// Its share of the 53-bit integers, [start, start + width) with width ≈ 2⁵³ rate/Λ,
+    /// and bound/width (a candidate's integer in the share, less start, times this is its
+    /// acceptance draw, uniform on [0, bound)).
+    start: u64,
+    per_unit: f64,
     /// Its bound of |v_p − v_q|: the largest speed of a plus that of b (the two largest of a
     /// where a = b).
     bound: f64,
@@ -692,22 +694,35 @@ fn class_bound(c: &Class, t1: &[f64], t2: &[f64]) -> f64 {
     }
 }
 
-/// The classes' rates from their bounds, where each begins in [0, Λ), and the cumulative
-/// rates that end every class but the last (`cum`); returns Λ.
-fn rates(classes: &mut [Class], t1: &[f64], t2: &[f64], cum: &mut Vec<f64>) -> f64 {
+/// 2⁵³: the candidates' class draws are integers below it.
+const FULL: u64 = 1 << 53;
+
+/// The classes' rates from their bounds, their shares of [0, 2⁵³) (the last ends at 2⁵³
+/// exactly) and the integers that end every share but the last (`cum`); returns Λ.
+fn rates(classes: &mut [Class], t1: &[f64], t2: &[f64], cum: &mut Vec<u64>) -> f64 {
     for c in classes.iter_mut() {
         c.bound = class_bound(c, t1, t2);
         c.rate = c.rate_per_bound * c.bound;
     }
+    let lam = classes.iter().map(|c| c.rate).sum::<f64>();
     cum.clear();
-    let mut acc = 0.0;
-    for c in classes.iter_mut() {
-        c.start = acc;
+    let (mut acc, mut start) = (0.0, 0u64);
+    let last = classes.len() - 1;
+    for (k, c) in classes.iter_mut().enumerate() {
         acc += c.rate;
-        cum.push(acc);
+        let end = if k == last {
+            FULL
+        } else {
+            ((acc / lam * FULL as f64) as u64).clamp(start, FULL)
+        };
+        c.start = start;
+        c.per_unit = c.bound / (end - start) as f64;
+        if k < last {
+            cum.push(end);
+        }
+        start = end;
     }
-    cum.pop();
-    classes.iter().map(|c| c.rate).sum::<f64>()
+    lam
 }
 
 /// Collide one block of a mixture for a step of length `dt`: candidates per class of pairs
@@ -768,9 +783,9 @@ fn collide_block(
                 },
                 skip: u32::from(a == b),
                 rate_per_bound,
-                inv_rate_per_bound: 1.0 / rate_per_bound,
                 rate: 0.0,
-                start: 0.0,
+                start: 0,
+                per_unit: 0.0,
                 bound: 0.0,
                 wi: pc.wi,
                 wj: pc.wj,
@@ -817,7 +832,7 @@ fn collide_block(
 struct Run<'a, 'b> {
     out: &'a mut [Particle],
     classes: &'a mut [Class<'b>],
-    cum: Vec<f64>,
+    cum: Vec<u64>,
     t1: &'a mut [f64],
     t2: &'a mut [f64],
     lam: f64,
@@ -829,13 +844,17 @@ struct Run<'a, 'b> {
 impl Run<'_, '_> {
     /// The candidates of the step and their collisions. `ONE`: a single class, no class
     /// drawn and the draws of the monodisperse loop in its order (one species is the
-    /// monodisperse run bit for bit). Otherwise one uniform point u of [0, Λ) picks the class
-    /// (the number of cumulative rates below it, counted without branches) and is also the
-    /// candidate's acceptance draw: given the class k, u − start_k is uniform on [0, Λ_k),
-    /// so x = (u − start_k)/rate_per_bound_k is uniform on [0, G_k) and independent of
-    /// everything else drawn for the candidate, the law of a fresh uniform times G_k (to
-    /// within 2⁻⁵³ Λ/Λ_k of resolution), one generator call fewer per candidate.
+    /// monodisperse run bit for bit). Otherwise one uniform 53-bit integer z picks the class
+    /// (the number of share ends at or below it, counted without branches and without a
+    /// conversion to floating point, which would lengthen the chain from the generator to
+    /// the particles' loads) and is also the candidate's acceptance draw: given the class k,
+    /// z − start_k is uniform on its share's width W_k ≈ 2⁵³ Λ_k/Λ, so
+    /// x = (z − start_k) G_k/W_k is uniform on [0, G_k) (in steps of G_k/W_k) and independent
+    /// of everything else drawn for the candidate: the law of a fresh uniform times G_k, one
+    /// generator call fewer per candidate. The class's probability is W_k/2⁵³, Λ_k/Λ to
+    /// within 2⁻⁵³, as with a floating-point uniform.
     fn collide<const ONE: bool>(&mut self, r: &mut rng::Rng) -> Result<()> {
+        use rand_core::RngCore;
         // the loop's state in locals (kept in registers: through `self` the compiler stored
         // the generator's state, τ and the counts to memory on every candidate)
         let out = &mut *self.out;
@@ -858,12 +877,12 @@ impl Run<'_, '_> {
                 break;
             }
             candidates += 1;
-            let (k, u) = if ONE {
-                (0, 0.0)
+            let (k, z) = if ONE {
+                (0, 0)
             } else {
-                let u = rng::uniform(r) * lam;
-                let below = cum.iter().map(|&c| usize::from(u >= c)).sum::<usize>();
-                (below.min(last), u)
+                let z = r.next_u64() >> 11;
+                let below = cum.iter().map(|&c| usize::from(z >= c)).sum::<usize>();
+                (below.min(last), z)
             };
             let c = &classes[k];
             // one draw for both kinds of class (no branch on the kind): for a = b the second
@@ -877,7 +896,7 @@ impl Run<'_, '_> {
             let x = if ONE {
                 rng::uniform(r) * c.bound
             } else {
-                (u - c.start) * c.inv_rate_per_bound
+                ((z - c.start) as i64) as f64 * c.per_unit
             };
             if x * x >= g2 {
                 continue;
