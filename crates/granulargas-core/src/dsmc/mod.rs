@@ -85,8 +85,9 @@
 //! # Layout
 //! This file holds [`Config`], the state, the step (blocks, collisions, cooling) and the
 //! observables; checkpoints, the parameters' part of them and the state's digest are written
-//! and read in `state`; the mixture's parameters, initial state, block loop and per-species
-//! observables in `species`.
+//! and read in `state`; the mixture's parameters, initial state and per-species observables
+//! in `species`, its blocks (grouped by species, classes of pairs, the loop) in
+//! `species/blocks`.
 
 // Three-vector arithmetic reads best with an index over the components.
 #![allow(clippy::needless_range_loop)]
@@ -571,7 +572,7 @@ impl Dsmc {
                 .into_par_iter()
                 .map(|(b, out, chunks)| {
                     if shuffle {
-                        gather_transposed(out, chunks, src, n_chunks, n);
+                        place_transposed(chunks, src, n_chunks, n, |pos, p| out[pos] = p);
                     } else {
                         out.copy_from_slice(src);
                     }
@@ -677,17 +678,12 @@ fn sum_v(s: &[Particle]) -> [f64; 3] {
     m
 }
 
-/// Gather a block's chunks from `src` into `out`, transposed: particle k of the c-th full
-/// chunk goes to position k K + c (K full chunks), the one partial chunk of the array (if the
-/// block has it) to the end. The next step's chunks, 16 consecutive positions, then hold
-/// particles of 16 different chunks of this step: with the random chunk permutation this
-/// regroups the gas every step without a per-particle shuffle.
-fn gather_transposed<T: Copy>(out: &mut [T], chunks: &[u32], src: &[T], n_chunks: usize, n: usize) {
-    place_transposed(chunks, src, n_chunks, n, |pos, x| out[pos] = x);
-}
-
-/// The order of [`gather_transposed`]: `put(pos, x)` for every element x of the block's
-/// chunks in `src` and its position pos in the gathered block.
+/// Gather a block's chunks from `src`, transposed: `put(pos, x)` for every element x of the
+/// block's chunks and its position pos in the block, particle k of the c-th full chunk at
+/// k K + c (K full chunks), the one partial chunk of the array (if the block has it) at the
+/// end. The next step's chunks, 16 consecutive positions, then hold particles of 16
+/// different chunks of this step: with the random chunk permutation this regroups the gas
+/// every step without a per-particle shuffle.
 #[inline(always)]
 fn place_transposed<T: Copy>(
     chunks: &[u32],
