@@ -27,7 +27,8 @@
 //! |v_p − v_q| raised at once when a collision creates a faster particle, as in the
 //! monodisperse engine. A candidate's class is drawn with probability Λ_ab/Σ Λ, its pair
 //! uniformly in the class, and it is accepted with probability |g|/G_ab: every pair then
-//! collides at k_pq. With s_ab in the rate and G_ab of the class's own species, the
+//! collides at k_pq (the class and the acceptance draw come from one 53-bit integer: the
+//! integer's place in its class's share is itself uniform; `blocks`). With s_ab in the rate and G_ab of the class's own species, the
 //! acceptance stays that of a monodisperse gas however different the diameters and masses
 //! (one bound σ_max² g_max over all pairs lost 60 % of it at σ1/σ2 = 2, m1/m2 = 8). For one
 //! species of mass 1 there is one class, no class is drawn, C = π^{1/2}/4 exactly and every
@@ -41,7 +42,8 @@
 //! (its mass scaling is not decided).
 //!
 //! # State
-//! The species index of each particle (u8) travels with it through the blocks' regrouping;
+//! The species index of each particle (u8) travels with it through the blocks' regrouping,
+//! which also groups each block's particles by species (a class's particles are a range);
 //! the collisions of each pair class are counted. Checkpoints hold the mixture and these
 //! arrays after the particles (see `state`).
 
