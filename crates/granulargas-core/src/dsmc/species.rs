@@ -27,7 +27,8 @@
 //! |v_p − v_q| raised at once when a collision creates a faster particle, as in the
 //! monodisperse engine. A candidate's class is drawn with probability Λ_ab/Σ Λ, its pair
 //! uniformly in the class, and it is accepted with probability |g|/G_ab: every pair then
-//! collides at k_pq. With s_ab in the rate and G_ab of the class's own species, the
+//! collides at k_pq (the class and the acceptance draw come from one 53-bit integer: the
+//! integer's place in its class's share is itself uniform; `blocks`). With s_ab in the rate and G_ab of the class's own species, the
 //! acceptance stays that of a monodisperse gas however different the diameters and masses
 //! (one bound σ_max² g_max over all pairs lost 60 % of it at σ1/σ2 = 2, m1/m2 = 8). For one
 //! species of mass 1 there is one class, no class is drawn, C = π^{1/2}/4 exactly and every
@@ -41,22 +42,25 @@
 //! (its mass scaling is not decided).
 //!
 //! # State
-//! The species index of each particle (u8) travels with it through the blocks' regrouping;
+//! The species index of each particle (u8) travels with it through the blocks' regrouping,
+//! which also groups each block's particles by species (a class's particles are a range);
 //! the collisions of each pair class are counted. Checkpoints hold the mixture and these
 //! arrays after the particles (see `state`).
 
 // Three-vector arithmetic reads best with an index over the components.
 #![allow(clippy::needless_range_loop)]
 
-use super::{
-    dot, insert_top2, BlockStats, Config, Dsmc, Particle, CHUNK, DIR_BATCH, SEGMENT, SQRT_PI,
-};
+mod blocks;
+
+pub(super) use blocks::run_blocks;
+
+use super::{dot, Config, Dsmc, Particle, CHUNK, SEGMENT, SQRT_PI};
 use crate::error::{try_filled, Error, Result};
 use crate::observables::{Sums, Totals};
 use crate::restitution::Model;
 use crate::rng::{self, purpose};
-use crate::rules::{self, Restitution};
-use rand_distr::{Distribution, Exp1, StandardNormal};
+use crate::rules::Restitution;
+use rand_distr::{Distribution, StandardNormal};
 use rayon::prelude::*;
 
 /// The most species a mixture may have.
@@ -481,320 +485,17 @@ pub(super) fn evaluators(ms: &mut MixState, mix: &Mixture, vscale: f64) -> Vec<R
     match &ms.rest {
         Some((s, r)) if *s == vscale => r.clone(),
         _ => {
-            let r: Vec<Restitution> = mix
-                .laws
-                .iter()
-                .map(|m| Restitution::new(m, vscale))
-                .collect();
+            // one evaluator per distinct law, shared by the pairs of that law (one table in
+            // the cache where every pair has the same law; the same values)
+            let mut r: Vec<Restitution> = Vec::with_capacity(mix.laws.len());
+            for (k, m) in mix.laws.iter().enumerate() {
+                r.push(match mix.laws[..k].iter().position(|x| x == m) {
+                    Some(i) => r[i].clone(),
+                    None => Restitution::new(m, vscale),
+                });
+            }
             ms.rest = Some((vscale, r.clone()));
             r
         }
     }
-}
-
-/// The blocks of one step of a mixture: each block's particles (`jobs`, already split of
-/// the particles' second buffer) with their species gathered alongside into `ms.spare`, then
-/// collided ([`collide_block`]). Returns the blocks' statistics and the pair counts of the
-/// step; `ms` is not changed otherwise (the caller swaps the buffers on success).
-#[allow(clippy::too_many_arguments)]
-pub(super) fn run_blocks(
-    ms: &mut MixState,
-    mix: &Mixture,
-    jobs: Vec<(usize, &mut [Particle], &[u32])>,
-    src: &[Particle],
-    n_chunks: usize,
-    shuffle: bool,
-    lambda: f64,
-    vscale: f64,
-    dt: f64,
-    seed: u64,
-    step: u64,
-) -> Result<(Vec<BlockStats>, Vec<u64>)> {
-    let rests = evaluators(ms, mix, vscale);
-    let consts = mix.pair_consts();
-    let ns = mix.n_species();
-    let rate = mix.rate_constant();
-    let n = src.len();
-    let mut sjobs = Vec::with_capacity(jobs.len());
-    let mut rest_out: &mut [u8] = &mut ms.spare;
-    for (b, out, chunks) in jobs {
-        let (head, tail) = std::mem::take(&mut rest_out).split_at_mut(out.len());
-        sjobs.push((b, out, head, chunks));
-        rest_out = tail;
-    }
-    let ssrc = &ms.species;
-    let res: Vec<(BlockStats, Vec<u64>)> = sjobs
-        .into_par_iter()
-        .map(|(b, out, sout, chunks)| {
-            if shuffle {
-                super::gather_transposed(out, chunks, src, n_chunks, n);
-                super::gather_transposed(sout, chunks, ssrc, n_chunks, n);
-            } else {
-                out.copy_from_slice(src);
-                sout.copy_from_slice(ssrc);
-            }
-            let mut r = rng::stream(seed, purpose::BLOCK, step, b as u64);
-            let env = Env {
-                consts: &consts,
-                ns,
-                rests: &rests,
-                masses: &mix.masses,
-                rate,
-                npairs: mix.n_pairs(),
-            };
-            collide_block(out, sout, lambda, vscale, dt, &env, &mut r)
-        })
-        .collect::<Result<Vec<_>>>()?;
-    let mut pairs = vec![0u64; mix.n_pairs()];
-    let mut stats = Vec::with_capacity(res.len());
-    for (s, p) in res {
-        for (a, b) in pairs.iter_mut().zip(p) {
-            *a += b;
-        }
-        stats.push(s);
-    }
-    Ok((stats, pairs))
-}
-
-/// What a block's collisions need of the mixture.
-struct Env<'a> {
-    consts: &'a [PairConst],
-    ns: usize,
-    rests: &'a [Restitution],
-    masses: &'a [f64],
-    rate: f64,
-    npairs: usize,
-}
-
-/// A class of candidate pairs in a block: the pairs of species (a, b), a <= b.
-struct Class {
-    a: usize,
-    b: usize,
-    /// The first positions of species a and b in the block, and their numbers.
-    oa: usize,
-    ob: usize,
-    na: u32,
-    nb: u32,
-    /// The majorant's rate per unit bound: (2 P/(M − 1)) s_ab (C/2) vscale, P the class's
-    /// pairs (the monodisperse M (π^{1/2}/8) vscale for one species).
-    rate_per_bound: f64,
-    /// Its rate now, rate_per_bound × its bound.
-    rate: f64,
-    /// Its bound of |v_p − v_q|: the largest speed of a plus that of b (the two largest of a
-    /// where a = b).
-    bound: f64,
-}
-
-/// Two independent uniform indices in [0, `na`) and [0, `nb`) from one 64-bit draw where
-/// possible (Lemire's method on each half, redrawn on rejection; for nb = na − 1 exactly
-/// the draws of [`rng::pair`]).
-#[inline]
-fn two_below(r: &mut rng::Rng, na: u32, nb: u32) -> (u32, u32) {
-    use rand_core::RngCore;
-    let x = r.next_u64();
-    let mut mi = (x >> 32) * na as u64;
-    let mut mj = (x & 0xffff_ffff) * nb as u64;
-    if (mi as u32) < na {
-        let threshold = na.wrapping_neg() % na;
-        while (mi as u32) < threshold {
-            mi = r.next_u32() as u64 * na as u64;
-        }
-    }
-    if (mj as u32) < nb {
-        let threshold = nb.wrapping_neg() % nb;
-        while (mj as u32) < threshold {
-            mj = r.next_u32() as u64 * nb as u64;
-        }
-    }
-    ((mi >> 32) as u32, (mj >> 32) as u32)
-}
-
-/// The bound of class `c` from the species' two largest squared speeds.
-#[inline]
-fn class_bound(c: &Class, t1: &[f64], t2: &[f64]) -> f64 {
-    if c.a == c.b {
-        t1[c.a].sqrt() + t2[c.a].sqrt()
-    } else {
-        t1[c.a].sqrt() + t1[c.b].sqrt()
-    }
-}
-
-/// Collide one block of a mixture for a step of length `dt`: candidates per class of pairs
-/// (a, b) with the class's own majorant (its acceptance factor s_ab in its rate, its bound
-/// from the largest speeds of its two species), so that the acceptance |g|/bound does not
-/// fall with the spread of the diameters and masses; the class of a candidate drawn by the
-/// classes' rates (no draw for one class: one species is the monodisperse loop, bit for bit).
-fn collide_block(
-    out: &mut [Particle],
-    sp: &mut [u8],
-    lambda: f64,
-    vscale: f64,
-    dt: f64,
-    env: &Env,
-    r: &mut rng::Rng,
-) -> Result<(BlockStats, Vec<u64>)> {
-    let ns = env.ns;
-    let flight = vscale * dt;
-    let (mut t1, mut t2) = (vec![0.0f64; ns], vec![0.0f64; ns]);
-    let mut counts = vec![0usize; ns];
-    for (p, &s) in out.iter_mut().zip(sp.iter()) {
-        for k in 0..3 {
-            p.v[k] *= lambda;
-            p.r[k] += flight * p.v[k];
-        }
-        let s = s as usize;
-        insert_top2(&mut t1[s], &mut t2[s], dot(p.v, p.v));
-        counts[s] += 1;
-    }
-    // the block's particles grouped by species in place (a stable counting sort; the
-    // identity for one species), so that a class's particles are a range
-    let mut off = vec![0usize; ns + 1];
-    for s in 0..ns {
-        off[s + 1] = off[s] + counts[s];
-    }
-    if ns > 1 {
-        let mut fill = off.clone();
-        let mut sorted = vec![Particle::default(); out.len()];
-        for (p, &s) in out.iter().zip(sp.iter()) {
-            sorted[fill[s as usize]] = *p;
-            fill[s as usize] += 1;
-        }
-        out.copy_from_slice(&sorted);
-        for s in 0..ns {
-            sp[off[s]..off[s + 1]].fill(s as u8);
-        }
-    }
-    let m = out.len();
-    let mut st = BlockStats::default();
-    let mut pairs = vec![0u64; env.npairs];
-    let mf = m as f64;
-    let mut classes = Vec::with_capacity(env.npairs);
-    for a in 0..ns {
-        for b in a..ns {
-            let (na, nb) = (counts[a] as f64, counts[b] as f64);
-            let p = if a == b {
-                na * (na - 1.0) / 2.0
-            } else {
-                na * nb
-            };
-            if p <= 0.0 || m < 2 {
-                continue;
-            }
-            let s = env.consts[a * ns + b].s;
-            let mut c = Class {
-                a,
-                b,
-                oa: off[a],
-                ob: off[b],
-                na: counts[a] as u32,
-                nb: counts[b] as u32,
-                rate_per_bound: (2.0 * p / (mf - 1.0) * s) * env.rate / 2.0 * vscale,
-                rate: 0.0,
-                bound: 0.0,
-            };
-            c.bound = class_bound(&c, &t1, &t2);
-            c.rate = c.rate_per_bound * c.bound;
-            classes.push(c);
-        }
-    }
-    let total = |cl: &[Class]| cl.iter().map(|c| c.rate).sum::<f64>();
-    let mut lam = total(&classes);
-    // the cumulative rates that end the classes but the last
-    let cumulate = |cl: &[Class], cum: &mut Vec<f64>| {
-        cum.clear();
-        let mut acc = 0.0;
-        for c in &cl[..cl.len().saturating_sub(1)] {
-            acc += c.rate;
-            cum.push(acc);
-        }
-    };
-    let mut cum = Vec::with_capacity(classes.len());
-    cumulate(&classes, &mut cum);
-    if dt > 0.0 && lam > 0.0 {
-        let one = classes.len() == 1;
-        let mut dirs = [[0.0f64; 3]; DIR_BATCH];
-        let mut next_dir = DIR_BATCH;
-        let mut inv_rate = 1.0 / lam;
-        let mut tau = 0.0;
-        loop {
-            let e: f64 = Exp1.sample(r);
-            tau += e * inv_rate;
-            if tau >= dt {
-                break;
-            }
-            st.candidates += 1;
-            // the class by its rate: the number of cumulative rates below a uniform point of
-            // [0, Λ), counted without branches (the classes' choice is unpredictable)
-            let k = if one {
-                0
-            } else {
-                let x = rng::uniform(r) * lam;
-                let below = cum.iter().map(|&c| usize::from(x >= c)).sum::<usize>();
-                below.min(classes.len() - 1)
-            };
-            let c = &classes[k];
-            // one draw for both kinds of class (no branch on the kind): for a = b the second
-            // index is drawn among the N_a − 1 others, as rng::pair does
-            let same = c.a == c.b;
-            let (i, j) = two_below(r, c.na, if same { c.na - 1 } else { c.nb });
-            let j = j + u32::from(same & (j >= i));
-            let (i, j) = (c.oa + i as usize, c.ob + j as usize);
-            let (vi, vj) = (out[i].v, out[j].v);
-            let g = [vi[0] - vj[0], vi[1] - vj[1], vi[2] - vj[2]];
-            let g2 = dot(g, g);
-            let x = rng::uniform(r) * c.bound;
-            if x * x >= g2 {
-                continue;
-            }
-            let pc = env.consts[c.a * ns + c.b];
-            if next_dir == DIR_BATCH {
-                for w in dirs.iter_mut() {
-                    *w = rng::unit_vector(r);
-                }
-                next_dir = 0;
-            }
-            let w = dirs[next_dir];
-            next_dir += 1;
-            let gn = rules::normal_part(g, g2.sqrt(), w);
-            let vimp2 = dot(gn, gn);
-            let eps = env.rests[pc.pair].epsilon_sq(vimp2)?;
-            let (fi, fj) = (pc.wi * (1.0 + eps), pc.wj * (1.0 + eps));
-            let di = [fi * gn[0], fi * gn[1], fi * gn[2]];
-            let dj = [fj * gn[0], fj * gn[1], fj * gn[2]];
-            let (mut wi, mut wj) = (vi, vj);
-            for k in 0..3 {
-                wi[k] -= di[k];
-                wj[k] += dj[k];
-            }
-            let lag = vscale * (dt - tau);
-            out[i].v = wi;
-            out[j].v = wj;
-            for k in 0..3 {
-                out[i].r[k] -= lag * di[k];
-                out[j].r[k] += lag * dj[k];
-            }
-            st.collisions += 1;
-            pairs[pc.pair] += 1;
-            st.epsilon_sum += eps;
-            st.energy_lost += pc.half_mred * (1.0 - eps * eps) * vimp2 * vscale * vscale;
-            let (a, b) = (c.a, c.b);
-            let c1 = insert_top2(&mut t1[a], &mut t2[a], dot(wi, wi));
-            let c2 = insert_top2(&mut t1[b], &mut t2[b], dot(wj, wj));
-            if c1 || c2 {
-                for c in classes.iter_mut() {
-                    c.bound = class_bound(c, &t1, &t2);
-                    c.rate = c.rate_per_bound * c.bound;
-                }
-                lam = total(&classes);
-                cumulate(&classes, &mut cum);
-                inv_rate = 1.0 / lam;
-            }
-        }
-    }
-    st.sum_v2 = out
-        .iter()
-        .zip(sp.iter())
-        .map(|(p, &s)| env.masses[s as usize] * dot(p.v, p.v))
-        .sum();
-    Ok((st, pairs))
 }
