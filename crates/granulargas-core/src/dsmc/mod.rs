@@ -84,10 +84,8 @@
 //!
 //! # Layout
 //! This file holds [`Config`], the state, the step (blocks, collisions, cooling) and the
-//! observables; checkpoints, the parameters' part of them and the state's digest are written
-//! and read in `state`; the mixture's parameters, initial state and per-species observables
-//! in `species`, its blocks (grouped by species, classes of pairs, the loop) in
-//! `species/blocks`.
+//! observables; checkpoints, their parameters and the state's digest are in `state`; the
+//! mixture (parameters, initial state, observables) in `species`, its blocks in `species/blocks`.
 
 // Three-vector arithmetic reads best with an index over the components.
 #![allow(clippy::needless_range_loop)]
@@ -679,12 +677,11 @@ fn sum_v(s: &[Particle]) -> [f64; 3] {
     m
 }
 
-/// Gather a block's chunks from `src`, transposed: `put(pos, x)` for every element x of the
-/// block's chunks and its position pos in the block, particle k of the c-th full chunk at
-/// k K + c (K full chunks), the one partial chunk of the array (if the block has it) at the
-/// end. The next step's chunks, 16 consecutive positions, then hold particles of 16
-/// different chunks of this step: with the random chunk permutation this regroups the gas
-/// every step without a per-particle shuffle.
+/// Gather a block's chunks from `src`, transposed: `put(pos, x)` for each element x of the
+/// block's chunks, particle k of the c-th full chunk at pos = k K + c (K full chunks), the
+/// array's one partial chunk (if the block has it) at the end: the next step's chunks, 16
+/// consecutive positions, then hold particles of 16 chunks of this step (with the random
+/// chunk permutation this regroups the gas every step without a per-particle shuffle).
 #[inline(always)]
 fn place_transposed<T: Copy>(
     chunks: &[u32],
