@@ -22,9 +22,9 @@ Every number is a mean over independent ensemble members with its standard error
   collisions become elastic (the dissipation relative to the exchange goes as δ_ij u^{1/10});
   :class:`ViscoBinary` measures the peak and the last value with their errors.
 * **EDMD against DSMC** (:func:`edmd_run`, :class:`EdmdCase`): the binary
-  :data:`EDMD_CASE` in EDMD at φ = :data:`EDMD_PHI`, its scaling-state T1/T2 against DSMC's
-  (the dilute gas) and against the first Sonine correction shifted by the Enskog theory's
-  change of T1/T2 at that φ (the contact values χ_ij weight each pair's collisions).
+  :data:`EDMD_CASE` in EDMD at each φ of :data:`EDMD_PHIS`, its T1/T2 against DSMC's (the
+  dilute gas) shifted by the Enskog theory's change of T1/T2 at that φ (the contact values
+  χ_ij weight each pair's collisions), and its growth between an early and a late window.
 * **One species** (:func:`one_species`): a mixture of one species against the monodisperse run
   of the same law and seed, variable by variable.
 
@@ -74,9 +74,10 @@ T_VISCO = 1e5
 VISCO_POINTS = 36
 
 #: EDMD against DSMC: the binary (m1/m2, σ1/σ2, α) of :data:`CASES` run in EDMD at the
-#: packing fraction :data:`EDMD_PHI` (dilute enough for the molecular chaos of DSMC, its box
-#: below the shear instability's size).
+#: packing fractions :data:`EDMD_PHIS`, from nearly the dilute gas of DSMC to one where the
+#: box exceeds the shear instability's size within the run; :data:`EDMD_PHI` is the report's.
 EDMD_CASE = (8, 2, 0.9)
+EDMD_PHIS = (0.01, 0.05, 0.1, 0.2)
 EDMD_PHI = 0.05
 
 #: The sizes by scale, (particles, members): ``constant`` (each case), ``viscoelastic``,
@@ -84,9 +85,9 @@ EDMD_PHI = 0.05
 #: (the CI test) takes about half a minute on one core; ``full`` (``docs/validation.md``)
 #: about fifteen minutes on one core.
 SIZES = {
-    "small": {"constant": (20_000, 4), "viscoelastic": (20_000, 4), "edmd": (3_000, 4),
+    "small": {"constant": (20_000, 4), "viscoelastic": (20_000, 4), "edmd": (2_000, 4),
               "one": (5_000, 1)},
-    "full": {"constant": (400_000, 8), "viscoelastic": (200_000, 8), "edmd": (50_000, 16),
+    "full": {"constant": (400_000, 8), "viscoelastic": (200_000, 8), "edmd": (20_000, 8),
              "one": (50_000, 1)},
 }  # fmt: skip
 
@@ -310,15 +311,24 @@ def viscoelastic_binary(size, seed: int = 1, threads=None) -> ViscoBinary:
     return visco_of(viscoelastic_run(size, seed, threads))
 
 
+#: The windows of an EDMD run's growth test, in collisions per particle: its first and its
+#: last stretch of the scaling state.
+EARLY, LATE = (SETTLED, 60.0), (80.0, math.inf)
+
+
 @dataclass
 class EdmdCase:
-    """:data:`EDMD_CASE` in EDMD at φ = :data:`EDMD_PHI` against DSMC (the dilute gas) and
+    """:data:`EDMD_CASE` in EDMD at one packing fraction against DSMC (the dilute gas) and
     the theory. The Enskog theory's T1/T2 at φ differs from the dilute one by the contact
     values χ_ij weighting each pair's collisions (:meth:`granulargas.mixture.Mixture.
     contact_values`): ``enskog_shift`` is that relative change in the Maxwellian
     approximation, and ``expected`` the first Sonine correction's dilute T1/T2 times it, what
-    EDMD should show if the gas is homogeneous and uncorrelated beyond χ_ij."""
+    EDMD should show if the gas stays homogeneous and uncorrelated beyond χ_ij. ``early``
+    and ``late``: T1/T2 over the windows :data:`EARLY` and :data:`LATE` (a ratio that grows
+    between them is no scaling state: the flow of an inhomogeneous cooling state counts in the
+    kinetic temperatures, the heavy species' more)."""
 
+    packing_fraction: float
     #: EDMD's T1/T2 over its scaling state, and DSMC's of the same binary (dilute)
     edmd: Measured
     dsmc: Measured
@@ -330,6 +340,12 @@ class EdmdCase:
     a2: tuple[Measured, Measured]
     settled_at: float
     collisions: float
+    #: EDMD's T1/T2 over the early and the late window, and late − early per member then
+    #: across them (the two windows of a member are correlated; their difference is not)
+    early: Measured
+    late: Measured
+    growth: Measured
+    particles: int = 0
 
     @property
     def enskog_shift(self) -> float:
@@ -348,48 +364,71 @@ class EdmdCase:
                         math.hypot(self.edmd.stderr, self.dsmc.stderr),
                         min(self.edmd.runs or 0, self.dsmc.runs or 0))  # fmt: skip
 
+    @property
+    def excess(self) -> Measured:
+        """EDMD's T1/T2 over DSMC's shifted by the Enskog theory, minus 1: what neither the
+        dilute theory nor χ_ij explains (DSMC stands in for the dilute gas's exact T1/T2)."""
+        want = self.dsmc.value * (1.0 + self.enskog_shift)
+        err = math.hypot(self.edmd.stderr, self.dsmc.stderr * (1.0 + self.enskog_shift))
+        return Measured(self.edmd.value / want - 1.0, err / want, self.edmd.runs)
+
     def to_dict(self) -> dict:
-        d = self.difference
+        d, x, g = self.difference, self.excess, self.growth
         return jsonable({
-            "case": list(EDMD_CASE), "packing_fraction": EDMD_PHI,
+            "case": list(EDMD_CASE), "packing_fraction": self.packing_fraction,
+            "particles": self.particles, "members": self.edmd.runs,
             "edmd": self.edmd.value, "edmd_stderr": self.edmd.stderr,
             "dsmc": self.dsmc.value, "dsmc_stderr": self.dsmc.stderr,
             "difference": d.value, "difference_stderr": d.stderr,
             "enskog": self.enskog, "dilute": self.dilute, "sonine": self.sonine,
             "enskog_shift": self.enskog_shift, "expected": self.expected,
-            "z_expected": self.edmd.z(self.expected), "z_dilute": self.edmd.z(self.sonine),
+            "excess": x.value, "excess_stderr": x.stderr,
+            "early": self.early.value, "early_stderr": self.early.stderr,
+            "late": self.late.value, "late_stderr": self.late.stderr,
+            "growth": g.value, "growth_stderr": g.stderr,
             "a2": [a.value for a in self.a2], "a2_stderr": [a.stderr for a in self.a2],
             "settled_at": self.settled_at, "collisions": self.collisions,
         })  # fmt: skip
 
 
-def edmd_run(size, seed: int = 30):
-    """:data:`EDMD_CASE` in EDMD at φ = :data:`EDMD_PHI` on the constant-α runs' time grid
+def edmd_run(size, packing_fraction: float = EDMD_PHI, seed: int = 30):
+    """:data:`EDMD_CASE` in EDMD at ``packing_fraction`` on the constant-α runs' time grid
     (:func:`constant_times`), ``size`` = (particles, members): the Dataset of
     :func:`granulargas.engines.edmd.simulate`."""
     n, members = size
     times = constant_times(EDMD_CASE[2])
-    return edmd.simulate(n, EDMD_PHI, None, times, seed=seed, ensemble=members,
+    return edmd.simulate(n, packing_fraction, None, times, seed=seed, ensemble=members,
                          mixture=binary(*EDMD_CASE), progress=False)  # fmt: skip
 
 
+def _window(cpp, r, bounds) -> np.ndarray:
+    keep = (cpp >= bounds[0]) & (cpp < bounds[1])
+    if keep.sum() < 2:
+        raise RuntimeError(f"no two output times with {bounds} collisions per particle")
+    return r[:, keep].mean(axis=1)
+
+
 def edmd_of(ds, reference: ConstantCase) -> EdmdCase:
-    """The EDMD case of a Dataset of :func:`edmd_run`, against the DSMC ``reference`` (the
-    constant-α case of the same binary)."""
+    """The EDMD case of a Dataset of :func:`edmd_run` (its φ from the attributes), against
+    the DSMC ``reference`` (the constant-α case of the same binary)."""
+    phi = float(ds.attrs["packing_fraction"])
     cpp = ds.collisions_per_particle.values
     keep = cpp >= SETTLED
     if keep.sum() < 3:
         raise RuntimeError(f"the EDMD run reached only {cpp[-1]:.1f} collisions per particle")
-    u = _members(ds, "u_species")[:, keep]
+    u = _members(ds, "u_species")
     a2 = _members(ds, "a2_species")[:, keep]
+    r = u[:, :, 0] / u[:, :, 1]
     mix = binary(*EDMD_CASE)
-    enskog = mixture_theory.temperature_ratios(mix, packing_fraction=EDMD_PHI)
+    enskog = mixture_theory.temperature_ratios(mix, packing_fraction=phi)
     dilute = mixture_theory.temperature_ratios(mix)
+    early, late = _window(cpp, r, EARLY), _window(cpp, r, LATE)
     return EdmdCase(
-        across_members((u[:, :, 0] / u[:, :, 1]).mean(axis=1)), reference.ratio,
+        phi, across_members(r[:, keep].mean(axis=1)), reference.ratio,
         float(enskog[0] / enskog[1]), float(dilute[0] / dilute[1]), reference.sonine,
         tuple(across_members(a2[:, :, k].mean(axis=1)) for k in range(2)),
-        float(cpp[keep][0]), float(cpp[-1]),
+        float(cpp[keep][0]), float(cpp[-1]), across_members(early), across_members(late),
+        across_members(late - early), int(ds.attrs["n_particles"]),
     )  # fmt: skip
 
 
@@ -419,7 +458,7 @@ class MixtureValidation:
     sizes: dict
     constant: list[ConstantCase]
     viscoelastic: ViscoBinary
-    edmd: EdmdCase
+    edmd: list[EdmdCase]
     one: dict
     wall_seconds: float = 0.0
     provenance: dict = field(default_factory=io.provenance)
@@ -428,7 +467,8 @@ class MixtureValidation:
         return jsonable({
             "scale": self.scale, "sizes": self.sizes,
             "constant": [c.to_dict() for c in self.constant],
-            "viscoelastic": self.viscoelastic.to_dict(), "edmd": self.edmd.to_dict(),
+            "viscoelastic": self.viscoelastic.to_dict(),
+            "edmd": [e.to_dict() for e in self.edmd],
             "one_species": self.one,
             "wall_seconds": self.wall_seconds, "provenance": self.provenance,
         })  # fmt: skip
@@ -443,6 +483,7 @@ def validation(scale: str = "small", threads=None) -> MixtureValidation:
              for k, (m, s, a) in enumerate(CASES)]  # fmt: skip
     visco = viscoelastic_binary(size["viscoelastic"], threads=threads)
     reference = cases[CASES.index(EDMD_CASE)]
-    md = edmd_of(edmd_run(size["edmd"]), reference)
+    md = [edmd_of(edmd_run(size["edmd"], phi, seed=30 + k), reference)
+          for k, phi in enumerate(EDMD_PHIS)]  # fmt: skip
     one = one_species(size["one"])
     return MixtureValidation(scale, size, cases, visco, md, one, time.monotonic() - start)

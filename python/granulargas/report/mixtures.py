@@ -54,7 +54,9 @@ def _edmd_run(ctx, cases) -> mv.EdmdCase:
     params = {"engine": "edmd", "mixture": mv.binary(*mv.EDMD_CASE).to_dict(), "n": n,
               "ensemble": members, "packing_fraction": mv.EDMD_PHI,
               "times": mv.constant_times(mv.EDMD_CASE[2]).tolist(), "seed": 30}  # fmt: skip
-    ds = ctx.dataset("mixture_edmd", params, lambda: mv.edmd_run((n, members), seed=30))
+    ds = ctx.dataset(
+        "mixture_edmd", params, lambda: mv.edmd_run((n, members), mv.EDMD_PHI, seed=30)
+    )
     return mv.edmd_of(ds, cases[mv.CASES.index(mv.EDMD_CASE)])
 
 
