@@ -130,8 +130,10 @@ def sonine_bound(mix):
     """(T1/T2 of the first Sonine theory, the bound on what it leaves out). The bound: the
     first Sonine correction itself, |T1/T2_Sonine − T1/T2_Maxwell| — the remainder of the
     Sonine expansion (the higher coefficients a3, …, the products of a2) taken to be no larger
-    than its first term (measured at α = 0.9 and 0.8, x1 = 1/2, N = 2·10^5, 8 members: 2 to
-    83 % of it, beyond the statistics in five of the eight cases: docs/mixtures.md)."""
+    than its first term. Measured (docs/validation.md section 11, N = 4·10^5, 8 members): 5 %
+    to 57 % of it at α = 0.9 and m1/m2 = 2, σ1/σ2 = 2 (this test's case), up to 117 % at
+    α = 0.8, m1/m2 = 2, σ1/σ2 = 2, so the bound is not a safe one for every mixture; the
+    eight cases against both theories are tested in tests/test_mixture_validation.py."""
     maxw = theory.temperature_ratios(mix)
     state = sonine.scaling_state(mix)
     return state.ratio(0, 1), abs(state.ratio(0, 1) - maxw[0] / maxw[1]), state.a2
@@ -145,25 +147,6 @@ def test_scaling_state_temperature_ratio_of_a_constant_alpha_binary():
     got, _ = scaling_members(mix, 20000, 90.0, 2)
     err = max(got.std(ddof=1) / math.sqrt(len(got)), 2e-3)
     assert abs(got.mean() - want) < bound + 4.0 * err, (got, want, bound)
-
-
-@pytest.mark.validation
-@pytest.mark.parametrize("alpha", [0.9, 0.8])
-@pytest.mark.parametrize("mass_ratio, diameter_ratio", [(2, 1), (2, 2), (8, 1), (8, 2)])
-def test_scaling_state_against_the_first_sonine_theory(mass_ratio, diameter_ratio, alpha):
-    full = os.environ.get("GG_FULL") == "1"
-    mix = binary(mass_ratio, diameter_ratio, models.Constant(alpha))
-    want, bound, a2 = sonine_bound(mix)
-    n, members = (100000, 4) if full else (20000, 2)
-    # past 40 collisions per particle: the heavy species of m1/m2 = 8 settles by then
-    got, got_a2 = scaling_members(mix, n, 300.0, members, seed=3, after=40.0)
-    err = max(got.std(ddof=1) / math.sqrt(members), 1e-3)
-    assert abs(got.mean() - want) < bound + 4.0 * err, (got, want, bound)
-    # each species' a2 within the same kind of bound: the remainder no larger than a2 itself
-    # (measured: DSMC's a2 more negative by 0.04 to 0.21 |a2| for species 1, by 0.10 to 0.26
-    # |a2| for species 2)
-    a2_err = np.maximum(got_a2.std(axis=0, ddof=1) / math.sqrt(members), 1e-3)
-    np.testing.assert_array_less(np.abs(got_a2.mean(axis=0) - a2), np.abs(a2) + 4.0 * a2_err)
 
 
 def test_species_temperatures_of_a_viscoelastic_binary_follow_the_theory_early_on():
