@@ -91,7 +91,7 @@
 #![allow(clippy::needless_range_loop)]
 
 mod species;
-mod state;
+pub(crate) mod state;
 
 pub(crate) use species::check_species;
 pub use species::{Mixture, SpeciesObservation, MAX_SPECIES, SUM_TOLERANCE};

@@ -58,18 +58,7 @@ impl Dsmc {
             w.f64(self.cfg.drive.noise);
         }
         if let (Some(ms), Some(mix)) = (&self.mix, &self.cfg.mixture) {
-            w.u64(MIXTURE_TAG);
-            w.u64(mix.n_species() as u64);
-            w.f64s(&mix.masses);
-            w.f64s(&mix.diameters);
-            w.f64s(&mix.fractions);
-            for law in &mix.laws {
-                w.model(law);
-            }
-            w.bytes(&ms.species);
-            for &c in &ms.pair_collisions {
-                w.u64(c);
-            }
+            write_mixture(&mut w, mix, &ms.species, &ms.pair_collisions);
         }
         w.save(path, CHECKPOINT_KIND)
     }
@@ -210,9 +199,26 @@ fn read_config(r: &mut Reader) -> Result<Config> {
     })
 }
 
+/// A checkpoint's mixture section, of either engine: the tag, the mixture, the particles'
+/// species and the pairs' collisions ([`read_mixture`] reads it back).
+pub(crate) fn write_mixture(w: &mut Writer, mix: &Mixture, species: &[u8], pairs: &[u64]) {
+    w.u64(MIXTURE_TAG);
+    w.u64(mix.n_species() as u64);
+    w.f64s(&mix.masses);
+    w.f64s(&mix.diameters);
+    w.f64s(&mix.fractions);
+    for law in &mix.laws {
+        w.model(law);
+    }
+    w.bytes(species);
+    for &c in pairs {
+        w.u64(c);
+    }
+}
+
 /// The mixture section after the tag: the mixture, the particles' species and the pairs'
-/// collisions (checked by the caller against the particles).
-fn read_mixture(r: &mut Reader, n: usize) -> Result<(Mixture, Vec<u8>, Vec<u64>)> {
+/// collisions (checked by the caller against the particles), of either engine.
+pub(crate) fn read_mixture(r: &mut Reader, n: usize) -> Result<(Mixture, Vec<u8>, Vec<u64>)> {
     let s = r.u64()? as usize;
     if s == 0 || s > super::MAX_SPECIES {
         return Err(Error::Checkpoint(format!("{s} species (allowed: 1 to 32)")));

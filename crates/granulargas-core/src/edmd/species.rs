@@ -46,7 +46,7 @@
 #![allow(clippy::needless_range_loop)]
 
 use super::{dot, Edmd};
-use crate::checkpoint::{Reader, Writer};
+use crate::checkpoint::Writer;
 use crate::dsmc::{check_species, Mixture, SpeciesObservation, MAX_SPECIES};
 use crate::error::{Error, Result};
 use crate::observables::{Sums, Totals};
@@ -61,9 +61,9 @@ use std::f64::consts::PI;
 /// the small spheres with a larger neighbourhood would.
 pub const MAX_DIAMETER_RATIO: f64 = 4.0;
 
-/// The tag of a checkpoint's mixture section (a quiet NaN's bits, "MIXTUR", as DSMC's: no
-/// drive's friction is a NaN).
-pub const MIXTURE_TAG: u64 = 0x7ff8_4d49_5854_5552;
+/// The tag of a checkpoint's mixture section: DSMC's (a quiet NaN's bits, "MIXTUR": no
+/// drive's friction is a NaN); the section itself is written and read by DSMC's functions.
+pub use crate::dsmc::state::MIXTURE_TAG;
 
 /// Σ x_i (σ_i/σ_max)^k.
 pub fn moment(m: &Mixture, k: i32) -> f64 {
@@ -334,57 +334,13 @@ impl Edmd {
         Ok(Some(out))
     }
 
-    /// The mixture section of a checkpoint (after the particles).
+    /// The mixture section of a checkpoint (after the particles): the DSMC engine's
+    /// ([`crate::dsmc::state::write_mixture`]).
     pub(super) fn write_mixture(&self, w: &mut Writer) {
-        let (Some(ms), Some(mix)) = (&self.mix, &self.cfg.mixture) else {
-            return;
-        };
-        w.u64(MIXTURE_TAG);
-        w.u64(mix.n_species() as u64);
-        w.f64s(&mix.masses);
-        w.f64s(&mix.diameters);
-        w.f64s(&mix.fractions);
-        for law in &mix.laws {
-            w.model(law);
-        }
-        w.bytes(&ms.species);
-        for &c in &ms.pair_collisions {
-            w.u64(c);
+        if let (Some(ms), Some(mix)) = (&self.mix, &self.cfg.mixture) {
+            crate::dsmc::state::write_mixture(w, mix, &ms.species, &ms.pair_collisions);
         }
     }
-}
-
-/// The mixture section after its tag: the mixture, the slots' species and the pairs'
-/// collisions (checked by the caller against the particles).
-pub(super) fn read_mixture(r: &mut Reader, n: usize) -> Result<(Mixture, Vec<u8>, Vec<u64>)> {
-    let s = r.u64()? as usize;
-    if s == 0 || s > MAX_SPECIES {
-        return Err(Error::Checkpoint(format!("{s} species (allowed: 1 to 32)")));
-    }
-    let masses = r.f64s(s)?;
-    let diameters = r.f64s(s)?;
-    let fractions = r.f64s(s)?;
-    let mut laws = Vec::with_capacity(s * (s + 1) / 2);
-    for _ in 0..s * (s + 1) / 2 {
-        laws.push(r.model()?);
-    }
-    let species = r.bytes()?;
-    if species.len() != n {
-        return Err(Error::Checkpoint(
-            "the species array does not match the particles".into(),
-        ));
-    }
-    let mut pairs = Vec::with_capacity(laws.len());
-    for _ in 0..laws.len() {
-        pairs.push(r.u64()?);
-    }
-    let mix = Mixture {
-        masses,
-        diameters,
-        fractions,
-        laws,
-    };
-    Ok((mix, species, pairs))
 }
 
 #[cfg(test)]

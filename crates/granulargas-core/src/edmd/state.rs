@@ -4,10 +4,11 @@
 
 use super::calendar::Calendar;
 use super::prediction::{Cand, OTHERS};
-use super::species::{read_mixture, Mix, MIXTURE_TAG};
+use super::species::{Mix, MIXTURE_TAG};
 use super::{unpack, Config, Edmd, Warm, CELL_BITS, CHECKPOINT_KIND, CONTACT_TOLERANCE, NIL};
 use crate::checkpoint::{Reader, Writer};
 use crate::dsmc::check_species;
+use crate::dsmc::state::read_mixture;
 use crate::error::{Error, Result};
 use crate::forcing::Drive;
 use std::path::Path;
