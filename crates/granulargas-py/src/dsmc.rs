@@ -1,7 +1,9 @@
 //! `granulargas._core.Dsmc`: a thin wrapper of `granulargas_core::dsmc::Dsmc`. The Python
 //! layer (`granulargas.engines.dsmc`) validates and documents; this only converts.
 
-use crate::{advance_in_slices, model_dict, observation_dict, rows, to_py, EngineItems, Law};
+use crate::{
+    advance_in_slices, mixture_parts, model_dict, observation_dict, rows, to_py, EngineItems, Law,
+};
 use granulargas_core::dsmc::{self, Config, Mixture};
 use granulargas_core::forcing::Drive;
 use numpy::ndarray::Array2;
@@ -105,20 +107,11 @@ impl Dsmc {
         block_size: usize,
         threads: usize,
     ) -> PyResult<Dsmc> {
-        let species: Vec<u8> = species.as_array().iter().copied().collect();
-        let laws: Vec<_> = laws.iter().map(|l| l.model.clone()).collect();
-        let Some(first) = laws.first().cloned() else {
-            return Err(PyValueError::new_err("laws: one law per pair, none given"));
-        };
+        let (species, mix, first) = mixture_parts(species, masses, diameters, fractions, laws)?;
         let mut cfg = Config::new(species.len(), first, seed);
         cfg.collisions_per_step = collisions_per_step;
         cfg.block_size = block_size;
-        cfg.mixture = Some(Mixture {
-            masses,
-            diameters,
-            fractions,
-            laws,
-        });
+        cfg.mixture = Some(mix);
         let pool = make_pool(threads)?;
         let build = || dsmc::Dsmc::with_species(cfg, species);
         let inner = py

@@ -2,13 +2,13 @@
 //! layer (`granulargas.engines.edmd`) validates and documents; this only converts.
 
 use crate::dsmc::{mixture_dict, species_dict};
-use crate::{advance_in_slices, model_dict, observation_dict, rows, to_py, EngineItems, Law};
-use granulargas_core::dsmc::Mixture;
+use crate::{
+    advance_in_slices, mixture_parts, model_dict, observation_dict, rows, to_py, EngineItems, Law,
+};
 use granulargas_core::edmd::{self, Config};
 use granulargas_core::forcing::Drive;
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyReadonlyArray1, PyReadonlyArray2};
-use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 use std::path::PathBuf;
@@ -95,21 +95,12 @@ impl Edmd {
         cell: f64,
         equilibration: f64,
     ) -> PyResult<Edmd> {
-        let species: Vec<u8> = species.as_array().iter().copied().collect();
-        let laws: Vec<_> = laws.iter().map(|l| l.model.clone()).collect();
-        let Some(first) = laws.first().cloned() else {
-            return Err(PyValueError::new_err("laws: one law per pair, none given"));
-        };
+        let (species, mix, first) = mixture_parts(species, masses, diameters, fractions, laws)?;
         let mut cfg = Config::new(species.len(), packing_fraction, first, seed);
         cfg.tc = tc;
         cfg.cell = cell;
         cfg.equilibration = equilibration;
-        cfg.mixture = Some(Mixture {
-            masses,
-            diameters,
-            fractions,
-            laws,
-        });
+        cfg.mixture = Some(mix);
         let inner = py
             .detach(|| edmd::Edmd::with_species(cfg, species))
             .map_err(to_py)?;

@@ -164,6 +164,31 @@ fn model_epsilon<'py>(
 /// Run `slice(deadline)` without the GIL until it returns true (the target was reached) or
 /// `max_seconds` of wall time have passed; between slices of at most 0.2 s, Python gets the
 /// chance to raise KeyboardInterrupt. `slice` must return by `deadline` (or shortly after).
+/// A mixture as both engines take it, from the bindings' arguments: the particles' species
+/// (uint8), the [`Mixture`](granulargas_core::dsmc::Mixture) of the species' masses,
+/// diameters, fractions and one law per unordered pair, and the first pair's law (the
+/// config's `model`).
+pub(crate) fn mixture_parts(
+    species: numpy::PyReadonlyArray1<'_, u8>,
+    masses: Vec<f64>,
+    diameters: Vec<f64>,
+    fractions: Vec<f64>,
+    laws: Vec<PyRef<'_, Law>>,
+) -> PyResult<(Vec<u8>, granulargas_core::dsmc::Mixture, Model)> {
+    let species: Vec<u8> = species.as_array().iter().copied().collect();
+    let laws: Vec<Model> = laws.iter().map(|l| l.model.clone()).collect();
+    let Some(first) = laws.first().cloned() else {
+        return Err(PyValueError::new_err("laws: one law per pair, none given"));
+    };
+    let mix = granulargas_core::dsmc::Mixture {
+        masses,
+        diameters,
+        fractions,
+        laws,
+    };
+    Ok((species, mix, first))
+}
+
 pub(crate) fn advance_in_slices(
     py: Python<'_>,
     max_seconds: f64,
