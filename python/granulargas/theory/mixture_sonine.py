@@ -91,7 +91,6 @@ May import: what the theory may; here checks, io, mixture, law_integrals and the
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from fractions import Fraction
@@ -101,8 +100,7 @@ import numpy as np
 from scipy import optimize
 from scipy.integrate import solve_ivp
 
-from granulargas import checks, io
-from granulargas.mixture import Mixture
+from granulargas import checks
 from granulargas.theory import law_integrals
 from granulargas.theory import mixture as maxwellian
 
@@ -459,52 +457,23 @@ def sonine_coefficients(mixture, linear: bool = True) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class SonineSolution:
-    """T_i(t)/T0 and a2_i(t) of a mixture (:func:`solve`): ``t`` [τ_c(0)] (shape (n_t,)),
-    ``u_species`` and ``a2_species`` (shape (n_t, n_species)), the ``mixture``."""
+class SonineSolution(maxwellian.MixtureSolution):
+    """T_i(t)/T0 and a2_i(t) of a mixture (:func:`solve`): the Maxwellian theory's solution
+    (``t`` [τ_c(0)], ``u_species``, ``mixture``, :attr:`u`, :meth:`ratio`) with
+    ``a2_species`` (shape (n_t, n_species))."""
 
-    t: np.ndarray
-    u_species: np.ndarray
     a2_species: np.ndarray
-    mixture: Mixture
-
-    @property
-    def u(self) -> np.ndarray:
-        """The mixture's T/T0 = Σ x_i T_i/T0 (shape (n_t,))."""
-        return self.u_species @ self.mixture.fractions
-
-    def ratio(self, i: int, j: int) -> np.ndarray:
-        """T_i/T_j along t (shape (n_t,))."""
-        n = self.mixture.n_species
-        for name, k in (("i", i), ("j", j)):
-            if isinstance(k, (bool, np.bool_)) or not isinstance(k, (int, np.integer)):
-                raise ValueError(f"{name} must be a species index (int), got {k!r}")
-            if not 0 <= k < n:
-                raise ValueError(f"{name} = {k} is no species; allowed: 0 … {n - 1}")
-        return self.u_species[:, i] / self.u_species[:, j]
 
     def to_dataset(self):
         """An ``xarray.Dataset`` on (t, species): ``u_species``, ``a2_species`` and ``u``,
         the mixture's dict as JSON in the attribute ``mixture``."""
-        import xarray as xr
-
-        names = [s.name or str(k) for k, s in enumerate(self.mixture.species)]
-        temp = io.reduced_units("T/T0")
-        data = {
-            "u_species": (("t", "species"), self.u_species,
-                          {**temp, "long_name": "species temperature T_i/T0"}),
-            "a2_species": (("t", "species"), self.a2_species,
-                           {"units": "1", "long_name": "species Sonine coefficient a2_i"}),
-            "u": ("t", self.u, {**temp, "long_name": "mixture temperature sum_i x_i T_i/T0"}),
-        }  # fmt: skip
-        attrs = {
-            "Conventions": io.CF_CONVENTIONS,
-            "title": "granulargas: first Sonine theory of a mixture's homogeneous cooling state",
-            "mixture": json.dumps(self.mixture.to_dict()),
-            **io.provenance(),
-        }
-        coords = {"t": ("t", self.t, dict(io.TIME_ATTRS)), "species": names}
-        return xr.Dataset(data, coords=coords, attrs=attrs)
+        ds = super().to_dataset()
+        attrs = {"units": "1", "long_name": "species Sonine coefficient a2_i"}
+        ds["a2_species"] = (("t", "species"), self.a2_species, attrs)
+        ds.attrs["title"] = (
+            "granulargas: first Sonine theory of a mixture's homogeneous cooling state"
+        )
+        return ds
 
 
 def _per_species(name: str, values, n: int, low: float, high: float) -> np.ndarray:
@@ -565,7 +534,7 @@ def solve(mixture, t, u0=None, a2_0=None, rtol: float = 1e-10, linear: bool = Tr
         if not sol.success:
             raise RuntimeError(f"the mixture's cooling could not be integrated: {sol.message}")
         ys = sol.y.T
-    return SonineSolution(times, np.exp(ys[:, :n]), ys[:, n:].copy(), mix)
+    return SonineSolution(times, np.exp(ys[:, :n]), mix, a2_species=ys[:, n:].copy())
 
 
 __all__ = [
