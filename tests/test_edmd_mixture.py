@@ -184,3 +184,26 @@ def test_too_few_particles_for_the_box_name_the_mixture_s_limit():
     want = math.ceil(162.0 * 0.3 / (math.pi * 9.0 / 16.0))
     with pytest.raises(ValueError, match=f"n_particles = {want - 1} .*>= 162 φ/\\(π Σ x_i σ_i³\\)"):
         edmd.Simulation(want - 1, 0.3, None, 1, mixture=mix)
+
+
+def test_the_bmcsl_equation_of_state_in_the_attributes():
+    # one species: Carnahan–Starling's Z; a binary: the BMCSL closed form in the ξ_k
+    from granulargas.theory.dense import carnahan_starling_z
+
+    one = Mixture([Species(1.0, 1.0, 1.0)], ALPHA)
+    assert edmd_species.bmcsl_z(one, 0.2) == pytest.approx(carnahan_starling_z(0.2), rel=1e-13)
+    mix = Mixture([Species(8.0, 2.0, 0.3), Species(1.0, 1.0, 0.7)], ALPHA)
+    phi = 0.15
+    s = np.array([1.0, 0.5])
+    x = mix.fractions
+    n = 6.0 * phi / (math.pi * float(x @ s**3))
+    xi = [math.pi / 6.0 * n * float(x @ s**k) for k in range(4)]
+    g = 1.0 - xi[3]
+    want = (
+        6.0
+        / (math.pi * n)
+        * (xi[0] / g + 3 * xi[1] * xi[2] / g**2 + (3 - xi[3]) * xi[2] ** 3 / g**3)
+    )
+    assert edmd_species.bmcsl_z(mix, phi) == pytest.approx(want, rel=1e-12)
+    ds = edmd.simulate(600, phi, None, [0.0, 0.5], seed=1, mixture=mix, progress=False)
+    assert ds.attrs["z_bmcsl"] == pytest.approx(want, rel=1e-12)

@@ -147,8 +147,9 @@ def snapshot_particles(frame, mixture: Mixture, species: np.ndarray) -> None:
 
 def dataset(ds, members, params):
     """The result ``ds`` with a mixture's per-species variables, its ``mixture`` attribute and
-    its own ``g2`` (χ of the largest pair) and ``length_unit_sigma`` (1/ν0: (T0/m̄)^{1/2}
-    τ_c(0) in σ_max); ``ds`` itself without a mixture."""
+    its own ``g2`` (χ of the largest pair), ``length_unit_sigma`` (1/ν0: (T0/m̄)^{1/2}
+    τ_c(0) in σ_max) and ``z_bmcsl`` (:func:`bmcsl_z`; ``z_carnahan_starling`` stays that of
+    one species at φ); ``ds`` itself without a mixture."""
     import json
 
     if params.get("mixture") is None:
@@ -161,11 +162,26 @@ def dataset(ds, members, params):
     ds.attrs["mixture"] = json.dumps(params["mixture"])
     ds.attrs["g2"] = float(mix.contact_values(phi)[big, big])
     ds.attrs["length_unit_sigma"] = 1.0 / enskog_frequency(mix, phi)
+    ds.attrs["z_bmcsl"] = bmcsl_z(mix, phi)
     return ds
+
+
+def bmcsl_z(mixture: Mixture, packing_fraction: float) -> float:
+    """The compressibility factor Z = p/(n T) of the hard-sphere fluid mixture at φ by the
+    virial route, 1 + (2π/3) n Σ_ij x_i x_j σ_ij³ χ_ij with the BMCSL contact values
+    (:meth:`granulargas.mixture.Mixture.contact_values`): the BMCSL equation of state, and for
+    one species Carnahan–Starling's; the elastic reference of a mixture's ``pressure``."""
+    s = reduced_diameters(mixture)
+    x = mixture.fractions
+    n = 6.0 * packing_fraction / (math.pi * float(np.dot(x, s**3)))
+    sij = 0.5 * np.add.outer(s, s)
+    chi = mixture.contact_values(packing_fraction)
+    return 1.0 + 2.0 * math.pi / 3.0 * n * float(np.sum(np.outer(x, x) * sij**3 * chi))
 
 
 __all__ = [
     "MAX_DIAMETER_RATIO",
+    "bmcsl_z",
     "check_packing_fraction",
     "check_run",
     "dataset",
