@@ -468,12 +468,19 @@ fn crafted_checkpoints_with_inconsistent_events_are_refused() {
     let times_at = ARRAYS_AT + 8 * (7 * n + 2 * n);
     d[times_at..times_at + 8].copy_from_slice(&1e300f64.to_le_bytes());
     refuse(d, "after a cell crossing");
-    // a particle count far beyond the file: refused before anything is allocated
+    // a particle count far beyond the file: refused before anything is allocated, by the
+    // arrays it implies (the cell grid is checked once a mixture section may have changed
+    // the box, after the arrays)
     let mut d = good.clone();
     d[PAYLOAD..PAYLOAD + 8].copy_from_slice(&((1u64 << 31) - 1).to_le_bytes());
-    refuse(d.clone(), "cell grid");
+    refuse(d.clone(), "exceeds the file");
     // ... also with the cell count that n implies (1023 per axis): the arrays are missing
     d[PAYLOAD + 59..PAYLOAD + 67].copy_from_slice(&1023u64.to_le_bytes());
     refuse(d, "exceeds the file");
+    // a cell grid that does not match the parameters, the arrays intact
+    let mut d = good.clone();
+    let nc = u64::from_le_bytes(d[PAYLOAD + 59..PAYLOAD + 67].try_into().unwrap());
+    d[PAYLOAD + 59..PAYLOAD + 67].copy_from_slice(&(nc + 1).to_le_bytes());
+    refuse(d, "cell grid");
     std::fs::remove_dir_all(&dir).unwrap();
 }
