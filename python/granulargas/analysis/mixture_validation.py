@@ -56,19 +56,23 @@ CASES = tuple((m, s, a) for a in (0.9, 0.8) for m in (2, 8) for s in (1, 2))
 #: The number fraction of species 1 in every binary.
 X1 = 0.5
 #: The constant-α runs' length in collisions per particle (of a monodisperse gas of the same
-#: α: the grid of :func:`constant_times`) and their number of observation intervals.
+#: α: the grid of :func:`constant_times`).
 COLLISIONS = 100.0
+#: The constant-α runs' number of observation intervals.
 POINTS = 50
 #: The collisions per particle after which a constant-α run is taken to be in its scaling
 #: state: the ratios relax from T1 = T2 within 30–40 collisions per particle for the heavy
 #: species of m1/m2 = 8, σ1/σ2 = 1 (an earlier window from 15 biased its T1/T2 low).
 SETTLED = 40.0
-#: The viscoelastic binary: the material (SI units: Pa, 1, Pa s, Pa s, kg/m³), the
-#: diameters [``VISCO_LENGTH`` m], the initial temperature [J] and the last time [τ_c(0)].
+#: The viscoelastic binary's material (SI units: Pa, 1, Pa s, Pa s, kg/m³).
 VISCO_MATERIAL = {"young": 1e7, "poisson": 0.3, "eta1": 1e3, "eta2": 1e3, "density": 1e3}
+#: The viscoelastic binary's diameters, big and small [:data:`VISCO_LENGTH` m].
 VISCO_DIAMETERS = (2.0, 1.0)
+#: The unit of :data:`VISCO_DIAMETERS` [m].
 VISCO_LENGTH = 0.01
+#: The viscoelastic binary's initial temperature T0 [J].
 VISCO_T0 = 1e-8
+#: The viscoelastic runs' last time [τ_c(0)].
 T_VISCO = 1e5
 #: The viscoelastic runs' observation times: 0 and a logarithmic grid from 0.1 τ_c(0).
 VISCO_POINTS = 36
@@ -77,7 +81,9 @@ VISCO_POINTS = 36
 #: packing fractions :data:`EDMD_PHIS`, from nearly the dilute gas of DSMC to one where the
 #: box exceeds the shear instability's size within the run; :data:`EDMD_PHI` is the report's.
 EDMD_CASE = (8, 2, 0.9)
+#: The packing fractions of the EDMD runs of :data:`EDMD_CASE`.
 EDMD_PHIS = (0.01, 0.05, 0.1, 0.2)
+#: The packing fraction of the report's EDMD run.
 EDMD_PHI = 0.05
 
 #: The sizes by scale, (particles, members): ``constant`` (each case), ``viscoelastic``,
@@ -311,22 +317,26 @@ def viscoelastic_binary(size, seed: int = 1, threads=None) -> ViscoBinary:
     return visco_of(viscoelastic_run(size, seed, threads))
 
 
-#: The windows of an EDMD run's growth test, in collisions per particle: its first and its
-#: last stretch of the scaling state.
-EARLY, LATE = (SETTLED, 60.0), (80.0, math.inf)
+#: The early window of an EDMD run's growth test, in collisions per particle: the first
+#: stretch of its scaling state.
+EARLY = (SETTLED, 60.0)
+#: The late window of an EDMD run's growth test, in collisions per particle: its last
+#: stretch.
+LATE = (80.0, math.inf)
 
 
 @dataclass
 class EdmdCase:
-    """:data:`EDMD_CASE` in EDMD at one packing fraction against DSMC (the dilute gas) and
-    the theory. The Enskog theory's T1/T2 at φ differs from the dilute one by the contact
-    values χ_ij weighting each pair's collisions (:meth:`granulargas.mixture.Mixture.
-    contact_values`): ``enskog_shift`` is that relative change in the Maxwellian
-    approximation, and ``expected`` the first Sonine correction's dilute T1/T2 times it, what
-    EDMD should show if the gas stays homogeneous and uncorrelated beyond χ_ij. ``early``
-    and ``late``: T1/T2 over the windows :data:`EARLY` and :data:`LATE` (a ratio that grows
-    between them is no scaling state: the flow of an inhomogeneous cooling state counts in the
-    kinetic temperatures, the heavy species' more)."""
+    """:data:`EDMD_CASE` in EDMD at one packing fraction against DSMC (the dilute gas) and the
+    theory. The Enskog theory's T1/T2 at φ differs from the dilute one by the contact values
+    χ_ij weighting each pair's collisions
+    (:meth:`granulargas.mixture.Mixture.contact_values`): ``enskog_shift`` is that relative
+    change in the Maxwellian approximation, and ``expected`` the first Sonine correction's
+    dilute T1/T2 times it, what EDMD should show if the gas stays homogeneous and
+    uncorrelated beyond χ_ij. ``early`` and ``late``: T1/T2 over the windows :data:`EARLY`
+    and :data:`LATE` (a ratio that grows between them is no scaling state: the flow of an
+    inhomogeneous cooling state counts in the kinetic temperatures, the heavy species'
+    more)."""
 
     packing_fraction: float
     #: EDMD's T1/T2 over its scaling state, and DSMC's of the same binary (dilute)
