@@ -248,6 +248,8 @@ def section(ctx) -> list[str]:
         "",
         f"EDMD − DSMC = {e.difference.value:+.4f} ± {e.difference.stderr:.4f}".replace("-", "−")
         + f" against the Enskog shift's {e.dsmc.value * e.enskog_shift:+.4f}".replace("-", "−")
-        + ".",
+        + ". The validation's density series (`docs/validation.md` section 11) finds EDMD equal "
+        "to DSMC in the dilute limit (φ = 0.01) and above the Enskog theory the more the "
+        "denser the gas: the theory's T1/T2 falls with φ, EDMD's rises.",
     ]
     return lines
