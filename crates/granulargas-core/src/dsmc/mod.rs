@@ -93,7 +93,7 @@
 mod species;
 pub(crate) mod state;
 
-pub(crate) use species::check_species;
+pub(crate) use species::{check_species, observe_species};
 pub use species::{Mixture, SpeciesObservation, MAX_SPECIES, SUM_TOLERANCE};
 
 use crate::error::{try_filled, Error, Result};

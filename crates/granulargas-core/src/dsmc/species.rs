@@ -56,7 +56,7 @@ pub(super) use blocks::run_blocks;
 
 use super::{dot, Config, Dsmc, Particle, CHUNK, SEGMENT, SQRT_PI};
 use crate::error::{try_filled, Error, Result};
-use crate::observables::{Sums, Totals};
+use crate::observables::{Speeds, Sums, Totals};
 use crate::restitution::Model;
 use crate::rng::{self, purpose};
 use crate::rules::Restitution;
@@ -391,62 +391,96 @@ impl Dsmc {
         let (Some(ms), Some(mix)) = (&self.mix, &self.cfg.mixture) else {
             return Ok(None);
         };
-        let ns = mix.n_species();
         let sp = &ms.species;
-        let mut counts = vec![0u64; ns];
-        let mut s2 = vec![0.0f64; ns];
-        for (p, &s) in self.parts.iter().zip(sp) {
-            counts[s as usize] += 1;
-            s2[s as usize] += dot(p.v, p.v);
-        }
-        let mut out = SpeciesObservation {
-            pair_collisions: ms.pair_collisions.clone(),
-            ..SpeciesObservation::default()
-        };
-        let totals: Vec<Totals> = (0..ns)
-            .map(|i| Totals {
-                t: self.t,
-                n: counts[i] as usize,
-                vscale: self.vscale,
-                sum_v2: s2[i],
-                collisions: 0,
-                epsilon_sum: 0.0,
-                energy_lost: 0.0,
-            })
-            .collect();
-        let mut speeds = Vec::with_capacity(ns);
-        for (tot, m) in totals.iter().zip(&mix.masses) {
-            speeds.push(tot.speeds(bins, c_max)?);
-            out.u.push(m * tot.u());
-        }
-        let partial: Vec<Vec<Sums>> = self
-            .parts
-            .par_chunks(SEGMENT)
-            .zip(sp.par_chunks(SEGMENT))
-            .map(|(ps, ss)| {
-                let mut a: Vec<Sums> = speeds.iter().map(Sums::new).collect();
-                for (p, &s) in ps.iter().zip(ss) {
-                    let s = s as usize;
-                    a[s].add(p.v, 0.0, &speeds[s]);
+        let v = |k: usize| self.parts[k].v;
+        let at = (self.t, self.vscale);
+        observe_species(
+            at,
+            &mix.masses,
+            sp,
+            v,
+            &ms.pair_collisions,
+            bins,
+            c_max,
+            |speeds| {
+                let partial: Vec<Vec<Sums>> = self
+                    .parts
+                    .par_chunks(SEGMENT)
+                    .zip(sp.par_chunks(SEGMENT))
+                    .map(|(ps, ss)| {
+                        let mut a: Vec<Sums> = speeds.iter().map(Sums::new).collect();
+                        for (p, &s) in ps.iter().zip(ss) {
+                            let s = s as usize;
+                            a[s].add(p.v, 0.0, &speeds[s]);
+                        }
+                        a
+                    })
+                    .collect();
+                let mut total: Vec<Sums> = speeds.iter().map(|_| Sums::default()).collect();
+                for seg in partial {
+                    for (t, s) in total.iter_mut().zip(seg) {
+                        *t += s;
+                    }
                 }
-                a
-            })
-            .collect();
-        let mut total: Vec<Sums> = (0..ns).map(|_| Sums::default()).collect();
-        for seg in partial {
-            for (t, s) in total.iter_mut().zip(seg) {
-                *t += s;
-            }
-        }
-        for (tot, sums) in totals.iter().zip(total) {
-            let o = tot.observation(sums, ());
-            out.c_moments.push(o.c_moments);
-            out.histograms.push(o.histogram);
-            out.overflow.push(o.overflow);
-        }
-        out.counts = counts;
-        Ok(Some(out))
+                total
+            },
+        )
+        .map(Some)
     }
+}
+
+/// The per-species observables of either engine at (internal time, velocity unit) `at`:
+/// the species' counts and T_i from `v(k)`, the velocity of particle (or slot) k of species
+/// `species[k]`, and their moments and histograms from `sum(speeds)`, the per-species
+/// [`Sums`] over the particles in the species' speed bins (the engine's own loop: DSMC's is
+/// parallel over segments).
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn observe_species(
+    at: (f64, f64),
+    masses: &[f64],
+    species: &[u8],
+    v: impl Fn(usize) -> [f64; 3],
+    pair_collisions: &[u64],
+    bins: usize,
+    c_max: f64,
+    sum: impl FnOnce(&[Speeds]) -> Vec<Sums>,
+) -> Result<SpeciesObservation> {
+    let ns = masses.len();
+    let mut counts = vec![0u64; ns];
+    let mut s2 = vec![0.0f64; ns];
+    for (k, &s) in species.iter().enumerate() {
+        let w = v(k);
+        counts[s as usize] += 1;
+        s2[s as usize] += dot(w, w);
+    }
+    let mut out = SpeciesObservation {
+        pair_collisions: pair_collisions.to_vec(),
+        ..SpeciesObservation::default()
+    };
+    let totals: Vec<Totals> = (0..ns)
+        .map(|i| Totals {
+            t: at.0,
+            n: counts[i] as usize,
+            vscale: at.1,
+            sum_v2: s2[i],
+            collisions: 0,
+            epsilon_sum: 0.0,
+            energy_lost: 0.0,
+        })
+        .collect();
+    let mut speeds = Vec::with_capacity(ns);
+    for (tot, m) in totals.iter().zip(masses) {
+        speeds.push(tot.speeds(bins, c_max)?);
+        out.u.push(m * tot.u());
+    }
+    for (tot, sums) in totals.iter().zip(sum(&speeds)) {
+        let o = tot.observation(sums, ());
+        out.c_moments.push(o.c_moments);
+        out.histograms.push(o.histogram);
+        out.overflow.push(o.overflow);
+    }
+    out.counts = counts;
+    Ok(out)
 }
 
 /// Every particle's species is one of the mixture's, each species present.

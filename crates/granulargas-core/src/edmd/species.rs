@@ -45,11 +45,11 @@
 // Three-vector arithmetic reads best with an index over the components.
 #![allow(clippy::needless_range_loop)]
 
-use super::{dot, Edmd};
+use super::Edmd;
 use crate::checkpoint::Writer;
-use crate::dsmc::{check_species, Mixture, SpeciesObservation, MAX_SPECIES};
+use crate::dsmc::{check_species, observe_species, Mixture, SpeciesObservation, MAX_SPECIES};
 use crate::error::{Error, Result};
-use crate::observables::{Sums, Totals};
+use crate::observables::Sums;
 use crate::rules::Restitution;
 use std::f64::consts::PI;
 
@@ -292,46 +292,18 @@ impl Edmd {
         let Some(ms) = &self.mix else {
             return Ok(None);
         };
-        let ns = ms.ns;
-        let mut counts = vec![0u64; ns];
-        let mut s2 = vec![0.0f64; ns];
-        for (h, &s) in self.hot.iter().zip(&ms.species) {
-            counts[s as usize] += 1;
-            s2[s as usize] += dot(h.v, h.v);
-        }
-        let totals: Vec<Totals> = (0..ns)
-            .map(|i| Totals {
-                t: self.t_state,
-                n: counts[i] as usize,
-                vscale: self.vs,
-                sum_v2: s2[i],
-                collisions: 0,
-                epsilon_sum: 0.0,
-                energy_lost: 0.0,
-            })
-            .collect();
-        let mut out = SpeciesObservation {
-            pair_collisions: ms.pair_collisions.clone(),
-            ..SpeciesObservation::default()
-        };
-        let mut speeds = Vec::with_capacity(ns);
-        for (tot, m) in totals.iter().zip(&ms.masses) {
-            speeds.push(tot.speeds(bins, c_max)?);
-            out.u.push(m * tot.u());
-        }
-        let mut sums: Vec<Sums> = speeds.iter().map(Sums::new).collect();
-        for (h, &s) in self.hot.iter().zip(&ms.species) {
-            let s = s as usize;
-            sums[s].add(h.v, 0.0, &speeds[s]);
-        }
-        for (tot, sums) in totals.iter().zip(sums) {
-            let o = tot.observation(sums, ());
-            out.c_moments.push(o.c_moments);
-            out.histograms.push(o.histogram);
-            out.overflow.push(o.overflow);
-        }
-        out.counts = counts;
-        Ok(Some(out))
+        let v = |k: usize| self.hot[k].v;
+        let at = (self.t_state, self.vs);
+        let (sp, pairs) = (&ms.species, &ms.pair_collisions);
+        observe_species(at, &ms.masses, sp, v, pairs, bins, c_max, |speeds| {
+            let mut sums: Vec<Sums> = speeds.iter().map(Sums::new).collect();
+            for (h, &s) in self.hot.iter().zip(sp) {
+                let s = s as usize;
+                sums[s].add(h.v, 0.0, &speeds[s]);
+            }
+            sums
+        })
+        .map(Some)
     }
 
     /// The mixture section of a checkpoint (after the particles): the DSMC engine's
