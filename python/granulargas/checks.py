@@ -51,6 +51,18 @@ def array(
     return arr
 
 
+def times(name: str, value, t_max: float):
+    """``value`` as a non-empty, strictly increasing 1-D float64 array of times in
+    [0, ``t_max``] (the output times of the kinetic equations' solvers); else ``ValueError``
+    naming it."""
+    arr = np.atleast_1d(array(name, value, ndim=None, max_value=t_max))
+    if arr.ndim != 1 or arr.size == 0:
+        raise ValueError(f"{name} must be a non-empty 1-D array of times, got shape {arr.shape}")
+    if arr.size > 1 and np.any(np.diff(arr) <= 0):
+        raise ValueError(f"{name} must be strictly increasing")
+    return arr
+
+
 def scalar(
     name: str,
     value,

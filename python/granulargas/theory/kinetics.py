@@ -85,12 +85,7 @@ T_MAX = 1e30
 def time_grid(t) -> np.ndarray:
     """``t`` checked as the kinetic equations take it: a non-empty, strictly increasing 1-D
     array of times in [0, :data:`T_MAX`] (τ_c(0); float64)."""
-    arr = np.atleast_1d(checks.array("t", t, ndim=None, max_value=T_MAX))
-    if arr.ndim != 1 or arr.size == 0:
-        raise ValueError(f"t must be a non-empty 1-D array of times, got shape {arr.shape}")
-    if arr.size > 1 and np.any(np.diff(arr) <= 0):
-        raise ValueError("t must be strictly increasing")
-    return arr
+    return checks.times("t", t, T_MAX)
 
 
 # ---------------------------------------------------------------------------------------------

@@ -353,15 +353,6 @@ class MixtureSolution:
         return xr.Dataset(data, coords=coords, attrs=attrs)
 
 
-def _times(t) -> np.ndarray:
-    arr = np.atleast_1d(checks.array("t", t, ndim=None, max_value=T_MAX))
-    if arr.ndim != 1 or arr.size == 0:
-        raise ValueError(f"t must be a non-empty 1-D array of times, got shape {arr.shape}")
-    if arr.size > 1 and np.any(np.diff(arr) <= 0):
-        raise ValueError("t must be strictly increasing")
-    return arr
-
-
 def solve(
     mixture, t, u0=None, rtol: float = 1e-10, packing_fraction: float = 0.0
 ) -> MixtureSolution:
@@ -381,7 +372,7 @@ def solve(
         φ of the Enskog gas (:class:`CoolingRates`; time in its τ_c(0)); 0, the dilute gas.
     """
     mix = check_mixture(mixture)
-    times = _times(t)
+    times = checks.times("t", t, T_MAX)
     n = mix.n_species
     u_init = np.ones(n) if u0 is None else _temperatures("u0", u0, n)
     total = float(mix.fractions @ u_init)

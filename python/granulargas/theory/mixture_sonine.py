@@ -504,11 +504,7 @@ def solve(mixture, t, u0=None, a2_0=None, rtol: float = 1e-10, linear: bool = Tr
         The integrator's relative tolerance (in [1e-13, 1e-4]).
     """
     mix = maxwellian.check_mixture(mixture)
-    times = np.atleast_1d(checks.array("t", t, ndim=None, max_value=T_MAX))
-    if times.ndim != 1 or times.size == 0:
-        raise ValueError(f"t must be a non-empty 1-D array of times, got shape {times.shape}")
-    if times.size > 1 and np.any(np.diff(times) <= 0):
-        raise ValueError("t must be strictly increasing")
+    times = checks.times("t", t, T_MAX)
     n = mix.n_species
     u_init = np.ones(n) if u0 is None else _per_species("u0", u0, n, 0.0, math.inf)
     if abs(float(mix.fractions @ u_init) - 1.0) > 1e-9:
