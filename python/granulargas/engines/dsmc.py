@@ -289,7 +289,7 @@ class Simulation(driver.EngineRun):
             "seed": cfg["seed"],
             "collisions_per_step": cfg["collisions_per_step"],
             "block_size": cfg["block_size"],
-            **_law_params(self.restitution, self.mixture),
+            **mixtures.law_params(self.restitution, self.mixture),
             "drive": self.drive.to_dict(),
             "initial": self.initial.key(),
             "bins": self.bins,
@@ -403,15 +403,6 @@ def _check_mixture_run(mixture, restitution, drive, initial, velocities) -> Mixt
             "species at T0 only"
         )
     return mixture
-
-
-def _law_params(restitution, mixture) -> dict:
-    """The parameters' law items: the law's dict and error bound, or for a mixture no law,
-    the pairs' largest error bound and the mixture's dict."""
-    if mixture is None:
-        return {"law": restitution.to_dict(), "law_max_error": restitution.core().max_error}
-    return {"law": {}, "law_max_error": mixtures.max_law_error(mixture),
-            "mixture": mixture.to_dict()}  # fmt: skip
 
 
 def _records_dataset(members, params, bins, c_max, extra_attrs=None):
@@ -555,7 +546,7 @@ def simulate(
             or default_collisions_per_step(options.get("block_size", DEFAULT_BLOCK_SIZE))
         ),
         "block_size": int(options.get("block_size", DEFAULT_BLOCK_SIZE)),
-        **_law_params(None if mixture is not None else restitution, mixture),
+        **mixtures.law_params(None if mixture is not None else restitution, mixture),
         "drive": req.drive.to_dict(),
         "initial": req.initial.key(),
     }

@@ -118,15 +118,6 @@ def engine(mixture: Mixture, n: int, phi: float, seed: int, tc: float, cell: flo
     )  # fmt: skip
 
 
-def law_params(restitution, mixture) -> dict:
-    """The parameters' law items: the law's dict and error bound, or for a mixture no law,
-    the pairs' largest error bound and the mixture's dict."""
-    if mixture is None:
-        return {"law": restitution.to_dict(), "law_max_error": restitution.core().max_error}
-    return {"law": {}, "law_max_error": mixtures.max_law_error(mixture),
-            "mixture": mixture.to_dict()}  # fmt: skip
-
-
 def observed(engine_, bins: int, c_max: float, n_particles: int) -> dict:
     """The per-species fields of an observation now ({} for one species' monodisperse
     run)."""
@@ -188,7 +179,6 @@ __all__ = [
     "engine",
     "enskog_frequency",
     "lattice_limit",
-    "law_params",
     "observed",
     "reduced_diameters",
     "snapshot_particles",

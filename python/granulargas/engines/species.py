@@ -94,6 +94,15 @@ def max_law_error(mixture: Mixture) -> float:
     return max(float(law.max_error) for law in core_laws(mixture))
 
 
+def law_params(restitution, mixture: Mixture | None) -> dict:
+    """A run's parameters' law items, of either engine: the law's dict and error bound, or
+    for a mixture no law, the pairs' largest error bound (:func:`max_law_error`) and the
+    mixture's dict."""
+    if mixture is None:
+        return {"law": restitution.to_dict(), "law_max_error": restitution.core().max_error}
+    return {"law": {}, "law_max_error": max_law_error(mixture), "mixture": mixture.to_dict()}
+
+
 def observed(raw: dict, n_particles: int) -> dict:
     """The per-species fields of an observation from the engine's ``observe_species``:
     ``u_species``, ``a2_species`` (tuples), ``histogram_species`` (int64, (S, bins)),
@@ -191,6 +200,7 @@ __all__ = [
     "check_mixture",
     "core_laws",
     "from_json",
+    "law_params",
     "max_law_error",
     "observed",
     "species_counts",
